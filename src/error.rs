@@ -1,0 +1,77 @@
+//! The one error type of facefit. Every message names the offending file, point or value, so
+//! that a command can print it as one line and exit.
+
+use std::path::PathBuf;
+
+/// Everything that can go wrong in facefit.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// Reading or writing a file failed.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A JSON file could not be parsed.
+    #[error("{path}: not valid JSON: {message}")]
+    Json {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A file parsed but says something facefit refuses (wrong format, bad value, ...).
+    #[error("{path}: {message}")]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong, naming the point or field.
+        message: String,
+    },
+    /// An image could not be decoded or is unusable.
+    #[error("{path}: {message}")]
+    Image {
+        /// The image file.
+        path: PathBuf,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// The landmarks do not allow a fit (too few points, contradictory views, ...).
+    #[error("cannot fit: {0}")]
+    Fit(String),
+    /// A setting given on the command line or in a config is out of range.
+    #[error("bad setting: {0}")]
+    Setting(String),
+    /// An OpenCV call failed.
+    #[error("OpenCV: {0}")]
+    OpenCv(String),
+}
+
+impl From<opencv::Error> for Error {
+    fn from(e: opencv::Error) -> Self {
+        Error::OpenCv(e.to_string())
+    }
+}
+
+impl Error {
+    /// An [`Error::Io`] for `path`.
+    pub fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
+        Error::Io {
+            path: path.into(),
+            source,
+        }
+    }
+
+    /// An [`Error::Invalid`] for `path`.
+    pub fn invalid(path: impl Into<PathBuf>, message: impl Into<String>) -> Self {
+        Error::Invalid {
+            path: path.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// facefit's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

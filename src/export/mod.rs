@@ -1,0 +1,1 @@
+//! model.json, glTF and OBJ export (placeholder).

@@ -1,0 +1,4 @@
+//! Landmarks: the facefit-22 scheme and the user-correctable landmark file.
+
+pub mod file;
+pub mod scheme;

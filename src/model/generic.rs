@@ -1,0 +1,1 @@
+//! The generic face model (placeholder: authored by the generic-model work).

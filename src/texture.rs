@@ -1,0 +1,1 @@
+//! Texture atlas from both photos (placeholder).
