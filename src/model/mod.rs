@@ -3,6 +3,7 @@
 //! ([`generic`]) and every customized model have this same structure and topology, so a
 //! vertex index means the same anatomical place on every face.
 
+pub mod eyeball;
 pub mod generic;
 
 use crate::error::{Error, Result};
