@@ -1,1 +1,5 @@
-//! The shared fitter (placeholder).
+//! The shared fitter (placeholder, being written).
+
+pub mod displacement;
+pub mod projection;
+pub mod warp;
