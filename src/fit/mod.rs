@@ -1,5 +1,619 @@
-//! The shared fitter (placeholder, being written).
+//! The shared fitter: landmarks in two photos to a customized, animation-ready model
+//! (`spec/method.md` steps 1 to 6; the texture is [`crate::texture`]).
+//!
+//! Detection and an operator both produce landmark observations; this one fitter turns
+//! either into the model, so a correction on the review page and a batch run give the same
+//! face for the same points. The steps are the paper's: global scaling of the generic model
+//! (eq. 3), projection recovery per photo (eq. 4, least squares over reference points),
+//! feature points lifted to 3D (eq. 5, with the paper's ty2 erratum fixed), every other
+//! vertex by vector-displacement Levenberg-Marquardt (eqs. 6 to 8) from a smooth initial
+//! guess, every muscle end the same way against the fitted facemask (eq. 9), and the eyes
+//! from the eye landmarks.
 
 pub mod displacement;
 pub mod projection;
 pub mod warp;
+
+use crate::error::{Error, Result};
+use crate::geometry::{Facing, ModelPoint, PixelPoint, Side, View};
+use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use crate::model::{Eye, FaceModel};
+use displacement::{solve_point, Feature, LmConfig, Termination};
+use nalgebra::Vector3;
+use projection::ViewProjection;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::time::Instant;
+use warp::DisplacementField;
+
+/// The landmarks seen in one photo.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ViewObservations {
+    /// Seen points, in that photo's pixels.
+    pub points: BTreeMap<LandmarkId, PixelPoint>,
+    /// Where the nose points (side photo only).
+    pub facing: Facing,
+}
+
+/// What the fitter is given: the landmarks of either photo or both.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FitInput {
+    /// The front photo's landmarks, if there is a front photo.
+    pub front: Option<ViewObservations>,
+    /// The side photo's landmarks, if there is a side photo.
+    pub side: Option<ViewObservations>,
+}
+
+impl FitInput {
+    fn view(&self, view: View) -> Option<&ViewObservations> {
+        match view {
+            View::Front => self.front.as_ref(),
+            View::Side => self.side.as_ref(),
+        }
+    }
+
+    fn seen(&self, view: View, id: LandmarkId) -> Option<PixelPoint> {
+        self.view(view).and_then(|v| v.points.get(&id).copied())
+    }
+}
+
+/// Where a lateral point that no photo shows comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum MissingSide {
+    /// Mirror the other side's point across x = 0 (the default: a face is nearly
+    /// symmetric, far more than it is like the generic one).
+    Mirror,
+    /// Leave it to the vector-displacement fit like any non-feature vertex.
+    Fit,
+}
+
+/// Every tunable of the fitter.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitConfig {
+    /// Reference points of the front photo's projection recovery, assumed to be where the
+    /// scaled generic model has them. Default: nasion, menton and both zygia, which span
+    /// the face's height and width and are barely moved by the differences between faces
+    /// that matter most (eye spacing, nose, mouth, jaw).
+    pub front_references: Vec<LandmarkId>,
+    /// Reference points of the side photo. Default: glabella, nasion and menton, on the
+    /// profile silhouette where they are easy to place, spanning its height.
+    pub side_references: Vec<LandmarkId>,
+    /// The face width of global scaling (eq. 3): the distance between these two front
+    /// points. Default: the zygia (bizygomatic width, Farkas' zy-zy).
+    pub width_points: (LandmarkId, LandmarkId),
+    /// The face height of global scaling: default nasion to menton (Farkas' n-gn).
+    pub height_points: (LandmarkId, LandmarkId),
+    /// Largest allowed root-mean-square disagreement between the heights at which the two
+    /// photos put the same points, as a fraction of the face height. Beyond it the photos
+    /// show different faces or one is mislabelled. 0.08: a careful operator disagrees with
+    /// themselves by ~2%, the worst automatic points by ~5%.
+    pub max_view_disagreement: f64,
+    /// What to do with a lateral point no photo shows.
+    pub missing_side: MissingSide,
+    /// Levenberg-Marquardt settings of every point's solve.
+    pub lm: LmConfig,
+}
+
+impl Default for FitConfig {
+    fn default() -> Self {
+        let l = |s, p| LandmarkId::Lateral(s, p);
+        let m = LandmarkId::Midline;
+        Self {
+            front_references: vec![
+                m(Midline::Nasion),
+                m(Midline::Menton),
+                l(Side::Left, Lateral::Zygion),
+                l(Side::Right, Lateral::Zygion),
+            ],
+            side_references: vec![m(Midline::Glabella), m(Midline::Nasion), m(Midline::Menton)],
+            width_points: (
+                l(Side::Left, Lateral::Zygion),
+                l(Side::Right, Lateral::Zygion),
+            ),
+            height_points: (m(Midline::Nasion), m(Midline::Menton)),
+            max_view_disagreement: 0.08,
+            missing_side: MissingSide::Mirror,
+            lm: LmConfig::default(),
+        }
+    }
+}
+
+/// How a feature's 3D position was obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FeatureOrigin {
+    /// Both photos gave it (eq. 5).
+    BothViews,
+    /// One photo gave two coordinates; the third came from the other side's point, mirrored.
+    OneViewMirrored,
+    /// One photo gave two coordinates; the third came from the scaled generic model.
+    OneViewGeneric,
+    /// No photo shows it; it is the other side's point mirrored.
+    Mirrored,
+    /// No photo shows it; the vector-displacement fit placed it like any other vertex.
+    Fitted,
+}
+
+impl FeatureOrigin {
+    /// True when some coordinate did not come from a photo (the file's `inferred`).
+    pub fn is_inferred(self) -> bool {
+        !matches!(self, FeatureOrigin::BothViews)
+    }
+}
+
+/// Per-landmark outcome in the report.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LandmarkReport {
+    /// How its 3D position was obtained.
+    pub origin: FeatureOrigin,
+    /// Its position on the fitted model, mm.
+    pub position: ModelPoint,
+    /// Distance in pixels between the observation and the fitted point re-projected, per
+    /// photo that shows it.
+    pub residual_px: BTreeMap<View, f64>,
+}
+
+/// How the per-point solves ended, for the report.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SolveStats {
+    /// Points solved.
+    pub points: usize,
+    /// Mean iterations per point.
+    pub mean_iterations: f64,
+    /// Points per termination reason.
+    pub terminations: BTreeMap<Termination, usize>,
+}
+
+impl SolveStats {
+    fn from(solved: &[displacement::Solved]) -> Self {
+        let mut terminations = BTreeMap::new();
+        for s in solved {
+            *terminations.entry(s.termination).or_insert(0) += 1;
+        }
+        let iterations: usize = solved.iter().map(|s| s.iterations).sum();
+        SolveStats {
+            points: solved.len(),
+            mean_iterations: iterations as f64 / solved.len().max(1) as f64,
+            terminations,
+        }
+    }
+}
+
+/// Everything the fitter found out besides the model: `fit-report.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FitReport {
+    /// The global y scaling of eq. 3 (1 when there is no front photo).
+    pub y_scale: f64,
+    /// The recovered projection of each photo.
+    pub projections: BTreeMap<View, ViewProjection>,
+    /// Reprojection RMS of each photo's reference points, px.
+    pub reference_rms_px: BTreeMap<View, f64>,
+    /// RMS of the height disagreement between the photos over points both show, as a
+    /// fraction of the face height (0 when only one photo).
+    pub view_disagreement: f64,
+    /// Every landmark's outcome.
+    pub landmarks: BTreeMap<LandmarkId, LandmarkReport>,
+    /// Facemask vertex solves.
+    pub vertex_solves: SolveStats,
+    /// Muscle end solves.
+    pub muscle_solves: SolveStats,
+    /// Wall-clock milliseconds per stage.
+    pub timings_ms: BTreeMap<String, f64>,
+    /// Things an operator should know (a missing photo, points taken from the model, ...).
+    pub warnings: Vec<String>,
+}
+
+/// The fitted model and its report.
+#[derive(Clone, Debug)]
+pub struct Fitted {
+    /// The customized model, same topology as the generic one.
+    pub model: FaceModel,
+    /// How it was obtained.
+    pub report: FitReport,
+}
+
+/// Global scaling (eq. 3): y multiplied by (h/w)/(h0/w0); x and z stay.
+pub fn scale_model_y(model: &FaceModel, factor: f64) -> FaceModel {
+    let mut out = model.clone();
+    let s = |p: &mut ModelPoint| p.0.y *= factor;
+    out.vertices.iter_mut().for_each(s);
+    for m in &mut out.muscles {
+        s(&mut m.head);
+        s(&mut m.tail);
+    }
+    for e in out.eyes.values_mut() {
+        s(&mut e.centre);
+    }
+    out.sync_landmark_positions();
+    out
+}
+
+fn elapsed_ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+/// Fits the generic model to the landmarks.
+///
+/// # Errors
+/// [`Error::Fit`] when neither photo has landmarks, a photo lacks the reference points
+/// its projection needs, the photos contradict each other, or fewer than 4 features are
+/// known.
+pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fitted> {
+    let start = Instant::now();
+    let mut timings = BTreeMap::new();
+    let mut warnings = Vec::new();
+    if input.front.is_none() && input.side.is_none() {
+        return Err(Error::Fit("no photo has landmarks".into()));
+    }
+
+    // Step 1: global scaling from the front photo's proportions.
+    let y_scale = match input.front.as_ref() {
+        Some(_) => global_y_scale(generic, input, cfg)?,
+        None => {
+            warnings.push("no front photo: global scaling skipped (factor 1)".into());
+            1.0
+        }
+    };
+    let scaled = scale_model_y(generic, y_scale);
+
+    // Step 2: projections.
+    let mut projections = BTreeMap::new();
+    let mut reference_rms = BTreeMap::new();
+    for view in View::ALL {
+        let Some(obs) = input.view(view) else {
+            continue;
+        };
+        let ids = match view {
+            View::Front => &cfg.front_references,
+            View::Side => &cfg.side_references,
+        };
+        let refs: Vec<(ModelPoint, PixelPoint)> = ids
+            .iter()
+            .filter_map(|id| {
+                obs.points
+                    .get(id)
+                    .map(|px| (scaled.landmark_position(*id), *px))
+            })
+            .collect();
+        if refs.len() < 2 {
+            let missing: Vec<String> = ids
+                .iter()
+                .filter(|id| !obs.points.contains_key(id))
+                .map(|id| id.to_string())
+                .collect();
+            return Err(Error::Fit(format!(
+                "{view} photo: missing required reference points {}",
+                missing.join(", ")
+            )));
+        }
+        let facing = match view {
+            View::Front => Facing::Left,
+            View::Side => obs.facing,
+        };
+        let p = ViewProjection::recover(view, facing, &refs)?;
+        reference_rms.insert(view, p.rms_residual(&refs));
+        projections.insert(view, p);
+    }
+    timings.insert("projection".to_string(), elapsed_ms(start));
+
+    // Step 3: feature points in 3D.
+    let t = Instant::now();
+    let lifted = lift_features(&scaled, input, &projections, cfg, &mut warnings);
+    let face_height = (scaled.landmark_position(cfg.height_points.0).y()
+        - scaled.landmark_position(cfg.height_points.1).y())
+    .abs()
+    .max(f64::EPSILON);
+    let view_disagreement = check_views_agree(input, &projections, face_height, cfg)?;
+    let features: Vec<(LandmarkId, Feature)> = lifted
+        .iter()
+        .filter(|(_, (origin, _))| *origin != FeatureOrigin::Fitted)
+        .map(|(id, (_, p))| {
+            (
+                *id,
+                Feature {
+                    generic: scaled.landmark_position(*id).0,
+                    fitted: *p,
+                },
+            )
+        })
+        .collect();
+    if features.len() < 4 {
+        return Err(Error::Fit(format!(
+            "only {} landmarks could be placed in 3D; at least 4 are needed",
+            features.len()
+        )));
+    }
+    timings.insert("features".to_string(), elapsed_ms(t));
+
+    // Step 4: every other vertex.
+    let t = Instant::now();
+    let (from, to): (Vec<_>, Vec<_>) = features.iter().map(|(_, f)| (f.generic, f.fitted)).unzip();
+    let field = DisplacementField::new(&from, &to)?;
+    let feature_list: Vec<Feature> = features.iter().map(|(_, f)| *f).collect();
+    let mut fixed: BTreeMap<usize, Vector3<f64>> = BTreeMap::new();
+    for (id, f) in &features {
+        fixed.insert(scaled.landmark_vertex(*id), f.fitted);
+    }
+    let generic_positions = scaled.positions();
+    let solved: Vec<Option<displacement::Solved>> = generic_positions
+        .par_iter()
+        .enumerate()
+        .map(|(i, p0)| {
+            if fixed.contains_key(&i) {
+                None
+            } else {
+                Some(solve_point(p0, &field.apply(p0), &feature_list, &cfg.lm))
+            }
+        })
+        .collect();
+    let positions: Vec<Vector3<f64>> = solved
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match s {
+            Some(s) => s.position,
+            None => fixed[&i],
+        })
+        .collect();
+    let vertex_stats = SolveStats::from(&solved.iter().flatten().copied().collect::<Vec<_>>());
+    timings.insert("vertices".to_string(), elapsed_ms(t));
+
+    // Step 5: muscles against the fitted facemask (eq. 9).
+    let t = Instant::now();
+    let mask: Vec<Feature> = generic_positions
+        .iter()
+        .zip(&positions)
+        .map(|(g, f)| Feature {
+            generic: *g,
+            fitted: *f,
+        })
+        .collect();
+    let ends: Vec<Vector3<f64>> = scaled
+        .muscles
+        .iter()
+        .flat_map(|m| [m.head.0, m.tail.0])
+        .collect();
+    let muscle_solved: Vec<displacement::Solved> = ends
+        .par_iter()
+        .map(|p0| solve_point(p0, &field.apply(p0), &mask, &cfg.lm))
+        .collect();
+    timings.insert("muscles".to_string(), elapsed_ms(t));
+
+    let mut model = scaled.clone();
+    for (v, p) in model.vertices.iter_mut().zip(&positions) {
+        *v = ModelPoint(*p);
+    }
+    for (m, pair) in model.muscles.iter_mut().zip(muscle_solved.chunks(2)) {
+        m.head = ModelPoint(pair[0].position);
+        m.tail = ModelPoint(pair[1].position);
+    }
+    model.sync_landmark_positions();
+
+    // Step 6: eyes.
+    model.eyes = fit_eyes(&scaled, &model);
+
+    let landmarks = landmark_reports(&model, input, &projections, &lifted);
+    timings.insert("total".to_string(), elapsed_ms(start));
+    Ok(Fitted {
+        model,
+        report: FitReport {
+            y_scale,
+            projections,
+            reference_rms_px: reference_rms,
+            view_disagreement,
+            landmarks,
+            vertex_solves: vertex_stats,
+            muscle_solves: SolveStats::from(&muscle_solved),
+            timings_ms: timings,
+            warnings,
+        },
+    })
+}
+
+/// Eq. 3's factor (h/w)/(h0/w0), measured on the front photo and the generic model.
+fn global_y_scale(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<f64> {
+    let (w0, w1) = cfg.width_points;
+    let (h0, h1) = cfg.height_points;
+    let get = |id: LandmarkId| {
+        input.seen(View::Front, id).ok_or_else(|| {
+            Error::Fit(format!(
+                "front photo: missing required point {id} (needed for the face's proportions)"
+            ))
+        })
+    };
+    let (a, b, c, d) = (get(w0)?, get(w1)?, get(h0)?, get(h1)?);
+    let w = (a.x - b.x).abs();
+    let h = (c.y - d.y).abs();
+    let gw = (generic.landmark_position(w0).x() - generic.landmark_position(w1).x()).abs();
+    let gh = (generic.landmark_position(h0).y() - generic.landmark_position(h1).y()).abs();
+    if !(w > 0.0 && h > 0.0 && gw > 0.0 && gh > 0.0) {
+        return Err(Error::Fit(format!(
+            "front photo: face width {w:.1} px or height {h:.1} px is zero ({w0}-{w1}, {h0}-{h1})"
+        )));
+    }
+    Ok((h / w) / (gh / gw))
+}
+
+/// Eq. 5 for every landmark, completing one-view points as `FitConfig` says.
+fn lift_features(
+    scaled: &FaceModel,
+    input: &FitInput,
+    projections: &BTreeMap<View, ViewProjection>,
+    cfg: &FitConfig,
+    warnings: &mut Vec<String>,
+) -> BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)> {
+    let obs = |view: View, id: LandmarkId| -> Option<(f64, f64)> {
+        let p = projections.get(&view)?;
+        input.seen(view, id).map(|px| p.unproject(px))
+    };
+    let mut out = BTreeMap::new();
+    // Pass 1: everything a photo shows in both coordinates it needs.
+    for id in LandmarkId::all() {
+        let front = obs(View::Front, id);
+        let side = obs(View::Side, id);
+        if let (Some((x, y1)), Some((z, y2))) = (front, side) {
+            out.insert(
+                id,
+                (
+                    FeatureOrigin::BothViews,
+                    Vector3::new(x, 0.5 * (y1 + y2), z),
+                ),
+            );
+        }
+    }
+    // Pass 2: one-view points, completed from the mirror twin or the generic model.
+    for id in LandmarkId::all() {
+        if out.contains_key(&id) {
+            continue;
+        }
+        let generic = scaled.landmark_position(id).0;
+        let twin = out.get(&id.mirrored()).map(|(_, p)| *p);
+        let lifted = match (obs(View::Front, id), obs(View::Side, id)) {
+            (Some((x, y)), None) => Some(match (twin, id.side()) {
+                (Some(t), Some(_)) => (FeatureOrigin::OneViewMirrored, Vector3::new(x, y, t.z)),
+                _ => (FeatureOrigin::OneViewGeneric, Vector3::new(x, y, generic.z)),
+            }),
+            (None, Some((z, y))) => Some(match (twin, id.side()) {
+                (Some(t), Some(_)) => (FeatureOrigin::OneViewMirrored, Vector3::new(-t.x, y, z)),
+                _ => (FeatureOrigin::OneViewGeneric, Vector3::new(generic.x, y, z)),
+            }),
+            _ => None,
+        };
+        if let Some(l) = lifted {
+            out.insert(id, l);
+        }
+    }
+    // Pass 3: unseen points.
+    let mut mirrored = Vec::new();
+    for id in LandmarkId::all() {
+        if out.contains_key(&id) {
+            continue;
+        }
+        match (cfg.missing_side, out.get(&id.mirrored())) {
+            (MissingSide::Mirror, Some((_, twin))) if id.side().is_some() => {
+                out.insert(
+                    id,
+                    (
+                        FeatureOrigin::Mirrored,
+                        Vector3::new(-twin.x, twin.y, twin.z),
+                    ),
+                );
+                mirrored.push(id.to_string());
+            }
+            _ => {
+                out.insert(id, (FeatureOrigin::Fitted, Vector3::zeros()));
+            }
+        }
+    }
+    if !mirrored.is_empty() {
+        warnings.push(format!(
+            "mirrored from the other side: {}",
+            mirrored.join(", ")
+        ));
+    }
+    let unseen: Vec<String> = out
+        .iter()
+        .filter(|(_, (o, _))| *o == FeatureOrigin::Fitted)
+        .map(|(id, _)| id.to_string())
+        .collect();
+    if !unseen.is_empty() {
+        warnings.push(format!(
+            "not seen in any photo, placed by the fit: {}",
+            unseen.join(", ")
+        ));
+    }
+    out
+}
+
+/// The RMS height disagreement between the two photos over the points both show, as a
+/// fraction of the face height.
+///
+/// # Errors
+/// [`Error::Fit`] naming the worst point when it exceeds `cfg.max_view_disagreement`.
+fn check_views_agree(
+    input: &FitInput,
+    projections: &BTreeMap<View, ViewProjection>,
+    face_height: f64,
+    cfg: &FitConfig,
+) -> Result<f64> {
+    let (Some(pf), Some(ps)) = (projections.get(&View::Front), projections.get(&View::Side)) else {
+        return Ok(0.0);
+    };
+    let mut worst: Option<(LandmarkId, f64)> = None;
+    let mut sum = 0.0;
+    let mut n = 0usize;
+    for id in LandmarkId::all() {
+        if let (Some(a), Some(b)) = (input.seen(View::Front, id), input.seen(View::Side, id)) {
+            let d = (pf.unproject(a).1 - ps.unproject(b).1) / face_height;
+            sum += d * d;
+            n += 1;
+            if worst.is_none_or(|(_, w)| d.abs() > w) {
+                worst = Some((id, d.abs()));
+            }
+        }
+    }
+    let rms = if n == 0 { 0.0 } else { (sum / n as f64).sqrt() };
+    if rms > cfg.max_view_disagreement {
+        let (id, w) = worst.unwrap_or((cfg.height_points.0, rms));
+        return Err(Error::Fit(format!(
+            "the photos contradict each other: points shown in both differ in height by {:.0}% of the face height on average (limit {:.0}%), worst {id} by {:.0}%; are they of the same face, and are the points right?",
+            rms * 100.0,
+            cfg.max_view_disagreement * 100.0,
+            w * 100.0
+        )));
+    }
+    Ok(rms)
+}
+
+/// Eyeballs follow the eye landmarks: the radius scales with the eye's width
+/// (endocanthion to exocanthion) and the centre keeps its offset from the pupil, scaled.
+fn fit_eyes(scaled: &FaceModel, fitted: &FaceModel) -> BTreeMap<Side, Eye> {
+    let mut eyes = BTreeMap::new();
+    for (side, eye) in &scaled.eyes {
+        let l = |p| LandmarkId::Lateral(*side, p);
+        let width = |m: &FaceModel| {
+            m.landmark_position(l(Lateral::Exocanthion))
+                .distance(m.landmark_position(l(Lateral::Endocanthion)))
+        };
+        let ratio = width(fitted) / width(scaled).max(f64::EPSILON);
+        let pupil0 = scaled.landmark_position(l(Lateral::Pupil)).0;
+        let pupil = fitted.landmark_position(l(Lateral::Pupil)).0;
+        eyes.insert(
+            *side,
+            Eye {
+                centre: ModelPoint(pupil + (eye.centre.0 - pupil0) * ratio),
+                radius: eye.radius * ratio,
+            },
+        );
+    }
+    eyes
+}
+
+fn landmark_reports(
+    model: &FaceModel,
+    input: &FitInput,
+    projections: &BTreeMap<View, ViewProjection>,
+    lifted: &BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)>,
+) -> BTreeMap<LandmarkId, LandmarkReport> {
+    LandmarkId::all()
+        .map(|id| {
+            let position = model.landmark_position(id);
+            let mut residual_px = BTreeMap::new();
+            for (view, p) in projections {
+                if let Some(px) = input.seen(*view, id) {
+                    residual_px.insert(*view, p.project(&position.0).distance(px));
+                }
+            }
+            let origin = lifted.get(&id).map_or(FeatureOrigin::Fitted, |(o, _)| *o);
+            (
+                id,
+                LandmarkReport {
+                    origin,
+                    position,
+                    residual_px,
+                },
+            )
+        })
+        .collect()
+}
