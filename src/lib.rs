@@ -22,6 +22,7 @@ pub mod landmarks;
 pub mod model;
 pub mod muscle;
 pub mod render;
+pub mod subject;
 pub mod texture;
 
 pub use error::{Error, Result};

@@ -256,6 +256,11 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             1.0
         }
     };
+    if input.side.is_none() {
+        warnings.push(
+            "no side photo: every depth (z) comes from the generic model, marked inferred".into(),
+        );
+    }
     let scaled = scale_model_y(generic, y_scale);
 
     // Step 2: projections.
@@ -617,3 +622,6 @@ fn landmark_reports(
         })
         .collect()
 }
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,155 @@
+//! Acceptance tests of the fitter on the generic model with exact truth.
+
+use super::*;
+use crate::model::generic::bundled_generic;
+use crate::muscle::deform;
+use crate::subject::{project_landmarks, typical_projections, KnownDeformation};
+
+fn rmse_and_max(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> (f64, f64) {
+    let mut sum = 0.0;
+    let mut max: f64 = 0.0;
+    for (p, q) in a.iter().zip(b) {
+        let d = (p - q).norm();
+        sum += d * d;
+        max = max.max(d);
+    }
+    ((sum / a.len() as f64).sqrt(), max)
+}
+
+#[test]
+fn the_generic_models_own_landmarks_fit_back_to_the_generic_model() {
+    let generic = bundled_generic().unwrap();
+    for facing in [Facing::Left, Facing::Right] {
+        let (pf, ps) = typical_projections(facing);
+        let input = project_landmarks(&generic, &pf, &ps);
+        let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
+        let r = &fitted.report;
+        assert!((r.y_scale - 1.0).abs() < 1e-12);
+        for (truth, got) in [
+            (pf, r.projections[&View::Front]),
+            (ps, r.projections[&View::Side]),
+        ] {
+            assert!((got.scale - truth.scale).abs() <= 1e-6 * truth.scale);
+            assert!((got.tu - truth.tu).abs() <= 1e-6 * truth.tu.abs());
+            assert!((got.tv - truth.tv).abs() <= 1e-6 * truth.tv.abs());
+        }
+        let (rmse, max) = rmse_and_max(&fitted.model.positions(), &generic.positions());
+        assert!(max <= 1e-6, "round trip: rmse {rmse} max {max} mm");
+        for (m, g) in fitted.model.muscles.iter().zip(&generic.muscles) {
+            assert!(
+                m.head.distance(g.head) <= 1e-6 && m.tail.distance(g.tail) <= 1e-6,
+                "{}",
+                m.name
+            );
+        }
+    }
+}
+
+fn known_subject_fit() -> (FaceModel, FaceModel, Fitted) {
+    let generic = bundled_generic().unwrap();
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let input = project_landmarks(&truth, &pf, &ps);
+    let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
+    (generic, truth, fitted)
+}
+
+#[test]
+fn a_known_smooth_deformation_is_recovered_within_a_millimetre() {
+    let (_, truth, fitted) = known_subject_fit();
+    let (rmse, max) = rmse_and_max(&fitted.model.positions(), &truth.positions());
+    eprintln!("known deformation: vertex RMSE {rmse:.3} mm, max {max:.3} mm");
+    assert!(rmse <= 1.0, "vertex RMSE {rmse} mm");
+}
+
+#[test]
+fn refitted_muscles_land_within_a_millimetre_of_the_true_ones() {
+    let (_, truth, fitted) = known_subject_fit();
+    for (m, t) in fitted.model.muscles.iter().zip(&truth.muscles) {
+        let (h, tl) = (m.head.distance(t.head), m.tail.distance(t.tail));
+        assert!(
+            h <= 1.0 && tl <= 1.0,
+            "{}: head off by {h:.3} mm, tail {tl:.3} mm",
+            m.name
+        );
+    }
+}
+
+#[test]
+fn happiness_on_the_fitted_face_matches_happiness_on_the_true_face() {
+    let (_, truth, fitted) = known_subject_fit();
+    let set = crate::expression::ExpressionSet::bundled().unwrap();
+    let happy = set.get("happiness").unwrap();
+    let on_fit = deform(&fitted.model, happy);
+    let on_truth = deform(&truth, happy);
+    let (rmse, _) = rmse_and_max(&on_fit, &on_truth);
+    eprintln!("happiness transfer: vertex RMSE {rmse:.3} mm");
+    assert!(rmse <= 0.5, "happiness RMSE {rmse} mm");
+}
+
+#[test]
+fn an_asymmetric_face_comes_out_asymmetric() {
+    let (_, truth, fitted) = known_subject_fit();
+    let id = LandmarkId::Lateral(Side::Left, Lateral::Cheilion);
+    let twin = id.mirrored();
+    let lift = |m: &FaceModel| m.landmark_position(id).y() - m.landmark_position(twin).y();
+    assert!(
+        (lift(&fitted.model) - lift(&truth)).abs() < 0.2,
+        "{} vs {}",
+        lift(&fitted.model),
+        lift(&truth)
+    );
+    assert!(lift(&fitted.model) > 2.0);
+}
+
+#[test]
+fn a_face_three_times_taller_in_the_side_photo_is_refused() {
+    let generic = bundled_generic().unwrap();
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&generic, &pf, &ps);
+    if let Some(side) = input.side.as_mut() {
+        for p in side.points.values_mut() {
+            p.y *= 3.0;
+        }
+    }
+    let err = fit(&generic, &input, &FitConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("contradict"), "{err}");
+}
+
+#[test]
+fn missing_reference_points_are_named() {
+    let generic = bundled_generic().unwrap();
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&generic, &pf, &ps);
+    if let Some(side) = input.side.as_mut() {
+        side.points.remove(&LandmarkId::Midline(Midline::Nasion));
+        side.points.remove(&LandmarkId::Midline(Midline::Menton));
+    }
+    let err = fit(&generic, &input, &FitConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("nasion") && err.contains("menton"), "{err}");
+}
+
+#[test]
+fn a_front_photo_alone_still_fits_and_marks_depths_inferred() {
+    let generic = bundled_generic().unwrap();
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&truth, &pf, &ps);
+    input.side = None;
+    let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
+    let pr = &fitted.report.landmarks[&LandmarkId::Midline(Midline::Pronasale)];
+    assert_eq!(pr.origin, FeatureOrigin::OneViewGeneric);
+    assert!(
+        fitted
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("no side photo")),
+        "{:?}",
+        fitted.report.warnings
+    );
+}
