@@ -21,7 +21,10 @@ pub mod io;
 pub mod landmarks;
 pub mod model;
 pub mod muscle;
+pub mod photo;
+pub mod pipeline;
 pub mod render;
+pub mod sample;
 pub mod subject;
 pub mod texture;
 

@@ -1,6 +1,68 @@
-//! Command-line interface (placeholder).
+//! The command line: flags are parsed by clap and turned into validated settings before any
+//! work starts, so a bad flag costs nothing; every failure is one line on stderr naming the
+//! file and the problem. Exit codes: 0 ok, 1 failed, 2 bad usage, 3 a batch finished with
+//! some subjects failed.
+
+mod animate;
+mod demo;
+mod fit;
+
+use clap::{Parser, Subcommand};
+
+/// Exit code: success.
+pub const EXIT_OK: i32 = 0;
+/// Exit code: the command failed.
+pub const EXIT_FAILED: i32 = 1;
+/// Exit code: the command line was wrong.
+pub const EXIT_USAGE: i32 = 2;
+
+/// facefit: two photos of a face, front and side, to an animation-ready 3D face with
+/// Waters' muscles, and its animation.
+#[derive(Debug, Parser)]
+#[command(name = "facefit", version, propagate_version = true)]
+#[command(
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// The whole pipeline on the bundled sample subject: fit, texture, export, animate.
+    Demo(demo::DemoArgs),
+    /// The customized, animation-ready model from a landmark file.
+    Fit(fit::FitArgs),
+    /// Renders an expression or a sequence on a fitted model as PNG frames and a GIF.
+    Animate(animate::AnimateArgs),
+}
 
 /// Runs the command line and returns the process exit code.
 pub fn main() -> i32 {
-    0
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            // --help and --version are "errors" to clap but succeed.
+            let code = if e.use_stderr() { EXIT_USAGE } else { EXIT_OK };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        Command::Demo(a) => a.settings().and_then(|s| demo::run(&s)),
+        Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
+        Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
+    };
+    match result {
+        Ok(()) => EXIT_OK,
+        Err(crate::Error::Setting(m)) => {
+            eprintln!("facefit: {m}");
+            EXIT_USAGE
+        }
+        Err(e) => {
+            eprintln!("facefit: {e}");
+            EXIT_FAILED
+        }
+    }
 }

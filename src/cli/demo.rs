@@ -1,0 +1,134 @@
+//! `facefit demo [-o DIR]`: the whole pipeline on the bundled sample subject.
+
+use crate::error::Result;
+use crate::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
+use crate::geometry::{Facing, Side};
+use crate::model::generic::bundled_generic;
+use crate::pipeline::{fit_subject, write_outputs, FitOptions};
+use crate::render::camera::ViewPreset;
+use crate::render::raster::RenderSettings;
+use crate::render::{preset_camera, render_face, FaceStyle};
+use clap::Args;
+use image::DynamicImage;
+use std::path::PathBuf;
+
+use super::animate::{render_frames, write_animation, CameraView};
+
+/// Flags of `facefit demo`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  facefit demo -o out/demo\n\nFits the bundled sample (data/samples/s001), writes the model, renders and one\nanimation per expression into DIR, and prints where everything went."
+)]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(short, long, default_value = "out/demo")]
+    out: PathBuf,
+    /// Frames per second of the expression animations.
+    #[arg(long, default_value_t = 12.0)]
+    fps: f64,
+}
+
+/// Validated settings of `facefit demo`.
+#[derive(Debug)]
+pub struct DemoSettings {
+    /// Output folder.
+    pub out: PathBuf,
+    /// Animation frame rate.
+    pub fps: f64,
+}
+
+impl DemoArgs {
+    /// Checks the flags.
+    ///
+    /// # Errors
+    /// [`crate::Error::Setting`] for a bad output path or frame rate.
+    pub fn settings(self) -> Result<DemoSettings> {
+        super::fit::check_out_dir(&self.out)?;
+        if !(self.fps > 0.0 && self.fps <= crate::expression::MAX_FPS) {
+            return Err(crate::Error::Setting(format!(
+                "--fps {} is out of range",
+                self.fps
+            )));
+        }
+        Ok(DemoSettings {
+            out: self.out,
+            fps: self.fps,
+        })
+    }
+}
+
+/// Size of the demo's stills and animation frames.
+const DEMO_FRAME: (u32, u32) = (400, 500);
+
+/// Runs the demo.
+///
+/// # Errors
+/// Whatever a stage refuses.
+pub fn run(s: &DemoSettings) -> Result<()> {
+    let generic = bundled_generic()?;
+    let expressions = ExpressionSet::bundled()?;
+    let landmarks = crate::sample::sample_dir().join("landmarks.json");
+    println!("facefit demo: sample subject {}", landmarks.display());
+    println!("  landmarks: the bundled landmark file (automatic detection is not built yet)");
+    let (file, result) = fit_subject(&generic, &landmarks, &FitOptions::default())?;
+    let written = write_outputs(&s.out, &landmarks, &file, &result, &expressions)?;
+    println!(
+        "  fitted in {:.1} ms; model and exports:",
+        result
+            .fitted
+            .report
+            .timings_ms
+            .get("total")
+            .copied()
+            .unwrap_or(0.0)
+    );
+    for p in &written {
+        println!("    {}", p.display());
+    }
+
+    let model = &result.fitted.model;
+    let renders = s.out.join("renders");
+    crate::io::create_dir(&renders)?;
+    let style = FaceStyle {
+        iris: result.iris,
+        ..FaceStyle::default()
+    };
+    let positions = model.positions();
+    let (w, h) = DEMO_FRAME;
+    for (name, preset) in [
+        ("front", ViewPreset::Front),
+        ("side", ViewPreset::Side(Facing::Left)),
+        ("three_quarter", ViewPreset::ThreeQuarter(Side::Left)),
+    ] {
+        let camera = preset_camera(&positions, preset, w, h)?;
+        let frame = render_face(
+            model,
+            &positions,
+            Some(&result.texture.atlas),
+            &style,
+            &camera,
+            &RenderSettings::default(),
+        )?;
+        let p = renders.join(format!("{name}.png"));
+        crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(frame.color))?;
+        println!("  render: {}", p.display());
+    }
+    for name in SIX_EXPRESSIONS {
+        let seq = Sequence::for_expression(name, s.fps);
+        let frames = render_frames(
+            model,
+            Some(&result.texture.atlas),
+            result.iris,
+            &seq,
+            &expressions,
+            CameraView::ThreeQuarter,
+            DEMO_FRAME,
+        )?;
+        let out = s.out.join("animations").join(name);
+        let files = write_animation(&out, &frames, s.fps)?;
+        if let Some(gif) = files.last() {
+            println!("  {name}: {} ({} frames)", gif.display(), frames.len());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! `facefit fit landmarks.json -o DIR`.
+
+use crate::error::{Error, Result};
+use crate::expression::ExpressionSet;
+use crate::model::generic::bundled_generic;
+use crate::pipeline::{fit_subject, write_outputs, FitOptions};
+use clap::Args;
+use std::path::PathBuf;
+
+/// Flags of `facefit fit`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  facefit fit photos/s001/landmarks.json -o out/s001\n\nWrites model.json, face.glb, face.obj (+ face.mtl and textures) and fit-report.json.\nThe photos named in the landmark file are read from the file's folder for the texture."
+)]
+pub struct FitArgs {
+    /// The landmark file (facefit-landmarks JSON).
+    landmarks: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Texture atlas size in texels (width = height).
+    #[arg(long, default_value_t = 1024)]
+    texture_size: u32,
+}
+
+/// Validated settings of `facefit fit`.
+#[derive(Debug)]
+pub struct FitSettings {
+    /// The landmark file.
+    pub landmarks: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Fitter and texture tunables.
+    pub options: FitOptions,
+}
+
+impl FitArgs {
+    /// Checks the flags before any work.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] for an out-of-range texture size or an output path that is a file.
+    pub fn settings(self) -> Result<FitSettings> {
+        let mut options = FitOptions::default();
+        options.texture.size = checked_texture_size(self.texture_size)?;
+        check_out_dir(&self.out)?;
+        Ok(FitSettings {
+            landmarks: self.landmarks,
+            out: self.out,
+            options,
+        })
+    }
+}
+
+/// Largest atlas the command line accepts: 8192 texels is ~200 MB of RGB.
+const MAX_TEXTURE_SIZE: u32 = 8192;
+/// Smallest useful atlas: below this the eyes and lips blur into one another.
+const MIN_TEXTURE_SIZE: u32 = 64;
+
+/// # Errors
+/// [`Error::Setting`] outside [`MIN_TEXTURE_SIZE`]..=[`MAX_TEXTURE_SIZE`].
+pub(crate) fn checked_texture_size(size: u32) -> Result<u32> {
+    if !(MIN_TEXTURE_SIZE..=MAX_TEXTURE_SIZE).contains(&size) {
+        return Err(Error::Setting(format!(
+            "--texture-size {size} is not in {MIN_TEXTURE_SIZE}..={MAX_TEXTURE_SIZE}"
+        )));
+    }
+    Ok(size)
+}
+
+/// # Errors
+/// [`Error::Setting`] when `out` exists and is not a folder.
+pub(crate) fn check_out_dir(out: &std::path::Path) -> Result<()> {
+    if out.exists() && !out.is_dir() {
+        return Err(Error::Setting(format!(
+            "-o {}: exists and is not a folder",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// Runs `facefit fit`.
+///
+/// # Errors
+/// Whatever the pipeline refuses, naming the file and problem.
+pub fn run(s: &FitSettings) -> Result<()> {
+    let generic = bundled_generic()?;
+    let expressions = ExpressionSet::bundled()?;
+    let (file, result) = fit_subject(&generic, &s.landmarks, &s.options)?;
+    let written = write_outputs(&s.out, &s.landmarks, &file, &result, &expressions)?;
+    for w in result.fitted.report.warnings.iter().chain(&result.warnings) {
+        eprintln!("facefit: warning: {w}");
+    }
+    println!(
+        "fitted {} in {:.1} ms ({} landmarks, {} vertices); wrote:",
+        file.subject,
+        result
+            .fitted
+            .report
+            .timings_ms
+            .get("total")
+            .copied()
+            .unwrap_or(0.0),
+        result.fitted.report.landmarks.len(),
+        result.fitted.model.vertices.len()
+    );
+    for p in written {
+        println!("  {}", p.display());
+    }
+    Ok(())
+}

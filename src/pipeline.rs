@@ -1,0 +1,240 @@
+//! One subject from a landmark file to its output folder: validate, fit, texture, export.
+//! Every command that produces a model (`fit`, `demo`, and later `batch` and `review`)
+//! goes through [`fit_landmark_file`], so they all give the same face for the same points.
+//!
+//! Everything is computed in memory first and only then written, each file atomically, so a
+//! refused input leaves no output files and a crash never leaves a half-written one.
+
+use crate::error::{Error, Result};
+use crate::export::{self, ExportInput};
+use crate::expression::ExpressionSet;
+use crate::fit::projection::ViewProjection;
+use crate::fit::{fit, FitConfig, FitInput, FitReport, Fitted, ViewObservations};
+use crate::geometry::{Facing, View};
+use crate::landmarks::file::LandmarkFile;
+use crate::landmarks::scheme::LandmarkId;
+use crate::model::FaceModel;
+use crate::texture::{build_texture, iris_colour, Photo, Texture, TextureConfig};
+use image::RgbImage;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Iris colour when no front photo shows the eyes: a mid brown, the commonest worldwide.
+pub const DEFAULT_IRIS: [u8; 3] = [96, 62, 38];
+
+/// Settings of one subject's fit.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct FitOptions {
+    /// The fitter's tunables.
+    pub fit: FitConfig,
+    /// The texture atlas's tunables.
+    pub texture: TextureConfig,
+}
+
+/// The fitter's input from a landmark file: every seen point of each declared view.
+pub fn input_from_landmarks(file: &LandmarkFile) -> FitInput {
+    let view = |v: View| {
+        file.has_view(v).then(|| ViewObservations {
+            points: LandmarkId::all()
+                .filter_map(|id| file.seen(id, v).map(|p| (id, p)))
+                .collect(),
+            facing: match v {
+                View::Front => Facing::Left,
+                View::Side => file.facing(),
+            },
+        })
+    };
+    FitInput {
+        front: view(View::Front),
+        side: view(View::Side),
+    }
+}
+
+/// What a fit produced, in memory.
+#[derive(Clone, Debug)]
+pub struct SubjectFit {
+    /// The model and the fitter's report.
+    pub fitted: Fitted,
+    /// The texture atlas.
+    pub texture: Texture,
+    /// The iris colour used for the eyes.
+    pub iris: [u8; 3],
+    /// Warnings for the operator, beyond the fitter's own.
+    pub warnings: Vec<String>,
+    /// Milliseconds per stage.
+    pub timings_ms: BTreeMap<String, f64>,
+}
+
+/// `fit-report.json`.
+#[derive(Clone, Debug, Serialize)]
+pub struct FitReportFile<'a> {
+    /// Always "facefit-fit-report".
+    pub format: &'static str,
+    /// Format version.
+    pub version: u32,
+    /// The subject id from the landmark file.
+    pub subject: &'a str,
+    /// The landmark file fitted.
+    pub landmarks: String,
+    /// The fitter's report: projections, residuals, solves.
+    pub fit: &'a FitReport,
+    /// Per Lab channel (gain, offset) applied to the side photo's colours, if matched.
+    pub side_colour_transform: Option<[(f64, f64); 3]>,
+    /// The iris colour used.
+    pub iris: [u8; 3],
+    /// Every warning of the run.
+    pub warnings: Vec<String>,
+    /// Milliseconds per stage, the fitter's and the pipeline's.
+    pub timings_ms: BTreeMap<String, f64>,
+}
+
+fn load_view_photo(
+    file: &LandmarkFile,
+    dir: &Path,
+    view: View,
+    warnings: &mut Vec<String>,
+) -> Result<Option<RgbImage>> {
+    let Some(info) = file.view(view) else {
+        return Ok(None);
+    };
+    let path = dir.join(&info.image);
+    if !path.exists() {
+        warnings.push(format!(
+            "{view} photo {} not found: the texture falls back to plain skin there",
+            path.display()
+        ));
+        return Ok(None);
+    }
+    let img = crate::photo::load_photo(&path)?;
+    if img.dimensions() != (info.width, info.height) {
+        return Err(Error::Image {
+            path,
+            message: format!(
+                "is {} x {} pixels but the landmark file says {} x {}: the landmarks were made for another photo",
+                img.width(),
+                img.height(),
+                info.width,
+                info.height
+            ),
+        });
+    }
+    Ok(Some(img))
+}
+
+/// Fits one subject from its landmark file, in memory.
+///
+/// # Errors
+/// Anything [`LandmarkFile::load`], [`LandmarkFile::check_images`],
+/// [`crate::photo::load_photo`] or [`crate::fit::fit`] refuses, naming the file and problem.
+pub fn fit_subject(
+    generic: &FaceModel,
+    landmarks_path: &Path,
+    opts: &FitOptions,
+) -> Result<(LandmarkFile, SubjectFit)> {
+    let start = Instant::now();
+    let mut timings = BTreeMap::new();
+    let file = LandmarkFile::load(landmarks_path)?;
+    let dir = landmarks_path.parent().unwrap_or(Path::new("."));
+    file.check_images(dir)?;
+    let mut warnings = Vec::new();
+    let front_img = load_view_photo(&file, dir, View::Front, &mut warnings)?;
+    let side_img = load_view_photo(&file, dir, View::Side, &mut warnings)?;
+    timings.insert("read".to_string(), start.elapsed().as_secs_f64() * 1e3);
+
+    let input = input_from_landmarks(&file);
+    let fitted = fit(generic, &input, &opts.fit)?;
+
+    let t = Instant::now();
+    let photo = |img: &Option<RgbImage>, view: View| -> Option<(RgbImage, ViewProjection)> {
+        let p = fitted.report.projections.get(&view)?;
+        img.as_ref().map(|i| (i.clone(), *p))
+    };
+    let front = photo(&front_img, View::Front);
+    let side = photo(&side_img, View::Side);
+    let as_photo = |x: &Option<(RgbImage, ViewProjection)>| {
+        x.as_ref().map(|(image, projection)| Photo {
+            image,
+            projection: *projection,
+        })
+    };
+    let texture = build_texture(
+        &fitted.model,
+        as_photo(&front),
+        as_photo(&side),
+        &opts.texture,
+    )?;
+    let iris = as_photo(&front)
+        .and_then(|p| iris_colour(&fitted.model, &p))
+        .unwrap_or(DEFAULT_IRIS);
+    timings.insert("texture".to_string(), t.elapsed().as_secs_f64() * 1e3);
+    Ok((
+        file,
+        SubjectFit {
+            fitted,
+            texture,
+            iris,
+            warnings,
+            timings_ms: timings,
+        },
+    ))
+}
+
+/// The files a fit writes into its output folder.
+pub const OUTPUT_FILES: [&str; 7] = [
+    "model.json",
+    "face.glb",
+    "face.obj",
+    "face.mtl",
+    "face_texture.png",
+    "eye_texture.png",
+    "fit-report.json",
+];
+
+/// Writes every output of a fit into `out` (created if missing), each file atomically.
+///
+/// # Errors
+/// [`Error::Io`] naming the file that could not be written.
+pub fn write_outputs(
+    out: &Path,
+    landmarks_path: &Path,
+    file: &LandmarkFile,
+    result: &SubjectFit,
+    expressions: &ExpressionSet,
+) -> Result<Vec<PathBuf>> {
+    let t = Instant::now();
+    crate::io::create_dir(out)?;
+    let model = &result.fitted.model;
+    let input = ExportInput {
+        model,
+        texture: &result.texture.atlas,
+        expressions,
+        iris: result.iris,
+    };
+    // Compute everything that can fail before writing anything.
+    let glb = export::glb_bytes(&input)?;
+    model.save(&out.join("model.json"))?;
+    crate::io::write_atomic(&out.join("face.glb"), &glb)?;
+    export::write_obj_bundle(out, &input)?;
+    let mut timings = result.fitted.report.timings_ms.clone();
+    for (k, v) in &result.timings_ms {
+        timings.insert(k.clone(), *v);
+    }
+    timings.insert("export".to_string(), t.elapsed().as_secs_f64() * 1e3);
+    let mut warnings = result.fitted.report.warnings.clone();
+    warnings.extend(result.warnings.iter().cloned());
+    let report = FitReportFile {
+        format: "facefit-fit-report",
+        version: 1,
+        subject: &file.subject,
+        landmarks: landmarks_path.display().to_string(),
+        fit: &result.fitted.report,
+        side_colour_transform: result.texture.side_colour_transform,
+        iris: result.iris,
+        warnings,
+        timings_ms: timings,
+    };
+    crate::io::write_json_atomic(&out.join("fit-report.json"), &report)?;
+    Ok(OUTPUT_FILES.iter().map(|f| out.join(f)).collect())
+}
