@@ -436,13 +436,29 @@ fn typo_of<'a>(key: &str, known: &[&'a str]) -> Option<&'a str> {
         .find(|k| edit_distance(key, k) <= TYPO_DISTANCE)
 }
 
+/// Longest piece of the file's own text quoted in a message; a pasted paragraph in the
+/// wrong field should not turn a one-line error into a screenful.
+const MAX_QUOTED_CHARS: usize = 40;
+
+/// Text from the file made safe for a one-line message: control characters and newlines
+/// escaped, long text cut with an ellipsis.
+fn shown(s: &str) -> String {
+    let escaped: String = s.escape_debug().collect();
+    if escaped.chars().count() <= MAX_QUOTED_CHARS {
+        escaped
+    } else {
+        let cut: String = escaped.chars().take(MAX_QUOTED_CHARS).collect();
+        format!("{cut}...")
+    }
+}
+
 /// Describes a JSON value's type for "is not a number" messages.
 fn describe_value(v: &Value) -> String {
     match v {
         Value::Null => "null".into(),
         Value::Bool(b) => b.to_string(),
         Value::Number(n) => n.to_string(),
-        Value::String(s) => format!("the string \"{s}\""),
+        Value::String(s) => format!("the string \"{}\"", shown(s)),
         Value::Array(_) => "a list".into(),
         Value::Object(_) => "an object".into(),
     }
@@ -453,7 +469,7 @@ fn describe_path(path: &[Segment]) -> String {
     let names: Vec<String> = path
         .iter()
         .map(|s| match s {
-            Segment::Key(k) => k.clone(),
+            Segment::Key(k) => shown(k),
             Segment::Index(i) => i.to_string(),
         })
         .collect();
@@ -486,7 +502,14 @@ fn finite_number(v: &Value, field: &str) -> std::result::Result<f64, String> {
 
 fn whole_pixels(v: &Value, field: &str) -> std::result::Result<u32, String> {
     let n = finite_number(v, field)?;
-    let whole = v.as_u64().and_then(|n| u32::try_from(n).ok());
+    // Writers such as Python's json module may give a size as 1024.0; a whole-valued float
+    // is still a whole number of pixels.
+    let whole_valued = n.fract() == 0.0 && (0.0..=f64::from(u32::MAX)).contains(&n);
+    let whole = v
+        .as_u64()
+        .and_then(|n| u32::try_from(n).ok())
+        // Truncation cannot happen: the value was just checked to be a whole u32.
+        .or_else(|| whole_valued.then(|| n as u32));
     match whole {
         Some(0) => Err(format!("{field} is 0; an image has at least one pixel")),
         Some(w) => Ok(w),
@@ -505,7 +528,10 @@ fn view_of_name(name: &str) -> Option<View> {
 }
 
 fn unknown_view(context: &str, name: &str) -> String {
-    format!("{context}unknown view '{name}' (expected 'front' or 'side')")
+    format!(
+        "{context}unknown view '{}' (expected 'front' or 'side')",
+        shown(name)
+    )
 }
 
 /// Parses one view's description.
@@ -521,7 +547,8 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
         }
         if let Some(known) = typo_of(k, &VIEW_KEYS) {
             return Err(format!(
-                "{at}: unknown field '{k}' (did you mean '{known}'?)"
+                "{at}: unknown field '{}' (did you mean '{known}'?)",
+                shown(k)
             ));
         }
         extra.insert(k.clone(), value.clone());
@@ -583,7 +610,7 @@ fn parse_observation(at: &str, v: &Value) -> std::result::Result<Observation, St
             .filter(|c| edit_distance(k, c) <= TYPO_DISTANCE)
             .map(|c| format!(" (did you mean '{c}'?)"))
             .unwrap_or_else(|| format!(" (allowed: {})", OBSERVATION_KEYS.join(", ")));
-        return Err(format!("{at}: unknown field '{k}'{hint}"));
+        return Err(format!("{at}: unknown field '{}'{hint}", shown(k)));
     }
     let source = obj
         .get("source")
@@ -741,7 +768,8 @@ fn from_value(v: &Value) -> std::result::Result<LandmarkFile, String> {
     let format = string_field(required("format")?, "format")?;
     if format != FORMAT {
         return Err(format!(
-            "format is '{format}', expected '{FORMAT}' (is this a landmark file?)"
+            "format is '{}', expected '{FORMAT}' (is this a landmark file?)",
+            shown(format)
         ));
     }
     let version = required("version")?;
@@ -761,7 +789,10 @@ fn from_value(v: &Value) -> std::result::Result<LandmarkFile, String> {
     }
     let scheme = string_field(required("scheme")?, "scheme")?;
     if scheme != SCHEME {
-        return Err(format!("scheme is '{scheme}', expected '{SCHEME}'"));
+        return Err(format!(
+            "scheme is '{}', expected '{SCHEME}'",
+            shown(scheme)
+        ));
     }
     let subject = string_field(required("subject")?, "subject")?.to_owned();
     let mut extra = Map::new();
@@ -770,7 +801,10 @@ fn from_value(v: &Value) -> std::result::Result<LandmarkFile, String> {
             continue;
         }
         if let Some(known) = typo_of(k, &TOP_KEYS) {
-            return Err(format!("unknown field '{k}' (did you mean '{known}'?)"));
+            return Err(format!(
+                "unknown field '{}' (did you mean '{known}'?)",
+                shown(k)
+            ));
         }
         extra.insert(k.clone(), value.clone());
     }
@@ -796,7 +830,7 @@ fn from_value(v: &Value) -> std::result::Result<LandmarkFile, String> {
             let suggestion = closest(name, names.iter().map(String::as_str))
                 .map(|c| format!(" (did you mean '{c}'?)"))
                 .unwrap_or_default();
-            format!("unknown point id '{name}'{suggestion}")
+            format!("unknown point id '{}'{suggestion}", shown(name))
         })?;
         let per_view = value
             .as_object()
@@ -1125,21 +1159,7 @@ mod tests {
     use crate::landmarks::scheme::{Lateral, Midline};
 
     /// The example of `spec/interfaces.md`, verbatim.
-    const SPEC_EXAMPLE: &str = r#"{
-  "format": "facefit-landmarks", "version": 1, "scheme": "facefit-22",
-  "subject": "s001",
-  "views": {
-    "front": {"image": "front.jpg", "width": 1024, "height": 1280, "sha256": "..."},
-    "side":  {"image": "side.jpg",  "width": 1024, "height": 1280, "sha256": "...",
-              "facing": "left"}
-  },
-  "points": {
-    "pronasale":        {"front": {"x": 512.4, "y": 700.1, "source": "auto", "confidence": 0.93},
-                         "side":  {"x": 231.0, "y": 702.5, "source": "manual"}},
-    "left.exocanthion": {"front": {"x": 590.2, "y": 560.8, "source": "auto", "confidence": 0.71},
-                         "side":  {"hidden": true}}
-  }
-}"#;
+    const SPEC_EXAMPLE: &str = include_str!("../../tests/data/landmarks/spec-example.json");
 
     const PRONASALE: LandmarkId = LandmarkId::Midline(Midline::Pronasale);
     const LEFT_EXOCANTHION: LandmarkId = LandmarkId::Lateral(Side::Left, Lateral::Exocanthion);
@@ -1428,6 +1448,39 @@ mod tests {
         assert_contains(&err, &["views.front.width is 0"]);
         let err = refusal("\"height\": 1280", "\"height\": 12.5");
         assert_contains(&err, &["views.front.height = 12.5 is not a whole number"]);
+    }
+
+    #[test]
+    fn a_whole_valued_float_size_is_read_as_whole_pixels() {
+        let text = SPEC_EXAMPLE.replacen("\"width\": 1024", "\"width\": 1024.0", 1);
+        assert_eq!(parse(&text).unwrap().view(View::Front).unwrap().width, 1024);
+    }
+
+    #[test]
+    fn a_hidden_point_keeps_its_source_and_auto_stays_implicit_as_in_the_spec() {
+        let mut f = parse(SPEC_EXAMPLE).unwrap();
+        f.set(PRONASALE, View::Side, Observation::hidden(Source::Manual));
+        let out = serde_json::to_string(&f).unwrap();
+        assert!(
+            out.contains(r#""side":{"hidden":true,"source":"manual"}"#),
+            "{out}"
+        );
+        assert!(out.contains(r#""side":{"hidden":true}}"#), "{out}");
+        let back = parse(&out).unwrap();
+        assert_eq!(
+            back.observation(PRONASALE, View::Side),
+            Some(&Observation::hidden(Source::Manual))
+        );
+        assert_eq!(back, f);
+    }
+
+    #[test]
+    fn text_quoted_from_the_file_keeps_the_message_on_one_line() {
+        let err = refusal("\"x\": 512.4", "\"x\": \"line one\\nline two\"");
+        assert_contains(&err, &["x is the string \"line one\\nline two\""]);
+        let long = "a".repeat(500);
+        let err = refusal("\"pronasale\"", &format!("\"{long}\""));
+        assert!(err.len() < 200, "{err}");
     }
 
     #[test]
