@@ -509,7 +509,7 @@ fn whole_pixels(v: &Value, field: &str) -> std::result::Result<u32, String> {
         .as_u64()
         .and_then(|n| u32::try_from(n).ok())
         // Truncation cannot happen: the value was just checked to be a whole u32.
-        .or_else(|| whole_valued.then(|| n as u32));
+        .or_else(|| whole_valued.then_some(n as u32));
     match whole {
         Some(0) => Err(format!("{field} is 0; an image has at least one pixel")),
         Some(w) => Ok(w),
