@@ -4,7 +4,7 @@
 //! the statement that the point is hidden.
 //!
 //! The file is meant to be edited by hand, so loading is a validator rather than a plain
-//! deserialiser: the text goes through a lexical pre-pass ([`super::lenient`]) so that `NaN`,
+//! deserialiser: the text goes through a lexical pre-pass (`landmarks::lenient`) so that `NaN`,
 //! `Infinity` and repeated keys are named instead of drowned in a JSON syntax error, and the
 //! parsed value is checked field by field so every refusal is one line naming the file, the
 //! point, the view and the problem. Points are keyed by [`LandmarkId`], so a saved file lists
@@ -1025,6 +1025,16 @@ impl LandmarkFile {
         self.observation(id, view)?.position()
     }
 
+    /// Every observation in `view`, in the scheme's order.
+    pub fn observations_in(
+        &self,
+        view: View,
+    ) -> impl Iterator<Item = (LandmarkId, &Observation)> + '_ {
+        self.points
+            .iter()
+            .filter_map(move |(id, obs)| obs.get(view).map(|o| (*id, o)))
+    }
+
     /// Sets the observation of `id` in `view` (the caller keeps the file valid; `save`
     /// checks).
     pub fn set(&mut self, id: LandmarkId, view: View, observation: Observation) {
@@ -1657,6 +1667,22 @@ mod tests {
         assert_contains(
             &err,
             &["front.jpg", "made for another photo", "abababababab"],
+        );
+    }
+
+    #[test]
+    fn observations_in_a_view_come_in_scheme_order() {
+        let f = parse(SPEC_EXAMPLE).unwrap();
+        let side: Vec<_> = f
+            .observations_in(View::Side)
+            .map(|(id, o)| (id, o.source()))
+            .collect();
+        assert_eq!(
+            side,
+            vec![
+                (PRONASALE, Source::Manual),
+                (LEFT_EXOCANTHION, Source::Auto)
+            ]
         );
     }
 
