@@ -1,1 +1,381 @@
-//! model.json, glTF and OBJ export (placeholder).
+//! Export of a face model for other tools: glTF 2.0 binary (`face.glb`, [`gltf`]) and
+//! Wavefront OBJ with its material library and textures (`face.obj`, [`obj`]).
+//!
+//! Both formats get the same geometry: the facemask with smooth area-weighted normals and
+//! the model's texture coordinates, and the two eyeballs as separate objects. glTF also
+//! carries the animation: one morph target per muscle at unit contraction and one per
+//! expression, each computed exactly with [`crate::muscle::deform`]. Waters' muscles
+//! compose non-linearly (each acts on the positions the previous ones produced), so a
+//! weighted sum of muscle targets only approximates an expression; that is why every
+//! expression gets its own exact target, and why the animations drive those.
+//!
+//! The shared pieces live here so that other stages can reuse them: [`morph_targets`],
+//! [`smooth_normals`] and the export's input and settings.
+
+pub mod gltf;
+pub mod obj;
+pub mod testing;
+
+pub use gltf::{glb_bytes, write_glb};
+pub use obj::write_obj_bundle;
+
+use crate::error::{Error, Result};
+use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
+use crate::geometry::Side;
+use crate::model::{Eye, FaceModel};
+use crate::muscle::Contractions;
+use image::RgbImage;
+use nalgebra::Vector3;
+
+/// The expression that is the rest pose; it gets no morph target or animation.
+pub const NEUTRAL: &str = "neutral";
+
+/// How glTF players interpolate the expression animations' weights between keyframes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Interpolation {
+    /// glTF `LINEAR`: straight ramps between keyframes, understood by every player.
+    #[default]
+    Linear,
+    /// glTF `CUBICSPLINE` with zero tangents, which is exactly the smoothstep easing that
+    /// [`crate::expression::Sequence`] uses, so a player shows the same timing as
+    /// `facefit animate`.
+    SmoothStep,
+}
+
+/// Settings of the export.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ExportConfig {
+    /// Side of the square procedural eye texture, pixels.
+    pub eye_texture_size: u32,
+    /// PBR roughness of the skin.
+    pub skin_roughness: f64,
+    /// PBR roughness of the eyeballs.
+    pub eye_roughness: f64,
+    /// Interpolation of the expression animations.
+    pub interpolation: Interpolation,
+    /// Frame rate handed to [`crate::expression::Sequence::for_expression`], whose
+    /// keyframe times the animations use; glTF itself is frame-rate free.
+    pub fps: f64,
+}
+
+/// Eye texture side: 256 px puts ~5 texels across a 4 mm pupil's radius, plenty for a
+/// 24 mm eyeball seen at portrait scale, and keeps the file small.
+const DEFAULT_EYE_TEXTURE_SIZE: u32 = 256;
+/// Skin is a dielectric with a broad, soft highlight; 0.6 is the usual starting value of
+/// physically based skin shaders.
+const DEFAULT_SKIN_ROUGHNESS: f64 = 0.6;
+/// The cornea is wet and glossy.
+const DEFAULT_EYE_ROUGHNESS: f64 = 0.15;
+/// The frame rate `facefit animate` renders at by default.
+const DEFAULT_FPS: f64 = 25.0;
+
+impl Default for ExportConfig {
+    /// A 256 px eye texture, skin roughness 0.6, eye roughness 0.15, linear
+    /// interpolation, the 25 fps schedule of `facefit animate`.
+    fn default() -> Self {
+        Self {
+            eye_texture_size: DEFAULT_EYE_TEXTURE_SIZE,
+            skin_roughness: DEFAULT_SKIN_ROUGHNESS,
+            eye_roughness: DEFAULT_EYE_ROUGHNESS,
+            interpolation: Interpolation::default(),
+            fps: DEFAULT_FPS,
+        }
+    }
+}
+
+/// Everything an export needs.
+#[derive(Clone, Copy, Debug)]
+pub struct ExportInput<'a> {
+    /// The (customized) face model, millimetres.
+    pub model: &'a FaceModel,
+    /// The face texture, addressed by the model's uvs (origin top-left).
+    pub texture: &'a RgbImage,
+    /// The expressions; each one except [`NEUTRAL`] becomes a morph target and an
+    /// animation. Contractions of muscles the model lacks are ignored, as
+    /// [`crate::muscle::deform`] does.
+    pub expressions: &'a ExpressionSet,
+    /// Iris colour of the procedural eye texture, sRGB.
+    pub iris: [u8; 3],
+    /// Settings.
+    pub config: ExportConfig,
+}
+
+impl<'a> ExportInput<'a> {
+    /// An input with the default [`ExportConfig`].
+    pub fn new(
+        model: &'a FaceModel,
+        texture: &'a RgbImage,
+        expressions: &'a ExpressionSet,
+        iris: [u8; 3],
+    ) -> Self {
+        Self {
+            model,
+            texture,
+            expressions,
+            iris,
+            config: ExportConfig::default(),
+        }
+    }
+
+    /// Checks what the writers index into, so that a broken model is an error, not a
+    /// panic.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] (path `model`) naming the first triangle or array at fault, or
+    /// [`Error::Setting`] for an unusable setting.
+    pub fn check(&self) -> Result<()> {
+        let m = self.model;
+        let n = m.vertices.len();
+        let bad = |msg: String| Err(Error::invalid("model", msg));
+        if m.triangles.is_empty() {
+            return bad(format!("{n} vertices but no triangles to export"));
+        }
+        if m.uvs.len() != n {
+            return bad(format!("{n} vertices but {} uvs", m.uvs.len()));
+        }
+        if let Some(i) = m
+            .vertices
+            .iter()
+            .position(|v| !v.0.iter().all(|c| c.is_finite()))
+        {
+            return bad(format!("vertex {i} has a non-finite coordinate"));
+        }
+        if let Some(t) = m
+            .triangles
+            .iter()
+            .position(|t| t.iter().any(|&i| i as usize >= n))
+        {
+            return bad(format!(
+                "triangle {t} {:?} refers to a vertex beyond {n}",
+                m.triangles[t]
+            ));
+        }
+        for (side, eye) in &m.eyes {
+            if !(eye.radius.is_finite() && eye.radius > 0.0) {
+                return bad(format!("{} eye has radius {}", side.name(), eye.radius));
+            }
+        }
+        let c = &self.config;
+        if c.eye_texture_size == 0 {
+            return Err(Error::Setting("eye texture size 0 px".into()));
+        }
+        if !(c.fps.is_finite() && c.fps > 0.0) {
+            return Err(Error::Setting(format!("export fps {} is not > 0", c.fps)));
+        }
+        if self.texture.width() == 0 || self.texture.height() == 0 {
+            return Err(Error::Setting("the face texture is empty (0 px)".into()));
+        }
+        Ok(())
+    }
+}
+
+/// The expressions that become targets and animations, in export order: those of
+/// [`SIX_EXPRESSIONS`] present in the set, in that order, then any others alphabetically;
+/// never [`NEUTRAL`].
+pub fn expression_order(expressions: &ExpressionSet) -> Vec<(&str, &Contractions)> {
+    let mut out: Vec<(&str, &Contractions)> = SIX_EXPRESSIONS
+        .iter()
+        .filter_map(|&name| expressions.expressions.get_key_value(name))
+        .map(|(k, v)| (k.as_str(), v))
+        .collect();
+    // BTreeMap iteration is alphabetical.
+    for (name, c) in &expressions.expressions {
+        if name != NEUTRAL && !SIX_EXPRESSIONS.contains(&name.as_str()) {
+            out.push((name.as_str(), c));
+        }
+    }
+    out
+}
+
+/// The morph targets as (name, per-vertex displacement from the neutral face, mm): one per
+/// muscle in model order at unit contraction, then one per expression in
+/// [`expression_order`], each `deform(...) - neutral` computed exactly.
+pub fn morph_targets(
+    model: &FaceModel,
+    expressions: &ExpressionSet,
+) -> Vec<(String, Vec<Vector3<f64>>)> {
+    let neutral = model.positions();
+    let delta = |c: &Contractions| -> Vec<Vector3<f64>> {
+        crate::muscle::deform(model, c)
+            .iter()
+            .zip(&neutral)
+            .map(|(p, q)| p - q)
+            .collect()
+    };
+    let mut out = Vec::with_capacity(model.muscles.len() + expressions.expressions.len());
+    for m in &model.muscles {
+        let unit: Contractions = [(m.name.clone(), 1.0)].into_iter().collect();
+        out.push((m.name.clone(), delta(&unit)));
+    }
+    for (name, c) in expression_order(expressions) {
+        out.push((name.to_string(), delta(c)));
+    }
+    out
+}
+
+/// Normal assumed for a vertex no triangle of non-zero area touches: towards the front
+/// camera, which is where the facemask faces.
+const FALLBACK_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+
+/// Smooth vertex normals, each the normalised sum of its triangles' unnormalised normals
+/// (so larger triangles weigh more), assuming counter-clockwise triangles. Vertices without
+/// any area get +z.
+pub fn smooth_normals(positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut sum = vec![Vector3::zeros(); positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (Some(pa), Some(pb), Some(pc)) = (positions.get(a), positions.get(b), positions.get(c))
+        else {
+            continue;
+        };
+        // Twice the triangle's area times its unit normal.
+        let n = (pb - pa).cross(&(pc - pa));
+        for i in [a, b, c] {
+            sum[i] += n;
+        }
+    }
+    sum.into_iter()
+        .map(|n| n.try_normalize(f64::EPSILON).unwrap_or(FALLBACK_NORMAL))
+        .collect()
+}
+
+/// The model's eyes in a fixed order (left, then right) with their node / object names.
+pub(crate) fn named_eyes(model: &FaceModel) -> Vec<(&'static str, Eye)> {
+    Side::ALL
+        .into_iter()
+        .filter_map(|side| {
+            model.eyes.get(&side).map(|e| {
+                let name = match side {
+                    Side::Left => "left_eye",
+                    Side::Right => "right_eye",
+                };
+                (name, *e)
+            })
+        })
+        .collect()
+}
+
+/// PNG encoding of an RGB image, deterministic (fixed encoder settings).
+///
+/// # Errors
+/// [`Error::Image`] naming `name` when the encoder fails.
+pub(crate) fn png_bytes(image: &RgbImage, name: &str) -> Result<Vec<u8>> {
+    use image::ImageEncoder;
+    let mut bytes = Vec::new();
+    image::codecs::png::PngEncoder::new(&mut bytes)
+        .write_image(
+            image.as_raw(),
+            image.width(),
+            image.height(),
+            image::ExtendedColorType::Rgb8,
+        )
+        .map_err(|e| Error::Image {
+            path: name.into(),
+            message: format!("cannot encode PNG: {e}"),
+        })?;
+    Ok(bytes)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expression::ExpressionSet;
+
+    #[test]
+    fn muscle_targets_come_first_then_the_six_expressions_in_order_then_others_alphabetically() {
+        let model = testing::curved_patch_model();
+        let mut set = ExpressionSet::bundled().unwrap();
+        set.expressions.insert("zany".into(), Contractions::new());
+        set.expressions.insert("awe".into(), Contractions::new());
+        let names: Vec<String> = morph_targets(&model, &set)
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
+        let mut expected = vec![
+            "left.zygomatic_major".to_string(),
+            "right.zygomatic_major".to_string(),
+        ];
+        expected.extend(SIX_EXPRESSIONS.iter().map(|s| s.to_string()));
+        expected.extend(["awe".to_string(), "zany".to_string()]);
+        assert_eq!(names, expected);
+    }
+
+    #[test]
+    fn a_muscle_target_is_exactly_that_muscle_s_displacement_at_unit_contraction() {
+        let model = testing::curved_patch_model();
+        let set = testing::patch_expressions();
+        let targets = morph_targets(&model, &set);
+        let mut moved = model.positions();
+        crate::muscle::apply_muscle(&model.muscles[0], 1.0, &mut moved);
+        let (name, delta) = &targets[0];
+        assert_eq!(name, &model.muscles[0].name);
+        let mut largest = 0.0f64;
+        for ((d, m), p) in delta.iter().zip(&moved).zip(model.positions()) {
+            assert!((d - (m - p)).norm() < 1e-9);
+            largest = largest.max(d.norm());
+        }
+        assert!(
+            largest > 0.5,
+            "the fixture muscle moves the skin: {largest} mm"
+        );
+    }
+
+    #[test]
+    fn an_expression_target_added_to_the_base_gives_the_deformed_face() {
+        let model = testing::curved_patch_model();
+        let set = testing::patch_expressions();
+        let targets = morph_targets(&model, &set);
+        let (name, delta) = &targets[model.muscles.len()];
+        assert_eq!(name, "happiness");
+        let deformed = crate::muscle::deform(&model, &set.expressions["happiness"]);
+        for ((d, p), q) in delta.iter().zip(model.positions()).zip(&deformed) {
+            // One rounding of the subtraction and one of the addition, at ~100 mm.
+            assert!((p + d - q).norm() < 1e-12, "{}", (p + d - q).norm());
+        }
+    }
+
+    #[test]
+    fn smooth_normals_of_a_flat_sheet_point_along_its_face() {
+        let p = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(1.0, 1.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+            Vector3::new(5.0, 5.0, 5.0),
+        ];
+        let n = smooth_normals(&p, &[[0, 1, 2], [0, 2, 3]]);
+        for v in &n[..4] {
+            assert!((v - Vector3::new(0.0, 0.0, 1.0)).norm() < 1e-12);
+        }
+        assert_eq!(n[4], FALLBACK_NORMAL, "an unused vertex gets the fallback");
+    }
+
+    #[test]
+    fn smooth_normals_weigh_triangles_by_area() {
+        // A big triangle in z = 0 and a small one in x = 0 sharing vertex 0.
+        let p = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(10.0, 0.0, 0.0),
+            Vector3::new(0.0, 10.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+            Vector3::new(0.0, 0.0, 1.0),
+        ];
+        let n = smooth_normals(&p, &[[0, 1, 2], [0, 3, 4]]);
+        // Cross products: (0, 0, 100) and (1, 0, 0).
+        let expected = Vector3::new(1.0, 0.0, 100.0).normalize();
+        assert!((n[0] - expected).norm() < 1e-12);
+    }
+
+    #[test]
+    fn a_triangle_beyond_the_vertices_is_refused_naming_it() {
+        let mut model = testing::curved_patch_model();
+        model.triangles[3] = [0, 1, 9999];
+        let tex = testing::patch_texture();
+        let set = testing::patch_expressions();
+        let err = ExportInput::new(&model, &tex, &set, [80, 60, 40])
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("triangle 3"), "{err}");
+    }
+}

@@ -1,0 +1,96 @@
+//! Runs the Khronos glTF validator (npm `gltf-validator`, via tests/support/validate.mjs)
+//! on exported `.glb` files and requires zero errors. The validator is the reference
+//! implementation of the spec's rules, which a hand-written parse-back cannot match.
+//!
+//! It needs Node.js and the validator installed (`bash scripts/setup.sh --tests`); when
+//! either is missing the test fails saying so, rather than passing without checking.
+
+use facefit::export::{testing, write_glb, ExportInput, Interpolation};
+use facefit::expression::ExpressionSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn support_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support")
+}
+
+/// Runs the validator on `glb`: whether it passed, and its stdout. Panics with set-up
+/// instructions when the validator cannot run.
+fn run_validator(glb: &Path) -> (bool, String, String) {
+    let support = support_dir();
+    assert!(
+        support.join("node_modules/gltf-validator").is_dir(),
+        "the Khronos glTF validator is not installed in {}: run `bash scripts/setup.sh --tests`",
+        support.display()
+    );
+    let output = match Command::new("node")
+        .arg(support.join("validate.mjs"))
+        .arg(glb)
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => panic!("cannot run node ({e}): run `bash scripts/setup.sh --tests`"),
+    };
+    (
+        output.status.success(),
+        String::from_utf8_lossy(&output.stdout).into_owned(),
+        String::from_utf8_lossy(&output.stderr).into_owned(),
+    )
+}
+
+/// Validates `glb` and returns the validator's JSON summary; panics with the report when
+/// there are errors.
+fn validate(glb: &Path) -> serde_json::Value {
+    let (passed, stdout, stderr) = run_validator(glb);
+    assert!(
+        passed,
+        "the glTF validator rejects {}:\n{stdout}\n{}",
+        glb.display(),
+        stderr
+    );
+    let report: serde_json::Value = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("unreadable validator output ({e}):\n{stdout}"));
+    println!("{}: {report}", glb.display());
+    report
+}
+
+#[test]
+fn the_exported_glb_passes_the_khronos_validator_with_no_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = testing::curved_patch_model();
+    let tex = testing::patch_texture();
+    let set = ExpressionSet::bundled().unwrap();
+    let path = dir.path().join("face.glb");
+    write_glb(&path, &ExportInput::new(&model, &tex, &set, [70, 110, 150])).unwrap();
+    let report = validate(&path);
+    assert_eq!(report["errors"], 0, "{report}");
+}
+
+#[test]
+fn the_smoothstep_variant_passes_the_khronos_validator_too() {
+    let dir = tempfile::tempdir().unwrap();
+    let model = testing::curved_patch_model();
+    let tex = testing::patch_texture();
+    let set = testing::patch_expressions();
+    let mut input = ExportInput::new(&model, &tex, &set, [70, 110, 150]);
+    input.config.interpolation = Interpolation::SmoothStep;
+    let path = dir.path().join("face.glb");
+    write_glb(&path, &input).unwrap();
+    let report = validate(&path);
+    assert_eq!(report["errors"], 0, "{report}");
+}
+
+#[test]
+fn the_validator_rejects_a_glb_whose_binary_chunk_is_cut_short() {
+    // Proves the harness can fail: the same export with its last 1000 bytes removed.
+    let dir = tempfile::tempdir().unwrap();
+    let model = testing::curved_patch_model();
+    let tex = testing::patch_texture();
+    let set = testing::patch_expressions();
+    let bytes =
+        facefit::export::glb_bytes(&ExportInput::new(&model, &tex, &set, [70, 110, 150])).unwrap();
+    let path = dir.path().join("cut.glb");
+    std::fs::write(&path, &bytes[..bytes.len() - 1000]).unwrap();
+    let (passed, stdout, _) = run_validator(&path);
+    assert!(!passed, "a truncated file passed:\n{stdout}");
+}
