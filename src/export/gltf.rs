@@ -344,7 +344,8 @@ impl Document {
             {"name": "face_texture", "mimeType": "image/png", "bufferView": face_image},
             {"name": "eye_texture", "mimeType": "image/png", "bufferView": eye_image},
         ]);
-        let material = |name: &str, texture: usize, roughness: f64, sided: bool| {
+        // Skin and eyes are dielectrics: metallic 0.
+        let material = |name: &str, texture: usize, roughness: f64| {
             json!({
                 "name": name,
                 "pbrMetallicRoughness": {
@@ -352,9 +353,12 @@ impl Document {
                     "metallicFactor": 0.0,
                     "roughnessFactor": roughness,
                 },
-                "doubleSided": sided,
             })
         };
+        let mut skin = material("skin", FACE_TEXTURE, config.skin_roughness);
+        // The facemask is an open sheet, seen from behind through the eye openings and at
+        // the edges, so it is double-sided; the eyeballs are closed and keep the default.
+        skin["doubleSided"] = json!(true);
         let json = json!({
             "asset": {
                 "version": "2.0",
@@ -365,12 +369,7 @@ impl Document {
             "scenes": [{"name": "facefit", "nodes": [ROOT_NODE]}],
             "nodes": nodes,
             "meshes": meshes,
-            // The facemask is an open sheet, seen from behind through the eye openings and
-            // at the edges, so it is double-sided; the eyeballs are closed.
-            "materials": [
-                material("skin", FACE_TEXTURE, config.skin_roughness, true),
-                material("eye", EYE_TEXTURE, config.eye_roughness, false),
-            ],
+            "materials": [skin, material("eye", EYE_TEXTURE, config.eye_roughness)],
             "textures": [
                 {"name": "face_texture", "sampler": 0, "source": FACE_TEXTURE},
                 {"name": "eye_texture", "sampler": 0, "source": EYE_TEXTURE},
@@ -644,6 +643,49 @@ mod tests {
                 assert!((f64::from(delta[3 * i + c]) - expected).abs() < 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn an_expression_target_applied_to_the_base_in_the_file_gives_the_deformed_face() {
+        let model = testing::curved_patch_model();
+        let set = testing::patch_expressions();
+        let (json, bin) = fixture_glb(&set);
+        let prim = &json["meshes"][0]["primitives"][0];
+        let accessor = |v: &Value| v.as_u64().unwrap() as usize;
+        let base = read_floats(&json, &bin, accessor(&prim["attributes"]["POSITION"]));
+        let smirk = model.muscles.len() + 1;
+        assert_eq!(json["meshes"][0]["extras"]["targetNames"][smirk], "smirk");
+        let delta = read_floats(&json, &bin, accessor(&prim["targets"][smirk]["POSITION"]));
+        let deformed = crate::muscle::deform(&model, &set.expressions["smirk"]);
+        let mut largest = 0.0f64;
+        for (i, q) in deformed.iter().enumerate() {
+            for c in 0..3 {
+                let got = f64::from(base[3 * i + c]) + f64::from(delta[3 * i + c]);
+                // Two f32 roundings of values up to 0.1 m: ~1e-8 m, i.e. 0.01 micrometre.
+                assert!((got - q[c] * MM_TO_M).abs() < 2e-8, "vertex {i}");
+            }
+            largest = largest.max((q - model.vertices[i].0).norm());
+        }
+        assert!(largest > 0.5, "the smirk moves the face: {largest} mm");
+    }
+
+    #[test]
+    fn the_eyes_sit_at_their_centres_in_metres_and_the_textures_decode_back() {
+        let model = testing::curved_patch_model();
+        let set = testing::patch_expressions();
+        let (json, bin) = fixture_glb(&set);
+        let left = model.eyes[&crate::geometry::Side::Left].centre.0 * MM_TO_M;
+        let t = &json["nodes"][2]["translation"];
+        for c in 0..3 {
+            assert!((t[c].as_f64().unwrap() - left[c]).abs() < 1e-15);
+        }
+        let view = &json["bufferViews"][json["images"][0]["bufferView"].as_u64().unwrap() as usize];
+        let off = view["byteOffset"].as_u64().unwrap() as usize;
+        let len = view["byteLength"].as_u64().unwrap() as usize;
+        let png = image::load_from_memory(&bin[off..off + len])
+            .unwrap()
+            .to_rgb8();
+        assert_eq!(png, testing::patch_texture());
     }
 
     #[test]

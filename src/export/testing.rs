@@ -29,6 +29,23 @@ const TAIL_DEPTH: f64 = 5.0;
 const EYE_DEPTH: f64 = 14.0;
 /// Eyeball radius, mm: the adult globe's ~12 mm.
 const EYE_RADIUS: f64 = 12.0;
+/// The zygomatic major's insertion at the mouth corner (|x|, y), mm, roughly a face's.
+const MOUTH_CORNER: (f64, f64) = (22.0, -35.0);
+/// Its bony attachment on the cheekbone (|x|, y), mm.
+const CHEEKBONE: (f64, f64) = (50.0, 20.0);
+/// Falloff start, mm: covers the cheek between tail and head (the tail-to-head length is
+/// 62 mm).
+const ZYGOMATIC_FS: f64 = 40.0;
+/// Falloff end, mm: just beyond the mouth corner, so the corner moves most.
+const ZYGOMATIC_FE: f64 = 75.0;
+/// Cone half-angle, degrees.
+const ZYGOMATIC_ZONE: f64 = 35.0;
+/// Eye centre (|x|, y), mm: half the ~64 mm interpupillary distance, above the midface.
+const EYE_CENTRE: (f64, f64) = (32.0, 35.0);
+/// Side of the fixture texture, pixels.
+const TEXTURE_SIZE: u32 = 64;
+/// Blue of the fixture texture; red and green ramp with x and y.
+const TEXTURE_BLUE: u8 = 160;
 /// Landmark vertices are spread over the grid this many indices apart; 35 ids x 6 fit in
 /// the 221 vertices, so every id gets its own vertex.
 const LANDMARK_STRIDE: usize = 6;
@@ -84,11 +101,11 @@ pub fn curved_patch_model() -> FaceModel {
             let s = side.x_sign();
             Muscle {
                 name: format!("{}.zygomatic_major", side.name()),
-                head: on_patch(s * 22.0, -35.0, 0.0),
-                tail: on_patch(s * 50.0, 20.0, TAIL_DEPTH),
-                fs: 40.0,
-                fe: 75.0,
-                zone: 35.0,
+                head: on_patch(s * MOUTH_CORNER.0, MOUTH_CORNER.1, 0.0),
+                tail: on_patch(s * CHEEKBONE.0, CHEEKBONE.1, TAIL_DEPTH),
+                fs: ZYGOMATIC_FS,
+                fe: ZYGOMATIC_FE,
+                zone: ZYGOMATIC_ZONE,
             }
         })
         .collect();
@@ -96,7 +113,7 @@ pub fn curved_patch_model() -> FaceModel {
         .into_iter()
         .map(|side| {
             let eye = Eye {
-                centre: on_patch(side.x_sign() * 32.0, 35.0, EYE_DEPTH),
+                centre: on_patch(side.x_sign() * EYE_CENTRE.0, EYE_CENTRE.1, EYE_DEPTH),
                 radius: EYE_RADIUS,
             };
             (side, eye)
@@ -130,7 +147,10 @@ pub fn curved_patch_model() -> FaceModel {
 
 /// A 64 x 64 texture with a smooth, position-dependent colour, so uv mix-ups are visible.
 pub fn patch_texture() -> RgbImage {
-    RgbImage::from_fn(64, 64, |x, y| Rgb([(x * 4) as u8, (y * 4) as u8, 160]))
+    let ramp = |c: u32| (c * 255 / (TEXTURE_SIZE - 1)) as u8;
+    RgbImage::from_fn(TEXTURE_SIZE, TEXTURE_SIZE, |x, y| {
+        Rgb([ramp(x), ramp(y), TEXTURE_BLUE])
+    })
 }
 
 /// An expression library for the fixture's two muscles: `neutral`, an asymmetric
