@@ -5,7 +5,9 @@
 //! It needs Node.js and the validator installed (`bash scripts/setup.sh --tests`); when
 //! either is missing the test fails saying so, rather than passing without checking.
 
-use facefit::export::{testing, write_glb, ExportInput, Interpolation};
+use facefit::export::{
+    testing, write_glb, write_glb_with, ExportConfig, ExportInput, Interpolation,
+};
 use facefit::expression::ExpressionSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -72,10 +74,13 @@ fn the_smoothstep_variant_passes_the_khronos_validator_too() {
     let model = testing::curved_patch_model();
     let tex = testing::patch_texture();
     let set = testing::patch_expressions();
-    let mut input = ExportInput::new(&model, &tex, &set, [70, 110, 150]);
-    input.config.interpolation = Interpolation::SmoothStep;
+    let input = ExportInput::new(&model, &tex, &set, [70, 110, 150]);
+    let config = ExportConfig {
+        interpolation: Interpolation::SmoothStep,
+        ..ExportConfig::default()
+    };
     let path = dir.path().join("face.glb");
-    write_glb(&path, &input).unwrap();
+    write_glb_with(&path, &input, &config).unwrap();
     let report = validate(&path);
     assert_eq!(report["errors"], 0, "{report}");
 }

@@ -18,8 +18,8 @@
 //! back, with the keyframe times of [`Sequence::for_expression`].
 
 use super::{
-    expression_order, morph_targets, named_eyes, png_bytes, smooth_normals, ExportInput,
-    Interpolation,
+    expression_order, morph_targets, named_eyes, png_bytes, smooth_normals, ExportConfig,
+    ExportInput, Interpolation,
 };
 use crate::error::{Error, Result};
 use crate::expression::Sequence;
@@ -76,24 +76,42 @@ const SKIN_MATERIAL: usize = 0;
 /// The eyes' shared material.
 const EYE_MATERIAL: usize = 1;
 
-/// Writes the glTF binary of `input` to `path`, atomically.
+/// Writes the glTF binary of `input` to `path`, atomically, with the default
+/// [`ExportConfig`].
 ///
 /// # Errors
 /// As [`glb_bytes`], and [`Error::Io`] naming `path` when it cannot be written.
 pub fn write_glb(path: &Path, input: &ExportInput) -> Result<()> {
-    let bytes = glb_bytes(input)?;
+    write_glb_with(path, input, &ExportConfig::default())
+}
+
+/// [`write_glb`] with explicit settings.
+///
+/// # Errors
+/// As [`glb_bytes_with`], and [`Error::Io`] naming `path` when it cannot be written.
+pub fn write_glb_with(path: &Path, input: &ExportInput, config: &ExportConfig) -> Result<()> {
+    let bytes = glb_bytes_with(input, config)?;
     crate::io::write_atomic(path, &bytes)
 }
 
-/// The glTF binary (`.glb`) of `input`, deterministic.
+/// The glTF binary (`.glb`) of `input` with the default [`ExportConfig`], deterministic.
 ///
 /// # Errors
-/// [`Error::Invalid`] or [`Error::Setting`] from [`ExportInput::check`], [`Error::Image`]
-/// when a texture cannot be encoded, [`Error::Setting`] when the result would exceed the
-/// 4 GiB a GLB can hold.
+/// As [`glb_bytes_with`].
 pub fn glb_bytes(input: &ExportInput) -> Result<Vec<u8>> {
+    glb_bytes_with(input, &ExportConfig::default())
+}
+
+/// The glTF binary (`.glb`) of `input` with the given settings, deterministic.
+///
+/// # Errors
+/// [`Error::Invalid`] or [`Error::Setting`] from [`ExportInput::check`] and
+/// [`ExportConfig::check`], [`Error::Image`] when a texture cannot be encoded,
+/// [`Error::Setting`] when the result would exceed the 4 GiB a GLB can hold.
+pub fn glb_bytes_with(input: &ExportInput, config: &ExportConfig) -> Result<Vec<u8>> {
     input.check()?;
-    let doc = Document::build(input)?;
+    config.check()?;
+    let doc = Document::build(input, config)?;
     let json = serde_json::to_vec(&doc.json)
         .map_err(|e| Error::Setting(format!("cannot serialise the glTF JSON: {e}")))?;
     assemble_glb(json, doc.bin)
@@ -240,9 +258,8 @@ struct Document {
 }
 
 impl Document {
-    fn build(input: &ExportInput) -> Result<Document> {
+    fn build(input: &ExportInput, config: &ExportConfig) -> Result<Document> {
         let model = input.model;
-        let config = &input.config;
         let mut buf = Buffer::default();
 
         // Face mesh.
@@ -337,7 +354,7 @@ impl Document {
         let face_image = buf.view(&face_png, None);
         let eye_image = buf.view(&eye_png, None);
 
-        let animations = animations(&mut buf, input, model.muscles.len(), targets.len());
+        let animations = animations(&mut buf, input, config, model.muscles.len(), targets.len());
 
         buf.align();
         let images = json!([
@@ -438,6 +455,7 @@ fn eye_mesh(buf: &mut Buffer, name: &str, eye: &Eye) -> Value {
 fn animations(
     buf: &mut Buffer,
     input: &ExportInput,
+    config: &ExportConfig,
     first_expression_target: usize,
     target_count: usize,
 ) -> Vec<Value> {
@@ -445,7 +463,7 @@ fn animations(
     // The keyframe times are the same for every expression; one input accessor serves all.
     let mut shared_input: Option<(Vec<f32>, usize)> = None;
     for (i, (name, _)) in expression_order(input.expressions).into_iter().enumerate() {
-        let seq = Sequence::for_expression(name, input.config.fps);
+        let seq = Sequence::for_expression(name, config.fps);
         let times: Vec<f32> = seq.keyframes.iter().map(|k| k.time as f32).collect();
         let input_accessor = match &shared_input {
             Some((t, a)) if *t == times => *a,
@@ -464,7 +482,7 @@ fn animations(
                 0.0
             };
             let weights = (0..target_count).map(|t| if t == target { w } else { 0.0 });
-            match input.config.interpolation {
+            match config.interpolation {
                 Interpolation::Linear => values.extend(weights),
                 Interpolation::SmoothStep => {
                     // In-tangents, values, out-tangents; zero tangents make the cubic
@@ -476,7 +494,7 @@ fn animations(
             }
         }
         let output = buf.floats(&values, Element::Scalar, Bounds::Omitted, None);
-        let interpolation = match input.config.interpolation {
+        let interpolation = match config.interpolation {
             Interpolation::Linear => "LINEAR",
             Interpolation::SmoothStep => "CUBICSPLINE",
         };
@@ -718,9 +736,12 @@ mod tests {
         let model = testing::curved_patch_model();
         let tex = testing::patch_texture();
         let set = testing::patch_expressions();
-        let mut input = ExportInput::new(&model, &tex, &set, [70, 110, 150]);
-        input.config.interpolation = Interpolation::SmoothStep;
-        let (json, bin) = split_glb(&glb_bytes(&input).unwrap());
+        let input = ExportInput::new(&model, &tex, &set, [70, 110, 150]);
+        let config = ExportConfig {
+            interpolation: Interpolation::SmoothStep,
+            ..ExportConfig::default()
+        };
+        let (json, bin) = split_glb(&glb_bytes_with(&input, &config).unwrap());
         let s = &json["animations"][0]["samplers"][0];
         assert_eq!(s["interpolation"], "CUBICSPLINE");
         let w = read_floats(&json, &bin, s["output"].as_u64().unwrap() as usize);

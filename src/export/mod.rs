@@ -16,8 +16,8 @@ pub mod gltf;
 pub mod obj;
 pub mod testing;
 
-pub use gltf::{glb_bytes, write_glb};
-pub use obj::write_obj_bundle;
+pub use gltf::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
+pub use obj::{write_obj_bundle, write_obj_bundle_with};
 
 use crate::error::{Error, Result};
 use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
@@ -96,12 +96,10 @@ pub struct ExportInput<'a> {
     pub expressions: &'a ExpressionSet,
     /// Iris colour of the procedural eye texture, sRGB.
     pub iris: [u8; 3],
-    /// Settings.
-    pub config: ExportConfig,
 }
 
 impl<'a> ExportInput<'a> {
-    /// An input with the default [`ExportConfig`].
+    /// An input from its parts.
     pub fn new(
         model: &'a FaceModel,
         texture: &'a RgbImage,
@@ -113,7 +111,6 @@ impl<'a> ExportInput<'a> {
             texture,
             expressions,
             iris,
-            config: ExportConfig::default(),
         }
     }
 
@@ -122,7 +119,7 @@ impl<'a> ExportInput<'a> {
     ///
     /// # Errors
     /// [`Error::Invalid`] (path `model`) naming the first triangle or array at fault, or
-    /// [`Error::Setting`] for an unusable setting.
+    /// [`Error::Setting`] for an empty texture.
     pub fn check(&self) -> Result<()> {
         let m = self.model;
         let n = m.vertices.len();
@@ -155,15 +152,37 @@ impl<'a> ExportInput<'a> {
                 return bad(format!("{} eye has radius {}", side.name(), eye.radius));
             }
         }
-        let c = &self.config;
-        if c.eye_texture_size == 0 {
-            return Err(Error::Setting("eye texture size 0 px".into()));
-        }
-        if !(c.fps.is_finite() && c.fps > 0.0) {
-            return Err(Error::Setting(format!("export fps {} is not > 0", c.fps)));
-        }
         if self.texture.width() == 0 || self.texture.height() == 0 {
             return Err(Error::Setting("the face texture is empty (0 px)".into()));
+        }
+        Ok(())
+    }
+}
+
+impl ExportConfig {
+    /// Checks that every setting is usable.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] naming the setting and its value.
+    pub fn check(&self) -> Result<()> {
+        if self.eye_texture_size == 0 {
+            return Err(Error::Setting("export eye_texture_size is 0 px".into()));
+        }
+        if !(self.fps.is_finite() && self.fps > 0.0) {
+            return Err(Error::Setting(format!(
+                "export fps {} is not > 0",
+                self.fps
+            )));
+        }
+        for (name, r) in [
+            ("skin_roughness", self.skin_roughness),
+            ("eye_roughness", self.eye_roughness),
+        ] {
+            if !(0.0..=1.0).contains(&r) {
+                return Err(Error::Setting(format!(
+                    "export {name} {r} is not in [0, 1]"
+                )));
+            }
         }
         Ok(())
     }
@@ -364,6 +383,22 @@ mod tests {
         // Cross products: (0, 0, 100) and (1, 0, 0).
         let expected = Vector3::new(1.0, 0.0, 100.0).normalize();
         assert!((n[0] - expected).norm() < 1e-12);
+    }
+
+    #[test]
+    fn an_out_of_range_setting_is_refused_naming_it() {
+        let bad = ExportConfig {
+            skin_roughness: 1.5,
+            ..ExportConfig::default()
+        };
+        let err = bad.check().unwrap_err().to_string();
+        assert!(err.contains("skin_roughness 1.5"), "{err}");
+        let zero = ExportConfig {
+            eye_texture_size: 0,
+            ..ExportConfig::default()
+        };
+        assert!(zero.check().is_err());
+        assert!(ExportConfig::default().check().is_ok());
     }
 
     #[test]

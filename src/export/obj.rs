@@ -1,5 +1,5 @@
 //! Wavefront OBJ export: `face.obj`, its material library `face.mtl`, and the textures
-//! `face.png` and `eye.png`, for tools that do not read glTF. OBJ has no animation, so
+//! `face_texture.png` and `eye_texture.png`, for tools that do not read glTF. OBJ has no animation, so
 //! this is the neutral face only.
 //!
 //! Positions stay in millimetres, as in `model.json` (OBJ has no unit; most tools take the
@@ -7,7 +7,7 @@
 //! Numbers are printed with Rust's shortest round-trip formatting, so a reader gets back
 //! exactly the model's f64 coordinates, and the same model always gives the same text.
 
-use super::{named_eyes, png_bytes, smooth_normals, ExportInput};
+use super::{named_eyes, png_bytes, smooth_normals, ExportConfig, ExportInput};
 use crate::error::Result;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
 use nalgebra::Vector3;
@@ -19,23 +19,33 @@ pub const OBJ_FILE: &str = "face.obj";
 /// The material library.
 pub const MTL_FILE: &str = "face.mtl";
 /// The face texture.
-pub const FACE_TEXTURE_FILE: &str = "face.png";
+pub const FACE_TEXTURE_FILE: &str = "face_texture.png";
 /// The eye texture, shared by both eyes.
-pub const EYE_TEXTURE_FILE: &str = "eye.png";
+pub const EYE_TEXTURE_FILE: &str = "eye_texture.png";
 
-/// Writes `face.obj`, `face.mtl`, `face.png` and `eye.png` into `dir` (created if missing),
-/// each atomically. The textures and material library are written before the OBJ that
-/// refers to them, so a finished `face.obj` always has its companions.
+/// Writes `face.obj`, `face.mtl`, `face_texture.png` and `eye_texture.png` into `dir`
+/// (created if missing), each atomically, with the default [`ExportConfig`]. The textures
+/// and material library are written before the OBJ that refers to them, so a finished
+/// `face.obj` always has its companions.
 ///
 /// # Errors
-/// As [`ExportInput::check`]; [`crate::Error::Image`] when a texture cannot be encoded;
-/// [`crate::Error::Io`] naming the file that cannot be written.
+/// As [`write_obj_bundle_with`].
 pub fn write_obj_bundle(dir: &Path, input: &ExportInput) -> Result<()> {
+    write_obj_bundle_with(dir, input, &ExportConfig::default())
+}
+
+/// [`write_obj_bundle`] with explicit settings.
+///
+/// # Errors
+/// As [`ExportInput::check`] and [`ExportConfig::check`]; [`crate::Error::Image`] when a
+/// texture cannot be encoded; [`crate::Error::Io`] naming the file that cannot be written.
+pub fn write_obj_bundle_with(dir: &Path, input: &ExportInput, config: &ExportConfig) -> Result<()> {
     input.check()?;
+    config.check()?;
     crate::io::create_dir(dir)?;
     let face_png = png_bytes(input.texture, FACE_TEXTURE_FILE)?;
     let eye_png = png_bytes(
-        &eye_texture(input.config.eye_texture_size, input.iris),
+        &eye_texture(config.eye_texture_size, input.iris),
         EYE_TEXTURE_FILE,
     )?;
     crate::io::write_atomic(&dir.join(FACE_TEXTURE_FILE), &face_png)?;
@@ -223,7 +233,7 @@ mod tests {
         let face = image::open(out.join(FACE_TEXTURE_FILE)).unwrap().to_rgb8();
         assert_eq!(face, tex);
         let mtl = std::fs::read_to_string(out.join(MTL_FILE)).unwrap();
-        assert!(mtl.contains("map_Kd face.png") && mtl.contains("map_Kd eye.png"));
+        assert!(mtl.contains("map_Kd face_texture.png") && mtl.contains("map_Kd eye_texture.png"));
         let first = std::fs::read(out.join(OBJ_FILE)).unwrap();
         write_obj_bundle(&out, &input).unwrap();
         assert_eq!(
