@@ -1,0 +1,30 @@
+//! One full fit (every vertex, every muscle end, the eyes; no texture) of the known
+//! subject on one core, the figure the core issue asks for; and the texture atlas.
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use facefit::fit::{fit, FitConfig};
+use facefit::geometry::Facing;
+use facefit::model::generic::bundled_generic;
+use facefit::subject::{project_landmarks, typical_projections, KnownDeformation};
+
+fn one_core() -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("a one-thread pool")
+}
+
+fn bench_fit(c: &mut Criterion) {
+    let generic = bundled_generic().expect("the bundled generic model");
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let input = project_landmarks(&truth, &pf, &ps);
+    let cfg = FitConfig::default();
+    let pool = one_core();
+    c.bench_function("fit_known_subject_one_core", |b| {
+        b.iter(|| pool.install(|| fit(&generic, &input, &cfg).expect("fit")))
+    });
+}
+
+criterion_group!(benches, bench_fit);
+criterion_main!(benches);

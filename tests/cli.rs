@@ -1,0 +1,205 @@
+//! The real `facefit` binary in a temp dir: stdout, stderr and exit codes, for good input and
+//! for every kind of bad input the core refuses.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn facefit(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facefit"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the facefit binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A copy of the bundled sample in a fresh temp dir; returns (dir, landmarks.json path).
+fn sample_copy() -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001");
+    let dst = dir.path().join("s001");
+    std::fs::create_dir_all(&dst).unwrap();
+    for f in ["front.png", "side.png", "landmarks.json"] {
+        std::fs::copy(src.join(f), dst.join(f)).unwrap();
+    }
+    (dir, dst.join("landmarks.json"))
+}
+
+fn edit_json(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    edit(&mut v);
+    std::fs::write(path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+}
+
+/// Runs `fit` and checks the refusal: exit 1, one line naming `needle`, no output left.
+fn assert_fit_refused(dir: &Path, landmarks: &Path, needle: &str) {
+    let out = dir.join("out");
+    let o = facefit(&["fit", landmarks.to_str().unwrap(), "-o", out.to_str().unwrap()], dir);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.contains(needle), "expected '{needle}' in: {err}");
+    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(), "no output files");
+}
+
+#[test]
+fn fit_on_the_sample_writes_every_output_and_says_where() {
+    let (dir, lm) = sample_copy();
+    let out = dir.path().join("out");
+    let o = facefit(&["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()], dir.path());
+    assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for f in ["model.json", "face.glb", "face.obj", "face.mtl", "fit-report.json"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert!(stdout.contains(f), "stdout names {f}: {stdout}");
+    }
+    let leftovers: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn a_landmark_file_without_the_reference_points_is_refused() {
+    let (dir, lm) = sample_copy();
+    edit_json(&lm, |v| {
+        let points = v["points"].as_object_mut().unwrap();
+        points.remove("nasion");
+        points.remove("menton");
+    });
+    assert_fit_refused(dir.path(), &lm, "menton");
+}
+
+#[test]
+fn a_nan_coordinate_is_refused_naming_the_point() {
+    let (dir, lm) = sample_copy();
+    let text = std::fs::read_to_string(&lm).unwrap();
+    let at = text.find("\"pronasale\"").unwrap();
+    let x = at + text[at..].find("\"x\": ").unwrap() + 5;
+    let end = x + text[x..].find(',').unwrap();
+    std::fs::write(&lm, format!("{}NaN{}", &text[..x], &text[end..])).unwrap();
+    assert_fit_refused(dir.path(), &lm, "pronasale");
+}
+
+#[test]
+fn an_unknown_landmark_id_is_refused() {
+    let (dir, lm) = sample_copy();
+    edit_json(&lm, |v| {
+        let p = v["points"]["pronasale"].clone();
+        v["points"].as_object_mut().unwrap().insert("nose_tip".into(), p);
+    });
+    assert_fit_refused(dir.path(), &lm, "nose_tip");
+}
+
+#[test]
+fn a_wrong_format_or_version_is_refused() {
+    let (dir, lm) = sample_copy();
+    edit_json(&lm, |v| v["version"] = serde_json::json!(7));
+    assert_fit_refused(dir.path(), &lm, "version");
+    let (dir, lm) = sample_copy();
+    edit_json(&lm, |v| v["format"] = serde_json::json!("something-else"));
+    assert_fit_refused(dir.path(), &lm, "format");
+}
+
+#[test]
+fn photos_that_contradict_each_other_are_refused() {
+    let (dir, lm) = sample_copy();
+    // The face three times taller in the side photo than the front one allows.
+    edit_json(&lm, |v| {
+        let h = v["views"]["side"]["height"].as_f64().unwrap();
+        v["views"]["side"]["height"] = serde_json::json!(h * 3.0);
+        v["views"]["side"]["sha256"] = serde_json::Value::Null;
+        for (_, p) in v["points"].as_object_mut().unwrap() {
+            if let Some(y) = p.get("side").and_then(|s| s.get("y")).and_then(|y| y.as_f64()) {
+                p["side"]["y"] = serde_json::json!(y * 3.0);
+            }
+        }
+    });
+    let text = std::fs::read_to_string(&lm).unwrap().replace("\"sha256\": null,", "");
+    std::fs::write(&lm, text).unwrap();
+    // The side photo on disk no longer matches the declared size either: remove it, the
+    // fit falls back to plain skin there and must still refuse on geometry.
+    std::fs::remove_file(lm.parent().unwrap().join("side.png")).unwrap();
+    assert_fit_refused(dir.path(), &lm, "contradict");
+}
+
+#[test]
+fn a_landmark_file_for_another_photo_is_refused() {
+    let (dir, lm) = sample_copy();
+    let front = lm.parent().unwrap().join("front.png");
+    let side = lm.parent().unwrap().join("side.png");
+    std::fs::copy(&side, &front).unwrap();
+    assert_fit_refused(dir.path(), &lm, "another photo");
+}
+
+#[test]
+fn a_missing_landmark_file_is_one_clear_line() {
+    let dir = tempfile::tempdir().unwrap();
+    assert_fit_refused(dir.path(), &dir.path().join("nope.json"), "nope.json");
+}
+
+#[test]
+fn bad_usage_exits_with_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = facefit(&["fit"], dir.path());
+    assert_eq!(o.status.code(), Some(2));
+    let o = facefit(&["fit", "x.json", "-o", "out", "--texture-size", "3"], dir.path());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--texture-size 3"));
+}
+
+#[test]
+fn every_command_has_help_with_an_example() {
+    let dir = tempfile::tempdir().unwrap();
+    for cmd in ["demo", "fit", "animate"] {
+        let o = facefit(&[cmd, "--help"], dir.path());
+        assert_eq!(o.status.code(), Some(0));
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("Example"), "{cmd} --help: {text}");
+    }
+}
+
+#[test]
+fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
+    let (dir, lm) = sample_copy();
+    let out = dir.path().join("fit");
+    let o = facefit(&["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()], dir.path());
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let anim = dir.path().join("anim");
+    let model = out.join("model.json");
+    let o = facefit(
+        &[
+            "animate",
+            model.to_str().unwrap(),
+            "--expression",
+            "surprise",
+            "-o",
+            anim.to_str().unwrap(),
+            "--width",
+            "96",
+            "--height",
+            "120",
+            "--fps",
+            "5",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let gif = std::fs::read(anim.join("animation.gif")).unwrap();
+    assert_eq!(&gif[..6], b"GIF89a");
+    // 2.2 s at 5 fps: frames at 0, 0.2, ..., 2.2.
+    assert!(anim.join("frame_0011.png").is_file());
+    assert!(!anim.join("frame_0012.png").exists());
+    let o = facefit(
+        &["animate", model.to_str().unwrap(), "--expression", "grin", "-o", "x"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown expression 'grin'"), "{}", stderr(&o));
+}
