@@ -1,0 +1,603 @@
+//! The triangle rasterizer: z-buffered, perspective-correct, supersampled, parallel over
+//! horizontal bands.
+//!
+//! Why this design: the renders serve animation frames, review pictures and synthetic
+//! photos whose landmark truth must match the pixels, so every vertex goes through
+//! [`Camera::project`] (the same code as the truth) and is then only scaled by the
+//! supersampling factor. Each band of output rows owns its slice of the image and walks the
+//! triangles that touch it in mesh order, so the result does not depend on thread
+//! scheduling: the same input gives the same bytes. Samples sit at sub-pixel centres; an
+//! edge is inclusive and the first triangle in order wins an exact depth tie.
+
+use super::camera::{Camera, NEAR_MM};
+use crate::error::{Error, Result};
+use image::RgbImage;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+
+/// What colours a mesh's surface.
+#[derive(Clone, Copy, Debug)]
+pub enum Material<'a> {
+    /// One colour everywhere.
+    Flat([u8; 3]),
+    /// A colour per vertex, interpolated.
+    VertexColours(&'a [[u8; 3]]),
+    /// A texture sampled bilinearly at per-vertex uvs (origin top-left, v down, [0, 1]).
+    Textured {
+        /// The image.
+        texture: &'a RgbImage,
+        /// One uv per vertex.
+        uvs: &'a [[f64; 2]],
+    },
+}
+
+/// Whether a mesh is lit.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Shading {
+    /// Ambient plus directional Lambert (and the optional specular) with smooth normals.
+    Lit,
+    /// The material's colour as is (overlays, tests of exact colours).
+    Unlit,
+}
+
+/// A triangle mesh to draw, borrowing its data so animated positions need no copy.
+#[derive(Clone, Copy, Debug)]
+pub struct Mesh<'a> {
+    /// Vertex positions, mm, model space.
+    pub positions: &'a [Vector3<f64>],
+    /// Triangles as vertex indices, counter-clockwise seen from the front side.
+    pub triangles: &'a [[u32; 3]],
+    /// Surface colour.
+    pub material: Material<'a>,
+    /// Lit or not.
+    pub shading: Shading,
+}
+
+/// Which triangles are skipped by orientation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Culling {
+    /// Draw both sides (the facemask is an open sheet whose inside can show).
+    #[default]
+    Off,
+    /// Skip triangles seen from behind (clockwise on screen in y-up terms).
+    BackFaces,
+    /// Skip triangles seen from the front.
+    FrontFaces,
+}
+
+/// The frame directions of lights are given in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LightFrame {
+    /// Camera axes (x right, y up, z towards the camera): the light moves with the camera,
+    /// as a photographer's flash does.
+    #[default]
+    Camera,
+    /// Model space: the light stays with the subject whatever the camera.
+    Model,
+}
+
+/// A light at infinity.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DirectionalLight {
+    /// Direction *towards* the light (need not be unit length).
+    pub direction: Vector3<f64>,
+    /// Diffuse intensity, 1 = full material colour on a surface facing it.
+    pub intensity: f64,
+}
+
+/// Ambient, directional lights and a weak Blinn-Phong highlight.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Lighting {
+    /// Intensity everywhere, also in shadow.
+    pub ambient: f64,
+    /// The directional lights.
+    pub lights: Vec<DirectionalLight>,
+    /// The frame `lights` are given in.
+    pub frame: LightFrame,
+    /// Strength of the white highlight (0 = none).
+    pub specular: f64,
+    /// Blinn-Phong exponent of the highlight.
+    pub shininess: f64,
+}
+
+impl Default for Lighting {
+    /// Ambient 0.35 plus a key light 0.7 from upper left in front of the camera, a soft
+    /// portrait light that models shape without black shadows; a faint highlight (0.08,
+    /// exponent 24) as skin has.
+    fn default() -> Self {
+        Self {
+            ambient: 0.35,
+            lights: vec![DirectionalLight {
+                direction: Vector3::new(-0.4, 0.5, 1.0),
+                intensity: 0.7,
+            }],
+            frame: LightFrame::Camera,
+            specular: 0.08,
+            shininess: 24.0,
+        }
+    }
+}
+
+/// What is behind the meshes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Background {
+    /// One colour.
+    Colour([u8; 3]),
+    /// An image stretched to the frame (sampled bilinearly).
+    Image(RgbImage),
+}
+
+/// Every tunable of a render.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderSettings {
+    /// Samples per pixel along each axis; the frame is the box average of `n x n` samples.
+    pub supersample: u32,
+    /// Orientation culling.
+    pub culling: Culling,
+    /// Lights of [`Shading::Lit`] meshes.
+    pub lighting: Lighting,
+    /// Behind everything.
+    pub background: Background,
+    /// Output rows per parallel band (does not change the result, only the speed).
+    pub band_rows: u32,
+}
+
+/// Mid grey: neutral behind skin tones and distinct from both hair and sclera.
+const DEFAULT_BACKGROUND: [u8; 3] = [128, 128, 128];
+
+impl Default for RenderSettings {
+    /// Supersample 2 (4 samples per pixel: smooth silhouettes at a quarter of the speed),
+    /// no culling, [`Lighting::default`], a mid-grey background, bands of 16 rows (about
+    /// 60 bands for a 1000-row frame, enough to balance two to eight threads).
+    fn default() -> Self {
+        Self {
+            supersample: 2,
+            culling: Culling::Off,
+            lighting: Lighting::default(),
+            background: Background::Colour(DEFAULT_BACKGROUND),
+            band_rows: 16,
+        }
+    }
+}
+
+/// A rendered image and its depth per pixel.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Frame {
+    /// The picture.
+    pub color: RgbImage,
+    /// Per final pixel, row-major, the nearest depth (mm) of any sample in the pixel;
+    /// `f64::INFINITY` where nothing was drawn.
+    pub depth: Vec<f64>,
+}
+
+impl Frame {
+    /// The depth at pixel (col, row), infinity outside the image or where empty.
+    pub fn depth_at(&self, col: u32, row: u32) -> f64 {
+        if col >= self.color.width() || row >= self.color.height() {
+            return f64::INFINITY;
+        }
+        self.depth[(row as usize) * (self.color.width() as usize) + col as usize]
+    }
+}
+
+/// Largest supersampling factor accepted: 8 x 8 = 64 samples per pixel is already far past
+/// visible improvement and 64x the memory.
+pub const MAX_SUPERSAMPLE: u32 = 8;
+
+/// True when point `p` is not hidden in `frame` (rendered with `camera`): its own depth is
+/// within `tolerance_mm` of the z-buffer at its pixel. A point outside the image is not
+/// visible; a point where nothing was drawn is (nothing covers it).
+pub fn is_visible(frame: &Frame, camera: &Camera, p: &Vector3<f64>, tolerance_mm: f64) -> bool {
+    let q = camera.project(p);
+    if !q.pixel.is_finite() || q.pixel.x < 0.0 || q.pixel.y < 0.0 {
+        return false;
+    }
+    let (col, row) = (q.pixel.x.floor(), q.pixel.y.floor());
+    if col >= f64::from(frame.color.width()) || row >= f64::from(frame.color.height()) {
+        return false;
+    }
+    q.depth <= frame.depth_at(col as u32, row as u32) + tolerance_mm
+}
+
+/// Area-weighted smooth vertex normals: the sum of the (unnormalised) cross products of the
+/// triangles around a vertex, so large triangles count more; zero for unused vertices.
+pub fn smooth_normals(positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut normals = vec![Vector3::zeros(); positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        if a >= positions.len() || b >= positions.len() || c >= positions.len() {
+            continue;
+        }
+        let n = (positions[b] - positions[a]).cross(&(positions[c] - positions[a]));
+        for i in [a, b, c] {
+            normals[i] += n;
+        }
+    }
+    for n in &mut normals {
+        let len = n.norm();
+        if len > 0.0 {
+            *n /= len;
+        }
+    }
+    normals
+}
+
+/// A mesh ready to raster: projected vertices (in sample coordinates) and normals.
+struct Prepared<'a> {
+    mesh: &'a Mesh<'a>,
+    /// Sample-space x, y, depth, and the interpolation weight divisor w (depth for a
+    /// perspective camera, 1 for orthographic).
+    screen: Vec<[f64; 4]>,
+    normals: Vec<Vector3<f64>>,
+}
+
+/// Lights resolved into model space.
+struct ResolvedLights {
+    ambient: f64,
+    lights: Vec<(Vector3<f64>, f64)>,
+    specular: f64,
+    shininess: f64,
+    /// Unit vector towards the camera (for the highlight; exact for orthographic, the
+    /// long-lens approximation for perspective).
+    to_camera: Vector3<f64>,
+}
+
+fn validate_mesh(index: usize, mesh: &Mesh) -> Result<()> {
+    let n = mesh.positions.len();
+    let bad = |m: String| Err(Error::Setting(format!("render: mesh {index}: {m}")));
+    if let Some(t) = mesh
+        .triangles
+        .iter()
+        .position(|t| t.iter().any(|&i| i as usize >= n))
+    {
+        return bad(format!("triangle {t} refers to a vertex beyond {n}"));
+    }
+    match mesh.material {
+        Material::VertexColours(c) if c.len() != n => {
+            bad(format!("{} vertex colours for {n} vertices", c.len()))
+        }
+        Material::Textured { uvs, .. } if uvs.len() != n => {
+            bad(format!("{} uvs for {n} vertices", uvs.len()))
+        }
+        Material::Textured { texture, .. } if texture.width() == 0 || texture.height() == 0 => {
+            bad("the texture is empty".into())
+        }
+        _ => Ok(()),
+    }
+}
+
+fn validate_settings(settings: &RenderSettings) -> Result<()> {
+    if settings.supersample == 0 || settings.supersample > MAX_SUPERSAMPLE {
+        return Err(Error::Setting(format!(
+            "render: supersample {} is outside 1..={MAX_SUPERSAMPLE}",
+            settings.supersample
+        )));
+    }
+    if settings.band_rows == 0 {
+        return Err(Error::Setting("render: band_rows must be at least 1".into()));
+    }
+    if let Background::Image(img) = &settings.background {
+        if img.width() == 0 || img.height() == 0 {
+            return Err(Error::Setting("render: the background image is empty".into()));
+        }
+    }
+    Ok(())
+}
+
+/// Bilinear sample of `img` at continuous pixel position (x, y) (centres at +0.5), clamped
+/// to the edge.
+fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
+    let (w, h) = (img.width() as i64, img.height() as i64);
+    let fx = x - 0.5;
+    let fy = y - 0.5;
+    let x0 = fx.floor();
+    let y0 = fy.floor();
+    let (ax, ay) = ((fx - x0) as f32, (fy - y0) as f32);
+    let clamp = |v: f64, max: i64| (v as i64).clamp(0, max - 1) as u32;
+    let (xa, xb) = (clamp(x0, w), clamp(x0 + 1.0, w));
+    let (ya, yb) = (clamp(y0, h), clamp(y0 + 1.0, h));
+    let p = |x: u32, y: u32| img.get_pixel(x, y).0.map(f32::from);
+    let (p00, p10, p01, p11) = (p(xa, ya), p(xb, ya), p(xa, yb), p(xb, yb));
+    let mut out = [0.0; 3];
+    for (k, o) in out.iter_mut().enumerate() {
+        let top = p00[k] + (p10[k] - p00[k]) * ax;
+        let bottom = p01[k] + (p11[k] - p01[k]) * ax;
+        *o = top + (bottom - top) * ay;
+    }
+    out
+}
+
+/// Renders `meshes` with `camera`.
+///
+/// # Errors
+/// [`Error::Setting`] for an unusable camera or setting, or a mesh whose triangles or
+/// attributes do not match its vertices (naming the mesh and the triangle).
+pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+    camera.validate()?;
+    validate_settings(settings)?;
+    for (i, m) in meshes.iter().enumerate() {
+        validate_mesh(i, m)?;
+    }
+    let ss = settings.supersample;
+    let ssf = f64::from(ss);
+    let perspective = camera.is_perspective();
+    let prepared: Vec<Prepared> = meshes
+        .iter()
+        .map(|mesh| Prepared {
+            mesh,
+            screen: mesh
+                .positions
+                .iter()
+                .map(|p| {
+                    let q = camera.project(p);
+                    let w = if perspective { q.depth } else { 1.0 };
+                    [q.pixel.x * ssf, q.pixel.y * ssf, q.depth, w]
+                })
+                .collect(),
+            normals: match mesh.shading {
+                Shading::Lit => smooth_normals(mesh.positions, mesh.triangles),
+                Shading::Unlit => Vec::new(),
+            },
+        })
+        .collect();
+    let lighting = &settings.lighting;
+    let to_world = |d: &Vector3<f64>| match lighting.frame {
+        LightFrame::Camera => camera.camera_to_world_direction(d),
+        LightFrame::Model => *d,
+    };
+    let lights = ResolvedLights {
+        ambient: lighting.ambient,
+        lights: lighting
+            .lights
+            .iter()
+            .filter(|l| l.direction.norm() > 0.0)
+            .map(|l| (to_world(&l.direction).normalize(), l.intensity))
+            .collect(),
+        specular: lighting.specular,
+        shininess: lighting.shininess,
+        to_camera: -camera.view_direction(),
+    };
+
+    let (width, height) = (camera.width, camera.height);
+    let band_rows = settings.band_rows.min(height);
+    let bands = height.div_ceil(band_rows) as usize;
+    // Bin triangles by the bands their screen bounding box touches, in mesh order.
+    let mut bins: Vec<Vec<(u32, u32)>> = vec![Vec::new(); bands];
+    let band_height = f64::from(band_rows) * ssf;
+    for (mi, p) in prepared.iter().enumerate() {
+        for (ti, t) in p.mesh.triangles.iter().enumerate() {
+            let v = t.map(|i| p.screen[i as usize]);
+            if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
+                continue;
+            }
+            if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
+                continue;
+            }
+            let ymin = v[0][1].min(v[1][1]).min(v[2][1]);
+            let ymax = v[0][1].max(v[1][1]).max(v[2][1]);
+            if ymax < 0.0 || ymin >= f64::from(height) * ssf {
+                continue;
+            }
+            let first = (ymin.max(0.0) / band_height).floor() as usize;
+            let last = ((ymax / band_height).floor() as usize).min(bands - 1);
+            for bin in &mut bins[first..=last] {
+                bin.push((mi as u32, ti as u32));
+            }
+        }
+    }
+
+    let row_len = width as usize * 3;
+    let mut color = vec![0u8; row_len * height as usize];
+    let mut depth = vec![f64::INFINITY; width as usize * height as usize];
+    color
+        .par_chunks_mut(row_len * band_rows as usize)
+        .zip(depth.par_chunks_mut(width as usize * band_rows as usize))
+        .zip(bins.par_iter())
+        .enumerate()
+        .for_each(|(band, ((color_out, depth_out), bin))| {
+            let job = Band {
+                first_row: band as u32 * band_rows,
+                rows: (color_out.len() / row_len) as u32,
+                width,
+                height,
+                ss,
+                settings,
+                lights: &lights,
+                prepared: &prepared,
+            };
+            job.run(bin, color_out, depth_out);
+        });
+    let color = RgbImage::from_raw(width, height, color).ok_or_else(|| {
+        Error::Setting(format!("render: cannot build a {width}x{height} image"))
+    })?;
+    Ok(Frame { color, depth })
+}
+
+/// One band of output rows and what it needs.
+struct Band<'a> {
+    first_row: u32,
+    rows: u32,
+    width: u32,
+    height: u32,
+    ss: u32,
+    settings: &'a RenderSettings,
+    lights: &'a ResolvedLights,
+    prepared: &'a [Prepared<'a>],
+}
+
+/// Signed doubled area of (a, b, p) in sample coordinates (y down).
+fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
+    (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
+}
+
+impl Band<'_> {
+    fn run(&self, bin: &[(u32, u32)], color_out: &mut [u8], depth_out: &mut [f64]) {
+        let ss = self.ss as usize;
+        let sw = self.width as usize * ss;
+        let sh = self.rows as usize * ss;
+        let y0 = self.first_row as usize * ss;
+        let mut colours = vec![[0f32; 3]; sw * sh];
+        let mut zbuf = vec![f64::INFINITY; sw * sh];
+        self.fill_background(&mut colours, sw, sh, y0);
+        for &(mi, ti) in bin {
+            self.raster_triangle(mi as usize, ti as usize, &mut colours, &mut zbuf, sw, sh, y0);
+        }
+        // Box-downsample.
+        let n = (ss * ss) as f32;
+        for row in 0..self.rows as usize {
+            for col in 0..self.width as usize {
+                let mut sum = [0f32; 3];
+                let mut near = f64::INFINITY;
+                for sy in 0..ss {
+                    for sx in 0..ss {
+                        let i = (row * ss + sy) * sw + col * ss + sx;
+                        for k in 0..3 {
+                            sum[k] += colours[i][k];
+                        }
+                        near = near.min(zbuf[i]);
+                    }
+                }
+                let o = row * self.width as usize + col;
+                for k in 0..3 {
+                    color_out[o * 3 + k] = (sum[k] / n).round().clamp(0.0, 255.0) as u8;
+                }
+                depth_out[o] = near;
+            }
+        }
+    }
+
+    fn fill_background(&self, colours: &mut [[f32; 3]], sw: usize, sh: usize, y0: usize) {
+        match &self.settings.background {
+            Background::Colour(c) => colours.fill(c.map(f32::from)),
+            Background::Image(img) => {
+                let ssf = f64::from(self.ss);
+                let kx = f64::from(img.width()) / f64::from(self.width);
+                let ky = f64::from(img.height()) / f64::from(self.height);
+                for sy in 0..sh {
+                    let y = ((y0 + sy) as f64 + 0.5) / ssf * ky;
+                    for sx in 0..sw {
+                        let x = (sx as f64 + 0.5) / ssf * kx;
+                        colours[sy * sw + sx] = bilinear(img, x, y);
+                    }
+                }
+            }
+        }
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn raster_triangle(
+        &self,
+        mi: usize,
+        ti: usize,
+        colours: &mut [[f32; 3]],
+        zbuf: &mut [f64],
+        sw: usize,
+        sh: usize,
+        y0: usize,
+    ) {
+        let p = &self.prepared[mi];
+        let idx = p.mesh.triangles[ti].map(|i| i as usize);
+        let v = idx.map(|i| p.screen[i]);
+        let area = edge(&v[0], &v[1], v[2][0], v[2][1]);
+        if area == 0.0 || !area.is_finite() {
+            return;
+        }
+        // Counter-clockwise in model terms is clockwise with y down: negative area.
+        let front_facing = area < 0.0;
+        match self.settings.culling {
+            Culling::BackFaces if !front_facing => return,
+            Culling::FrontFaces if front_facing => return,
+            _ => {}
+        }
+        let xmin = v[0][0].min(v[1][0]).min(v[2][0]);
+        let xmax = v[0][0].max(v[1][0]).max(v[2][0]);
+        let ymin = v[0][1].min(v[1][1]).min(v[2][1]) - y0 as f64;
+        let ymax = v[0][1].max(v[1][1]).max(v[2][1]) - y0 as f64;
+        // Samples at centres c + 0.5 with c in [ceil(min - 0.5), floor(max - 0.5)].
+        let c0 = (xmin - 0.5).ceil().max(0.0) as usize;
+        let c1 = (xmax - 0.5).floor().min(sw as f64 - 1.0);
+        let r0 = (ymin - 0.5).ceil().max(0.0) as usize;
+        let r1 = (ymax - 0.5).floor().min(sh as f64 - 1.0);
+        if c1 < 0.0 || r1 < 0.0 {
+            return;
+        }
+        let (c1, r1) = (c1 as usize, r1 as usize);
+        let inv_area = 1.0 / area;
+        let inv_w = v.map(|s| 1.0 / s[3]);
+        for row in r0..=r1 {
+            let py = (y0 + row) as f64 + 0.5;
+            for col in c0..=c1 {
+                let px = col as f64 + 0.5;
+                let b0 = edge(&v[1], &v[2], px, py) * inv_area;
+                let b1 = edge(&v[2], &v[0], px, py) * inv_area;
+                let b2 = edge(&v[0], &v[1], px, py) * inv_area;
+                if b0 < 0.0 || b1 < 0.0 || b2 < 0.0 {
+                    continue;
+                }
+                // Perspective-correct weights: screen barycentrics over w, renormalised.
+                let l = [b0 * inv_w[0], b1 * inv_w[1], b2 * inv_w[2]];
+                let sum = l[0] + l[1] + l[2];
+                let l = l.map(|x| x / sum);
+                let z = l[0] * v[0][2] + l[1] * v[1][2] + l[2] * v[2][2];
+                let i = row * sw + col;
+                if !(z < zbuf[i]) {
+                    continue;
+                }
+                zbuf[i] = z;
+                colours[i] = self.shade(p, idx, l, front_facing);
+            }
+        }
+    }
+
+    fn shade(&self, p: &Prepared, idx: [usize; 3], l: [f64; 3], front_facing: bool) -> [f32; 3] {
+        let base: [f32; 3] = match p.mesh.material {
+            Material::Flat(c) => c.map(f32::from),
+            Material::VertexColours(cs) => {
+                let mut out = [0f32; 3];
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = (0..3)
+                        .map(|j| l[j] as f32 * f32::from(cs[idx[j]][k]))
+                        .sum::<f32>();
+                }
+                out
+            }
+            Material::Textured { texture, uvs } => {
+                let u: f64 = (0..3).map(|j| l[j] * uvs[idx[j]][0]).sum();
+                let v: f64 = (0..3).map(|j| l[j] * uvs[idx[j]][1]).sum();
+                bilinear(
+                    texture,
+                    u * f64::from(texture.width()),
+                    v * f64::from(texture.height()),
+                )
+            }
+        };
+        if p.mesh.shading == Shading::Unlit {
+            return base;
+        }
+        let mut n: Vector3<f64> = (0..3).map(|j| l[j] * p.normals[idx[j]]).sum();
+        let len = n.norm();
+        if len > 0.0 {
+            n /= len;
+        }
+        // Two-sided lighting: the inside of the open mask is lit as seen.
+        if !front_facing {
+            n = -n;
+        }
+        let lights = self.lights;
+        let mut diffuse = lights.ambient;
+        let mut highlight = 0.0;
+        for (dir, intensity) in &lights.lights {
+            let ndl = n.dot(dir);
+            if ndl <= 0.0 {
+                continue;
+            }
+            diffuse += intensity * ndl;
+            if lights.specular > 0.0 {
+                let h = (dir + lights.to_camera).normalize();
+                highlight += lights.specular * intensity * n.dot(&h).max(0.0).powf(lights.shininess);
+            }
+        }
+        let white = f32::from(u8::MAX);
+        base.map(|c| (f64::from(c) * diffuse + f64::from(white) * highlight) as f32)
+    }
+}
