@@ -601,3 +601,413 @@ impl Band<'_> {
         base.map(|c| (f64::from(c) * diffuse + f64::from(white) * highlight) as f32)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{ModelPoint, PixelPoint};
+    use crate::render::camera::{Orientation, Projection};
+    use crate::render::shapes::{plane, uv_sphere};
+
+    const WHITE: [u8; 3] = [255, 255, 255];
+    const RED: [u8; 3] = [255, 0, 0];
+    const BLUE: [u8; 3] = [0, 0, 255];
+
+    fn exact(supersample: u32) -> RenderSettings {
+        RenderSettings {
+            supersample,
+            background: Background::Colour([0, 0, 0]),
+            ..RenderSettings::default()
+        }
+    }
+
+    fn flat<'a>(shape: &'a crate::render::shapes::Shape, colour: [u8; 3]) -> Mesh<'a> {
+        Mesh {
+            positions: &shape.positions,
+            triangles: &shape.triangles,
+            material: Material::Flat(colour),
+            shading: Shading::Unlit,
+        }
+    }
+
+    fn oblique_cameras() -> Vec<Camera> {
+        let o = Orientation::new(27.0, -11.0, 6.0);
+        let t = ModelPoint::new(1.0, 2.0, 3.0);
+        let c = PixelPoint::new(40.3, 37.8);
+        vec![
+            Camera::new(80, 70, o, t, c, Projection::Orthographic { scale: 1.7 }),
+            Camera::new(
+                80,
+                70,
+                o,
+                t,
+                c,
+                Projection::Perspective {
+                    focal: 120.0,
+                    distance: 90.0,
+                },
+            ),
+        ]
+    }
+
+    #[test]
+    fn a_pixel_is_filled_exactly_when_its_centre_projects_inside_the_triangle() {
+        let positions = vec![
+            Vector3::new(-15.0, -10.0, 4.0),
+            Vector3::new(14.0, -6.0, -9.0),
+            Vector3::new(2.0, 17.0, 6.0),
+        ];
+        let triangles = vec![[0, 1, 2]];
+        let mesh = Mesh {
+            positions: &positions,
+            triangles: &triangles,
+            material: Material::Flat(WHITE),
+            shading: Shading::Unlit,
+        };
+        for cam in oblique_cameras() {
+            let frame = render(&[mesh], &cam, &exact(1)).unwrap();
+            let q = positions
+                .iter()
+                .map(|p| cam.project(p).pixel)
+                .collect::<Vec<_>>();
+            let mut filled = 0;
+            for (x, y, px) in frame.color.enumerate_pixels() {
+                let (cx, cy) = (f64::from(x) + 0.5, f64::from(y) + 0.5);
+                // Signed distances (px) of the centre to the three edges, positive inside.
+                let side = |a: PixelPoint, b: PixelPoint| {
+                    let cross = (b.x - a.x) * (cy - a.y) - (b.y - a.y) * (cx - a.x);
+                    cross / a.distance(b)
+                };
+                let d = [side(q[0], q[1]), side(q[1], q[2]), side(q[2], q[0])];
+                let orientation = if d.iter().sum::<f64>() < 0.0 { -1.0 } else { 1.0 };
+                let inside = d.iter().map(|x| x * orientation).fold(f64::INFINITY, f64::min);
+                if inside > 1e-6 {
+                    assert_eq!(px.0, WHITE, "{x} {y} inside by {inside}");
+                    filled += 1;
+                } else if inside < -1e-6 {
+                    assert_eq!(px.0, [0, 0, 0], "{x} {y} outside by {inside}");
+                }
+            }
+            assert!(filled > 100, "{filled}");
+        }
+    }
+
+    #[test]
+    fn a_vertex_projected_by_project_lands_on_the_pixel_the_rasterizer_fills_for_it() {
+        // A fine grid whose one marked vertex is red and all others black: the reddest pixel
+        // is the one whose centre is nearest the vertex, i.e. the pixel containing it.
+        let grid = plane([-20.0, 20.0], [-20.0, 20.0], 5.0, 10, 10);
+        for cam in oblique_cameras() {
+            // An interior vertex well inside its pixel, so that "nearest centre" is unique.
+            let away = |x: f64| (0.2..0.8).contains(&x.fract());
+            let marked = (0..grid.positions.len())
+                .filter(|i| (1..10).contains(&(i % 11)) && (1..10).contains(&(i / 11)))
+                .find(|&i| {
+                    let q = cam.project(&grid.positions[i]).pixel;
+                    away(q.x) && away(q.y)
+                })
+                .unwrap();
+            let mut colours = vec![[0u8; 3]; grid.positions.len()];
+            colours[marked] = RED;
+            let mesh = Mesh {
+                positions: &grid.positions,
+                triangles: &grid.triangles,
+                material: Material::VertexColours(&colours),
+                shading: Shading::Unlit,
+            };
+            let frame = render(&[mesh], &cam, &exact(1)).unwrap();
+            let q = cam.project(&grid.positions[marked]).pixel;
+            let (best, _) = frame
+                .color
+                .enumerate_pixels()
+                .map(|(x, y, p)| ((x, y), p.0[0]))
+                .max_by_key(|&(_, r)| r)
+                .unwrap();
+            assert_eq!(best, (q.x.floor() as u32, q.y.floor() as u32), "{q:?}");
+        }
+    }
+
+    #[test]
+    fn the_near_triangle_hides_the_far_one_whatever_the_drawing_order() {
+        let near = plane([-10.0, 10.0], [-10.0, 10.0], 10.0, 1, 1);
+        let far = plane([-20.0, 20.0], [-20.0, 20.0], 0.0, 1, 1);
+        let cam = Camera::front(60, 60, 1.0, PixelPoint::new(30.0, 30.0));
+        for order in [[flat(&near, RED), flat(&far, BLUE)], [flat(&far, BLUE), flat(&near, RED)]] {
+            let frame = render(&order, &cam, &exact(2)).unwrap();
+            assert_eq!(frame.color.get_pixel(30, 30).0, RED);
+            assert_eq!(frame.color.get_pixel(15, 30).0, BLUE);
+            assert_eq!(frame.color.get_pixel(2, 2).0, [0, 0, 0]);
+            assert!((frame.depth_at(30, 30) + 10.0).abs() < 1e-9);
+            assert!(frame.depth_at(15, 30).abs() < 1e-9);
+            assert_eq!(frame.depth_at(2, 2), f64::INFINITY);
+        }
+    }
+
+    /// Width in pixels of the non-black run along row `row`.
+    fn run_width(frame: &Frame, row: u32) -> u32 {
+        (0..frame.color.width())
+            .filter(|&x| frame.color.get_pixel(x, row).0 != [0, 0, 0])
+            .count() as u32
+    }
+
+    #[test]
+    fn perspective_shrinks_the_far_square_and_orthographic_does_not() {
+        let near = plane([-10.0, 10.0], [-10.0, 10.0], 10.0, 1, 1);
+        let far = plane([-10.0, 10.0], [-10.0, 10.0], -10.0, 1, 1);
+        let (f, d) = (400.0, 100.0);
+        let persp = Camera::new(
+            200,
+            200,
+            Orientation::default(),
+            ModelPoint::default(),
+            PixelPoint::new(100.0, 100.0),
+            Projection::Perspective {
+                focal: f,
+                distance: d,
+            },
+        );
+        let ortho = Camera::front(200, 200, f / d, PixelPoint::new(100.0, 100.0));
+        let w = |shape, cam: &Camera| run_width(&render(&[flat(shape, WHITE)], cam, &exact(1)).unwrap(), 100);
+        // Pixel centres k + 0.5 within half the projected width of the image centre.
+        let centres = |half: f64| {
+            (0..200u32)
+                .filter(|&k| (f64::from(k) + 0.5 - 100.0).abs() <= half)
+                .count() as u32
+        };
+        assert_eq!(w(&near, &persp), centres(f * 10.0 / (d - 10.0)));
+        assert_eq!(w(&far, &persp), centres(f * 10.0 / (d + 10.0)));
+        assert!(w(&near, &persp) > w(&far, &persp) + 15);
+        assert_eq!(w(&near, &ortho), 80);
+        assert_eq!(w(&far, &ortho), 80);
+    }
+
+    #[test]
+    fn texture_coordinates_are_interpolated_perspective_correctly() {
+        // One quad (two triangles) seen steeply in perspective; the texture's black/white
+        // boundary at u = 0.5 is the plane's x = 0 line, which affine interpolation would
+        // put several pixels away.
+        let quad = plane([-50.0, 50.0], [-20.0, 20.0], 0.0, 1, 1);
+        let mut tex = RgbImage::from_pixel(64, 8, image::Rgb([0, 0, 0]));
+        for y in 0..8 {
+            for x in 32..64 {
+                tex.put_pixel(x, y, image::Rgb(WHITE));
+            }
+        }
+        let cam = Camera::new(
+            200,
+            100,
+            Orientation::new(60.0, 0.0, 0.0),
+            ModelPoint::default(),
+            PixelPoint::new(100.0, 50.0),
+            Projection::Perspective {
+                focal: 150.0,
+                distance: 70.0,
+            },
+        );
+        let mesh = Mesh {
+            positions: &quad.positions,
+            triangles: &quad.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &quad.uvs,
+            },
+            shading: Shading::Unlit,
+        };
+        let frame = render(&[mesh], &cam, &exact(1)).unwrap();
+        let edge = cam.project(&Vector3::new(0.0, 0.0, 0.0)).pixel;
+        let row = edge.y.floor() as u32;
+        let probe = |dx: f64| frame.color.get_pixel((edge.x + dx).floor() as u32, row).0[0];
+        assert!(probe(-2.0) < 40, "left of the boundary is black: {}", probe(-2.0));
+        assert!(probe(2.0) > 215, "right of the boundary is white: {}", probe(2.0));
+        // Affine interpolation would put the boundary at the projected quad's midpoint.
+        let l = cam.project(&quad.positions[0]).pixel.x;
+        let r = cam.project(&quad.positions[1]).pixel.x;
+        assert!(((l + r) / 2.0 - edge.x).abs() > 5.0, "the test must discriminate");
+    }
+
+    #[test]
+    fn a_texture_corner_appears_at_the_same_corner_of_the_picture() {
+        let quad = plane([-20.0, 20.0], [-20.0, 20.0], 0.0, 1, 1);
+        let mut tex = RgbImage::from_pixel(8, 8, image::Rgb([100, 100, 100]));
+        tex.put_pixel(0, 0, image::Rgb(RED));
+        let cam = Camera::front(40, 40, 1.0, PixelPoint::new(20.0, 20.0));
+        let mesh = Mesh {
+            positions: &quad.positions,
+            triangles: &quad.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &quad.uvs,
+            },
+            shading: Shading::Unlit,
+        };
+        let frame = render(&[mesh], &cam, &exact(1)).unwrap();
+        assert_eq!(frame.color.get_pixel(1, 1).0, RED);
+        for (x, y) in [(38, 1), (1, 38), (38, 38), (20, 20)] {
+            assert_eq!(frame.color.get_pixel(x, y).0, [100, 100, 100], "{x} {y}");
+        }
+    }
+
+    #[test]
+    fn supersampling_averages_a_half_covered_pixel() {
+        // The quad's left edge runs through the middle of column 10.
+        let quad = plane([10.5, 30.0], [-30.0, 30.0], 0.0, 1, 1);
+        let cam = Camera::front(40, 40, 1.0, PixelPoint::new(0.0, 20.0));
+        let frame = render(&[flat(&quad, WHITE)], &cam, &exact(2)).unwrap();
+        assert_eq!(frame.color.get_pixel(10, 20).0, [128, 128, 128]);
+        assert_eq!(frame.color.get_pixel(9, 20).0, [0, 0, 0]);
+        assert_eq!(frame.color.get_pixel(11, 20).0, WHITE);
+    }
+
+    #[test]
+    fn back_face_culling_drops_triangles_seen_from_behind() {
+        let mut quad = plane([-10.0, 10.0], [-10.0, 10.0], 0.0, 1, 1);
+        let cam = Camera::front(40, 40, 1.0, PixelPoint::new(20.0, 20.0));
+        let culled = RenderSettings {
+            culling: Culling::BackFaces,
+            ..exact(1)
+        };
+        let drawn = |q: &crate::render::shapes::Shape, s: &RenderSettings| {
+            render(&[flat(q, WHITE)], &cam, s).unwrap().color.get_pixel(20, 20).0 == WHITE
+        };
+        assert!(drawn(&quad, &culled), "front faces stay");
+        for t in &mut quad.triangles {
+            t.swap(1, 2);
+        }
+        assert!(!drawn(&quad, &culled), "back faces go");
+        assert!(drawn(&quad, &exact(1)), "no culling by default");
+    }
+
+    #[test]
+    fn is_visible_agrees_with_occlusion() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 20.0), 10.0, 12, 16);
+        let wall = plane([-40.0, 40.0], [-40.0, 40.0], 0.0, 4, 4);
+        let cam = Camera::new(
+            120,
+            120,
+            Orientation::new(20.0, 10.0, 0.0),
+            ModelPoint::new(0.0, 0.0, 10.0),
+            PixelPoint::new(60.0, 60.0),
+            Projection::Orthographic { scale: 1.4 },
+        );
+        let frame = render(&[flat(&ball, RED), flat(&wall, BLUE)], &cam, &exact(2)).unwrap();
+        let tol = 0.5;
+        // The ball's nearest point to the camera is visible, its far side is not.
+        let towards = -cam.view_direction();
+        let centre = Vector3::new(0.0, 0.0, 20.0);
+        assert!(is_visible(&frame, &cam, &(centre + 10.0 * towards), tol));
+        assert!(!is_visible(&frame, &cam, &(centre - 10.0 * towards), tol));
+        // The wall behind the ball is hidden, the wall's corner region is not.
+        let behind = centre - 20.0 / towards.z * towards;
+        assert!(behind.z.abs() < 1e-9);
+        assert!(!is_visible(&frame, &cam, &behind, tol));
+        assert!(is_visible(&frame, &cam, &Vector3::new(-30.0, 30.0, 0.0), tol));
+        // Off the image.
+        assert!(!is_visible(&frame, &cam, &Vector3::new(500.0, 0.0, 0.0), tol));
+    }
+
+    #[test]
+    fn the_same_scene_gives_the_same_bytes_whatever_the_bands() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 20, 32);
+        let tex = RgbImage::from_fn(64, 32, |x, y| {
+            image::Rgb([(x * 4) as u8, (y * 8) as u8, ((x ^ y) * 5) as u8])
+        });
+        let mesh = Mesh {
+            positions: &ball.positions,
+            triangles: &ball.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &ball.uvs,
+            },
+            shading: Shading::Lit,
+        };
+        let cam = Camera::framing(
+            &ball.positions,
+            crate::render::ViewPreset::ThreeQuarter(crate::geometry::Side::Left),
+            97,
+            83,
+            0.05,
+        )
+        .unwrap();
+        let base = render(&[mesh], &cam, &RenderSettings::default()).unwrap();
+        for band_rows in [16, 1, 7, 200] {
+            let s = RenderSettings {
+                band_rows,
+                ..RenderSettings::default()
+            };
+            let again = render(&[mesh], &cam, &s).unwrap();
+            assert_eq!(again.color.as_raw(), base.color.as_raw(), "bands of {band_rows}");
+            assert!(again
+                .depth
+                .iter()
+                .zip(&base.depth)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn lambert_shading_is_brightest_where_the_surface_faces_the_light() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32);
+        let mesh = Mesh {
+            positions: &ball.positions,
+            triangles: &ball.triangles,
+            material: Material::Flat(WHITE),
+            shading: Shading::Lit,
+        };
+        let settings = RenderSettings {
+            lighting: Lighting {
+                ambient: 0.1,
+                lights: vec![DirectionalLight {
+                    direction: Vector3::new(1.0, 0.0, 0.0),
+                    intensity: 0.8,
+                }],
+                frame: LightFrame::Model,
+                specular: 0.0,
+                shininess: 1.0,
+            },
+            ..exact(1)
+        };
+        let cam = Camera::front(80, 80, 1.0, PixelPoint::new(40.0, 40.0));
+        let frame = render(&[mesh], &cam, &settings).unwrap();
+        let at = |x: u32| frame.color.get_pixel(x, 40).0[0];
+        // Lit from +x (image right): right limb bright, centre ambient + ~0, left ambient.
+        assert!(at(68) > 200, "{}", at(68));
+        let ambient = (0.1 * 255.0_f64).round() as u8;
+        assert!(at(40).abs_diff(ambient) <= 3, "{}", at(40));
+        assert!(at(12).abs_diff(ambient) <= 1, "{}", at(12));
+    }
+
+    #[test]
+    fn smooth_normals_of_a_sphere_point_outwards() {
+        let ball = uv_sphere(Vector3::new(1.0, 2.0, 3.0), 5.0, 16, 24);
+        let n = smooth_normals(&ball.positions, &ball.triangles);
+        for (p, n) in ball.positions.iter().zip(&n).skip(25).take(300) {
+            let radial = (p - Vector3::new(1.0, 2.0, 3.0)) / 5.0;
+            assert!(n.dot(&radial) > 0.98, "{n:?} {radial:?}");
+        }
+    }
+
+    #[test]
+    fn a_mesh_with_too_few_uvs_is_refused_naming_the_mesh() {
+        let quad = plane([-1.0, 1.0], [-1.0, 1.0], 0.0, 1, 1);
+        let tex = RgbImage::new(2, 2);
+        let mesh = Mesh {
+            positions: &quad.positions,
+            triangles: &quad.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &quad.uvs[..2],
+            },
+            shading: Shading::Unlit,
+        };
+        let cam = Camera::front(4, 4, 1.0, PixelPoint::default());
+        let err = render(&[flat(&quad, RED), mesh], &cam, &exact(1))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("mesh 1") && err.contains("2 uvs"), "{err}");
+        let bad = RenderSettings {
+            supersample: 0,
+            ..exact(1)
+        };
+        assert!(render(&[], &cam, &bad).is_err());
+    }
+}
