@@ -354,8 +354,8 @@ impl Camera {
             (hi[1] - lo[1]).max(MIN_EXTENT_MM),
         ];
         let usable = 1.0 - 2.0 * margin;
-        let scale = (f64::from(width) * usable / extent[0])
-            .min(f64::from(height) * usable / extent[1]);
+        let scale =
+            (f64::from(width) * usable / extent[0]).min(f64::from(height) * usable / extent[1]);
         // Centre the extent's box (not the centroid) in the image: with the target at the
         // centroid, its pixel is offset by the centroid's position inside the box.
         let c = unit.project(&centre).pixel;
@@ -555,8 +555,14 @@ mod tests {
             let cam = Camera::framing(&pts, preset, 300, 200, 0.1).unwrap();
             for p in &pts {
                 let q = cam.project(p).pixel;
-                assert!(q.x >= 30.0 - 1e-9 && q.x <= 270.0 + 1e-9, "{preset:?} {q:?}");
-                assert!(q.y >= 20.0 - 1e-9 && q.y <= 180.0 + 1e-9, "{preset:?} {q:?}");
+                assert!(
+                    q.x >= 30.0 - 1e-9 && q.x <= 270.0 + 1e-9,
+                    "{preset:?} {q:?}"
+                );
+                assert!(
+                    q.y >= 20.0 - 1e-9 && q.y <= 180.0 + 1e-9,
+                    "{preset:?} {q:?}"
+                );
             }
         }
     }

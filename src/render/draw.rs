@@ -68,13 +68,7 @@ pub fn draw_dot(img: &mut RgbImage, p: PixelPoint, radius: f64, colour: [u8; 3])
 }
 
 /// Paints an axis-aligned cross (+) with arms of `half_size` pixels and strokes of `width`.
-pub fn draw_cross(
-    img: &mut RgbImage,
-    p: PixelPoint,
-    half_size: f64,
-    width: f64,
-    colour: [u8; 3],
-) {
+pub fn draw_cross(img: &mut RgbImage, p: PixelPoint, half_size: f64, width: f64, colour: [u8; 3]) {
     let (h, v) = (
         PixelPoint::new(half_size, 0.0),
         PixelPoint::new(0.0, half_size),

@@ -156,9 +156,11 @@ pub fn assert_matches_golden(name: &str, image: &RgbImage, tolerance: GoldenTole
         Ok(GoldenOutcome::Matches(_)) | Ok(GoldenOutcome::Regenerated) => {}
         Ok(GoldenOutcome::Differs(d)) => {
             let actual = golden_path(&format!("{name}.actual"));
-            let saved =
-                crate::io::write_png_atomic(&actual, &image::DynamicImage::ImageRgb8(image.clone()))
-                    .is_ok();
+            let saved = crate::io::write_png_atomic(
+                &actual,
+                &image::DynamicImage::ImageRgb8(image.clone()),
+            )
+            .is_ok();
             panic!(
                 "{}: differs from the golden: mean abs {:.3} (max {}), {:.3} % of pixels off by \
                  more than {} (max {:.3} %){}; if the change is intended, rerun with {}=1",

@@ -18,8 +18,8 @@ pub use camera::{Camera, Orientation, Projected, Projection, ViewPreset};
 pub use draw::{draw_cross, draw_dot, draw_line};
 pub use golden::{assert_matches_golden, GoldenTolerance};
 pub use raster::{
-    is_visible, render, smooth_normals, Background, Culling, DirectionalLight, Frame,
-    LightFrame, Lighting, Material, Mesh, RenderSettings, Shading,
+    is_visible, render, smooth_normals, Background, Culling, DirectionalLight, Frame, LightFrame,
+    Lighting, Material, Mesh, RenderSettings, Shading,
 };
 
 use crate::error::{Error, Result};
@@ -140,3 +140,203 @@ pub fn three_quarter_camera(
     preset_camera(positions, ViewPreset::ThreeQuarter(side), width, height)
 }
 
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{ModelPoint, PixelPoint};
+    use crate::model::{Eye, FaceModel, Region, MODEL_FORMAT, MODEL_VERSION};
+    use crate::render::shapes::{cube, plane, uv_sphere};
+    use std::collections::BTreeMap;
+
+    /// A checkerboard with a red patch at the texture's top-left, so a flipped or mirrored
+    /// mapping shows in the golden.
+    fn checker() -> RgbImage {
+        RgbImage::from_fn(64, 32, |x, y| {
+            if x < 8 && y < 8 {
+                image::Rgb([220, 30, 30])
+            } else if (x / 8 + y / 8) % 2 == 0 {
+                image::Rgb([230, 230, 230])
+            } else {
+                image::Rgb([40, 70, 160])
+            }
+        })
+    }
+
+    #[test]
+    fn the_textured_sphere_matches_its_golden() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32);
+        let tex = checker();
+        let mesh = Mesh {
+            positions: &ball.positions,
+            triangles: &ball.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &ball.uvs,
+            },
+            shading: Shading::Lit,
+        };
+        let cam = three_quarter_camera(&ball.positions, Side::Right, 160, 160).unwrap();
+        let frame = render(&[mesh], &cam, &RenderSettings::default()).unwrap();
+        assert_matches_golden("textured_sphere", &frame.color, GoldenTolerance::default());
+    }
+
+    #[test]
+    fn the_lit_cube_matches_its_golden() {
+        let block = cube(Vector3::new(0.0, 0.0, 0.0), 40.0);
+        let mesh = Mesh {
+            positions: &block.positions,
+            triangles: &block.triangles,
+            material: Material::Flat([230, 150, 60]),
+            shading: Shading::Lit,
+        };
+        let cam = Camera::new(
+            160,
+            160,
+            Orientation::new(30.0, 25.0, 0.0),
+            ModelPoint::default(),
+            PixelPoint::new(80.0, 80.0),
+            Projection::Perspective {
+                focal: 400.0,
+                distance: 200.0,
+            },
+        );
+        let frame = render(&[mesh], &cam, &RenderSettings::default()).unwrap();
+        // Three faces visible with three different shades.
+        let shades: Vec<u8> = [(80, 40), (55, 100), (110, 100)]
+            .iter()
+            .map(|&(x, y)| frame.color.get_pixel(x, y).0[0])
+            .collect();
+        assert!(
+            shades[0] != shades[1] && shades[1] != shades[2],
+            "{shades:?}"
+        );
+        assert_matches_golden("lit_cube", &frame.color, GoldenTolerance::default());
+    }
+
+    #[test]
+    fn the_eyeball_matches_its_golden_with_the_pupil_at_the_front_pole() {
+        let eye = Eye {
+            centre: ModelPoint::new(0.0, 0.0, 0.0),
+            radius: 12.0,
+        };
+        let mesh = eyeball_mesh(&eye);
+        let tex = eye_texture(256, FaceStyle::default().iris);
+        let m = Mesh {
+            positions: &mesh.positions,
+            triangles: &mesh.triangles,
+            material: Material::Textured {
+                texture: &tex,
+                uvs: &mesh.uvs,
+            },
+            shading: Shading::Lit,
+        };
+        let cam = Camera::new(
+            128,
+            128,
+            Orientation::new(-20.0, 10.0, 0.0),
+            ModelPoint::default(),
+            PixelPoint::new(64.0, 64.0),
+            Projection::Orthographic { scale: 4.5 },
+        );
+        let frame = render(&[m], &cam, &RenderSettings::default()).unwrap();
+        let pupil = cam.project(&mesh.positions[0]).pixel;
+        let p = frame
+            .color
+            .get_pixel(pupil.x.floor() as u32, pupil.y.floor() as u32);
+        assert!(p.0.iter().all(|&c| c < 30), "pupil {p:?}");
+        assert_matches_golden("eyeball", &frame.color, GoldenTolerance::default());
+    }
+
+    /// A stand-in face model: a gently curved sheet with two eyes just behind it poking
+    /// through two holes (no generic model is needed to test the renderer).
+    fn stub_face() -> FaceModel {
+        let mut sheet = plane([-60.0, 60.0], [-80.0, 80.0], 0.0, 12, 16);
+        for p in &mut sheet.positions {
+            p.z = 60.0 - p.x * p.x / 120.0 - p.y * p.y / 300.0;
+        }
+        let eye_centres = [
+            Vector3::new(30.0, 20.0, 45.0),
+            Vector3::new(-30.0, 20.0, 45.0),
+        ];
+        // Drop the triangles over the eyes: the eye openings.
+        let triangles: Vec<[u32; 3]> = sheet
+            .triangles
+            .iter()
+            .copied()
+            .filter(|t| {
+                let c: Vector3<f64> = t
+                    .iter()
+                    .map(|&i| sheet.positions[i as usize])
+                    .sum::<Vector3<f64>>()
+                    / 3.0;
+                eye_centres
+                    .iter()
+                    .all(|e| (c.x - e.x).hypot(c.y - e.y) > 12.0)
+            })
+            .collect();
+        let n = sheet.positions.len();
+        let mut eyes = BTreeMap::new();
+        for (side, c) in Side::ALL.iter().zip(eye_centres) {
+            eyes.insert(
+                *side,
+                Eye {
+                    centre: ModelPoint(c),
+                    radius: 12.0,
+                },
+            );
+        }
+        FaceModel {
+            format: MODEL_FORMAT.into(),
+            version: MODEL_VERSION,
+            vertices: sheet.positions.iter().map(|&p| ModelPoint(p)).collect(),
+            triangles,
+            uvs: sheet.uvs.clone(),
+            mirror: (0..n as u32).collect(),
+            regions: vec![Region::Other; n],
+            muscles: Vec::new(),
+            eyes,
+            landmarks: BTreeMap::new(),
+        }
+    }
+
+    #[test]
+    fn a_face_renders_with_skin_and_both_pupils_where_they_project() {
+        let model = stub_face();
+        let positions = model.positions();
+        let cam = preset_camera(&positions, ViewPreset::Front, 120, 160).unwrap();
+        let style = FaceStyle::default();
+        let frame = render_face(
+            &model,
+            &positions,
+            None,
+            &style,
+            &cam,
+            &RenderSettings::default(),
+        )
+        .unwrap();
+        for eye in model.eyes.values() {
+            let front_pole = eye.centre.0 + Vector3::new(0.0, 0.0, eye.radius);
+            let q = cam.project(&front_pole).pixel;
+            let p = frame.color.get_pixel(q.x as u32, q.y as u32);
+            assert!(p.0.iter().all(|&c| c < 40), "pupil {p:?} at {q:?}");
+            assert!(raster::is_visible(&frame, &cam, &front_pole, 0.5));
+        }
+        // Below the eyes: lit skin, reddish, not grey background.
+        let cheek = cam.project(&Vector3::new(0.0, -30.0, 57.0)).pixel;
+        let p = frame.color.get_pixel(cheek.x as u32, cheek.y as u32).0;
+        assert!(p[0] > p[2] + 30, "skin {p:?}");
+        assert_matches_golden("face_stub", &frame.color, GoldenTolerance::default());
+        let short = &positions[..10];
+        let err = render_face(
+            &model,
+            short,
+            None,
+            &style,
+            &cam,
+            &RenderSettings::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(err.contains("10 positions"), "{err}");
+    }
+}

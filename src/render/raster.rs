@@ -274,11 +274,15 @@ fn validate_settings(settings: &RenderSettings) -> Result<()> {
         )));
     }
     if settings.band_rows == 0 {
-        return Err(Error::Setting("render: band_rows must be at least 1".into()));
+        return Err(Error::Setting(
+            "render: band_rows must be at least 1".into(),
+        ));
     }
     if let Background::Image(img) = &settings.background {
         if img.width() == 0 || img.height() == 0 {
-            return Err(Error::Setting("render: the background image is empty".into()));
+            return Err(Error::Setting(
+                "render: the background image is empty".into(),
+            ));
         }
     }
     Ok(())
@@ -407,9 +411,8 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
             };
             job.run(bin, color_out, depth_out);
         });
-    let color = RgbImage::from_raw(width, height, color).ok_or_else(|| {
-        Error::Setting(format!("render: cannot build a {width}x{height} image"))
-    })?;
+    let color = RgbImage::from_raw(width, height, color)
+        .ok_or_else(|| Error::Setting(format!("render: cannot build a {width}x{height} image")))?;
     Ok(Frame { color, depth })
 }
 
@@ -440,7 +443,15 @@ impl Band<'_> {
         let mut zbuf = vec![f64::INFINITY; sw * sh];
         self.fill_background(&mut colours, sw, sh, y0);
         for &(mi, ti) in bin {
-            self.raster_triangle(mi as usize, ti as usize, &mut colours, &mut zbuf, sw, sh, y0);
+            self.raster_triangle(
+                mi as usize,
+                ti as usize,
+                &mut colours,
+                &mut zbuf,
+                sw,
+                sh,
+                y0,
+            );
         }
         // Box-downsample.
         let n = (ss * ss) as f32;
@@ -540,7 +551,8 @@ impl Band<'_> {
                 let l = l.map(|x| x / sum);
                 let z = l[0] * v[0][2] + l[1] * v[1][2] + l[2] * v[2][2];
                 let i = row * sw + col;
-                if !(z < zbuf[i]) {
+                // NaN depth (degenerate input) never wins.
+                if z.is_nan() || z >= zbuf[i] {
                     continue;
                 }
                 zbuf[i] = z;
@@ -594,7 +606,8 @@ impl Band<'_> {
             diffuse += intensity * ndl;
             if lights.specular > 0.0 {
                 let h = (dir + lights.to_camera).normalize();
-                highlight += lights.specular * intensity * n.dot(&h).max(0.0).powf(lights.shininess);
+                highlight +=
+                    lights.specular * intensity * n.dot(&h).max(0.0).powf(lights.shininess);
             }
         }
         let white = f32::from(u8::MAX);
@@ -679,8 +692,15 @@ mod tests {
                     cross / a.distance(b)
                 };
                 let d = [side(q[0], q[1]), side(q[1], q[2]), side(q[2], q[0])];
-                let orientation = if d.iter().sum::<f64>() < 0.0 { -1.0 } else { 1.0 };
-                let inside = d.iter().map(|x| x * orientation).fold(f64::INFINITY, f64::min);
+                let orientation = if d.iter().sum::<f64>() < 0.0 {
+                    -1.0
+                } else {
+                    1.0
+                };
+                let inside = d
+                    .iter()
+                    .map(|x| x * orientation)
+                    .fold(f64::INFINITY, f64::min);
                 if inside > 1e-6 {
                     assert_eq!(px.0, WHITE, "{x} {y} inside by {inside}");
                     filled += 1;
@@ -732,7 +752,10 @@ mod tests {
         let near = plane([-10.0, 10.0], [-10.0, 10.0], 10.0, 1, 1);
         let far = plane([-20.0, 20.0], [-20.0, 20.0], 0.0, 1, 1);
         let cam = Camera::front(60, 60, 1.0, PixelPoint::new(30.0, 30.0));
-        for order in [[flat(&near, RED), flat(&far, BLUE)], [flat(&far, BLUE), flat(&near, RED)]] {
+        for order in [
+            [flat(&near, RED), flat(&far, BLUE)],
+            [flat(&far, BLUE), flat(&near, RED)],
+        ] {
             let frame = render(&order, &cam, &exact(2)).unwrap();
             assert_eq!(frame.color.get_pixel(30, 30).0, RED);
             assert_eq!(frame.color.get_pixel(15, 30).0, BLUE);
@@ -767,7 +790,9 @@ mod tests {
             },
         );
         let ortho = Camera::front(200, 200, f / d, PixelPoint::new(100.0, 100.0));
-        let w = |shape, cam: &Camera| run_width(&render(&[flat(shape, WHITE)], cam, &exact(1)).unwrap(), 100);
+        let w = |shape, cam: &Camera| {
+            run_width(&render(&[flat(shape, WHITE)], cam, &exact(1)).unwrap(), 100)
+        };
         // Pixel centres k + 0.5 within half the projected width of the image centre.
         let centres = |half: f64| {
             (0..200u32)
@@ -817,12 +842,23 @@ mod tests {
         let edge = cam.project(&Vector3::new(0.0, 0.0, 0.0)).pixel;
         let row = edge.y.floor() as u32;
         let probe = |dx: f64| frame.color.get_pixel((edge.x + dx).floor() as u32, row).0[0];
-        assert!(probe(-2.0) < 40, "left of the boundary is black: {}", probe(-2.0));
-        assert!(probe(2.0) > 215, "right of the boundary is white: {}", probe(2.0));
+        assert!(
+            probe(-2.0) < 40,
+            "left of the boundary is black: {}",
+            probe(-2.0)
+        );
+        assert!(
+            probe(2.0) > 215,
+            "right of the boundary is white: {}",
+            probe(2.0)
+        );
         // Affine interpolation would put the boundary at the projected quad's midpoint.
         let l = cam.project(&quad.positions[0]).pixel.x;
         let r = cam.project(&quad.positions[1]).pixel.x;
-        assert!(((l + r) / 2.0 - edge.x).abs() > 5.0, "the test must discriminate");
+        assert!(
+            ((l + r) / 2.0 - edge.x).abs() > 5.0,
+            "the test must discriminate"
+        );
     }
 
     #[test]
@@ -867,7 +903,12 @@ mod tests {
             ..exact(1)
         };
         let drawn = |q: &crate::render::shapes::Shape, s: &RenderSettings| {
-            render(&[flat(q, WHITE)], &cam, s).unwrap().color.get_pixel(20, 20).0 == WHITE
+            render(&[flat(q, WHITE)], &cam, s)
+                .unwrap()
+                .color
+                .get_pixel(20, 20)
+                .0
+                == WHITE
         };
         assert!(drawn(&quad, &culled), "front faces stay");
         for t in &mut quad.triangles {
@@ -900,9 +941,19 @@ mod tests {
         let behind = centre - 20.0 / towards.z * towards;
         assert!(behind.z.abs() < 1e-9);
         assert!(!is_visible(&frame, &cam, &behind, tol));
-        assert!(is_visible(&frame, &cam, &Vector3::new(-30.0, 30.0, 0.0), tol));
+        assert!(is_visible(
+            &frame,
+            &cam,
+            &Vector3::new(-30.0, 30.0, 0.0),
+            tol
+        ));
         // Off the image.
-        assert!(!is_visible(&frame, &cam, &Vector3::new(500.0, 0.0, 0.0), tol));
+        assert!(!is_visible(
+            &frame,
+            &cam,
+            &Vector3::new(500.0, 0.0, 0.0),
+            tol
+        ));
     }
 
     #[test]
@@ -935,7 +986,11 @@ mod tests {
                 ..RenderSettings::default()
             };
             let again = render(&[mesh], &cam, &s).unwrap();
-            assert_eq!(again.color.as_raw(), base.color.as_raw(), "bands of {band_rows}");
+            assert_eq!(
+                again.color.as_raw(),
+                base.color.as_raw(),
+                "bands of {band_rows}"
+            );
             assert!(again
                 .depth
                 .iter()
