@@ -545,6 +545,33 @@ mod tests {
     }
 
     #[test]
+    fn full_precision_cameras_survive_json_exactly() {
+        // Arbitrary 17-digit values: serde_json without float_roundtrip loses the last bit
+        // of about one in ten of these.
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..100 {
+            let cam = Camera::new(
+                800,
+                1000,
+                Orientation::new(90.0 * next() - 45.0, 20.0 * next() - 10.0, 10.0 * next()),
+                ModelPoint::new(next(), 50.0 * next(), 80.0 * next()),
+                PixelPoint::new(800.0 * next(), 1000.0 * next()),
+                Projection::Orthographic {
+                    scale: 1.0 + 5.0 * next(),
+                },
+            );
+            let back: Camera = serde_json::from_str(&serde_json::to_string(&cam).unwrap()).unwrap();
+            assert_eq!(back, cam);
+        }
+    }
+
+    #[test]
     fn framing_keeps_every_point_inside_the_margin() {
         let pts = sample_points()[..3].to_vec();
         for preset in [
