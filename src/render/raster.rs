@@ -428,6 +428,16 @@ struct Band<'a> {
     prepared: &'a [Prepared<'a>],
 }
 
+/// The surface a sample shows after the depth test, shaded once all triangles are in.
+#[derive(Clone, Copy)]
+struct Hit {
+    mesh: u32,
+    triangle: u32,
+    /// Perspective-correct barycentric weights of the triangle's vertices.
+    weights: [f64; 3],
+    front_facing: bool,
+}
+
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
 fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
     (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
@@ -441,17 +451,18 @@ impl Band<'_> {
         let y0 = self.first_row as usize * ss;
         let mut colours = vec![[0f32; 3]; sw * sh];
         let mut zbuf = vec![f64::INFINITY; sw * sh];
+        let mut hits: Vec<Option<Hit>> = vec![None; sw * sh];
         self.fill_background(&mut colours, sw, sh, y0);
         for &(mi, ti) in bin {
-            self.raster_triangle(
-                mi as usize,
-                ti as usize,
-                &mut colours,
-                &mut zbuf,
-                sw,
-                sh,
-                y0,
-            );
+            self.raster_triangle(mi, ti, &mut hits, &mut zbuf, sw, sh, y0);
+        }
+        // Deferred shading: only the sample's final surface is shaded, once.
+        for (colour, hit) in colours.iter_mut().zip(&hits) {
+            if let Some(h) = hit {
+                let p = &self.prepared[h.mesh as usize];
+                let idx = p.mesh.triangles[h.triangle as usize].map(|i| i as usize);
+                *colour = self.shade(p, idx, h.weights, h.front_facing);
+            }
         }
         // Box-downsample.
         let n = (ss * ss) as f32;
@@ -498,17 +509,16 @@ impl Band<'_> {
     #[allow(clippy::too_many_arguments)]
     fn raster_triangle(
         &self,
-        mi: usize,
-        ti: usize,
-        colours: &mut [[f32; 3]],
+        mi: u32,
+        ti: u32,
+        hits: &mut [Option<Hit>],
         zbuf: &mut [f64],
         sw: usize,
         sh: usize,
         y0: usize,
     ) {
-        let p = &self.prepared[mi];
-        let idx = p.mesh.triangles[ti].map(|i| i as usize);
-        let v = idx.map(|i| p.screen[i]);
+        let p = &self.prepared[mi as usize];
+        let v = p.mesh.triangles[ti as usize].map(|i| p.screen[i as usize]);
         let area = edge(&v[0], &v[1], v[2][0], v[2][1]);
         if area == 0.0 || !area.is_finite() {
             return;
@@ -556,7 +566,12 @@ impl Band<'_> {
                     continue;
                 }
                 zbuf[i] = z;
-                colours[i] = self.shade(p, idx, l, front_facing);
+                hits[i] = Some(Hit {
+                    mesh: mi,
+                    triangle: ti,
+                    weights: l,
+                    front_facing,
+                });
             }
         }
     }
