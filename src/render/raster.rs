@@ -231,6 +231,25 @@ struct Prepared<'a> {
     normals: Vec<Vector3<f64>>,
 }
 
+/// Largest whole-number shininess raised by repeated multiplication (powi) rather than
+/// powf: powf dominated the frame time (a fifth of it) at the default exponent.
+const MAX_INTEGER_SHININESS: f64 = 256.0;
+
+impl ResolvedLights {
+    /// The Blinn-Phong lobe for the cosine `ndh` between the normal and the half vector.
+    fn highlight(&self, ndh: f64) -> f64 {
+        if ndh <= 0.0 {
+            return 0.0;
+        }
+        if self.shininess.fract() == 0.0 && (0.0..=MAX_INTEGER_SHININESS).contains(&self.shininess)
+        {
+            ndh.powi(self.shininess as i32)
+        } else {
+            ndh.powf(self.shininess)
+        }
+    }
+}
+
 /// Lights resolved into model space.
 struct ResolvedLights {
     ambient: f64,
@@ -300,7 +319,12 @@ fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
     let clamp = |v: f64, max: i64| (v as i64).clamp(0, max - 1) as u32;
     let (xa, xb) = (clamp(x0, w), clamp(x0 + 1.0, w));
     let (ya, yb) = (clamp(y0, h), clamp(y0 + 1.0, h));
-    let p = |x: u32, y: u32| img.get_pixel(x, y).0.map(f32::from);
+    let raw = img.as_raw();
+    let stride = img.width() as usize * 3;
+    let p = |x: u32, y: u32| {
+        let i = y as usize * stride + x as usize * 3;
+        [raw[i], raw[i + 1], raw[i + 2]].map(f32::from)
+    };
     let (p00, p10, p01, p11) = (p(xa, ya), p(xb, ya), p(xa, yb), p(xb, yb));
     let mut out = [0.0; 3];
     for (k, o) in out.iter_mut().enumerate() {
@@ -621,8 +645,7 @@ impl Band<'_> {
             diffuse += intensity * ndl;
             if lights.specular > 0.0 {
                 let h = (dir + lights.to_camera).normalize();
-                highlight +=
-                    lights.specular * intensity * n.dot(&h).max(0.0).powf(lights.shininess);
+                highlight += lights.specular * intensity * lights.highlight(n.dot(&h));
             }
         }
         let white = f32::from(u8::MAX);
