@@ -1080,6 +1080,48 @@ mod tests {
     }
 
     #[test]
+    fn a_background_image_is_stretched_to_the_frame() {
+        let mut bg = RgbImage::new(2, 2);
+        bg.put_pixel(0, 0, image::Rgb(RED));
+        bg.put_pixel(1, 0, image::Rgb(BLUE));
+        bg.put_pixel(0, 1, image::Rgb(WHITE));
+        let cam = Camera::front(40, 20, 1.0, PixelPoint::default());
+        let settings = RenderSettings {
+            background: Background::Image(bg),
+            ..RenderSettings::default()
+        };
+        let frame = render(&[], &cam, &settings).unwrap();
+        assert_eq!(frame.color.get_pixel(0, 0).0, RED);
+        assert_eq!(frame.color.get_pixel(39, 0).0, BLUE);
+        assert_eq!(frame.color.get_pixel(0, 19).0, WHITE);
+        assert_eq!(frame.color.get_pixel(39, 19).0, [0, 0, 0]);
+        assert!(frame.depth.iter().all(|d| d.is_infinite()));
+    }
+
+    #[test]
+    fn triangles_reaching_behind_a_perspective_camera_are_not_drawn() {
+        let wall = plane([-10.0, 10.0], [-10.0, 10.0], 0.0, 1, 1);
+        let mut through = wall.clone();
+        through.positions[0].z = 200.0;
+        let cam = Camera::new(
+            40,
+            40,
+            Orientation::default(),
+            ModelPoint::default(),
+            PixelPoint::new(20.0, 20.0),
+            Projection::Perspective {
+                focal: 40.0,
+                distance: 100.0,
+            },
+        );
+        let frame = render(&[flat(&through, RED), flat(&wall, BLUE)], &cam, &exact(1)).unwrap();
+        // Both triangles of the quad share vertex 0, behind the camera: neither is drawn,
+        // and the wall behind shows.
+        assert_eq!(frame.color.get_pixel(20, 20).0, BLUE);
+        assert!(frame.color.pixels().all(|p| p.0 != RED));
+    }
+
+    #[test]
     fn a_mesh_with_too_few_uvs_is_refused_naming_the_mesh() {
         let quad = plane([-1.0, 1.0], [-1.0, 1.0], 0.0, 1, 1);
         let tex = RgbImage::new(2, 2);
