@@ -542,6 +542,11 @@ mod tests {
             assert_eq!(back.project(&p), cam.project(&p));
         }
         assert!(json.contains("\"perspective\""), "{json}");
+        let text = cam.describe();
+        assert!(
+            text.contains("perspective focal 3210.123") && text.contains("640x480"),
+            "{text}"
+        );
     }
 
     #[test]

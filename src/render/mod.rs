@@ -53,13 +53,86 @@ impl Default for FaceStyle {
     }
 }
 
-/// Renders a face: the facemask at `positions` (the model's vertices, or deformed ones for
-/// an animation frame) with the model's triangles and uvs, textured with `texture` or in
-/// `style.skin`, plus both eyeballs with the procedural eye texture.
+/// A face ready to render many frames: the model, its eyeball meshes and the eye texture,
+/// built once (the eye texture costs a few milliseconds) and reused for every frame of an
+/// animation.
+pub struct FaceScene<'a> {
+    model: &'a FaceModel,
+    skin: [u8; 3],
+    eyes: Vec<crate::model::eyeball::EyeballMesh>,
+    eye_texture: RgbImage,
+}
+
+impl<'a> FaceScene<'a> {
+    /// Prepares `model`'s eyes and eye texture in `style`.
+    pub fn new(model: &'a FaceModel, style: &FaceStyle) -> Self {
+        Self {
+            model,
+            skin: style.skin,
+            eyes: Side::ALL
+                .iter()
+                .filter_map(|s| model.eyes.get(s))
+                .map(eyeball_mesh)
+                .collect(),
+            eye_texture: eye_texture(style.eye_texture_size.max(1), style.iris),
+        }
+    }
+
+    /// Renders the facemask at `positions` (the model's vertices, or deformed ones for an
+    /// animation frame) with the model's triangles and uvs, textured with `texture` or in
+    /// the style's skin colour, plus both eyeballs.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] when `positions` does not have one entry per model vertex, or as
+    /// [`render`].
+    pub fn render(
+        &self,
+        positions: &[Vector3<f64>],
+        texture: Option<&RgbImage>,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Frame> {
+        let model = self.model;
+        if positions.len() != model.vertices.len() {
+            return Err(Error::Setting(format!(
+                "render_face: {} positions for a model of {} vertices",
+                positions.len(),
+                model.vertices.len()
+            )));
+        }
+        let face_material = match texture {
+            Some(t) => Material::Textured {
+                texture: t,
+                uvs: &model.uvs,
+            },
+            None => Material::Flat(self.skin),
+        };
+        let mut meshes = vec![Mesh {
+            positions,
+            triangles: &model.triangles,
+            material: face_material,
+            shading: Shading::Lit,
+        }];
+        for eye in &self.eyes {
+            meshes.push(Mesh {
+                positions: &eye.positions,
+                triangles: &eye.triangles,
+                material: Material::Textured {
+                    texture: &self.eye_texture,
+                    uvs: &eye.uvs,
+                },
+                shading: Shading::Lit,
+            });
+        }
+        render(&meshes, camera, settings)
+    }
+}
+
+/// Renders one face frame: [`FaceScene::new`] then [`FaceScene::render`]. For many frames
+/// of the same model build the [`FaceScene`] once instead.
 ///
 /// # Errors
-/// [`Error::Setting`] when `positions` does not have one entry per model vertex, or as
-/// [`render`].
+/// As [`FaceScene::render`].
 pub fn render_face(
     model: &FaceModel,
     positions: &[Vector3<f64>],
@@ -68,44 +141,7 @@ pub fn render_face(
     camera: &Camera,
     settings: &RenderSettings,
 ) -> Result<Frame> {
-    if positions.len() != model.vertices.len() {
-        return Err(Error::Setting(format!(
-            "render_face: {} positions for a model of {} vertices",
-            positions.len(),
-            model.vertices.len()
-        )));
-    }
-    let eye_tex = eye_texture(style.eye_texture_size.max(1), style.iris);
-    let eyes: Vec<_> = Side::ALL
-        .iter()
-        .filter_map(|s| model.eyes.get(s))
-        .map(eyeball_mesh)
-        .collect();
-    let face_material = match texture {
-        Some(t) => Material::Textured {
-            texture: t,
-            uvs: &model.uvs,
-        },
-        None => Material::Flat(style.skin),
-    };
-    let mut meshes = vec![Mesh {
-        positions,
-        triangles: &model.triangles,
-        material: face_material,
-        shading: Shading::Lit,
-    }];
-    for eye in &eyes {
-        meshes.push(Mesh {
-            positions: &eye.positions,
-            triangles: &eye.triangles,
-            material: Material::Textured {
-                texture: &eye_tex,
-                uvs: &eye.uvs,
-            },
-            shading: Shading::Lit,
-        });
-    }
-    render(&meshes, camera, settings)
+    FaceScene::new(model, style).render(positions, texture, camera, settings)
 }
 
 /// Margin left around a framed mesh, per side, as a fraction of the image: enough that the

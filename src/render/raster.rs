@@ -187,6 +187,10 @@ pub const MAX_SUPERSAMPLE: u32 = 8;
 /// True when point `p` is not hidden in `frame` (rendered with `camera`): its own depth is
 /// within `tolerance_mm` of the z-buffer at its pixel. A point outside the image is not
 /// visible; a point where nothing was drawn is (nothing covers it).
+///
+/// The z-buffer holds the nearest sample in each pixel, so a point on a surface seen at a
+/// grazing angle can lie behind its own pixel's depth by the surface's depth change across
+/// a pixel: choose `tolerance_mm` at least that (about 1 mm for a face at portrait scale).
 pub fn is_visible(frame: &Frame, camera: &Camera, p: &Vector3<f64>, tolerance_mm: f64) -> bool {
     let q = camera.project(p);
     if !q.pixel.is_finite() || q.pixel.x < 0.0 || q.pixel.y < 0.0 {
