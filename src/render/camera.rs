@@ -492,6 +492,21 @@ mod tests {
     }
 
     #[test]
+    fn positive_roll_turns_the_subject_clockwise_in_the_image() {
+        let cam = Camera::new(
+            10,
+            10,
+            Orientation::new(0.0, 0.0, 90.0),
+            ModelPoint::default(),
+            PixelPoint::new(5.0, 5.0),
+            Projection::Orthographic { scale: 1.0 },
+        );
+        // The top of the head ends up on the image's right.
+        let top = cam.project(&Vector3::new(0.0, 3.0, 0.0)).pixel;
+        assert_eq!((top.x, top.y), (8.0, 5.0));
+    }
+
+    #[test]
     fn a_perspective_camera_shrinks_far_points_and_matches_orthographic_at_the_target_plane() {
         let f = 2000.0;
         let dist = 500.0;
