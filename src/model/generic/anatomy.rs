@@ -420,7 +420,7 @@ impl Anatomy {
             Y_LABRALE_INFERIUS - (lb - y)
         };
         // The relief fades towards the mouth corners and a little beyond.
-        let lateral = 1.0 - smoothstep(0.5 * xc, xc + 6.0, x.abs());
+        let lateral = 1.0 - smoothstep(0.3 * xc, xc + 2.0, x.abs());
         let relief = self.lip_profile.at(warped) * lateral;
         let column = bump(x.abs(), y, 5.0, Y_SUBNASALE - 6.0, 1.8, 5.0, 0.9);
         let groove = bump(x, y, 0.0, Y_SUBNASALE - 6.0, 1.8, 5.0, -0.5);
