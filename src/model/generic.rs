@@ -58,12 +58,48 @@ const UV_STEPS: f64 = 1e6;
 const UV_MARGIN: f64 = 0.03;
 /// Relative size of the deterministic jitter that breaks the grid's cocircular ties.
 const GRID_JITTER: f64 = 0.02;
+/// Outline points are spaced at this fraction of the coarse grid spacing.
+const OUTLINE_SPACING: f64 = 0.75;
+/// Grid points keep this fraction of the coarse spacing away from the outline: more than
+/// half the outline's spacing, so each outline edge has an empty diametral circle and is
+/// therefore a Delaunay edge.
+const OUTLINE_CLEARANCE: f64 = 0.5;
+/// Ghost points sit this fraction of the coarse spacing outside the outline (again more
+/// than half the outline's spacing).
+const GHOST_OFFSET: f64 = 0.6;
+/// Non-midline points keep this fraction of the largest midline gap away from the midline
+/// (more than half: the same diametral-circle argument, across the mirror plane).
+const MIDLINE_CLEARANCE: f64 = 0.55;
+/// Midline samples closer than this fraction of their spacing to a midline landmark are
+/// dropped in its favour.
+const MIDLINE_MERGE: f64 = 0.45;
+/// Grid points closer than this fraction of their spacing to a feature point are dropped.
+const GRID_CROWDING: f64 = 0.6;
+/// Grid points keep at least this far from the lid margin, mm (capped at 0.6 spacing).
+const LID_CLEARANCE: f64 = 1.5;
+/// Rings of points around each lid margin, (offset from the margin, spacing along it), mm:
+/// the lid margin's thickness, then the lid crease above and the lid-cheek junction below.
+const EYE_RINGS: [(f64, f64); 2] = [(2.4, 2.6), (6.0, 3.6)];
+/// The rings are pushed this much further vertically than horizontally, so they follow the
+/// lids rather than crowd the canthi.
+const EYE_RING_VERTICAL: f64 = 1.3;
+/// A ring of points around the lips (half-width beyond the cheilion, half-height, height
+/// of its centre above the stomion, spacing), mm, so the vermilion's edge is sharp.
+const LIP_RING: [f64; 4] = [4.0, 14.0, 1.0, 3.0];
+/// Points on the alar crease.
+const CREASE_POINTS: usize = 12;
+/// The finer grid's zone around the eye: half-width, half-height and lift of its centre
+/// above the pupil, mm (covers lids, brow and the upper cheek).
+const FINE_EYE_ZONE: [f64; 3] = [26.0, 19.0, 3.0];
+/// The finer grid's central zone: half-width (covers nose and mouth to beyond the
+/// cheilion), bottom above the menton and top above the nasion, mm.
+const FINE_CENTRE_ZONE: [f64; 3] = [34.0, 16.0, 4.0];
 
 /// The mesh generator's tunables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GenericConfig {
     /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 8.5: with the finer
-    /// areas this gives about 650 vertices per half face).
+    /// areas this gives about 690 vertices per half face).
     pub coarse_spacing: f64,
     /// Grid spacing over the eyes, nose and mouth, mm (default 4.2: several rows across each
     /// lip and across the nose's side wall).
@@ -265,8 +301,7 @@ fn distance_to(poly: &[[f64; 2]], closed: bool, s: f64, y: f64) -> f64 {
     best
 }
 
-/// The half-face mesh in the domain: points, triangles (counter-clockwise), landmarks, and
-/// the eye-opening polygon.
+/// The half-face mesh in the domain: points, triangles (counter-clockwise) and landmarks.
 struct HalfMesh {
     points: Vec<DomainPoint>,
     triangles: Vec<[usize; 3]>,
@@ -318,7 +353,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
         let y = anatomy::Y_MENTON + (top - anatomy::Y_MENTON) * k as f64 / n_mid as f64;
         let near_mark = midline_marks
             .iter()
-            .any(|&(_, ym)| (ym - y).abs() < 0.45 * cfg.midline_spacing);
+            .any(|&(_, ym)| (ym - y).abs() < MIDLINE_MERGE * cfg.midline_spacing);
         if !near_mark {
             ps.push(0.0, y, Kind::Midline);
         }
@@ -327,11 +362,12 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     mid_ys.sort_by(f64::total_cmp);
     let max_gap = mid_ys.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
     // Other points must stay further than half the largest gap from the midline.
-    let s_min = 0.55 * max_gap;
+    let s_min = MIDLINE_CLEARANCE * max_gap;
 
     // --- The outline (its first point, the menton, is already on the midline; its last,
     // the hairline's midline point, is the top midline sample).
-    let (outline, gonion_k, jaw_mid_k) = outline_loop(anatomy, 0.75 * cfg.coarse_spacing);
+    let (outline, gonion_k, jaw_mid_k) =
+        outline_loop(anatomy, OUTLINE_SPACING * cfg.coarse_spacing);
     for (k, p) in outline.iter().enumerate().take(outline.len() - 1).skip(1) {
         let i = ps.push(p[0], p[1], Kind::Outline);
         if k == gonion_k {
@@ -361,6 +397,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
         (Lid::Lower, t_pi, Lateral::PalpebraleInferius),
     ] {
         let mut ts = curve_params(cfg.lid_spacing, |t| anatomy::lid_margin(lid, t));
+        // Make room for the extreme point: drop samples within 40 % of a spacing of it.
         ts.retain(|&t| (t - t_extreme).abs() > 0.4 * cfg.lid_spacing / (ex[0] - en[0]));
         ts.push(t_extreme);
         ts.sort_by(f64::total_cmp);
@@ -388,15 +425,16 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     }
     // Upper-lid points went en -> ex, lower-lid points ex -> en: a closed loop.
     let pupil = anatomy::pupil_xy();
-    for (offset, spacing) in [(2.4, 2.6), (6.0, 3.6)] {
+    for (offset, spacing) in EYE_RINGS {
         for lid in [Lid::Upper, Lid::Lower] {
             let ring = |t: f64| {
                 let p = anatomy::lid_margin(lid, t);
                 let (dx, dy) = (p[0] - pupil[0], p[1] - pupil[1]);
                 let r = dx.hypot(dy);
-                // Push outwards from the pupil; the vertical push is larger above and
-                // below so the rings follow the lids rather than crowd the corners.
-                [p[0] + offset * dx / r, p[1] + 1.3 * offset * dy / r]
+                [
+                    p[0] + offset * dx / r,
+                    p[1] + EYE_RING_VERTICAL * offset * dy / r,
+                ]
             };
             let mut ts = curve_params(spacing, ring);
             if lid == Lid::Upper {
@@ -426,29 +464,27 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
         }
     }
     // A ring just outside the lips, so the vermilion's edge is sharp.
-    for t in curve_params(3.0, |t| {
+    let [ring_dx, ring_half_h, ring_lift, ring_spacing] = LIP_RING;
+    let lip_ring = |t: f64| {
         let a = std::f64::consts::PI * (t - 0.5);
         [
-            (xc + 4.0) * a.cos(),
-            anatomy::Y_STOMION + 1.0 + 14.0 * a.sin(),
+            (xc + ring_dx) * a.cos(),
+            anatomy::Y_STOMION + ring_lift + ring_half_h * a.sin(),
         ]
-    }) {
-        let a = std::f64::consts::PI * (t - 0.5);
-        let d = to_dom([
-            (xc + 4.0) * a.cos(),
-            anatomy::Y_STOMION + 1.0 + 14.0 * a.sin(),
-        ]);
+    };
+    for t in curve_params(ring_spacing, lip_ring) {
+        let d = to_dom(lip_ring(t));
         ps.push(d[0], d[1], Kind::Feature);
     }
 
     // --- Nose: the alar crease around the ala, alare its most lateral point.
-    let (acx, acy) = (anatomy::AL_AL / 2.0 - 5.5, anatomy::Y_ALARE);
+    let (rx, ry) = anatomy::ALA_RADII;
+    let (acx, acy) = (anatomy::AL_AL / 2.0 - rx, anatomy::Y_ALARE);
     let al = to_dom([anatomy::AL_AL / 2.0, acy]);
     ps.landmark(left(Lateral::Alare), al[0], al[1], Kind::Feature);
-    const CREASE_POINTS: usize = 12;
     for k in 1..CREASE_POINTS {
         let a = std::f64::consts::TAU * k as f64 / CREASE_POINTS as f64;
-        let d = to_dom([acx + 5.5 * a.cos(), acy + 5.0 * a.sin()]);
+        let d = to_dom([acx + rx * a.cos(), acy + ry * a.sin()]);
         ps.push(d[0], d[1], Kind::Feature);
     }
 
@@ -482,8 +518,10 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     // --- The grid: hexagonal rows, finer over eyes, nose and mouth.
     let fine_at = |s: f64, y: f64| {
         let x = anatomy.half_width(y) * (s / DOMAIN_RADIUS).min(FRAC_PI_2).sin();
-        let eye = ((x - pupil[0]) / 26.0).powi(2) + ((y - pupil[1] - 3.0) / 19.0).powi(2) < 1.0;
-        let centre = x < 34.0 && y > anatomy::Y_MENTON + 16.0 && y < anatomy::Y_NASION + 4.0;
+        let [ew, eh, elift] = FINE_EYE_ZONE;
+        let eye = ((x - pupil[0]) / ew).powi(2) + ((y - pupil[1] - elift) / eh).powi(2) < 1.0;
+        let [cw, cbottom, ctop] = FINE_CENTRE_ZONE;
+        let centre = x < cw && y > anatomy::Y_MENTON + cbottom && y < anatomy::Y_NASION + ctop;
         eye || centre
     };
     let mut grid = Vec::new();
@@ -510,13 +548,17 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
         if s < s_min.max(0.5 * h) || !inside(&outline, s, y) {
             continue;
         }
-        if clear_outline(s, y) < 0.5 * cfg.coarse_spacing {
+        if clear_outline(s, y) < OUTLINE_CLEARANCE * cfg.coarse_spacing {
             continue;
         }
-        if inside(&eye_poly, s, y) || distance_to(&eye_poly, true, s, y) < 0.6 * h.min(2.5) {
+        if inside(&eye_poly, s, y)
+            || distance_to(&eye_poly, true, s, y) < LID_CLEARANCE.min(GRID_CROWDING * h)
+        {
             continue;
         }
-        let crowded = features.iter().any(|f| (f.s - s).hypot(f.y - y) < 0.6 * h);
+        let crowded = features
+            .iter()
+            .any(|f| (f.s - s).hypot(f.y - y) < GRID_CROWDING * h);
         if !crowded {
             ps.push(s, y, Kind::Grid);
         }
@@ -545,7 +587,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
             all.push([-p.s, p.y]);
         }
     }
-    let ghost_offset = 0.6 * cfg.coarse_spacing;
+    let ghost_offset = GHOST_OFFSET * cfg.coarse_spacing;
     let m = outline.len();
     for k in 0..m {
         let (prev, next) = (outline[k.saturating_sub(1)], outline[(k + 1).min(m - 1)]);
@@ -596,17 +638,32 @@ fn quantized_point(p: ModelPoint) -> ModelPoint {
     )
 }
 
+/// The eye region around the pupil: half-width, half-height and lift of its centre, mm
+/// (lids, socket and brow).
+const EYE_REGION: [f64; 3] = [24.0, 17.0, 5.0];
+/// The mouth region: half-width beyond the cheilion and half-height around the stomion, mm.
+const MOUTH_REGION: [f64; 2] = [5.0, 11.0];
+/// The nose region: margin beyond the alare, below the subnasale and above the alae, and
+/// the bridge's half-width up to the nasion, mm.
+const NOSE_REGION: [f64; 4] = [3.0, 1.5, 8.0, 11.0];
+/// Vertices beyond this angle round the head, or this close above the jaw line (mm), are
+/// the face's outline.
+const OUTLINE_REGION: (f64, f64) = (65.0, 8.0);
+
 /// The region of a half-face vertex at frontal (x, y) and angle phi.
 fn region_of(x: f64, y: f64, phi: f64) -> Region {
     let pupil = anatomy::pupil_xy();
-    let eye = ((x - pupil[0]) / 24.0).powi(2) + ((y - pupil[1] - 5.0) / 17.0).powi(2) <= 1.0;
-    let nose = (x <= anatomy::AL_AL / 2.0 + 3.0
-        && (anatomy::Y_SUBNASALE - 1.5..=anatomy::Y_ALARE + 8.0).contains(&y))
-        || (x <= 11.0 && y > anatomy::Y_ALARE && y <= anatomy::Y_NASION);
-    let mouth = (x / (anatomy::CH_CH / 2.0 + 5.0)).powi(2)
-        + ((y - anatomy::Y_STOMION) / 11.0).powi(2)
-        <= 1.0;
-    let outline = phi > 65f64.to_radians() || y < Anatomy::bottom_y(phi) + 8.0;
+    let [ew, eh, elift] = EYE_REGION;
+    let eye = ((x - pupil[0]) / ew).powi(2) + ((y - pupil[1] - elift) / eh).powi(2) <= 1.0;
+    let [side, below, above, bridge] = NOSE_REGION;
+    let nose = (x <= anatomy::AL_AL / 2.0 + side
+        && (anatomy::Y_SUBNASALE - below..=anatomy::Y_ALARE + above).contains(&y))
+        || (x <= bridge && y > anatomy::Y_ALARE && y <= anatomy::Y_NASION);
+    let [mw, mh] = MOUTH_REGION;
+    let mouth =
+        (x / (anatomy::CH_CH / 2.0 + mw)).powi(2) + ((y - anatomy::Y_STOMION) / mh).powi(2) <= 1.0;
+    let outline =
+        phi > OUTLINE_REGION.0.to_radians() || y < Anatomy::bottom_y(phi) + OUTLINE_REGION.1;
     if nose {
         Region::Nose
     } else if mouth {

@@ -15,6 +15,10 @@
 //! the front half remains a heightfield (all its triangles face +z). Around each eye the
 //! surface blends into a lid shell concentric with the eyeball, so the eyeball sphere sits
 //! just behind the lid margins.
+//!
+//! The control-point tables of the profiles (widths, depths, the nose's and lips' relief)
+//! and the bumps' amplitudes and radii are design values, shaped on renders until the face
+//! read as a face; the landmark positions they must honour come from the constants.
 
 use crate::geometry::ModelPoint;
 
@@ -34,9 +38,9 @@ pub const CH_CH: f64 = 51.8;
 pub const N_SN: f64 = 52.7;
 /// Upper face height n-sto (Farkas 1994: 76.0 male, 70.4 female).
 pub const N_STO: f64 = 73.2;
-/// Lower face height sn-gn (Farkas 1994: 72.6 male, 63.9 female); the model's menton
-/// doubles as gnathion, and this figure is met only approximately because the vertical
-/// layout follows n-gn (see the report of the measured values in the module tests).
+/// Lower face height sn-gn (Farkas 1994: 72.6 male, 63.9 female). Not used for the layout:
+/// the model's menton doubles as gnathion and is placed by n-gn, which gives sn-me about
+/// 66 mm, within Farkas' female-to-male range.
 pub const SN_GN: f64 = 68.3;
 /// Morphological face height n-gn (Farkas 1994: 121.3 male, 112.0 female).
 pub const N_GN: f64 = 116.7;
@@ -112,6 +116,9 @@ pub const EYE_POLE_BEHIND_NASION: f64 = 10.0;
 /// the sphere is a render proxy whose frontal silhouette must cover the whole fissure
 /// (en-ex / 2 = 14.5 mm from the pupil) and whose cap must sit just behind both canthi.
 pub const EYE_RADIUS: f64 = 18.0;
+/// Half-axes of the ala's lobe (x, y), mm: design values giving a nose wing about 11 mm
+/// wide and 10 mm tall, whose outer edge is the alare.
+pub const ALA_RADII: (f64, f64) = (5.5, 5.0);
 /// Gap between the eyeball and the lid shell: the lid margins' thickness in front of it.
 pub const LID_GAP: f64 = 1.2;
 
@@ -133,7 +140,7 @@ const HAIRLINE_DROP: f64 = 14.0;
 /// from gonion towards the ear lobe): design value.
 const Y_BACK_BOTTOM: f64 = Y_GONION + 22.0;
 
-/// Which part of the frontal face a feature curve belongs to.
+/// Which eyelid a margin point belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Lid {
     /// The upper eyelid margin.
@@ -394,8 +401,9 @@ impl Anatomy {
         let t = (x / w).abs();
         let dorsum = h * (-(t.powf(2.4))).exp();
         // The ala: a lobe whose outer edge is the alare, ringed by the alar crease.
-        let (acx, acy) = (AL_AL / 2.0 - 5.5, Y_ALARE);
-        let (u, v) = ((x - acx) / 5.5, (y - acy) / 5.0);
+        let (rx, ry) = ALA_RADII;
+        let (acx, acy) = (AL_AL / 2.0 - rx, Y_ALARE);
+        let (u, v) = ((x - acx) / rx, (y - acy) / ry);
         let r = (u * u + v * v).sqrt();
         let lobe = 6.0 * (-(r * r * 1.2)).exp();
         let crease = -1.8 * (-((r - 1.0) / 0.22).powi(2)).exp();
