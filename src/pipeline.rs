@@ -153,12 +153,12 @@ pub fn fit_subject(
     };
     let front = photo(&front_img, View::Front);
     let side = photo(&side_img, View::Side);
-    let as_photo = |x: &Option<(RgbImage, ViewProjection)>| {
+    fn as_photo(x: &Option<(RgbImage, ViewProjection)>) -> Option<Photo<'_>> {
         x.as_ref().map(|(image, projection)| Photo {
             image,
             projection: *projection,
         })
-    };
+    }
     let texture = build_texture(
         &fitted.model,
         as_photo(&front),

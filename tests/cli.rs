@@ -38,22 +38,42 @@ fn edit_json(path: &Path, edit: impl FnOnce(&mut serde_json::Value)) {
 /// Runs `fit` and checks the refusal: exit 1, one line naming `needle`, no output left.
 fn assert_fit_refused(dir: &Path, landmarks: &Path, needle: &str) {
     let out = dir.join("out");
-    let o = facefit(&["fit", landmarks.to_str().unwrap(), "-o", out.to_str().unwrap()], dir);
+    let o = facefit(
+        &[
+            "fit",
+            landmarks.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir,
+    );
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(1), "stderr: {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
     assert!(err.contains(needle), "expected '{needle}' in: {err}");
-    assert!(!out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(), "no output files");
+    assert!(
+        !out.exists() || std::fs::read_dir(&out).unwrap().next().is_none(),
+        "no output files"
+    );
 }
 
 #[test]
 fn fit_on_the_sample_writes_every_output_and_says_where() {
     let (dir, lm) = sample_copy();
     let out = dir.path().join("out");
-    let o = facefit(&["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()], dir.path());
+    let o = facefit(
+        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        dir.path(),
+    );
     assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    for f in ["model.json", "face.glb", "face.obj", "face.mtl", "fit-report.json"] {
+    for f in [
+        "model.json",
+        "face.glb",
+        "face.obj",
+        "face.mtl",
+        "fit-report.json",
+    ] {
         assert!(out.join(f).is_file(), "{f} missing");
         assert!(stdout.contains(f), "stdout names {f}: {stdout}");
     }
@@ -92,7 +112,10 @@ fn an_unknown_landmark_id_is_refused() {
     let (dir, lm) = sample_copy();
     edit_json(&lm, |v| {
         let p = v["points"]["pronasale"].clone();
-        v["points"].as_object_mut().unwrap().insert("nose_tip".into(), p);
+        v["points"]
+            .as_object_mut()
+            .unwrap()
+            .insert("nose_tip".into(), p);
     });
     assert_fit_refused(dir.path(), &lm, "nose_tip");
 }
@@ -116,12 +139,18 @@ fn photos_that_contradict_each_other_are_refused() {
         v["views"]["side"]["height"] = serde_json::json!(h * 3.0);
         v["views"]["side"]["sha256"] = serde_json::Value::Null;
         for (_, p) in v["points"].as_object_mut().unwrap() {
-            if let Some(y) = p.get("side").and_then(|s| s.get("y")).and_then(|y| y.as_f64()) {
+            if let Some(y) = p
+                .get("side")
+                .and_then(|s| s.get("y"))
+                .and_then(|y| y.as_f64())
+            {
                 p["side"]["y"] = serde_json::json!(y * 3.0);
             }
         }
     });
-    let text = std::fs::read_to_string(&lm).unwrap().replace("\"sha256\": null,", "");
+    let text = std::fs::read_to_string(&lm)
+        .unwrap()
+        .replace("\"sha256\": null,", "");
     std::fs::write(&lm, text).unwrap();
     // The side photo on disk no longer matches the declared size either: remove it, the
     // fit falls back to plain skin there and must still refuse on geometry.
@@ -149,7 +178,10 @@ fn bad_usage_exits_with_code_2() {
     let dir = tempfile::tempdir().unwrap();
     let o = facefit(&["fit"], dir.path());
     assert_eq!(o.status.code(), Some(2));
-    let o = facefit(&["fit", "x.json", "-o", "out", "--texture-size", "3"], dir.path());
+    let o = facefit(
+        &["fit", "x.json", "-o", "out", "--texture-size", "3"],
+        dir.path(),
+    );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--texture-size 3"));
 }
@@ -169,7 +201,10 @@ fn every_command_has_help_with_an_example() {
 fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
     let (dir, lm) = sample_copy();
     let out = dir.path().join("fit");
-    let o = facefit(&["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()], dir.path());
+    let o = facefit(
+        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        dir.path(),
+    );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let anim = dir.path().join("anim");
     let model = out.join("model.json");
@@ -197,9 +232,20 @@ fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
     assert!(anim.join("frame_0011.png").is_file());
     assert!(!anim.join("frame_0012.png").exists());
     let o = facefit(
-        &["animate", model.to_str().unwrap(), "--expression", "grin", "-o", "x"],
+        &[
+            "animate",
+            model.to_str().unwrap(),
+            "--expression",
+            "grin",
+            "-o",
+            "x",
+        ],
         dir.path(),
     );
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("unknown expression 'grin'"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown expression 'grin'"),
+        "{}",
+        stderr(&o)
+    );
 }

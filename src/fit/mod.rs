@@ -623,5 +623,5 @@ fn landmark_reports(
         .collect()
 }
 
-// #[cfg(test)]
-// TEMP until the generic model lands: mod tests;
+#[cfg(test)]
+mod tests;
