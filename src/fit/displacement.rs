@@ -56,6 +56,8 @@ pub enum Termination {
     NoImprovement,
     /// No usable features; P stays at the initial guess.
     NoFeatures,
+    /// Not refined: the configuration keeps the initial guess.
+    NotRefined,
 }
 
 /// The outcome of one point's solve.

@@ -69,6 +69,20 @@ pub enum MissingSide {
     Fit,
 }
 
+/// How the vertices that are not features, and the muscle ends, are placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VertexFit {
+    /// The paper's method (eqs. 6 to 9): Levenberg-Marquardt on the summed vector
+    /// displacement, started from the smooth displacement field.
+    VectorDisplacement,
+    /// The smooth (biharmonic) displacement field through the features alone, which is the
+    /// paper's method's initial guess. On smooth differences between faces it is about
+    /// twice as accurate (see the README's results), because direction preservation is
+    /// exact only for similarity transforms.
+    SmoothField,
+}
+
 /// Every tunable of the fitter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitConfig {
@@ -92,6 +106,14 @@ pub struct FitConfig {
     pub max_view_disagreement: f64,
     /// What to do with a lateral point no photo shows.
     pub missing_side: MissingSide,
+    /// How non-feature vertices and muscle ends are placed. Default: the paper's
+    /// [`VertexFit::VectorDisplacement`].
+    pub vertex_fit: VertexFit,
+    /// Accepted range of the ratio between the depth extent the side photo gives the face
+    /// (nose tip to jaw) and the generic model's. Faces differ in depth by well under a
+    /// factor of 1.6 (Farkas' nasal tip protrusion and face depth span about +/-30% at 2 SD),
+    /// so a ratio outside [0.5, 2] means the side photo is stretched or of someone else.
+    pub depth_ratio_range: (f64, f64),
     /// Levenberg-Marquardt settings of every point's solve.
     pub lm: LmConfig,
 }
@@ -115,6 +137,8 @@ impl Default for FitConfig {
             height_points: (m(Midline::Nasion), m(Midline::Menton)),
             max_view_disagreement: 0.08,
             missing_side: MissingSide::Mirror,
+            vertex_fit: VertexFit::VectorDisplacement,
+            depth_ratio_range: (0.5, 2.0),
             lm: LmConfig::default(),
         }
     }
@@ -311,6 +335,7 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
     .abs()
     .max(f64::EPSILON);
     let view_disagreement = check_views_agree(input, &projections, face_height, cfg)?;
+    check_depth_proportions(&scaled, input, &lifted, cfg)?;
     let features: Vec<(LandmarkId, Feature)> = lifted
         .iter()
         .filter(|(_, (origin, _))| *origin != FeatureOrigin::Fitted)
@@ -349,7 +374,7 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             if fixed.contains_key(&i) {
                 None
             } else {
-                Some(solve_point(p0, &field.apply(p0), &feature_list, &cfg.lm))
+                Some(place_point(p0, &field, &feature_list, cfg))
             }
         })
         .collect();
@@ -381,7 +406,7 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
         .collect();
     let muscle_solved: Vec<displacement::Solved> = ends
         .par_iter()
-        .map(|p0| solve_point(p0, &field.apply(p0), &mask, &cfg.lm))
+        .map(|p0| place_point(p0, &field, &mask, cfg))
         .collect();
     timings.insert("muscles".to_string(), elapsed_ms(t));
 
@@ -414,6 +439,25 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             warnings,
         },
     })
+}
+
+/// One point by the configured [`VertexFit`].
+fn place_point(
+    p0: &Vector3<f64>,
+    field: &DisplacementField,
+    features: &[Feature],
+    cfg: &FitConfig,
+) -> displacement::Solved {
+    let initial = field.apply(p0);
+    match cfg.vertex_fit {
+        VertexFit::VectorDisplacement => solve_point(p0, &initial, features, &cfg.lm),
+        VertexFit::SmoothField => displacement::Solved {
+            position: initial,
+            cost: 0.0,
+            iterations: 0,
+            termination: Termination::NotRefined,
+        },
+    }
 }
 
 /// Eq. 3's factor (h/w)/(h0/w0), measured on the front photo and the generic model.
@@ -569,6 +613,49 @@ fn check_views_agree(
         )));
     }
     Ok(rms)
+}
+
+/// The side photo's depth extent against the generic model's, over the points it shows.
+///
+/// # Errors
+/// [`Error::Fit`] when the ratio is outside `cfg.depth_ratio_range`.
+fn check_depth_proportions(
+    scaled: &FaceModel,
+    input: &FitInput,
+    lifted: &BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)>,
+    cfg: &FitConfig,
+) -> Result<()> {
+    let Some(side) = input.side.as_ref() else {
+        return Ok(());
+    };
+    let (mut lo, mut hi, mut glo, mut ghi) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
+    for id in side.points.keys() {
+        if let Some((_, p)) = lifted.get(id) {
+            lo = lo.min(p.z);
+            hi = hi.max(p.z);
+            let g = scaled.landmark_position(*id).z();
+            glo = glo.min(g);
+            ghi = ghi.max(g);
+        }
+    }
+    /// Below this depth extent (mm) the side photo shows too few points to judge.
+    const MIN_EXTENT_MM: f64 = 10.0;
+    if ghi - glo < MIN_EXTENT_MM {
+        return Ok(());
+    }
+    let ratio = (hi - lo) / (ghi - glo);
+    let (min, max) = cfg.depth_ratio_range;
+    if !(min..=max).contains(&ratio) {
+        return Err(Error::Fit(format!(
+            "the photos contradict each other: the side photo makes the face {ratio:.2} times as deep (for its height) as the front photo and the generic face allow (accepted {min}..{max}); is the side photo stretched, or of someone else?"
+        )));
+    }
+    Ok(())
 }
 
 /// Eyeballs follow the eye landmarks: the radius scales with the eye's width
