@@ -44,6 +44,9 @@ pub enum Error {
     /// A setting given on the command line or in a config is out of range.
     #[error("bad setting: {0}")]
     Setting(String),
+    /// A photo shows no face the detector can find.
+    #[error("no face found in {}", .0.display())]
+    NoFace(PathBuf),
     /// An OpenCV call failed.
     #[error("OpenCV: {0}")]
     OpenCv(String),

@@ -12,6 +12,7 @@
 //! software renderer) and [`export`] (model.json, glTF, OBJ).
 
 pub mod cli;
+pub mod detect;
 pub mod error;
 pub mod export;
 pub mod expression;

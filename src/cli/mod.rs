@@ -5,6 +5,7 @@
 
 mod animate;
 mod demo;
+mod detect;
 mod fit;
 
 use clap::{Parser, Subcommand};
@@ -21,7 +22,7 @@ pub const EXIT_USAGE: i32 = 2;
 #[derive(Debug, Parser)]
 #[command(name = "facefit", version, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy"
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit detect --front front.jpg --side side.jpg -o subject/landmarks.json\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy"
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -32,6 +33,8 @@ pub struct Cli {
 enum Command {
     /// The whole pipeline on the bundled sample subject: fit, texture, export, animate.
     Demo(demo::DemoArgs),
+    /// Proposes the landmarks on a front and/or side photo (keeps an operator's points).
+    Detect(detect::DetectArgs),
     /// The customized, animation-ready model from a landmark file.
     Fit(fit::FitArgs),
     /// Renders an expression or a sequence on a fitted model as PNG frames and a GIF.
@@ -51,6 +54,7 @@ pub fn main() -> i32 {
     };
     let result = match cli.command {
         Command::Demo(a) => a.settings().and_then(|s| demo::run(&s)),
+        Command::Detect(a) => a.settings().and_then(|s| detect::run(&s)),
         Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
     };

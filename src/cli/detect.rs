@@ -1,0 +1,123 @@
+//! `facefit detect --front F --side S -o landmarks.json [--overlay DIR]`.
+
+use crate::detect::{detect_files, overlay, DetectConfig, Photos};
+use crate::error::{Error, Result};
+use crate::geometry::View;
+use crate::model::generic::bundled_generic;
+use clap::Args;
+use image::DynamicImage;
+use std::path::PathBuf;
+
+/// Flags of `facefit detect`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  facefit detect --front s001/front.jpg --side s001/side.jpg -o s001/landmarks.json --overlay s001/review\n\nEither photo alone also works. Running again on an existing landmark file keeps every\npoint an operator placed (source manual) exactly and uses them to guide the rest."
+)]
+pub struct DetectArgs {
+    /// The front photo (JPEG or PNG).
+    #[arg(long)]
+    front: Option<PathBuf>,
+    /// The side (profile) photo (JPEG or PNG), facing either way.
+    #[arg(long)]
+    side: Option<PathBuf>,
+    /// The landmark file to write (merged with it when it exists).
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Folder for review pictures: each photo with every point drawn and labelled.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    /// Subject id recorded in the file (default: the landmark file's folder name).
+    #[arg(long)]
+    subject: Option<String>,
+}
+
+/// Validated settings of `facefit detect`.
+#[derive(Debug)]
+pub struct DetectSettings {
+    /// The photos.
+    pub photos: Photos,
+    /// The landmark file.
+    pub out: PathBuf,
+    /// Review-picture folder.
+    pub overlay: Option<PathBuf>,
+    /// Subject id.
+    pub subject: String,
+}
+
+impl DetectArgs {
+    /// Checks the flags before any work.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] when no photo is given, the output is a folder or the overlay
+    /// folder is a file.
+    pub fn settings(self) -> Result<DetectSettings> {
+        if self.front.is_none() && self.side.is_none() {
+            return Err(Error::Setting("give --front, --side or both".into()));
+        }
+        if self.out.is_dir() {
+            return Err(Error::Setting(format!(
+                "-o {}: is a folder; give the landmark file's path",
+                self.out.display()
+            )));
+        }
+        if let Some(o) = &self.overlay {
+            super::fit::check_out_dir(o)?;
+        }
+        let subject = self.subject.unwrap_or_else(|| {
+            std::fs::canonicalize(
+                self.out
+                    .parent()
+                    .filter(|p| !p.as_os_str().is_empty())
+                    .unwrap_or(std::path::Path::new(".")),
+            )
+            .ok()
+            .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+            .unwrap_or_else(|| "subject".into())
+        });
+        Ok(DetectSettings {
+            photos: Photos {
+                front: self.front,
+                side: self.side,
+            },
+            out: self.out,
+            overlay: self.overlay,
+            subject,
+        })
+    }
+}
+
+/// Runs `facefit detect`.
+///
+/// # Errors
+/// Whatever detection refuses (no face, unreadable photo, an existing file made for other
+/// photos), naming the file.
+pub fn run(s: &DetectSettings) -> Result<()> {
+    let generic = bundled_generic()?;
+    let outcome = detect_files(
+        &s.photos,
+        &s.out,
+        &s.subject,
+        &generic,
+        &DetectConfig::default(),
+    )?;
+    if let Some(dir) = s.out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        crate::io::create_dir(dir)?;
+    }
+    outcome.file.save(&s.out)?;
+    for w in &outcome.warnings {
+        eprintln!("facefit: warning: {w}");
+    }
+    println!("wrote {}", s.out.display());
+    if let Some(dir) = &s.overlay {
+        crate::io::create_dir(dir)?;
+        for (view, path) in [(View::Front, &s.photos.front), (View::Side, &s.photos.side)] {
+            let Some(path) = path else { continue };
+            let img = crate::photo::load_photo(path)?;
+            let pic = overlay::draw_overlay(&img, &outcome.file, view)?;
+            let p = dir.join(format!("{view}.png"));
+            crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(pic))?;
+            println!("  overlay: {}", p.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,193 @@
+//! Cross-view agreement. Both photos are orthographic views of the same head (paper eq. 4),
+//! so a point's image height in the side photo is an affine function of its height in the
+//! front photo: `v2 = (c2 / c1) v1 + (ty2 - c2/c1 ty1)`, whatever the scales and offsets.
+//! Fitting that line robustly through every point seen in both views (the midline and the
+//! near side's lateral points) recovers the relative scale and offset; a point whose two
+//! heights disagree with it is wrong in at least one view, so its confidence is lowered in
+//! both by how far off it is. A robust line rather than the fitter's full projection recovery
+//! because at this stage no 3D positions are known, only the heights' consistency.
+
+use super::{Finding, ViewDetection};
+use crate::landmarks::scheme::LandmarkId;
+use crate::model::FaceModel;
+
+/// Tunables of the cross-check.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AgreeConfig {
+    /// Disagreement (fraction of the side view's vertical span of the shared points) at
+    /// which confidence is multiplied by exp(-1/2): 3% is ~5 mm on a face, well above
+    /// careful clicking and well below a feature mistaken for its neighbour.
+    pub tolerance: f64,
+    /// Iterations of the robust (Cauchy-weighted) line fit.
+    pub iterations: usize,
+    /// Smallest factor applied, so a disagreeing point keeps some confidence: the other
+    /// view may be the wrong one.
+    pub min_factor: f64,
+    /// Fewest shared points for a check.
+    pub min_points: usize,
+}
+
+impl Default for AgreeConfig {
+    fn default() -> Self {
+        Self {
+            tolerance: 0.03,
+            iterations: 5,
+            min_factor: 0.25,
+            min_points: 4,
+        }
+    }
+}
+
+fn seen(d: &ViewDetection, id: LandmarkId) -> Option<(f64, f64)> {
+    match d.points.get(&id)? {
+        Finding::Seen {
+            position,
+            confidence,
+        } => Some((position.y, *confidence)),
+        Finding::Hidden => None,
+    }
+}
+
+/// The fitted line `v_side = a v_front + b` through the shared points and each point's
+/// residual (side pixels); `None` with too few points.
+pub fn height_line(
+    front: &ViewDetection,
+    side: &ViewDetection,
+    cfg: &AgreeConfig,
+) -> Option<(f64, f64, Vec<(LandmarkId, f64)>, f64)> {
+    let shared: Vec<(LandmarkId, f64, f64, f64)> = LandmarkId::all()
+        .filter_map(|id| {
+            let (f, cf) = seen(front, id)?;
+            let (s, cs) = seen(side, id)?;
+            Some((id, f, s, cf.min(cs).max(1e-3)))
+        })
+        .collect();
+    if shared.len() < cfg.min_points {
+        return None;
+    }
+    let (lo, hi) = shared
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(l, h), p| (l.min(p.2), h.max(p.2)));
+    let tau = (cfg.tolerance * (hi - lo)).max(1.0);
+    let mut robust = vec![1.0; shared.len()];
+    let (mut a, mut b) = (1.0, 0.0);
+    for _ in 0..cfg.iterations {
+        let (mut sw, mut sx, mut sy, mut sxx, mut sxy) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for (k, (_, f, s, w)) in shared.iter().enumerate() {
+            let w = w * robust[k];
+            sw += w;
+            sx += w * f;
+            sy += w * s;
+            sxx += w * f * f;
+            sxy += w * f * s;
+        }
+        let det = sw * sxx - sx * sx;
+        if det.abs() < f64::EPSILON {
+            return None;
+        }
+        a = (sw * sxy - sx * sy) / det;
+        b = (sy - a * sx) / sw;
+        for (k, (_, f, s, _)) in shared.iter().enumerate() {
+            let r = (s - (a * f + b)) / tau;
+            robust[k] = 1.0 / (1.0 + r * r);
+        }
+    }
+    let residuals = shared
+        .iter()
+        .map(|(id, f, s, _)| (*id, s - (a * f + b)))
+        .collect();
+    Some((a, b, residuals, tau))
+}
+
+/// Lowers the confidence of points whose heights disagree between the views; returns the
+/// adjusted detections and warnings.
+pub fn cross_check(
+    front: &ViewDetection,
+    side: &ViewDetection,
+    _generic: &FaceModel,
+    cfg: &AgreeConfig,
+) -> (ViewDetection, ViewDetection, Vec<String>) {
+    let (mut f2, mut s2) = (front.clone(), side.clone());
+    let mut warnings = Vec::new();
+    let Some((a, _, residuals, tau)) = height_line(front, side, cfg) else {
+        return (f2, s2, warnings);
+    };
+    if !(a > 0.0) {
+        warnings.push(
+            "front and side photos disagree on which way is up; confidences not cross-checked"
+                .into(),
+        );
+        return (f2, s2, warnings);
+    }
+    let mut off = Vec::new();
+    for (id, r) in residuals {
+        let factor = (-0.5 * (r / tau).powi(2)).exp().max(cfg.min_factor);
+        if factor < 0.5 {
+            off.push(id.to_string());
+        }
+        for d in [&mut f2, &mut s2] {
+            if let Some(Finding::Seen { confidence, .. }) = d.points.get_mut(&id) {
+                *confidence *= factor;
+            }
+        }
+    }
+    if !off.is_empty() {
+        warnings.push(format!(
+            "front and side heights disagree for {} (lowered their confidence)",
+            off.join(", ")
+        ));
+    }
+    (f2, s2, warnings)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::PixelPoint;
+    use std::collections::BTreeMap;
+
+    fn view(ys: &[(LandmarkId, f64)]) -> ViewDetection {
+        ViewDetection {
+            points: ys
+                .iter()
+                .map(|(id, y)| {
+                    (
+                        *id,
+                        Finding::Seen {
+                            position: PixelPoint::new(0.0, *y),
+                            confidence: 0.9,
+                        },
+                    )
+                })
+                .collect::<BTreeMap<_, _>>(),
+            facing: None,
+            warnings: vec![],
+        }
+    }
+
+    #[test]
+    fn one_point_off_the_height_line_loses_confidence_and_the_rest_keep_it() {
+        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
+        let front: Vec<_> = ids
+            .iter()
+            .enumerate()
+            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
+            .collect();
+        let mut side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        side[3].1 += 60.0;
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let (f2, _, w) = cross_check(
+            &view(&front),
+            &view(&side),
+            &generic,
+            &AgreeConfig::default(),
+        );
+        let conf = |id| match f2.points[&id] {
+            Finding::Seen { confidence, .. } => confidence,
+            Finding::Hidden => 0.0,
+        };
+        assert!(conf(ids[3]) < 0.3, "{}", conf(ids[3]));
+        assert!(conf(ids[0]) > 0.85 && conf(ids[7]) > 0.85);
+        assert_eq!(w.len(), 1);
+    }
+}

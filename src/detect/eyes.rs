@@ -1,0 +1,237 @@
+//! Eyes in the front photo: pupils as the two strongest dark blobs (a difference of
+//! Gaussians at the iris's scale: dark iris and lashes inside, bright sclera and lid skin
+//! around) in the upper half of the face box, chosen as a pair at similar heights; then the
+//! canthi and lid margins as the ends of the eye opening (the non-skin region around the
+//! iris) along and across the eye's axis. Blob-plus-edges needs no training data, works on
+//! any iris colour (the iris is darker than its surround in every natural photo) and on grey
+//! photos.
+
+use super::face::FaceBox;
+use super::front::{Found, FrontConfig, FrontCtx};
+use super::plane::Plane;
+use super::scan::{confidence, strongest_fall, Range, Ray};
+use crate::geometry::{PixelPoint, Side};
+use crate::landmarks::scheme::{LandmarkId, Lateral};
+
+/// A candidate pupil.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Blob {
+    at: PixelPoint,
+    response: f64,
+}
+
+/// Local maxima of `resp` inside the box fractions, strongest first.
+fn blobs(resp: &Plane, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: usize) -> Vec<Blob> {
+    let (x0, y0) = face.at(fx.0, fy.0);
+    let (x1, y1) = face.at(fx.1, fy.1);
+    let (x0, x1) = (x0.max(1.0) as i64, (x1 as i64).min(resp.width as i64 - 2));
+    let (y0, y1) = (y0.max(1.0) as i64, (y1 as i64).min(resp.height as i64 - 2));
+    let mut out = Vec::new();
+    for y in y0..=y1 {
+        for x in x0..=x1 {
+            let v = resp.at(x, y);
+            if v <= 0.0 {
+                continue;
+            }
+            let is_max = (-1..=1).all(|dy| {
+                (-1..=1).all(|dx| {
+                    (dx == 0 && dy == 0)
+                        || resp.at(x + dx, y + dy) < v
+                        || (resp.at(x + dx, y + dy) == v && (dy, dx) > (0, 0))
+                })
+            });
+            if is_max {
+                out.push(Blob {
+                    at: PixelPoint::new(x as f64 + 0.5, y as f64 + 0.5),
+                    response: f64::from(v),
+                });
+            }
+        }
+    }
+    out.sort_by(|a, b| {
+        b.response
+            .total_cmp(&a.response)
+            .then(a.at.y.total_cmp(&b.at.y))
+            .then(a.at.x.total_cmp(&b.at.x))
+    });
+    out.truncate(keep);
+    out
+}
+
+/// The pupils, subject's right (image left) first, with confidences; `None` when the face
+/// box holds no pair of dark blobs.
+pub fn pupils(
+    gray: &Plane,
+    face: &FaceBox,
+    cfg: &FrontConfig,
+    fixed: [Option<PixelPoint>; 2],
+) -> Option<[(PixelPoint, f64); 2]> {
+    let sigma = cfg.iris_sigma * face.w;
+    let resp = gray
+        .blurred(sigma * cfg.surround_ratio)
+        .minus(&gray.blurred(sigma));
+    let fy = cfg.eye_rows;
+    let right = blobs(&resp, face, (cfg.eye_cols.0, 0.5), fy, cfg.candidates);
+    let left = blobs(&resp, face, (0.5, cfg.eye_cols.1), fy, cfg.candidates);
+    let pick = |fixed: Option<PixelPoint>, c: &[Blob]| -> Vec<Blob> {
+        match fixed {
+            Some(p) => vec![Blob {
+                at: p,
+                response: f64::from(resp.sample(p.x, p.y)).max(cfg.blob_half),
+            }],
+            None => c.to_vec(),
+        }
+    };
+    let (right, left) = (pick(fixed[0], &right), pick(fixed[1], &left));
+    let mut best: Option<(f64, Blob, Blob)> = None;
+    for r in &right {
+        for l in &left {
+            let dx = l.at.x - r.at.x;
+            let dy = (l.at.y - r.at.y).abs();
+            if dx < cfg.min_pupil_gap * face.w {
+                continue;
+            }
+            let centre = ((l.at.x + r.at.x) / 2.0 - (face.x + face.w / 2.0)).abs();
+            // Eyes sit level and either side of the box centre: both deviations cost,
+            // measured in box widths.
+            let penalty = (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w;
+            let score = (r.response + l.response) * (1.0 - penalty).max(0.0);
+            if best.is_none_or(|(b, _, _)| score > b) {
+                best = Some((score, *r, *l));
+            }
+        }
+    }
+    let (_, r, l) = best?;
+    let c = |b: &Blob| confidence(b.response, cfg.blob_half, 0.0, 0.0);
+    Some([(r.at, c(&r)), (l.at, c(&l))])
+}
+
+/// Canthi and lid margins of both eyes, given the pupils already in `found`.
+pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) {
+    let cfg = ctx.cfg;
+    for side in Side::ALL {
+        let id = |l| LandmarkId::Lateral(side, l);
+        let Some(&(pupil, _)) = found.get(&id(Lateral::Pupil)) else {
+            continue;
+        };
+        // Outwards (towards the exocanthion) in the image: the subject's left is image +x.
+        let out = side.x_sign();
+        let (ax, ay) = ctx.axis;
+        let (dx, dy) = ctx.down;
+        let not_skin = |p: PixelPoint| 1.0 - f64::from(ctx.skin_mask.sample(p.x, p.y));
+        let half = cfg.edge_half * ctx.iod;
+        for (l, sign) in [(Lateral::Exocanthion, out), (Lateral::Endocanthion, -out)] {
+            let target = ctx.expect_from(id(l), id(Lateral::Pupil), pupil);
+            if let Some(p) = ctx.fixed(id(l)) {
+                found.insert(id(l), (p, 1.0));
+                continue;
+            }
+            let ray = Ray::new(pupil, sign * ax, sign * ay);
+            let t_prior = pupil.distance(target);
+            let r = Range {
+                t_min: t_prior * cfg.corner_range.0,
+                t_max: t_prior * cfg.corner_range.1,
+                t_prior,
+                spread: t_prior * cfg.corner_spread,
+            };
+            // Mean over a short vertical window so the lashes' gaps do not matter.
+            let band = cfg.lid_band * ctx.iod;
+            let f = |p: PixelPoint| {
+                (not_skin(p)
+                    + not_skin(PixelPoint::new(p.x + band * dx, p.y + band * dy))
+                    + not_skin(PixelPoint::new(p.x - band * dx, p.y - band * dy)))
+                    / 3.0
+            };
+            match strongest_fall(&ray, &r, half, f) {
+                Some(h) => {
+                    let conf = confidence(
+                        h.strength,
+                        cfg.mask_half,
+                        h.point.distance(target),
+                        cfg.tolerance * ctx.iod,
+                    );
+                    found.insert(id(l), (h.point, conf));
+                }
+                None => {
+                    found.insert(id(l), (target, cfg.prior_confidence));
+                }
+            }
+        }
+        for (l, sign) in [
+            (Lateral::PalpebraleSuperius, -1.0),
+            (Lateral::PalpebraleInferius, 1.0),
+        ] {
+            if let Some(p) = ctx.fixed(id(l)) {
+                found.insert(id(l), (p, 1.0));
+                continue;
+            }
+            // Searched from the eye's centre between the corners, which the operator may
+            // have moved: the lid margins follow the corners.
+            let centre = match (
+                found.get(&id(Lateral::Exocanthion)),
+                found.get(&id(Lateral::Endocanthion)),
+            ) {
+                (Some(a), Some(b))
+                    if ctx.fixed(id(Lateral::Exocanthion)).is_some()
+                        && ctx.fixed(id(Lateral::Endocanthion)).is_some() =>
+                {
+                    PixelPoint::new((a.0.x + b.0.x) / 2.0, (a.0.y + b.0.y) / 2.0)
+                }
+                _ => pupil,
+            };
+            let target = ctx.expect_from(id(l), id(Lateral::Pupil), centre);
+            let ray = Ray::new(centre, sign * dx, sign * dy);
+            let t_prior = centre.distance(target);
+            let r = Range {
+                t_min: t_prior * cfg.lid_range.0,
+                t_max: t_prior * cfg.lid_range.1,
+                t_prior,
+                spread: t_prior * cfg.corner_spread,
+            };
+            match strongest_fall(&ray, &r, half, not_skin) {
+                Some(h) => {
+                    let conf = confidence(
+                        h.strength,
+                        cfg.mask_half,
+                        h.point.distance(target),
+                        cfg.tolerance * ctx.iod,
+                    );
+                    found.insert(id(l), (h.point, conf));
+                }
+                None => {
+                    found.insert(id(l), (target, cfg.prior_confidence));
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_dark_discs_are_found_as_the_pupils_in_image_order() {
+        let (w, h) = (200usize, 200usize);
+        let mut gray = Plane::filled(w, h, 200.0);
+        for (cx, cy) in [(70.0, 80.0), (130.0, 82.0)] {
+            for y in 0..h {
+                for x in 0..w {
+                    if (x as f64 + 0.5 - cx as f64).hypot(y as f64 + 0.5 - cy as f64) < 6.0 {
+                        gray.set(x, y, 30.0);
+                    }
+                }
+            }
+        }
+        let face = FaceBox {
+            x: 20.0,
+            y: 20.0,
+            w: 160.0,
+            h: 160.0,
+        };
+        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None]).unwrap();
+        assert!(r.0.distance(PixelPoint::new(70.0, 80.0)) < 2.0, "{r:?}");
+        assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
+        assert!(r.1 > 0.5 && l.1 > 0.5);
+    }
+}

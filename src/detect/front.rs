@@ -1,0 +1,360 @@
+//! The front photo's 35 points: face box (cascade), pupils (dark blobs), then every other
+//! feature searched locally around where the generic face's proportions put it once the
+//! pupils fix position, scale and roll (`prior`). The pupils come first because they are the
+//! most distinctive feature of a frontal face; everything else is measured along short rays
+//! (`scan`) so one detector's failure cannot drag the others far. Points that a frontal photo
+//! shows too weakly to measure (glabella, nasion, pogonion, the nose tip) are placed by the
+//! prior re-fitted through all measured points, with a low confidence.
+
+use super::face::{FaceBox, FaceConfig, SkinModel};
+use super::plane::Plane;
+use super::prior::{Rotation, ShapePrior, Similarity};
+use super::{Finding, ViewDetection};
+use crate::error::{Error, Result};
+use crate::geometry::{PixelPoint, Side};
+use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use image::RgbImage;
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Points found so far, in working pixels, with confidences.
+pub type Found = BTreeMap<LandmarkId, (PixelPoint, f64)>;
+
+/// Tunables of the front detectors. Lengths are fractions of the face box width (`*_box`
+/// in the docs) or of the expected outer-eye-corner distance ("iod", about 90 mm on an adult
+/// face); strengths are in the measured quantity's units (grey levels 0..255 or skin-mask
+/// fractions 0..1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct FrontConfig {
+    /// Face box and skin model.
+    pub face: FaceConfig,
+    /// Iris blob scale (box widths): an iris radius is ~6 mm of a ~150 mm cascade box,
+    /// 0.04 box widths; the Gaussian's sigma is half of it.
+    pub iris_sigma: f64,
+    /// Surround-to-centre sigma ratio of the difference of Gaussians (a classical 3:1
+    /// centre-surround blob detector).
+    pub surround_ratio: f64,
+    /// Rows of the box searched for pupils (fractions of its height): eyes of a cascade
+    /// box lie at ~40% of its height; brows above 0.2, nostrils below 0.55 are excluded.
+    pub eye_rows: (f64, f64),
+    /// Columns of the box searched for pupils (fractions of its width).
+    pub eye_cols: (f64, f64),
+    /// Pupil candidates kept per side.
+    pub candidates: usize,
+    /// Blob response (grey levels) giving confidence 0.5.
+    pub blob_half: f64,
+    /// Smallest pupil distance (box widths): real ones are ~0.42 box widths.
+    pub min_pupil_gap: f64,
+    /// Score lost per box width of height difference between the pupils.
+    pub tilt_cost: f64,
+    /// Score lost per box width the pupils' midpoint is off the box centre.
+    pub centre_cost: f64,
+    /// Half-step of edge measurements (iod): ~3 mm, the blur of an eyelid margin.
+    pub edge_half: f64,
+    /// Search range of the canthi and cheilia, as fractions of their prior distance.
+    pub corner_range: (f64, f64),
+    /// Width of the prior's pull on corners and lids, as a fraction of the prior distance.
+    pub corner_spread: f64,
+    /// Half-height of the window the eye opening is averaged over (iod).
+    pub lid_band: f64,
+    /// Skin-mask change giving confidence 0.5.
+    pub mask_half: f64,
+    /// Distance from the prior (iod) at which confidence falls to exp(-1/2).
+    pub tolerance: f64,
+    /// Confidence of a point placed by the prior alone.
+    pub prior_confidence: f64,
+    /// Search range of lids and vermilion borders, as fractions of their prior distance.
+    pub lid_range: (f64, f64),
+    /// How far above and below its prior a brow point is searched (iod): ~11 mm.
+    pub brow_reach: f64,
+    /// Width of the prior's pull on brows and stomion, as a fraction of the reach.
+    pub brow_spread: f64,
+    /// Grey-level change (or depth) giving confidence 0.5.
+    pub gray_half: f64,
+    /// Nostril blob scale (iod): an opening ~4 mm across seen from the front.
+    pub nostril_sigma: f64,
+    /// Half-width of the nostril search window (iod): centres lie ~12 mm off the midline.
+    pub nostril_reach: f64,
+    /// Grid steps per axis of window searches.
+    pub grid: usize,
+    /// Height of the nostril window relative to its half-width.
+    pub nostril_vertical: f64,
+    /// The columella base (subnasale) below the nostril centres (iod): ~3 mm.
+    pub nostril_to_subnasale: f64,
+    /// Confidence factor for a point derived from another by the prior.
+    pub derived_factor: f64,
+    /// Nose-wing search range, as a multiple of the prior nostril-to-alare distance.
+    pub wing_range: f64,
+    /// Half-width of the band the lip line is averaged over (iod).
+    pub lip_band: f64,
+    /// How far above and below its prior the stomion is searched (iod).
+    pub mouth_reach: f64,
+    /// Steps taken following the lip line to a corner, per prior half-mouth width.
+    pub mouth_steps: u32,
+    /// Half-height of the window the lip line is re-centred in at each step (iod).
+    pub lip_window: f64,
+    /// Samples in that window.
+    pub lip_window_samples: u32,
+    /// The corner is where the line keeps less than this fraction of its darkness at the
+    /// stomion.
+    pub corner_darkness: f64,
+    /// Weight of darkness against redness in the lip measure.
+    pub lip_darkness_weight: f64,
+    /// Lip-measure change giving confidence 0.5.
+    pub lip_half: f64,
+    /// Row offsets (iod) around the zygion's prior row where the widest point is sought.
+    pub zygion_rows: Vec<f64>,
+    /// Outline search range, as fractions of the prior distance from the midline.
+    pub outline_range: (f64, f64),
+    /// Width of the prior's pull on the outline, as a fraction of the prior distance.
+    pub outline_spread: f64,
+    /// Smoothing of the skin mask (iod): closes pores, highlights and stubble.
+    pub skin_sigma: f64,
+}
+
+impl Default for FrontConfig {
+    fn default() -> Self {
+        Self {
+            face: FaceConfig::default(),
+            iris_sigma: 0.02,
+            surround_ratio: 3.0,
+            eye_rows: (0.2, 0.55),
+            eye_cols: (0.1, 0.9),
+            candidates: 5,
+            blob_half: 8.0,
+            min_pupil_gap: 0.25,
+            tilt_cost: 2.0,
+            centre_cost: 2.0,
+            edge_half: 0.03,
+            corner_range: (0.5, 1.5),
+            corner_spread: 0.35,
+            lid_band: 0.02,
+            mask_half: 0.3,
+            tolerance: 0.15,
+            prior_confidence: 0.2,
+            lid_range: (0.4, 2.0),
+            brow_reach: 0.12,
+            brow_spread: 0.6,
+            gray_half: 15.0,
+            nostril_sigma: 0.025,
+            nostril_reach: 0.25,
+            grid: 16,
+            nostril_vertical: 0.5,
+            nostril_to_subnasale: 0.03,
+            derived_factor: 0.8,
+            wing_range: 1.8,
+            lip_band: 0.03,
+            mouth_reach: 0.12,
+            mouth_steps: 24,
+            lip_window: 0.03,
+            lip_window_samples: 8,
+            corner_darkness: 0.35,
+            lip_darkness_weight: 0.3,
+            lip_half: 6.0,
+            zygion_rows: vec![-0.1, 0.0, 0.1],
+            outline_range: (0.6, 1.4),
+            outline_spread: 0.25,
+            skin_sigma: 0.02,
+        }
+    }
+}
+
+/// What the front detectors share: the working image, its measurements and the prior.
+pub struct FrontCtx<'a> {
+    /// Tunables.
+    pub cfg: &'a FrontConfig,
+    /// The working (downscaled) photo.
+    pub rgb: &'a RgbImage,
+    /// Its luma.
+    pub gray: Plane,
+    /// The face's skin colours.
+    pub skin: SkinModel,
+    /// Smoothed skin mask (1 skin, 0 not).
+    pub skin_mask: Plane,
+    /// The generic face's front view.
+    pub prior: &'a ShapePrior,
+    /// Generic (mm) to working pixels.
+    pub sim: Similarity,
+    /// Expected outer-eye-corner distance in working pixels.
+    pub iod: f64,
+    /// Unit vector towards the subject's left (image +x when upright).
+    pub axis: (f64, f64),
+    /// Unit vector down the face.
+    pub down: (f64, f64),
+    /// Operator-placed points of this view, in working pixels.
+    pub manual: &'a BTreeMap<LandmarkId, PixelPoint>,
+    /// The face's vertical proportion relative to the generic one (paper eq. 3's h/w
+    /// ratio), measured as eyes-to-nose height once the nose is found; 1 before.
+    pub vertical: f64,
+}
+
+impl FrontCtx<'_> {
+    /// Where the prior puts `id`.
+    pub fn expect(&self, id: LandmarkId) -> PixelPoint {
+        self.sim.apply(self.prior.get(id))
+    }
+
+    /// Where the prior puts `id` relative to `anchor` found at `at`.
+    pub fn expect_from(&self, id: LandmarkId, anchor: LandmarkId, at: PixelPoint) -> PixelPoint {
+        let (a, b) = (self.expect(id), self.expect(anchor));
+        let (ox, oy) = (a.x - b.x, a.y - b.y);
+        // The offset's component down the face is scaled by the measured proportion.
+        let along = ox * self.down.0 + oy * self.down.1;
+        let extra = (self.vertical - 1.0) * along;
+        PixelPoint::new(
+            at.x + ox + extra * self.down.0,
+            at.y + oy + extra * self.down.1,
+        )
+    }
+
+    /// An operator's placement of `id`, if any.
+    pub fn fixed(&self, id: LandmarkId) -> Option<PixelPoint> {
+        self.manual.get(&id).copied()
+    }
+
+    /// The midline point level with `p` (its projection on the prior's symmetry axis).
+    pub fn midline_at(&self, p: PixelPoint) -> PixelPoint {
+        let o = self.sim.apply((0.0, 0.0));
+        let t = (p.x - o.x) * self.down.0 + (p.y - o.y) * self.down.1;
+        PixelPoint::new(o.x + t * self.down.0, o.y + t * self.down.1)
+    }
+}
+
+/// Bounds of the measured vertical proportion: adult faces' eye-to-nose height varies by
+/// about +-20% at a given eye spacing; beyond +-35% the measurement is the error.
+const VERTICAL_BOUNDS: (f64, f64) = (0.65, 1.35);
+
+/// Eyes-to-subnasale height found over the prior's (1 when either is missing).
+fn vertical_proportion(ctx: &FrontCtx<'_>, found: &Found) -> f64 {
+    let sn = LandmarkId::Midline(Midline::Subnasale);
+    let (Some(a), Some(b), Some(s)) = (
+        found.get(&pupil_id(Side::Right)),
+        found.get(&pupil_id(Side::Left)),
+        found.get(&sn),
+    ) else {
+        return 1.0;
+    };
+    let eye_mid = PixelPoint::new((a.0.x + b.0.x) / 2.0, (a.0.y + b.0.y) / 2.0);
+    let measured = (s.0.x - eye_mid.x) * ctx.down.0 + (s.0.y - eye_mid.y) * ctx.down.1;
+    let (pa, pb, ps) = (
+        ctx.expect(pupil_id(Side::Right)),
+        ctx.expect(pupil_id(Side::Left)),
+        ctx.expect(sn),
+    );
+    let prior =
+        (ps.x - (pa.x + pb.x) / 2.0) * ctx.down.0 + (ps.y - (pa.y + pb.y) / 2.0) * ctx.down.1;
+    if prior <= 0.0 {
+        return 1.0;
+    }
+    (measured / prior).clamp(VERTICAL_BOUNDS.0, VERTICAL_BOUNDS.1)
+}
+
+fn pupil_id(side: Side) -> LandmarkId {
+    LandmarkId::Lateral(side, Lateral::Pupil)
+}
+
+/// Detects the 35 front points on a photo crop in which `face` is the face box. Positions
+/// are in the crop's pixels.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box.
+pub fn detect_front(
+    rgb: &RgbImage,
+    face: FaceBox,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    prior: &ShapePrior,
+    cfg: &FrontConfig,
+) -> Result<ViewDetection> {
+    let gray = Plane::luma(rgb);
+    let warnings = Vec::new();
+    let fixed = [
+        manual.get(&pupil_id(Side::Right)).copied(),
+        manual.get(&pupil_id(Side::Left)).copied(),
+    ];
+    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed) else {
+        return Err(Error::NoFace(photo.to_path_buf()));
+    };
+    let mut found = Found::new();
+    for (side, (p, c)) in [Side::Right, Side::Left].into_iter().zip(eyes) {
+        let c = if manual.contains_key(&pupil_id(side)) {
+            1.0
+        } else {
+            c
+        };
+        found.insert(pupil_id(side), (p, c));
+    }
+    let anchors: Vec<_> = found
+        .iter()
+        .map(|(id, (p, _))| (*id, *p, 1.0))
+        .chain(manual.iter().map(|(id, p)| (*id, *p, 1.0)))
+        .collect();
+    let sim = prior
+        .align(&anchors, Rotation::Fitted)
+        .ok_or_else(|| Error::NoFace(photo.to_path_buf()))?;
+    let exo = |s| prior.get(LandmarkId::Lateral(s, Lateral::Exocanthion));
+    let (a, b) = (exo(Side::Left), exo(Side::Right));
+    let iod = sim.scale() * (a.0 - b.0).hypot(a.1 - b.1);
+    let angle = sim.angle();
+    let ctx = FrontCtx {
+        cfg,
+        rgb,
+        skin: SkinModel::learn(rgb, &face, &cfg.face),
+        skin_mask: SkinModel::learn(rgb, &face, &cfg.face).mask(rgb, cfg.skin_sigma * iod),
+        gray: gray.blurred(cfg.edge_half * iod / 4.0),
+        prior,
+        sim,
+        iod,
+        axis: (angle.cos(), angle.sin()),
+        down: (-angle.sin(), angle.cos()),
+        manual,
+        vertical: 1.0,
+    };
+    let mut ctx = ctx;
+    super::eyes::eye_corners_and_lids(&ctx, &mut found);
+    super::brows::brows(&ctx, &mut found);
+    super::nose::nose(&ctx, &mut found);
+    ctx.vertical = vertical_proportion(&ctx, &found);
+    super::mouth::mouth(&ctx, &mut found);
+    super::outline::outline(&ctx, &mut found);
+    // The prior re-fitted through everything measured, for the points left.
+    let measured: Vec<_> = found.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
+    let sim2 = prior.align(&measured, Rotation::Fitted).unwrap_or(sim);
+    let ctx2 = FrontCtx { sim: sim2, ..ctx };
+    let fit_conf = cfg.prior_confidence;
+    for m in [Midline::Glabella, Midline::Nasion, Midline::Pogonion] {
+        let id = LandmarkId::Midline(m);
+        let p = ctx2.fixed(id).unwrap_or_else(|| ctx2.expect(id));
+        found.insert(
+            id,
+            (
+                p,
+                if ctx2.fixed(id).is_some() {
+                    1.0
+                } else {
+                    fit_conf
+                },
+            ),
+        );
+    }
+    let points = LandmarkId::all()
+        .map(|id| {
+            let (p, c) = found
+                .get(&id)
+                .copied()
+                .unwrap_or((ctx2.expect(id), fit_conf));
+            (
+                id,
+                Finding::Seen {
+                    position: p,
+                    confidence: c,
+                },
+            )
+        })
+        .collect();
+    Ok(ViewDetection {
+        points,
+        facing: None,
+        warnings,
+    })
+}

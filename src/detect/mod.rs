@@ -1,0 +1,417 @@
+//! Automatic landmarks (`facefit detect`): proposes the 35 front points and the side
+//! photo's visible points with a confidence each, for the operator to correct.
+//!
+//! Classical detectors, as the paper's semi-automatic design asks, chosen for real photos:
+//! OpenCV's frontal-face cascades find the face ([`face`]), a skin model learnt from that
+//! face segments it, and each feature is then measured locally ([`eyes`], [`brows`],
+//! [`nose`], [`mouth`], [`outline`]) around where the generic face's proportions put it
+//! ([`prior`]); the side photo's silhouette against its background gives the profile curve,
+//! whose ordered bumps and hollows are the midline points ([`profile`]); the two views are
+//! then cross-checked ([`agree`]). Every photo is processed on a copy whose long side is at
+//! most [`DetectConfig::working_long_side`] pixels and reported in full-size pixels, so a
+//! 300 px and a 6000 px photo cost about the same and behave the same.
+//!
+//! Operator points (`manual` in an existing landmark file) are never changed and are used
+//! as constraints: they anchor the prior, and a detector whose point the operator placed
+//! uses that position for the points that depend on it (eyelids between moved canthi, mouth
+//! corners along a moved stomion's line).
+
+pub mod agree;
+pub mod brows;
+pub mod eyes;
+pub mod face;
+pub mod front;
+pub mod mouth;
+pub mod nose;
+pub mod outline;
+pub mod overlay;
+pub mod plane;
+pub mod prior;
+pub mod profile;
+pub mod scan;
+
+use crate::error::{Error, Result};
+use crate::geometry::{Facing, PixelPoint, View};
+use crate::landmarks::file::{
+    LandmarkFile, Observation, PointObservations, Source, ViewInfo, Views,
+};
+use crate::landmarks::scheme::LandmarkId;
+use crate::model::FaceModel;
+use image::RgbImage;
+use std::collections::BTreeMap;
+use std::path::{Component, Path, PathBuf};
+
+/// One point's outcome in one view.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Finding {
+    /// Found at a position with a confidence in [0, 1].
+    Seen {
+        /// Where (pixels of the image the detection ran on).
+        position: PixelPoint,
+        /// Confidence in [0, 1].
+        confidence: f64,
+    },
+    /// The point cannot be seen in this view.
+    Hidden,
+}
+
+/// One view's detections.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ViewDetection {
+    /// Every point the view proposes.
+    pub points: BTreeMap<LandmarkId, Finding>,
+    /// Where the nose points (side view only).
+    pub facing: Option<Facing>,
+    /// Things the operator should know (several faces, a weak silhouette, ...).
+    pub warnings: Vec<String>,
+}
+
+impl ViewDetection {
+    /// The seen points with confidences.
+    pub fn seen(&self) -> impl Iterator<Item = (LandmarkId, PixelPoint, f64)> + '_ {
+        self.points.iter().filter_map(|(id, f)| match f {
+            Finding::Seen {
+                position,
+                confidence,
+            } => Some((*id, *position, *confidence)),
+            Finding::Hidden => None,
+        })
+    }
+
+    fn scaled(mut self, factor: f64) -> Self {
+        for f in self.points.values_mut() {
+            if let Finding::Seen { position, .. } = f {
+                *position = PixelPoint::new(position.x * factor, position.y * factor);
+            }
+        }
+        self
+    }
+}
+
+/// Every tunable of detection.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DetectConfig {
+    /// Long side of the working copy, pixels: 800 px keeps a face's eye at ~40 px across
+    /// in a portrait (enough for lids and corners) while one view costs milliseconds.
+    pub working_long_side: u32,
+    /// Width the face box is scaled to for measuring the features, pixels: ~4 px per
+    /// millimetre of face, so an eye is ~100 px wide.
+    pub face_width: f64,
+    /// Margin of the crop around the face box, in box sizes: the cascade's box is tighter
+    /// than the face's outline and chin.
+    pub crop_margin: f64,
+    /// Front detectors.
+    pub front: front::FrontConfig,
+    /// Side detectors.
+    pub side: profile::ProfileConfig,
+    /// Cross-view check.
+    pub agree: agree::AgreeConfig,
+}
+
+impl Default for DetectConfig {
+    fn default() -> Self {
+        Self {
+            working_long_side: 800,
+            face_width: 400.0,
+            crop_margin: 0.5,
+            front: front::FrontConfig::default(),
+            side: profile::ProfileConfig::default(),
+            agree: agree::AgreeConfig::default(),
+        }
+    }
+}
+
+/// A photo reduced to the working size, and the factor back to full-size pixels.
+pub fn working_copy(img: &RgbImage, long_side: u32) -> (RgbImage, f64) {
+    let (w, h) = img.dimensions();
+    let long = w.max(h);
+    if long <= long_side || long_side == 0 {
+        return (img.clone(), 1.0);
+    }
+    let factor = f64::from(long) / f64::from(long_side);
+    let nw = ((f64::from(w) / factor).round() as u32).max(1);
+    let nh = ((f64::from(h) / factor).round() as u32).max(1);
+    let small = image::imageops::resize(img, nw, nh, image::imageops::FilterType::Triangle);
+    // The exact per-axis factors differ from `factor` by the rounding; use the mean so a
+    // point maps back within a fraction of a full-size pixel.
+    let back = 0.5 * (f64::from(w) / f64::from(nw) + f64::from(h) / f64::from(nh));
+    (small, back)
+}
+
+fn to_working(
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    factor: f64,
+) -> BTreeMap<LandmarkId, PixelPoint> {
+    manual
+        .iter()
+        .map(|(id, p)| (*id, PixelPoint::new(p.x / factor, p.y / factor)))
+        .collect()
+}
+
+/// Detects the front points of a full-size photo; positions in its pixels. The face is
+/// found on the working copy, then the features are measured on a crop around it taken from
+/// the full-size photo and scaled so the face box is [`DetectConfig::face_width`] pixels
+/// wide (never enlarged): a face that fills a tenth of a large photo keeps its detail.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no face; OpenCV failures.
+pub fn detect_front_photo(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<ViewDetection> {
+    let (small, factor) = working_copy(img, cfg.working_long_side);
+    let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
+    let Some(b) = faces.boxes.first().copied() else {
+        return Err(Error::NoFace(photo.to_path_buf()));
+    };
+    // The crop, in full-size pixels: the box grown by `crop_margin` box sizes each way.
+    let (bx, by, bw, bh) = (b.x * factor, b.y * factor, b.w * factor, b.h * factor);
+    let m = cfg.crop_margin;
+    let (iw, ih) = (f64::from(img.width()), f64::from(img.height()));
+    let x0 = (bx - m * bw).max(0.0).floor();
+    let y0 = (by - m * bh).max(0.0).floor();
+    let x1 = (bx + (1.0 + m) * bw).min(iw).ceil();
+    let y1 = (by + (1.0 + m) * bh).min(ih).ceil();
+    let crop = image::imageops::crop_imm(
+        img,
+        x0 as u32,
+        y0 as u32,
+        (x1 - x0) as u32,
+        (y1 - y0) as u32,
+    )
+    .to_image();
+    let shrink = (bw / cfg.face_width).max(1.0);
+    let (cw, ch) = (
+        ((f64::from(crop.width()) / shrink).round() as u32).max(1),
+        ((f64::from(crop.height()) / shrink).round() as u32).max(1),
+    );
+    let work = if shrink > 1.0 {
+        image::imageops::resize(&crop, cw, ch, image::imageops::FilterType::Triangle)
+    } else {
+        crop
+    };
+    let sx = (x1 - x0) / f64::from(work.width());
+    let sy = (y1 - y0) / f64::from(work.height());
+    let face_in_crop = face::FaceBox {
+        x: (bx - x0) / sx,
+        y: (by - y0) / sy,
+        w: bw / sx,
+        h: bh / sy,
+    };
+    let manual_crop = manual
+        .iter()
+        .map(|(id, p)| (*id, PixelPoint::new((p.x - x0) / sx, (p.y - y0) / sy)))
+        .collect();
+    let prior = prior::ShapePrior::new(generic, View::Front, Facing::Left);
+    let mut d = front::detect_front(&work, face_in_crop, photo, &manual_crop, &prior, &cfg.front)?;
+    if faces.boxes.len() > 1 {
+        d.warnings.push(format!(
+            "{}: {} faces found; using the largest",
+            photo.display(),
+            faces.boxes.len()
+        ));
+    }
+    for f in d.points.values_mut() {
+        if let Finding::Seen { position, .. } = f {
+            *position = PixelPoint::new(x0 + position.x * sx, y0 + position.y * sy);
+        }
+    }
+    Ok(d)
+}
+
+/// Detects the side points of a full-size photo; positions in its pixels.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when no head silhouette is found.
+pub fn detect_side_photo(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<ViewDetection> {
+    let (small, factor) = working_copy(img, cfg.working_long_side);
+    let d = profile::detect_side(
+        &small,
+        photo,
+        &to_working(manual, factor),
+        generic,
+        &cfg.side,
+    )?;
+    Ok(d.scaled(factor))
+}
+
+/// The photos a detection run uses.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Photos {
+    /// The front photo.
+    pub front: Option<PathBuf>,
+    /// The side photo.
+    pub side: Option<PathBuf>,
+}
+
+/// The outcome of a run: the merged landmark file and what the operator should know.
+#[derive(Clone, Debug)]
+pub struct DetectOutcome {
+    /// The merged file (existing manual points kept exactly).
+    pub file: LandmarkFile,
+    /// Per view, the proposal (full-size pixels).
+    pub detections: BTreeMap<View, ViewDetection>,
+    /// Warnings for the operator.
+    pub warnings: Vec<String>,
+}
+
+/// `path` relative to `base` (both made absolute first); the landmark file names its photos
+/// relative to its own folder.
+pub fn relative_to(path: &Path, base: &Path) -> PathBuf {
+    let abs = |p: &Path| {
+        std::fs::canonicalize(p).unwrap_or_else(|_| {
+            std::env::current_dir()
+                .map(|d| d.join(p))
+                .unwrap_or_else(|_| p.to_path_buf())
+        })
+    };
+    let (p, b) = (abs(path), abs(base));
+    let pc: Vec<Component> = p.components().collect();
+    let bc: Vec<Component> = b.components().collect();
+    let common = pc.iter().zip(&bc).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..bc.len() {
+        out.push("..");
+    }
+    for c in &pc[common..] {
+        out.push(c.as_os_str());
+    }
+    out
+}
+
+fn image_name(photo: &Path, landmarks: &Path) -> String {
+    let dir = landmarks
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    // Forward slashes on every platform, so a file travels between systems.
+    relative_to(photo, dir).to_string_lossy().replace('\\', "/")
+}
+
+/// Runs detection on the given photos for the landmark file at `landmarks`: loads the
+/// existing file there if any (its manual points constrain the search and are kept exactly),
+/// detects, cross-checks the views, and returns the merged file (not yet saved).
+///
+/// # Errors
+/// [`Error::Setting`] when no photo is given; the photo loader's errors; [`Error::NoFace`];
+/// an existing landmark file's refusal; [`LandmarkFile::merge`]'s refusal when the existing
+/// file was made for other photos.
+pub fn detect_files(
+    photos: &Photos,
+    landmarks: &Path,
+    subject: &str,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<DetectOutcome> {
+    if photos.front.is_none() && photos.side.is_none() {
+        return Err(Error::Setting("give --front, --side or both".into()));
+    }
+    let existing = if landmarks.is_file() {
+        Some(LandmarkFile::load(landmarks)?)
+    } else {
+        None
+    };
+    let manual_in = |view: View| -> BTreeMap<LandmarkId, PixelPoint> {
+        existing
+            .iter()
+            .flat_map(|f| f.manual_points())
+            .filter(|(_, v, _)| *v == view)
+            .filter_map(|(id, _, o)| o.position().map(|p| (id, p)))
+            .collect()
+    };
+    let mut detections = BTreeMap::new();
+    let mut infos: BTreeMap<View, ViewInfo> = BTreeMap::new();
+    for (view, path) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
+        let Some(path) = path else { continue };
+        let img = crate::photo::load_photo(path)?;
+        let manual = manual_in(view);
+        let d = match view {
+            View::Front => detect_front_photo(&img, path, &manual, generic, cfg)?,
+            View::Side => detect_side_photo(&img, path, &manual, generic, cfg)?,
+        };
+        let mut info = ViewInfo::for_image(path, d.facing)?;
+        // The loader turned the photo upright by its EXIF orientation; the points are in
+        // those upright pixels, so the view records the upright size.
+        info.width = img.width();
+        info.height = img.height();
+        info.image = image_name(path, landmarks);
+        infos.insert(view, info);
+        detections.insert(view, d);
+    }
+    let mut warnings: Vec<String> = detections
+        .values()
+        .flat_map(|d| d.warnings.clone())
+        .collect();
+    if let (Some(f), Some(s)) = (detections.get(&View::Front), detections.get(&View::Side)) {
+        let (f2, s2, w) = agree::cross_check(f, s, generic, &cfg.agree);
+        warnings.extend(w);
+        detections.insert(View::Front, f2);
+        detections.insert(View::Side, s2);
+    }
+    let mut points: BTreeMap<LandmarkId, PointObservations> = BTreeMap::new();
+    for (view, d) in &detections {
+        let info = &infos[view];
+        for (id, f) in &d.points {
+            let obs = match f {
+                Finding::Seen {
+                    position,
+                    confidence,
+                } => {
+                    // The file refuses points off the image; a prior-placed point just past
+                    // the border is clamped onto it.
+                    let x = position.x.clamp(0.0, f64::from(info.width));
+                    let y = position.y.clamp(0.0, f64::from(info.height));
+                    Observation::auto(PixelPoint::new(x, y), confidence.clamp(0.0, 1.0))
+                }
+                Finding::Hidden => Observation::hidden(Source::Auto),
+            };
+            points.entry(*id).or_default().set(*view, Some(obs));
+        }
+    }
+    let views = Views::new(infos.remove(&View::Front), infos.remove(&View::Side));
+    let proposal = LandmarkFile::new(subject, views, points)?;
+    let file = match &existing {
+        Some(e) => e.merge(&proposal)?,
+        None => proposal,
+    };
+    Ok(DetectOutcome {
+        file,
+        detections,
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_large_photo_is_reduced_to_the_working_size_and_maps_back() {
+        let img = RgbImage::new(3000, 2000);
+        let (small, f) = working_copy(&img, 800);
+        assert_eq!(small.dimensions(), (800, 533));
+        assert!((f * 800.0 - 3000.0).abs() < 3.0);
+        let (same, one) = working_copy(&RgbImage::new(300, 400), 800);
+        assert_eq!((same.dimensions(), one), ((300, 400), 1.0));
+    }
+
+    #[test]
+    fn a_photo_in_a_sibling_folder_is_named_relative_to_the_landmark_file() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("photos")).unwrap();
+        std::fs::create_dir_all(dir.path().join("out")).unwrap();
+        let photo = dir.path().join("photos/front.jpg");
+        std::fs::write(&photo, b"x").unwrap();
+        let name = image_name(&photo, &dir.path().join("out/landmarks.json"));
+        assert_eq!(name, "../photos/front.jpg");
+    }
+}

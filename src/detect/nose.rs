@@ -1,0 +1,115 @@
+//! The nose in the front photo: the nostrils are the two dark blobs (difference of Gaussians
+//! at the nostril's scale) either side of the midline below the nose tip; the subnasale lies
+//! between them on the midline, each alare is the nose wing's outer edge (the strongest
+//! brightening going outwards from the nostril, where the shadowed wing meets the cheek),
+//! and the pronasale is placed above the subnasale by the shape prior (a frontal photo shows
+//! the tip only as a highlight, too light-dependent to measure).
+
+use super::front::{Found, FrontCtx};
+use super::scan::{confidence, strongest_fall, Range, Ray};
+use crate::geometry::{PixelPoint, Side};
+use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+
+/// Nostrils, subnasale, alare and pronasale.
+pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
+    let cfg = ctx.cfg;
+    let sn_id = LandmarkId::Midline(Midline::Subnasale);
+    let sn_prior = ctx.expect(sn_id);
+    let sigma = cfg.nostril_sigma * ctx.iod;
+    let resp = ctx
+        .gray
+        .blurred(sigma * cfg.surround_ratio)
+        .minus(&ctx.gray.blurred(sigma));
+    let reach = cfg.nostril_reach * ctx.iod;
+    // The darkest blob in each half-window beside the expected subnasale.
+    let mut nostrils = Vec::new();
+    for side in Side::ALL {
+        let s = side.x_sign();
+        let mut best: Option<(f64, PixelPoint)> = None;
+        let steps = cfg.grid;
+        for i in 0..=steps {
+            for j in 0..=steps {
+                let u = s * reach * (0.1 + 0.9 * i as f64 / steps as f64);
+                let v = reach * (2.0 * j as f64 / steps as f64 - 1.0) * cfg.nostril_vertical;
+                let p = PixelPoint::new(
+                    sn_prior.x + u * ctx.axis.0 + v * ctx.down.0,
+                    sn_prior.y + u * ctx.axis.1 + v * ctx.down.1,
+                );
+                let r = f64::from(resp.sample(p.x, p.y));
+                if best.is_none_or(|(b, _)| r > b) {
+                    best = Some((r, p));
+                }
+            }
+        }
+        nostrils.push(best);
+    }
+    let (Some(Some((r0, right))), Some(Some((r1, left)))) =
+        (nostrils.first().copied(), nostrils.get(1).copied())
+    else {
+        return;
+    };
+    let nostril_conf = confidence(r0.min(r1), cfg.blob_half, 0.0, 0.0);
+    let mid = PixelPoint::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
+    let below = cfg.nostril_to_subnasale * ctx.iod;
+    let sn = ctx.fixed(sn_id).unwrap_or(PixelPoint::new(
+        mid.x + below * ctx.down.0,
+        mid.y + below * ctx.down.1,
+    ));
+    let sn_conf =
+        nostril_conf * confidence(1.0, 0.0, sn.distance(sn_prior), cfg.tolerance * ctx.iod);
+    found.insert(
+        sn_id,
+        (
+            sn,
+            if ctx.fixed(sn_id).is_some() {
+                1.0
+            } else {
+                sn_conf
+            },
+        ),
+    );
+    let prn = LandmarkId::Midline(Midline::Pronasale);
+    let prn_at = ctx
+        .fixed(prn)
+        .unwrap_or_else(|| ctx.expect_from(prn, sn_id, sn));
+    found.insert(
+        prn,
+        (
+            prn_at,
+            cfg.prior_confidence.max(sn_conf * cfg.derived_factor),
+        ),
+    );
+    for (side, nostril) in [(Side::Right, right), (Side::Left, left)] {
+        let id = LandmarkId::Lateral(side, Lateral::Alare);
+        if let Some(p) = ctx.fixed(id) {
+            found.insert(id, (p, 1.0));
+            continue;
+        }
+        let target = ctx.expect_from(id, sn_id, sn);
+        let s = side.x_sign();
+        let ray = Ray::new(nostril, s * ctx.axis.0, s * ctx.axis.1);
+        let t_prior = (target.x - nostril.x).abs().max(1.0);
+        let r = Range {
+            t_min: 0.0,
+            t_max: t_prior * cfg.wing_range,
+            t_prior,
+            spread: t_prior * cfg.corner_spread,
+        };
+        let g = |p: PixelPoint| -f64::from(ctx.gray.sample(p.x, p.y));
+        match strongest_fall(&ray, &r, cfg.edge_half * ctx.iod, g) {
+            Some(h) => {
+                let p = PixelPoint::new(h.point.x, target.y);
+                let conf = confidence(
+                    h.strength,
+                    cfg.gray_half,
+                    p.distance(target),
+                    cfg.tolerance * ctx.iod,
+                );
+                found.insert(id, (p, conf));
+            }
+            None => {
+                found.insert(id, (target, cfg.prior_confidence));
+            }
+        }
+    }
+}

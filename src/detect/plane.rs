@@ -1,0 +1,177 @@
+//! A small single-channel float image ("plane") and the few filters the detectors share:
+//! separable Gaussian blur, bilinear sampling, colour conversions. The detectors work on
+//! planes in plain Rust rather than through OpenCV so that every step is deterministic,
+//! allocation-light and easy to test; OpenCV is used only for the cascades.
+
+use image::RgbImage;
+
+/// Widest Gaussian kernel half-width, in standard deviations: beyond 3 sigma the weights
+/// are below 1% of the centre and do not change an 8-bit result.
+const KERNEL_SIGMAS: f64 = 3.0;
+
+/// A single-channel image of `f32` values, row-major.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plane {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Values, row by row.
+    pub data: Vec<f32>,
+}
+
+impl Plane {
+    /// A plane of `width` x `height` filled with `value`.
+    pub fn filled(width: usize, height: usize, value: f32) -> Self {
+        Self {
+            width,
+            height,
+            data: vec![value; width * height],
+        }
+    }
+
+    /// A plane computed pixel by pixel from an RGB image.
+    pub fn from_rgb(img: &RgbImage, f: impl Fn([u8; 3]) -> f32) -> Self {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let data = img.pixels().map(|p| f(p.0)).collect();
+        Self {
+            width: w,
+            height: h,
+            data,
+        }
+    }
+
+    /// Luma (Rec. 601), 0..255.
+    pub fn luma(img: &RgbImage) -> Self {
+        Self::from_rgb(img, |p| luma(p))
+    }
+
+    /// The value at integer pixel (x, y), clamped to the border.
+    pub fn at(&self, x: i64, y: i64) -> f32 {
+        let cx = x.clamp(0, self.width as i64 - 1) as usize;
+        let cy = y.clamp(0, self.height as i64 - 1) as usize;
+        self.data[cy * self.width + cx]
+    }
+
+    /// Sets integer pixel (x, y); ignored off the plane.
+    pub fn set(&mut self, x: usize, y: usize, v: f32) {
+        if x < self.width && y < self.height {
+            self.data[y * self.width + x] = v;
+        }
+    }
+
+    /// Bilinear sample at continuous coordinates (pixel centres at +0.5).
+    pub fn sample(&self, x: f64, y: f64) -> f32 {
+        let (fx, fy) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (tx, ty) = ((fx - x0) as f32, (fy - y0) as f32);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let a = self.at(x0, y0) * (1.0 - tx) + self.at(x0 + 1, y0) * tx;
+        let b = self.at(x0, y0 + 1) * (1.0 - tx) + self.at(x0 + 1, y0 + 1) * tx;
+        a * (1.0 - ty) + b * ty
+    }
+
+    /// Separable Gaussian blur with standard deviation `sigma` pixels (no-op below 0.3 px).
+    pub fn blurred(&self, sigma: f64) -> Plane {
+        if sigma < 0.3 {
+            return self.clone();
+        }
+        let r = (sigma * KERNEL_SIGMAS).ceil() as i64;
+        let kernel: Vec<f32> = (-r..=r)
+            .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
+            .collect();
+        let sum: f32 = kernel.iter().sum();
+        let kernel: Vec<f32> = kernel.iter().map(|k| k / sum).collect();
+        let mut tmp = Plane::filled(self.width, self.height, 0.0);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let mut acc = 0.0;
+                for (k, w) in kernel.iter().enumerate() {
+                    acc += w * self.at(x as i64 + k as i64 - r, y as i64);
+                }
+                tmp.data[y * self.width + x] = acc;
+            }
+        }
+        let mut out = Plane::filled(self.width, self.height, 0.0);
+        for y in 0..self.height {
+            for x in 0..self.width {
+                let mut acc = 0.0;
+                for (k, w) in kernel.iter().enumerate() {
+                    acc += w * tmp.at(x as i64, y as i64 + k as i64 - r);
+                }
+                out.data[y * self.width + x] = acc;
+            }
+        }
+        out
+    }
+
+    /// `self - other`, pixel by pixel (same size).
+    pub fn minus(&self, other: &Plane) -> Plane {
+        Plane {
+            width: self.width,
+            height: self.height,
+            data: self
+                .data
+                .iter()
+                .zip(&other.data)
+                .map(|(a, b)| a - b)
+                .collect(),
+        }
+    }
+
+    /// Mean over the integer rectangle [x0, x1) x [y0, y1), clipped to the plane; `None`
+    /// when the clipped rectangle is empty.
+    pub fn mean_in(&self, x0: i64, y0: i64, x1: i64, y1: i64) -> Option<f64> {
+        let (x0, x1) = (x0.max(0), x1.min(self.width as i64));
+        let (y0, y1) = (y0.max(0), y1.min(self.height as i64));
+        if x0 >= x1 || y0 >= y1 {
+            return None;
+        }
+        let mut sum = 0.0;
+        for y in y0..y1 {
+            for x in x0..x1 {
+                sum += f64::from(self.data[y as usize * self.width + x as usize]);
+            }
+        }
+        Some(sum / ((x1 - x0) * (y1 - y0)) as f64)
+    }
+}
+
+/// Rec. 601 luma of an sRGB pixel, 0..255.
+pub fn luma(p: [u8; 3]) -> f32 {
+    0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
+}
+
+/// Full-range YCrCb (JPEG / OpenCV convention) of an sRGB pixel: (Y, Cr, Cb), each 0..255.
+pub fn ycrcb(p: [u8; 3]) -> [f32; 3] {
+    let y = luma(p);
+    let cr = (f32::from(p[0]) - y) * 0.713 + 128.0;
+    let cb = (f32::from(p[2]) - y) * 0.564 + 128.0;
+    [y, cr, cb]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn blurring_a_constant_plane_keeps_it_constant() {
+        let p = Plane::filled(20, 10, 7.0);
+        let b = p.blurred(2.0);
+        assert!(b.data.iter().all(|v| (v - 7.0).abs() < 1e-4));
+    }
+
+    #[test]
+    fn bilinear_sampling_at_a_pixel_centre_gives_that_pixel() {
+        let mut p = Plane::filled(4, 4, 0.0);
+        p.set(2, 1, 10.0);
+        assert!((p.sample(2.5, 1.5) - 10.0).abs() < 1e-6);
+        assert!((p.sample(3.0, 1.5) - 5.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn grey_pixels_have_neutral_chroma() {
+        let [y, cr, cb] = ycrcb([90, 90, 90]);
+        assert!((y - 90.0).abs() < 0.01 && (cr - 128.0).abs() < 0.01 && (cb - 128.0).abs() < 0.01);
+    }
+}

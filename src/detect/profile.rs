@@ -1,0 +1,615 @@
+//! The side photo: the head's silhouette against the background, which way it faces, and
+//! the profile curve's ordered bumps and hollows from brow to chin, which are the nine
+//! midline points (glabella bump, nasion hollow, nose tip, subnasale hollow, upper lip,
+//! stomion, lower lip, the chin's bump, and the menton where the outline turns under the
+//! chin). Then the near side's lateral points from the generic face's proportions fitted
+//! through those nine, the pupil refined as the darkest blob near its prior; the
+//! endocanthion, the zygion and the far side's points are recorded hidden.
+//!
+//! Why a silhouette: profile photos are taken against a plain backdrop far more often than
+//! not, and the outline is the one thing a profile shows unambiguously; the background is
+//! learnt from the image border (so any backdrop colour works), the threshold by Otsu's
+//! method on the colour distance (so contrast and exposure do not matter), and the edge is
+//! located to a fraction of a pixel by interpolating where the distance crosses it.
+
+use super::plane::Plane;
+use super::prior::{Rotation, ShapePrior};
+use super::{Finding, ViewDetection};
+use crate::error::{Error, Result};
+use crate::geometry::{Facing, PixelPoint, Side, View};
+use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use crate::model::FaceModel;
+use image::RgbImage;
+use std::collections::{BTreeMap, VecDeque};
+use std::path::Path;
+
+/// Tunables of the side detector. Lengths are fractions of the working image's height
+/// unless stated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ProfileConfig {
+    /// Smallest colour distance (0..441 in RGB) that can separate head from background:
+    /// below it Otsu's threshold is noise on a plain image.
+    pub min_contrast: f64,
+    /// Smallest fraction of the image the silhouette must cover to be a head.
+    pub min_area: f64,
+    /// Shortest foreground run (pixels) that counts as the outline, so specks and hairs
+    /// off the head do not.
+    pub min_run: usize,
+    /// Smoothing of the profile curve: ~0.4% of the height, a pixel or two, enough to
+    /// remove the staircase of a pixel edge but not the lips.
+    pub smooth: f64,
+    /// Window above a candidate nose tip over which the curve must fall back (the nose
+    /// dorsum to the nasion, ~40 mm of a head filling half the frame).
+    pub nose_up: f64,
+    /// Window below it (the columella to the subnasale, ~15 mm).
+    pub nose_down: f64,
+    /// Hysteresis of the bump and hollow walk: ~0.2% of the height, about a millimetre
+    /// when the head fills half the frame, below any lip's relief.
+    pub hysteresis: f64,
+    /// The farthest the glabella is sought above the nasion, in nasion-to-nose-tip heights.
+    pub glabella_reach: f64,
+    /// The farthest the chin features are sought below the nose tip, in nasion-to-nose-tip
+    /// heights (the lower face is about 1.3 of them; 2 leaves room).
+    pub chin_reach: f64,
+    /// Menton: where the outline's slope under the chin reaches this many pixels across
+    /// per pixel down (1 = 45 degrees, the turn from chin front to chin underside).
+    pub menton_slope: f64,
+    /// Bump or hollow depth, in hysteresis units, giving confidence 0.5.
+    pub depth_half: f64,
+    /// Confidence of a point placed by the prior alone.
+    pub prior_confidence: f64,
+    /// Pupil search radius around its prior, in nasion-to-nose-tip heights.
+    pub eye_reach: f64,
+    /// Pupil blob scale, in nasion-to-nose-tip heights (an iris radius ~6 mm of ~50 mm).
+    pub iris_sigma: f64,
+    /// Blob response (grey levels) giving confidence 0.5.
+    pub blob_half: f64,
+}
+
+impl Default for ProfileConfig {
+    fn default() -> Self {
+        Self {
+            min_contrast: 12.0,
+            min_area: 0.02,
+            min_run: 3,
+            smooth: 0.004,
+            nose_up: 0.08,
+            nose_down: 0.03,
+            hysteresis: 0.002,
+            glabella_reach: 0.6,
+            chin_reach: 2.0,
+            menton_slope: 1.0,
+            depth_half: 2.0,
+            prior_confidence: 0.2,
+            eye_reach: 0.25,
+            iris_sigma: 0.06,
+            blob_half: 8.0,
+        }
+    }
+}
+
+/// The silhouette's two outlines, per row: the left-most and right-most edge (sub-pixel),
+/// `None` on rows without foreground.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outline {
+    /// Left edge per row.
+    pub left: Vec<Option<f64>>,
+    /// Right edge per row.
+    pub right: Vec<Option<f64>>,
+    /// Foreground pixel count.
+    pub area: usize,
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Otsu's threshold of values in 0..=max over 256 bins.
+fn otsu(values: &[f32], max: f64) -> f64 {
+    const BINS: usize = 256;
+    let mut hist = [0usize; BINS];
+    for v in values {
+        let b = ((f64::from(*v) / max) * (BINS - 1) as f64).round() as usize;
+        hist[b.min(BINS - 1)] += 1;
+    }
+    let total = values.len() as f64;
+    let sum_all: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, c)| i as f64 * *c as f64)
+        .sum();
+    let (mut w0, mut sum0, mut best, mut best_t) = (0.0, 0.0, -1.0, 0usize);
+    for (t, c) in hist.iter().enumerate() {
+        w0 += *c as f64;
+        sum0 += t as f64 * *c as f64;
+        let w1 = total - w0;
+        if w0 == 0.0 || w1 == 0.0 {
+            continue;
+        }
+        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
+        let between = w0 * w1 * (m0 - m1).powi(2);
+        if between > best {
+            best = between;
+            best_t = t;
+        }
+    }
+    (best_t as f64 + 0.5) / (BINS - 1) as f64 * max
+}
+
+/// The silhouette: pixels not connected to the image's top and side borders through
+/// background-coloured pixels. The bottom border is left out of the background sample
+/// because a portrait's shoulders usually reach it.
+pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let mut border = [Vec::new(), Vec::new(), Vec::new()];
+    let mut push = |x: usize, y: usize| {
+        let p = img.get_pixel(x as u32, y as u32).0;
+        for c in 0..3 {
+            border[c].push(f64::from(p[c]));
+        }
+    };
+    for x in 0..w {
+        push(x, 0);
+    }
+    for y in 0..h {
+        push(0, y);
+        push(w - 1, y);
+    }
+    let bg = [
+        median(&mut border[0]),
+        median(&mut border[1]),
+        median(&mut border[2]),
+    ];
+    let dist = Plane::from_rgb(img, |p| {
+        let d2: f64 = (0..3).map(|c| (f64::from(p[c]) - bg[c]).powi(2)).sum();
+        d2.sqrt() as f32
+    })
+    .blurred(0.7);
+    let max = 255.0 * 3f64.sqrt();
+    let thr = otsu(&dist.data, max).max(cfg.min_contrast);
+    // Flood the background from the top and side borders.
+    let mut is_bg = vec![false; w * h];
+    let mut queue = VecDeque::new();
+    let seed = |x: usize, y: usize, is_bg: &mut Vec<bool>, q: &mut VecDeque<(usize, usize)>| {
+        if !is_bg[y * w + x] && f64::from(dist.data[y * w + x]) < thr {
+            is_bg[y * w + x] = true;
+            q.push_back((x, y));
+        }
+    };
+    for x in 0..w {
+        seed(x, 0, &mut is_bg, &mut queue);
+    }
+    for y in 0..h {
+        seed(0, y, &mut is_bg, &mut queue);
+        seed(w - 1, y, &mut is_bg, &mut queue);
+    }
+    while let Some((x, y)) = queue.pop_front() {
+        let n = [
+            (x.wrapping_sub(1), y),
+            (x + 1, y),
+            (x, y.wrapping_sub(1)),
+            (x, y + 1),
+        ];
+        for (nx, ny) in n {
+            if nx < w && ny < h {
+                seed(nx, ny, &mut is_bg, &mut queue);
+            }
+        }
+    }
+    let mut left = vec![None; h];
+    let mut right = vec![None; h];
+    let mut area = 0;
+    for y in 0..h {
+        let row = &is_bg[y * w..(y + 1) * w];
+        area += row.iter().filter(|b| !**b).count();
+        let run_ok = |start: usize, step: isize| -> bool {
+            (0..cfg.min_run).all(|k| {
+                let x = start as isize + step * k as isize;
+                x >= 0 && (x as usize) < w && !row[x as usize]
+            })
+        };
+        // Sub-pixel: the threshold crossing between the last background and first
+        // foreground pixel centres.
+        let cross = |xb: usize, xf: usize| -> f64 {
+            let (db, df) = (
+                f64::from(dist.at(xb as i64, y as i64)),
+                f64::from(dist.at(xf as i64, y as i64)),
+            );
+            let t = if (df - db).abs() > f64::EPSILON {
+                ((thr - db) / (df - db)).clamp(0.0, 1.0)
+            } else {
+                0.5
+            };
+            xb as f64 + 0.5 + t * (xf as f64 - xb as f64)
+        };
+        if let Some(x) = (0..w).find(|&x| !row[x] && run_ok(x, 1)) {
+            left[y] = Some(if x > 0 { cross(x - 1, x) } else { 0.0 });
+        }
+        if let Some(x) = (0..w).rev().find(|&x| !row[x] && run_ok(x, -1)) {
+            right[y] = Some(if x + 1 < w { cross(x + 1, x) } else { w as f64 });
+        }
+    }
+    (Outline { left, right, area }, dist, thr)
+}
+
+/// How far the profile reaches towards the nose side per row (larger = more anterior):
+/// minus the left edge when facing left, the right edge when facing right.
+fn outwardness(o: &Outline, facing: Facing) -> Vec<Option<f64>> {
+    match facing {
+        Facing::Left => o.left.iter().map(|v| v.map(|x| -x)).collect(),
+        Facing::Right => o.right.clone(),
+    }
+}
+
+/// Gaussian smoothing of a curve with gaps (gaps stay gaps; weights renormalised).
+fn smooth(c: &[Option<f64>], sigma: f64) -> Vec<Option<f64>> {
+    let r = (sigma * 3.0).ceil() as isize;
+    (0..c.len() as isize)
+        .map(|i| {
+            c[i as usize]?;
+            let (mut s, mut ws) = (0.0, 0.0);
+            for k in -r..=r {
+                let j = i + k;
+                if j < 0 || j >= c.len() as isize {
+                    continue;
+                }
+                if let Some(v) = c[j as usize] {
+                    let w = (-(k * k) as f64 / (2.0 * sigma * sigma).max(1e-9)).exp();
+                    s += w * v;
+                    ws += w;
+                }
+            }
+            Some(s / ws)
+        })
+        .collect()
+}
+
+/// The nose tip: the row best satisfying "the curve falls back both above and below",
+/// and its score (the smaller of the two falls, pixels).
+fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
+    let mut best: Option<(usize, f64)> = None;
+    for y in 0..o.len() {
+        let Some(v) = o[y] else { continue };
+        let lo = y.saturating_sub(up);
+        let hi = (y + down).min(o.len() - 1);
+        // The whole window must be on the silhouette, or the "fall" is the image edge.
+        let above: Option<Vec<f64>> = o[lo..y].iter().copied().collect();
+        let below: Option<Vec<f64>> = o[y + 1..=hi].iter().copied().collect();
+        let (Some(above), Some(below)) = (above, below) else {
+            continue;
+        };
+        if above.is_empty() || below.is_empty() || y < up {
+            continue;
+        }
+        let fa = v - above.iter().copied().fold(f64::MAX, f64::min);
+        let fb = v - below.iter().copied().fold(f64::MAX, f64::min);
+        // The nose is the most anterior point nearby: nothing in the windows may pass it.
+        if above.iter().chain(&below).any(|u| *u > v) {
+            continue;
+        }
+        let score = fa.min(fb);
+        if best.is_none_or(|(_, b)| score > b) {
+            best = Some((y, score));
+        }
+    }
+    best
+}
+
+/// Which extremum a walk looks for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Extremum {
+    /// A bump (most anterior).
+    Bump,
+    /// A hollow (least anterior).
+    Hollow,
+}
+
+/// Walks the curve from `start` in steps of `dir` (+1 down, -1 up) and returns the next
+/// extremum of `kind` (confirmed when the curve turns back by `hyst`) and its depth below
+/// or above the walk's start; `None` when the curve ends or `limit` rows pass first.
+fn walk(
+    o: &[Option<f64>],
+    start: usize,
+    dir: isize,
+    kind: Extremum,
+    hyst: f64,
+    limit: usize,
+) -> Option<(usize, f64)> {
+    let sign = match kind {
+        Extremum::Bump => 1.0,
+        Extremum::Hollow => -1.0,
+    };
+    let v0 = o.get(start).copied().flatten()?;
+    let (mut best_y, mut best_v) = (start, sign * v0);
+    let mut y = start as isize;
+    for _ in 0..limit {
+        y += dir;
+        if y < 0 || y as usize >= o.len() {
+            return None;
+        }
+        let v = sign * o[y as usize]?;
+        if v > best_v {
+            best_v = v;
+            best_y = y as usize;
+        } else if best_v - v >= hyst && best_y != start {
+            return Some((best_y, (best_v - sign * v0).abs()));
+        }
+    }
+    None
+}
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let (outline, _, _) = silhouette(img, cfg);
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
+        return Err(no_face());
+    }
+    let sigma = (cfg.smooth * h).max(1.0);
+    let up = (cfg.nose_up * h).round() as usize;
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let mut candidates = Vec::new();
+    for facing in [Facing::Left, Facing::Right] {
+        let o = smooth(&outwardness(&outline, facing), sigma);
+        if let Some((y, s)) = nose_tip(&o, up, down) {
+            candidates.push((s, facing, y, o));
+        }
+    }
+    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut warnings = Vec::new();
+    let Some((nose_score, facing, prn_y, o)) = candidates.first().cloned() else {
+        return Err(no_face());
+    };
+    let hyst = (cfg.hysteresis * h).max(0.75);
+    if nose_score < 2.0 * hyst {
+        return Err(no_face());
+    }
+    if let Some(second) = candidates.get(1) {
+        if second.0 > 0.7 * nose_score {
+            warnings.push(format!(
+                "{}: facing uncertain (profile bumps on both sides); took {}",
+                photo.display(),
+                match facing {
+                    Facing::Left => "left",
+                    Facing::Right => "right",
+                }
+            ));
+        }
+    }
+    let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
+    let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
+    let mid = |m| LandmarkId::Midline(m);
+    found.insert(
+        mid(Midline::Pronasale),
+        (prn_y as f64, depth_conf(nose_score)),
+    );
+    let long = h as usize;
+    if let Some((n_y, d)) = walk(&o, prn_y, -1, Extremum::Hollow, hyst, long) {
+        found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
+        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
+        if let Some((g_y, d)) = walk(&o, n_y, -1, Extremum::Bump, hyst, reach.max(1)) {
+            found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
+        }
+        let chin = ((prn_y - n_y) as f64 * cfg.chin_reach) as usize;
+        let order = [
+            (Midline::Subnasale, Extremum::Hollow),
+            (Midline::LabraleSuperius, Extremum::Bump),
+            (Midline::Stomion, Extremum::Hollow),
+            (Midline::LabraleInferius, Extremum::Bump),
+        ];
+        let mut y = prn_y;
+        let mut ok = true;
+        for (m, kind) in order {
+            match walk(&o, y, 1, kind, hyst, chin.saturating_sub(y - prn_y).max(1)) {
+                Some((ny, d)) if ok => {
+                    found.insert(mid(m), (ny as f64, depth_conf(d)));
+                    y = ny;
+                }
+                _ => ok = false,
+            }
+        }
+        if ok {
+            // The mentolabial sulcus, then the chin's bump.
+            if let Some((sy, _)) = walk(
+                &o,
+                y,
+                1,
+                Extremum::Hollow,
+                hyst,
+                chin.saturating_sub(y - prn_y).max(1),
+            ) {
+                if let Some((py, d)) = walk(
+                    &o,
+                    sy,
+                    1,
+                    Extremum::Bump,
+                    hyst,
+                    chin.saturating_sub(sy - prn_y).max(1),
+                ) {
+                    found.insert(mid(Midline::Pogonion), (py as f64, depth_conf(d)));
+                    // Menton: where the outline turns under the chin.
+                    let mut yy = py;
+                    let mut menton = None;
+                    while yy + 1 < o.len() && yy < py + chin {
+                        match (o[yy], o[yy + 1]) {
+                            (Some(a), Some(b)) if a - b >= cfg.menton_slope => {
+                                menton = Some(yy);
+                                break;
+                            }
+                            (Some(_), Some(_)) => yy += 1,
+                            _ => {
+                                menton = Some(yy);
+                                break;
+                            }
+                        }
+                    }
+                    if let Some(my) = menton {
+                        found.insert(mid(Midline::Menton), (my as f64 + 0.5, depth_conf(d)));
+                    }
+                }
+            }
+        }
+    }
+    let raw = outwardness(&outline, facing);
+    let x_at = |row: f64| -> Option<f64> {
+        let r = (row as usize).min(raw.len() - 1);
+        let v = raw[r]?;
+        Some(match facing {
+            Facing::Left => -v,
+            Facing::Right => v,
+        })
+    };
+    let mut points: BTreeMap<LandmarkId, (PixelPoint, f64)> = BTreeMap::new();
+    for (id, (row, c)) in &found {
+        if let Some(x) = x_at(*row) {
+            points.insert(
+                *id,
+                (
+                    PixelPoint::new(x, row + if *row == row.floor() { 0.5 } else { 0.0 }),
+                    *c,
+                ),
+            );
+        }
+    }
+    for (id, p) in manual {
+        points.insert(*id, (*p, 1.0));
+    }
+    let prior = ShapePrior::new(generic, View::Side, facing);
+    let anchors: Vec<_> = points.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
+    let Some(sim) = prior.align(&anchors, Rotation::Fitted) else {
+        return Err(no_face());
+    };
+    let near = match facing {
+        Facing::Left => Side::Left,
+        Facing::Right => Side::Right,
+    };
+    // The pupil: the darkest blob near its prior.
+    let nose_len = found
+        .get(&mid(Midline::Nasion))
+        .map_or(cfg.nose_up * h, |(n, _)| prn_y as f64 - n)
+        .max(1.0);
+    let pupil_id = LandmarkId::Lateral(near, Lateral::Pupil);
+    let pupil_prior = sim.apply(prior.get(pupil_id));
+    let gray = Plane::luma(img);
+    let s = (cfg.iris_sigma * nose_len).max(0.7);
+    let resp = gray.blurred(3.0 * s).minus(&gray.blurred(s));
+    let reach = cfg.eye_reach * nose_len;
+    let mut best: Option<(f64, PixelPoint)> = None;
+    let steps = 24;
+    for i in 0..=steps {
+        for j in 0..=steps {
+            let p = PixelPoint::new(
+                pupil_prior.x + reach * (2.0 * i as f64 / steps as f64 - 1.0),
+                pupil_prior.y + reach * (2.0 * j as f64 / steps as f64 - 1.0),
+            );
+            let r = f64::from(resp.sample(p.x, p.y));
+            if best.is_none_or(|(b, _)| r > b) {
+                best = Some((r, p));
+            }
+        }
+    }
+    let (pupil_at, pupil_conf) = match manual.get(&pupil_id) {
+        Some(p) => (*p, 1.0),
+        None => match best {
+            Some((r, p)) if r > 0.0 => (p, r / (r + cfg.blob_half)),
+            _ => (pupil_prior, cfg.prior_confidence),
+        },
+    };
+    points.insert(pupil_id, (pupil_at, pupil_conf));
+    let eye_parts = [
+        Lateral::Exocanthion,
+        Lateral::PalpebraleSuperius,
+        Lateral::PalpebraleInferius,
+    ];
+    let mut out = BTreeMap::new();
+    for id in LandmarkId::all() {
+        let visible = match id {
+            LandmarkId::Midline(_) => true,
+            LandmarkId::Lateral(side, l) => {
+                side == near && !matches!(l, Lateral::Endocanthion | Lateral::Zygion)
+            }
+        };
+        if !visible {
+            out.insert(id, Finding::Hidden);
+            continue;
+        }
+        let (position, confidence) = if let Some(p) = manual.get(&id) {
+            (*p, 1.0)
+        } else if let Some(pc) = points.get(&id) {
+            *pc
+        } else if let LandmarkId::Lateral(_, l) = id {
+            if eye_parts.contains(&l) {
+                let (a, b) = (sim.apply(prior.get(id)), pupil_prior);
+                (
+                    PixelPoint::new(a.x - b.x + pupil_at.x, a.y - b.y + pupil_at.y),
+                    pupil_conf * 0.8,
+                )
+            } else {
+                (sim.apply(prior.get(id)), cfg.prior_confidence)
+            }
+        } else {
+            (sim.apply(prior.get(id)), cfg.prior_confidence)
+        };
+        out.insert(
+            id,
+            Finding::Seen {
+                position,
+                confidence,
+            },
+        );
+    }
+    Ok(ViewDetection {
+        points: out,
+        facing: Some(facing),
+        warnings,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn otsu_splits_two_clusters() {
+        let mut v = vec![10.0f32; 100];
+        v.extend(vec![200.0f32; 100]);
+        let t = otsu(&v, 441.0);
+        assert!(t > 10.0 && t < 200.0, "{t}");
+    }
+
+    #[test]
+    fn a_walk_finds_the_next_hollow() {
+        let o: Vec<Option<f64>> = (0..50).map(|y| Some(((y as f64) - 20.0).abs())).collect();
+        // From row 0 going down, the curve falls to 0 at row 20, then rises.
+        let (y, d) = walk(&o, 0, 1, Extremum::Hollow, 1.0, 50).unwrap();
+        assert_eq!(y, 20);
+        assert!((d - 20.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn a_plain_image_has_no_profile() {
+        let img = RgbImage::from_pixel(300, 400, image::Rgb([120, 130, 140]));
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let err = detect_side(
+            &img,
+            Path::new("wall.png"),
+            &BTreeMap::new(),
+            &generic,
+            &ProfileConfig::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert_eq!(err, "no face found in wall.png");
+    }
+}
