@@ -48,13 +48,26 @@ fn seen(d: &ViewDetection, id: LandmarkId) -> Option<(f64, f64)> {
     }
 }
 
-/// The fitted line `v_side = a v_front + b` through the shared points and each point's
-/// residual (side pixels); `None` with too few points.
+/// The robust line `v_side = slope v_front + offset` through the points both views see.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HeightLine {
+    /// Side pixels per front pixel (c2 / c1).
+    pub slope: f64,
+    /// Side-view offset.
+    pub offset: f64,
+    /// Each shared point's residual, side pixels.
+    pub residuals: Vec<(LandmarkId, f64)>,
+    /// The tolerance used, side pixels.
+    pub tolerance: f64,
+}
+
+/// The fitted line through the shared points and each point's residual (side pixels);
+/// `None` with too few points.
 pub fn height_line(
     front: &ViewDetection,
     side: &ViewDetection,
     cfg: &AgreeConfig,
-) -> Option<(f64, f64, Vec<(LandmarkId, f64)>, f64)> {
+) -> Option<HeightLine> {
     let shared: Vec<(LandmarkId, f64, f64, f64)> = LandmarkId::all()
         .filter_map(|id| {
             let (f, cf) = seen(front, id)?;
@@ -96,7 +109,12 @@ pub fn height_line(
         .iter()
         .map(|(id, f, s, _)| (*id, s - (a * f + b)))
         .collect();
-    Some((a, b, residuals, tau))
+    Some(HeightLine {
+        slope: a,
+        offset: b,
+        residuals,
+        tolerance: tau,
+    })
 }
 
 /// Lowers the confidence of points whose heights disagree between the views; returns the
@@ -109,10 +127,16 @@ pub fn cross_check(
 ) -> (ViewDetection, ViewDetection, Vec<String>) {
     let (mut f2, mut s2) = (front.clone(), side.clone());
     let mut warnings = Vec::new();
-    let Some((a, _, residuals, tau)) = height_line(front, side, cfg) else {
+    let Some(HeightLine {
+        slope: a,
+        residuals,
+        tolerance: tau,
+        ..
+    }) = height_line(front, side, cfg)
+    else {
         return (f2, s2, warnings);
     };
-    if !(a > 0.0) {
+    if a.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         warnings.push(
             "front and side photos disagree on which way is up; confidences not cross-checked"
                 .into(),

@@ -58,6 +58,35 @@ fn blobs(resp: &Plane, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: usi
     out
 }
 
+/// Re-weights candidates: one with another strong candidate just below it is probably a
+/// brow above its eye (brows are as dark as eyes, and always above them); one inside a box
+/// of the eye cascade is probably an eye.
+fn rank(c: &[Blob], face: &FaceBox, eye_boxes: &[FaceBox], cfg: &FrontConfig) -> Vec<Blob> {
+    c.iter()
+        .map(|b| {
+            let below = c.iter().any(|o| {
+                let dy = (o.at.y - b.at.y) / face.w;
+                let dx = (o.at.x - b.at.x).abs() / face.w;
+                o.response >= cfg.stack_ratio * b.response
+                    && dx < cfg.stack_dx
+                    && dy > cfg.stack_dy.0
+                    && dy < cfg.stack_dy.1
+            });
+            let in_eye = eye_boxes
+                .iter()
+                .any(|e| b.at.x > e.x && b.at.x < e.x + e.w && b.at.y > e.y && b.at.y < e.y + e.h);
+            let mut response = b.response;
+            if below {
+                response *= cfg.brow_penalty;
+            }
+            if in_eye {
+                response *= cfg.eye_box_bonus;
+            }
+            Blob { at: b.at, response }
+        })
+        .collect()
+}
+
 /// The pupils, subject's right (image left) first, with confidences; `None` when the face
 /// box holds no pair of dark blobs.
 pub fn pupils(
@@ -65,6 +94,7 @@ pub fn pupils(
     face: &FaceBox,
     cfg: &FrontConfig,
     fixed: [Option<PixelPoint>; 2],
+    eye_boxes: &[FaceBox],
 ) -> Option<[(PixelPoint, f64); 2]> {
     let sigma = cfg.iris_sigma * face.w;
     let resp = gray
@@ -83,6 +113,10 @@ pub fn pupils(
         }
     };
     let (right, left) = (pick(fixed[0], &right), pick(fixed[1], &left));
+    let (right, left) = (
+        rank(&right, face, eye_boxes, cfg),
+        rank(&left, face, eye_boxes, cfg),
+    );
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
         for l in &left {
@@ -217,7 +251,7 @@ mod tests {
         for (cx, cy) in [(70.0, 80.0), (130.0, 82.0)] {
             for y in 0..h {
                 for x in 0..w {
-                    if (x as f64 + 0.5 - cx as f64).hypot(y as f64 + 0.5 - cy as f64) < 6.0 {
+                    if (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) < 6.0 {
                         gray.set(x, y, 30.0);
                     }
                 }
@@ -229,7 +263,7 @@ mod tests {
             w: 160.0,
             h: 160.0,
         };
-        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None]).unwrap();
+        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
         assert!(r.0.distance(PixelPoint::new(70.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
         assert!(r.1 > 0.5 && l.1 > 0.5);

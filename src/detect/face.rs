@@ -56,6 +56,10 @@ pub struct FaceConfig {
     /// Smallest face, as a fraction of the image's shorter side: a portrait's face fills
     /// far more; 10% still accepts a group photo's largest face.
     pub min_face_fraction: f64,
+    /// The eye cascade (OpenCV's, trained with and without glasses).
+    pub eye_cascade: String,
+    /// Smallest eye, as a fraction of the face box width (an eye is ~0.2 of it).
+    pub min_eye_fraction: f64,
     /// Skin: the Mahalanobis distance (in the face's own colour statistics) below which a
     /// pixel counts as skin; 3 keeps ~97% of a Gaussian's mass in 3D.
     pub skin_distance: f64,
@@ -80,6 +84,8 @@ impl Default for FaceConfig {
                 "haarcascade_frontalface_default.xml".into(),
                 "lbpcascade_frontalface_improved.xml".into(),
             ],
+            eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
+            min_eye_fraction: 0.1,
             scale_factor: 1.1,
             min_neighbors: 3,
             min_face_fraction: 0.1,
@@ -138,7 +144,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             continue;
         };
         any_cascade = true;
-        let mut cc = CascadeClassifier::new(&path.to_string_lossy().into_owned())?;
+        let mut cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
         let mut found = Vector::<Rect>::new();
         cc.detect_multi_scale(
             &mat,
@@ -196,6 +202,43 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         boxes: Vec::new(),
         cascade: String::new(),
     })
+}
+
+/// Eye boxes inside the upper part of `face` found by OpenCV's eye cascade (the variant
+/// trained to work with and without glasses); empty when the cascade is not installed.
+///
+/// # Errors
+/// [`Error::OpenCv`] when OpenCV fails.
+pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<FaceBox>> {
+    let Some(path) = find_cascade(cfg, &cfg.eye_cascade) else {
+        return Ok(Vec::new());
+    };
+    let mat = to_mat(gray)?;
+    let mut cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
+    let mut found = Vector::<Rect>::new();
+    let min = (face.w * cfg.min_eye_fraction).round().max(1.0) as i32;
+    cc.detect_multi_scale(
+        &mat,
+        &mut found,
+        cfg.scale_factor,
+        cfg.min_neighbors,
+        0,
+        Size::new(min, min),
+        Size::default(),
+    )?;
+    Ok(found
+        .iter()
+        .map(|r| FaceBox {
+            x: f64::from(r.x),
+            y: f64::from(r.y),
+            w: f64::from(r.width),
+            h: f64::from(r.height),
+        })
+        .filter(|e| {
+            let (cx, cy) = (e.x + e.w / 2.0, e.y + e.h / 2.0);
+            cx > face.x && cx < face.x + face.w && cy > face.y && cy < face.y + face.h * 0.6
+        })
+        .collect())
 }
 
 /// The central part of a face box the skin statistics are learnt from, as box fractions

@@ -43,6 +43,16 @@ pub struct FrontConfig {
     pub candidates: usize,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
+    /// A candidate with another at least this fraction as strong just below it...
+    pub stack_ratio: f64,
+    /// ...within this horizontal distance (box widths)...
+    pub stack_dx: f64,
+    /// ...and this vertical range below (box widths; a brow is 0.05-0.15 above its eye)...
+    pub stack_dy: (f64, f64),
+    /// ...is taken for a brow: its response is multiplied by this.
+    pub brow_penalty: f64,
+    /// Response factor of a candidate inside an eye-cascade box.
+    pub eye_box_bonus: f64,
     /// Smallest pupil distance (box widths): real ones are ~0.42 box widths.
     pub min_pupil_gap: f64,
     /// Score lost per box width of height difference between the pupils.
@@ -77,8 +87,13 @@ pub struct FrontConfig {
     pub nostril_reach: f64,
     /// Grid steps per axis of window searches.
     pub grid: usize,
-    /// Height of the nostril window relative to its half-width.
-    pub nostril_vertical: f64,
+    /// Rows of the nostril window relative to its half-width (negative is up): more room
+    /// above than below the prior, since below lies the mouth, whose corners are darker
+    /// blobs still.
+    pub nostril_vertical: (f64, f64),
+    /// Width of the prior's vertical pull on the nostrils, relative to the window's
+    /// half-width.
+    pub nostril_pull: f64,
     /// The columella base (subnasale) below the nostril centres (iod): ~3 mm.
     pub nostril_to_subnasale: f64,
     /// Confidence factor for a point derived from another by the prior.
@@ -122,6 +137,11 @@ impl Default for FrontConfig {
             eye_cols: (0.1, 0.9),
             candidates: 5,
             blob_half: 8.0,
+            stack_ratio: 0.3,
+            stack_dx: 0.08,
+            stack_dy: (0.04, 0.16),
+            brow_penalty: 0.4,
+            eye_box_bonus: 1.5,
             min_pupil_gap: 0.25,
             tilt_cost: 2.0,
             centre_cost: 2.0,
@@ -139,7 +159,8 @@ impl Default for FrontConfig {
             nostril_sigma: 0.025,
             nostril_reach: 0.25,
             grid: 16,
-            nostril_vertical: 0.5,
+            nostril_vertical: (-0.6, 0.3),
+            nostril_pull: 0.3,
             nostril_to_subnasale: 0.03,
             derived_factor: 0.8,
             wing_range: 1.8,
@@ -272,7 +293,8 @@ pub fn detect_front(
         manual.get(&pupil_id(Side::Right)).copied(),
         manual.get(&pupil_id(Side::Left)).copied(),
     ];
-    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed) else {
+    let eye_boxes = super::face::find_eyes(&gray, &face, &cfg.face)?;
+    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed, &eye_boxes) else {
         return Err(Error::NoFace(photo.to_path_buf()));
     };
     let mut found = Found::new();

@@ -30,14 +30,20 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
         for i in 0..=steps {
             for j in 0..=steps {
                 let u = s * reach * (0.1 + 0.9 * i as f64 / steps as f64);
-                let v = reach * (2.0 * j as f64 / steps as f64 - 1.0) * cfg.nostril_vertical;
+                let v = reach
+                    * (cfg.nostril_vertical.0
+                        + (cfg.nostril_vertical.1 - cfg.nostril_vertical.0) * j as f64
+                            / steps as f64);
                 let p = PixelPoint::new(
                     sn_prior.x + u * ctx.axis.0 + v * ctx.down.0,
                     sn_prior.y + u * ctx.axis.1 + v * ctx.down.1,
                 );
+                // Pulled towards the prior's row: the mouth's corners below are darker
+                // blobs than most nostrils.
+                let pull = (-0.5 * (v / (reach * cfg.nostril_pull)).powi(2)).exp();
                 let r = f64::from(resp.sample(p.x, p.y));
-                if best.is_none_or(|(b, _)| r > b) {
-                    best = Some((r, p));
+                if best.is_none_or(|(b, _)| r * pull > b) {
+                    best = Some((r * pull, p));
                 }
             }
         }

@@ -43,7 +43,7 @@ impl Plane {
 
     /// Luma (Rec. 601), 0..255.
     pub fn luma(img: &RgbImage) -> Self {
-        Self::from_rgb(img, |p| luma(p))
+        Self::from_rgb(img, luma)
     }
 
     /// The value at integer pixel (x, y), clamped to the border.

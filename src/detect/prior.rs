@@ -68,7 +68,7 @@ impl Similarity {
             Rotation::Fitted => (sab / sxx, sba / sxx),
             Rotation::None => (sab / sxx, 0.0),
         };
-        if !(a.hypot(b) > 0.0) {
+        if a.hypot(b).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         Some(Similarity {

@@ -52,7 +52,8 @@ pub struct ProfileConfig {
     /// heights (the lower face is about 1.3 of them; 2 leaves room).
     pub chin_reach: f64,
     /// Menton: where the outline's slope under the chin reaches this many pixels across
-    /// per pixel down (1 = 45 degrees, the turn from chin front to chin underside).
+    /// per pixel down (2, 63 degrees from vertical: past the chin front's rounding, on its
+    /// underside).
     pub menton_slope: f64,
     /// Bump or hollow depth, in hysteresis units, giving confidence 0.5.
     pub depth_half: f64,
@@ -78,11 +79,11 @@ impl Default for ProfileConfig {
             hysteresis: 0.002,
             glabella_reach: 0.6,
             chin_reach: 2.0,
-            menton_slope: 1.0,
+            menton_slope: 2.0,
             depth_half: 2.0,
             prior_confidence: 0.2,
             eye_reach: 0.25,
-            iris_sigma: 0.06,
+            iris_sigma: 0.03,
             blob_half: 8.0,
         }
     }
@@ -513,7 +514,19 @@ pub fn detect_side(
                 pupil_prior.x + reach * (2.0 * i as f64 / steps as f64 - 1.0),
                 pupil_prior.y + reach * (2.0 * j as f64 / steps as f64 - 1.0),
             );
-            let r = f64::from(resp.sample(p.x, p.y));
+            // Only inside the head, clear of its outline (where the background's contrast
+            // makes a stronger "blob" than any eye), pulled towards the prior.
+            let row = (p.y.max(0.0) as usize).min(raw.len() - 1);
+            let inside = match (raw[row], facing) {
+                (Some(o), Facing::Left) => p.x > -o + 3.0 * s,
+                (Some(o), Facing::Right) => p.x < o - 3.0 * s,
+                (None, _) => false,
+            };
+            if !inside {
+                continue;
+            }
+            let d = p.distance(pupil_prior) / reach;
+            let r = f64::from(resp.sample(p.x, p.y)) * (-0.5 * d * d).exp();
             if best.is_none_or(|(b, _)| r > b) {
                 best = Some((r, p));
             }
