@@ -1,0 +1,316 @@
+//! `facefit detect` as a user runs it: the real binary in a temp dir, on the bundled sample
+//! photos (rendered from a known face, with exact landmarks), on altered copies of them
+//! (grey, small, mirrored) and on photos with no face.
+
+use image::{GrayImage, RgbImage};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// Front NME bound on the bundled sample (mean error over the outer-eye-corner distance):
+/// measured 0.060 when this test was written; the bound leaves room for small changes but
+/// fails if a feature detector breaks (a lost eye or mouth adds > 0.03 on its own).
+const SAMPLE_FRONT_NME: f64 = 0.08;
+/// Side NME bound on the bundled sample (mean error over sqrt(w h) of the truth box):
+/// measured 0.013.
+const SAMPLE_SIDE_NME: f64 = 0.03;
+/// Front NME bound on altered copies (grey, small): measured 0.06-0.07.
+const ALTERED_FRONT_NME: f64 = 0.10;
+
+fn facefit(args: &[&str], cwd: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_facefit"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("the facefit binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn sample() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001")
+}
+
+fn truth() -> Value {
+    serde_json::from_str(&std::fs::read_to_string(sample().join("landmarks.json")).unwrap())
+        .unwrap()
+}
+
+fn load(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+fn xy(v: &Value) -> Option<(f64, f64)> {
+    Some((v.get("x")?.as_f64()?, v.get("y")?.as_f64()?))
+}
+
+/// NME of `got` against `want` in `view`, the spec's normalisation, with `scale` applied to
+/// the truth (for resized copies) and an optional horizontal mirror of width `mirror`.
+fn nme(got: &Value, want: &Value, view: &str, scale: f64, mirror: Option<f64>) -> f64 {
+    let t = |id: &str| {
+        let (x, y) = xy(&want["points"][id][view])?;
+        let x = mirror.map_or(x, |w| w - x);
+        Some((x * scale, y * scale))
+    };
+    let ids: Vec<String> = want["points"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| xy(&want["points"][k.as_str()][view]).is_some())
+        .cloned()
+        .collect();
+    let norm = if view == "front" {
+        let (a, b) = (
+            t("left.exocanthion").unwrap(),
+            t("right.exocanthion").unwrap(),
+        );
+        (a.0 - b.0).hypot(a.1 - b.1)
+    } else {
+        let pts: Vec<_> = ids.iter().filter_map(|i| t(i)).collect();
+        let (x0, x1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        ((x1 - x0) * (y1 - y0)).sqrt()
+    };
+    let errs: Vec<f64> = ids
+        .iter()
+        .map(|id| {
+            let (tx, ty) = t(id).unwrap();
+            let (gx, gy) = xy(&got["points"][id.as_str()][view])
+                .unwrap_or_else(|| panic!("{id} missing in the {view} view"));
+            (gx - tx).hypot(gy - ty) / norm
+        })
+        .collect();
+    errs.iter().sum::<f64>() / errs.len() as f64
+}
+
+fn detect(dir: &Path, args: &[&str]) -> Output {
+    let mut a = vec!["detect"];
+    a.extend_from_slice(args);
+    facefit(&a, dir)
+}
+
+fn assert_one_line_failure(o: &Output, needles: &[&str]) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(1), "stderr: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "expected '{n}' in: {err}");
+    }
+}
+
+#[test]
+fn a_photo_of_a_plain_wall_exits_1_saying_no_face_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    // A wall: a smooth light gradient with a little deterministic texture.
+    let wall = RgbImage::from_fn(480, 600, |x, y| {
+        let t = ((x * 7 + y * 13) % 5) as u8;
+        image::Rgb([200 + t, 195 + (y / 60) as u8, 185 + t])
+    });
+    wall.save(dir.path().join("wall.png")).unwrap();
+    for flag in ["--front", "--side"] {
+        let o = detect(dir.path(), &[flag, "wall.png", "-o", "lm.json"]);
+        assert_one_line_failure(&o, &["no face found in", "wall.png"]);
+        assert!(!dir.path().join("lm.json").exists());
+    }
+}
+
+#[test]
+fn a_corrupt_image_exits_1_naming_the_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(sample().join("front.png")).unwrap();
+    std::fs::write(dir.path().join("front.png"), &bytes[..bytes.len() / 3]).unwrap();
+    let o = detect(dir.path(), &["--front", "front.png", "-o", "lm.json"]);
+    assert_one_line_failure(&o, &["front.png"]);
+    assert!(!dir.path().join("lm.json").exists());
+}
+
+#[test]
+fn no_photo_at_all_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = detect(dir.path(), &["-o", "lm.json"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}
+
+#[test]
+fn both_sample_photos_give_every_point_within_the_stated_accuracy() {
+    let dir = tempfile::tempdir().unwrap();
+    let (f, s) = (sample().join("front.png"), sample().join("side.png"));
+    let out = dir.path().join("out/lm.json");
+    let o = detect(
+        dir.path(),
+        &[
+            "--front",
+            f.to_str().unwrap(),
+            "--side",
+            s.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--overlay",
+            "review",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let got = load(&out);
+    let (fn_, sn) = (
+        nme(&got, &truth(), "front", 1.0, None),
+        nme(&got, &truth(), "side", 1.0, None),
+    );
+    assert!(fn_ <= SAMPLE_FRONT_NME, "front NME {fn_:.4}");
+    assert!(sn <= SAMPLE_SIDE_NME, "side NME {sn:.4}");
+    assert_eq!(got["views"]["side"]["facing"], "left");
+    // Images are named relative to the landmark file's folder.
+    let img = got["views"]["front"]["image"].as_str().unwrap();
+    assert!(out.parent().unwrap().join(img).is_file(), "{img}");
+    for (id, p) in got["points"].as_object().unwrap() {
+        for view in ["front", "side"] {
+            let Some(o) = p.get(view) else { continue };
+            if o.get("hidden").is_some() {
+                continue;
+            }
+            assert_eq!(o["source"], "auto", "{id} {view}");
+            let c = o["confidence"].as_f64().unwrap();
+            assert!((0.0..=1.0).contains(&c), "{id} {view} {c}");
+        }
+    }
+    assert_eq!(got["points"]["left.endocanthion"]["side"]["hidden"], true);
+    assert_eq!(got["points"]["left.zygion"]["side"]["hidden"], true);
+    assert_eq!(got["points"]["right.pupil"]["side"]["hidden"], true);
+    for v in ["front", "side"] {
+        let pic = image::open(dir.path().join(format!("review/{v}.png"))).unwrap();
+        assert_eq!((pic.width(), pic.height()), (800, 1000));
+    }
+}
+
+#[test]
+fn a_re_run_keeps_an_operators_points_byte_identical_and_follows_them() {
+    let dir = tempfile::tempdir().unwrap();
+    for f in ["front.png", "side.png"] {
+        std::fs::copy(sample().join(f), dir.path().join(f)).unwrap();
+    }
+    let args = [
+        "--front",
+        "front.png",
+        "--side",
+        "side.png",
+        "-o",
+        "lm.json",
+    ];
+    assert_eq!(detect(dir.path(), &args).status.code(), Some(0));
+    // The operator moves the left eye's corners and hides a point by hand.
+    let path = dir.path().join("lm.json");
+    let mut v = load(&path);
+    let t = truth();
+    for id in ["left.exocanthion", "left.endocanthion"] {
+        let (x, y) = xy(&t["points"][id]["front"]).unwrap();
+        v["points"][id]["front"] =
+            serde_json::json!({"x": x + 0.125, "y": y - 0.375, "source": "manual"});
+    }
+    v["points"]["menton"]["side"] = serde_json::json!({"hidden": true, "source": "manual"});
+    std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap()).unwrap();
+    let before = std::fs::read_to_string(&path).unwrap();
+    let snippet = |text: &str, id: &str| -> String {
+        let v: Value = serde_json::from_str(text).unwrap();
+        serde_json::to_string(&v["points"][id]).unwrap()
+    };
+    assert_eq!(detect(dir.path(), &args).status.code(), Some(0));
+    let after = std::fs::read_to_string(&path).unwrap();
+    for id in ["left.exocanthion", "left.endocanthion"] {
+        let a: Value = serde_json::from_str(&before).unwrap();
+        let b: Value = serde_json::from_str(&after).unwrap();
+        assert_eq!(
+            serde_json::to_string(&a["points"][id]["front"]).unwrap(),
+            serde_json::to_string(&b["points"][id]["front"]).unwrap()
+        );
+        // The exact decimal text of the coordinates survives too.
+        let x = a["points"][id]["front"]["x"].as_f64().unwrap();
+        assert!(after.contains(&format!("{x}")), "{id}: {x}");
+    }
+    assert_eq!(
+        snippet(&before, "menton").contains("\"hidden\":true"),
+        snippet(&after, "menton").contains("\"hidden\":true")
+    );
+    let b = load(&path);
+    assert_eq!(b["points"]["menton"]["side"]["source"], "manual");
+    // The lids are searched between the moved corners: they stay between them.
+    let (ex, _) = xy(&b["points"]["left.exocanthion"]["front"]).unwrap();
+    let (en, _) = xy(&b["points"]["left.endocanthion"]["front"]).unwrap();
+    let (ps, _) = xy(&b["points"]["left.palpebrale_superius"]["front"]).unwrap();
+    assert!(ps > en.min(ex) && ps < en.max(ex), "{en} {ps} {ex}");
+    // And a third run changes nothing at all.
+    assert_eq!(detect(dir.path(), &args).status.code(), Some(0));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), after);
+}
+
+#[test]
+fn the_front_photo_alone_gives_a_front_only_file() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = sample().join("front.png");
+    let o = detect(
+        dir.path(),
+        &["--front", f.to_str().unwrap(), "-o", "lm.json"],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let got = load(&dir.path().join("lm.json"));
+    assert!(got["views"].get("side").is_none());
+    assert_eq!(got["points"].as_object().unwrap().len(), 35);
+    assert!(nme(&got, &truth(), "front", 1.0, None) <= SAMPLE_FRONT_NME);
+}
+
+#[test]
+fn a_side_photo_facing_right_alone_is_recognised_as_such() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = image::open(sample().join("side.png")).unwrap().to_rgb8();
+    image::imageops::flip_horizontal(&img)
+        .save(dir.path().join("side.png"))
+        .unwrap();
+    let o = detect(dir.path(), &["--side", "side.png", "-o", "lm.json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let got = load(&dir.path().join("lm.json"));
+    assert_eq!(got["views"]["side"]["facing"], "right");
+    assert!(got["views"].get("front").is_none());
+    // The near side is now the subject's right.
+    assert_eq!(got["points"]["left.exocanthion"]["side"]["hidden"], true);
+    assert!(xy(&got["points"]["right.exocanthion"]["side"]).is_some());
+    // Midline points only: the mirrored truth's lateral points belong to the other side.
+    let mut t = truth();
+    let keep: Vec<String> = t["points"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .filter(|k| !k.contains('.'))
+        .cloned()
+        .collect();
+    let pts = t["points"].as_object().unwrap().clone();
+    t["points"] = Value::Object(keep.iter().map(|k| (k.clone(), pts[k].clone())).collect());
+    let n = nme(&got, &t, "side", 1.0, Some(800.0));
+    assert!(n <= SAMPLE_SIDE_NME, "side NME {n:.4}");
+}
+
+#[test]
+fn a_grey_photo_and_a_small_photo_still_work() {
+    let dir = tempfile::tempdir().unwrap();
+    let img = image::open(sample().join("front.png")).unwrap();
+    let grey: GrayImage = img.to_luma8();
+    grey.save(dir.path().join("grey.png")).unwrap();
+    let small = image::imageops::resize(
+        &img.to_rgb8(),
+        320,
+        400,
+        image::imageops::FilterType::Triangle,
+    );
+    small.save(dir.path().join("small.png")).unwrap();
+    for (name, scale) in [("grey.png", 1.0), ("small.png", 0.4)] {
+        let out = format!("{name}.json");
+        let o = detect(dir.path(), &["--front", name, "-o", &out]);
+        assert_eq!(o.status.code(), Some(0), "{name}: {}", stderr(&o));
+        let got = load(&dir.path().join(&out));
+        let n = nme(&got, &truth(), "front", scale, None);
+        assert!(n <= ALTERED_FRONT_NME, "{name}: front NME {n:.4}");
+    }
+}
