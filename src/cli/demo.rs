@@ -60,6 +60,56 @@ impl DemoArgs {
 /// Size of the demo's stills and animation frames.
 const DEMO_FRAME: (u32, u32) = (400, 500);
 
+/// Detects the landmarks on the sample's photos into `out/landmarks.json` and returns its
+/// path.
+///
+/// # Errors
+/// Whatever detection refuses.
+fn detect_sample(
+    generic: &crate::model::FaceModel,
+    sample: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<PathBuf> {
+    let path = out.join("landmarks.json");
+    let photos = crate::detect::Photos {
+        front: Some(sample.join("front.png")),
+        side: Some(sample.join("side.png")),
+    };
+    let outcome = crate::detect::detect_files(
+        &photos,
+        &path,
+        crate::sample::SAMPLE_ID,
+        generic,
+        &crate::detect::DetectConfig::default(),
+    )?;
+    outcome.file.save(&path)?;
+    println!(
+        "  landmarks: detected on the sample photos: {}",
+        path.display()
+    );
+    for w in &outcome.warnings {
+        println!("    warning: {w}");
+    }
+    Ok(path)
+}
+
+/// The fit of the bundled (exact) landmark file.
+///
+/// # Errors
+/// Whatever the fit refuses.
+fn bundled_fit(
+    generic: &crate::model::FaceModel,
+    sample: &std::path::Path,
+) -> Result<(
+    PathBuf,
+    crate::landmarks::file::LandmarkFile,
+    crate::pipeline::SubjectFit,
+)> {
+    let path = sample.join("landmarks.json");
+    let (file, result) = fit_subject(generic, &path, &FitOptions::default())?;
+    Ok((path, file, result))
+}
+
 /// Runs the demo.
 ///
 /// # Errors
@@ -67,10 +117,22 @@ const DEMO_FRAME: (u32, u32) = (400, 500);
 pub fn run(s: &DemoSettings) -> Result<()> {
     let generic = bundled_generic()?;
     let expressions = ExpressionSet::bundled()?;
-    let landmarks = crate::sample::sample_dir().join("landmarks.json");
-    println!("facefit demo: sample subject {}", landmarks.display());
-    println!("  landmarks: the bundled landmark file (automatic detection is not built yet)");
-    let (file, result) = fit_subject(&generic, &landmarks, &FitOptions::default())?;
+    let sample = crate::sample::sample_dir();
+    println!("facefit demo: sample subject {}", sample.display());
+    crate::io::create_dir(&s.out)?;
+    let (landmarks, file, result) = match detect_sample(&generic, &sample, &s.out) {
+        Ok(detected) => match fit_subject(&generic, &detected, &FitOptions::default()) {
+            Ok((file, result)) => (detected, file, result),
+            Err(e) => {
+                println!("  the detected landmarks do not fit ({e}); using the bundled ones");
+                bundled_fit(&generic, &sample)?
+            }
+        },
+        Err(e) => {
+            println!("  detection failed ({e}); using the bundled landmarks");
+            bundled_fit(&generic, &sample)?
+        }
+    };
     let written = write_outputs(&s.out, &landmarks, &file, &result, &expressions)?;
     println!(
         "  fitted in {:.1} ms; model and exports:",

@@ -4,7 +4,8 @@
 //! Fitting that line robustly through every point seen in both views (the midline and the
 //! near side's lateral points) recovers the relative scale and offset; a point whose two
 //! heights disagree with it is wrong in at least one view, so its confidence is lowered in
-//! both by how far off it is. A robust line rather than the fitter's full projection recovery
+//! both by how far off it is, and where one view is clearly more confident the other takes
+//! the height it implies (the refinement). A robust line rather than the fitter's full projection recovery
 //! because at this stage no 3D positions are known, only the heights' consistency.
 
 use super::{Finding, ViewDetection};
@@ -25,6 +26,12 @@ pub struct AgreeConfig {
     pub min_factor: f64,
     /// Fewest shared points for a check.
     pub min_points: usize,
+    /// A point whose agreement factor is at most this is refined...
+    pub refine_below: f64,
+    /// ...when one view is more confident than the other by at least this.
+    pub refine_margin: f64,
+    /// Confidence of a refined point relative to the view it was taken from.
+    pub derived_factor: f64,
 }
 
 impl Default for AgreeConfig {
@@ -34,6 +41,9 @@ impl Default for AgreeConfig {
             iterations: 5,
             min_factor: 0.25,
             min_points: 4,
+            refine_below: 0.5,
+            refine_margin: 0.15,
+            derived_factor: 0.6,
         }
     }
 }
@@ -143,22 +153,44 @@ pub fn cross_check(
         );
         return (f2, s2, warnings);
     }
+    let b = height_line(front, side, cfg).map_or(0.0, |l| l.offset);
     let mut off = Vec::new();
+    let mut moved = Vec::new();
     for (id, r) in residuals {
         let factor = (-0.5 * (r / tau).powi(2)).exp().max(cfg.min_factor);
         if factor < 0.5 {
             off.push(id.to_string());
         }
-        for d in [&mut f2, &mut s2] {
-            if let Some(Finding::Seen { confidence, .. }) = d.points.get_mut(&id) {
-                *confidence *= factor;
+        let (Some((yf, cf)), Some((ys, cs))) = (seen(front, id), seen(side, id)) else {
+            continue;
+        };
+        // Refine: far off the line, the less confident view takes the height the more
+        // confident one implies, with a confidence derived from it.
+        let refine = factor <= cfg.refine_below && (cf - cs).abs() >= cfg.refine_margin;
+        for (d, mine, other, new_y) in [
+            (&mut f2, cf, cs, (ys - b) / a),
+            (&mut s2, cs, cf, a * yf + b),
+        ] {
+            if let Some(Finding::Seen {
+                position,
+                confidence,
+            }) = d.points.get_mut(&id)
+            {
+                if refine && mine < other {
+                    position.y = new_y;
+                    *confidence = other * cfg.derived_factor;
+                    moved.push(id.to_string());
+                } else {
+                    *confidence *= factor;
+                }
             }
         }
     }
     if !off.is_empty() {
         warnings.push(format!(
-            "front and side heights disagree for {} (lowered their confidence)",
-            off.join(", ")
+            "front and side heights disagree for {} (lowered their confidence; moved the less confident view's {} to the other's height)",
+            off.join(", "),
+            if moved.is_empty() { "none".to_string() } else { moved.join(", ") }
         ));
     }
     (f2, s2, warnings)

@@ -104,6 +104,9 @@ pub struct FrontConfig {
     pub lip_band: f64,
     /// How far above and below its prior the stomion is searched (iod).
     pub mouth_reach: f64,
+    /// Half-width of the lip line's ridge measure (iod): ~2.5 mm, about a lip's half
+    /// height, so the line's neighbours are the lips.
+    pub lip_line_half: f64,
     /// Steps taken following the lip line to a corner, per prior half-mouth width.
     pub mouth_steps: u32,
     /// Half-height of the window the lip line is re-centred in at each step (iod).
@@ -166,6 +169,7 @@ impl Default for FrontConfig {
             wing_range: 1.8,
             lip_band: 0.03,
             mouth_reach: 0.12,
+            lip_line_half: 0.025,
             mouth_steps: 24,
             lip_window: 0.03,
             lip_window_samples: 8,

@@ -42,7 +42,16 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
                 t_prior: reach,
                 spread: reach * cfg.brow_spread,
             };
-            match lowest(&Ray::new(origin, dx, dy), &r, g) {
+            // A thin dark line, not a broad shadow: darkness relative to the rows a few
+            // millimetres above and below (the lips themselves), so the shade under the
+            // lower lip, dark but wide, loses to the line between the lips.
+            let k = cfg.lip_line_half * ctx.iod;
+            let ridge = |p: PixelPoint| {
+                g(p) - 0.5
+                    * (g(PixelPoint::new(p.x - k * dx, p.y - k * dy))
+                        + g(PixelPoint::new(p.x + k * dx, p.y + k * dy)))
+            };
+            match lowest(&Ray::new(origin, dx, dy), &r, ridge) {
                 Some(h) => (
                     h.point,
                     confidence(
