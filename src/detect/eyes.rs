@@ -8,7 +8,7 @@
 
 use super::face::FaceBox;
 use super::front::{Found, FrontConfig, FrontCtx};
-use super::plane::Plane;
+use super::plane::{Plane, Window};
 use super::scan::{confidence, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
@@ -21,11 +21,11 @@ struct Blob {
 }
 
 /// Local maxima of `resp` inside the box fractions, strongest first.
-fn blobs(resp: &Plane, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: usize) -> Vec<Blob> {
+fn blobs(resp: &Window, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: usize) -> Vec<Blob> {
     let (x0, y0) = face.at(fx.0, fy.0);
     let (x1, y1) = face.at(fx.1, fy.1);
-    let (x0, x1) = (x0.max(1.0) as i64, (x1 as i64).min(resp.width as i64 - 2));
-    let (y0, y1) = (y0.max(1.0) as i64, (y1 as i64).min(resp.height as i64 - 2));
+    let (x0, x1) = (x0.max(1.0) as i64, x1 as i64);
+    let (y0, y1) = (y0.max(1.0) as i64, y1 as i64);
     let mut out = Vec::new();
     for y in y0..=y1 {
         for x in x0..=x1 {
@@ -97,9 +97,9 @@ pub fn pupils(
     eye_boxes: &[FaceBox],
 ) -> Option<[(PixelPoint, f64); 2]> {
     let sigma = cfg.iris_sigma * face.w;
-    let resp = gray
-        .blurred(sigma * cfg.surround_ratio)
-        .minus(&gray.blurred(sigma));
+    let (ax, ay) = face.at(cfg.eye_cols.0, cfg.eye_rows.0);
+    let (bx, by) = face.at(cfg.eye_cols.1, cfg.eye_rows.1);
+    let resp = gray.dark_blobs(sigma, cfg.surround_ratio, (ax, ay, bx, by));
     let fy = cfg.eye_rows;
     let right = blobs(&resp, face, (cfg.eye_cols.0, 0.5), fy, cfg.candidates);
     let left = blobs(&resp, face, (0.5, cfg.eye_cols.1), fy, cfg.candidates);

@@ -5,7 +5,7 @@
 //! centre of the box (cheeks and nose) rather than fixed colour ranges, so it follows the
 //! person, the light and the camera, and it degrades to a luminance model on grey photos.
 
-use super::plane::{ycrcb, Plane};
+use super::plane::{ycrcb, Plane, Window};
 use crate::error::{Error, Result};
 use image::RgbImage;
 use opencv::core::{Mat, MatTraitManual, Rect, Scalar, Size, Vector, CV_8UC1};
@@ -60,6 +60,9 @@ pub struct FaceConfig {
     pub eye_cascade: String,
     /// Smallest eye, as a fraction of the face box width (an eye is ~0.2 of it).
     pub min_eye_fraction: f64,
+    /// Face width (pixels) the eye cascade works at: eyes ~40 px wide, twice the
+    /// cascade's 20 px window.
+    pub eye_face_width: f64,
     /// Skin: the Mahalanobis distance (in the face's own colour statistics) below which a
     /// pixel counts as skin; 3 keeps ~97% of a Gaussian's mass in 3D.
     pub skin_distance: f64,
@@ -86,6 +89,7 @@ impl Default for FaceConfig {
             ],
             eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
             min_eye_fraction: 0.1,
+            eye_face_width: 200.0,
             scale_factor: 1.1,
             min_neighbors: 3,
             min_face_fraction: 0.1,
@@ -213,10 +217,19 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
     let Some(path) = find_cascade(cfg, &cfg.eye_cascade) else {
         return Ok(Vec::new());
     };
-    let mat = to_mat(gray)?;
+    // Only the upper part of the face, scaled so the face is `eye_face_width` wide: the
+    // cascade's cost grows with the area and the number of scales searched.
+    let (win, off) = gray.window(face.x, face.y, face.x + face.w, face.y + face.h * EYE_ROWS);
+    let shrink = (face.w / cfg.eye_face_width).max(1.0);
+    let small = if shrink > 1.0 {
+        win.resampled(shrink)
+    } else {
+        win
+    };
+    let mat = to_mat(&small)?;
     let mut cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
     let mut found = Vector::<Rect>::new();
-    let min = (face.w * cfg.min_eye_fraction).round().max(1.0) as i32;
+    let min = (face.w / shrink * cfg.min_eye_fraction).round().max(1.0) as i32;
     cc.detect_multi_scale(
         &mat,
         &mut found,
@@ -229,17 +242,17 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
     Ok(found
         .iter()
         .map(|r| FaceBox {
-            x: f64::from(r.x),
-            y: f64::from(r.y),
-            w: f64::from(r.width),
-            h: f64::from(r.height),
-        })
-        .filter(|e| {
-            let (cx, cy) = (e.x + e.w / 2.0, e.y + e.h / 2.0);
-            cx > face.x && cx < face.x + face.w && cy > face.y && cy < face.y + face.h * 0.6
+            x: off.0 + f64::from(r.x) * shrink,
+            y: off.1 + f64::from(r.y) * shrink,
+            w: f64::from(r.width) * shrink,
+            h: f64::from(r.height) * shrink,
         })
         .collect())
 }
+
+/// The part of the face box, from its top, the eye cascade searches: the eyes lie at ~40%
+/// of its height, 60% leaves room for a tilted head.
+const EYE_ROWS: f64 = 0.6;
 
 /// The central part of a face box the skin statistics are learnt from, as box fractions
 /// (x0, y0, x1, y1): the cheeks and nose between the eyes and the mouth, which are skin
@@ -315,10 +328,23 @@ impl SkinModel {
         d2.sqrt() / self.limit
     }
 
-    /// A plane of 1 for skin and 0 for not-skin, smoothed by `sigma` pixels to close
-    /// small gaps (pores, specular highlights).
-    pub fn mask(&self, img: &RgbImage, sigma: f64) -> Plane {
-        Plane::from_rgb(img, |p| if self.distance(p) <= 1.0 { 1.0 } else { 0.0 }).blurred(sigma)
+    /// A plane of 1 for skin and 0 for not-skin over the part [x0, x1) x [y0, y1) of the
+    /// image, smoothed by `sigma` pixels to close small gaps (pores, highlights).
+    pub fn mask(&self, img: &RgbImage, sigma: f64, area: (f64, f64, f64, f64)) -> Window {
+        let full = Plane::filled(img.width() as usize, img.height() as usize, 0.0);
+        let (mut win, off) = full.window(area.0, area.1, area.2, area.3);
+        for y in 0..win.height {
+            for x in 0..win.width {
+                let p = img
+                    .get_pixel((x as f64 + off.0) as u32, (y as f64 + off.1) as u32)
+                    .0;
+                win.set(x, y, if self.distance(p) <= 1.0 { 1.0 } else { 0.0 });
+            }
+        }
+        Window {
+            plane: win.blurred(sigma),
+            off,
+        }
     }
 }
 

@@ -7,7 +7,7 @@
 //! prior re-fitted through all measured points, with a low confidence.
 
 use super::face::{FaceBox, FaceConfig, SkinModel};
-use super::plane::Plane;
+use super::plane::{Plane, Window};
 use super::prior::{Rotation, ShapePrior, Similarity};
 use super::{Finding, ViewDetection};
 use crate::error::{Error, Result};
@@ -128,6 +128,9 @@ pub struct FrontConfig {
     pub outline_spread: f64,
     /// Smoothing of the skin mask (iod): closes pores, highlights and stubble.
     pub skin_sigma: f64,
+    /// Margin of the skin mask around the face box, in box sizes: the outline and chin lie
+    /// up to a quarter box outside the cascade's box.
+    pub mask_margin: f64,
 }
 
 impl Default for FrontConfig {
@@ -180,6 +183,7 @@ impl Default for FrontConfig {
             outline_range: (0.6, 1.4),
             outline_spread: 0.25,
             skin_sigma: 0.02,
+            mask_margin: 0.3,
         }
     }
 }
@@ -194,8 +198,8 @@ pub struct FrontCtx<'a> {
     pub gray: Plane,
     /// The face's skin colours.
     pub skin: SkinModel,
-    /// Smoothed skin mask (1 skin, 0 not).
-    pub skin_mask: Plane,
+    /// Smoothed skin mask (1 skin, 0 not) around the face.
+    pub skin_mask: Window,
     /// The generic face's front view.
     pub prior: &'a ShapePrior,
     /// Generic (mm) to working pixels.
@@ -322,11 +326,21 @@ pub fn detect_front(
     let (a, b) = (exo(Side::Left), exo(Side::Right));
     let iod = sim.scale() * (a.0 - b.0).hypot(a.1 - b.1);
     let angle = sim.angle();
+    let skin = SkinModel::learn(rgb, &face, &cfg.face);
     let ctx = FrontCtx {
         cfg,
         rgb,
-        skin: SkinModel::learn(rgb, &face, &cfg.face),
-        skin_mask: SkinModel::learn(rgb, &face, &cfg.face).mask(rgb, cfg.skin_sigma * iod),
+        skin,
+        skin_mask: skin.mask(
+            rgb,
+            cfg.skin_sigma * iod,
+            (
+                face.x - cfg.mask_margin * face.w,
+                face.y - cfg.mask_margin * face.h,
+                face.x + (1.0 + cfg.mask_margin) * face.w,
+                face.y + (1.0 + cfg.mask_margin) * face.h,
+            ),
+        ),
         gray: gray.blurred(cfg.edge_half * iod / 4.0),
         prior,
         sim,

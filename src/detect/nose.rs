@@ -16,11 +16,17 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
     let sn_id = LandmarkId::Midline(Midline::Subnasale);
     let sn_prior = ctx.expect(sn_id);
     let sigma = cfg.nostril_sigma * ctx.iod;
-    let resp = ctx
-        .gray
-        .blurred(sigma * cfg.surround_ratio)
-        .minus(&ctx.gray.blurred(sigma));
     let reach = cfg.nostril_reach * ctx.iod;
+    let resp = ctx.gray.dark_blobs(
+        sigma,
+        cfg.surround_ratio,
+        (
+            sn_prior.x - reach,
+            sn_prior.y - reach,
+            sn_prior.x + reach,
+            sn_prior.y + reach,
+        ),
+    );
     // The darkest blob in each half-window beside the expected subnasale.
     let mut nostrils = Vec::new();
     for side in Side::ALL {

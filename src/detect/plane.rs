@@ -82,24 +82,86 @@ impl Plane {
             .collect();
         let sum: f32 = kernel.iter().sum();
         let kernel: Vec<f32> = kernel.iter().map(|k| k / sum).collect();
-        let mut tmp = Plane::filled(self.width, self.height, 0.0);
-        for y in 0..self.height {
-            for x in 0..self.width {
-                let mut acc = 0.0;
-                for (k, w) in kernel.iter().enumerate() {
-                    acc += w * self.at(x as i64 + k as i64 - r, y as i64);
-                }
-                tmp.data[y * self.width + x] = acc;
+        let (w, h) = (self.width, self.height);
+        let r = r as usize;
+        // Horizontal pass on a border-extended copy of each row (no clamping per tap).
+        let mut tmp = vec![0.0f32; w * h];
+        let mut padded = vec![0.0f32; w + 2 * r];
+        for y in 0..h {
+            let row = &self.data[y * w..(y + 1) * w];
+            for (i, p) in padded.iter_mut().enumerate() {
+                *p = row[(i as i64 - r as i64).clamp(0, w as i64 - 1) as usize];
+            }
+            let out = &mut tmp[y * w..(y + 1) * w];
+            for (x, o) in out.iter_mut().enumerate() {
+                *o = padded[x..x + 2 * r + 1]
+                    .iter()
+                    .zip(&kernel)
+                    .map(|(a, k)| a * k)
+                    .sum();
             }
         }
-        let mut out = Plane::filled(self.width, self.height, 0.0);
-        for y in 0..self.height {
-            for x in 0..self.width {
-                let mut acc = 0.0;
-                for (k, w) in kernel.iter().enumerate() {
-                    acc += w * tmp.at(x as i64, y as i64 + k as i64 - r);
+        // Vertical pass as whole-row multiply-adds.
+        let mut out = Plane::filled(w, h, 0.0);
+        for y in 0..h {
+            let dst = &mut out.data[y * w..(y + 1) * w];
+            for (k, wk) in kernel.iter().enumerate() {
+                let sy = (y as i64 + k as i64 - r as i64).clamp(0, h as i64 - 1) as usize;
+                let src = &tmp[sy * w..(sy + 1) * w];
+                for (d, s) in dst.iter_mut().zip(src) {
+                    *d += wk * s;
                 }
-                out.data[y * self.width + x] = acc;
+            }
+        }
+        out
+    }
+
+    /// The part [x0, x1) x [y0, y1) (clipped to the plane; at least one pixel) and the
+    /// offset of its origin. Filters run on such a window cost in proportion to it, not
+    /// to the photo.
+    pub fn window(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> (Plane, (f64, f64)) {
+        let cx0 = (x0.floor().max(0.0) as usize).min(self.width - 1);
+        let cy0 = (y0.floor().max(0.0) as usize).min(self.height - 1);
+        let cx1 = (x1.ceil().max(0.0) as usize).clamp(cx0 + 1, self.width);
+        let cy1 = (y1.ceil().max(0.0) as usize).clamp(cy0 + 1, self.height);
+        let (w, h) = (cx1 - cx0, cy1 - cy0);
+        let mut data = Vec::with_capacity(w * h);
+        for y in cy0..cy1 {
+            data.extend_from_slice(&self.data[y * self.width + cx0..y * self.width + cx1]);
+        }
+        (
+            Plane {
+                width: w,
+                height: h,
+                data,
+            },
+            (cx0 as f64, cy0 as f64),
+        )
+    }
+
+    /// A difference-of-Gaussians blob response (surround minus centre: positive on dark
+    /// blobs) over the window [x0, x1) x [y0, y1), computed on that window grown by the
+    /// filter's reach; returned as a plane with its origin offset.
+    pub fn dark_blobs(&self, sigma: f64, ratio: f64, area: (f64, f64, f64, f64)) -> Window {
+        let m = sigma * ratio * KERNEL_SIGMAS;
+        let (win, off) = self.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+        Window {
+            plane: win.blurred(sigma * ratio).minus(&win.blurred(sigma)),
+            off,
+        }
+    }
+
+    /// The plane reduced by `factor` (> 1) by averaging, for detectors that need less
+    /// resolution.
+    pub fn resampled(&self, factor: f64) -> Plane {
+        let w = ((self.width as f64 / factor).round() as usize).max(1);
+        let h = ((self.height as f64 / factor).round() as usize).max(1);
+        let src = self.blurred(factor / 2.0);
+        let mut out = Plane::filled(w, h, 0.0);
+        for y in 0..h {
+            for x in 0..w {
+                let v = src.sample((x as f64 + 0.5) * factor, (y as f64 + 0.5) * factor);
+                out.set(x, y, v);
             }
         }
         out
@@ -134,6 +196,27 @@ impl Plane {
             }
         }
         Some(sum / ((x1 - x0) * (y1 - y0)) as f64)
+    }
+}
+
+/// A plane covering part of a larger one, addressed in the larger one's coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Window {
+    /// The values.
+    pub plane: Plane,
+    /// Where its origin lies in the larger plane.
+    pub off: (f64, f64),
+}
+
+impl Window {
+    /// The value at integer pixel (x, y) of the larger plane, clamped to the window.
+    pub fn at(&self, x: i64, y: i64) -> f32 {
+        self.plane.at(x - self.off.0 as i64, y - self.off.1 as i64)
+    }
+
+    /// Bilinear sample at continuous coordinates of the larger plane.
+    pub fn sample(&self, x: f64, y: f64) -> f32 {
+        self.plane.sample(x - self.off.0, y - self.off.1)
     }
 }
 

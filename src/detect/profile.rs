@@ -89,6 +89,9 @@ impl Default for ProfileConfig {
     }
 }
 
+/// Surround-to-centre ratio of the pupil's difference of Gaussians (the classical 3:1).
+const SURROUND_RATIO: f64 = 3.0;
+
 /// The silhouette's two outlines, per row: the left-most and right-most edge (sub-pixel),
 /// `None` on rows without foreground.
 #[derive(Clone, Debug, PartialEq)]
@@ -504,8 +507,17 @@ pub fn detect_side(
     let pupil_prior = sim.apply(prior.get(pupil_id));
     let gray = Plane::luma(img);
     let s = (cfg.iris_sigma * nose_len).max(0.7);
-    let resp = gray.blurred(3.0 * s).minus(&gray.blurred(s));
     let reach = cfg.eye_reach * nose_len;
+    let resp = gray.dark_blobs(
+        s,
+        SURROUND_RATIO,
+        (
+            pupil_prior.x - reach,
+            pupil_prior.y - reach,
+            pupil_prior.x + reach,
+            pupil_prior.y + reach,
+        ),
+    );
     let mut best: Option<(f64, PixelPoint)> = None;
     let steps = 24;
     for i in 0..=steps {
