@@ -314,3 +314,25 @@ fn a_grey_photo_and_a_small_photo_still_work() {
         assert!(n <= ALTERED_FRONT_NME, "{name}: front NME {n:.4}");
     }
 }
+
+#[test]
+fn two_faces_give_the_larger_ones_points_with_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let face = image::open(sample().join("front.png")).unwrap().to_rgb8();
+    let small = image::imageops::resize(&face, 400, 500, image::imageops::FilterType::Triangle);
+    let mut both = RgbImage::from_pixel(1300, 1000, image::Rgb([214, 219, 224]));
+    image::imageops::replace(&mut both, &face, 0, 0);
+    image::imageops::replace(&mut both, &small, 850, 250);
+    both.save(dir.path().join("two.png")).unwrap();
+    let o = detect(dir.path(), &["--front", "two.png", "-o", "lm.json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("2 faces found; using the largest"),
+        "{}",
+        stderr(&o)
+    );
+    let got = load(&dir.path().join("lm.json"));
+    // The truth of the large face holds unchanged: it sits at the origin.
+    let n = nme(&got, &truth(), "front", 1.0, None);
+    assert!(n <= SAMPLE_FRONT_NME, "front NME {n:.4}");
+}

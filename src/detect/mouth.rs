@@ -99,7 +99,11 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
             at = best.1;
             let dark = ctx.skin.mean_luma() - best.0;
-            if dark < cfg.corner_darkness * centre_dark.max(0.0) {
+            // Not before the nearest plausible corner: an open mouth's teeth are bright,
+            // and the line "ends" right beside the stomion.
+            if t >= t_prior * cfg.corner_range.0
+                && dark < cfg.corner_darkness * centre_dark.max(0.0)
+            {
                 corner = Some((at, dark));
                 break;
             }
