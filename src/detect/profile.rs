@@ -55,6 +55,9 @@ pub struct ProfileConfig {
     /// per pixel down (2, 63 degrees from vertical: past the chin front's rounding, on its
     /// underside).
     pub menton_slope: f64,
+    /// Rows below the nose tip, in nasion-to-nose-tip heights, where the chin's front is
+    /// sought for the face axis (the pogonion lies ~1.2 below).
+    pub chin_window: (f64, f64),
     /// Bump or hollow depth, in hysteresis units, giving confidence 0.5.
     pub depth_half: f64,
     /// Confidence of a point placed by the prior alone.
@@ -80,6 +83,7 @@ impl Default for ProfileConfig {
             glabella_reach: 0.6,
             chin_reach: 2.0,
             menton_slope: 2.0,
+            chin_window: (0.8, 1.6),
             depth_half: 2.0,
             prior_confidence: 0.2,
             eye_reach: 0.25,
@@ -300,6 +304,29 @@ fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
     best
 }
 
+/// The curve minus the straight line from the nasion to the chin's most anterior point
+/// (the most anterior row in the chin window below the nose tip); the curve unchanged
+/// when the window is off the silhouette.
+fn detrended(o: &[Option<f64>], n_y: usize, prn_y: usize, cfg: &ProfileConfig) -> Vec<Option<f64>> {
+    let l = (prn_y - n_y) as f64;
+    let lo = prn_y + (cfg.chin_window.0 * l) as usize;
+    let hi = (prn_y + (cfg.chin_window.1 * l) as usize).min(o.len().saturating_sub(1));
+    let chin = (lo..=hi)
+        .filter_map(|y| o.get(y).copied().flatten().map(|v| (y, v)))
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)));
+    let (Some((cy, cv)), Some(nv)) = (chin, o.get(n_y).copied().flatten()) else {
+        return o.to_vec();
+    };
+    if cy <= n_y {
+        return o.to_vec();
+    }
+    let slope = (cv - nv) / (cy - n_y) as f64;
+    o.iter()
+        .enumerate()
+        .map(|(y, v)| v.map(|v| v - slope * (y as f64 - n_y as f64)))
+        .collect()
+}
+
 /// Which extremum a walk looks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Extremum {
@@ -406,6 +433,10 @@ pub fn detect_side(
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
         }
         let chin = ((prn_y - n_y) as f64 * cfg.chin_reach) as usize;
+        // The lower face's bumps are measured against the face's own axis (nasion to the
+        // chin's front) rather than the image vertical, so a head tipped forwards or back
+        // keeps its lips as bumps and hollows.
+        let o = detrended(&o, n_y, prn_y, cfg);
         let order = [
             (Midline::Subnasale, Extremum::Hollow),
             (Midline::LabraleSuperius, Extremum::Bump),
