@@ -8,13 +8,13 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 /// Front NME bound on the bundled sample (mean error over the outer-eye-corner distance):
-/// measured 0.060 when this test was written; the bound leaves room for small changes but
+/// measured 0.043 when this test was written; the bound leaves room for small changes but
 /// fails if a feature detector breaks (a lost eye or mouth adds > 0.03 on its own).
 const SAMPLE_FRONT_NME: f64 = 0.08;
 /// Side NME bound on the bundled sample (mean error over sqrt(w h) of the truth box):
 /// measured 0.013.
 const SAMPLE_SIDE_NME: f64 = 0.03;
-/// Front NME bound on altered copies (grey, small): measured 0.06-0.07.
+/// Front NME bound on altered copies (grey, small): measured 0.040-0.042.
 const ALTERED_FRONT_NME: f64 = 0.10;
 
 fn facefit(args: &[&str], cwd: &Path) -> Output {

@@ -14,9 +14,9 @@ use image::RgbImage;
 /// Colour of operator-placed points.
 const MANUAL_COLOUR: [u8; 3] = [40, 120, 255];
 
-/// Photo long side per font pixel: a 1000 px photo gets 2-pixel font pixels, labels ~10
-/// px tall, readable without hiding the features.
-const PIXELS_PER_FONT_PIXEL: f64 = 500.0;
+/// Face size (the points' extent) per font pixel: a face 500 px tall gets 2-pixel font
+/// pixels, labels ~10 px tall, readable without hiding the features.
+const FACE_PIXELS_PER_FONT_PIXEL: f64 = 250.0;
 
 /// Farkas' short code of a landmark (with `l.` / `r.` for lateral ones).
 pub fn short_label(id: LandmarkId) -> String {
@@ -122,8 +122,24 @@ fn draw_text(img: &mut RgbImage, at: PixelPoint, text: &str, px: u32, colour: [u
 /// None at present; fallible for future formats.
 pub fn draw_overlay(photo: &RgbImage, file: &LandmarkFile, view: View) -> Result<RgbImage> {
     let mut img = photo.clone();
-    let long = f64::from(img.width().max(img.height()));
-    let px = ((long / PIXELS_PER_FONT_PIXEL).round() as u32).max(1);
+    // Sized by the face, not the photo: a small face in a large photo keeps its labels
+    // apart.
+    let seen: Vec<PixelPoint> = file
+        .observations_in(view)
+        .filter_map(|(_, o)| o.position())
+        .collect();
+    let (x0, x1) = seen
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.x), b.max(p.x)));
+    let (y0, y1) = seen
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.y), b.max(p.y)));
+    let face = if seen.len() >= 2 {
+        (x1 - x0).max(y1 - y0)
+    } else {
+        f64::from(img.width().max(img.height()))
+    };
+    let px = ((face / FACE_PIXELS_PER_FONT_PIXEL).round() as u32).max(1);
     let arm = 3.0 * f64::from(px);
     for (id, obs) in file.observations_in(view) {
         let Observation::Seen(s) = obs else { continue };
