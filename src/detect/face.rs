@@ -108,6 +108,31 @@ pub struct Faces {
     pub cascade: String,
 }
 
+thread_local! {
+    /// Cascades already parsed on this thread: parsing OpenCV's XML costs more than a
+    /// detection, and a batch detects many photos.
+    static CASCADES: std::cell::RefCell<std::collections::BTreeMap<PathBuf, CascadeClassifier>> =
+        const { std::cell::RefCell::new(std::collections::BTreeMap::new()) };
+}
+
+/// Runs `f` with the cascade at `path`, loading it on first use.
+fn with_cascade<T>(path: &Path, f: impl FnOnce(&mut CascadeClassifier) -> Result<T>) -> Result<T> {
+    CASCADES.with(|c| {
+        let mut map = c.borrow_mut();
+        if !map.contains_key(path) {
+            let cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
+            map.insert(path.to_path_buf(), cc);
+        }
+        match map.get_mut(path) {
+            Some(cc) => f(cc),
+            None => Err(Error::OpenCv(format!(
+                "cascade {} did not load",
+                path.display()
+            ))),
+        }
+    })
+}
+
 fn find_cascade(cfg: &FaceConfig, name: &str) -> Option<PathBuf> {
     cfg.cascade_dirs
         .iter()
@@ -148,17 +173,19 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             continue;
         };
         any_cascade = true;
-        let mut cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
         let mut found = Vector::<Rect>::new();
-        cc.detect_multi_scale(
-            &mat,
-            &mut found,
-            cfg.scale_factor,
-            cfg.min_neighbors,
-            0,
-            Size::new(min, min),
-            Size::default(),
-        )?;
+        with_cascade(&path, |cc| {
+            cc.detect_multi_scale(
+                &mat,
+                &mut found,
+                cfg.scale_factor,
+                cfg.min_neighbors,
+                0,
+                Size::new(min, min),
+                Size::default(),
+            )?;
+            Ok(())
+        })?;
         let mut boxes: Vec<FaceBox> = found
             .iter()
             .map(|r| FaceBox {
@@ -227,18 +254,20 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
         win
     };
     let mat = to_mat(&small)?;
-    let mut cc = CascadeClassifier::new(path.to_string_lossy().as_ref())?;
     let mut found = Vector::<Rect>::new();
     let min = (face.w / shrink * cfg.min_eye_fraction).round().max(1.0) as i32;
-    cc.detect_multi_scale(
-        &mat,
-        &mut found,
-        cfg.scale_factor,
-        cfg.min_neighbors,
-        0,
-        Size::new(min, min),
-        Size::default(),
-    )?;
+    with_cascade(&path, |cc| {
+        cc.detect_multi_scale(
+            &mat,
+            &mut found,
+            cfg.scale_factor,
+            cfg.min_neighbors,
+            0,
+            Size::new(min, min),
+            Size::default(),
+        )?;
+        Ok(())
+    })?;
     Ok(found
         .iter()
         .map(|r| FaceBox {

@@ -131,7 +131,7 @@ pub fn working_copy(img: &RgbImage, long_side: u32) -> (RgbImage, f64) {
     let factor = f64::from(long) / f64::from(long_side);
     let nw = ((f64::from(w) / factor).round() as u32).max(1);
     let nh = ((f64::from(h) / factor).round() as u32).max(1);
-    let small = image::imageops::resize(img, nw, nh, image::imageops::FilterType::Triangle);
+    let small = plane::shrink(img, nw, nh);
     // The exact per-axis factors differ from `factor` by the rounding; use the mean so a
     // point maps back within a fraction of a full-size pixel.
     let back = 0.5 * (f64::from(w) / f64::from(nw) + f64::from(h) / f64::from(nh));
@@ -189,7 +189,7 @@ pub fn detect_front_photo(
         ((f64::from(crop.height()) / shrink).round() as u32).max(1),
     );
     let work = if shrink > 1.0 {
-        image::imageops::resize(&crop, cw, ch, image::imageops::FilterType::Triangle)
+        plane::shrink(&crop, cw, ch)
     } else {
         crop
     };

@@ -71,11 +71,39 @@ impl Plane {
         a * (1.0 - ty) + b * ty
     }
 
-    /// Separable Gaussian blur with standard deviation `sigma` pixels (no-op below 0.3 px).
+    /// Separable Gaussian blur with standard deviation `sigma` pixels (no-op below 0.3 px),
+    /// borders replicated. OpenCV's vectorised filter, with a kernel of +-3 sigma; the
+    /// plain separable version below is the fallback should OpenCV refuse.
     pub fn blurred(&self, sigma: f64) -> Plane {
         if sigma < 0.3 {
             return self.clone();
         }
+        self.blurred_cv(sigma)
+            .unwrap_or_else(|_| self.blurred_plain(sigma))
+    }
+
+    fn blurred_cv(&self, sigma: f64) -> opencv::Result<Plane> {
+        use opencv::core::{Mat, MatTraitConstManual, Size, BORDER_REPLICATE};
+        let src = Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, &self.data)?;
+        let mut dst = Mat::default();
+        let r = (sigma * KERNEL_SIGMAS).ceil() as i32;
+        opencv::imgproc::gaussian_blur(
+            &src,
+            &mut dst,
+            Size::new(2 * r + 1, 2 * r + 1),
+            sigma,
+            sigma,
+            BORDER_REPLICATE,
+        )?;
+        let data = dst.data_typed::<f32>()?.to_vec();
+        Ok(Plane {
+            width: self.width,
+            height: self.height,
+            data,
+        })
+    }
+
+    fn blurred_plain(&self, sigma: f64) -> Plane {
         let r = (sigma * KERNEL_SIGMAS).ceil() as i64;
         let kernel: Vec<f32> = (-r..=r)
             .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
@@ -220,6 +248,35 @@ impl Window {
     }
 }
 
+/// `img` reduced to `w` x `h` by pixel-area averaging (OpenCV's `INTER_AREA`, the
+/// alias-free choice for shrinking, and vectorised); the image crate's filter when OpenCV
+/// refuses.
+pub fn shrink(img: &RgbImage, w: u32, h: u32) -> RgbImage {
+    let cv = || -> opencv::Result<RgbImage> {
+        use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Size};
+        let src = Mat::new_rows_cols_with_data(
+            img.height() as i32,
+            img.width() as i32 * 3,
+            img.as_raw(),
+        )?;
+        let src = src.reshape(3, img.height() as i32)?;
+        let mut dst = Mat::default();
+        opencv::imgproc::resize(
+            &src,
+            &mut dst,
+            Size::new(w as i32, h as i32),
+            0.0,
+            0.0,
+            opencv::imgproc::INTER_AREA,
+        )?;
+        let bytes = dst.data_bytes()?.to_vec();
+        RgbImage::from_raw(w, h, bytes).ok_or_else(|| opencv::Error::new(0, "size mismatch"))
+    };
+    cv().unwrap_or_else(|_| {
+        image::imageops::resize(img, w, h, image::imageops::FilterType::Triangle)
+    })
+}
+
 /// Rec. 601 luma of an sRGB pixel, 0..255.
 pub fn luma(p: [u8; 3]) -> f32 {
     0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
@@ -250,6 +307,30 @@ mod tests {
         p.set(2, 1, 10.0);
         assert!((p.sample(2.5, 1.5) - 10.0).abs() < 1e-6);
         assert!((p.sample(3.0, 1.5) - 5.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn the_fast_blur_matches_the_plain_one() {
+        let mut p = Plane::filled(40, 30, 0.0);
+        for (k, v) in p.data.iter_mut().enumerate() {
+            *v = ((k * 37) % 101) as f32;
+        }
+        let (a, b) = (p.blurred(2.5), p.blurred_plain(2.5));
+        let worst = a
+            .data
+            .iter()
+            .zip(&b.data)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
+        assert!(worst < 0.05, "{worst}");
+    }
+
+    #[test]
+    fn shrinking_a_uniform_image_keeps_its_colour() {
+        let img = RgbImage::from_pixel(90, 60, image::Rgb([10, 200, 90]));
+        let s = shrink(&img, 30, 20);
+        assert_eq!(s.dimensions(), (30, 20));
+        assert_eq!(s.get_pixel(7, 9).0, [10, 200, 90]);
     }
 
     #[test]
