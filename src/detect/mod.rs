@@ -94,6 +94,10 @@ pub struct DetectConfig {
     /// Long side of the working copy, pixels: 800 px keeps a face's eye at ~40 px across
     /// in a portrait (enough for lids and corners) while one view costs milliseconds.
     pub working_long_side: u32,
+    /// Long side of the copy the face cascade searches, pixels: the cascade's cost grows
+    /// with the area, and at 480 px a face filling a tenth of the frame is still 48 px,
+    /// twice the cascade's window.
+    pub cascade_long_side: u32,
     /// Width the face box is scaled to for measuring the features, pixels: ~4 px per
     /// millimetre of face, so an eye is ~100 px wide.
     pub face_width: f64,
@@ -112,6 +116,7 @@ impl Default for DetectConfig {
     fn default() -> Self {
         Self {
             working_long_side: 800,
+            cascade_long_side: 480,
             face_width: 400.0,
             crop_margin: 0.5,
             front: front::FrontConfig::default(),
@@ -162,7 +167,8 @@ pub fn detect_front_photo(
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<ViewDetection> {
-    let (small, factor) = working_copy(img, cfg.working_long_side);
+    // The cascade runs on a smaller copy still: the box only seeds the crop below.
+    let (small, factor) = working_copy(img, cfg.cascade_long_side);
     let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
     let Some(b) = faces.boxes.first().copied() else {
         return Err(Error::NoFace(photo.to_path_buf()));
