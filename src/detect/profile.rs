@@ -32,6 +32,9 @@ pub struct ProfileConfig {
     pub min_contrast: f64,
     /// Smallest fraction of the image the silhouette must cover to be a head.
     pub min_area: f64,
+    /// Smoothing of the background-distance image, pixels: averages out a textured
+    /// backdrop's grain and JPEG noise before thresholding.
+    pub texture_sigma: f64,
     /// Shortest foreground run (pixels) that counts as the outline, so specks and hairs
     /// off the head do not.
     pub min_run: usize,
@@ -48,6 +51,12 @@ pub struct ProfileConfig {
     pub hysteresis: f64,
     /// The farthest the glabella is sought above the nasion, in nasion-to-nose-tip heights.
     pub glabella_reach: f64,
+    /// The glabella's rise above the nasion, as a fraction of the nasion's depth below the
+    /// nose tip, below which the hollow is taken for a dorsal hump (the brow rises ~5-8 mm
+    /// over a nasion ~20 mm behind the tip; a hump's rise is ~1-2 mm).
+    pub brow_rise: f64,
+    /// Hollows tried going up from the nose tip.
+    pub nasion_tries: usize,
     /// The farthest the chin features are sought below the nose tip, in nasion-to-nose-tip
     /// heights (the lower face is about 1.3 of them; 2 leaves room).
     pub chin_reach: f64,
@@ -76,11 +85,14 @@ impl Default for ProfileConfig {
             min_contrast: 12.0,
             min_area: 0.02,
             min_run: 3,
+            texture_sigma: 1.5,
             smooth: 0.004,
             nose_up: 0.08,
             nose_down: 0.03,
             hysteresis: 0.002,
             glabella_reach: 0.6,
+            brow_rise: 0.15,
+            nasion_tries: 3,
             chin_reach: 2.0,
             menton_slope: 2.0,
             chin_window: (0.8, 1.6),
@@ -111,6 +123,104 @@ pub struct Outline {
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Terms of the background model: 1, x, y, x^2, y^2 (normalised coordinates): enough
+/// for a studio backdrop's light fall-off or a painted gradient.
+const BG_TERMS: usize = 5;
+/// Border samples farther than this many median residuals from the first fit are dropped
+/// before the second (hair or a shoulder touching the border).
+const BG_OUTLIER: f64 = 3.0;
+
+/// The backdrop's colour as a smooth function of position, fitted by least squares to the
+/// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
+struct BackgroundModel {
+    coef: [[f64; BG_TERMS]; 3],
+}
+
+impl BackgroundModel {
+    fn terms(u: f64, v: f64) -> [f64; BG_TERMS] {
+        [1.0, u, v, u * u, v * v]
+    }
+
+    fn fit(img: &RgbImage) -> Self {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let mut samples: Vec<([f64; BG_TERMS], [f64; 3])> = Vec::new();
+        let mut push = |x: usize, y: usize| {
+            let p = img.get_pixel(x as u32, y as u32).0;
+            let (u, v) = ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+            samples.push((
+                Self::terms(u, v),
+                [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])],
+            ));
+        };
+        for x in 0..w {
+            push(x, 0);
+        }
+        for y in 0..h {
+            push(0, y);
+            push(w - 1, y);
+        }
+        let solve = |set: &[&([f64; BG_TERMS], [f64; 3])]| -> [[f64; BG_TERMS]; 3] {
+            let mut coef = [[0.0; BG_TERMS]; 3];
+            let mut ata = nalgebra::SMatrix::<f64, BG_TERMS, BG_TERMS>::zeros();
+            let mut atb = [nalgebra::SVector::<f64, BG_TERMS>::zeros(); 3];
+            for (t, c) in set {
+                let a = nalgebra::SVector::<f64, BG_TERMS>::from_row_slice(t);
+                ata += a * a.transpose();
+                for k in 0..3 {
+                    atb[k] += a * c[k];
+                }
+            }
+            // A tiny ridge keeps the unobserved mixed directions (x^2 from the sides only)
+            // determined.
+            ata += nalgebra::SMatrix::<f64, BG_TERMS, BG_TERMS>::identity() * 1e-6;
+            if let Some(inv) = ata.try_inverse() {
+                for k in 0..3 {
+                    let sol = inv * atb[k];
+                    coef[k].copy_from_slice(sol.as_slice());
+                }
+            } else {
+                let n = set.len().max(1) as f64;
+                for k in 0..3 {
+                    coef[k][0] = set.iter().map(|s| s.1[k]).sum::<f64>() / n;
+                }
+            }
+            coef
+        };
+        let all: Vec<_> = samples.iter().collect();
+        let first = BackgroundModel { coef: solve(&all) };
+        let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
+        let mut sorted = resid.clone();
+        let med = median(&mut sorted).max(1.0);
+        let kept: Vec<_> = samples
+            .iter()
+            .zip(&resid)
+            .filter(|(_, r)| **r <= BG_OUTLIER * med)
+            .map(|(s, _)| s)
+            .collect();
+        if kept.len() < BG_TERMS * 4 {
+            return first;
+        }
+        BackgroundModel { coef: solve(&kept) }
+    }
+
+    fn eval(&self, t: &[f64; BG_TERMS]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for k in 0..3 {
+            out[k] = self.coef[k].iter().zip(t).map(|(a, b)| a * b).sum();
+        }
+        out
+    }
+
+    fn residual(&self, t: &[f64; BG_TERMS], c: &[f64; 3]) -> f64 {
+        let m = self.eval(t);
+        (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt()
+    }
+
+    fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
+        self.eval(&Self::terms(x / w as f64, y / h as f64))
+    }
 }
 
 /// Otsu's threshold of values in 0..=max over 256 bins.
@@ -146,34 +256,22 @@ fn otsu(values: &[f32], max: f64) -> f64 {
 }
 
 /// The silhouette: pixels not connected to the image's top and side borders through
-/// background-coloured pixels. The bottom border is left out of the background sample
-/// because a portrait's shoulders usually reach it.
+/// background-coloured pixels, the background being a smooth colour model fitted to those
+/// borders (a quadratic in position, refitted without outliers).
 pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let mut border = [Vec::new(), Vec::new(), Vec::new()];
-    let mut push = |x: usize, y: usize| {
-        let p = img.get_pixel(x as u32, y as u32).0;
-        for c in 0..3 {
-            border[c].push(f64::from(p[c]));
-        }
-    };
-    for x in 0..w {
-        push(x, 0);
-    }
+    let bg = BackgroundModel::fit(img);
+    let dist = Plane::from_rgb(img, |_| 0.0);
+    let mut dist = dist;
     for y in 0..h {
-        push(0, y);
-        push(w - 1, y);
+        for x in 0..w {
+            let p = img.get_pixel(x as u32, y as u32).0;
+            let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
+            let d2: f64 = (0..3).map(|c| (f64::from(p[c]) - m[c]).powi(2)).sum();
+            dist.set(x, y, d2.sqrt() as f32);
+        }
     }
-    let bg = [
-        median(&mut border[0]),
-        median(&mut border[1]),
-        median(&mut border[2]),
-    ];
-    let dist = Plane::from_rgb(img, |p| {
-        let d2: f64 = (0..3).map(|c| (f64::from(p[c]) - bg[c]).powi(2)).sum();
-        d2.sqrt() as f32
-    })
-    .blurred(0.7);
+    let dist = dist.blurred(cfg.texture_sigma);
     let max = 255.0 * 3f64.sqrt();
     let thr = otsu(&dist.data, max).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
@@ -327,6 +425,44 @@ fn detrended(o: &[Option<f64>], n_y: usize, prn_y: usize, cfg: &ProfileConfig) -
         .collect()
 }
 
+/// The nasion and glabella above the nose tip: the first hollow going up whose following
+/// bump rises by at least [`ProfileConfig::brow_rise`] of the hollow's depth below the tip
+/// (a hump on the nasal dorsum makes a shallow hollow and a small rise; the brow rises
+/// well above the nasion); the first hollow when none qualifies.
+fn nasion_and_glabella(
+    o: &[Option<f64>],
+    prn_y: usize,
+    hyst: f64,
+    long: usize,
+    cfg: &ProfileConfig,
+) -> Option<(usize, f64, Option<(usize, f64)>)> {
+    let tip = o.get(prn_y).copied().flatten()?;
+    let mut first = None;
+    let mut from = prn_y;
+    for _ in 0..cfg.nasion_tries {
+        let Some((n_y, d)) = walk(o, from, -1, Extremum::Hollow, hyst, long) else {
+            break;
+        };
+        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
+        let g = walk(o, n_y, -1, Extremum::Bump, hyst, reach.max(1));
+        let depth = o[n_y].map_or(0.0, |v| tip - v);
+        if first.is_none() {
+            first = Some((n_y, d, g));
+        }
+        if let Some((g_y, rise)) = g {
+            if rise >= cfg.brow_rise * depth {
+                return Some((n_y, d, Some((g_y, rise))));
+            }
+        }
+        // Not the nasion: go on from the next bump up, however far.
+        match walk(o, n_y, -1, Extremum::Bump, hyst, long) {
+            Some((b_y, _)) => from = b_y,
+            None => break,
+        }
+    }
+    first
+}
+
 /// Which extremum a walk looks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Extremum {
@@ -426,10 +562,9 @@ pub fn detect_side(
         (prn_y as f64, depth_conf(nose_score)),
     );
     let long = h as usize;
-    if let Some((n_y, d)) = walk(&o, prn_y, -1, Extremum::Hollow, hyst, long) {
+    if let Some((n_y, d, glabella)) = nasion_and_glabella(&o, prn_y, hyst, long, cfg) {
         found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
-        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
-        if let Some((g_y, d)) = walk(&o, n_y, -1, Extremum::Bump, hyst, reach.max(1)) {
+        if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
         }
         let chin = ((prn_y - n_y) as f64 * cfg.chin_reach) as usize;
