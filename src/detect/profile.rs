@@ -182,8 +182,8 @@ impl BackgroundModel {
                 }
             } else {
                 let n = set.len().max(1) as f64;
-                for k in 0..3 {
-                    coef[k][0] = set.iter().map(|s| s.1[k]).sum::<f64>() / n;
+                for (k, c) in coef.iter_mut().enumerate() {
+                    c[0] = set.iter().map(|s| s.1[k]).sum::<f64>() / n;
                 }
             }
             coef
@@ -206,11 +206,7 @@ impl BackgroundModel {
     }
 
     fn eval(&self, t: &[f64; BG_TERMS]) -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for k in 0..3 {
-            out[k] = self.coef[k].iter().zip(t).map(|(a, b)| a * b).sum();
-        }
-        out
+        self.coef.map(|c| c.iter().zip(t).map(|(a, b)| a * b).sum())
     }
 
     fn residual(&self, t: &[f64; BG_TERMS], c: &[f64; 3]) -> f64 {
@@ -425,6 +421,9 @@ fn detrended(o: &[Option<f64>], n_y: usize, prn_y: usize, cfg: &ProfileConfig) -
         .collect()
 }
 
+/// A row found on the profile and its depth (how far the curve turned back), pixels.
+type RowDepth = (usize, f64);
+
 /// The nasion and glabella above the nose tip: the first hollow going up whose following
 /// bump rises by at least [`ProfileConfig::brow_rise`] of the hollow's depth below the tip
 /// (a hump on the nasal dorsum makes a shallow hollow and a small rise; the brow rises
@@ -435,7 +434,7 @@ fn nasion_and_glabella(
     hyst: f64,
     long: usize,
     cfg: &ProfileConfig,
-) -> Option<(usize, f64, Option<(usize, f64)>)> {
+) -> Option<(usize, f64, Option<RowDepth>)> {
     let tip = o.get(prn_y).copied().flatten()?;
     let mut first = None;
     let mut from = prn_y;
