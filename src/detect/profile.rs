@@ -32,9 +32,13 @@ pub struct ProfileConfig {
     pub min_contrast: f64,
     /// Smallest fraction of the image the silhouette must cover to be a head.
     pub min_area: f64,
-    /// Smoothing of the background-distance image, pixels: averages out a textured
-    /// backdrop's grain and JPEG noise before thresholding.
+    /// Least smoothing of the background-distance image, pixels (anti-aliasing only).
     pub texture_sigma: f64,
+    /// Backdrop grain (median colour distance from the smooth model, 0..441) per extra
+    /// pixel of smoothing: averages a mottled backdrop out before thresholding.
+    pub grain_per_sigma: f64,
+    /// Most smoothing, pixels: beyond it the lips' relief is blurred away.
+    pub max_texture_sigma: f64,
     /// Shortest foreground run (pixels) that counts as the outline, so specks and hairs
     /// off the head do not.
     pub min_run: usize,
@@ -85,7 +89,9 @@ impl Default for ProfileConfig {
             min_contrast: 12.0,
             min_area: 0.02,
             min_run: 3,
-            texture_sigma: 1.5,
+            texture_sigma: 0.7,
+            grain_per_sigma: 4.0,
+            max_texture_sigma: 4.0,
             smooth: 0.004,
             nose_up: 0.08,
             nose_down: 0.03,
@@ -136,6 +142,8 @@ const BG_OUTLIER: f64 = 3.0;
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
 struct BackgroundModel {
     coef: [[f64; BG_TERMS]; 3],
+    /// Median colour distance of the border samples from the model: the backdrop's grain.
+    noise: f64,
 }
 
 impl BackgroundModel {
@@ -189,7 +197,10 @@ impl BackgroundModel {
             coef
         };
         let all: Vec<_> = samples.iter().collect();
-        let first = BackgroundModel { coef: solve(&all) };
+        let first = BackgroundModel {
+            coef: solve(&all),
+            noise: 0.0,
+        };
         let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
         let mut sorted = resid.clone();
         let med = median(&mut sorted).max(1.0);
@@ -200,9 +211,20 @@ impl BackgroundModel {
             .map(|(s, _)| s)
             .collect();
         if kept.len() < BG_TERMS * 4 {
-            return first;
+            return BackgroundModel {
+                noise: med,
+                ..first
+            };
         }
-        BackgroundModel { coef: solve(&kept) }
+        let second = BackgroundModel {
+            coef: solve(&kept),
+            noise: 0.0,
+        };
+        let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
+        BackgroundModel {
+            noise: median(&mut r),
+            ..second
+        }
     }
 
     fn eval(&self, t: &[f64; BG_TERMS]) -> [f64; 3] {
@@ -267,7 +289,10 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
             dist.set(x, y, d2.sqrt() as f32);
         }
     }
-    let dist = dist.blurred(cfg.texture_sigma);
+    // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
+    // few pixels on a mottled one.
+    let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
+    let dist = dist.blurred(sigma);
     let max = 255.0 * 3f64.sqrt();
     let thr = otsu(&dist.data, max).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
