@@ -395,7 +395,8 @@ fn accuracy_on_a_synthetic_set() {
                 let e = xy(g).map_or(1.0, |(gx, gy)| (gx - tx).hypot(gy - ty) / n);
                 errs.push(e);
                 per_point.entry(format!("{view} {id}")).or_default().push(e);
-                let c = g["confidence"].as_f64().unwrap_or(1.0);
+                // A point called hidden claims nothing: it counts in the lowest band.
+                let c = g["confidence"].as_f64().unwrap_or(0.0);
                 let b = ((c * 5.0) as usize).min(4);
                 bands[b][0] += e;
                 bands[b][1] += 1.0;

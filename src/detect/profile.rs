@@ -75,6 +75,10 @@ pub struct ProfileConfig {
     pub depth_half: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
+    /// RMS misfit (model mm) of the midline points against the generic profile at which the
+    /// view's confidences are multiplied by exp(-1/2): faces differ from the generic one by
+    /// a few millimetres, a wrong chain by centimetres.
+    pub shape_tolerance_mm: f64,
     /// Pupil search radius around its prior, in nasion-to-nose-tip heights.
     pub eye_reach: f64,
     /// Pupil blob scale, in nasion-to-nose-tip heights (an iris radius ~6 mm of ~50 mm).
@@ -104,6 +108,7 @@ impl Default for ProfileConfig {
             chin_window: (0.8, 1.6),
             depth_half: 2.0,
             prior_confidence: 0.2,
+            shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
             iris_sigma: 0.03,
             blob_half: 8.0,
@@ -684,6 +689,24 @@ pub fn detect_side(
     let Some(sim) = prior.align(&anchors, Rotation::Fitted) else {
         return Err(no_face());
     };
+    // How well the found midline points keep a face's proportions: the RMS distance, in
+    // model millimetres, between them and the generic profile fitted through them. A chain
+    // of bumps taken from hair, a collar or the wrong side fits badly, and every point of
+    // the view loses confidence with it.
+    let rms_mm = {
+        let (mut sum, mut n) = (0.0, 0.0);
+        for (id, p, c) in &anchors {
+            let q = sim.apply(prior.get(*id));
+            sum += c * (q.x - p.x).powi(2) + c * (q.y - p.y).powi(2);
+            n += c;
+        }
+        if n > 0.0 {
+            (sum / n).sqrt() / sim.scale()
+        } else {
+            0.0
+        }
+    };
+    let plausibility = (-0.5 * (rms_mm / cfg.shape_tolerance_mm).powi(2)).exp();
     let near = match facing {
         Facing::Left => Side::Left,
         Facing::Right => Side::Right,
@@ -780,7 +803,7 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence,
+                confidence: confidence * plausibility,
             },
         );
     }
