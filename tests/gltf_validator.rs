@@ -99,3 +99,23 @@ fn the_validator_rejects_a_glb_whose_binary_chunk_is_cut_short() {
     let (passed, stdout, _) = run_validator(&path);
     assert!(!passed, "a truncated file passed:\n{stdout}");
 }
+
+#[test]
+fn the_fitted_sample_faces_glb_passes_the_khronos_validator() {
+    use facefit::pipeline::{fit_subject, write_outputs, FitOptions};
+    let generic = facefit::model::generic::bundled_generic().unwrap();
+    let landmarks = facefit::sample::sample_dir().join("landmarks.json");
+    let (file, result) = fit_subject(&generic, &landmarks, &FitOptions::default()).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let expressions = ExpressionSet::bundled().unwrap();
+    write_outputs(dir.path(), &landmarks, &file, &result, &expressions).unwrap();
+    let report = validate(&dir.path().join("face.glb"));
+    assert_eq!(report["errors"], 0, "{report}");
+    let glb = std::fs::read(dir.path().join("face.glb")).unwrap();
+    // 18 muscles + 6 expressions, named in mesh.extras.targetNames.
+    let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
+    let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
+    let names = doc["meshes"][0]["extras"]["targetNames"].as_array().unwrap();
+    assert_eq!(names.len(), 24, "{names:?}");
+    assert_eq!(doc["animations"].as_array().unwrap().len(), 6);
+}

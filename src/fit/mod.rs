@@ -464,14 +464,20 @@ fn place_point(
 fn global_y_scale(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<f64> {
     let (w0, w1) = cfg.width_points;
     let (h0, h1) = cfg.height_points;
-    let get = |id: LandmarkId| {
-        input.seen(View::Front, id).ok_or_else(|| {
-            Error::Fit(format!(
-                "front photo: missing required point {id} (needed for the face's proportions)"
-            ))
-        })
-    };
-    let (a, b, c, d) = (get(w0)?, get(w1)?, get(h0)?, get(h1)?);
+    let needed = [w0, w1, h0, h1];
+    let missing: Vec<String> = needed
+        .iter()
+        .filter(|id| input.seen(View::Front, **id).is_none())
+        .map(|id| id.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::Fit(format!(
+            "front photo: missing required points {} (needed for the face's proportions)",
+            missing.join(", ")
+        )));
+    }
+    let get = |id: LandmarkId| input.seen(View::Front, id).unwrap_or_default();
+    let (a, b, c, d) = (get(w0), get(w1), get(h0), get(h1));
     let w = (a.x - b.x).abs();
     let h = (c.y - d.y).abs();
     let gw = (generic.landmark_position(w0).x() - generic.landmark_position(w1).x()).abs();
