@@ -4,8 +4,8 @@
 //! vertices and SimpleFace's 18 muscles placed on the same anatomy.
 //!
 //! Construction, deterministic from the constants in [`anatomy`]:
-//! 1. A parameter domain `(s, y)`, `s = R phi` with `phi` the angle around the head of
-//!    [`anatomy::Anatomy::point`], covering the subject's left half (s >= 0): the outline is
+//! 1. A parameter domain `(s, y)`, `s` the arc length round a mid-face cross-section at
+//!    the angle `phi` of [`anatomy::Anatomy::point`], covering the subject's left half (s >= 0): the outline is
 //!    the hairline on top, the mask's back edge in front of the ear, and the jaw line below.
 //! 2. Points in it: the midline, the outline, the lid margins (with two rings around each
 //!    eye), the vermilion borders and the lip line, the alar crease, the landmarks, and a
@@ -44,10 +44,54 @@ pub const BUNDLED_GENERIC_JSON: &str = include_str!("../../data/generic_model.js
 /// The name under which errors about the bundled model are reported.
 pub const BUNDLED_GENERIC_PATH: &str = "data/generic_model.json";
 
-/// Radius that turns the angle phi into the domain's arc coordinate `s = R phi`, mm: about
-/// the mean radius of the face's cross-sections, so that triangles well shaped in the
-/// domain stay well shaped on the surface.
-const DOMAIN_RADIUS: f64 = 70.0;
+/// The height whose cross-section's arc length is the domain's s coordinate: mid-face,
+/// so that triangles well shaped in the domain stay well shaped on the surface there (and
+/// nearly so above and below), from the front round to the back edge.
+const ARC_REFERENCE_Y: f64 = anatomy::Y_SUBNASALE;
+/// Number of steps of the arc-length table over [0, PHI_MAX] (0.01 degree each).
+const ARC_STEPS: usize = 9500;
+
+/// The domain's arc coordinate s as a function of the angle phi: the arc length of the
+/// reference cross-section, tabulated (trapezoid rule) and interpolated linearly both ways.
+struct ArcMap {
+    step: f64,
+    s: Vec<f64>,
+}
+
+impl ArcMap {
+    fn new(anatomy: &Anatomy) -> ArcMap {
+        let step = anatomy::PHI_MAX / ARC_STEPS as f64;
+        let mut s = vec![0.0; ARC_STEPS + 1];
+        for i in 1..=ARC_STEPS {
+            let (a, b) = ((i - 1) as f64 * step, i as f64 * step);
+            let speed =
+                anatomy.base_speed(a, ARC_REFERENCE_Y) + anatomy.base_speed(b, ARC_REFERENCE_Y);
+            s[i] = s[i - 1] + 0.5 * step * speed;
+        }
+        ArcMap { step, s }
+    }
+
+    /// s at angle phi in [0, PHI_MAX].
+    fn s(&self, phi: f64) -> f64 {
+        let t = (phi / self.step).clamp(0.0, ARC_STEPS as f64);
+        let i = (t.floor() as usize).min(ARC_STEPS - 1);
+        let f = t - i as f64;
+        self.s[i] + f * (self.s[i + 1] - self.s[i])
+    }
+
+    /// The angle phi at arc coordinate s in [0, s(PHI_MAX)].
+    fn phi(&self, s: f64) -> f64 {
+        let s = s.clamp(0.0, self.s[ARC_STEPS]);
+        let i = self.s.partition_point(|&v| v <= s).clamp(1, ARC_STEPS) - 1;
+        let f = (s - self.s[i]) / (self.s[i + 1] - self.s[i]);
+        (i as f64 + f) * self.step
+    }
+
+    /// The largest s: the mask's back edge.
+    fn s_max(&self) -> f64 {
+        self.s[ARC_STEPS]
+    }
+}
 /// Coordinates are rounded to 1 / this (0.1 um) so the shipped JSON is short and parses
 /// back exactly (short decimals are exact in serde_json's fast path); the rounding is
 /// symmetric, so mirror images stay exact mirrors.
@@ -98,8 +142,8 @@ const FINE_CENTRE_ZONE: [f64; 3] = [34.0, 16.0, 4.0];
 /// The mesh generator's tunables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GenericConfig {
-    /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 8.5: with the finer
-    /// areas this gives about 690 vertices per half face).
+    /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 8.0: with the finer
+    /// areas this gives about 730 vertices per half face).
     pub coarse_spacing: f64,
     /// Grid spacing over the eyes, nose and mouth, mm (default 4.2: several rows across each
     /// lip and across the nose's side wall).
@@ -116,7 +160,7 @@ pub struct GenericConfig {
 impl Default for GenericConfig {
     fn default() -> Self {
         GenericConfig {
-            coarse_spacing: 8.5,
+            coarse_spacing: 8.0,
             fine_spacing: 4.2,
             midline_spacing: 3.0,
             lid_spacing: 1.8,
@@ -167,8 +211,8 @@ impl PointSet {
 }
 
 /// Frontal (x, y) to the domain's s.
-fn s_of(anatomy: &Anatomy, x: f64, y: f64) -> f64 {
-    DOMAIN_RADIUS * anatomy.phi_of(x, y)
+fn s_of(anatomy: &Anatomy, arc: &ArcMap, x: f64, y: f64) -> f64 {
+    arc.s(anatomy.phi_of(x, y))
 }
 
 /// A deterministic pseudo-random number in [-1, 1] from two integers (a hash, no state).
@@ -218,22 +262,22 @@ fn curve_params(spacing: f64, f: impl Fn(f64) -> [f64; 2]) -> Vec<f64> {
 /// The outline loop in the domain, counter-clockwise from the menton along the jaw, up the
 /// back edge and along the hairline to the midline's top, sampled at about `spacing`. Also
 /// returns the indices (into the loop) of the gonion and jaw_mid points.
-fn outline_loop(anatomy: &Anatomy, spacing: f64) -> (Vec<[f64; 2]>, usize, usize) {
+fn outline_loop(anatomy: &Anatomy, arc: &ArcMap, spacing: f64) -> (Vec<[f64; 2]>, usize, usize) {
     // jaw_mid: halfway along the frontal outline from menton to gonion.
     let jaw = |phi: f64| {
         let y = Anatomy::bottom_y(phi);
         [anatomy.half_width(y) * phi.sin(), y]
     };
     let phis: Vec<f64> = (0..=2000).map(|i| FRAC_PI_2 * i as f64 / 2000.0).collect();
-    let mut arc = vec![0.0];
+    let mut jaw_arc = vec![0.0];
     for w in phis.windows(2) {
         let (a, b) = (jaw(w[0]), jaw(w[1]));
-        arc.push(arc[arc.len() - 1] + (a[0] - b[0]).hypot(a[1] - b[1]));
+        jaw_arc.push(jaw_arc[jaw_arc.len() - 1] + (a[0] - b[0]).hypot(a[1] - b[1]));
     }
-    let half = arc[arc.len() - 1] / 2.0;
-    let phi_jm = phis[arc.partition_point(|&a| a < half)];
+    let half = jaw_arc[jaw_arc.len() - 1] / 2.0;
+    let phi_jm = phis[jaw_arc.partition_point(|&a| a < half)];
 
-    let dom = |phi: f64, y: f64| [DOMAIN_RADIUS * phi, y];
+    let dom = |phi: f64, y: f64| [arc.s(phi), y];
     let mut loop_pts = Vec::new();
     let segment = |loop_pts: &mut Vec<[f64; 2]>, f: &dyn Fn(f64) -> [f64; 2]| {
         let n_fine = 400;
@@ -309,7 +353,7 @@ struct HalfMesh {
 }
 
 /// Builds the half face's point set and triangulates it.
-fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
+fn half_mesh(anatomy: &Anatomy, arc: &ArcMap, cfg: &GenericConfig) -> HalfMesh {
     let mut ps = PointSet {
         points: Vec::new(),
         landmarks: BTreeMap::new(),
@@ -367,7 +411,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     // --- The outline (its first point, the menton, is already on the midline; its last,
     // the hairline's midline point, is the top midline sample).
     let (outline, gonion_k, jaw_mid_k) =
-        outline_loop(anatomy, OUTLINE_SPACING * cfg.coarse_spacing);
+        outline_loop(anatomy, arc, OUTLINE_SPACING * cfg.coarse_spacing);
     for (k, p) in outline.iter().enumerate().take(outline.len() - 1).skip(1) {
         let i = ps.push(p[0], p[1], Kind::Outline);
         if k == gonion_k {
@@ -380,7 +424,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     // --- The eye: lid margins (the opening's edge), then two rings around it.
     let t_ps = anatomy::lid_extreme(Lid::Upper);
     let t_pi = anatomy::lid_extreme(Lid::Lower);
-    let to_dom = |p: [f64; 2]| [s_of(anatomy, p[0], p[1]), p[1]];
+    let to_dom = |p: [f64; 2]| [s_of(anatomy, arc, p[0], p[1]), p[1]];
     let en = anatomy::lid_margin(Lid::Upper, 0.0);
     let ex = anatomy::lid_margin(Lid::Upper, 1.0);
     let mut eye_poly: Vec<[f64; 2]> = Vec::new();
@@ -499,7 +543,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
     }
     ps.landmark(
         left(Lateral::Zygion),
-        DOMAIN_RADIUS * FRAC_PI_2,
+        arc.s(FRAC_PI_2),
         anatomy::Y_ZYGION,
         Kind::Feature,
     );
@@ -517,7 +561,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
 
     // --- The grid: hexagonal rows, finer over eyes, nose and mouth.
     let fine_at = |s: f64, y: f64| {
-        let x = anatomy.half_width(y) * (s / DOMAIN_RADIUS).min(FRAC_PI_2).sin();
+        let x = anatomy.half_width(y) * arc.phi(s).min(FRAC_PI_2).sin();
         let [ew, eh, elift] = FINE_EYE_ZONE;
         let eye = ((x - pupil[0]) / ew).powi(2) + ((y - pupil[1] - elift) / eh).powi(2) < 1.0;
         let [cw, cbottom, ctop] = FINE_CENTRE_ZONE;
@@ -525,7 +569,7 @@ fn half_mesh(anatomy: &Anatomy, cfg: &GenericConfig) -> HalfMesh {
         eye || centre
     };
     let mut grid = Vec::new();
-    let s_max = DOMAIN_RADIUS * anatomy::PHI_MAX;
+    let s_max = arc.s_max();
     for (h, want_fine) in [(cfg.coarse_spacing, false), (cfg.fine_spacing, true)] {
         let row_h = h * 3f64.sqrt() / 2.0;
         let rows = ((top - anatomy::Y_MENTON) / row_h).ceil() as i64 + 1;
@@ -686,14 +730,15 @@ pub fn generic_model() -> FaceModel {
 /// the same model, bit for bit).
 pub fn generic_model_with(cfg: &GenericConfig) -> FaceModel {
     let anatomy = Anatomy::new();
-    let half = half_mesh(&anatomy, cfg);
+    let arc = ArcMap::new(&anatomy);
+    let half = half_mesh(&anatomy, &arc, cfg);
 
     // Half-face vertices, then the pupil (isolated), then the mirrored non-midline ones.
     let mut vertices = Vec::new();
     let mut uv_domain = Vec::new();
     let mut regions = Vec::new();
     for p in &half.points {
-        let phi = p.s / DOMAIN_RADIUS;
+        let phi = arc.phi(p.s);
         let mut v = anatomy.point(phi, p.y);
         if p.kind == Kind::Midline {
             v = ModelPoint::new(0.0, v.y(), v.z());
@@ -706,7 +751,7 @@ pub fn generic_model_with(cfg: &GenericConfig) -> FaceModel {
     let pole = ModelPoint::new(eye_c.x(), eye_c.y(), eye_c.z() + anatomy::EYE_RADIUS);
     let pupil_index = vertices.len();
     vertices.push(quantized_point(pole));
-    uv_domain.push([s_of(&anatomy, pole.x(), pole.y()), pole.y()]);
+    uv_domain.push([s_of(&anatomy, &arc, pole.x(), pole.y()), pole.y()]);
     regions.push(Region::Eyes);
     let mut is_midline: Vec<bool> = half
         .points
@@ -749,7 +794,7 @@ pub fn generic_model_with(cfg: &GenericConfig) -> FaceModel {
     triangles.extend(mirrored);
 
     // Texture atlas: the domain, scaled uniformly into [margin, 1 - margin], v down.
-    let s_extent = DOMAIN_RADIUS * anatomy::PHI_MAX;
+    let s_extent = arc.s_max();
     let (y_lo, y_hi) = (anatomy::Y_MENTON, Anatomy::top_y(0.0));
     let scale = (1.0 - 2.0 * UV_MARGIN) / (2.0 * s_extent).max(y_hi - y_lo);
     let y_mid = (y_lo + y_hi) / 2.0;

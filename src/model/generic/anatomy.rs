@@ -338,6 +338,18 @@ impl Anatomy {
         self.half_width.at(y)
     }
 
+    /// How fast the base cross-section at height `y` moves with phi, |dP/dphi| (mm per
+    /// radian, features ignored): the metric that makes the domain's s an arc length.
+    pub fn base_speed(&self, phi: f64, y: f64) -> f64 {
+        let dx = self.half_width(y) * phi.cos();
+        let one_minus_cos = (1.0 - phi.cos()).max(0.0);
+        let dz = self.depth.at(y)
+            * CROSS_SECTION_POWER
+            * one_minus_cos.powf(CROSS_SECTION_POWER - 1.0)
+            * phi.sin();
+        dx.hypot(dz)
+    }
+
     /// The parameter angle of a frontal point (x, y) on the front half (x <= A(y)).
     pub fn phi_of(&self, x: f64, y: f64) -> f64 {
         (x / self.half_width(y)).clamp(-1.0, 1.0).asin()
