@@ -135,17 +135,17 @@ const CREASE_POINTS: usize = 12;
 /// The finer grid's zone around the eye: half-width, half-height and lift of its centre
 /// above the pupil, mm (covers lids, brow and the upper cheek).
 const FINE_EYE_ZONE: [f64; 3] = [26.0, 19.0, 3.0];
-/// The finer grid's central zone: half-width (covers nose and mouth to beyond the
+/// The finer grid's central zone: half-width (covers nose, mouth and chin to beyond the
 /// cheilion), bottom above the menton and top above the nasion, mm.
-const FINE_CENTRE_ZONE: [f64; 3] = [34.0, 16.0, 4.0];
+const FINE_CENTRE_ZONE: [f64; 3] = [34.0, 5.0, 4.0];
 
 /// The mesh generator's tunables.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GenericConfig {
-    /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 8.0: with the finer
-    /// areas this gives about 730 vertices per half face).
+    /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 9.0: with the finer
+    /// areas this gives about 740 vertices per half face).
     pub coarse_spacing: f64,
-    /// Grid spacing over the eyes, nose and mouth, mm (default 4.2: several rows across each
+    /// Grid spacing over the eyes, nose, mouth and chin, mm (default 3.8: several rows across each
     /// lip and across the nose's side wall).
     pub fine_spacing: f64,
     /// Spacing of the points along the midline, mm (default 3.0; all other points keep more
@@ -160,8 +160,8 @@ pub struct GenericConfig {
 impl Default for GenericConfig {
     fn default() -> Self {
         GenericConfig {
-            coarse_spacing: 8.0,
-            fine_spacing: 4.2,
+            coarse_spacing: 9.0,
+            fine_spacing: 3.8,
             midline_spacing: 3.0,
             lid_spacing: 1.8,
             lip_spacing: 2.4,
@@ -1177,6 +1177,28 @@ mod tests {
             }
         }
         assert!(min_angle > 5.0, "smallest angle {min_angle} degrees");
+    }
+
+    #[test]
+    fn the_sides_turn_back_so_a_profile_camera_sees_cheek_and_jaw() {
+        let m = model();
+        // Triangles on the subject's left whose normal points mostly along +x (towards the
+        // side camera), at cheek and at jaw height.
+        let facing_side = |lo: f64, hi: f64| {
+            m.triangles
+                .iter()
+                .filter(|t| {
+                    let n = normal(&m, t).normalize();
+                    let y = m.vertices[t[0] as usize].y();
+                    n.x > 0.9 && (lo..hi).contains(&y)
+                })
+                .count()
+        };
+        assert!(facing_side(anatomy::Y_ALARE, anatomy::Y_ZYGION) > 10);
+        assert!(facing_side(anatomy::Y_GONION, anatomy::Y_STOMION) > 5);
+        // And the mask reaches well behind the eyes, towards the ears.
+        let back = m.vertices.iter().map(|v| v.z()).fold(f64::MAX, f64::min);
+        assert!(pos(&m, "left.exocanthion").z() - back > 70.0);
     }
 
     #[test]
