@@ -145,8 +145,8 @@ pub struct GenericConfig {
     /// Grid spacing over forehead, cheeks, jaw and sides, mm (default 9.0: with the finer
     /// areas this gives about 740 vertices per half face).
     pub coarse_spacing: f64,
-    /// Grid spacing over the eyes, nose, mouth and chin, mm (default 3.8: several rows across each
-    /// lip and across the nose's side wall).
+    /// Grid spacing over the eyes, nose, mouth and chin, mm (default 3.8: several rows
+    /// across each lip and across the nose's side wall).
     pub fine_spacing: f64,
     /// Spacing of the points along the midline, mm (default 3.0; all other points keep more
     /// than half of the largest midline gap away from it).

@@ -111,7 +111,7 @@ pub const BROW_OUTER: [f64; 2] = [51.0, Y_NASION + 11.0];
 pub const Z_NASION: f64 = 88.5;
 /// How far the eyeball's front pole (the pupil) lies behind the nasion: design value (the
 /// corneal apex sits roughly 8-12 mm behind the nasal root in profile).
-pub const EYE_POLE_BEHIND_NASION: f64 = 10.0;
+pub const EYE_POLE_BEHIND_NASION: f64 = 8.0;
 /// Radius of the eyeball sphere. Larger than an anatomical eyeball (about 12 mm) on purpose:
 /// the sphere is a render proxy whose frontal silhouette must cover the whole fissure
 /// (en-ex / 2 = 14.5 mm from the pupil) and whose cap must sit just behind both canthi.
