@@ -21,7 +21,7 @@
 //! tail is never less than `TAIL_MIN_DEPTH` under our skin, since tails are bony origins. The falloff radii fs and fe are scaled by the mean of the two
 //! frontal scale factors; the zone angles are kept.
 
-use super::anatomy::{Anatomy, BROW_PEAK, Y_CHEILION, ZY_ZY};
+use super::anatomy::{Anatomy, BROW_PEAK, Y_CHEILION, Y_GONION, ZY_ZY};
 use crate::geometry::ModelPoint;
 use crate::model::Muscle;
 
@@ -154,12 +154,34 @@ impl FrontalMap {
     }
 }
 
-/// The point `depth` under the skin below the frontal position `xy` (x clamped to the
-/// midline, so a SimpleFace tail at x = 0 stays on it).
+/// Bisection steps that lift a point below the jaw line onto it (to well under 1 um).
+const JAW_LIFT_STEPS: usize = 50;
+
+/// The point `depth` under the skin below the frontal position `xy`. x is clamped to the
+/// midline and the silhouette, and a position below the jaw line (SimpleFace's jaw is wider
+/// than ours, so its angular depressor's tail falls there) is lifted straight up onto it,
+/// so every end lies under the mask's own skin rather than on the analytic surface's
+/// continuation.
 fn under_skin(anatomy: &Anatomy, xy: [f64; 2], depth: f64) -> ModelPoint {
-    let x = xy[0].max(0.0).min(anatomy.half_width(xy[1]));
-    let p = anatomy.point_xy(x, xy[1]);
-    ModelPoint::new(x, xy[1], p.z() - depth)
+    let x_at = |y: f64| xy[0].max(0.0).min(anatomy.half_width(y));
+    // How far above the jaw line (x, y) is; it grows with y, since the jaw widens upwards.
+    let above_jaw = |y: f64| y - Anatomy::bottom_y(anatomy.phi_of(x_at(y), y));
+    let mut y = xy[1];
+    if above_jaw(y) < 0.0 {
+        let (mut lo, mut hi) = (y, Y_GONION);
+        for _ in 0..JAW_LIFT_STEPS {
+            let mid = 0.5 * (lo + hi);
+            if above_jaw(mid) < 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        y = hi;
+    }
+    let x = x_at(y);
+    let p = anatomy.point_xy(x, y);
+    ModelPoint::new(x, y, p.z() - depth)
 }
 
 /// The 18 muscles: for each SimpleFace type in order, `left.<type>` then `right.<type>`.
