@@ -361,7 +361,9 @@ fn half_mesh(anatomy: &Anatomy, arc: &ArcMap, cfg: &GenericConfig) -> HalfMesh {
     let left = |l: Lateral| LandmarkId::Lateral(Side::Left, l);
     let mid = LandmarkId::Midline;
 
-    // --- The midline, with its landmarks at the profile's extremes and given heights.
+    // --- The midline, with its landmarks at the profile's extremes and given heights. The
+    // search windows sit a few mm around the intended heights: wide enough to hold the
+    // extreme, narrow enough to exclude the neighbouring feature's.
     let profile = |y: f64| anatomy.point(0.0, y).z();
     let y_glabella = extreme(
         anatomy::Y_NASION + 4.0,
@@ -1291,6 +1293,26 @@ mod tests {
                     pair[0].name
                 );
             }
+        }
+    }
+
+    #[test]
+    fn muscle_heads_lie_just_under_the_skin_and_tails_deeper() {
+        let m = model();
+        let a = Anatomy::new();
+        for mu in m.muscles.iter().filter(|mu| mu.name.starts_with("left.")) {
+            let skin = |p: ModelPoint| a.point_xy(p.x(), p.y()).z() - p.z();
+            let (head, tail) = (skin(mu.head), skin(mu.tail));
+            assert!(
+                (1.0..=3.0).contains(&head),
+                "{} head {head} mm deep",
+                mu.name
+            );
+            assert!(
+                tail >= 3.9 && tail > head,
+                "{} tail {tail} mm deep",
+                mu.name
+            );
         }
     }
 
