@@ -111,7 +111,7 @@ pub const BROW_OUTER: [f64; 2] = [51.0, Y_NASION + 11.0];
 pub const Z_NASION: f64 = 88.5;
 /// How far the eyeball's front pole (the pupil) lies behind the nasion: design value (the
 /// corneal apex sits roughly 8-12 mm behind the nasal root in profile).
-pub const EYE_POLE_BEHIND_NASION: f64 = 10.0;
+pub const EYE_POLE_BEHIND_NASION: f64 = 8.0;
 /// Radius of the eyeball sphere. Larger than an anatomical eyeball (about 12 mm) on purpose:
 /// the sphere is a render proxy whose frontal silhouette must cover the whole fissure
 /// (en-ex / 2 = 14.5 mm from the pupil) and whose cap must sit just behind both canthi.
@@ -336,6 +336,18 @@ impl Anatomy {
     /// The silhouette's half-width at height `y`.
     pub fn half_width(&self, y: f64) -> f64 {
         self.half_width.at(y)
+    }
+
+    /// How fast the base cross-section at height `y` moves with phi, |dP/dphi| (mm per
+    /// radian, features ignored): the metric that makes the domain's s an arc length.
+    pub fn base_speed(&self, phi: f64, y: f64) -> f64 {
+        let dx = self.half_width(y) * phi.cos();
+        let one_minus_cos = (1.0 - phi.cos()).max(0.0);
+        let dz = self.depth.at(y)
+            * CROSS_SECTION_POWER
+            * one_minus_cos.powf(CROSS_SECTION_POWER - 1.0)
+            * phi.sin();
+        dx.hypot(dz)
     }
 
     /// The parameter angle of a frontal point (x, y) on the front half (x <= A(y)).
