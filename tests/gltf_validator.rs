@@ -115,7 +115,9 @@ fn the_fitted_sample_faces_glb_passes_the_khronos_validator() {
     // 18 muscles + 6 expressions, named in mesh.extras.targetNames.
     let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
-    let names = doc["meshes"][0]["extras"]["targetNames"].as_array().unwrap();
+    let names = doc["meshes"][0]["extras"]["targetNames"]
+        .as_array()
+        .unwrap();
     assert_eq!(names.len(), 24, "{names:?}");
     assert_eq!(doc["animations"].as_array().unwrap().len(), 6);
 }

@@ -2,6 +2,7 @@
 
 use crate::error::{Error, Result};
 use crate::expression::ExpressionSet;
+use crate::fit::VertexFit;
 use crate::model::generic::bundled_generic;
 use crate::pipeline::{fit_subject, write_outputs, FitOptions};
 use clap::Args;
@@ -21,6 +22,28 @@ pub struct FitArgs {
     /// Texture atlas size in texels (width = height).
     #[arg(long, default_value_t = 1024)]
     texture_size: u32,
+    /// How vertices other than the landmarks, and the muscle ends, are placed:
+    /// smooth-field (default, the more accurate) or vector-displacement (the paper's LM).
+    #[arg(long, value_enum, default_value_t = VertexFitArg::SmoothField)]
+    vertex_fit: VertexFitArg,
+}
+
+/// `--vertex-fit` values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum VertexFitArg {
+    /// The smooth displacement field through the landmarks.
+    SmoothField,
+    /// The paper's Levenberg-Marquardt on the vector displacement.
+    VectorDisplacement,
+}
+
+impl From<VertexFitArg> for VertexFit {
+    fn from(a: VertexFitArg) -> Self {
+        match a {
+            VertexFitArg::SmoothField => VertexFit::SmoothField,
+            VertexFitArg::VectorDisplacement => VertexFit::VectorDisplacement,
+        }
+    }
 }
 
 /// Validated settings of `facefit fit`.
@@ -42,6 +65,7 @@ impl FitArgs {
     pub fn settings(self) -> Result<FitSettings> {
         let mut options = FitOptions::default();
         options.texture.size = checked_texture_size(self.texture_size)?;
+        options.fit.vertex_fit = self.vertex_fit.into();
         check_out_dir(&self.out)?;
         Ok(FitSettings {
             landmarks: self.landmarks,

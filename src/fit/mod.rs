@@ -106,8 +106,11 @@ pub struct FitConfig {
     pub max_view_disagreement: f64,
     /// What to do with a lateral point no photo shows.
     pub missing_side: MissingSide,
-    /// How non-feature vertices and muscle ends are placed. Default: the paper's
-    /// [`VertexFit::VectorDisplacement`].
+    /// How non-feature vertices and muscle ends are placed. Default:
+    /// [`VertexFit::SmoothField`], which on the known-deformation test is twice as accurate
+    /// as the paper's vector displacement (0.43 vs 0.81 mm vertex RMSE, 0.78 vs 2.24 mm
+    /// worst muscle end; README, results) and meets the core issue's targets; the paper's
+    /// method stays one setting away.
     pub vertex_fit: VertexFit,
     /// Accepted range of the ratio between the depth extent the side photo gives the face
     /// (nose tip to jaw) and the generic model's. Faces differ in depth by well under a
@@ -137,7 +140,7 @@ impl Default for FitConfig {
             height_points: (m(Midline::Nasion), m(Midline::Menton)),
             max_view_disagreement: 0.08,
             missing_side: MissingSide::Mirror,
-            vertex_fit: VertexFit::VectorDisplacement,
+            vertex_fit: VertexFit::SmoothField,
             depth_ratio_range: (0.5, 2.0),
             lm: LmConfig::default(),
         }

@@ -65,8 +65,8 @@ fn known_subject_fit() -> (FaceModel, FaceModel, Fitted) {
 /// Both vertex methods, the paper's first.
 const METHODS: [VertexFit; 2] = [VertexFit::VectorDisplacement, VertexFit::SmoothField];
 
-// Measured on the bundled generic model (README, results): vector displacement 0.85 mm
-// RMSE, smooth field 0.44 mm. The core issue asks for <= 1.0 mm.
+// Measured on the bundled generic model (README, results): vector displacement 0.81 mm
+// RMSE, smooth field 0.43 mm. The core issue asks for <= 1.0 mm.
 #[test]
 fn a_known_smooth_deformation_is_recovered_within_a_millimetre() {
     for method in METHODS {
@@ -77,10 +77,9 @@ fn a_known_smooth_deformation_is_recovered_within_a_millimetre() {
     }
 }
 
-// The core issue asks for every muscle end within 1 mm. Measured worst end: vector
-// displacement 2.18 mm (frontalis tails, far above the last feature), smooth field 1.26 mm
-// (angular depressor tails). These bounds guard the measured figures; the 1 mm target is
-// not met yet (see the README).
+// The core issue asks for every muscle end within 1 mm. Measured worst end: smooth field
+// (the default) 0.78 mm; the paper's vector displacement 2.24 mm (frontalis tails, far
+// above the last feature), guarded here at its measured level.
 #[test]
 fn refitted_muscles_land_near_the_true_ones() {
     for (method, bound) in [
@@ -102,8 +101,8 @@ fn refitted_muscles_land_near_the_true_ones() {
     }
 }
 
-// The core issue asks for <= 0.5 mm. Measured: vector displacement 0.94 mm, smooth field
-// 0.46 mm.
+// The core issue asks for <= 0.5 mm. Measured: smooth field (the default) 0.45 mm; the
+// paper's vector displacement 0.88 mm, guarded at its measured level.
 #[test]
 fn happiness_on_the_fitted_face_matches_happiness_on_the_true_face() {
     let set = crate::expression::ExpressionSet::bundled().unwrap();
