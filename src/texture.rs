@@ -178,6 +178,9 @@ fn texel_points(model: &FaceModel, size: u32) -> Vec<Option<Vector3<f64>>> {
     out
 }
 
+/// A texel's colour in the front photo, in the side photo, and the side photo's weight.
+type TexelSamples = (Option<[f32; 3]>, Option<[f32; 3]>, f64);
+
 /// Builds the atlas of `model` from the photos (either may be missing).
 ///
 /// # Errors
@@ -224,7 +227,7 @@ pub fn build_texture(
         };
         sample_bilinear(photo.image, photo.projection.project(&q))
     };
-    let samples: Vec<(Option<[f32; 3]>, Option<[f32; 3]>, f64)> = points
+    let samples: Vec<TexelSamples> = points
         .par_iter()
         .map(|p| match p {
             None => (None, None, 0.0),

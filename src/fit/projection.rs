@@ -116,7 +116,7 @@ impl ViewProjection {
             tv: solution[2],
             facing,
         };
-        if !(projection.scale > 0.0) || !projection.scale.is_finite() {
+        if projection.scale <= 0.0 || !projection.scale.is_finite() {
             return Err(Error::Fit(format!(
                 "{view} view: recovered scale {:.4} px/mm is not positive (is the photo mirrored, or the side photo's facing wrong?)",
                 projection.scale
