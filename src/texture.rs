@@ -57,6 +57,10 @@ pub struct TextureConfig {
     /// Texels grown beyond each triangle's uv edge so bilinear sampling at the edges does
     /// not pick up the empty background.
     pub padding_texels: u32,
+    /// Texels along the mesh's border (outline, eye openings) replaced by their inner
+    /// neighbours: there the photo samples straddle the silhouette and pick up background.
+    /// 3 texels cover the two-pixel anti-aliased edge of a 4 px/mm photo at 0.3 mm a texel.
+    pub edge_erosion_texels: u32,
     /// Skin colour of texels no photo covers (sRGB), a mid-light tone.
     pub fallback: [u8; 3],
 }
@@ -68,6 +72,7 @@ impl Default for TextureConfig {
             seam_width_mm: 12.0,
             brightness: BrightnessMatch::LabMeanStd,
             padding_texels: 4,
+            edge_erosion_texels: 3,
             fallback: [196, 160, 140],
         }
     }
@@ -293,12 +298,43 @@ pub fn build_texture(
             Rgb(colour.map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8)),
         );
     }
-    pad(&mut atlas, &mut covered, cfg.padding_texels);
+    erode(&mut covered, cfg.size as usize, cfg.edge_erosion_texels);
+    pad(
+        &mut atlas,
+        &mut covered,
+        cfg.padding_texels + cfg.edge_erosion_texels,
+    );
     Ok(Texture {
         atlas,
         side_colour_transform: transform,
         seam_x_mm: seam_x,
     })
+}
+
+/// Marks as uncovered every covered texel within `rounds` texels (4-neighbourhood) of an
+/// uncovered one, so [`pad`] refills the border from inside.
+fn erode(covered: &mut [bool], n: usize, rounds: u32) {
+    for _ in 0..rounds {
+        let before = covered.to_vec();
+        for y in 0..n {
+            for x in 0..n {
+                if !before[y * n + x] {
+                    continue;
+                }
+                let edge = x == 0
+                    || y == 0
+                    || x + 1 == n
+                    || y + 1 == n
+                    || !before[y * n + x - 1]
+                    || !before[y * n + x + 1]
+                    || !before[(y - 1) * n + x]
+                    || !before[(y + 1) * n + x];
+                if edge {
+                    covered[y * n + x] = false;
+                }
+            }
+        }
+    }
 }
 
 /// Grows covered texels into their uncovered neighbours, `rounds` texels deep.
