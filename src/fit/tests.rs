@@ -101,8 +101,8 @@ fn refitted_muscles_land_near_the_true_ones() {
     }
 }
 
-// The core issue asks for <= 0.5 mm. Measured: smooth field (the default) 0.45 mm; the
-// paper's vector displacement 0.88 mm, guarded at its measured level.
+// The core issue asks for <= 0.5 mm. Measured: smooth field (the default) 0.47 mm; the
+// paper's vector displacement 0.94 mm, guarded at its measured level.
 #[test]
 fn happiness_on_the_fitted_face_matches_happiness_on_the_true_face() {
     let set = crate::expression::ExpressionSet::bundled().unwrap();
