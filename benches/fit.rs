@@ -2,7 +2,7 @@
 //! subject on one core, the figure the core issue asks for; and the texture atlas.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use facefit::fit::{fit, FitConfig};
+use facefit::fit::{fit, FitConfig, VertexFit};
 use facefit::geometry::Facing;
 use facefit::model::generic::bundled_generic;
 use facefit::subject::{project_landmarks, typical_projections, KnownDeformation};
@@ -19,11 +19,22 @@ fn bench_fit(c: &mut Criterion) {
     let truth = KnownDeformation::default().apply(&generic);
     let (pf, ps) = typical_projections(Facing::Left);
     let input = project_landmarks(&truth, &pf, &ps);
-    let cfg = FitConfig::default();
     let pool = one_core();
-    c.bench_function("fit_known_subject_one_core", |b| {
-        b.iter(|| pool.install(|| fit(&generic, &input, &cfg).expect("fit")))
-    });
+    for (name, vertex_fit) in [
+        ("fit_smooth_field_one_core", VertexFit::SmoothField),
+        (
+            "fit_vector_displacement_one_core",
+            VertexFit::VectorDisplacement,
+        ),
+    ] {
+        let cfg = FitConfig {
+            vertex_fit,
+            ..FitConfig::default()
+        };
+        c.bench_function(name, |b| {
+            b.iter(|| pool.install(|| fit(&generic, &input, &cfg).expect("fit")))
+        });
+    }
 }
 
 criterion_group!(benches, bench_fit);

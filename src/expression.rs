@@ -380,3 +380,39 @@ mod tests {
         assert!(err.contains("unknown expression 'grin'"), "{err}");
     }
 }
+
+#[cfg(test)]
+mod bundled_tests {
+    use super::*;
+    use crate::model::generic::bundled_generic;
+
+    #[test]
+    fn the_bundled_library_has_neutral_and_the_six_expressions_on_real_muscles() {
+        let set = ExpressionSet::bundled().unwrap();
+        let model = bundled_generic().unwrap();
+        let names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
+        set.validate(Path::new("data/expressions.json"), Some(&names))
+            .unwrap();
+        assert!(set.get("neutral").unwrap().is_empty());
+        for e in SIX_EXPRESSIONS {
+            assert!(!set.get(e).unwrap().is_empty(), "{e}");
+        }
+    }
+
+    #[test]
+    fn the_bundled_greeting_sequence_loads_and_lasts_four_seconds() {
+        let set = ExpressionSet::bundled().unwrap();
+        let model = bundled_generic().unwrap();
+        let names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sequences/greeting.json");
+        let seq = Sequence::load(&path, &set, &names).unwrap();
+        assert_eq!(seq.duration(), 4.0);
+        assert_eq!(seq.frame_count(), 101);
+        let mid = seq.contractions_at(1.9, &set);
+        assert_eq!(
+            mid,
+            *set.get("happiness").unwrap(),
+            "held between 1.4 and 2.4 s"
+        );
+    }
+}

@@ -249,3 +249,57 @@ fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
         stderr(&o)
     );
 }
+
+#[test]
+fn animate_plays_the_bundled_sequence_file() {
+    let (dir, lm) = sample_copy();
+    let out = dir.path().join("fit");
+    let o = facefit(
+        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let seq = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sequences/greeting.json");
+    let anim = dir.path().join("greeting");
+    let o = facefit(
+        &[
+            "animate",
+            out.join("model.json").to_str().unwrap(),
+            "--sequence",
+            seq.to_str().unwrap(),
+            "-o",
+            anim.to_str().unwrap(),
+            "--width",
+            "64",
+            "--height",
+            "80",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("101 frames"));
+    // A broken sequence file is one line naming it.
+    let bad = dir.path().join("bad.json");
+    std::fs::write(
+        &bad,
+        "{\"format\": \"facefit-sequence\", \"version\": 1, \"fps\": 0, \"keyframes\": []}",
+    )
+    .unwrap();
+    let o = facefit(
+        &[
+            "animate",
+            out.join("model.json").to_str().unwrap(),
+            "--sequence",
+            bad.to_str().unwrap(),
+            "-o",
+            "x",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stderr(&o).contains("bad.json") && stderr(&o).contains("fps"),
+        "{}",
+        stderr(&o)
+    );
+}
