@@ -123,6 +123,17 @@ fn load_view_photo(
     Ok(Some(img))
 }
 
+/// A photo with its projection, when both exist.
+fn photo<'a>(
+    image: Option<&'a RgbImage>,
+    projection: Option<&ViewProjection>,
+) -> Option<Photo<'a>> {
+    Some(Photo {
+        image: image?,
+        projection: *projection?,
+    })
+}
+
 /// Fits one subject from its landmark file, in memory.
 ///
 /// # Errors
@@ -147,25 +158,11 @@ pub fn fit_subject(
     let fitted = fit(generic, &input, &opts.fit)?;
 
     let t = Instant::now();
-    let photo = |img: &Option<RgbImage>, view: View| -> Option<(RgbImage, ViewProjection)> {
-        let p = fitted.report.projections.get(&view)?;
-        img.as_ref().map(|i| (i.clone(), *p))
-    };
-    let front = photo(&front_img, View::Front);
-    let side = photo(&side_img, View::Side);
-    fn as_photo(x: &Option<(RgbImage, ViewProjection)>) -> Option<Photo<'_>> {
-        x.as_ref().map(|(image, projection)| Photo {
-            image,
-            projection: *projection,
-        })
-    }
-    let texture = build_texture(
-        &fitted.model,
-        as_photo(&front),
-        as_photo(&side),
-        &opts.texture,
-    )?;
-    let iris = as_photo(&front)
+    let projections = &fitted.report.projections;
+    let front = photo(front_img.as_ref(), projections.get(&View::Front));
+    let side = photo(side_img.as_ref(), projections.get(&View::Side));
+    let texture = build_texture(&fitted.model, front, side, &opts.texture)?;
+    let iris = front
         .and_then(|p| iris_colour(&fitted.model, &p))
         .unwrap_or(DEFAULT_IRIS);
     timings.insert("texture".to_string(), t.elapsed().as_secs_f64() * 1e3);
