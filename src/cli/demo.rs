@@ -74,13 +74,7 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     let written = write_outputs(&s.out, &landmarks, &file, &result, &expressions)?;
     println!(
         "  fitted in {:.1} ms; model and exports:",
-        result
-            .fitted
-            .report
-            .timings_ms
-            .get("total")
-            .copied()
-            .unwrap_or(0.0)
+        result.fitted.report.total_ms()
     );
     for p in &written {
         println!("    {}", p.display());

@@ -118,13 +118,7 @@ pub fn run(s: &FitSettings) -> Result<()> {
     println!(
         "fitted {} in {:.1} ms ({} landmarks, {} vertices); wrote:",
         file.subject,
-        result
-            .fitted
-            .report
-            .timings_ms
-            .get("total")
-            .copied()
-            .unwrap_or(0.0),
+        result.fitted.report.total_ms(),
         result.fitted.report.landmarks.len(),
         result.fitted.model.vertices.len()
     );

@@ -232,31 +232,7 @@ pub fn morph_targets(
     out
 }
 
-/// Normal assumed for a vertex no triangle of non-zero area touches: towards the front
-/// camera, which is where the facemask faces.
-const FALLBACK_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
-
-/// Smooth vertex normals, each the normalised sum of its triangles' unnormalised normals
-/// (so larger triangles weigh more), assuming counter-clockwise triangles. Vertices without
-/// any area get +z.
-pub fn smooth_normals(positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
-    let mut sum = vec![Vector3::zeros(); positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| i as usize);
-        let (Some(pa), Some(pb), Some(pc)) = (positions.get(a), positions.get(b), positions.get(c))
-        else {
-            continue;
-        };
-        // Twice the triangle's area times its unit normal.
-        let n = (pb - pa).cross(&(pc - pa));
-        for i in [a, b, c] {
-            sum[i] += n;
-        }
-    }
-    sum.into_iter()
-        .map(|n| n.try_normalize(f64::EPSILON).unwrap_or(FALLBACK_NORMAL))
-        .collect()
-}
+pub use crate::model::{smooth_normals, FALLBACK_NORMAL};
 
 /// The model's eyes in a fixed order (left, then right) with their node / object names.
 pub(crate) fn named_eyes(model: &FaceModel) -> Vec<(&'static str, Eye)> {

@@ -232,6 +232,13 @@ pub struct FitReport {
     pub warnings: Vec<String>,
 }
 
+impl FitReport {
+    /// Wall-clock milliseconds of the whole fit.
+    pub fn total_ms(&self) -> f64 {
+        self.timings_ms.get("total").copied().unwrap_or(0.0)
+    }
+}
+
 /// The fitted model and its report.
 #[derive(Clone, Debug)]
 pub struct Fitted {

@@ -9,6 +9,7 @@ pub mod generic;
 use crate::error::{Error, Result};
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::LandmarkId;
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -93,6 +94,32 @@ pub struct FaceModel {
     pub eyes: BTreeMap<Side, Eye>,
     /// Every landmark id of the scheme and its vertex.
     pub landmarks: BTreeMap<LandmarkId, LandmarkVertex>,
+}
+
+/// Normal assumed for a vertex no triangle of non-zero area touches: towards the front
+/// camera, which is where the facemask faces.
+pub const FALLBACK_NORMAL: Vector3<f64> = Vector3::new(0.0, 0.0, 1.0);
+
+/// Smooth vertex normals, each the normalised sum of its triangles' unnormalised normals
+/// (so larger triangles weigh more), assuming counter-clockwise triangles. Vertices without
+/// any area get +z.
+pub fn smooth_normals(positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
+    let mut sum = vec![Vector3::zeros(); positions.len()];
+    for t in triangles {
+        let [a, b, c] = t.map(|i| i as usize);
+        let (Some(pa), Some(pb), Some(pc)) = (positions.get(a), positions.get(b), positions.get(c))
+        else {
+            continue;
+        };
+        // Twice the triangle's area times its unit normal.
+        let n = (pb - pa).cross(&(pc - pa));
+        for i in [a, b, c] {
+            sum[i] += n;
+        }
+    }
+    sum.into_iter()
+        .map(|n| n.try_normalize(f64::EPSILON).unwrap_or(FALLBACK_NORMAL))
+        .collect()
 }
 
 impl FaceModel {

@@ -203,28 +203,7 @@ pub fn is_visible(frame: &Frame, camera: &Camera, p: &Vector3<f64>, tolerance_mm
     q.depth <= frame.depth_at(col as u32, row as u32) + tolerance_mm
 }
 
-/// Area-weighted smooth vertex normals: the sum of the (unnormalised) cross products of the
-/// triangles around a vertex, so large triangles count more; zero for unused vertices.
-pub fn smooth_normals(positions: &[Vector3<f64>], triangles: &[[u32; 3]]) -> Vec<Vector3<f64>> {
-    let mut normals = vec![Vector3::zeros(); positions.len()];
-    for t in triangles {
-        let [a, b, c] = t.map(|i| i as usize);
-        if a >= positions.len() || b >= positions.len() || c >= positions.len() {
-            continue;
-        }
-        let n = (positions[b] - positions[a]).cross(&(positions[c] - positions[a]));
-        for i in [a, b, c] {
-            normals[i] += n;
-        }
-    }
-    for n in &mut normals {
-        let len = n.norm();
-        if len > 0.0 {
-            *n /= len;
-        }
-    }
-    normals
-}
+pub use crate::model::smooth_normals;
 
 /// A mesh ready to raster: projected vertices (in sample coordinates) and normals.
 struct Prepared<'a> {
