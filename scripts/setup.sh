@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what facefit needs on a fresh Debian machine with Rust, and nothing that is
 # already there. `--tests` adds what the test suite needs (Node.js for the Khronos glTF
-# validator, and the validator itself from the npm registry).
+# validator, and the validator itself from the npm registry; Debian's Chromium and
+# playwright-core for the review page's browser tests).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,6 +20,9 @@ packages=(libopencv-dev opencv-data clang libclang-dev pkg-config)
 if [ "$want_tests" = 1 ]; then
   command -v node >/dev/null 2>&1 || packages+=(nodejs)
   command -v npm >/dev/null 2>&1 || packages+=(npm)
+  # The review page's end-to-end tests drive Debian's own Chromium (playwright-core
+  # downloads no browser); chromium-driver is there for WebDriver clients.
+  packages+=(chromium chromium-driver)
 fi
 
 missing=()
@@ -33,7 +37,8 @@ if [ ${#missing[@]} -gt 0 ]; then
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 fi
 
-if [ "$want_tests" = 1 ] && [ ! -d tests/support/node_modules/gltf-validator ]; then
-  echo "setup.sh: installing the Khronos glTF validator (npm gltf-validator)" >&2
+if [ "$want_tests" = 1 ] && { [ ! -d tests/support/node_modules/gltf-validator ] ||
+  [ ! -d tests/support/node_modules/playwright-core ]; }; then
+  echo "setup.sh: installing the test tools (npm gltf-validator, playwright-core)" >&2
   npm ci --prefix tests/support --no-audit --no-fund --loglevel=error >/dev/null
 fi

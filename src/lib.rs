@@ -24,6 +24,7 @@ pub mod muscle;
 pub mod photo;
 pub mod pipeline;
 pub mod render;
+pub mod review;
 pub mod sample;
 pub mod subject;
 pub mod texture;

@@ -6,6 +6,7 @@
 mod animate;
 mod demo;
 mod fit;
+mod review;
 
 use clap::{Parser, Subcommand};
 
@@ -21,7 +22,7 @@ pub const EXIT_USAGE: i32 = 2;
 #[derive(Debug, Parser)]
 #[command(name = "facefit", version, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy"
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json"
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -36,6 +37,8 @@ enum Command {
     Fit(fit::FitArgs),
     /// Renders an expression or a sequence on a fitted model as PNG frames and a GIF.
     Animate(animate::AnimateArgs),
+    /// The operator's review page in a browser, served on 127.0.0.1 only.
+    Review(review::ReviewArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -53,6 +56,7 @@ pub fn main() -> i32 {
         Command::Demo(a) => a.settings().and_then(|s| demo::run(&s)),
         Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
+        Command::Review(a) => a.settings().and_then(review::run),
     };
     match result {
         Ok(()) => EXIT_OK,

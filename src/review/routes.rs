@@ -1,0 +1,522 @@
+//! The review server's routes. Every request passes [`security::check`] first; then the
+//! path is matched against a fixed table, so nothing in a URL ever becomes a file path. A
+//! photo is found through its landmark file's `image` name, and only when that name is a
+//! plain relative path inside the subject's folder.
+
+use super::live::{height_map, height_map_from_pairs, render_names};
+use super::security::{self, RequestFacts, TOKEN_HEADER};
+use super::store::{self, Change, SaveError, Verdict};
+use super::{lock, Shared};
+use crate::error::Error;
+use crate::geometry::View;
+use crate::landmarks::file::{LandmarkFile, Observation};
+use crate::landmarks::scheme::LandmarkId;
+use serde_json::{json, Value};
+use std::io::Read;
+use std::path::{Component, Path};
+
+/// The page, its script and its style, compiled in: nothing is fetched at run time.
+const INDEX_HTML: &str = include_str!("../../templates/review/index.html");
+const REVIEW_JS: &str = include_str!("../../templates/review/review.js");
+const REVIEW_CSS: &str = include_str!("../../templates/review/review.css");
+
+/// Where the page's HTML takes the session token (in its script and style URLs).
+const TOKEN_PLACEHOLDER: &str = "__TOKEN__";
+
+/// Largest request body accepted: an edit is a few hundred bytes; 64 KiB leaves room for
+/// anything legitimate and stops a runaway upload.
+const MAX_BODY_BYTES: u64 = 64 * 1024;
+
+/// Headers on every answer: nothing cached (the token is in the URL, the data changes),
+/// no MIME sniffing, no framing by other pages, no Referer carrying the token away.
+const COMMON_HEADERS: [(&str, &str); 4] = [
+    ("Cache-Control", "no-store"),
+    ("X-Content-Type-Options", "nosniff"),
+    ("X-Frame-Options", "DENY"),
+    ("Referrer-Policy", "no-referrer"),
+];
+
+/// The page may load its own script, style, photos and renders, and nothing else.
+const CONTENT_SECURITY_POLICY: &str = "default-src 'none'; script-src 'self'; style-src 'self'; \
+     img-src 'self'; connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'none'";
+
+/// One answer.
+struct Reply {
+    status: u16,
+    content_type: &'static str,
+    body: Vec<u8>,
+    etag: Option<String>,
+}
+
+impl Reply {
+    fn new(status: u16, content_type: &'static str, body: Vec<u8>) -> Reply {
+        Reply {
+            status,
+            content_type,
+            body,
+            etag: None,
+        }
+    }
+
+    fn json(status: u16, value: &Value) -> Reply {
+        Reply::new(status, "application/json", value.to_string().into_bytes())
+    }
+
+    fn error(status: u16, message: impl Into<String>) -> Reply {
+        Reply::json(status, &json!({ "error": message.into() }))
+    }
+
+    fn into_response(self) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
+        let mut r = tiny_http::Response::from_data(self.body).with_status_code(self.status);
+        let mut headers: Vec<(&str, String)> = COMMON_HEADERS
+            .iter()
+            .map(|(k, v)| (*k, v.to_string()))
+            .collect();
+        headers.push(("Content-Type", self.content_type.to_string()));
+        if self.content_type.starts_with("text/html") {
+            headers.push(("Content-Security-Policy", CONTENT_SECURITY_POLICY.into()));
+        }
+        if let Some(e) = self.etag {
+            headers.push(("ETag", format!("\"{e}\"")));
+        }
+        for (k, v) in headers {
+            if let Ok(h) = tiny_http::Header::from_bytes(k.as_bytes(), v.as_bytes()) {
+                r.add_header(h);
+            }
+        }
+        r
+    }
+}
+
+fn header<'a>(request: &'a tiny_http::Request, name: &str) -> Option<&'a str> {
+    request
+        .headers()
+        .iter()
+        .find(|h| h.field.as_str().as_str().eq_ignore_ascii_case(name))
+        .map(|h| h.value.as_str())
+}
+
+/// Answers one request.
+pub(super) fn handle(shared: &Shared, mut request: tiny_http::Request) {
+    let url = request.url().to_owned();
+    let (path, query) = url.split_once('?').unwrap_or((url.as_str(), ""));
+    let facts = RequestFacts {
+        host: header(&request, "Host"),
+        origin: header(&request, "Origin"),
+        token_header: header(&request, TOKEN_HEADER),
+        token_query: query.split('&').find_map(|kv| kv.strip_prefix("token=")),
+    };
+    let reply = match security::check(&facts, shared.port, &shared.token) {
+        Err(refusal) => {
+            eprintln!(
+                "facefit review: refused {} {path}: {}",
+                request.method(),
+                refusal.message()
+            );
+            Reply::error(403, refusal.message())
+        }
+        Ok(()) => route(shared, &mut request, path),
+    };
+    // The browser may have gone away; there is no one left to tell.
+    let _ = request.respond(reply.into_response());
+}
+
+fn route(shared: &Shared, request: &mut tiny_http::Request, path: &str) -> Reply {
+    let segments: Vec<&str> = path.split('/').filter(|s| !s.is_empty()).collect();
+    if let Some(bad) = segments
+        .iter()
+        .find(|s| **s == ".." || **s == "." || s.contains('%') || s.contains('\\'))
+    {
+        return Reply::error(
+            400,
+            format!("path segment '{bad}' refused: no file paths here"),
+        );
+    }
+    let get = *request.method() == tiny_http::Method::Get;
+    let post = *request.method() == tiny_http::Method::Post;
+    match (get, post, segments.as_slice()) {
+        (true, _, []) => Reply::new(
+            200,
+            "text/html; charset=utf-8",
+            INDEX_HTML
+                .replace(TOKEN_PLACEHOLDER, shared.token.as_str())
+                .into_bytes(),
+        ),
+        (true, _, ["static", "review.js"]) => Reply::new(
+            200,
+            "text/javascript; charset=utf-8",
+            REVIEW_JS.as_bytes().to_vec(),
+        ),
+        (true, _, ["static", "review.css"]) => Reply::new(
+            200,
+            "text/css; charset=utf-8",
+            REVIEW_CSS.as_bytes().to_vec(),
+        ),
+        (true, _, ["api", "queue"]) => queue_reply(shared),
+        (_, _, ["api", "s", index, rest @ ..]) => {
+            let Some(i) = index
+                .parse::<usize>()
+                .ok()
+                .filter(|i| *i < shared.subjects.len())
+            else {
+                return Reply::error(404, format!("no subject {index} in this queue"));
+            };
+            match (get, post, rest) {
+                (true, _, ["state"]) => state_reply(shared, i),
+                (true, _, ["photo", view]) => photo_reply(shared, i, view),
+                (true, _, ["render", name]) => render_reply(shared, i, name),
+                (_, true, ["point"]) => save_reply(shared, request, i, parse_point),
+                (_, true, ["verdict"]) => save_reply(shared, request, i, parse_verdict),
+                _ => Reply::error(404, format!("{path}: no such page")),
+            }
+        }
+        _ => Reply::error(404, format!("{path}: no such page")),
+    }
+}
+
+fn queue_reply(shared: &Shared) -> Reply {
+    let entries: Vec<Value> = shared
+        .subjects
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match store::load(&s.path) {
+            Ok(l) => json!({
+                "index": i,
+                "subject": l.file.subject,
+                "least_trust": store::least_trust(&l.file),
+                "accepted": store::verdict(&l.file) == Verdict::Accepted,
+            }),
+            Err(e) => json!({ "index": i, "error": e.to_string() }),
+        })
+        .collect();
+    Reply::json(200, &json!({ "subjects": entries }))
+}
+
+fn view_of(name: &str) -> Option<View> {
+    View::ALL.into_iter().find(|v| v.name() == name)
+}
+
+/// Lists of the page: every observation, least trusted first (then front before side,
+/// then the scheme's order).
+fn points_json(file: &LandmarkFile) -> Vec<Value> {
+    let mut rows: Vec<(f64, usize, LandmarkId, View, &Observation)> = View::ALL
+        .into_iter()
+        .enumerate()
+        .flat_map(|(vi, v)| {
+            file.observations_in(v)
+                .map(move |(id, o)| (store::trust(o), vi, id, v, o))
+        })
+        .collect();
+    rows.sort_by(|a, b| {
+        a.0.total_cmp(&b.0)
+            .then(a.1.cmp(&b.1))
+            .then(a.2.index().cmp(&b.2.index()))
+    });
+    rows.into_iter()
+        .map(|(trust, _, id, view, obs)| {
+            let (x, y, confidence) = match obs {
+                Observation::Seen(s) => (Some(s.position.x), Some(s.position.y), s.confidence),
+                Observation::Hidden { .. } => (None, None, None),
+            };
+            json!({
+                "id": id.to_string(),
+                "view": view.name(),
+                "x": x,
+                "y": y,
+                "hidden": x.is_none(),
+                "source": obs.source().name(),
+                "confidence": confidence,
+                "trust": trust,
+            })
+        })
+        .collect()
+}
+
+/// The height guide between the photos: from the latest fit's projections, or from the
+/// points both photos show when there is no fit.
+fn guide_json(file: &LandmarkFile, live: Option<&super::LiveResult>) -> Value {
+    let from_fit = live.and_then(|r| {
+        let f = r.projections.get(&View::Front)?;
+        let s = r.projections.get(&View::Side)?;
+        Some((height_map(f, s), "fit"))
+    });
+    let line = from_fit.or_else(|| {
+        let pairs: Vec<(f64, f64)> = LandmarkId::all()
+            .filter_map(|id| Some((file.seen(id, View::Front)?.y, file.seen(id, View::Side)?.y)))
+            .collect();
+        height_map_from_pairs(&pairs).map(|l| (l, "points"))
+    });
+    match line {
+        Some(((a, b), basis)) if a.abs() > f64::EPSILON => json!({
+            "front_to_side": [a, b],
+            "side_to_front": [1.0 / a, -b / a],
+            "basis": basis,
+        }),
+        _ => Value::Null,
+    }
+}
+
+fn state_reply(shared: &Shared, index: usize) -> Reply {
+    let subject = &shared.subjects[index];
+    let loaded = match store::load(&subject.path) {
+        Ok(l) => l,
+        Err(e) => return Reply::error(422, e.to_string()),
+    };
+    let (live_json, result) = {
+        let live = lock(&subject.live);
+        let status = if live.done < live.requested {
+            "fitting"
+        } else if live.error.is_some() {
+            "failed"
+        } else if live.result.is_some() {
+            "ready"
+        } else {
+            "idle"
+        };
+        (
+            json!({
+                "status": status,
+                "generation": live.generation,
+                "error": live.error,
+                "renders": if live.result.is_some() { render_names(&shared.live) } else { Vec::new() },
+                "warnings": live.result.as_ref().map(|r| r.warnings.clone()).unwrap_or_default(),
+                "elapsed_ms": live.result.as_ref().map(|r| r.elapsed_ms),
+            }),
+            live.result.clone(),
+        )
+    };
+    // A subject opened for the first time has never been fitted.
+    if live_json["status"] == "idle" {
+        shared.request_refit(index);
+    }
+    let views: serde_json::Map<String, Value> = View::ALL
+        .into_iter()
+        .filter_map(|v| {
+            let info = loaded.file.view(v)?;
+            Some((
+                v.name().to_owned(),
+                json!({
+                    "width": info.width,
+                    "height": info.height,
+                    "image": info.image,
+                    "facing": info.facing.map(|f| match f {
+                        crate::geometry::Facing::Left => "left",
+                        crate::geometry::Facing::Right => "right",
+                    }),
+                }),
+            ))
+        })
+        .collect();
+    let body = json!({
+        "index": index,
+        "count": shared.subjects.len(),
+        "subject": loaded.file.subject,
+        "file": subject.path.display().to_string(),
+        "etag": loaded.etag,
+        "accepted": store::verdict(&loaded.file) == Verdict::Accepted,
+        "views": views,
+        "points": points_json(&loaded.file),
+        "guide": guide_json(&loaded.file, result.as_deref()),
+        "live": live_json,
+    });
+    let mut r = Reply::json(200, &body);
+    r.etag = Some(loaded.etag);
+    r
+}
+
+/// Whether a landmark file's `image` name stays inside the subject's folder: relative,
+/// and made of plain names only (no `..`, no root, no drive).
+fn is_inside_name(name: &str) -> bool {
+    let p = Path::new(name);
+    !name.is_empty() && p.components().all(|c| matches!(c, Component::Normal(_)))
+}
+
+fn photo_reply(shared: &Shared, index: usize, view: &str) -> Reply {
+    let subject = &shared.subjects[index];
+    let Some(view) = view_of(view) else {
+        return Reply::error(404, format!("no view '{view}' (front or side)"));
+    };
+    let file = match store::load(&subject.path) {
+        Ok(l) => l.file,
+        Err(e) => return Reply::error(422, e.to_string()),
+    };
+    let Some(info) = file.view(view) else {
+        return Reply::error(404, format!("{}: no {view} view", subject.path.display()));
+    };
+    if !is_inside_name(&info.image) {
+        return Reply::error(
+            403,
+            format!(
+                "{}: {view} image '{}' is outside the subject's folder; not served",
+                subject.path.display(),
+                info.image
+            ),
+        );
+    }
+    let content_type = match Path::new(&info.image)
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("png") => "image/png",
+        Some("jpg" | "jpeg") => "image/jpeg",
+        _ => {
+            return Reply::error(
+                403,
+                format!(
+                    "{view} image '{}' is not a PNG or JPEG; not served",
+                    info.image
+                ),
+            )
+        }
+    };
+    let dir = subject.path.parent().unwrap_or(Path::new("."));
+    match crate::io::read(&dir.join(&info.image)) {
+        Ok(bytes) => Reply::new(200, content_type, bytes),
+        Err(e) => Reply::error(404, e.to_string()),
+    }
+}
+
+fn render_reply(shared: &Shared, index: usize, name: &str) -> Reply {
+    let Some(stem) = name.strip_suffix(".png") else {
+        return Reply::error(404, format!("{name}: renders are .png"));
+    };
+    let live = lock(&shared.subjects[index].live);
+    match live.result.as_ref().and_then(|r| r.renders.get(stem)) {
+        Some(bytes) => Reply::new(200, "image/png", bytes.clone()),
+        None => Reply::error(404, format!("no render '{stem}' (yet)")),
+    }
+}
+
+type Parser = fn(&Value) -> Result<Change, String>;
+
+fn parse_point(body: &Value) -> Result<Change, String> {
+    let id_text = body["id"].as_str().ok_or("the edit names no point id")?;
+    let id = LandmarkId::parse(id_text).ok_or_else(|| format!("unknown point id '{id_text}'"))?;
+    let view_text = body["view"].as_str().ok_or("the edit names no view")?;
+    let view = view_of(view_text).ok_or_else(|| format!("unknown view '{view_text}'"))?;
+    let observation = match &body["observation"] {
+        Value::Null => None,
+        o @ Value::Object(_) => Some(o.clone()),
+        _ => {
+            return Err(format!(
+                "{id} {view}: observation must be an object or null"
+            ))
+        }
+    };
+    Ok(Change::Point {
+        id,
+        view,
+        observation,
+    })
+}
+
+fn parse_verdict(body: &Value) -> Result<Change, String> {
+    match body["accepted"].as_bool() {
+        Some(true) => Ok(Change::Verdict(Verdict::Accepted)),
+        Some(false) => Ok(Change::Verdict(Verdict::Open)),
+        None => Err("the verdict needs \"accepted\": true or false".into()),
+    }
+}
+
+fn save_reply(
+    shared: &Shared,
+    request: &mut tiny_http::Request,
+    index: usize,
+    parse: Parser,
+) -> Reply {
+    let is_json = header(request, "Content-Type")
+        .is_some_and(|c| c.to_ascii_lowercase().starts_with("application/json"));
+    if !is_json {
+        return Reply::error(415, "edits are sent as application/json");
+    }
+    let Some(expected) = header(request, "If-Match")
+        .map(|e| e.trim_start_matches("W/").trim_matches('"').to_owned())
+    else {
+        return Reply::error(
+            428,
+            "an edit must name the version it was made on (If-Match)",
+        );
+    };
+    let mut body = Vec::new();
+    if let Err(e) = request
+        .as_reader()
+        .take(MAX_BODY_BYTES + 1)
+        .read_to_end(&mut body)
+    {
+        return Reply::error(400, format!("cannot read the edit: {e}"));
+    }
+    if body.len() as u64 > MAX_BODY_BYTES {
+        return Reply::error(
+            413,
+            format!("edit larger than {MAX_BODY_BYTES} bytes refused"),
+        );
+    }
+    let change = match serde_json::from_slice::<Value>(&body)
+        .map_err(|e| format!("the edit is not JSON: {e}"))
+        .and_then(|v| parse(&v))
+    {
+        Ok(c) => c,
+        Err(m) => return Reply::error(400, m),
+    };
+    let subject = &shared.subjects[index];
+    match store::apply(&subject.path, &expected, &change) {
+        Ok(_) => {
+            if matches!(change, Change::Point { .. }) {
+                shared.request_refit(index);
+            }
+            state_reply(shared, index)
+        }
+        Err(e @ SaveError::Stale { .. }) => {
+            let current = match &e {
+                SaveError::Stale { current, .. } => current.clone(),
+                SaveError::Refused(_) => String::new(),
+            };
+            Reply::json(409, &json!({ "error": e.to_string(), "etag": current }))
+        }
+        Err(SaveError::Refused(Error::Io { path, source })) => {
+            Reply::error(500, format!("not saved: {}: {source}", path.display()))
+        }
+        Err(e) => Reply::error(400, e.to_string()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn image_names_that_leave_the_subject_folder_are_not_inside() {
+        assert!(is_inside_name("front.png"));
+        assert!(is_inside_name("photos/front.png"));
+        for bad in [
+            "../front.png",
+            "/etc/passwd",
+            "a/../../b.png",
+            "",
+            "./x.png",
+        ] {
+            assert!(!is_inside_name(bad), "{bad}");
+        }
+    }
+
+    #[test]
+    fn an_edit_body_is_parsed_into_a_change_or_refused_by_name() {
+        let c = parse_point(
+            &json!({"id": "pronasale", "view": "side", "observation": {"hidden": true}}),
+        )
+        .unwrap();
+        assert!(matches!(
+            c,
+            Change::Point {
+                view: View::Side,
+                ..
+            }
+        ));
+        let e = parse_point(&json!({"id": "pronasal", "view": "side", "observation": null}))
+            .unwrap_err();
+        assert!(e.contains("pronasal"), "{e}");
+        assert!(parse_verdict(&json!({})).is_err());
+    }
+}
