@@ -19,6 +19,7 @@ use std::path::{Component, Path};
 const INDEX_HTML: &str = include_str!("../../templates/review/index.html");
 const REVIEW_JS: &str = include_str!("../../templates/review/review.js");
 const REVIEW_CSS: &str = include_str!("../../templates/review/review.css");
+const FAVICON_SVG: &str = include_str!("../../templates/review/favicon.svg");
 
 /// Where the page's HTML takes the session token (in its script and style URLs).
 const TOKEN_PLACEHOLDER: &str = "__TOKEN__";
@@ -152,6 +153,9 @@ fn route(shared: &Shared, request: &mut tiny_http::Request, path: &str) -> Reply
             "text/css; charset=utf-8",
             REVIEW_CSS.as_bytes().to_vec(),
         ),
+        (true, _, ["static", "favicon.svg"]) => {
+            Reply::new(200, "image/svg+xml", FAVICON_SVG.as_bytes().to_vec())
+        }
         (true, _, ["api", "queue"]) => queue_reply(shared),
         (_, _, ["api", "s", index, rest @ ..]) => {
             let Some(i) = index

@@ -1,0 +1,469 @@
+// facefit review: the operator's page. Plain script, no libraries: the server compiles it
+// into the binary, so nothing is fetched at run time.
+//
+// The server is the only source of truth: every edit is sent at once with the ETag of the
+// version it was made on, and the page redraws from the state the server answers with. A
+// stale edit (the file changed elsewhere) comes back 409 and is shown, never applied.
+'use strict';
+
+const TOKEN = new URLSearchParams(location.search).get('token') || '';
+// How often the page asks whether a refit has finished: fits take about a second, and a
+// poll costs a few hundred bytes.
+const POLL_MS = 400;
+// Mouse wheel sensitivity: one notch (100 units) zooms by about 16 %.
+const WHEEL_ZOOM = 0.0015;
+// Zoom range relative to "fit the photo in the panel".
+const MIN_ZOOM = 0.5;
+const MAX_ZOOM = 20;
+// A press that moves less than this many screen pixels is a click, not a drag.
+const DRAG_THRESHOLD = 2;
+const VIEWS = ['front', 'side'];
+
+let subjectIndex = Number(new URLSearchParams(location.search).get('s') || 0);
+let state = null;
+let selected = null; // {id, view}
+let undoStack = [];
+let redoStack = [];
+let busy = false; // an edit is on its way: further edits wait for its answer
+let dragging = null;
+let pollTimer = null;
+let shownGeneration = -1;
+const panels = {};
+
+function api(path, options = {}) {
+  const headers = Object.assign({ 'X-Facefit-Token': TOKEN }, options.headers || {});
+  return fetch(path, Object.assign({}, options, { headers })).then(async (r) => {
+    let body = null;
+    try { body = await r.json(); } catch (e) { body = { error: `HTTP ${r.status}` }; }
+    return { ok: r.ok, status: r.status, body };
+  });
+}
+
+function url(path) {
+  return `${path}${path.includes('?') ? '&' : '?'}token=${encodeURIComponent(TOKEN)}`;
+}
+
+function say(text, kind = '') {
+  const m = document.getElementById('message');
+  m.textContent = text;
+  m.className = kind;
+}
+
+// --- colours -------------------------------------------------------------------------
+function colour(p) {
+  if (p.source === 'manual') return 'var(--manual)';
+  if (p.source === 'inferred') return 'var(--inferred)';
+  if (p.source === 'truth') return '#ffffff';
+  // auto: red (0) through yellow to green (1) by the detector's confidence
+  const c = p.confidence == null ? 0 : p.confidence;
+  return `hsl(${Math.round(120 * c)} 80% 45%)`;
+}
+
+function observationOf(p) {
+  if (!p) return null;
+  if (p.hidden) return { hidden: true, source: p.source };
+  const o = { x: p.x, y: p.y, source: p.source };
+  if (p.confidence != null) o.confidence = p.confidence;
+  return o;
+}
+
+function findPoint(id, view) {
+  return state && state.points.find((p) => p.id === id && p.view === view);
+}
+
+// --- panels: zoom and pan ------------------------------------------------------------
+function setupPanel(view) {
+  const viewport = document.getElementById(`viewport-${view}`);
+  const panel = { view, viewport, img: viewport.querySelector('img'),
+    guide: viewport.querySelector('.guide'), pins: new Map(), s: 1, tx: 0, ty: 0,
+    width: 0, height: 0, fitted: false };
+  panels[view] = panel;
+  panel.img.addEventListener('load', () => { fitPanel(panel); });
+  viewport.addEventListener('wheel', (e) => {
+    e.preventDefault();
+    const r = viewport.getBoundingClientRect();
+    const mx = e.clientX - r.left;
+    const my = e.clientY - r.top;
+    const base = baseScale(panel);
+    const s = Math.min(base * MAX_ZOOM, Math.max(base * MIN_ZOOM, panel.s * Math.exp(-e.deltaY * WHEEL_ZOOM)));
+    const f = s / panel.s;
+    panel.tx = mx - (mx - panel.tx) * f;
+    panel.ty = my - (my - panel.ty) * f;
+    panel.s = s;
+    layout(panel);
+  }, { passive: false });
+  viewport.addEventListener('pointerdown', (e) => {
+    if (e.target.closest('.pin')) return;
+    const start = { x: e.clientX, y: e.clientY, tx: panel.tx, ty: panel.ty };
+    viewport.setPointerCapture(e.pointerId);
+    viewport.classList.add('panning');
+    const move = (ev) => {
+      panel.tx = start.tx + ev.clientX - start.x;
+      panel.ty = start.ty + ev.clientY - start.y;
+      layout(panel);
+    };
+    const up = () => {
+      viewport.classList.remove('panning');
+      viewport.removeEventListener('pointermove', move);
+      viewport.removeEventListener('pointerup', up);
+    };
+    viewport.addEventListener('pointermove', move);
+    viewport.addEventListener('pointerup', up);
+  });
+}
+
+function baseScale(panel) {
+  const r = panel.viewport.getBoundingClientRect();
+  if (!panel.width || !panel.height) return 1;
+  return Math.min(r.width / panel.width, r.height / panel.height);
+}
+
+function fitPanel(panel) {
+  const r = panel.viewport.getBoundingClientRect();
+  panel.s = baseScale(panel);
+  panel.tx = (r.width - panel.width * panel.s) / 2;
+  panel.ty = (r.height - panel.height * panel.s) / 2;
+  panel.fitted = true;
+  layout(panel);
+}
+
+function layout(panel) {
+  panel.img.style.width = `${panel.width}px`;
+  panel.img.style.height = `${panel.height}px`;
+  panel.img.style.transform = `translate(${panel.tx}px, ${panel.ty}px) scale(${panel.s})`;
+  for (const [key, pin] of panel.pins) {
+    const p = pin.point;
+    const x = pin.dragX != null ? pin.dragX : p.x;
+    const y = pin.dragY != null ? pin.dragY : p.y;
+    pin.el.style.left = `${x * panel.s + panel.tx}px`;
+    pin.el.style.top = `${y * panel.s + panel.ty}px`;
+  }
+  drawGuide();
+}
+
+// Image pixel coordinates (origin top-left, pixel centres at +0.5, as in the file) of a
+// pointer event in a panel.
+function toImage(panel, e) {
+  const r = panel.viewport.getBoundingClientRect();
+  return { x: (e.clientX - r.left - panel.tx) / panel.s, y: (e.clientY - r.top - panel.ty) / panel.s };
+}
+
+function clamp(v, lo, hi) { return Math.min(hi, Math.max(lo, v)); }
+
+// --- pins ----------------------------------------------------------------------------
+function drawPins() {
+  for (const view of VIEWS) {
+    const panel = panels[view];
+    for (const pin of panel.pins.values()) pin.el.remove();
+    panel.pins.clear();
+    const info = state.views[view];
+    panel.viewport.parentElement.hidden = !info;
+    if (!info) continue;
+    if (panel.width !== info.width || panel.height !== info.height) panel.fitted = false;
+    panel.width = info.width;
+    panel.height = info.height;
+    for (const p of state.points) {
+      if (p.view !== view || p.hidden) continue;
+      const el = document.createElement('div');
+      el.className = `pin ${p.source}`;
+      el.dataset.id = p.id;
+      el.dataset.view = p.view;
+      el.dataset.source = p.source;
+      el.title = `${p.id} (${view}, ${p.source}${p.confidence != null ? `, ${p.confidence.toFixed(2)}` : ''})`;
+      el.innerHTML = '<span class="dot"></span><span class="label"></span>';
+      el.querySelector('.dot').style.background = colour(p);
+      el.querySelector('.label').textContent = p.id;
+      if (selected && selected.id === p.id && selected.view === view) el.classList.add('selected');
+      const pin = { el, point: p, dragX: null, dragY: null };
+      el.addEventListener('pointerdown', (e) => startDrag(panel, pin, e));
+      panel.viewport.appendChild(el);
+      panel.pins.set(`${p.id}/${view}`, pin);
+    }
+    if (!panel.fitted && panel.img.complete && panel.img.naturalWidth) fitPanel(panel);
+    else layout(panel);
+  }
+}
+
+function startDrag(panel, pin, e) {
+  e.preventDefault();
+  e.stopPropagation();
+  select(pin.point.id, pin.point.view);
+  if (busy) return;
+  const start = { x: e.clientX, y: e.clientY };
+  // Keep the grab offset, so the point does not jump to the cursor when picked up.
+  const grab = toImage(panel, e);
+  const offset = { x: grab.x - pin.point.x, y: grab.y - pin.point.y };
+  let moved = false;
+  pin.el.setPointerCapture(e.pointerId);
+  pin.el.classList.add('dragging');
+  dragging = pin;
+  const move = (ev) => {
+    if (Math.hypot(ev.clientX - start.x, ev.clientY - start.y) >= DRAG_THRESHOLD) moved = true;
+    if (!moved) return;
+    const q = toImage(panel, ev);
+    pin.dragX = clamp(q.x - offset.x, 0, panel.width);
+    pin.dragY = clamp(q.y - offset.y, 0, panel.height);
+    layout(panel);
+  };
+  const up = () => {
+    pin.el.removeEventListener('pointermove', move);
+    pin.el.removeEventListener('pointerup', up);
+    pin.el.classList.remove('dragging');
+    dragging = null;
+    if (moved && pin.dragX != null) {
+      const p = pin.point;
+      edit(p.id, p.view, observationOf(p), { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' });
+    }
+  };
+  pin.el.addEventListener('pointermove', move);
+  pin.el.addEventListener('pointerup', up);
+}
+
+// Hundredths of a pixel: finer than any operator places a point, and keeps the file tidy.
+function round(v) { return Math.round(v * 100) / 100; }
+
+// --- the list ------------------------------------------------------------------------
+function drawList() {
+  const ol = document.getElementById('points');
+  ol.textContent = '';
+  for (const p of state.points) {
+    const li = document.createElement('li');
+    li.dataset.id = p.id;
+    li.dataset.view = p.view;
+    li.className = p.hidden ? 'hidden' : '';
+    if (selected && selected.id === p.id && selected.view === p.view) li.classList.add('selected');
+    const score = p.hidden ? 'hidden' : (p.confidence != null ? p.confidence.toFixed(2) : p.source);
+    li.innerHTML = '<i class="dot"></i><span class="name"></span><span class="view"></span><span class="score"></span>';
+    li.querySelector('.dot').style.background = colour(p);
+    li.querySelector('.name').textContent = p.id;
+    li.querySelector('.view').textContent = p.view;
+    li.querySelector('.score').textContent = p.hidden ? `hidden, ${p.source}` : score;
+    li.addEventListener('click', () => select(p.id, p.view));
+    ol.appendChild(li);
+  }
+}
+
+function select(id, view) {
+  selected = { id, view };
+  for (const li of document.querySelectorAll('#points li')) {
+    const on = li.dataset.id === id && li.dataset.view === view;
+    li.classList.toggle('selected', on);
+    if (on) li.scrollIntoView({ block: 'nearest' });
+  }
+  for (const v of VIEWS) {
+    for (const pin of panels[v].pins.values()) {
+      pin.el.classList.toggle('selected', pin.point.id === id && pin.point.view === view);
+    }
+  }
+  drawGuide();
+}
+
+function step(delta) {
+  if (!state || state.points.length === 0) return;
+  let i = selected ? state.points.findIndex((p) => p.id === selected.id && p.view === selected.view) : -1;
+  i = i < 0 ? (delta > 0 ? 0 : state.points.length - 1) : (i + delta + state.points.length) % state.points.length;
+  select(state.points[i].id, state.points[i].view);
+}
+
+// The horizontal line on the other photo at the height the selected point must have there:
+// both photos see the model's y the same way up to their own scale and offset.
+function drawGuide() {
+  for (const v of VIEWS) panels[v].guide.hidden = true;
+  if (!state || !selected || !state.guide) return;
+  const p = findPoint(selected.id, selected.view);
+  if (!p || p.hidden) return;
+  const other = selected.view === 'front' ? 'side' : 'front';
+  const panel = panels[other];
+  if (!state.views[other]) return;
+  const [a, b] = selected.view === 'front' ? state.guide.front_to_side : state.guide.side_to_front;
+  const pin = panels[selected.view].pins.get(`${p.id}/${p.view}`);
+  const y = pin && pin.dragY != null ? pin.dragY : p.y;
+  const v = a * y + b;
+  panel.guide.style.top = `${v * panel.s + panel.ty}px`;
+  panel.guide.querySelector('span').textContent = `height of ${p.id} (${state.guide.basis})`;
+  panel.guide.dataset.y = String(v);
+  panel.guide.hidden = false;
+}
+
+// --- edits ---------------------------------------------------------------------------
+async function edit(id, view, before, after, record = 'new') {
+  if (busy) return false;
+  busy = true;
+  say(`saving ${id} (${view})…`);
+  const r = await api(`/api/s/${subjectIndex}/point`, {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', 'If-Match': `"${state.etag}"` },
+    body: JSON.stringify({ id, view, observation: after }),
+  });
+  busy = false;
+  if (!r.ok) {
+    say(r.body.error || `HTTP ${r.status}`, 'error');
+    drawPins();
+    return false;
+  }
+  const entry = { id, view, before, after };
+  if (record === 'new') { undoStack.push(entry); redoStack = []; }
+  else if (record === 'undo') redoStack.push(entry);
+  else if (record === 'redo') undoStack.push(entry);
+  say(`saved ${id} (${view}) as ${after ? (after.hidden ? 'hidden' : after.source) : 'removed'}`, 'ok');
+  apply(r.body);
+  return true;
+}
+
+function undo() {
+  const e = undoStack.pop();
+  if (!e) { say('nothing to undo'); return; }
+  edit(e.id, e.view, e.after, e.before, 'undo').then((ok) => { if (!ok) undoStack.push(e); });
+}
+
+function redo() {
+  const e = redoStack.pop();
+  if (!e) { say('nothing to redo'); return; }
+  edit(e.id, e.view, e.before, e.after, 'redo').then((ok) => { if (!ok) redoStack.push(e); });
+}
+
+function toggleHidden() {
+  if (!selected) { say('select a point first (j / k or click)'); return; }
+  const p = findPoint(selected.id, selected.view);
+  if (!p) return;
+  if (!p.hidden) {
+    edit(p.id, p.view, observationOf(p), { hidden: true, source: 'manual' });
+    return;
+  }
+  // Bring a hidden point back where it was last seen, else mid-photo at the guide height.
+  const seen = [...undoStack].reverse().find((e) => e.id === p.id && e.view === p.view && e.before && !e.before.hidden);
+  const info = state.views[p.view];
+  const at = seen ? { x: seen.before.x, y: seen.before.y } : { x: info.width / 2, y: info.height / 2 };
+  edit(p.id, p.view, observationOf(p), { x: at.x, y: at.y, source: 'manual' });
+}
+
+async function setAccepted(accepted) {
+  if (busy) return;
+  busy = true;
+  const r = await api(`/api/s/${subjectIndex}/verdict`, {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', 'If-Match': `"${state.etag}"` },
+    body: JSON.stringify({ accepted }),
+  });
+  busy = false;
+  if (!r.ok) { say(r.body.error || `HTTP ${r.status}`, 'error'); return; }
+  say(accepted ? `${r.body.subject} accepted` : `${r.body.subject} reopened`, 'ok');
+  apply(r.body);
+}
+
+// --- state ---------------------------------------------------------------------------
+function apply(s) {
+  const newSubject = !state || state.index !== s.index;
+  state = s;
+  document.body.dataset.etag = s.etag;
+  document.getElementById('subject').textContent = s.subject;
+  document.getElementById('position').textContent = `subject ${s.index + 1} of ${s.count} · ${s.file}`;
+  document.getElementById('accepted-badge').hidden = !s.accepted;
+  const acc = document.getElementById('accept');
+  acc.classList.toggle('on', s.accepted);
+  acc.textContent = s.accepted ? 'Accepted ✓' : 'Accept';
+  document.getElementById('prev').disabled = s.index === 0;
+  document.getElementById('next').disabled = s.index + 1 >= s.count;
+  if (newSubject) {
+    for (const v of VIEWS) {
+      panels[v].fitted = false;
+      if (s.views[v]) panels[v].img.src = url(`/api/s/${s.index}/photo/${v}`);
+    }
+    if (!selected && s.points.length) selected = { id: s.points[0].id, view: s.points[0].view };
+  }
+  if (selected && !findPoint(selected.id, selected.view)) selected = null;
+  drawPins();
+  drawList();
+  drawGuide();
+  drawLive();
+}
+
+function drawLive() {
+  const live = state.live;
+  const status = document.getElementById('fit-status');
+  const section = document.querySelector('.result');
+  section.classList.toggle('fitting', live.status === 'fitting');
+  if (live.status === 'fitting') status.textContent = 'refitting…';
+  else if (live.status === 'failed') status.textContent = `fit failed: ${live.error}`;
+  else if (live.status === 'ready') {
+    const w = live.warnings.length ? ` · ${live.warnings.length} warning(s): ${live.warnings.join('; ')}` : '';
+    status.textContent = `fitted in ${Math.round(live.elapsed_ms)} ms${w}`;
+  } else status.textContent = 'waiting for the first fit…';
+  const box = document.getElementById('renders');
+  if (live.generation !== shownGeneration && live.status !== 'fitting') {
+    shownGeneration = live.generation;
+    box.textContent = '';
+    for (const name of live.renders) {
+      const fig = document.createElement('figure');
+      const img = document.createElement('img');
+      img.alt = `${name} render`;
+      img.dataset.name = name;
+      img.src = url(`/api/s/${state.index}/render/${name}.png?g=${live.generation}`);
+      const cap = document.createElement('figcaption');
+      cap.textContent = name.replace('_', '-');
+      fig.append(img, cap);
+      box.appendChild(fig);
+    }
+    box.dataset.generation = String(live.generation);
+  }
+  clearTimeout(pollTimer);
+  if (live.status === 'fitting' || live.status === 'idle') pollTimer = setTimeout(poll, POLL_MS);
+}
+
+async function poll() {
+  if (dragging || busy) { pollTimer = setTimeout(poll, POLL_MS); return; }
+  const r = await api(`/api/s/${subjectIndex}/state`);
+  if (r.ok && !dragging && !busy) apply(r.body);
+  else if (!r.ok) say(r.body.error || `HTTP ${r.status}`, 'error');
+}
+
+async function openSubject(index) {
+  const r = await api(`/api/s/${index}/state`);
+  if (!r.ok) { say(r.body.error || `HTTP ${r.status}`, 'error'); return; }
+  subjectIndex = index;
+  const q = new URLSearchParams(location.search);
+  q.set('s', String(index));
+  history.replaceState(null, '', `?${q}`);
+  undoStack = [];
+  redoStack = [];
+  selected = null;
+  shownGeneration = -1;
+  state = null;
+  say('');
+  apply(r.body);
+}
+
+// --- keys and buttons ----------------------------------------------------------------
+document.addEventListener('keydown', (e) => {
+  if (e.target.closest && e.target.closest('input, textarea, select')) return;
+  const k = e.key;
+  const mod = e.ctrlKey || e.metaKey;
+  let handled = true;
+  if (mod && (k === 'z' || k === 'Z')) { if (e.shiftKey) redo(); else undo(); }
+  else if (mod && (k === 'y' || k === 'Y')) redo();
+  else if (mod) handled = false;
+  else if (k === 'j' || k === 'ArrowDown') step(1);
+  else if (k === 'k' || k === 'ArrowUp') step(-1);
+  else if (k === 'h') toggleHidden();
+  else if (k === 'z') undo();
+  else if (k === 'y') redo();
+  else if (k === 'a') setAccepted(!state.accepted);
+  else if (k === 'n' || k === 'PageDown') { if (state.index + 1 < state.count) openSubject(state.index + 1); }
+  else if (k === 'p' || k === 'PageUp') { if (state.index > 0) openSubject(state.index - 1); }
+  else if (k === '0') { for (const v of VIEWS) fitPanel(panels[v]); }
+  else handled = false;
+  if (handled) e.preventDefault();
+});
+
+window.addEventListener('resize', () => { for (const v of VIEWS) if (panels[v].width) fitPanel(panels[v]); });
+
+document.addEventListener('DOMContentLoaded', () => {
+  for (const v of VIEWS) setupPanel(v);
+  document.getElementById('prev').addEventListener('click', () => openSubject(state.index - 1));
+  document.getElementById('next').addEventListener('click', () => openSubject(state.index + 1));
+  document.getElementById('undo').addEventListener('click', undo);
+  document.getElementById('redo').addEventListener('click', redo);
+  document.getElementById('hide').addEventListener('click', toggleHidden);
+  document.getElementById('accept').addEventListener('click', () => setAccepted(!state.accepted));
+  openSubject(subjectIndex);
+});

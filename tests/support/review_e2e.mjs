@@ -1,0 +1,149 @@
+// End-to-end test of `facefit review` in Debian's headless Chromium, driven by
+// playwright-core (which downloads no browser). Run by tests/review_browser.rs:
+//
+//   node review_e2e.mjs URL LANDMARKS.json [SCREENSHOT.png]
+//
+// Opens the page, drags a pin and checks the landmark file now holds that point at the new
+// place as manual, marks a point hidden with the keyboard, undoes that, reloads and sees
+// the saved state, and checks the renders refresh after a change. Prints one line per
+// check; exits 0 when all pass, 1 with the failing check's message otherwise.
+import { chromium } from 'playwright-core';
+import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+
+const [url, landmarksPath, screenshot] = process.argv.slice(2);
+if (!url || !landmarksPath) {
+  console.error('usage: node review_e2e.mjs URL LANDMARKS.json [SCREENSHOT.png]');
+  process.exit(2);
+}
+// Fits take under a second on the sample; allow for a loaded machine.
+const TIMEOUT_MS = 60000;
+// Screen pixels the pin is dragged by.
+const DRAG = { dx: 36, dy: 24 };
+// The saved point may differ from the computed drop by rounding to 0.01 px and by the
+// mouse's whole-pixel positions: half an image pixel is far below any real correction.
+const TOLERANCE_PX = 0.75;
+
+const CHROMIUM_FLAGS = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+  '--disable-background-networking', '--disable-component-update', '--disable-sync'];
+
+let stage = 'start';
+// Names the stage a timeout happened in.
+function at(name) { stage = name; }
+
+function check(ok, what) {
+  if (!ok) throw new Error(`FAILED: ${what}`);
+  console.log(`ok: ${what}`);
+}
+
+function observation(id, view) {
+  const file = JSON.parse(readFileSync(landmarksPath, 'utf8'));
+  return file.points[id] && file.points[id][view];
+}
+
+const profile = mkdtempSync(join(tmpdir(), 'facefit-review-chromium-'));
+let context;
+let code = 0;
+try {
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: '/usr/bin/chromium',
+    headless: true,
+    args: CHROMIUM_FLAGS,
+    viewport: { width: 1500, height: 980 },
+    deviceScaleFactor: 1,
+  });
+  const page = context.pages()[0] || await context.newPage();
+  page.setDefaultTimeout(TIMEOUT_MS);
+  const consoleErrors = [];
+  page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  at('open the page');
+  await page.goto(url);
+  await page.waitForSelector('.pin[data-view="front"]');
+  await page.waitForFunction(() => Number(document.getElementById('renders').dataset.generation) >= 1
+    && [...document.querySelectorAll('#renders img')].length === 4
+    && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0));
+  check(true, 'the page shows pins and four renders');
+
+  // The first seen front point in the list: the least confident one.
+  const target = await page.evaluate(() => {
+    const p = state.points.find((q) => q.view === 'front' && !q.hidden);
+    return { id: p.id, x: p.x, y: p.y, source: p.source, scale: panels.front.s };
+  });
+  const generationBefore = Number(await page.getAttribute('#renders', 'data-generation'));
+  const pin = page.locator(`.pin[data-id="${target.id}"][data-view="front"]`);
+  const box = await pin.boundingBox();
+  const sx = Math.round(box.x + box.width / 2);
+  const sy = Math.round(box.y + box.height / 2);
+  const etag = await page.getAttribute('body', 'data-etag');
+  await page.mouse.move(sx, sy);
+  await page.mouse.down();
+  await page.mouse.move(sx + DRAG.dx / 2, sy + DRAG.dy / 2, { steps: 4 });
+  await page.mouse.move(sx + DRAG.dx, sy + DRAG.dy, { steps: 4 });
+  await page.mouse.up();
+  at('wait for the drag to be saved');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, etag);
+  const saved = observation(target.id, 'front');
+  const expected = { x: target.x + DRAG.dx / target.scale, y: target.y + DRAG.dy / target.scale };
+  check(saved && saved.source === 'manual', `dragged ${target.id} is saved as manual (${JSON.stringify(saved)})`);
+  check(Math.abs(saved.x - expected.x) < TOLERANCE_PX && Math.abs(saved.y - expected.y) < TOLERANCE_PX,
+    `dragged ${target.id} is saved at the drop (${saved.x.toFixed(2)}, ${saved.y.toFixed(2)}), expected (${expected.x.toFixed(2)}, ${expected.y.toFixed(2)})`);
+
+  at('wait for the renders to refresh');
+  await page.waitForFunction((g) => Number(document.getElementById('renders').dataset.generation) > g
+    && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0), generationBefore);
+  const srcs = await page.$$eval('#renders img', (imgs) => imgs.map((i) => i.getAttribute('src')));
+  check(srcs.every((s) => s.includes(`g=${generationBefore + 1}`) || Number(/g=(\d+)/.exec(s)[1]) > generationBefore),
+    'the renders refreshed after the change');
+
+  // Mark another seen front point hidden with the keyboard, then undo.
+  const second = await page.evaluate((skip) => {
+    const p = state.points.find((q) => q.view === 'front' && !q.hidden && q.id !== skip);
+    return { id: p.id, before: { x: p.x, y: p.y, source: p.source, confidence: p.confidence } };
+  }, target.id);
+  await page.click(`#points li[data-id="${second.id}"][data-view="front"]`);
+  let tag = await page.getAttribute('body', 'data-etag');
+  at('mark hidden with h');
+  await page.keyboard.press('h');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
+  const hidden = observation(second.id, 'front');
+  check(hidden && hidden.hidden === true && hidden.source === 'manual', `h marks ${second.id} hidden as manual`);
+  check(await page.locator(`.pin[data-id="${second.id}"][data-view="front"]`).count() === 0,
+    `the hidden ${second.id} has no pin`);
+
+  tag = await page.getAttribute('body', 'data-etag');
+  at('undo with z');
+  await page.keyboard.press('z');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
+  const restored = observation(second.id, 'front');
+  check(restored && !restored.hidden && restored.x === second.before.x && restored.y === second.before.y
+    && restored.source === second.before.source, `z restores ${second.id} as it was (${JSON.stringify(restored)})`);
+
+  // Reload: the page shows what the file holds.
+  at('reload');
+  await page.reload();
+  await page.waitForSelector(`.pin[data-id="${second.id}"][data-view="front"]`);
+  const after = await page.evaluate((id) => state.points.find((q) => q.id === id && q.view === 'front'), target.id);
+  check(after.source === 'manual' && Math.abs(after.x - saved.x) < 1e-9 && Math.abs(after.y - saved.y) < 1e-9,
+    `after a reload ${target.id} is manual at its saved place`);
+  const li = await page.textContent(`#points li[data-id="${target.id}"][data-view="front"] .score`);
+  check(li.includes('manual'), `the list shows ${target.id} as manual`);
+
+  check(consoleErrors.length === 0, `no script errors (${consoleErrors.join('; ')})`);
+
+  if (screenshot) {
+    await page.waitForFunction(() => [...document.querySelectorAll('#renders img')]
+      .every((i) => i.complete && i.naturalWidth > 0) && document.querySelectorAll('#renders img').length === 4);
+    await page.keyboard.press('j');
+    await page.keyboard.press('j');
+    await page.screenshot({ path: screenshot });
+    console.log(`screenshot: ${screenshot}`);
+  }
+} catch (e) {
+  console.error(`during "${stage}": ${String(e && e.message ? e.message : e)}`);
+  code = 1;
+} finally {
+  if (context) await context.close();
+  rmSync(profile, { recursive: true, force: true });
+}
+process.exit(code);
