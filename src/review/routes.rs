@@ -68,7 +68,11 @@ impl Reply {
     }
 
     fn into_response(self) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
-        let mut r = tiny_http::Response::from_data(self.body).with_status_code(self.status);
+        // Always a Content-Length, never chunked: every body is already in memory, and plain
+        // clients (the tests' raw HTTP) need not decode chunks.
+        let mut r = tiny_http::Response::from_data(self.body)
+            .with_status_code(self.status)
+            .with_chunked_threshold(usize::MAX);
         let mut headers: Vec<(&str, String)> = COMMON_HEADERS
             .iter()
             .map(|(k, v)| (*k, v.to_string()))

@@ -1,0 +1,350 @@
+//! `facefit review` against a running server, over plain HTTP: the guard (token, Host,
+//! Origin, paths), saving (manual, atomic, backup, stale saves refused), the live refit,
+//! the queue's order, and the command's URL and Ctrl-C.
+
+mod review_common;
+
+use facefit::geometry::{PixelPoint, View};
+use facefit::landmarks::file::{Observation, Source};
+use facefit::landmarks::scheme::LandmarkId;
+use facefit::review::store::{backup_path, etag_of};
+use review_common::*;
+use serde_json::json;
+use std::io::BufRead;
+use std::time::{Duration, Instant};
+
+fn nasion() -> LandmarkId {
+    LandmarkId::parse("nasion").unwrap()
+}
+
+#[test]
+fn a_request_without_the_right_token_is_refused() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    for target in [
+        "/".to_string(),
+        "/api/s/0/state".to_string(),
+        "/api/s/0/photo/front?token=wrongwrongwrongwrong".to_string(),
+        format!("/api/s/0/state?token={}x", TOKEN),
+    ] {
+        let a = request(port, "GET", &target, &[], b"");
+        assert_eq!(a.status, 403, "{target}: {}", a.text());
+        assert!(a.text().contains("token"), "{}", a.text());
+    }
+    let a = request(port, "GET", "/api/s/0/state", &[("X-Facefit-Token", "nope")], b"");
+    assert_eq!(a.status, 403);
+    assert_eq!(get(port, "/api/s/0/state").status, 200);
+    server.stop();
+}
+
+#[test]
+fn a_foreign_origin_or_host_is_refused_even_with_the_token() {
+    let s = sample_subject();
+    let before = std::fs::read(&s.landmarks).unwrap();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let target = format!("/api/s/0/state?token={TOKEN}");
+    let a = request(port, "GET", &target, &[("Origin", "http://evil.example")], b"");
+    assert_eq!(a.status, 403);
+    assert!(a.text().contains("Origin"), "{}", a.text());
+    let a = request(port, "GET", &target, &[("Host", "evil.example")], b"");
+    assert_eq!(a.status, 403);
+    assert!(a.text().contains("Host"), "{}", a.text());
+    // DNS rebinding: a foreign name that resolves to 127.0.0.1 arrives with our port.
+    let host = format!("rebind.example:{port}");
+    assert_eq!(request(port, "GET", &target, &[("Host", &host)], b"").status, 403);
+    // A cross-site edit changes nothing.
+    let etag = etag_of(&before);
+    let tag = format!("\"{etag}\"");
+    let body = json!({"id": "nasion", "view": "front", "observation": {"hidden": true}}).to_string();
+    let a = request(
+        port,
+        "POST",
+        "/api/s/0/point",
+        &[
+            ("X-Facefit-Token", TOKEN),
+            ("Origin", "http://evil.example"),
+            ("Content-Type", "application/json"),
+            ("If-Match", &tag),
+        ],
+        body.as_bytes(),
+    );
+    assert_eq!(a.status, 403);
+    assert_eq!(std::fs::read(&s.landmarks).unwrap(), before);
+    // The page's own origin is fine.
+    let own = format!("http://127.0.0.1:{port}");
+    assert_eq!(request(port, "GET", &target, &[("Origin", &own)], b"").status, 200);
+    server.stop();
+}
+
+#[test]
+fn paths_outside_the_subject_are_refused() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    for path in [
+        "/../../etc/passwd",
+        "/etc/passwd",
+        "/static/../../../../etc/passwd",
+        "/api/s/0/photo/../../../../../etc/passwd",
+        "/api/s/0/photo/..%2f..%2f..%2fetc%2fpasswd",
+        "/api/s/0/render/%2e%2e%2f%2e%2e%2fetc%2fpasswd",
+        "/api/s/0/photo/landmarks.json",
+        "/api/s/1/photo/front",
+        "/static/review.rs",
+    ] {
+        let a = get(port, path);
+        assert!(matches!(a.status, 400 | 403 | 404), "{path}: {}", a.status);
+        assert!(!a.text().contains("root:"), "{path} served /etc/passwd");
+    }
+    server.stop();
+}
+
+#[test]
+fn only_the_photos_named_in_the_landmark_file_are_served_and_only_from_its_folder() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let a = get(server.port(), "/api/s/0/photo/front");
+    assert_eq!(a.status, 200);
+    assert_eq!(a.header("Content-Type"), Some("image/png"));
+    assert!(a.body == std::fs::read(s.dir.path().join("front.png")).unwrap());
+    server.stop();
+
+    // A landmark file naming a photo outside its folder gets nothing served.
+    let outer = tempfile::tempdir().unwrap();
+    let inner = outer.path().join("subject");
+    let path = sample_subject_in(&inner, 0.0);
+    std::fs::write(outer.path().join("secret.png"), b"not yours").unwrap();
+    let text = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace("\"front.png\"", "\"../secret.png\"");
+    std::fs::write(&path, text).unwrap();
+    let server = start(vec![path]);
+    let a = get(server.port(), "/api/s/0/photo/front");
+    assert_eq!(a.status, 403, "{}", a.text());
+    assert!(a.text().contains("outside"), "{}", a.text());
+    server.stop();
+}
+
+#[test]
+fn a_save_writes_a_manual_point_atomically_and_keeps_the_previous_file() {
+    let s = sample_subject();
+    let original = std::fs::read(&s.landmarks).unwrap();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let state = get(port, "/api/s/0/state").json();
+    let etag = state["etag"].as_str().unwrap().to_owned();
+    assert_eq!(etag, etag_of(&original));
+    let edit = json!({"id": "nasion", "view": "front", "observation": {"x": 401.25, "y": 360.5}});
+    let a = post(port, "/api/s/0/point", &etag, &edit);
+    assert_eq!(a.status, 200, "{}", a.text());
+    let file = load(&s.landmarks);
+    assert_eq!(
+        file.observation(nasion(), View::Front),
+        Some(&Observation::manual(PixelPoint::new(401.25, 360.5)))
+    );
+    assert_eq!(std::fs::read(backup_path(&s.landmarks)).unwrap(), original);
+    let now = std::fs::read(&s.landmarks).unwrap();
+    assert_eq!(a.json()["etag"], etag_of(&now));
+    let names: Vec<String> = std::fs::read_dir(s.dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|n| n.ends_with(".tmp")), "{names:?}");
+
+    // Hidden, by the operator.
+    let etag = a.json()["etag"].as_str().unwrap().to_owned();
+    let hide = json!({"id": "nasion", "view": "side", "observation": {"hidden": true}});
+    assert_eq!(post(port, "/api/s/0/point", &etag, &hide).status, 200);
+    assert_eq!(
+        load(&s.landmarks).observation(nasion(), View::Side),
+        Some(&Observation::hidden(Source::Manual))
+    );
+    server.stop();
+}
+
+#[test]
+fn a_stale_save_from_a_second_tab_is_refused_with_a_message() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let first_tab = get(port, "/api/s/0/state").json()["etag"].as_str().unwrap().to_owned();
+    let second_tab = first_tab.clone();
+    let edit = json!({"id": "nasion", "view": "front", "observation": {"x": 390.0, "y": 350.0}});
+    assert_eq!(post(port, "/api/s/0/point", &first_tab, &edit).status, 200);
+    let after_first = std::fs::read(&s.landmarks).unwrap();
+    let other = json!({"id": "nasion", "view": "front", "observation": {"x": 420.0, "y": 370.0}});
+    let a = post(port, "/api/s/0/point", &second_tab, &other);
+    assert_eq!(a.status, 409, "{}", a.text());
+    let message = a.json()["error"].as_str().unwrap().to_owned();
+    assert!(message.contains("changed since this page loaded it"), "{message}");
+    assert!(message.contains("reload"), "{message}");
+    assert_eq!(std::fs::read(&s.landmarks).unwrap(), after_first);
+
+    // Without a version at all, nothing is written either.
+    let a = request(
+        port,
+        "POST",
+        "/api/s/0/point",
+        &[("X-Facefit-Token", TOKEN), ("Content-Type", "application/json")],
+        other.to_string().as_bytes(),
+    );
+    assert_eq!(a.status, 428);
+    assert_eq!(std::fs::read(&s.landmarks).unwrap(), after_first);
+    server.stop();
+}
+
+#[test]
+fn an_edit_the_file_layer_refuses_is_answered_with_its_message_and_not_written() {
+    let s = sample_subject();
+    let before = std::fs::read(&s.landmarks).unwrap();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let etag = etag_of(&before);
+    let off = json!({"id": "nasion", "view": "front", "observation": {"x": 9000.0, "y": 10.0}});
+    let a = post(port, "/api/s/0/point", &etag, &off);
+    assert_eq!(a.status, 400);
+    assert!(a.text().contains("nasion"), "{}", a.text());
+    let unknown = json!({"id": "nosetip", "view": "front", "observation": null});
+    assert_eq!(post(port, "/api/s/0/point", &etag, &unknown).status, 400);
+    assert_eq!(std::fs::read(&s.landmarks).unwrap(), before);
+    server.stop();
+}
+
+#[test]
+fn the_face_is_refitted_and_rerendered_after_a_change() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let first = state_after_generation(port, 0, 0);
+    assert_eq!(first["live"]["status"], "ready", "{first}");
+    let names: Vec<String> = first["live"]["renders"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|n| n.as_str().unwrap().to_owned())
+        .collect();
+    assert_eq!(names, ["front", "side", "three_quarter", "happiness"]);
+    let before = get(port, "/api/s/0/render/front.png");
+    assert_eq!(before.status, 200);
+    assert!(before.body.starts_with(b"\x89PNG"));
+    assert_eq!(first["guide"]["basis"], "fit");
+
+    // Move the nose tip 12 px down in the front photo: the front render changes.
+    let g = first["live"]["generation"].as_u64().unwrap();
+    let p = load(&s.landmarks)
+        .seen(LandmarkId::parse("pronasale").unwrap(), View::Front)
+        .unwrap();
+    let edit = json!({"id": "pronasale", "view": "front", "observation": {"x": p.x, "y": p.y + 12.0}});
+    let etag = first["etag"].as_str().unwrap();
+    assert_eq!(post(port, "/api/s/0/point", etag, &edit).status, 200);
+    let second = state_after_generation(port, 0, g);
+    assert_eq!(second["live"]["status"], "ready", "{second}");
+    let after = get(port, "/api/s/0/render/front.png");
+    assert_eq!(after.status, 200);
+    assert_ne!(after.body, before.body, "the front render did not change");
+    server.stop();
+}
+
+#[test]
+fn a_batch_folder_is_a_queue_with_the_least_confident_subject_first() {
+    let dir = tempfile::tempdir().unwrap();
+    // a's inferred point is confirmed by hand, so b (which still has one) is less trusted.
+    let a = sample_subject_in(&dir.path().join("a"), 0.5);
+    let b = sample_subject_in(&dir.path().join("b"), 0.0);
+    let mut fa = load(&a);
+    let pogonion = LandmarkId::parse("pogonion").unwrap();
+    let p = fa.seen(pogonion, View::Front).unwrap();
+    fa.set(pogonion, View::Front, Observation::manual(p));
+    fa.save(&a).unwrap();
+    std::fs::create_dir_all(dir.path().join("empty")).unwrap();
+    std::fs::create_dir_all(dir.path().join("broken")).unwrap();
+    std::fs::write(dir.path().join("broken/landmarks.json"), b"{").unwrap();
+    let least = |p: &std::path::Path| facefit::review::store::least_trust(&load(p));
+    let (queue, warnings) = facefit::review::queue(dir.path()).unwrap();
+    assert!(least(&b) < least(&a), "{} {}", least(&b), least(&a));
+    assert_eq!(queue, vec![b.clone(), a.clone()]);
+    assert_eq!(warnings.len(), 1);
+    assert!(warnings[0].contains("broken"), "{warnings:?}");
+
+    let server = start(queue);
+    let port = server.port();
+    let q = get(port, "/api/queue").json();
+    assert_eq!(q["subjects"].as_array().unwrap().len(), 2);
+    assert_eq!(get(port, "/api/s/1/state").json()["index"], 1);
+    assert_eq!(get(port, "/api/s/2/state").status, 404);
+    server.stop();
+}
+
+#[test]
+fn accepting_a_subject_is_saved_in_its_landmark_file() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let etag = get(port, "/api/s/0/state").json()["etag"].as_str().unwrap().to_owned();
+    let a = post(port, "/api/s/0/verdict", &etag, &json!({"accepted": true}));
+    assert_eq!(a.status, 200, "{}", a.text());
+    assert_eq!(a.json()["accepted"], true);
+    assert_eq!(load(&s.landmarks).extra()["review"]["accepted"], true);
+    server.stop();
+}
+
+#[test]
+fn the_command_prints_a_local_url_and_stops_cleanly_on_ctrl_c() {
+    let s = sample_subject();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_facefit"))
+        .arg("review")
+        .arg(&s.landmarks)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let url = line
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("no URL in {line:?}"))
+        .to_owned();
+    let rest = url.strip_prefix("http://127.0.0.1:").unwrap();
+    let (port, query) = rest.split_once('/').unwrap();
+    let port: u16 = port.parse().unwrap();
+    let token = query.strip_prefix("?token=").unwrap();
+    assert_eq!(token.len(), 64, "{token}");
+    let page = request(port, "GET", &format!("/?token={token}"), &[], b"");
+    assert_eq!(page.status, 200);
+    assert!(page.text().contains("facefit review"));
+    assert!(page.header("Content-Security-Policy").is_some());
+
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let start = Instant::now();
+    let code = loop {
+        if let Some(code) = child.try_wait().unwrap() {
+            break code;
+        }
+        assert!(start.elapsed() < Duration::from_secs(60), "did not stop on SIGINT");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert!(code.success(), "{code:?}");
+    let mut tail = String::new();
+    std::io::Read::read_to_string(&mut out, &mut tail).unwrap();
+    assert!(tail.contains("stopped"), "{tail}");
+    assert!(std::net::TcpStream::connect(("127.0.0.1", port)).is_err());
+}
+
+#[test]
+fn a_missing_target_is_a_usage_error_naming_it() {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_facefit"))
+        .args(["review", "/nonexistent/landmarks.json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/nonexistent/landmarks.json"), "{err}");
+}
