@@ -109,7 +109,13 @@ impl Answer {
 
 /// Sends one request as written (`target` verbatim) with `Host: 127.0.0.1:port` unless
 /// `headers` names another Host, and reads the answer.
-pub fn request(port: u16, method: &str, target: &str, headers: &[(&str, &str)], body: &[u8]) -> Answer {
+pub fn request(
+    port: u16,
+    method: &str,
+    target: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> Answer {
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
     let mut head = format!("{method} {target} HTTP/1.1\r\n");
@@ -119,7 +125,10 @@ pub fn request(port: u16, method: &str, target: &str, headers: &[(&str, &str)], 
     for (k, v) in headers {
         head.push_str(&format!("{k}: {v}\r\n"));
     }
-    head.push_str(&format!("Content-Length: {}\r\nConnection: close\r\n\r\n", body.len()));
+    head.push_str(&format!(
+        "Content-Length: {}\r\nConnection: close\r\n\r\n",
+        body.len()
+    ));
     s.write_all(head.as_bytes()).unwrap();
     s.write_all(body).unwrap();
     let mut raw = Vec::new();
@@ -177,7 +186,10 @@ pub fn state_after_generation(port: u16, index: usize, after: u64) -> serde_json
         if g > after && s["live"]["status"] != "fitting" {
             return s;
         }
-        assert!(start.elapsed() < FIT_WAIT, "no refit within {FIT_WAIT:?}: {s}");
+        assert!(
+            start.elapsed() < FIT_WAIT,
+            "no refit within {FIT_WAIT:?}: {s}"
+        );
         std::thread::sleep(Duration::from_millis(100));
     }
 }

@@ -32,7 +32,13 @@ fn a_request_without_the_right_token_is_refused() {
         assert_eq!(a.status, 403, "{target}: {}", a.text());
         assert!(a.text().contains("token"), "{}", a.text());
     }
-    let a = request(port, "GET", "/api/s/0/state", &[("X-Facefit-Token", "nope")], b"");
+    let a = request(
+        port,
+        "GET",
+        "/api/s/0/state",
+        &[("X-Facefit-Token", "nope")],
+        b"",
+    );
     assert_eq!(a.status, 403);
     assert_eq!(get(port, "/api/s/0/state").status, 200);
     server.stop();
@@ -45,7 +51,13 @@ fn a_foreign_origin_or_host_is_refused_even_with_the_token() {
     let server = start(vec![s.landmarks.clone()]);
     let port = server.port();
     let target = format!("/api/s/0/state?token={TOKEN}");
-    let a = request(port, "GET", &target, &[("Origin", "http://evil.example")], b"");
+    let a = request(
+        port,
+        "GET",
+        &target,
+        &[("Origin", "http://evil.example")],
+        b"",
+    );
     assert_eq!(a.status, 403);
     assert!(a.text().contains("Origin"), "{}", a.text());
     let a = request(port, "GET", &target, &[("Host", "evil.example")], b"");
@@ -53,11 +65,15 @@ fn a_foreign_origin_or_host_is_refused_even_with_the_token() {
     assert!(a.text().contains("Host"), "{}", a.text());
     // DNS rebinding: a foreign name that resolves to 127.0.0.1 arrives with our port.
     let host = format!("rebind.example:{port}");
-    assert_eq!(request(port, "GET", &target, &[("Host", &host)], b"").status, 403);
+    assert_eq!(
+        request(port, "GET", &target, &[("Host", &host)], b"").status,
+        403
+    );
     // A cross-site edit changes nothing.
     let etag = etag_of(&before);
     let tag = format!("\"{etag}\"");
-    let body = json!({"id": "nasion", "view": "front", "observation": {"hidden": true}}).to_string();
+    let body =
+        json!({"id": "nasion", "view": "front", "observation": {"hidden": true}}).to_string();
     let a = request(
         port,
         "POST",
@@ -74,7 +90,10 @@ fn a_foreign_origin_or_host_is_refused_even_with_the_token() {
     assert_eq!(std::fs::read(&s.landmarks).unwrap(), before);
     // The page's own origin is fine.
     let own = format!("http://127.0.0.1:{port}");
-    assert_eq!(request(port, "GET", &target, &[("Origin", &own)], b"").status, 200);
+    assert_eq!(
+        request(port, "GET", &target, &[("Origin", &own)], b"").status,
+        200
+    );
     server.stop();
 }
 
@@ -169,7 +188,10 @@ fn a_stale_save_from_a_second_tab_is_refused_with_a_message() {
     let s = sample_subject();
     let server = start(vec![s.landmarks.clone()]);
     let port = server.port();
-    let first_tab = get(port, "/api/s/0/state").json()["etag"].as_str().unwrap().to_owned();
+    let first_tab = get(port, "/api/s/0/state").json()["etag"]
+        .as_str()
+        .unwrap()
+        .to_owned();
     let second_tab = first_tab.clone();
     let edit = json!({"id": "nasion", "view": "front", "observation": {"x": 390.0, "y": 350.0}});
     assert_eq!(post(port, "/api/s/0/point", &first_tab, &edit).status, 200);
@@ -178,7 +200,10 @@ fn a_stale_save_from_a_second_tab_is_refused_with_a_message() {
     let a = post(port, "/api/s/0/point", &second_tab, &other);
     assert_eq!(a.status, 409, "{}", a.text());
     let message = a.json()["error"].as_str().unwrap().to_owned();
-    assert!(message.contains("changed since this page loaded it"), "{message}");
+    assert!(
+        message.contains("changed since this page loaded it"),
+        "{message}"
+    );
     assert!(message.contains("reload"), "{message}");
     assert_eq!(std::fs::read(&s.landmarks).unwrap(), after_first);
 
@@ -187,7 +212,10 @@ fn a_stale_save_from_a_second_tab_is_refused_with_a_message() {
         port,
         "POST",
         "/api/s/0/point",
-        &[("X-Facefit-Token", TOKEN), ("Content-Type", "application/json")],
+        &[
+            ("X-Facefit-Token", TOKEN),
+            ("Content-Type", "application/json"),
+        ],
         other.to_string().as_bytes(),
     );
     assert_eq!(a.status, 428);
@@ -236,7 +264,8 @@ fn the_face_is_refitted_and_rerendered_after_a_change() {
     let p = load(&s.landmarks)
         .seen(LandmarkId::parse("pronasale").unwrap(), View::Front)
         .unwrap();
-    let edit = json!({"id": "pronasale", "view": "front", "observation": {"x": p.x, "y": p.y + 12.0}});
+    let edit =
+        json!({"id": "pronasale", "view": "front", "observation": {"x": p.x, "y": p.y + 12.0}});
     let etag = first["etag"].as_str().unwrap();
     assert_eq!(post(port, "/api/s/0/point", etag, &edit).status, 200);
     let second = state_after_generation(port, 0, g);
@@ -282,7 +311,10 @@ fn accepting_a_subject_is_saved_in_its_landmark_file() {
     let s = sample_subject();
     let server = start(vec![s.landmarks.clone()]);
     let port = server.port();
-    let etag = get(port, "/api/s/0/state").json()["etag"].as_str().unwrap().to_owned();
+    let etag = get(port, "/api/s/0/state").json()["etag"]
+        .as_str()
+        .unwrap()
+        .to_owned();
     let a = post(port, "/api/s/0/verdict", &etag, &json!({"accepted": true}));
     assert_eq!(a.status, 200, "{}", a.text());
     assert_eq!(a.json()["accepted"], true);
@@ -328,7 +360,10 @@ fn the_command_prints_a_local_url_and_stops_cleanly_on_ctrl_c() {
         if let Some(code) = child.try_wait().unwrap() {
             break code;
         }
-        assert!(start.elapsed() < Duration::from_secs(60), "did not stop on SIGINT");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "did not stop on SIGINT"
+        );
         std::thread::sleep(Duration::from_millis(50));
     };
     assert!(code.success(), "{code:?}");

@@ -8,16 +8,17 @@
 //! Why a local web page rather than a desktop GUI: the browser already gives zoom, pan,
 //! dragging and keyboard handling on every platform, and the whole user interface is three
 //! plain files in `templates/review/` compiled into the binary, with nothing downloaded at
-//! run time. Why a synchronous server (tiny_http) on one request thread: an operator is
-//! one person, requests are small, and serialising them makes every save a simple
-//! read-check-write with no locking between requests; the slow part, refitting, runs on its
-//! own worker thread ([`live`]).
+//! run time. The server ([`http`]) is a few lines of std::net, one thread per connection:
+//! an operator is one person and requests are small; saves are serialised by one lock so
+//! each is a simple read-check-write, and the slow part, refitting, runs on its own worker
+//! thread ([`live`]).
 //!
 //! Safety ([`security`]): the socket is bound to 127.0.0.1 only, every request needs the
 //! random token printed in the URL, foreign `Host` and `Origin` headers are refused, and
 //! files are only ever served by route name (a view's photo as named in the landmark file,
 //! a render), never by a path taken from the request. Saving is in [`store`].
 
+pub mod http;
 pub mod live;
 mod routes;
 pub mod security;
@@ -29,7 +30,6 @@ use crate::model::generic::bundled_generic;
 use live::{refit, LiveConfig, LiveResult};
 use security::Token;
 use std::collections::BTreeSet;
-use std::net::{Ipv4Addr, SocketAddr};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex, MutexGuard};
@@ -142,6 +142,8 @@ struct Shared {
     port: u16,
     live: LiveConfig,
     refits: Mutex<mpsc::Sender<usize>>,
+    /// Held across a save's read-check-write, so two requests cannot interleave them.
+    saving: Mutex<()>,
 }
 
 /// Locks a mutex, recovering the data when another thread panicked while holding it (the
@@ -166,7 +168,8 @@ pub struct ReviewServer {
     url: String,
     port: u16,
     stop: Arc<AtomicBool>,
-    threads: Vec<JoinHandle<()>>,
+    listener: Option<http::Listener>,
+    worker: Option<JoinHandle<()>>,
 }
 
 impl ReviewServer {
@@ -187,54 +190,52 @@ impl ReviewServer {
             Some(t) => t,
             None => Token::generate()?,
         };
-        let addr = SocketAddr::from((Ipv4Addr::LOCALHOST, config.port));
-        let server = tiny_http::Server::http(addr)
-            .map_err(|e| Error::Setting(format!("cannot listen on {addr}: {e}")))?;
-        let port = server
-            .server_addr()
-            .to_ip()
-            .map(|a| a.port())
-            .ok_or_else(|| Error::Setting(format!("{addr}: not an IP listener")))?;
         let (tx, rx) = mpsc::channel();
+        let stop = Arc::new(AtomicBool::new(false));
+        let subjects: Vec<Subject> = subjects
+            .into_iter()
+            .map(|path| Subject {
+                path,
+                live: Mutex::new(LiveState::default()),
+            })
+            .collect();
+        // The guard needs the port, known only once bound: requests in the instant between
+        // binding and filling this cell are told to retry.
+        let shared_cell: Arc<std::sync::OnceLock<Arc<Shared>>> =
+            Arc::new(std::sync::OnceLock::new());
+        let listener = {
+            let cell = Arc::clone(&shared_cell);
+            http::Listener::start(config.port, Arc::clone(&stop), move |request| {
+                match cell.get() {
+                    Some(shared) => routes::handle(shared, request),
+                    None => routes::not_ready(),
+                }
+            })
+            .map_err(|e| {
+                Error::Setting(format!("cannot listen on 127.0.0.1:{}: {e}", config.port))
+            })?
+        };
+        let port = listener.port();
         let shared = Arc::new(Shared {
-            subjects: subjects
-                .into_iter()
-                .map(|path| Subject {
-                    path,
-                    live: Mutex::new(LiveState::default()),
-                })
-                .collect(),
+            subjects,
             token,
             port,
             live: config.live,
             refits: Mutex::new(tx),
+            saving: Mutex::new(()),
         });
-        let stop = Arc::new(AtomicBool::new(false));
+        let _ = shared_cell.set(Arc::clone(&shared));
         let worker = {
             let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
             std::thread::spawn(move || refit_worker(&shared, &rx, &stop, &generic, &expressions))
-        };
-        let http = {
-            let (shared, stop) = (Arc::clone(&shared), Arc::clone(&stop));
-            std::thread::spawn(move || {
-                while !stop.load(Ordering::SeqCst) {
-                    match server.recv_timeout(POLL) {
-                        Ok(Some(request)) => routes::handle(&shared, request),
-                        Ok(None) => {}
-                        Err(e) => {
-                            eprintln!("facefit review: the server stopped: {e}");
-                            break;
-                        }
-                    }
-                }
-            })
         };
         shared.request_refit(0);
         Ok(ReviewServer {
             url: format!("http://127.0.0.1:{port}/?token={}", shared.token.as_str()),
             port,
             stop,
-            threads: vec![http, worker],
+            listener: Some(listener),
+            worker: Some(worker),
         })
     }
 
@@ -262,11 +263,14 @@ impl ReviewServer {
     }
 
     /// Stops serving and waits for the threads (a refit in progress finishes first).
-    pub fn stop(self) {
+    pub fn stop(mut self) {
         self.stop.store(true, Ordering::SeqCst);
-        for t in self.threads {
-            // A panicked thread has nothing left to clean up.
-            let _ = t.join();
+        if let Some(l) = self.listener.take() {
+            l.join();
+        }
+        if let Some(w) = self.worker.take() {
+            // A panicked worker has nothing left to clean up.
+            let _ = w.join();
         }
     }
 }

@@ -3,6 +3,7 @@
 //! photo is found through its landmark file's `image` name, and only when that name is a
 //! plain relative path inside the subject's folder.
 
+use super::http::{Request, Response};
 use super::live::{height_map, height_map_from_pairs, render_names};
 use super::security::{self, RequestFacts, TOKEN_HEADER};
 use super::store::{self, Change, SaveError, Verdict};
@@ -12,7 +13,6 @@ use crate::geometry::View;
 use crate::landmarks::file::{LandmarkFile, Observation};
 use crate::landmarks::scheme::LandmarkId;
 use serde_json::{json, Value};
-use std::io::Read;
 use std::path::{Component, Path};
 
 /// The page, its script and its style, compiled in: nothing is fetched at run time.
@@ -23,10 +23,6 @@ const FAVICON_SVG: &str = include_str!("../../templates/review/favicon.svg");
 
 /// Where the page's HTML takes the session token (in its script and style URLs).
 const TOKEN_PLACEHOLDER: &str = "__TOKEN__";
-
-/// Largest request body accepted: an edit is a few hundred bytes; 64 KiB leaves room for
-/// anything legitimate and stops a runaway upload.
-const MAX_BODY_BYTES: u64 = 64 * 1024;
 
 /// Headers on every answer: nothing cached (the token is in the URL, the data changes),
 /// no MIME sniffing, no framing by other pages, no Referer carrying the token away.
@@ -67,66 +63,63 @@ impl Reply {
         Reply::json(status, &json!({ "error": message.into() }))
     }
 
-    fn into_response(self) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
-        // Always a Content-Length, never chunked: every body is already in memory, and plain
-        // clients (the tests' raw HTTP) need not decode chunks.
-        let mut r = tiny_http::Response::from_data(self.body)
-            .with_status_code(self.status)
-            .with_chunked_threshold(usize::MAX);
-        let mut headers: Vec<(&str, String)> = COMMON_HEADERS
+    fn into_response(self) -> Response {
+        let mut headers: Vec<(String, String)> = COMMON_HEADERS
             .iter()
-            .map(|(k, v)| (*k, v.to_string()))
+            .map(|(k, v)| (k.to_string(), v.to_string()))
             .collect();
-        headers.push(("Content-Type", self.content_type.to_string()));
+        headers.push(("Content-Type".into(), self.content_type.into()));
         if self.content_type.starts_with("text/html") {
-            headers.push(("Content-Security-Policy", CONTENT_SECURITY_POLICY.into()));
+            headers.push((
+                "Content-Security-Policy".into(),
+                CONTENT_SECURITY_POLICY.into(),
+            ));
         }
         if let Some(e) = self.etag {
-            headers.push(("ETag", format!("\"{e}\"")));
+            headers.push(("ETag".into(), format!("\"{e}\"")));
         }
-        for (k, v) in headers {
-            if let Ok(h) = tiny_http::Header::from_bytes(k.as_bytes(), v.as_bytes()) {
-                r.add_header(h);
-            }
+        Response {
+            status: self.status,
+            headers,
+            body: self.body,
         }
-        r
     }
 }
 
-fn header<'a>(request: &'a tiny_http::Request, name: &str) -> Option<&'a str> {
-    request
-        .headers()
-        .iter()
-        .find(|h| h.field.as_str().as_str().eq_ignore_ascii_case(name))
-        .map(|h| h.value.as_str())
+/// The answer in the instant between binding the port and the server being ready.
+pub(super) fn not_ready() -> Response {
+    let mut r = Reply::error(503, "starting; retry").into_response();
+    r.headers.push(("Retry-After".into(), "1".into()));
+    r
 }
 
 /// Answers one request.
-pub(super) fn handle(shared: &Shared, mut request: tiny_http::Request) {
-    let url = request.url().to_owned();
-    let (path, query) = url.split_once('?').unwrap_or((url.as_str(), ""));
+pub(super) fn handle(shared: &Shared, request: &Request) -> Response {
+    let (path, query) = request
+        .target
+        .split_once('?')
+        .unwrap_or((request.target.as_str(), ""));
     let facts = RequestFacts {
-        host: header(&request, "Host"),
-        origin: header(&request, "Origin"),
-        token_header: header(&request, TOKEN_HEADER),
+        host: request.header("Host"),
+        origin: request.header("Origin"),
+        token_header: request.header(TOKEN_HEADER),
         token_query: query.split('&').find_map(|kv| kv.strip_prefix("token=")),
     };
     let reply = match security::check(&facts, shared.port, &shared.token) {
         Err(refusal) => {
             eprintln!(
                 "facefit review: refused {} {path}: {}",
-                request.method(),
+                request.method,
                 refusal.message()
             );
             Reply::error(403, refusal.message())
         }
-        Ok(()) => route(shared, &mut request, path),
+        Ok(()) => route(shared, request, path),
     };
-    // The browser may have gone away; there is no one left to tell.
-    let _ = request.respond(reply.into_response());
+    reply.into_response()
 }
 
-fn route(shared: &Shared, request: &mut tiny_http::Request, path: &str) -> Reply {
+fn route(shared: &Shared, request: &Request, path: &str) -> Reply {
     let segments: Vec<&str> = path.split('/').filter(|s| !s.is_empty()).collect();
     if let Some(bad) = segments
         .iter()
@@ -137,8 +130,8 @@ fn route(shared: &Shared, request: &mut tiny_http::Request, path: &str) -> Reply
             format!("path segment '{bad}' refused: no file paths here"),
         );
     }
-    let get = *request.method() == tiny_http::Method::Get;
-    let post = *request.method() == tiny_http::Method::Post;
+    let get = request.method == "GET";
+    let post = request.method == "POST";
     match (get, post, segments.as_slice()) {
         (true, _, []) => Reply::new(
             200,
@@ -428,18 +421,15 @@ fn parse_verdict(body: &Value) -> Result<Change, String> {
     }
 }
 
-fn save_reply(
-    shared: &Shared,
-    request: &mut tiny_http::Request,
-    index: usize,
-    parse: Parser,
-) -> Reply {
-    let is_json = header(request, "Content-Type")
+fn save_reply(shared: &Shared, request: &Request, index: usize, parse: Parser) -> Reply {
+    let is_json = request
+        .header("Content-Type")
         .is_some_and(|c| c.to_ascii_lowercase().starts_with("application/json"));
     if !is_json {
         return Reply::error(415, "edits are sent as application/json");
     }
-    let Some(expected) = header(request, "If-Match")
+    let Some(expected) = request
+        .header("If-Match")
         .map(|e| e.trim_start_matches("W/").trim_matches('"').to_owned())
     else {
         return Reply::error(
@@ -447,21 +437,7 @@ fn save_reply(
             "an edit must name the version it was made on (If-Match)",
         );
     };
-    let mut body = Vec::new();
-    if let Err(e) = request
-        .as_reader()
-        .take(MAX_BODY_BYTES + 1)
-        .read_to_end(&mut body)
-    {
-        return Reply::error(400, format!("cannot read the edit: {e}"));
-    }
-    if body.len() as u64 > MAX_BODY_BYTES {
-        return Reply::error(
-            413,
-            format!("edit larger than {MAX_BODY_BYTES} bytes refused"),
-        );
-    }
-    let change = match serde_json::from_slice::<Value>(&body)
+    let change = match serde_json::from_slice::<Value>(&request.body)
         .map_err(|e| format!("the edit is not JSON: {e}"))
         .and_then(|v| parse(&v))
     {
@@ -469,7 +445,11 @@ fn save_reply(
         Err(m) => return Reply::error(400, m),
     };
     let subject = &shared.subjects[index];
-    match store::apply(&subject.path, &expected, &change) {
+    let saved = {
+        let _one_at_a_time = lock(&shared.saving);
+        store::apply(&subject.path, &expected, &change)
+    };
+    match saved {
         Ok(_) => {
             if matches!(change, Change::Point { .. }) {
                 shared.request_refit(index);

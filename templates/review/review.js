@@ -18,6 +18,10 @@ const MAX_ZOOM = 20;
 // A press that moves less than this many screen pixels is a click, not a drag.
 const DRAG_THRESHOLD = 2;
 const VIEWS = ['front', 'side'];
+// Zoom (relative to "fit") from which every pin shows its name: below it the names of 35
+// points overlap into an unreadable blur, so only the selected and hovered pins show theirs.
+const LABEL_ZOOM = 1.6;
+let allLabels = false;
 
 let subjectIndex = Number(new URLSearchParams(location.search).get('s') || 0);
 let state = null;
@@ -128,6 +132,7 @@ function fitPanel(panel) {
 }
 
 function layout(panel) {
+  panel.viewport.classList.toggle('labels', allLabels || panel.s >= LABEL_ZOOM * baseScale(panel));
   panel.img.style.width = `${panel.width}px`;
   panel.img.style.height = `${panel.height}px`;
   panel.img.style.transform = `translate(${panel.tx}px, ${panel.ty}px) scale(${panel.s})`;
@@ -451,6 +456,7 @@ document.addEventListener('keydown', (e) => {
   else if (k === 'n' || k === 'PageDown') { if (state.index + 1 < state.count) openSubject(state.index + 1); }
   else if (k === 'p' || k === 'PageUp') { if (state.index > 0) openSubject(state.index - 1); }
   else if (k === '0') { for (const v of VIEWS) fitPanel(panels[v]); }
+  else if (k === 'l') { allLabels = !allLabels; for (const v of VIEWS) layout(panels[v]); }
   else handled = false;
   if (handled) e.preventDefault();
 });

@@ -44,6 +44,7 @@ function observation(id, view) {
 
 const profile = mkdtempSync(join(tmpdir(), 'facefit-review-chromium-'));
 let context;
+let page;
 let code = 0;
 try {
   context = await chromium.launchPersistentContext(profile, {
@@ -53,7 +54,7 @@ try {
     viewport: { width: 1500, height: 980 },
     deviceScaleFactor: 1,
   });
-  const page = context.pages()[0] || await context.newPage();
+  page = context.pages()[0] || await context.newPage();
   page.setDefaultTimeout(TIMEOUT_MS);
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
@@ -134,13 +135,26 @@ try {
   if (screenshot) {
     await page.waitForFunction(() => [...document.querySelectorAll('#renders img')]
       .every((i) => i.complete && i.naturalWidth > 0) && document.querySelectorAll('#renders img').length === 4);
-    await page.keyboard.press('j');
-    await page.keyboard.press('j');
+    // Zoom the front photo in on the eyes, where the names become readable, and select a
+    // point so its height guide shows on the side photo.
+    const front = await page.locator('#viewport-front').boundingBox();
+    await page.mouse.move(front.x + front.width * 0.5, front.y + front.height * 0.36);
+    for (let i = 0; i < 4; i += 1) await page.mouse.wheel(0, -120);
+    await page.click('#points li:nth-child(3)');
+    await page.mouse.move(5, 5);
     await page.screenshot({ path: screenshot });
     console.log(`screenshot: ${screenshot}`);
   }
 } catch (e) {
   console.error(`during "${stage}": ${String(e && e.message ? e.message : e)}`);
+  if (page) {
+    const seen = await page.evaluate(() => JSON.stringify({
+      live: typeof state !== 'undefined' && state ? state.live : null,
+      message: document.getElementById('message').textContent,
+      renders: [...document.querySelectorAll('#renders img')].map((i) => [i.dataset.name, i.complete, i.naturalWidth]),
+    })).catch((err) => String(err));
+    console.error(`page: ${seen}`);
+  }
   code = 1;
 } finally {
   if (context) await context.close();

@@ -1,0 +1,77 @@
+//! The review page end to end in a real headless Chromium (Debian's `/usr/bin/chromium`)
+//! driven by playwright-core from `tests/support/review_e2e.mjs`: drag a pin and find it in
+//! the file as manual, mark a point hidden with the keyboard, undo, reload, and see the
+//! renders refresh. Missing tools fail the test with the command that installs them.
+//!
+//! `REGENERATE=1` also writes the README's screenshot, `docs/review.png`.
+
+mod review_common;
+
+use facefit::geometry::View;
+use facefit::landmarks::file::Source;
+use review_common::*;
+use std::path::{Path, PathBuf};
+
+const CHROMIUM: &str = "/usr/bin/chromium";
+
+fn support_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/support")
+}
+
+/// Fails, naming the fix, when Chromium, Node.js or playwright-core is missing.
+fn require_browser_tools() {
+    let setup = "run `bash scripts/setup.sh --tests` to install it";
+    assert!(
+        Path::new(CHROMIUM).is_file(),
+        "{CHROMIUM} is missing (Debian's chromium package): {setup}"
+    );
+    let node = std::process::Command::new("node").arg("--version").output();
+    assert!(
+        node.is_ok_and(|o| o.status.success()),
+        "node is missing: {setup}"
+    );
+    assert!(
+        support_dir().join("node_modules/playwright-core").is_dir(),
+        "tests/support/node_modules/playwright-core is missing: {setup}"
+    );
+}
+
+#[test]
+fn an_operator_drags_hides_undoes_and_reloads_in_chromium() {
+    require_browser_tools();
+    let s = sample_subject();
+    let original = load(&s.landmarks);
+    let server = start(vec![s.landmarks.clone()]);
+    let mut cmd = std::process::Command::new("node");
+    cmd.current_dir(support_dir())
+        .arg("review_e2e.mjs")
+        .arg(server.url())
+        .arg(&s.landmarks);
+    if std::env::var_os("REGENERATE").is_some() {
+        cmd.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/review.png"));
+    }
+    let out = cmd.output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    println!("{stdout}");
+    server.stop();
+    assert!(
+        out.status.success(),
+        "browser test failed:\n{stdout}\n{stderr}"
+    );
+    assert!(stdout.matches("ok: ").count() >= 10, "{stdout}");
+
+    // Independently of the script: exactly one front point moved, and it is manual now;
+    // the hidden-then-undone point is back as it was.
+    let now = load(&s.landmarks);
+    let changed: Vec<_> = now
+        .observations_in(View::Front)
+        .filter(|(id, o)| original.observation(*id, View::Front) != Some(*o))
+        .collect();
+    assert_eq!(changed.len(), 1, "{changed:?}");
+    assert_eq!(changed[0].1.source(), Source::Manual);
+    let moved = changed[0].1.position().unwrap();
+    let was = original.seen(changed[0].0, View::Front).unwrap();
+    assert!(moved.distance(was) > 1.0, "{moved:?} vs {was:?}");
+    assert!(facefit::review::store::backup_path(&s.landmarks).is_file());
+}
