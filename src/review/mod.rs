@@ -6,9 +6,9 @@
 //! least confident first.
 //!
 //! Why a local web page rather than a desktop GUI: the browser already gives zoom, pan,
-//! dragging and keyboard handling on every platform, and the whole user interface is three
-//! plain files in `templates/review/` compiled into the binary, with nothing downloaded at
-//! run time. The server ([`http`]) is a few lines of std::net, one thread per connection:
+//! dragging and keyboard handling on every platform, and the whole user interface is four
+//! plain files in `templates/review/` (HTML, CSS, JS, an SVG icon) compiled into the
+//! binary, with nothing downloaded at run time. The server ([`http`]) is a few lines of std::net, one thread per connection:
 //! an operator is one person and requests are small; saves are serialised by one lock so
 //! each is a simple read-check-write, and the slow part, refitting, runs on its own worker
 //! thread ([`live`]).

@@ -130,6 +130,34 @@ try {
   const li = await page.textContent(`#points li[data-id="${target.id}"][data-view="front"] .score`);
   check(li.includes('manual'), `the list shows ${target.id} as manual`);
 
+  // A second tab with the same subject: once the first tab has saved, the second's edit
+  // is refused with a message and the file keeps the first tab's change.
+  at('open a second tab');
+  const tab2 = await context.newPage();
+  tab2.setDefaultTimeout(TIMEOUT_MS);
+  tab2.on('pageerror', (e) => consoleErrors.push(String(e)));
+  await tab2.goto(url);
+  await tab2.waitForFunction(() => state && state.live.status === 'ready');
+  await page.waitForFunction(() => state && state.live.status === 'ready');
+  const first = await page.evaluate(() => ({ ...selected }));
+  tag = await page.getAttribute('body', 'data-etag');
+  at('hide in the first tab');
+  await page.keyboard.press('h');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
+  const afterFirst = readFileSync(landmarksPath, 'utf8');
+  at('edit in the stale second tab');
+  await tab2.keyboard.press('h');
+  await tab2.waitForFunction(() => document.getElementById('message').classList.contains('error'));
+  const refusal = await tab2.textContent('#message');
+  check(refusal.includes('another tab') && readFileSync(landmarksPath, 'utf8') === afterFirst,
+    `a stale second tab's edit is refused with a message ("${refusal}")`);
+  await tab2.close();
+  tag = await page.getAttribute('body', 'data-etag');
+  at('undo in the first tab');
+  await page.keyboard.press('z');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
+  check(!observation(first.id, first.view).hidden, `z brings ${first.id} back in the first tab`);
+
   check(consoleErrors.length === 0, `no script errors (${consoleErrors.join('; ')})`);
 
   if (screenshot) {
