@@ -310,7 +310,9 @@ async function edit(id, view, before, after, record = 'new') {
   if (record === 'new') { undoStack.push(entry); redoStack = []; }
   else if (record === 'undo') redoStack.push(entry);
   else if (record === 'redo') undoStack.push(entry);
-  say(`saved ${id} (${view}) as ${after ? (after.hidden ? 'hidden' : after.source) : 'removed'}`, 'ok');
+  const what = after ? (after.hidden ? 'hidden' : after.source) : 'removed';
+  const verb = { new: 'saved', undo: 'undone, back to', redo: 'redone, saved as' }[record];
+  say(`${id} (${view}): ${verb} ${what}`, 'ok');
   apply(r.body);
   return true;
 }

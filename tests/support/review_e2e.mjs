@@ -161,8 +161,9 @@ try {
   check(consoleErrors.length === 0, `no script errors (${consoleErrors.join('; ')})`);
 
   if (screenshot) {
-    await page.waitForFunction(() => [...document.querySelectorAll('#renders img')]
-      .every((i) => i.complete && i.naturalWidth > 0) && document.querySelectorAll('#renders img').length === 4);
+    await page.waitForFunction(() => state.live.status === 'ready'
+      && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0)
+      && document.querySelectorAll('#renders img').length === 4);
     // Zoom the front photo in on the eyes, where the names become readable, and select a
     // point so its height guide shows on the side photo.
     const front = await page.locator('#viewport-front').boundingBox();
