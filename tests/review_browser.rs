@@ -39,9 +39,24 @@ fn require_browser_tools() {
 #[test]
 fn an_operator_drags_hides_undoes_and_reloads_in_chromium() {
     require_browser_tools();
-    let s = sample_subject();
-    let original = load(&s.landmarks);
-    let server = start(vec![s.landmarks.clone()]);
+    // A queue of two subjects; the script edits the first, the least confident.
+    let dir = tempfile::tempdir().unwrap();
+    sample_subject_in(&dir.path().join("s001"), 0.0);
+    let mut other = sample_subject_in(&dir.path().join("s002"), 0.5);
+    let mut second = load(&other);
+    second.subject = "s002".into();
+    second.save(&other).unwrap();
+    let (queue, _) = facefit::review::queue(dir.path()).unwrap();
+    assert_eq!(queue.len(), 2);
+    let first = queue[0].clone();
+    other = queue[1].clone();
+    let original = load(&first);
+    let untouched = std::fs::read(&other).unwrap();
+    let s = Subject {
+        dir,
+        landmarks: first,
+    };
+    let server = start(queue);
     let mut cmd = std::process::Command::new("node");
     cmd.current_dir(support_dir())
         .arg("review_e2e.mjs")
@@ -74,4 +89,7 @@ fn an_operator_drags_hides_undoes_and_reloads_in_chromium() {
     let was = original.seen(changed[0].0, View::Front).unwrap();
     assert!(moved.distance(was) > 1.0, "{moved:?} vs {was:?}");
     assert!(facefit::review::store::backup_path(&s.landmarks).is_file());
+    assert_eq!(now.extra()["review"]["accepted"], true);
+    // Visiting the other subject changed nothing there.
+    assert!(std::fs::read(&other).unwrap() == untouched);
 }

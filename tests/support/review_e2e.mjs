@@ -158,6 +158,28 @@ try {
   await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
   check(!observation(first.id, first.view).hidden, `z brings ${first.id} back in the first tab`);
 
+  // Accept the subject, then step to the next subject in the queue and back.
+  tag = await page.getAttribute('body', 'data-etag');
+  at('accept with a');
+  await page.keyboard.press('a');
+  await page.waitForFunction((e) => document.body.dataset.etag !== e, tag);
+  const accepted = JSON.parse(readFileSync(landmarksPath, 'utf8')).review;
+  check(accepted && accepted.accepted === true && await page.isVisible('#accepted-badge'),
+    'a accepts the subject and the file records it');
+  const count = await page.evaluate(() => state.count);
+  if (count > 1) {
+    const subject = await page.evaluate(() => state.subject);
+    at('next subject with n');
+    await page.keyboard.press('n');
+    await page.waitForFunction(() => state.index === 1 && document.querySelectorAll('.pin').length > 0);
+    const other = await page.evaluate(() => state.subject);
+    at('previous subject with p');
+    await page.keyboard.press('p');
+    await page.waitForFunction(() => state.index === 0);
+    check(other !== subject && await page.evaluate(() => state.subject) === subject,
+      `n and p step through the queue (${subject} -> ${other} -> ${subject})`);
+  }
+
   check(consoleErrors.length === 0, `no script errors (${consoleErrors.join('; ')})`);
 
   if (screenshot) {
