@@ -182,13 +182,37 @@ try {
 
   check(consoleErrors.length === 0, `no script errors (${consoleErrors.join('; ')})`);
 
+  // Zoom in on the front photo with the wheel, about the cursor, then pan by dragging the
+  // background: the photo scales and moves, and the pins stay on their image points.
+  at('zoom and pan');
+  const front = await page.locator('#viewport-front').boundingBox();
+  const zoom0 = await page.evaluate(() => ({ s: panels.front.s, tx: panels.front.tx, ty: panels.front.ty }));
+  await page.mouse.move(front.x + front.width * 0.5, front.y + front.height * 0.36);
+  for (let i = 0; i < 4; i += 1) await page.mouse.wheel(0, -120);
+  await page.waitForFunction((s0) => panels.front.s > s0 * 1.5, zoom0.s);
+  const zoom1 = await page.evaluate(() => ({ s: panels.front.s, tx: panels.front.tx, ty: panels.front.ty }));
+  await page.mouse.move(front.x + 20, front.y + front.height - 20);
+  await page.mouse.down();
+  await page.mouse.move(front.x + 60, front.y + front.height - 50, { steps: 3 });
+  await page.mouse.up();
+  const zoom2 = await page.evaluate(() => ({ s: panels.front.s, tx: panels.front.tx, ty: panels.front.ty }));
+  const pinAt = await page.evaluate(() => {
+    const p = state.points.find((q) => q.view === 'front' && !q.hidden);
+    const el = document.querySelector(`.pin[data-id="${p.id}"][data-view="front"]`);
+    const expect = { x: p.x * panels.front.s + panels.front.tx, y: p.y * panels.front.s + panels.front.ty };
+    return { x: parseFloat(el.style.left), y: parseFloat(el.style.top), expect };
+  });
+  check(zoom1.s > zoom0.s * 1.5 && Math.abs(zoom2.tx - zoom1.tx - 40) < 1 && Math.abs(zoom2.ty - zoom1.ty + 30) < 1
+    && Math.abs(pinAt.x - pinAt.expect.x) < 0.01 && Math.abs(pinAt.y - pinAt.expect.y) < 0.01,
+    `the wheel zooms (x${(zoom1.s / zoom0.s).toFixed(2)}) and a background drag pans (${(zoom2.tx - zoom1.tx).toFixed(1)}, ${(zoom2.ty - zoom1.ty).toFixed(1)}) with the pins on their points`);
+
   if (screenshot) {
     await page.waitForFunction(() => state.live.status === 'ready'
       && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0)
       && document.querySelectorAll('#renders img').length === 4);
     // Zoom the front photo in on the eyes, where the names become readable, and select a
     // point so its height guide shows on the side photo.
-    const front = await page.locator('#viewport-front').boundingBox();
+    await page.keyboard.press('0');
     await page.mouse.move(front.x + front.width * 0.5, front.y + front.height * 0.36);
     for (let i = 0; i < 4; i += 1) await page.mouse.wheel(0, -120);
     await page.click('#points li:nth-child(3)');
