@@ -106,8 +106,11 @@ pub struct FitConfig {
     pub max_view_disagreement: f64,
     /// What to do with a lateral point no photo shows.
     pub missing_side: MissingSide,
-    /// How non-feature vertices and muscle ends are placed. Default: the paper's
-    /// [`VertexFit::VectorDisplacement`].
+    /// How non-feature vertices and muscle ends are placed. Default:
+    /// [`VertexFit::SmoothField`], which on the known-deformation test is twice as accurate
+    /// as the paper's vector displacement (0.43 vs 0.81 mm vertex RMSE, 0.78 vs 2.24 mm
+    /// worst muscle end; README, results) and meets the core issue's targets; the paper's
+    /// method stays one setting away.
     pub vertex_fit: VertexFit,
     /// Accepted range of the ratio between the depth extent the side photo gives the face
     /// (nose tip to jaw) and the generic model's. Faces differ in depth by well under a
@@ -137,7 +140,7 @@ impl Default for FitConfig {
             height_points: (m(Midline::Nasion), m(Midline::Menton)),
             max_view_disagreement: 0.08,
             missing_side: MissingSide::Mirror,
-            vertex_fit: VertexFit::VectorDisplacement,
+            vertex_fit: VertexFit::SmoothField,
             depth_ratio_range: (0.5, 2.0),
             lm: LmConfig::default(),
         }
@@ -227,6 +230,13 @@ pub struct FitReport {
     pub timings_ms: BTreeMap<String, f64>,
     /// Things an operator should know (a missing photo, points taken from the model, ...).
     pub warnings: Vec<String>,
+}
+
+impl FitReport {
+    /// Wall-clock milliseconds of the whole fit.
+    pub fn total_ms(&self) -> f64 {
+        self.timings_ms.get("total").copied().unwrap_or(0.0)
+    }
 }
 
 /// The fitted model and its report.
@@ -464,14 +474,20 @@ fn place_point(
 fn global_y_scale(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<f64> {
     let (w0, w1) = cfg.width_points;
     let (h0, h1) = cfg.height_points;
-    let get = |id: LandmarkId| {
-        input.seen(View::Front, id).ok_or_else(|| {
-            Error::Fit(format!(
-                "front photo: missing required point {id} (needed for the face's proportions)"
-            ))
-        })
-    };
-    let (a, b, c, d) = (get(w0)?, get(w1)?, get(h0)?, get(h1)?);
+    let needed = [w0, w1, h0, h1];
+    let missing: Vec<String> = needed
+        .iter()
+        .filter(|id| input.seen(View::Front, **id).is_none())
+        .map(|id| id.to_string())
+        .collect();
+    if !missing.is_empty() {
+        return Err(Error::Fit(format!(
+            "front photo: missing required points {} (needed for the face's proportions)",
+            missing.join(", ")
+        )));
+    }
+    let get = |id: LandmarkId| input.seen(View::Front, id).unwrap_or_default();
+    let (a, b, c, d) = (get(w0), get(w1), get(h0), get(h1));
     let w = (a.x - b.x).abs();
     let h = (c.y - d.y).abs();
     let gw = (generic.landmark_position(w0).x() - generic.landmark_position(w1).x()).abs();
