@@ -26,6 +26,7 @@ pub mod pipeline;
 pub mod render;
 pub mod sample;
 pub mod subject;
+pub mod synth;
 pub mod texture;
 
 pub use error::{Error, Result};

@@ -6,6 +6,7 @@
 mod animate;
 mod demo;
 mod fit;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -36,6 +37,8 @@ enum Command {
     Fit(fit::FitArgs),
     /// Renders an expression or a sequence on a fitted model as PNG frames and a GIF.
     Animate(animate::AnimateArgs),
+    /// Synthetic photo pairs of many people with exact ground truth.
+    Synth(synth::SynthArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -53,6 +56,7 @@ pub fn main() -> i32 {
         Command::Demo(a) => a.settings().and_then(|s| demo::run(&s)),
         Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
+        Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
     };
     match result {
         Ok(()) => EXIT_OK,

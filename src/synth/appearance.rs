@@ -1,0 +1,719 @@
+//! How a synthetic person and their photo look: skin, lips, brows, lashes, irises, hair,
+//! background and light, all drawn from a seeded stream, and the procedural face texture
+//! painted into the generic model's uv atlas.
+//!
+//! The atlas is the generic model's parameter domain `(s, y)` scaled uniformly
+//! ([`crate::model::generic`]): `s` is millimetres around the head, `y` millimetres up. So
+//! the painter converts each texel back to `(s, y)` from two landmarks' uvs and draws every
+//! feature in millimetres relative to the generic model's landmarks (brows as a band whose
+//! upper edge passes through the three brow landmarks, lips between the vermilion
+//! landmarks, lashes along the lid margins, nostrils beside the subnasale, shading in the
+//! eye sockets and under the nose). The uvs are the same for every identity, so the paint
+//! follows the deformed mesh exactly.
+//!
+//! Skin tones are sampled along a Fitzpatrick-like ramp in CIELAB through published means
+//! of measured skin colour (L* from about 72 for the lightest to 32 for the darkest, a* 9 to
+//! 13, b* 14 to 22; Xiao et al. 2017, "Characterising the variations in ethnic skin
+//! colours"), converted to sRGB with the D65 white point.
+
+use super::rng::Rng;
+use crate::geometry::Side;
+use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use crate::model::FaceModel;
+use image::{Rgb, RgbImage};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The skin ramp: (L*, a*, b*) from Fitzpatrick type I (index 0) to VI (index 5).
+const SKIN_RAMP: [[f64; 3]; 6] = [
+    [72.0, 9.0, 14.0],
+    [66.0, 11.0, 17.0],
+    [59.0, 12.0, 20.0],
+    [51.0, 13.0, 22.0],
+    [42.0, 13.0, 20.0],
+    [32.0, 11.0, 15.0],
+];
+/// Person-to-person spread around the ramp, (L*, a*, b*) half-ranges.
+const SKIN_JITTER: [f64; 3] = [2.0, 2.0, 3.0];
+
+/// Iris colours (sRGB): dark brown, brown, hazel, green, blue, grey.
+const IRISES: [[u8; 3]; 6] = [
+    [52, 34, 22],
+    [96, 62, 36],
+    [122, 94, 52],
+    [84, 108, 76],
+    [78, 108, 150],
+    [118, 128, 136],
+];
+/// Hair colours (sRGB): black, dark brown, brown, light brown, blond, red, grey.
+const HAIRS: [[u8; 3]; 7] = [
+    [24, 21, 19],
+    [52, 36, 27],
+    [92, 63, 41],
+    [138, 104, 70],
+    [196, 166, 112],
+    [142, 68, 36],
+    [160, 158, 154],
+];
+/// Lash and lid-line colour (sRGB): near black whatever the hair.
+const LASH: [f64; 3] = [28.0, 22.0, 20.0];
+
+/// The preset-independent ranges of the appearance draw.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AppearanceRanges {
+    /// Probability that a subject has hair (the rest are shaved or bald).
+    pub hair_probability: f64,
+    /// Probability of a fringe over the forehead, given hair.
+    pub fringe_probability: f64,
+    /// Lowest fringe edge above the brow peak, mm (0 reaches the brows).
+    pub fringe_min_above_brow_mm: f64,
+    /// Key light's largest sideways and upward direction components (camera axes; the
+    /// toward-camera component is 1).
+    pub light_spread: [f64; 2],
+    /// Key light intensity range.
+    pub light_intensity: [f64; 2],
+    /// Ambient intensity range.
+    pub ambient: [f64; 2],
+}
+
+impl Default for AppearanceRanges {
+    /// The clean preset: most people with hair (85%), a third of them with a fringe that
+    /// stops at least 12 mm above the brows so the brows stay readable; a portrait key
+    /// light from up to 35 degrees aside and 30 up (0.55 to 0.85) with ambient 0.28 to 0.42,
+    /// the range of ordinary studio and window light.
+    fn default() -> Self {
+        Self {
+            hair_probability: 0.85,
+            fringe_probability: 0.35,
+            fringe_min_above_brow_mm: 12.0,
+            light_spread: [0.7, 0.6],
+            light_intensity: [0.55, 0.85],
+            ambient: [0.28, 0.42],
+        }
+    }
+}
+
+impl AppearanceRanges {
+    /// The hard preset: fringes down to the brows, light from far aside or below, dim or
+    /// strong.
+    pub fn hard() -> Self {
+        Self {
+            hair_probability: 0.8,
+            fringe_probability: 0.5,
+            fringe_min_above_brow_mm: 0.0,
+            light_spread: [1.6, 1.0],
+            light_intensity: [0.35, 1.0],
+            ambient: [0.15, 0.5],
+        }
+    }
+}
+
+/// What a background looks like.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Backdrop {
+    /// One colour.
+    Plain {
+        /// sRGB.
+        colour: [u8; 3],
+    },
+    /// A linear ramp between two colours.
+    Gradient {
+        /// sRGB at the start.
+        from: [u8; 3],
+        /// sRGB at the end.
+        to: [u8; 3],
+        /// Direction of the ramp in the image, degrees from +x (downwards positive).
+        angle_deg: f64,
+    },
+    /// Smooth value noise between two colours.
+    Noise {
+        /// sRGB of the low values.
+        from: [u8; 3],
+        /// sRGB of the high values.
+        to: [u8; 3],
+        /// Size of the noise's cells, pixels.
+        cell_px: f64,
+        /// Seed of the lattice.
+        seed: u64,
+    },
+}
+
+/// A person's colouring and the photo's light (recorded in truth.json's `synth`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Appearance {
+    /// Position on the skin ramp, 0 lightest to 1 darkest.
+    pub skin_tone: f64,
+    /// Skin in CIELAB.
+    pub skin_lab: [f64; 3],
+    /// Skin in sRGB.
+    pub skin: [u8; 3],
+    /// Lips in sRGB.
+    pub lips: [u8; 3],
+    /// Iris in sRGB.
+    pub iris: [u8; 3],
+    /// Hair (and brow base) colour in sRGB.
+    pub hair: [u8; 3],
+    /// Whether the head carries hair; without, the skull is skin-coloured.
+    pub has_hair: bool,
+    /// Height of the fringe's edge above the brow peak, mm, when there is a fringe.
+    pub fringe_above_brow_mm: Option<f64>,
+    /// Brow opacity, 0 to 1.
+    pub brow_density: f64,
+    /// Darkening of the eye sockets, 0 to 1.
+    pub socket_shadow: f64,
+    /// Seed of the skin's blotch noise.
+    pub skin_noise_seed: u64,
+    /// Background of each view, front then side.
+    pub backdrops: [Backdrop; 2],
+    /// Key light direction towards the light, camera axes.
+    pub light_direction: [f64; 3],
+    /// Key light intensity.
+    pub light_intensity: f64,
+    /// Ambient intensity.
+    pub ambient: f64,
+}
+
+impl Appearance {
+    /// A random person and photo light.
+    pub fn sample(rng: &mut Rng, ranges: &AppearanceRanges) -> Appearance {
+        let skin_tone = rng.unit();
+        let base = ramp(skin_tone);
+        let skin_lab = [0, 1, 2].map(|k| base[k] + rng.symmetric(SKIN_JITTER[k]));
+        let skin = lab_to_srgb(skin_lab);
+        // Lips: darker, redder and a little less yellow than the skin around them.
+        let lips_lab = [
+            skin_lab[0] - rng.uniform(6.0, 13.0),
+            skin_lab[1] + rng.uniform(7.0, 15.0),
+            skin_lab[2] - rng.uniform(1.0, 6.0),
+        ];
+        // Lighter skins carry more light irises and hair, as in European populations.
+        let light = 1.0 - skin_tone;
+        let iris = IRISES[rng.weighted(&[
+            1.0 + skin_tone * 4.0,
+            2.0,
+            1.0 * light,
+            1.0 * light,
+            2.0 * light * light,
+            0.5 * light,
+        ])];
+        let hair = HAIRS[rng.weighted(&[
+            1.5 + skin_tone * 6.0,
+            2.5,
+            2.0,
+            1.0 * light,
+            1.2 * light * light,
+            0.4 * light,
+            0.8,
+        ])];
+        let has_hair = rng.chance(ranges.hair_probability);
+        let fringe = rng.chance(ranges.fringe_probability);
+        let fringe_above_brow_mm = (has_hair && fringe)
+            .then(|| rng.uniform(ranges.fringe_min_above_brow_mm, FRINGE_HIGHEST_MM));
+        let brow_density = rng.uniform(0.55, 0.9);
+        let socket_shadow = rng.uniform(0.08, 0.2);
+        let skin_noise_seed = rng.next_u64();
+        let backdrops = [backdrop(rng), backdrop(rng)];
+        let [sx, sy] = ranges.light_spread;
+        let light_direction = [rng.symmetric(sx), rng.uniform(-0.3 * sy, sy), 1.0];
+        let light_intensity = rng.uniform(ranges.light_intensity[0], ranges.light_intensity[1]);
+        let ambient = rng.uniform(ranges.ambient[0], ranges.ambient[1]);
+        Appearance {
+            skin_tone,
+            skin_lab,
+            skin,
+            lips: lab_to_srgb(lips_lab),
+            iris,
+            hair,
+            has_hair,
+            fringe_above_brow_mm,
+            brow_density,
+            socket_shadow,
+            skin_noise_seed,
+            backdrops,
+            light_direction,
+            light_intensity,
+            ambient,
+        }
+    }
+}
+
+/// Highest fringe edge drawn, mm above the brow peak: lower than the mask's top edge
+/// (about 42 mm above the brow peak) so the fringe shows.
+const FRINGE_HIGHEST_MM: f64 = 32.0;
+
+fn backdrop(rng: &mut Rng) -> Backdrop {
+    let colour = |rng: &mut Rng| muted_colour(rng);
+    match rng.weighted(&[1.0, 1.0, 1.0]) {
+        0 => Backdrop::Plain {
+            colour: colour(rng),
+        },
+        1 => Backdrop::Gradient {
+            from: colour(rng),
+            to: colour(rng),
+            angle_deg: rng.uniform(0.0, 360.0),
+        },
+        _ => Backdrop::Noise {
+            from: colour(rng),
+            to: colour(rng),
+            cell_px: rng.uniform(12.0, 90.0),
+            seed: rng.next_u64(),
+        },
+    }
+}
+
+/// A backdrop-like colour: any hue, lightness 15% to 92%, saturation at most 35% (studio
+/// paper, walls and offices rather than saturated posters).
+fn muted_colour(rng: &mut Rng) -> [u8; 3] {
+    let l = rng.uniform(0.15, 0.92);
+    let s = rng.uniform(0.0, 0.35);
+    let h = rng.uniform(0.0, 6.0);
+    let c = (1.0 - (2.0 * l - 1.0).abs()) * s;
+    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    let m = l - c / 2.0;
+    [r, g, b].map(|v| to_byte((v + m) * 255.0))
+}
+
+fn to_byte(v: f64) -> u8 {
+    v.round().clamp(0.0, 255.0) as u8
+}
+
+/// The skin ramp at `t` in [0, 1], linear between the anchors.
+fn ramp(t: f64) -> [f64; 3] {
+    let x = t.clamp(0.0, 1.0) * (SKIN_RAMP.len() - 1) as f64;
+    let i = (x.floor() as usize).min(SKIN_RAMP.len() - 2);
+    let f = x - i as f64;
+    [0, 1, 2].map(|k| SKIN_RAMP[i][k] + f * (SKIN_RAMP[i + 1][k] - SKIN_RAMP[i][k]))
+}
+
+/// CIELAB (D65) to 8-bit sRGB, clamped to the gamut.
+pub fn lab_to_srgb(lab: [f64; 3]) -> [u8; 3] {
+    // The CIE's constants: delta = 6/29 joins the cube-root and linear pieces; Xn, Zn are
+    // D65's white point; the matrix is sRGB's XYZ-to-linear-RGB (IEC 61966-2-1).
+    const DELTA: f64 = 6.0 / 29.0;
+    const WHITE: [f64; 3] = [0.95047, 1.0, 1.08883];
+    let finv = |t: f64| {
+        if t > DELTA {
+            t * t * t
+        } else {
+            3.0 * DELTA * DELTA * (t - 4.0 / 29.0)
+        }
+    };
+    let fy = (lab[0] + 16.0) / 116.0;
+    let xyz = [
+        WHITE[0] * finv(fy + lab[1] / 500.0),
+        WHITE[1] * finv(fy),
+        WHITE[2] * finv(fy - lab[2] / 200.0),
+    ];
+    let m = [
+        [3.2406, -1.5372, -0.4986],
+        [-0.9689, 1.8758, 0.0415],
+        [0.0557, -0.2040, 1.0570],
+    ];
+    let gamma = |c: f64| {
+        let c = c.clamp(0.0, 1.0);
+        if c <= 0.003_130_8 {
+            12.92 * c
+        } else {
+            1.055 * c.powf(1.0 / 2.4) - 0.055
+        }
+    };
+    m.map(|row| to_byte(255.0 * gamma(row[0] * xyz[0] + row[1] * xyz[1] + row[2] * xyz[2])))
+}
+
+/// A 64-bit integer hash of a lattice point (SplitMix64's finaliser on a combination).
+fn lattice_hash(seed: u64, i: i64, j: i64) -> f64 {
+    let mut z = seed
+        ^ (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ (j as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^= z >> 31;
+    (z >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// Smooth value noise in [0, 1] at (x, y) in lattice cells.
+pub fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
+    let (i, j) = (x0 as i64, y0 as i64);
+    let a = lattice_hash(seed, i, j);
+    let b = lattice_hash(seed, i + 1, j);
+    let c = lattice_hash(seed, i, j + 1);
+    let d = lattice_hash(seed, i + 1, j + 1);
+    let top = a + (b - a) * sx;
+    let bottom = c + (d - c) * sx;
+    top + (bottom - top) * sy
+}
+
+/// The background image of `backdrop` at `width` x `height`.
+pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage {
+    let mix = |a: [u8; 3], b: [u8; 3], t: f64| {
+        Rgb([0, 1, 2].map(|k| to_byte(f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))))
+    };
+    match *backdrop {
+        Backdrop::Plain { colour } => RgbImage::from_pixel(width, height, Rgb(colour)),
+        Backdrop::Gradient {
+            from,
+            to,
+            angle_deg,
+        } => {
+            let (s, c) = angle_deg.to_radians().sin_cos();
+            let (w, h) = (f64::from(width), f64::from(height));
+            // Project the corners on the direction to normalise the ramp to [0, 1].
+            let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].map(|(x, y)| x * c + y * s);
+            let lo = corners.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            RgbImage::from_fn(width, height, |x, y| {
+                let t = ((f64::from(x) + 0.5) * c + (f64::from(y) + 0.5) * s - lo) / (hi - lo);
+                mix(from, to, t)
+            })
+        }
+        Backdrop::Noise {
+            from,
+            to,
+            cell_px,
+            seed,
+        } => RgbImage::from_fn(width, height, |x, y| {
+            let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
+            // Two octaves: blotches and a finer grain at a third of their weight.
+            let t = 0.75 * value_noise(seed, u, v) + 0.25 * value_noise(seed ^ 1, 4.0 * u, 4.0 * v);
+            mix(from, to, t)
+        }),
+    }
+}
+
+/// The generic model's landmarks in the atlas domain `(s, y)` (mm), and the map between
+/// texels and the domain.
+struct Domain {
+    /// uv units per mm.
+    k: f64,
+    /// v of the reference landmark and its y.
+    v_ref: f64,
+    y_ref: f64,
+    points: std::collections::BTreeMap<LandmarkId, [f64; 2]>,
+}
+
+impl Domain {
+    fn new(generic: &FaceModel) -> Domain {
+        let glabella = LandmarkId::Midline(Midline::Glabella);
+        let menton = LandmarkId::Midline(Midline::Menton);
+        let uv = |id| generic.uvs[generic.landmark_vertex(id)];
+        let y = |id| generic.landmark_position(id).y();
+        let k = (uv(menton)[1] - uv(glabella)[1]) / (y(glabella) - y(menton));
+        let (v_ref, y_ref) = (uv(glabella)[1], y(glabella));
+        let points = LandmarkId::all()
+            .map(|id| {
+                let [u, v] = uv(id);
+                (id, [(u - 0.5) / k, y_ref - (v - v_ref) / k])
+            })
+            .collect();
+        Domain {
+            k,
+            v_ref,
+            y_ref,
+            points,
+        }
+    }
+
+    fn at(&self, id: LandmarkId) -> [f64; 2] {
+        self.points[&id]
+    }
+
+    fn left(&self, l: Lateral) -> [f64; 2] {
+        self.at(LandmarkId::Lateral(Side::Left, l))
+    }
+
+    fn mid(&self, m: Midline) -> [f64; 2] {
+        self.at(LandmarkId::Midline(m))
+    }
+}
+
+/// The parabola through three points (x, y) evaluated at x.
+fn parabola(p: [[f64; 2]; 3], x: f64) -> f64 {
+    let [[x0, y0], [x1, y1], [x2, y2]] = p;
+    y0 * (x - x1) * (x - x2) / ((x0 - x1) * (x0 - x2))
+        + y1 * (x - x0) * (x - x2) / ((x1 - x0) * (x1 - x2))
+        + y2 * (x - x0) * (x - x1) / ((x2 - x0) * (x2 - x1))
+}
+
+/// 1 inside, 0 outside, a linear ramp `soft` wide centred on the edge at signed distance 0
+/// (positive inside).
+fn coverage(inside_by: f64, soft: f64) -> f64 {
+    (inside_by / soft + 0.5).clamp(0.0, 1.0)
+}
+
+fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn gauss2(ds: f64, dy: f64, ss: f64, sy: f64) -> f64 {
+    (-0.5 * ((ds / ss).powi(2) + (dy / sy).powi(2))).exp()
+}
+
+fn blend(c: &mut [f64; 3], target: [f64; 3], alpha: f64) {
+    for k in 0..3 {
+        c[k] += alpha * (target[k] - c[k]);
+    }
+}
+
+fn as_f64(c: [u8; 3]) -> [f64; 3] {
+    c.map(f64::from)
+}
+
+/// Soft edge of painted features, mm: about a texel and a half at the default atlas size,
+/// so edges are smooth but sharp at portrait scale.
+const EDGE_MM: f64 = 0.8;
+/// Height of the upper lash line above the lid margin, mm.
+const LASH_MM: f64 = 1.3;
+/// Height of the lower lid line, mm.
+const LOWER_LID_MM: f64 = 0.7;
+/// Brow thickness at its inner end and at its outer end, mm (Farkas' brow height ~ 6 to
+/// 8 mm medially, tapering laterally).
+const BROW_THICKNESS_MM: [f64; 2] = [7.5, 3.0];
+/// Nostril ellipse: centre's fraction of the alare's s, centre above the subnasale, semi
+/// axes across and up, mm.
+const NOSTRIL: [f64; 4] = [0.5, 2.5, 4.5, 2.0];
+/// Skin blotch noise: cell size, mm, and relative brightness amplitude.
+const SKIN_NOISE: (f64, f64) = (9.0, 0.05);
+/// Hairline rise towards the temples: mm per mm^2 of s (the hairline's M shape).
+const HAIRLINE_RISE: f64 = 0.004;
+/// Sideburns: hair where |s| exceeds this, mm (the mask's back edge is at ~110) and above
+/// the height below.
+const SIDEBURN_S_MM: f64 = 102.0;
+/// Lowest point of the sideburns, mm (about the zygion's height).
+const SIDEBURN_Y_MM: f64 = 18.0;
+/// How far the hair's front edge comes forward per mm of height above the sideburn's
+/// lowest point (the temple's hairline runs up and forward to the forehead's corner).
+const SIDEBURN_SLANT: f64 = 0.3;
+
+/// Paints the face texture for `generic`'s uv atlas: `size` x `size` texels.
+pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbImage {
+    let d = Domain::new(generic);
+    let skin = as_f64(look.skin);
+    let lips = as_f64(look.lips);
+    let hair = as_f64(look.hair);
+    // Brows are the hair colour, darkened for the lightest hair (brows are darker than
+    // scalp hair, most of all in blond and grey people).
+    let brow = hair.map(|c| c * 0.55 + 10.0);
+    let (endo, exo) = (d.left(Lateral::Endocanthion), d.left(Lateral::Exocanthion));
+    let upper_lid = [endo, d.left(Lateral::PalpebraleSuperius), exo];
+    let lower_lid = [endo, d.left(Lateral::PalpebraleInferius), exo];
+    let brow_pts = [
+        d.left(Lateral::BrowInner),
+        d.left(Lateral::BrowPeak),
+        d.left(Lateral::BrowOuter),
+    ];
+    let pupil = d.left(Lateral::Pupil);
+    let alare = d.left(Lateral::Alare);
+    let cheilion = d.left(Lateral::Cheilion);
+    let sn = d.mid(Midline::Subnasale);
+    let ls = d.mid(Midline::LabraleSuperius);
+    let st = d.mid(Midline::Stomion);
+    let li = d.mid(Midline::LabraleInferius);
+    let brow_peak_y = brow_pts[1][1];
+    let fringe_y = look.fringe_above_brow_mm.map(|h| brow_peak_y + h);
+    let seed = look.skin_noise_seed;
+    let n = size as usize;
+    let mut buf = vec![0u8; n * n * 3];
+    buf.par_chunks_mut(n * 3)
+        .enumerate()
+        .for_each(|(row, out)| {
+            let v = (row as f64 + 0.5) / n as f64;
+            let y = d.y_ref - (v - d.v_ref) / d.k;
+            for col in 0..n {
+                let u = (col as f64 + 0.5) / n as f64;
+                let s_signed = (u - 0.5) / d.k;
+                let s = s_signed.abs();
+                let blotch = 1.0
+                    + SKIN_NOISE.1
+                        * (2.0 * value_noise(seed, s_signed / SKIN_NOISE.0, y / SKIN_NOISE.0)
+                            - 1.0);
+                let mut c = skin.map(|x| x * blotch);
+                // Cheeks a little redder.
+                let cheek = gauss2(s - 40.0, y + 4.0, 14.0, 10.0);
+                blend(
+                    &mut c,
+                    [skin[0] * 1.02, skin[1] * 0.86, skin[2] * 0.86],
+                    0.35 * cheek,
+                );
+                // Eye socket shadow, deepest under the brow's inner half.
+                // Mostly above the eye (under the brow ridge), little below it.
+                let below_eye = y < pupil[1];
+                let socket = gauss2(
+                    s - pupil[0] + 3.0,
+                    y - pupil[1] - 4.0,
+                    12.0,
+                    if below_eye { 4.0 } else { 7.0 },
+                );
+                let mut shade = 1.0 - look.socket_shadow * socket;
+                // Shadow under the nose and in the alar crease.
+                shade *= 1.0 - 0.22 * gauss2(s, y - sn[1], 7.0, 2.5);
+                shade *= 1.0 - 0.12 * gauss2(s - alare[0], y - alare[1], 3.0, 5.0);
+                c = c.map(|x| x * shade);
+                // Lips.
+                if s < cheilion[0] + 2.0 && y < ls[1] + 2.0 && y > li[1] - 2.0 {
+                    let t = (s / cheilion[0]).min(1.0);
+                    let base = st[1] + (cheilion[1] - st[1]) * t * t;
+                    let bow = 1.0 - 0.15 * (-(t / 0.12).powi(2)).exp();
+                    let top = base + (ls[1] - st[1]) * (1.0 - t * t).max(0.0).powf(0.55) * bow;
+                    let bottom = base - (st[1] - li[1]) * (1.0 - t * t).max(0.0).powf(0.5);
+                    let inside = (top - y).min(y - bottom);
+                    blend(&mut c, lips, coverage(inside, EDGE_MM));
+                    // The line where the lips meet.
+                    let line = 1.0 - ((y - base).abs() / 0.7).min(1.0);
+                    blend(
+                        &mut c,
+                        lips.map(|x| x * 0.35),
+                        0.8 * line * (1.0 - t.powi(4)),
+                    );
+                }
+                // Nostrils.
+                let nc = [NOSTRIL[0] * alare[0], sn[1] + NOSTRIL[1]];
+                let e = ((s - nc[0]) / NOSTRIL[2]).powi(2) + ((y - nc[1]) / NOSTRIL[3]).powi(2);
+                if e < 1.5 {
+                    blend(&mut c, skin.map(|x| x * 0.22), 0.9 * coverage(1.0 - e, 0.5));
+                }
+                // Lashes along the upper lid, a thinner line along the lower one.
+                if s > endo[0] - 1.0 && s < exo[0] + 3.0 {
+                    let above = y - parabola(upper_lid, s.min(exo[0]));
+                    if (0.0..LASH_MM).contains(&above) {
+                        let fade = if s > exo[0] {
+                            1.0 - (s - exo[0]) / 3.0
+                        } else {
+                            1.0
+                        };
+                        blend(&mut c, LASH, 0.85 * (1.0 - above / LASH_MM) * fade);
+                    }
+                    let below = parabola(lower_lid, s.min(exo[0])) - y;
+                    if (0.0..LOWER_LID_MM).contains(&below) && s < exo[0] {
+                        blend(&mut c, LASH, 0.35 * (1.0 - below / LOWER_LID_MM));
+                    }
+                }
+                // Brows: a band whose upper edge passes through the three brow landmarks.
+                if s > brow_pts[0][0] - 3.0 && s < brow_pts[2][0] + 2.0 {
+                    let t =
+                        ((s - brow_pts[0][0]) / (brow_pts[2][0] - brow_pts[0][0])).clamp(0.0, 1.0);
+                    let upper = parabola(brow_pts, s);
+                    let thick =
+                        BROW_THICKNESS_MM[0] + t * (BROW_THICKNESS_MM[1] - BROW_THICKNESS_MM[0]);
+                    let inside = (upper - y).min(y - (upper - thick));
+                    let ends = smoothstep((s - brow_pts[0][0] + 3.0) / 4.0)
+                        * smoothstep((brow_pts[2][0] + 2.0 - s) / 4.0);
+                    // Hairs: fine streaks along the brow.
+                    let streak = 0.75 + 0.25 * value_noise(seed ^ 7, s / 0.6, y / 2.5);
+                    blend(
+                        &mut c,
+                        brow,
+                        look.brow_density * coverage(inside, EDGE_MM) * ends * streak,
+                    );
+                }
+                // Hair: a fringe and sideburns.
+                if look.has_hair {
+                    let strands = 0.85 + 0.3 * value_noise(seed ^ 11, s_signed / 0.8, y / 6.0);
+                    let hair_here = hair.map(|x| x * strands);
+                    if let Some(fy) = fringe_y {
+                        let wave = 1.5 * (s_signed / 4.0 + (seed % 97) as f64).sin();
+                        let edge = fy + HAIRLINE_RISE * s * s + wave;
+                        blend(&mut c, hair_here, coverage(y - edge, 2.0 * EDGE_MM));
+                    }
+                    // Temple hair and sideburn: behind a front edge that slants forward as it
+                    // rises, down to about the zygion's height.
+                    let front = SIDEBURN_S_MM - SIDEBURN_SLANT * (y - SIDEBURN_Y_MM).max(0.0);
+                    if s > front - 4.0 && y > SIDEBURN_Y_MM - 4.0 {
+                        let a = coverage(s - front, 3.0) * coverage(y - SIDEBURN_Y_MM, 3.0);
+                        blend(&mut c, hair_here, a);
+                    }
+                }
+                let px = &mut out[col * 3..col * 3 + 3];
+                for k in 0..3 {
+                    px[k] = to_byte(c[k]);
+                }
+            }
+        });
+    // `buf` has exactly size * size * 3 bytes, so this cannot fail; fall back to plain skin.
+    RgbImage::from_raw(size, size, buf)
+        .unwrap_or_else(|| RgbImage::from_pixel(size, size, Rgb(look.skin)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::generic::bundled_generic;
+
+    #[test]
+    fn lab_white_and_black_convert_to_srgb_white_and_black() {
+        assert_eq!(lab_to_srgb([100.0, 0.0, 0.0]), [255, 255, 255]);
+        assert_eq!(lab_to_srgb([0.0, 0.0, 0.0]), [0, 0, 0]);
+        // A mid skin tone is reddish: R > G > B.
+        let [r, g, b] = lab_to_srgb([59.0, 12.0, 20.0]);
+        assert!(r > g && g > b, "{r} {g} {b}");
+    }
+
+    #[test]
+    fn the_skin_ramp_runs_from_light_to_dark() {
+        let light = lab_to_srgb(ramp(0.0));
+        let dark = lab_to_srgb(ramp(1.0));
+        assert!(light[0] > 200 && dark[0] < 110, "{light:?} {dark:?}");
+    }
+
+    #[test]
+    fn the_texture_has_dark_brows_and_red_lips_where_the_landmarks_are() {
+        let g = bundled_generic().unwrap();
+        let mut rng = Rng::from_seed(5);
+        let mut look = Appearance::sample(&mut rng, &AppearanceRanges::default());
+        look.has_hair = false;
+        look.skin = [200, 150, 120];
+        look.lips = [170, 80, 80];
+        look.hair = [30, 25, 20];
+        look.brow_density = 0.9;
+        let size = 512;
+        let tex = face_texture(&g, &look, size);
+        let at = |id: LandmarkId, dv: f64| {
+            let [u, v] = g.uvs[g.landmark_vertex(id)];
+            let p = tex.get_pixel(
+                (u * f64::from(size)) as u32,
+                ((v + dv) * f64::from(size)) as u32,
+            );
+            p.0
+        };
+        // Just below the brow peak's upper edge: brow colour.
+        let brow = at(LandmarkId::Lateral(Side::Left, Lateral::BrowPeak), 0.006);
+        assert!(brow[0] < 90, "{brow:?}");
+        // Between labrale superius and stomion: lip colour, redder than skin.
+        let lip = at(LandmarkId::Midline(Midline::LabraleSuperius), 0.012);
+        assert!(lip[0] > lip[1] + 50, "{lip:?}");
+        // The forehead between the brows and the top: plain skin.
+        let forehead = at(LandmarkId::Midline(Midline::Glabella), -0.06);
+        assert!((i32::from(forehead[0]) - 200).abs() < 25, "{forehead:?}");
+    }
+
+    #[test]
+    fn backdrops_are_deterministic_and_gradients_span_their_colours() {
+        let b = Backdrop::Gradient {
+            from: [0, 0, 0],
+            to: [200, 100, 50],
+            angle_deg: 90.0,
+        };
+        let img = backdrop_image(&b, 20, 100);
+        assert!(img.get_pixel(10, 0).0[0] < 5);
+        assert!(img.get_pixel(10, 99).0[0] > 195);
+        let n = Backdrop::Noise {
+            from: [0, 0, 0],
+            to: [255, 255, 255],
+            cell_px: 10.0,
+            seed: 3,
+        };
+        assert_eq!(backdrop_image(&n, 50, 50), backdrop_image(&n, 50, 50));
+    }
+}

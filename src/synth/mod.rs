@@ -1,0 +1,705 @@
+//! `facefit synth`: seeded synthetic photo pairs of many different people, each with exact
+//! ground truth.
+//!
+//! A subject is made in five independent seeded draws ([`rng::Stream`]): an identity (a
+//! smooth anthropometric deformation of the generic model, [`identity`]) and in the hard
+//! preset sometimes a mild expression (Waters' muscles, [`crate::muscle::deform`]); an
+//! appearance (skin, lips, brows, irises, hair, background, light, [`appearance`]); the
+//! front and side cameras and the photos' flaws ([`shot`]). The face is drawn by facefit's
+//! own rasterizer together with the eyeballs and three ellipsoids for the back of the head,
+//! the hair volume over the crown and the neck, so the photos show a head rather than a
+//! mask.
+//!
+//! Why the truth is exact: the rasterizer projects every vertex with the same
+//! [`Camera::project`] that places the truth points, the cameras are stored in
+//! `truth.json` as their rotation matrices (serde_json's float round trip keeps every
+//! bit), and a point is marked hidden exactly when the rendered z-buffer covers it
+//! ([`crate::render::is_visible`]) or when it is on the profile's far side or one of the
+//! points [`crate::subject::visible_in`] rules out. Every subject's streams depend only on
+//! `(seed, index)`, so a subject is the same byte for byte whatever `--count` is and on any
+//! number of threads.
+
+pub mod appearance;
+pub mod identity;
+pub mod rng;
+pub mod shot;
+
+use crate::error::{Error, Result};
+use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
+use crate::geometry::{Facing, PixelPoint, View};
+use crate::landmarks::file::{
+    sha256_hex, LandmarkFile, Observation, PointObservations, Source, ViewInfo, Views,
+};
+use crate::landmarks::scheme::LandmarkId;
+use crate::model::eyeball::{eye_texture, eyeball_mesh};
+use crate::model::FaceModel;
+use crate::muscle::{deform, Contractions};
+use crate::render::camera::Camera;
+use crate::render::raster::{
+    is_visible, render, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
+    RenderSettings, Shading,
+};
+use crate::render::shapes::{uv_sphere, Shape};
+use appearance::{backdrop_image, face_texture, Appearance, AppearanceRanges};
+use identity::{place_pupils, Identity};
+use image::RgbImage;
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use rng::{Rng, Stream};
+use serde::Serialize;
+use serde_json::json;
+use shot::{sample_camera, sample_facing, CameraRanges, EffectRanges, Effects};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
+/// different people or photos.
+pub const GENERATOR: &str = "facefit-synth/1";
+
+/// How demanding the photos are.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Preset {
+    /// The paper's setting: orthographic front and left profile, even light, no flaws.
+    Clean,
+    /// Real-photo deviations: small head rotations, long-lens perspective, either facing,
+    /// harsh light, expressions, noise, blur, JPEG.
+    Hard,
+}
+
+impl Preset {
+    /// The lower-case name used on the command line and in truth.json.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Clean => "clean",
+            Preset::Hard => "hard",
+        }
+    }
+}
+
+/// How the photos are encoded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhotoFormat {
+    /// Lossless PNG (`front.png`).
+    Png,
+    /// JPEG (`front.jpg`).
+    Jpg,
+}
+
+impl PhotoFormat {
+    /// The file extension.
+    pub fn extension(self) -> &'static str {
+        match self {
+            PhotoFormat::Png => "png",
+            PhotoFormat::Jpg => "jpg",
+        }
+    }
+}
+
+/// Every tunable of the generator.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SynthConfig {
+    /// The preset the ranges below came from (recorded in truth.json).
+    pub preset: Preset,
+    /// Photo width, pixels.
+    pub width: u32,
+    /// Photo height, pixels.
+    pub height: u32,
+    /// Encoding of the photos.
+    pub format: PhotoFormat,
+    /// Side of the face texture atlas, texels.
+    pub texture_size: u32,
+    /// Side of the eye texture, texels.
+    pub eye_texture_size: u32,
+    /// Rasterizer supersampling per axis.
+    pub supersample: u32,
+    /// Depth slack of the z-buffer visibility test, mm (see [`VISIBILITY_TOLERANCE_MM`]).
+    pub visibility_tolerance_mm: f64,
+    /// Probability that a subject shows an expression.
+    pub expression_probability: f64,
+    /// Range of the expression's strength (1 = the library's full expression).
+    pub expression_strength: [f64; 2],
+    /// Appearance ranges.
+    pub appearance: AppearanceRanges,
+    /// Camera ranges.
+    pub cameras: CameraRanges,
+    /// Photo flaw ranges.
+    pub effects: EffectRanges,
+}
+
+/// Default photo size: the bundled sample's 800 x 1000 portrait.
+pub const DEFAULT_SIZE: (u32, u32) = (800, 1000);
+/// Default face atlas: 512 texels over the atlas's ~250 mm is 2 texels per mm, as fine as
+/// the skin needs at portrait scale (~3 px/mm) once bilinear filtering smooths it.
+pub const DEFAULT_TEXTURE_SIZE: u32 = 512;
+/// Default eye texture: an iris is at most ~60 px across in these photos.
+pub const DEFAULT_EYE_TEXTURE_SIZE: u32 = 128;
+/// The z-buffer test's slack, mm. The buffer keeps the nearest sample in each pixel, so a
+/// point on a silhouette (every midline point in the profile, the pupil seen from the side)
+/// lies behind its own pixel's depth by the surface's depth change across the pixel's
+/// footprint: up to a few mm where the forehead is flat. Real occluders in these views
+/// (nose, brow ridge, cheek) stand 8 mm or more in front of what they hide, so 5 mm keeps
+/// silhouette points visible and still catches every real occlusion.
+pub const VISIBILITY_TOLERANCE_MM: f64 = 5.0;
+
+impl Default for SynthConfig {
+    /// The clean preset at 800 x 1000, PNG.
+    fn default() -> Self {
+        SynthConfig::preset(Preset::Clean)
+    }
+}
+
+impl SynthConfig {
+    /// The settings of `preset` at the default size and format.
+    pub fn preset(preset: Preset) -> SynthConfig {
+        let hard = preset == Preset::Hard;
+        SynthConfig {
+            preset,
+            width: DEFAULT_SIZE.0,
+            height: DEFAULT_SIZE.1,
+            format: PhotoFormat::Png,
+            texture_size: DEFAULT_TEXTURE_SIZE,
+            eye_texture_size: DEFAULT_EYE_TEXTURE_SIZE,
+            supersample: 2,
+            visibility_tolerance_mm: VISIBILITY_TOLERANCE_MM,
+            // A third of hard subjects pull a face, at 20% to 60% of the library's
+            // expressions (full expressions are caricatures on a photo).
+            expression_probability: if hard { 0.3 } else { 0.0 },
+            expression_strength: [0.2, 0.6],
+            appearance: if hard {
+                AppearanceRanges::hard()
+            } else {
+                AppearanceRanges::default()
+            },
+            cameras: if hard {
+                CameraRanges::hard()
+            } else {
+                CameraRanges::default()
+            },
+            effects: if hard {
+                EffectRanges::hard()
+            } else {
+                EffectRanges::default()
+            },
+        }
+    }
+
+    /// Checks the sizes before any work.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] naming the bad value.
+    pub fn validate(&self) -> Result<()> {
+        if !(MIN_PHOTO_SIDE..=MAX_PHOTO_SIDE).contains(&self.width)
+            || !(MIN_PHOTO_SIDE..=MAX_PHOTO_SIDE).contains(&self.height)
+        {
+            return Err(Error::Setting(format!(
+                "photo size {}x{} is outside {MIN_PHOTO_SIDE}..={MAX_PHOTO_SIDE} per side",
+                self.width, self.height
+            )));
+        }
+        if !(16..=4096).contains(&self.texture_size) {
+            return Err(Error::Setting(format!(
+                "texture size {} is outside 16..=4096",
+                self.texture_size
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Smallest photo side accepted, pixels: below this a face has no features left.
+pub const MIN_PHOTO_SIDE: u32 = 64;
+/// Largest photo side accepted, pixels (a 64-megapixel photo's long side is ~9000).
+pub const MAX_PHOTO_SIDE: u32 = 8192;
+
+/// A subject's id in a set: `s0000`, `s0001`, ...
+pub fn subject_id(index: u64) -> String {
+    format!("s{index:04}")
+}
+
+/// One rendered photo.
+pub struct SynthPhoto {
+    /// Which view.
+    pub view: View,
+    /// Its exact camera.
+    pub camera: Camera,
+    /// The render before the camera's flaws, with its z-buffer.
+    pub frame: Frame,
+    /// The encoded file's bytes.
+    pub bytes: Vec<u8>,
+    /// The file name (`front.png`, ...).
+    pub file_name: String,
+}
+
+/// One synthetic subject: photos and truth.
+pub struct SynthSubject {
+    /// The subject id.
+    pub id: String,
+    /// Front then side.
+    pub photos: [SynthPhoto; 2],
+    /// The truth file (a landmark file with `mesh`, `cameras` and `synth` extras).
+    pub truth: LandmarkFile,
+    /// The exact facemask vertices, mm (the truth file's `mesh`).
+    pub mesh: Vec<Vector3<f64>>,
+    /// The person's model (identity applied, neutral), for tests and the fitter.
+    pub model: FaceModel,
+}
+
+/// The expression a subject shows.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ExpressionChoice {
+    /// Library name.
+    pub name: String,
+    /// Fraction of the library's contractions.
+    pub strength: f64,
+}
+
+fn sample_expression(
+    rng: &mut Rng,
+    config: &SynthConfig,
+    library: &ExpressionSet,
+) -> Result<Option<(ExpressionChoice, Contractions)>> {
+    if !rng.chance(config.expression_probability) {
+        return Ok(None);
+    }
+    let name = SIX_EXPRESSIONS[rng.below(SIX_EXPRESSIONS.len())];
+    let [lo, hi] = config.expression_strength;
+    let strength = rng.uniform(lo, hi);
+    let full = library.get(name)?;
+    let contractions = full
+        .iter()
+        .map(|(k, v)| (k.clone(), v * strength))
+        .collect();
+    Ok(Some((
+        ExpressionChoice {
+            name: name.to_owned(),
+            strength,
+        },
+        contractions,
+    )))
+}
+
+/// The head around the facemask, in the generic model's frame (mm): ellipsoids as
+/// (centre, radii). The cranium's front meets the mask's top edge (y 95, z 76) from just
+/// behind and stays behind the forehead, the eye openings and the brows; the occiput fills
+/// the back of the head down to the neck; the neck is narrower than the jaw and hidden
+/// behind the chin in the front view. A test checks that none covers a landmark in the
+/// ideal views.
+/// The radii are x, y, z in front of the centre and z behind it: the cranium's front must
+/// be long to follow the forehead, its back short for a head length (glabella to
+/// opisthocranion) of ~190 mm.
+const CRANIUM: ([f64; 3], [f64; 4]) = ([0.0, 65.0, -35.0], [74.0, 80.0, 118.0, 64.0]);
+const OCCIPUT: ([f64; 3], [f64; 4]) = ([0.0, 20.0, -40.0], [68.0, 75.0, 75.0, 58.0]);
+const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -15.0], [46.0, 170.0, 50.0, 50.0]);
+/// The left ear (the right one is its mirror): a flattened ellipsoid over the mask's back
+/// edge at the height between the brows and the nose tip, as ears sit.
+const EAR: ([f64; 3], [f64; 4]) = ([66.0, 5.0, -6.0], [6.0, 29.0, 15.0, 15.0]);
+/// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
+const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
+/// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
+const ELLIPSOID_RINGS: u32 = 20;
+const ELLIPSOID_SEGMENTS: u32 = 32;
+/// The neck's colour relative to the face's skin: under the chin it is in shadow.
+const NECK_SHADE: f64 = 0.85;
+
+fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
+    [0, 1, 2].map(|k| (f64::from(colour[k]) * factor[k]).round().clamp(0.0, 255.0) as u8)
+}
+
+fn ellipsoid(spec: ([f64; 3], [f64; 4]), warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>) -> Shape {
+    let (c, r) = spec;
+    let mut s = uv_sphere(Vector3::zeros(), 1.0, ELLIPSOID_RINGS, ELLIPSOID_SEGMENTS);
+    for p in &mut s.positions {
+        let rz = if p.z >= 0.0 { r[2] } else { r[3] };
+        let q = Vector3::new(c[0] + r[0] * p.x, c[1] + r[1] * p.y, c[2] + rz * p.z);
+        *p = warp(&q);
+    }
+    s
+}
+
+/// Blinn-Phong highlight of skin: faint and broad (the renderer's default).
+const SKIN_SPECULAR: f64 = 0.08;
+const SKIN_SHININESS: f64 = 24.0;
+
+/// Makes subject `index` of the set made with `seed`.
+///
+/// # Errors
+/// [`Error::Setting`] for an unusable configuration; rendering or encoding failures.
+pub fn synthesise(
+    generic: &FaceModel,
+    library: &ExpressionSet,
+    config: &SynthConfig,
+    seed: u64,
+    index: u64,
+) -> Result<SynthSubject> {
+    config.validate()?;
+    let id = subject_id(index);
+    let mut id_rng = Rng::for_subject(seed, index, Stream::Identity);
+    let identity = Identity::sample(&mut id_rng);
+    let model = identity.apply(generic);
+    let expression = sample_expression(&mut id_rng, config, library)?;
+    let mut posed = model.clone();
+    if let Some((_, k)) = &expression {
+        for (v, p) in posed.vertices.iter_mut().zip(deform(&model, k)) {
+            v.0 = p;
+        }
+        // The eyes do not move with the face's muscles.
+        place_pupils(&mut posed);
+        posed.sync_landmark_positions();
+    }
+    let mesh = posed.positions();
+
+    let mut look_rng = Rng::for_subject(seed, index, Stream::Appearance);
+    let look = Appearance::sample(&mut look_rng, &config.appearance);
+    let texture = face_texture(generic, &look, config.texture_size);
+    let eye_tex = eye_texture(config.eye_texture_size, look.iris);
+    let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
+    let warp = identity.head_warp(generic);
+    let head_colour = if look.has_hair { look.hair } else { look.skin };
+    let mirror_ear = ([-EAR.0[0], EAR.0[1], EAR.0[2]], EAR.1);
+    let head = [
+        (ellipsoid(CRANIUM, &warp), head_colour),
+        (ellipsoid(OCCIPUT, &warp), head_colour),
+        (ellipsoid(NECK, &warp), tint(look.skin, [NECK_SHADE; 3])),
+        (ellipsoid(EAR, &warp), tint(look.skin, EAR_TINT)),
+        (ellipsoid(mirror_ear, &warp), tint(look.skin, EAR_TINT)),
+    ];
+    let mut meshes = vec![Mesh {
+        positions: &mesh,
+        triangles: &posed.triangles,
+        material: Material::Textured {
+            texture: &texture,
+            uvs: &posed.uvs,
+        },
+        shading: Shading::Lit,
+    }];
+    for e in &eyes {
+        meshes.push(Mesh {
+            positions: &e.positions,
+            triangles: &e.triangles,
+            material: Material::Textured {
+                texture: &eye_tex,
+                uvs: &e.uvs,
+            },
+            shading: Shading::Lit,
+        });
+    }
+    for (shape, colour) in &head {
+        meshes.push(Mesh {
+            positions: &shape.positions,
+            triangles: &shape.triangles,
+            material: Material::Flat(*colour),
+            shading: Shading::Lit,
+        });
+    }
+    let lighting = Lighting {
+        ambient: look.ambient,
+        lights: vec![DirectionalLight {
+            direction: Vector3::from(look.light_direction),
+            intensity: look.light_intensity,
+        }],
+        frame: LightFrame::Camera,
+        specular: SKIN_SPECULAR,
+        shininess: SKIN_SHININESS,
+    };
+
+    let mut cam_rng = Rng::for_subject(seed, index, Stream::Cameras);
+    let facing = sample_facing(&mut cam_rng, &config.cameras);
+    let mut fx_rng = Rng::for_subject(seed, index, Stream::Effects);
+    let mut records = Vec::new();
+    let mut photos = Vec::new();
+    for (k, view) in View::ALL.into_iter().enumerate() {
+        let (camera, choice) = sample_camera(
+            &mut cam_rng,
+            &config.cameras,
+            view,
+            facing,
+            config.width,
+            config.height,
+        );
+        let effects = Effects::sample(&mut fx_rng, &config.effects);
+        let settings = RenderSettings {
+            supersample: config.supersample,
+            lighting: lighting.clone(),
+            background: Background::Image(backdrop_image(
+                &look.backdrops[k],
+                config.width,
+                config.height,
+            )),
+            ..RenderSettings::default()
+        };
+        let frame = render(&meshes, &camera, &settings)?;
+        let flawed = effects.apply(&frame.color);
+        let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
+        records.push((choice, effects));
+        photos.push(SynthPhoto {
+            view,
+            file_name: format!("{}.{}", view.name(), config.format.extension()),
+            camera,
+            frame,
+            bytes,
+        });
+    }
+    let truth = truth_file(&id, &posed, &photos, facing, config.visibility_tolerance_mm)?;
+    let mut truth = truth;
+    let mesh_json: Vec<[f64; 3]> = mesh.iter().map(|p| [p.x, p.y, p.z]).collect();
+    truth.set_extra("mesh", json!({ "vertices": mesh_json }))?;
+    truth.set_extra(
+        "cameras",
+        json!({ "front": photos[0].camera, "side": photos[1].camera }),
+    )?;
+    let views: BTreeMap<&str, serde_json::Value> = View::ALL
+        .iter()
+        .zip(&records)
+        .map(|(v, (c, e))| (v.name(), json!({ "camera": c, "effects": e })))
+        .collect();
+    truth.set_extra(
+        "synth",
+        json!({
+            "generator": GENERATOR,
+            "seed": seed,
+            "index": index,
+            "preset": config.preset,
+            "size": [config.width, config.height],
+            "format": config.format,
+            "texture_size": config.texture_size,
+            "supersample": config.supersample,
+            "visibility_tolerance_mm": config.visibility_tolerance_mm,
+            "facing": facing,
+            "identity": identity,
+            "expression": expression.as_ref().map(|(e, _)| e),
+            "appearance": look,
+            "views": views,
+        }),
+    )?;
+    let [front, side] = match <[SynthPhoto; 2]>::try_from(photos) {
+        Ok(p) => p,
+        Err(_) => return Err(Error::Setting("synth: expected two photos".into())),
+    };
+    Ok(SynthSubject {
+        id,
+        photos: [front, side],
+        truth,
+        mesh,
+        model,
+    })
+}
+
+/// Whether landmark `id` at `p` shows in `photo`: allowed by the views' rules
+/// ([`crate::subject::visible_in`]) and not covered in the z-buffer.
+pub fn truth_visible(
+    photo: &SynthPhoto,
+    facing: Facing,
+    id: LandmarkId,
+    p: &Vector3<f64>,
+    tolerance_mm: f64,
+) -> bool {
+    crate::subject::visible_in(photo.view, facing, id)
+        && is_visible(&photo.frame, &photo.camera, p, tolerance_mm)
+}
+
+fn truth_file(
+    id: &str,
+    posed: &FaceModel,
+    photos: &[SynthPhoto],
+    facing: Facing,
+    tolerance_mm: f64,
+) -> Result<LandmarkFile> {
+    let info = |p: &SynthPhoto| {
+        ViewInfo::new(
+            p.file_name.clone(),
+            p.camera.width,
+            p.camera.height,
+            Some(sha256_hex(&p.bytes)),
+            (p.view == View::Side).then_some(facing),
+        )
+    };
+    let views = Views::new(Some(info(&photos[0])), Some(info(&photos[1])));
+    let points = LandmarkId::all()
+        .map(|lid| {
+            let p = posed.landmark_position(lid).0;
+            let obs = |photo: &SynthPhoto| {
+                if truth_visible(photo, facing, lid, &p, tolerance_mm) {
+                    Observation::seen(photo.camera.project(&p).pixel, Source::Truth)
+                } else {
+                    Observation::hidden(Source::Truth)
+                }
+            };
+            (
+                lid,
+                PointObservations::new(Some(obs(&photos[0])), Some(obs(&photos[1]))),
+            )
+        })
+        .collect();
+    LandmarkFile::new(id, views, points)
+}
+
+fn encode(image: &RgbImage, format: PhotoFormat, jpeg: Option<u8>, id: &str) -> Result<Vec<u8>> {
+    let fail = |e: image::ImageError| Error::Image {
+        path: PathBuf::from(id),
+        message: format!("cannot encode the photo: {e}"),
+    };
+    let jpeg_bytes = |q: u8| -> Result<Vec<u8>> {
+        let mut bytes = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, q)
+            .encode_image(image)
+            .map_err(fail)?;
+        Ok(bytes)
+    };
+    match format {
+        PhotoFormat::Jpg => jpeg_bytes(jpeg.unwrap_or(shot::CLEAN_JPEG_QUALITY)),
+        PhotoFormat::Png => {
+            let decoded;
+            let pixels = match jpeg {
+                // JPEG artefacts in a lossless file: compress, decode, store.
+                Some(q) => {
+                    decoded = image::load_from_memory_with_format(
+                        &jpeg_bytes(q)?,
+                        image::ImageFormat::Jpeg,
+                    )
+                    .map_err(fail)?
+                    .to_rgb8();
+                    &decoded
+                }
+                None => image,
+            };
+            let mut bytes = Vec::new();
+            let encoder = image::codecs::png::PngEncoder::new_with_quality(
+                &mut bytes,
+                image::codecs::png::CompressionType::Fast,
+                image::codecs::png::FilterType::Adaptive,
+            );
+            image::ImageEncoder::write_image(
+                encoder,
+                pixels.as_raw(),
+                pixels.width(),
+                pixels.height(),
+                image::ExtendedColorType::Rgb8,
+            )
+            .map_err(fail)?;
+            Ok(bytes)
+        }
+    }
+}
+
+/// Writes `subject` as `dir/<id>/front.*`, `side.*` and `truth.json` (photos first, the
+/// truth last, each atomically, so a truth file always has its photos).
+///
+/// # Errors
+/// [`Error::Io`] naming the file that could not be written.
+pub fn write_subject(dir: &Path, subject: &SynthSubject) -> Result<PathBuf> {
+    let folder = dir.join(&subject.id);
+    crate::io::create_dir(&folder)?;
+    for p in &subject.photos {
+        crate::io::write_atomic(&folder.join(&p.file_name), &p.bytes)?;
+    }
+    subject.truth.save(&folder.join(TRUTH_FILE))?;
+    Ok(folder)
+}
+
+/// The truth file's name in a subject folder.
+pub const TRUTH_FILE: &str = "truth.json";
+
+/// Thumbnail height of the contact sheet, pixels.
+const THUMB_HEIGHT: u32 = 250;
+/// Subjects per contact-sheet row (each shows front and side).
+const SHEET_COLUMNS: usize = 4;
+/// Colour of seen truth points on the contact sheet: green, visible on skin and hair.
+const SHEET_POINT: [u8; 3] = [40, 230, 60];
+
+/// Front and side of one subject, scaled to [`THUMB_HEIGHT`], truth points dotted.
+pub fn thumbnails(subject: &SynthSubject) -> Result<[RgbImage; 2]> {
+    let make = |p: &SynthPhoto| -> Result<RgbImage> {
+        let img = image::load_from_memory(&p.bytes)
+            .map_err(|e| Error::Image {
+                path: PathBuf::from(&subject.id).join(&p.file_name),
+                message: e.to_string(),
+            })?
+            .to_rgb8();
+        let f = f64::from(THUMB_HEIGHT) / f64::from(img.height());
+        let w = ((f64::from(img.width()) * f).round() as u32).max(1);
+        let mut t =
+            image::imageops::resize(&img, w, THUMB_HEIGHT, image::imageops::FilterType::Triangle);
+        for (_, obs) in subject.truth.observations_in(p.view) {
+            if let Some(q) = obs.position() {
+                crate::render::draw_dot(
+                    &mut t,
+                    PixelPoint::new(q.x * f, q.y * f),
+                    1.2,
+                    SHEET_POINT,
+                );
+            }
+        }
+        Ok(t)
+    };
+    Ok([make(&subject.photos[0])?, make(&subject.photos[1])?])
+}
+
+/// A grid of subjects' thumbnails, [`SHEET_COLUMNS`] subjects (front, side) per row.
+pub fn contact_sheet(thumbs: &[[RgbImage; 2]]) -> RgbImage {
+    let (tw, th) = thumbs
+        .first()
+        .map_or((1, 1), |t| (t[0].width(), t[0].height()));
+    let cols = SHEET_COLUMNS.min(thumbs.len().max(1));
+    let rows = thumbs.len().div_ceil(cols).max(1);
+    let mut sheet = RgbImage::from_pixel(
+        (cols as u32) * 2 * tw,
+        (rows as u32) * th,
+        image::Rgb([0, 0, 0]),
+    );
+    for (i, pair) in thumbs.iter().enumerate() {
+        let (c, r) = ((i % cols) as i64, (i / cols) as i64);
+        for (k, t) in pair.iter().enumerate() {
+            let x = (2 * c + k as i64) * i64::from(tw);
+            image::imageops::overlay(&mut sheet, t, x, r * i64::from(th));
+        }
+    }
+    sheet
+}
+
+/// The file name of the contact sheet written beside the subject folders.
+pub const CONTACT_SHEET_FILE: &str = "contact-sheet.png";
+
+/// Makes and writes subjects `0..count` of the set `seed` into `out`, in parallel;
+/// returns the subject folders and, when asked, the contact sheet.
+///
+/// # Errors
+/// The first subject's failure (by index), naming the file.
+pub fn write_set(
+    config: &SynthConfig,
+    seed: u64,
+    count: u64,
+    out: &Path,
+    with_sheet: bool,
+) -> Result<(Vec<PathBuf>, Option<RgbImage>)> {
+    config.validate()?;
+    let generic = crate::model::generic::bundled_generic()?;
+    let library = ExpressionSet::bundled()?;
+    crate::io::create_dir(out)?;
+    let results: Vec<Result<(PathBuf, Option<[RgbImage; 2]>)>> = (0..count)
+        .into_par_iter()
+        .map(|i| {
+            let subject = synthesise(&generic, &library, config, seed, i)?;
+            let folder = write_subject(out, &subject)?;
+            let thumbs = if with_sheet {
+                Some(thumbnails(&subject)?)
+            } else {
+                None
+            };
+            Ok((folder, thumbs))
+        })
+        .collect();
+    let mut folders = Vec::new();
+    let mut thumbs = Vec::new();
+    for r in results {
+        let (f, t) = r?;
+        folders.push(f);
+        thumbs.extend(t);
+    }
+    let sheet = with_sheet.then(|| contact_sheet(&thumbs));
+    Ok((folders, sheet))
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,305 @@
+//! The two photos' cameras and the camera's own flaws.
+//!
+//! The clean preset is the paper's setting: orthographic front and left-profile cameras,
+//! only the scale and the framing varying a little. The hard preset adds what real photos
+//! do: a few degrees of yaw, pitch and roll, long-lens perspective (a telephoto at one to
+//! three metres), larger changes of scale and offset, either facing in the side view, and
+//! sensor noise, defocus blur and JPEG compression.
+
+use super::rng::Rng;
+use crate::geometry::{Facing, ModelPoint, PixelPoint, View};
+use crate::render::camera::{Camera, Orientation, Projection, ViewPreset};
+use image::RgbImage;
+use serde::Serialize;
+
+/// The ranges cameras are drawn from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraRanges {
+    /// Largest deviation of yaw, pitch and roll from the ideal view, degrees.
+    pub max_angles_deg: [f64; 3],
+    /// Probability that a view is perspective rather than orthographic.
+    pub perspective_probability: f64,
+    /// Camera distance range for perspective views, mm.
+    pub distance_mm: [f64; 2],
+    /// Relative range of the scale around the nominal framing.
+    pub scale: [f64; 2],
+    /// Largest offset of the head from the image centre, as a fraction of the image size.
+    pub max_offset: f64,
+    /// Probability that the side view faces right (the mirror case).
+    pub right_facing_probability: f64,
+}
+
+impl Default for CameraRanges {
+    /// The clean preset: the paper's exact orthographic views, facing left, the head's
+    /// scale within 5% of nominal and its centre within 2% of the image centre.
+    fn default() -> Self {
+        Self {
+            max_angles_deg: [0.0, 0.0, 0.0],
+            perspective_probability: 0.0,
+            distance_mm: [1000.0, 3000.0],
+            scale: [0.95, 1.05],
+            max_offset: 0.02,
+            right_facing_probability: 0.0,
+        }
+    }
+}
+
+impl CameraRanges {
+    /// The hard preset: up to 5 degrees of yaw and pitch and 4 of roll (what a careful
+    /// operator without a head rest gets), half the views through a long lens at 1 to 3 m,
+    /// the scale from 80% to 115% and offsets up to 6% of the image, either facing.
+    pub fn hard() -> Self {
+        Self {
+            max_angles_deg: [5.0, 5.0, 4.0],
+            perspective_probability: 0.5,
+            distance_mm: [1000.0, 3000.0],
+            scale: [0.8, 1.15],
+            max_offset: 0.06,
+            right_facing_probability: 0.5,
+        }
+    }
+}
+
+/// Height of head and neck framed at nominal scale, mm: the head's 230 mm (vertex to
+/// menton) plus some neck, so the face fills about 60% of a portrait's height as in ID and
+/// passport photos.
+const FRAMED_HEIGHT_MM: f64 = 340.0;
+/// The model point the cameras aim at, mm: midway between the nose tip and the back of the
+/// head (so the profile is centred too), at the height of the cheekbones, which puts the
+/// head's top about 0.1 of the height below the image's top.
+const AIM: [f64; 3] = [0.0, 12.0, -5.0];
+
+/// What was chosen for one view (the camera itself is recorded in full beside it).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct ViewChoice {
+    /// Deviation from the ideal view, degrees (yaw, pitch, roll).
+    pub angles_deg: [f64; 3],
+    /// Relative scale.
+    pub scale: f64,
+    /// Offset of the aim point from the image centre, pixels.
+    pub offset_px: [f64; 2],
+    /// Camera distance when perspective, mm.
+    pub distance_mm: Option<f64>,
+}
+
+/// Draws the camera of `view` for a `width` x `height` photo.
+pub fn sample_camera(
+    rng: &mut Rng,
+    ranges: &CameraRanges,
+    view: View,
+    facing: Facing,
+    width: u32,
+    height: u32,
+) -> (Camera, ViewChoice) {
+    let [my, mp, mr] = ranges.max_angles_deg;
+    let angles_deg = [rng.symmetric(my), rng.symmetric(mp), rng.symmetric(mr)];
+    let scale = rng.uniform(ranges.scale[0], ranges.scale[1]);
+    let (w, h) = (f64::from(width), f64::from(height));
+    let offset_px = [
+        rng.symmetric(ranges.max_offset) * w,
+        rng.symmetric(ranges.max_offset) * h,
+    ];
+    let distance_mm = rng
+        .chance(ranges.perspective_probability)
+        .then(|| rng.uniform(ranges.distance_mm[0], ranges.distance_mm[1]));
+    let preset = match view {
+        View::Front => ViewPreset::Front,
+        View::Side => ViewPreset::Side(facing),
+    };
+    let base = preset.orientation();
+    let orientation = Orientation::new(
+        base.yaw + angles_deg[0],
+        base.pitch + angles_deg[1],
+        base.roll + angles_deg[2],
+    );
+    let px_per_mm = scale * h / FRAMED_HEIGHT_MM;
+    let projection = match distance_mm {
+        // The focal length that gives the same scale at the aim point.
+        Some(distance) => Projection::Perspective {
+            focal: px_per_mm * distance,
+            distance,
+        },
+        None => Projection::Orthographic { scale: px_per_mm },
+    };
+    let camera = Camera::new(
+        width,
+        height,
+        orientation,
+        ModelPoint::new(AIM[0], AIM[1], AIM[2]),
+        PixelPoint::new(w / 2.0 + offset_px[0], h / 2.0 + offset_px[1]),
+        projection,
+    );
+    let choice = ViewChoice {
+        angles_deg,
+        scale,
+        offset_px,
+        distance_mm,
+    };
+    (camera, choice)
+}
+
+/// Which side the profile faces.
+pub fn sample_facing(rng: &mut Rng, ranges: &CameraRanges) -> Facing {
+    if rng.chance(ranges.right_facing_probability) {
+        Facing::Right
+    } else {
+        Facing::Left
+    }
+}
+
+/// The ranges of the camera's flaws.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffectRanges {
+    /// Sensor noise standard deviation range, 8-bit levels.
+    pub noise_sd: [f64; 2],
+    /// Probability of defocus blur.
+    pub blur_probability: f64,
+    /// Gaussian blur sigma range, pixels.
+    pub blur_sigma: [f64; 2],
+    /// Probability of JPEG compression (always applied when writing JPEG).
+    pub jpeg_probability: f64,
+    /// JPEG quality range.
+    pub jpeg_quality: [u8; 2],
+}
+
+impl Default for EffectRanges {
+    /// The clean preset: no noise, no blur, no compression (PNG output is lossless;
+    /// JPEG output is written at quality 95).
+    fn default() -> Self {
+        Self {
+            noise_sd: [0.0, 0.0],
+            blur_probability: 0.0,
+            blur_sigma: [0.0, 0.0],
+            jpeg_probability: 0.0,
+            jpeg_quality: [CLEAN_JPEG_QUALITY, CLEAN_JPEG_QUALITY],
+        }
+    }
+}
+
+/// JPEG quality of clean output: high enough that compression is invisible.
+pub const CLEAN_JPEG_QUALITY: u8 = 95;
+
+impl EffectRanges {
+    /// The hard preset: noise of 1 to 6 levels (a phone in good to dim light), blur of
+    /// 0.5 to 1.5 px on 40% of photos, JPEG at quality 40 to 90 on 60%.
+    pub fn hard() -> Self {
+        Self {
+            noise_sd: [1.0, 6.0],
+            blur_probability: 0.4,
+            blur_sigma: [0.5, 1.5],
+            jpeg_probability: 0.6,
+            jpeg_quality: [40, 90],
+        }
+    }
+}
+
+/// The flaws applied to one photo.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Effects {
+    /// Noise standard deviation, 8-bit levels (0: none).
+    pub noise_sd: f64,
+    /// Gaussian blur sigma, pixels, if blurred.
+    pub blur_sigma: Option<f64>,
+    /// JPEG quality, if compressed.
+    pub jpeg_quality: Option<u8>,
+    /// Seed of the noise.
+    pub noise_seed: u64,
+}
+
+impl Effects {
+    /// Draws one photo's flaws.
+    pub fn sample(rng: &mut Rng, ranges: &EffectRanges) -> Effects {
+        let noise_sd = rng.uniform(ranges.noise_sd[0], ranges.noise_sd[1]);
+        let blur_sigma = rng
+            .chance(ranges.blur_probability)
+            .then(|| rng.uniform(ranges.blur_sigma[0], ranges.blur_sigma[1]));
+        let [qlo, qhi] = ranges.jpeg_quality;
+        let quality = qlo + rng.below(usize::from(qhi.saturating_sub(qlo)) + 1) as u8;
+        let jpeg_quality = rng.chance(ranges.jpeg_probability).then_some(quality);
+        Effects {
+            noise_sd,
+            blur_sigma,
+            jpeg_quality,
+            noise_seed: rng.next_u64(),
+        }
+    }
+
+    /// Blur then noise (the sensor sees the defocused image, then adds its noise); JPEG is
+    /// applied when the photo is encoded.
+    pub fn apply(&self, image: &RgbImage) -> RgbImage {
+        let mut out = match self.blur_sigma {
+            Some(sigma) if sigma > 0.0 => imageproc::filter::gaussian_blur_f32(image, sigma as f32),
+            _ => image.clone(),
+        };
+        if self.noise_sd > 0.0 {
+            let mut rng = Rng::from_seed(self.noise_seed);
+            for p in out.pixels_mut() {
+                for c in p.0.iter_mut() {
+                    let v = f64::from(*c) + self.noise_sd * rng.normal();
+                    *c = v.round().clamp(0.0, 255.0) as u8;
+                }
+            }
+        }
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clean_cameras_are_the_papers_orthographic_views() {
+        let mut rng = Rng::from_seed(1);
+        let r = CameraRanges::default();
+        let (front, _) = sample_camera(&mut rng, &r, View::Front, Facing::Left, 800, 1000);
+        let (side, _) = sample_camera(&mut rng, &r, View::Side, Facing::Left, 800, 1000);
+        assert_eq!(front.rotation, Orientation::default().rotation());
+        assert_eq!(side.rotation, Orientation::new(90.0, 0.0, 0.0).rotation());
+        assert!(!front.is_perspective() && !side.is_perspective());
+        // The nose points to the image's left in the left profile.
+        let nose = side.project(&nalgebra::Vector3::new(0.0, 0.0, 100.0)).pixel;
+        let back = side.project(&nalgebra::Vector3::new(0.0, 0.0, -50.0)).pixel;
+        assert!(nose.x < back.x);
+    }
+
+    #[test]
+    fn hard_cameras_stay_within_their_ranges() {
+        let mut rng = Rng::from_seed(2);
+        let r = CameraRanges::hard();
+        let mut perspective = 0;
+        for _ in 0..200 {
+            let (cam, c) = sample_camera(&mut rng, &r, View::Front, Facing::Left, 800, 1000);
+            assert!(c
+                .angles_deg
+                .iter()
+                .zip(r.max_angles_deg)
+                .all(|(a, m)| a.abs() <= m));
+            assert!(c.scale >= 0.8 && c.scale <= 1.15);
+            assert!(cam.validate().is_ok());
+            perspective += usize::from(cam.is_perspective());
+        }
+        assert!((60..140).contains(&perspective), "{perspective}");
+    }
+
+    #[test]
+    fn noise_changes_pixels_and_zero_noise_changes_nothing() {
+        let img = RgbImage::from_pixel(32, 32, image::Rgb([100, 100, 100]));
+        let none = Effects {
+            noise_sd: 0.0,
+            blur_sigma: None,
+            jpeg_quality: None,
+            noise_seed: 1,
+        };
+        assert_eq!(none.apply(&img), img);
+        let noisy = Effects {
+            noise_sd: 4.0,
+            ..none
+        };
+        let out = noisy.apply(&img);
+        assert_ne!(out, img);
+        assert_eq!(out, noisy.apply(&img), "seeded");
+        let mean: f64 = out.pixels().map(|p| f64::from(p.0[0])).sum::<f64>() / 1024.0;
+        assert!((mean - 100.0).abs() < 0.6, "{mean}");
+    }
+}

@@ -1,0 +1,170 @@
+//! Tests of the whole generator: exact truth, visibility, determinism, variety, goldens.
+
+use super::*;
+use crate::model::generic::bundled_generic;
+use crate::render::{assert_matches_golden, GoldenTolerance};
+
+/// A small photo size: the truth checks do not depend on resolution, and it keeps the
+/// tests fast.
+fn small(preset: Preset) -> SynthConfig {
+    SynthConfig {
+        width: 240,
+        height: 300,
+        texture_size: 256,
+        ..SynthConfig::preset(preset)
+    }
+}
+
+fn make(config: &SynthConfig, seed: u64, index: u64) -> SynthSubject {
+    let generic = bundled_generic().unwrap();
+    let library = ExpressionSet::bundled().unwrap();
+    synthesise(&generic, &library, config, seed, index).unwrap()
+}
+
+fn truth_text(s: &SynthSubject) -> String {
+    serde_json::to_string_pretty(&s.truth).unwrap()
+}
+
+#[test]
+fn reprojecting_the_truth_mesh_with_the_recorded_cameras_gives_the_recorded_pixels() {
+    let generic = bundled_generic().unwrap();
+    for preset in [Preset::Clean, Preset::Hard] {
+        for index in 0..4 {
+            let s = make(&small(preset), 9, index);
+            // Everything from the file's text alone, as a reader of truth.json would.
+            let text = truth_text(&s);
+            let file = LandmarkFile::from_json_str(&text, Path::new("truth.json")).unwrap();
+            let value: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let vertices: Vec<[f64; 3]> =
+                serde_json::from_value(value["mesh"]["vertices"].clone()).unwrap();
+            assert_eq!(vertices.len(), generic.vertices.len());
+            let mut seen = 0;
+            for view in View::ALL {
+                let camera: Camera =
+                    serde_json::from_value(value["cameras"][view.name()].clone()).unwrap();
+                for (id, obs) in file.observations_in(view) {
+                    let Some(recorded) = obs.position() else {
+                        continue;
+                    };
+                    assert_eq!(obs.source(), Source::Truth);
+                    let [x, y, z] = vertices[generic.landmark_vertex(id)];
+                    let q = camera.project(&Vector3::new(x, y, z)).pixel;
+                    assert!(
+                        q.distance(recorded) < 1e-6,
+                        "{preset:?} {index} {id} {view}: {q:?} vs {recorded:?}"
+                    );
+                    seen += 1;
+                }
+            }
+            assert!(seen >= 50, "{preset:?} {index}: only {seen} points seen");
+        }
+    }
+}
+
+#[test]
+fn hidden_flags_agree_with_the_z_buffer_and_the_view_rules() {
+    for preset in [Preset::Clean, Preset::Hard] {
+        for index in 0..3 {
+            let s = make(&small(preset), 21, index);
+            let facing = s.truth.facing();
+            for photo in &s.photos {
+                for id in LandmarkId::all() {
+                    let p = s.mesh[s.model.landmark_vertex(id)];
+                    let visible = crate::subject::visible_in(photo.view, facing, id)
+                        && is_visible(&photo.frame, &photo.camera, &p, VISIBILITY_TOLERANCE_MM);
+                    let obs = s.truth.observation(id, photo.view).unwrap();
+                    assert_eq!(obs.position().is_some(), visible, "{id} {}", photo.view);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn a_clean_front_photo_shows_every_point_and_the_profile_its_midline() {
+    for index in 0..4 {
+        let s = make(&small(Preset::Clean), 4, index);
+        let hidden_front: Vec<_> = s
+            .truth
+            .observations_in(View::Front)
+            .filter(|(_, o)| o.position().is_none())
+            .map(|(id, _)| id.to_string())
+            .collect();
+        assert!(
+            hidden_front.is_empty(),
+            "{index}: front hides {hidden_front:?}"
+        );
+        let hidden_mid: Vec<_> = s
+            .truth
+            .observations_in(View::Side)
+            .filter(|(id, o)| id.side().is_none() && o.position().is_none())
+            .map(|(id, _)| id.to_string())
+            .collect();
+        assert!(
+            hidden_mid.is_empty(),
+            "{index}: profile hides {hidden_mid:?}"
+        );
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_bytes_and_another_seed_another_person() {
+    let config = small(Preset::Hard);
+    let a = make(&config, 77, 2);
+    let b = make(&config, 77, 2);
+    for (p, q) in a.photos.iter().zip(&b.photos) {
+        assert!(p.bytes == q.bytes, "{} photo differs", p.view);
+    }
+    assert_eq!(truth_text(&a), truth_text(&b));
+    let c = make(&config, 78, 2);
+    let d = make(&config, 77, 3);
+    for other in [&c, &d] {
+        let largest = a
+            .mesh
+            .iter()
+            .zip(&other.mesh)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
+        assert!(largest > 1.0, "meshes differ by only {largest} mm");
+    }
+}
+
+#[test]
+fn identities_vary_across_the_anthropometric_range() {
+    let generic = bundled_generic().unwrap();
+    let ex = |m: &FaceModel| {
+        use crate::geometry::Side;
+        use crate::landmarks::scheme::Lateral;
+        m.landmark_position(LandmarkId::Lateral(Side::Left, Lateral::Exocanthion))
+            .distance(m.landmark_position(LandmarkId::Lateral(Side::Right, Lateral::Exocanthion)))
+    };
+    let widths: Vec<f64> = (0..40)
+        .map(|i| {
+            let mut rng = Rng::for_subject(5, i, Stream::Identity);
+            ex(&Identity::sample(&mut rng).apply(&generic)) / ex(&generic)
+        })
+        .collect();
+    let lo = widths.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = widths.iter().copied().fold(0.0, f64::max);
+    // Scale, face width and eye spacing together spread the outer-eye distance by +-10%
+    // or so over 40 people.
+    assert!(
+        lo < 0.95 && hi > 1.05 && lo > 0.75 && hi < 1.25,
+        "{lo} {hi}"
+    );
+}
+
+#[test]
+fn a_clean_subject_matches_its_golden_render() {
+    let s = make(&small(Preset::Clean), 1, 0);
+    assert_matches_golden(
+        "synth_clean_front",
+        &s.photos[0].frame.color,
+        GoldenTolerance::default(),
+    );
+    assert_matches_golden(
+        "synth_clean_side",
+        &s.photos[1].frame.color,
+        GoldenTolerance::default(),
+    );
+}
