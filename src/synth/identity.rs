@@ -53,15 +53,43 @@ const Z_LIMIT: f64 = 2.0;
 
 /// Reach of the eye-shape stretch, mm: the eye opening's half-width, so lids and canthi
 /// move but the brow and cheek hardly do.
-const EYE_SIGMA_MM: f64 = 11.0;
-/// Reach of the nose-width stretch, mm: the alar base.
-const NOSE_WIDTH_SIGMA_MM: f64 = 12.0;
-/// Reach of the lip-thickness and mouth-width stretch, mm.
-const MOUTH_SIGMA_MM: f64 = 14.0;
+const EYE_SIGMA_MM: f64 = 14.0;
+/// Reach of the nose-width stretch, mm: about the alare's distance from the midline, where
+/// the stretch is then largest.
+const NOSE_WIDTH_SIGMA_MM: f64 = 16.0;
+/// Reach of the mouth-width stretch, mm: about the cheilion's distance from the midline.
+const MOUTH_WIDTH_SIGMA_MM: f64 = 24.0;
+/// Reach of the lip-thickness stretch, mm: the lips' height.
+const LIP_SIGMA_MM: f64 = 14.0;
 /// Reach of the chin push, mm.
 const CHIN_SIGMA_MM: f64 = 16.0;
 /// Reach of the eye-height asymmetry, mm (the whole orbit moves).
 const ORBIT_SIGMA_MM: f64 = 20.0;
+
+/// A Gaussian window about `centre`, normalised to 1 at `anchor`: a stretch by k times
+/// this window changes the anchor's distance from the centre by exactly k, so a z-score
+/// maps to the measure's SD at the landmark that defines it. (The sigmas above are at least
+/// the anchor's distance, so the window never exceeds 1 / e^(1/2) / its anchor value and
+/// the stretch stays monotonic: no fold.)
+struct Window {
+    centre: Vector3<f64>,
+    sigma: f64,
+    scale: f64,
+}
+
+impl Window {
+    fn new(centre: Vector3<f64>, sigma: f64, anchor: Vector3<f64>) -> Window {
+        Window {
+            centre,
+            sigma,
+            scale: 1.0 / gaussian(&anchor, &centre, sigma),
+        }
+    }
+
+    fn at(&self, p: &Vector3<f64>) -> f64 {
+        self.scale * gaussian(p, &self.centre, self.sigma)
+    }
+}
 
 /// One person's shape: z-scores of each measure (recorded in truth.json's `synth`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -204,13 +232,31 @@ impl Identity {
     /// The measures `KnownDeformation` lacks, as one smooth field on the generic anatomy.
     fn extra_field(&self, generic: &FaceModel) -> impl Fn(&Vector3<f64>) -> Vector3<f64> {
         let lm = |id| generic.landmark_position(id).0;
-        let pupils = Side::ALL.map(|s| (s, lm(LandmarkId::Lateral(s, Lateral::Pupil))));
+        let left = |l| lm(LandmarkId::Lateral(Side::Left, l));
         let nasion = lm(LandmarkId::Midline(Midline::Nasion));
         let subnasale = lm(LandmarkId::Midline(Midline::Subnasale));
         let stomion = lm(LandmarkId::Midline(Midline::Stomion));
         let pogonion = lm(LandmarkId::Midline(Midline::Pogonion));
-        let alare_y = lm(LandmarkId::Lateral(Side::Left, Lateral::Alare)).y;
-        let nose_base = Vector3::new(0.0, alare_y, subnasale.z);
+        let alare = left(Lateral::Alare);
+        let nose_base = Vector3::new(0.0, alare.y, subnasale.z);
+        let eyes = Side::ALL.map(|s| {
+            let pupil = lm(LandmarkId::Lateral(s, Lateral::Pupil));
+            let exo = lm(LandmarkId::Lateral(s, Lateral::Exocanthion));
+            let upper = lm(LandmarkId::Lateral(s, Lateral::PalpebraleSuperius));
+            (
+                s,
+                pupil,
+                Window::new(pupil, EYE_SIGMA_MM, exo),
+                Window::new(pupil, EYE_SIGMA_MM, upper),
+            )
+        });
+        let nose = Window::new(nose_base, NOSE_WIDTH_SIGMA_MM, alare);
+        let mouth = Window::new(stomion, MOUTH_WIDTH_SIGMA_MM, left(Lateral::Cheilion));
+        let lip = Window::new(
+            stomion,
+            LIP_SIGMA_MM,
+            lm(LandmarkId::Midline(Midline::LabraleSuperius)),
+        );
         let width = self.face_width * FACE_WIDTH_SD;
         let height = self.face_height * FACE_HEIGHT_SD;
         let eye_w = self.eye_width * EYE_WIDTH_SD;
@@ -227,16 +273,14 @@ impl Identity {
             if p.y < nasion.y {
                 out.y += height * (p.y - nasion.y);
             }
-            for (side, pupil) in &pupils {
-                let g = gaussian(p, pupil, EYE_SIGMA_MM);
-                out.x += eye_w * (p.x - pupil.x) * g;
-                out.y += eye_h * (p.y - pupil.y) * g;
+            for (side, pupil, across, up) in &eyes {
+                out.x += eye_w * (p.x - pupil.x) * across.at(p);
+                out.y += eye_h * (p.y - pupil.y) * up.at(p);
                 out.y += side.x_sign() * eye_up * gaussian(p, pupil, ORBIT_SIGMA_MM);
             }
-            out.x += nose_w * p.x * gaussian(p, &nose_base, NOSE_WIDTH_SIGMA_MM);
-            let gm = gaussian(p, &stomion, MOUTH_SIGMA_MM);
-            out.x += mouth_w * p.x * gm;
-            out.y += lips * (p.y - stomion.y) * gm;
+            out.x += nose_w * p.x * nose.at(p);
+            out.x += mouth_w * p.x * mouth.at(p);
+            out.y += lips * (p.y - stomion.y) * lip.at(p);
             out.z += chin * gaussian(p, &pogonion, CHIN_SIGMA_MM);
             out
         }

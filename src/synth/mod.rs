@@ -23,6 +23,7 @@ pub mod appearance;
 pub mod identity;
 pub mod rng;
 pub mod shot;
+pub mod visibility;
 
 use crate::error::{Error, Result};
 use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
@@ -36,7 +37,7 @@ use crate::model::FaceModel;
 use crate::muscle::{deform, Contractions};
 use crate::render::camera::Camera;
 use crate::render::raster::{
-    is_visible, render, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
+    render, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
     RenderSettings, Shading,
 };
 use crate::render::shapes::{uv_sphere, Shape};
@@ -114,8 +115,6 @@ pub struct SynthConfig {
     pub eye_texture_size: u32,
     /// Rasterizer supersampling per axis.
     pub supersample: u32,
-    /// Depth slack of the z-buffer visibility test, mm (see [`VISIBILITY_TOLERANCE_MM`]).
-    pub visibility_tolerance_mm: f64,
     /// Probability that a subject shows an expression.
     pub expression_probability: f64,
     /// Range of the expression's strength (1 = the library's full expression).
@@ -135,13 +134,6 @@ pub const DEFAULT_SIZE: (u32, u32) = (800, 1000);
 pub const DEFAULT_TEXTURE_SIZE: u32 = 512;
 /// Default eye texture: an iris is at most ~60 px across in these photos.
 pub const DEFAULT_EYE_TEXTURE_SIZE: u32 = 128;
-/// The z-buffer test's slack, mm. The buffer keeps the nearest sample in each pixel, so a
-/// point on a silhouette (every midline point in the profile, the pupil seen from the side)
-/// lies behind its own pixel's depth by the surface's depth change across the pixel's
-/// footprint: up to a few mm where the forehead is flat. Real occluders in these views
-/// (nose, brow ridge, cheek) stand 8 mm or more in front of what they hide, so 5 mm keeps
-/// silhouette points visible and still catches every real occlusion.
-pub const VISIBILITY_TOLERANCE_MM: f64 = 5.0;
 
 impl Default for SynthConfig {
     /// The clean preset at 800 x 1000, PNG.
@@ -162,7 +154,6 @@ impl SynthConfig {
             texture_size: DEFAULT_TEXTURE_SIZE,
             eye_texture_size: DEFAULT_EYE_TEXTURE_SIZE,
             supersample: 2,
-            visibility_tolerance_mm: VISIBILITY_TOLERANCE_MM,
             // A third of hard subjects pull a face, at 20% to 60% of the library's
             // expressions (full expressions are caricatures on a photo).
             expression_probability: if hard { 0.3 } else { 0.0 },
@@ -292,9 +283,9 @@ fn sample_expression(
 const CRANIUM: ([f64; 3], [f64; 4]) = ([0.0, 65.0, -35.0], [74.0, 80.0, 118.0, 64.0]);
 const OCCIPUT: ([f64; 3], [f64; 4]) = ([0.0, 20.0, -40.0], [68.0, 75.0, 75.0, 58.0]);
 const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -15.0], [46.0, 170.0, 50.0, 50.0]);
-/// The left ear (the right one is its mirror): a flattened ellipsoid over the mask's back
-/// edge at the height between the brows and the nose tip, as ears sit.
-const EAR: ([f64; 3], [f64; 4]) = ([66.0, 5.0, -6.0], [6.0, 29.0, 15.0, 15.0]);
+/// The left ear (the right one is its mirror): a flattened ellipsoid just behind the mask's
+/// back edge (so it never covers the zygion in the front view) at the height between the brows and the nose tip, as ears sit.
+const EAR: ([f64; 3], [f64; 4]) = ([64.0, 5.0, -16.0], [6.0, 29.0, 13.0, 13.0]);
 /// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
 const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 /// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
@@ -441,8 +432,7 @@ pub fn synthesise(
             bytes,
         });
     }
-    let truth = truth_file(&id, &posed, &photos, facing, config.visibility_tolerance_mm)?;
-    let mut truth = truth;
+    let mut truth = truth_file(&id, &posed, &photos, &meshes, facing)?;
     let mesh_json: Vec<[f64; 3]> = mesh.iter().map(|p| [p.x, p.y, p.z]).collect();
     truth.set_extra("mesh", json!({ "vertices": mesh_json }))?;
     truth.set_extra(
@@ -465,7 +455,7 @@ pub fn synthesise(
             "format": config.format,
             "texture_size": config.texture_size,
             "supersample": config.supersample,
-            "visibility_tolerance_mm": config.visibility_tolerance_mm,
+            "zbuffer_tolerance_mm": visibility::ZBUFFER_TOLERANCE_MM,
             "facing": facing,
             "identity": identity,
             "expression": expression.as_ref().map(|(e, _)| e),
@@ -486,25 +476,26 @@ pub fn synthesise(
     })
 }
 
-/// Whether landmark `id` at `p` shows in `photo`: allowed by the views' rules
-/// ([`crate::subject::visible_in`]) and not covered in the z-buffer.
+/// Whether landmark `id` at `p` shows in `photo` (rendered from `meshes`): allowed by
+/// the views' rules ([`crate::subject::visible_in`]) and not covered
+/// ([`visibility::verdict`]).
 pub fn truth_visible(
     photo: &SynthPhoto,
+    meshes: &[Mesh],
     facing: Facing,
     id: LandmarkId,
     p: &Vector3<f64>,
-    tolerance_mm: f64,
 ) -> bool {
     crate::subject::visible_in(photo.view, facing, id)
-        && is_visible(&photo.frame, &photo.camera, p, tolerance_mm)
+        && visibility::verdict(&photo.frame, &photo.camera, meshes, p).visible()
 }
 
 fn truth_file(
     id: &str,
     posed: &FaceModel,
     photos: &[SynthPhoto],
+    meshes: &[Mesh],
     facing: Facing,
-    tolerance_mm: f64,
 ) -> Result<LandmarkFile> {
     let info = |p: &SynthPhoto| {
         ViewInfo::new(
@@ -520,7 +511,7 @@ fn truth_file(
         .map(|lid| {
             let p = posed.landmark_position(lid).0;
             let obs = |photo: &SynthPhoto| {
-                if truth_visible(photo, facing, lid, &p, tolerance_mm) {
+                if truth_visible(photo, meshes, facing, lid, &p) {
                     Observation::seen(photo.camera.project(&p).pixel, Source::Truth)
                 } else {
                     Observation::hidden(Source::Truth)

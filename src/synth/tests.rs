@@ -56,13 +56,17 @@ fn reprojecting_the_truth_mesh_with_the_recorded_cameras_gives_the_recorded_pixe
                     seen += 1;
                 }
             }
-            assert!(seen >= 50, "{preset:?} {index}: only {seen} points seen");
+            // At least the front's 31 points away from the outline and the profile's midline.
+            assert!(seen >= 40, "{preset:?} {index}: only {seen} points seen");
         }
     }
 }
 
 #[test]
 fn hidden_flags_agree_with_the_z_buffer_and_the_view_rules() {
+    use crate::render::is_visible;
+    use visibility::ZBUFFER_TOLERANCE_MM;
+    let mut cleared_by_ray = 0;
     for preset in [Preset::Clean, Preset::Hard] {
         for index in 0..3 {
             let s = make(&small(preset), 21, index);
@@ -70,14 +74,57 @@ fn hidden_flags_agree_with_the_z_buffer_and_the_view_rules() {
             for photo in &s.photos {
                 for id in LandmarkId::all() {
                     let p = s.mesh[s.model.landmark_vertex(id)];
-                    let visible = crate::subject::visible_in(photo.view, facing, id)
-                        && is_visible(&photo.frame, &photo.camera, &p, VISIBILITY_TOLERANCE_MM);
+                    let allowed = crate::subject::visible_in(photo.view, facing, id);
+                    let clear = is_visible(&photo.frame, &photo.camera, &p, ZBUFFER_TOLERANCE_MM);
+                    let seen = s.truth.seen(id, photo.view).is_some();
                     let obs = s.truth.observation(id, photo.view).unwrap();
-                    assert_eq!(obs.position().is_some(), visible, "{id} {}", photo.view);
+                    assert_eq!(obs.source(), Source::Truth);
+                    // What the z-buffer clears is seen; what it covers is seen only when
+                    // the exact ray test finds nothing in front (a silhouette point).
+                    if allowed && clear {
+                        assert!(
+                            seen,
+                            "{preset:?} {index} {id} {}: cleared but hidden",
+                            photo.view
+                        );
+                    }
+                    if !allowed {
+                        assert!(
+                            !seen,
+                            "{preset:?} {index} {id} {}: ruled out but seen",
+                            photo.view
+                        );
+                    }
+                    cleared_by_ray += usize::from(seen && !clear);
                 }
             }
         }
     }
+    // Silhouette points exist in every profile, so the ray test is exercised.
+    assert!(cleared_by_ray > 0);
+}
+
+#[test]
+fn a_point_behind_the_nose_is_occluded_and_one_in_front_is_not() {
+    let s = make(&small(Preset::Clean), 3, 0);
+    let front = &s.photos[0];
+    let nose = s.mesh[s.model.landmark_vertex(LandmarkId::Midline(
+        crate::landmarks::scheme::Midline::Pronasale,
+    ))];
+    let face = [Mesh {
+        positions: &s.mesh,
+        triangles: &s.model.triangles,
+        material: Material::Flat([0, 0, 0]),
+        shading: Shading::Unlit,
+    }];
+    let behind = nose - Vector3::new(0.0, 0.0, 30.0);
+    let before = nose + Vector3::new(0.0, 0.0, 5.0);
+    use visibility::{verdict, Verdict};
+    assert_eq!(
+        verdict(&front.frame, &front.camera, &face, &behind),
+        Verdict::Occluded
+    );
+    assert!(verdict(&front.frame, &front.camera, &face, &before).visible());
 }
 
 #[test]
