@@ -47,14 +47,15 @@ impl Default for CameraRanges {
 impl CameraRanges {
     /// The hard preset: up to 5 degrees of yaw and pitch and 4 of roll (what a careful
     /// operator without a head rest gets), half the views through a long lens at 1 to 3 m,
-    /// the scale from 80% to 115% and offsets up to 6% of the image, either facing.
+    /// the scale from 80% to 105% and offsets up to 5% of the image (so the whole profile,
+    /// nose to back of the head, stays in a portrait frame), either facing.
     pub fn hard() -> Self {
         Self {
             max_angles_deg: [5.0, 5.0, 4.0],
             perspective_probability: 0.5,
             distance_mm: [1000.0, 3000.0],
-            scale: [0.8, 1.15],
-            max_offset: 0.06,
+            scale: [0.8, 1.05],
+            max_offset: 0.05,
             right_facing_probability: 0.5,
         }
     }
@@ -275,7 +276,7 @@ mod tests {
                 .iter()
                 .zip(r.max_angles_deg)
                 .all(|(a, m)| a.abs() <= m));
-            assert!(c.scale >= 0.8 && c.scale <= 1.15);
+            assert!(c.scale >= 0.8 && c.scale <= 1.05);
             assert!(cam.validate().is_ok());
             perspective += usize::from(cam.is_perspective());
         }

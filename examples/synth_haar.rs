@@ -1,0 +1,174 @@
+//! Do the synthetic photos look like faces to a detector that knows nothing about facefit?
+//! Runs OpenCV's stock Haar cascades over `N` synthetic subjects: the frontal-face cascade
+//! on the front photos, the profile cascade on the side photos (and on their mirror image,
+//! since the cascade was trained on one facing only), and prints the detection rates as
+//! JSON.
+//!
+//! A detection counts when its box contains the truth point the face is centred on: the
+//! nasion in the front photo; in the profile, the midpoint of the near exocanthion and the
+//! subnasale.
+//!
+//! `cargo run --example synth_haar -- [COUNT] [SEED] [clean|hard]` (defaults 200, 1, clean).
+
+use facefit::expression::ExpressionSet;
+use facefit::geometry::{PixelPoint, View};
+use facefit::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use facefit::model::generic::bundled_generic;
+use facefit::synth::{synthesise, Preset, SynthConfig};
+use opencv::core::{Rect, Size, Vector};
+use opencv::objdetect::CascadeClassifier;
+use opencv::prelude::*;
+use opencv::{imgcodecs, imgproc};
+use rayon::prelude::*;
+
+const CASCADES: &str = "/usr/share/opencv4/haarcascades";
+/// OpenCV's documented defaults for detectMultiScale: 10% scale steps, 3 neighbours.
+const SCALE_FACTOR: f64 = 1.1;
+const MIN_NEIGHBOURS: i32 = 3;
+/// Smallest face searched, pixels (a face here is ~400 px wide; this only skips noise).
+const MIN_FACE_PX: i32 = 60;
+/// Subjects rendered at once before detection (bounds the memory held).
+const BATCH: u64 = 16;
+
+fn contains(r: &Rect, p: PixelPoint) -> bool {
+    let (x, y) = (p.x, p.y);
+    x >= f64::from(r.x)
+        && x < f64::from(r.x + r.width)
+        && y >= f64::from(r.y)
+        && y < f64::from(r.y + r.height)
+}
+
+fn detect(cc: &mut CascadeClassifier, gray: &Mat) -> opencv::Result<Vec<Rect>> {
+    let mut faces = Vector::<Rect>::new();
+    cc.detect_multi_scale(
+        gray,
+        &mut faces,
+        SCALE_FACTOR,
+        MIN_NEIGHBOURS,
+        0,
+        Size::new(MIN_FACE_PX, MIN_FACE_PX),
+        Size::new(0, 0),
+    )?;
+    Ok(faces.to_vec())
+}
+
+fn gray(bytes: &[u8]) -> opencv::Result<Mat> {
+    let img = imgcodecs::imdecode(
+        &Vector::<u8>::from_slice(bytes),
+        imgcodecs::IMREAD_GRAYSCALE,
+    )?;
+    let mut eq = Mat::default();
+    imgproc::equalize_hist(&img, &mut eq)?;
+    Ok(eq)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let count: u64 = args.get(1).map_or(Ok(200), |a| a.parse())?;
+    let seed: u64 = args.get(2).map_or(Ok(1), |a| a.parse())?;
+    let preset = match args.get(3).map(String::as_str) {
+        None | Some("clean") => Preset::Clean,
+        Some("hard") => Preset::Hard,
+        Some(other) => return Err(format!("preset '{other}' is not clean or hard").into()),
+    };
+    let config = SynthConfig::preset(preset);
+    let generic = bundled_generic()?;
+    let library = ExpressionSet::bundled()?;
+    let mut frontal =
+        CascadeClassifier::new(&format!("{CASCADES}/haarcascade_frontalface_default.xml"))?;
+    let mut profile = CascadeClassifier::new(&format!("{CASCADES}/haarcascade_profileface.xml"))?;
+    let (mut front_hits, mut side_hits, mut side_hits_mirrored_only) = (0u64, 0u64, 0u64);
+    let mut misses = Vec::new();
+    let started = std::time::Instant::now();
+    let mut first = 0;
+    while first < count {
+        let last = (first + BATCH).min(count);
+        let subjects: Vec<_> = (first..last)
+            .into_par_iter()
+            .map(|i| synthesise(&generic, &library, &config, seed, i))
+            .collect::<Result<_, _>>()?;
+        for s in &subjects {
+            let nasion = s
+                .truth
+                .seen(LandmarkId::Midline(Midline::Nasion), View::Front)
+                .ok_or("nasion hidden in the front photo")?;
+            let g = gray(&s.photos[0].bytes)?;
+            let front_ok = detect(&mut frontal, &g)?
+                .iter()
+                .any(|r| contains(r, nasion));
+            // The near side's exocanthion: whichever side's is seen in the profile.
+            let exo = [
+                facefit::geometry::Side::Left,
+                facefit::geometry::Side::Right,
+            ]
+            .iter()
+            .find_map(|&side| {
+                s.truth
+                    .seen(LandmarkId::Lateral(side, Lateral::Exocanthion), View::Side)
+            })
+            .ok_or("no exocanthion seen in the profile")?;
+            let sn = s
+                .truth
+                .seen(LandmarkId::Midline(Midline::Subnasale), View::Side)
+                .ok_or("subnasale hidden in the profile")?;
+            let centre = PixelPoint::new((exo.x + sn.x) / 2.0, (exo.y + sn.y) / 2.0);
+            let g = gray(&s.photos[1].bytes)?;
+            let boxes = detect(&mut profile, &g)?;
+            let direct = boxes.iter().any(|r| contains(r, centre));
+            // SYNTH_HAAR_DEBUG=DIR writes each profile with its detections drawn.
+            if let Some(dir) = std::env::var_os("SYNTH_HAAR_DEBUG") {
+                let mut shown = imgcodecs::imdecode(
+                    &Vector::<u8>::from_slice(&s.photos[1].bytes),
+                    imgcodecs::IMREAD_COLOR,
+                )?;
+                for r in &boxes {
+                    imgproc::rectangle(
+                        &mut shown,
+                        *r,
+                        opencv::core::Scalar::new(0.0, 255.0, 0.0, 0.0),
+                        3,
+                        imgproc::LINE_8,
+                        0,
+                    )?;
+                }
+                let path = std::path::Path::new(&dir).join(format!("{}-side.png", s.id));
+                imgcodecs::imwrite(&path, &shown, &Vector::new())?;
+            }
+            let mut flipped = Mat::default();
+            opencv::core::flip(&g, &mut flipped, 1)?;
+            let w = f64::from(g.cols());
+            let mirrored_centre = PixelPoint::new(w - centre.x, centre.y);
+            let mirrored = detect(&mut profile, &flipped)?
+                .iter()
+                .any(|r| contains(r, mirrored_centre));
+            front_hits += u64::from(front_ok);
+            side_hits += u64::from(direct || mirrored);
+            side_hits_mirrored_only += u64::from(mirrored && !direct);
+            if !front_ok || !(direct || mirrored) {
+                misses.push(format!(
+                    "{}{}{}",
+                    s.id,
+                    if front_ok { "" } else { " front" },
+                    if direct || mirrored { "" } else { " side" }
+                ));
+            }
+        }
+        first = last;
+    }
+    let n = count.max(1) as f64;
+    println!(
+        "{}",
+        serde_json::to_string_pretty(&serde_json::json!({
+            "preset": preset,
+            "seed": seed,
+            "subjects": count,
+            "size": [config.width, config.height],
+            "frontal_cascade_rate": front_hits as f64 / n,
+            "profile_cascade_rate": side_hits as f64 / n,
+            "profile_found_only_in_mirror": side_hits_mirrored_only,
+            "misses": misses,
+            "seconds": started.elapsed().as_secs_f64(),
+        }))?
+    );
+    Ok(())
+}
