@@ -139,6 +139,26 @@ pub enum Backdrop {
     },
 }
 
+impl Backdrop {
+    /// The same backdrop for an image `factor` times the size (noise cells scale with it).
+    pub fn scaled(&self, factor: f64) -> Backdrop {
+        match *self {
+            Backdrop::Noise {
+                from,
+                to,
+                cell_px,
+                seed,
+            } => Backdrop::Noise {
+                from,
+                to,
+                cell_px: cell_px * factor,
+                seed,
+            },
+            other => other,
+        }
+    }
+}
+
 /// A person's colouring and the photo's light (recorded in truth.json's `synth`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Appearance {
@@ -471,11 +491,17 @@ fn as_f64(c: [u8; 3]) -> [f64; 3] {
     c.map(f64::from)
 }
 
+/// Darkening of the alar crease: the nose wing's groove, the feature that outlines the
+/// nose in a profile.
+const ALAR_SHADOW: f64 = 0.3;
 /// Soft edge of painted features, mm: about a texel and a half at the default atlas size,
 /// so edges are smooth but sharp at portrait scale.
 const EDGE_MM: f64 = 0.8;
 /// Height of the upper lash line above the lid margin, mm.
-const LASH_MM: f64 = 1.3;
+const LASH_MM: f64 = 1.8;
+/// How far the lash line runs on past the outer eye corner, mm: the lashes' outer tuft,
+/// which marks the eye in a profile.
+const LASH_WING_MM: f64 = 5.0;
 /// Height of the lower lid line, mm.
 const LOWER_LID_MM: f64 = 0.7;
 /// Brow thickness at its inner end and at its outer end, mm (Farkas' brow height ~ 6 to
@@ -559,7 +585,7 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                 let mut shade = 1.0 - look.socket_shadow * socket;
                 // Shadow under the nose and in the alar crease.
                 shade *= 1.0 - 0.22 * gauss2(s, y - sn[1], 7.0, 2.5);
-                shade *= 1.0 - 0.12 * gauss2(s - alare[0], y - alare[1], 3.0, 5.0);
+                shade *= 1.0 - ALAR_SHADOW * gauss2(s - alare[0], y - alare[1], 3.0, 5.0);
                 c = c.map(|x| x * shade);
                 // Lips.
                 if s < cheilion[0] + 2.0 && y < ls[1] + 2.0 && y > li[1] - 2.0 {
@@ -585,7 +611,7 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                     blend(&mut c, skin.map(|x| x * 0.22), 0.9 * coverage(1.0 - e, 0.5));
                 }
                 // Lashes along the upper lid, a thinner line along the lower one.
-                if s > endo[0] - 1.0 && s < exo[0] + 3.0 {
+                if s > endo[0] - 1.0 && s < exo[0] + LASH_WING_MM {
                     let above = y - parabola(upper_lid, s.min(exo[0]));
                     if (0.0..LASH_MM).contains(&above) {
                         let fade = if s > exo[0] {

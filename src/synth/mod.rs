@@ -313,6 +313,9 @@ fn ellipsoid(spec: ([f64; 3], [f64; 4]), warp: &dyn Fn(&Vector3<f64>) -> Vector3
     s
 }
 
+/// Backdrops are painted at 1 / this of the photo's size.
+const BACKDROP_REDUCTION: u32 = 2;
+
 /// Blinn-Phong highlight of skin: faint and broad (the renderer's default).
 const SKIN_SPECULAR: f64 = 0.08;
 const SKIN_SHININESS: f64 = 24.0;
@@ -418,10 +421,12 @@ pub fn synthesise(
         let settings = RenderSettings {
             supersample: config.supersample,
             lighting: lighting.clone(),
+            // Drawn at a reduced size and stretched by the renderer: backdrops are smooth,
+            // and painting them at full size cost as much as a third of a render.
             background: Background::Image(backdrop_image(
-                &look.backdrops[k],
-                config.width,
-                config.height,
+                &look.backdrops[k].scaled(1.0 / f64::from(BACKDROP_REDUCTION)),
+                config.width.div_ceil(BACKDROP_REDUCTION),
+                config.height.div_ceil(BACKDROP_REDUCTION),
             )),
             ..RenderSettings::default()
         };
