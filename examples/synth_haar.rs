@@ -5,8 +5,8 @@
 //! JSON.
 //!
 //! A detection counts when its box contains the truth point the face is centred on: the
-//! nasion in the front photo; in the profile, the midpoint of the near exocanthion and the
-//! subnasale.
+//! nasion in the front photo; in the profile, the mean of the near exocanthion, the
+//! subnasale and the pronasale (those the truth shows).
 //!
 //! `cargo run --example synth_haar -- [COUNT] [SEED] [clean|hard]` (defaults 200, 1, clean).
 
@@ -75,8 +75,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let generic = bundled_generic()?;
     let library = ExpressionSet::bundled()?;
     let mut frontal =
-        CascadeClassifier::new(&format!("{CASCADES}/haarcascade_frontalface_default.xml"))?;
-    let mut profile = CascadeClassifier::new(&format!("{CASCADES}/haarcascade_profileface.xml"))?;
+        CascadeClassifier::new(format!("{CASCADES}/haarcascade_frontalface_default.xml"))?;
+    let mut profile = CascadeClassifier::new(format!("{CASCADES}/haarcascade_profileface.xml"))?;
     let (mut front_hits, mut side_hits, mut side_hits_mirrored_only) = (0u64, 0u64, 0u64);
     let mut misses = Vec::new();
     let started = std::time::Instant::now();
@@ -96,22 +96,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let front_ok = detect(&mut frontal, &g)?
                 .iter()
                 .any(|r| contains(r, nasion));
-            // The near side's exocanthion: whichever side's is seen in the profile.
-            let exo = [
-                facefit::geometry::Side::Left,
-                facefit::geometry::Side::Right,
+            // The profile's centre: the mean of whichever of the near exocanthion, the
+            // subnasale and the pronasale the truth shows (a turned head may hide one).
+            let near: Vec<PixelPoint> = [
+                LandmarkId::Lateral(facefit::geometry::Side::Left, Lateral::Exocanthion),
+                LandmarkId::Lateral(facefit::geometry::Side::Right, Lateral::Exocanthion),
+                LandmarkId::Midline(Midline::Subnasale),
+                LandmarkId::Midline(Midline::Pronasale),
             ]
             .iter()
-            .find_map(|&side| {
-                s.truth
-                    .seen(LandmarkId::Lateral(side, Lateral::Exocanthion), View::Side)
-            })
-            .ok_or("no exocanthion seen in the profile")?;
-            let sn = s
-                .truth
-                .seen(LandmarkId::Midline(Midline::Subnasale), View::Side)
-                .ok_or("subnasale hidden in the profile")?;
-            let centre = PixelPoint::new((exo.x + sn.x) / 2.0, (exo.y + sn.y) / 2.0);
+            .filter_map(|&id| s.truth.seen(id, View::Side))
+            .collect();
+            if near.is_empty() {
+                return Err(format!("{}: no profile centre point is seen", s.id).into());
+            }
+            let k = near.len() as f64;
+            let centre = PixelPoint::new(
+                near.iter().map(|p| p.x).sum::<f64>() / k,
+                near.iter().map(|p| p.y).sum::<f64>() / k,
+            );
             let g = gray(&s.photos[1].bytes)?;
             let boxes = detect(&mut profile, &g)?;
             let direct = boxes.iter().any(|r| contains(r, centre));

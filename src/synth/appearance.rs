@@ -491,6 +491,12 @@ fn as_f64(c: [u8; 3]) -> [f64; 3] {
     c.map(f64::from)
 }
 
+/// Darkening at the outer eye corner (the lateral canthus' recess).
+const CANTHUS_SHADOW: f64 = 0.3;
+/// Height of the upper lid's crease above the lid margin, mm (Farkas: 7 to 10 mm above the
+/// lashes in adults; the fold itself sits lower), and its darkening.
+const LID_CREASE_MM: f64 = 4.0;
+const LID_CREASE_SHADOW: f64 = 0.25;
 /// Darkening of the alar crease: the nose wing's groove, the feature that outlines the
 /// nose in a profile.
 const ALAR_SHADOW: f64 = 0.3;
@@ -583,6 +589,14 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                     if below_eye { 4.0 } else { 7.0 },
                 );
                 let mut shade = 1.0 - look.socket_shadow * socket;
+                // The outer corner's shadow and the lid crease above the margin: what makes the
+                // eye a dark wedge in a profile.
+                shade *=
+                    1.0 - CANTHUS_SHADOW * gauss2(s - exo[0] - 2.0, y - exo[1] - 1.0, 5.0, 4.0);
+                if s > endo[0] && s < exo[0] + 2.0 {
+                    let crease = parabola(upper_lid, s.min(exo[0])) + LID_CREASE_MM;
+                    shade *= 1.0 - LID_CREASE_SHADOW * gauss2(0.0, y - crease, 1.0, 1.0);
+                }
                 // Shadow under the nose and in the alar crease.
                 shade *= 1.0 - 0.22 * gauss2(s, y - sn[1], 7.0, 2.5);
                 shade *= 1.0 - ALAR_SHADOW * gauss2(s - alare[0], y - alare[1], 3.0, 5.0);

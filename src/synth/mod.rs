@@ -286,7 +286,7 @@ const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -5.0], [46.0, 170.0, 55.0, 50.
 /// The throat and the skin under the jaw: fills the profile between the chin and the neck
 /// (the facemask stops at the jaw line), just behind the menton, and in the front view
 /// only shows below the chin.
-const THROAT: ([f64; 3], [f64; 4]) = ([0.0, -66.0, 10.0], [40.0, 24.0, 62.0, 40.0]);
+const THROAT: ([f64; 3], [f64; 4]) = ([0.0, -66.0, 10.0], [30.0, 24.0, 62.0, 40.0]);
 /// The left ear (the right one is its mirror): a flattened ellipsoid just behind the mask's
 /// back edge (so it never covers the zygion in the front view) at the height between the brows and the nose tip, as ears sit.
 const EAR: ([f64; 3], [f64; 4]) = ([64.0, 5.0, -16.0], [6.0, 29.0, 13.0, 13.0]);
