@@ -6,9 +6,9 @@
 //! preset sometimes a mild expression (Waters' muscles, [`crate::muscle::deform`]); an
 //! appearance (skin, lips, brows, irises, hair, background, light, [`appearance`]); the
 //! front and side cameras and the photos' flaws ([`shot`]). The face is drawn by facefit's
-//! own rasterizer together with the eyeballs and three ellipsoids for the back of the head,
-//! the hair volume over the crown and the neck, so the photos show a head rather than a
-//! mask.
+//! own rasterizer together with the eyeballs and ellipsoids for the cranium, the occiput,
+//! the ears, the throat and the neck (hair- or skin-coloured), so the photos show a head
+//! rather than a mask.
 //!
 //! Why the truth is exact: the rasterizer projects every vertex with the same
 //! [`Camera::project`] that places the truth points, the cameras are stored in
@@ -603,13 +603,16 @@ pub fn write_subject(dir: &Path, subject: &SynthSubject) -> Result<PathBuf> {
 pub const TRUTH_FILE: &str = "truth.json";
 
 /// Thumbnail height of the contact sheet, pixels.
-const THUMB_HEIGHT: u32 = 250;
+pub const THUMB_HEIGHT: u32 = 250;
 /// Subjects per contact-sheet row (each shows front and side).
-const SHEET_COLUMNS: usize = 4;
+pub const SHEET_COLUMNS: usize = 4;
 /// Colour of seen truth points on the contact sheet: green, visible on skin and hair.
 const SHEET_POINT: [u8; 3] = [40, 230, 60];
 
 /// Front and side of one subject, scaled to [`THUMB_HEIGHT`], truth points dotted.
+///
+/// # Errors
+/// [`Error::Image`] naming the photo when its encoded bytes cannot be decoded.
 pub fn thumbnails(subject: &SynthSubject) -> Result<[RgbImage; 2]> {
     let make = |p: &SynthPhoto| -> Result<RgbImage> {
         let img = image::load_from_memory(&p.bytes)
