@@ -74,13 +74,18 @@ pub struct AppearanceRanges {
     pub light_intensity: [f64; 2],
     /// Ambient intensity range.
     pub ambient: [f64; 2],
+    /// Least sideways component of the profile's key light towards the nose (camera axes,
+    /// the toward-camera component being 1); see [`super::light_for`].
+    pub profile_key_lead: f64,
 }
 
 impl Default for AppearanceRanges {
     /// The clean preset: most people with hair (85%), a third of them with a fringe that
     /// stops at least 12 mm above the brows so the brows stay readable; a portrait key
     /// light from up to 35 degrees aside and 30 up (0.55 to 0.85) with ambient 0.28 to 0.42,
-    /// the range of ordinary studio and window light.
+    /// the range of ordinary studio and window light. The profile's key light leads by 0.3
+    /// (17 degrees) towards the nose: lit from the face's front, OpenCV's profile cascade
+    /// found 50% of 48 clean profiles against 35% with the light on either side.
     fn default() -> Self {
         Self {
             hair_probability: 0.85,
@@ -89,6 +94,7 @@ impl Default for AppearanceRanges {
             light_spread: [0.7, 0.6],
             light_intensity: [0.55, 0.85],
             ambient: [0.28, 0.42],
+            profile_key_lead: PROFILE_KEY_LEAD,
         }
     }
 }
@@ -104,9 +110,13 @@ impl AppearanceRanges {
             light_spread: [1.6, 1.0],
             light_intensity: [0.35, 1.0],
             ambient: [0.15, 0.5],
+            profile_key_lead: PROFILE_KEY_LEAD,
         }
     }
 }
+
+/// See [`AppearanceRanges::profile_key_lead`].
+const PROFILE_KEY_LEAD: f64 = 0.3;
 
 /// What a background looks like.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

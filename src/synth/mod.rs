@@ -430,10 +430,15 @@ pub fn synthesise(
             )),
             ..RenderSettings::default()
         };
+        let mut settings = settings;
+        let light = light_for(view, facing, &look, &config.appearance);
+        if let Some(key) = settings.lighting.lights.first_mut() {
+            key.direction = light;
+        }
         let frame = render(&meshes, &camera, &settings)?;
         let flawed = effects.apply(&frame.color);
         let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
-        records.push((choice, effects));
+        records.push((choice, effects, [light.x, light.y, light.z]));
         photos.push(SynthPhoto {
             view,
             file_name: format!("{}.{}", view.name(), config.format.extension()),
@@ -452,7 +457,12 @@ pub fn synthesise(
     let views: BTreeMap<&str, serde_json::Value> = View::ALL
         .iter()
         .zip(&records)
-        .map(|(v, (c, e))| (v.name(), json!({ "camera": c, "effects": e })))
+        .map(|(v, (c, e, l))| {
+            (
+                v.name(),
+                json!({ "camera": c, "effects": e, "light_direction": l }),
+            )
+        })
         .collect();
     truth.set_extra(
         "synth",
@@ -484,6 +494,30 @@ pub fn synthesise(
         mesh,
         model,
     })
+}
+
+/// The key light of `view` in camera axes: the sampled direction, except that in the
+/// profile its sideways part points to where the nose points, by at least
+/// [`AppearanceRanges::profile_key_lead`] (the face's front is lit, as portrait
+/// photographers light a profile; a profile lit from behind the face loses its features).
+pub fn light_for(
+    view: View,
+    facing: Facing,
+    look: &Appearance,
+    ranges: &AppearanceRanges,
+) -> Vector3<f64> {
+    let [x, y, z] = look.light_direction;
+    match view {
+        View::Front => Vector3::new(x, y, z),
+        View::Side => {
+            // The nose points to the image's left (-x in camera axes) when facing left.
+            let towards_nose = match facing {
+                Facing::Left => -1.0,
+                Facing::Right => 1.0,
+            };
+            Vector3::new(towards_nose * (x.abs() + ranges.profile_key_lead), y, z)
+        }
+    }
 }
 
 /// Whether landmark `id` at `p` shows in `photo` (rendered from `meshes`): allowed by

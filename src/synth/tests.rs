@@ -215,3 +215,18 @@ fn a_clean_subject_matches_its_golden_render() {
         GoldenTolerance::default(),
     );
 }
+
+#[test]
+fn the_profile_key_light_comes_from_the_side_the_nose_points_to() {
+    let mut rng = Rng::from_seed(8);
+    let ranges = AppearanceRanges::default();
+    for _ in 0..20 {
+        let look = Appearance::sample(&mut rng, &ranges);
+        let left = light_for(View::Side, Facing::Left, &look, &ranges);
+        let right = light_for(View::Side, Facing::Right, &look, &ranges);
+        assert!(left.x <= -ranges.profile_key_lead, "{left:?}");
+        assert!(right.x >= ranges.profile_key_lead, "{right:?}");
+        let front = light_for(View::Front, Facing::Left, &look, &ranges);
+        assert_eq!([front.x, front.y, front.z], look.light_direction);
+    }
+}
