@@ -6,6 +6,7 @@
 mod animate;
 mod demo;
 mod fit;
+mod review;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -22,7 +23,7 @@ pub const EXIT_USAGE: i32 = 2;
 #[derive(Debug, Parser)]
 #[command(name = "facefit", version, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy"
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json"
 )]
 pub struct Cli {
     #[command(subcommand)]
@@ -37,6 +38,8 @@ enum Command {
     Fit(fit::FitArgs),
     /// Renders an expression or a sequence on a fitted model as PNG frames and a GIF.
     Animate(animate::AnimateArgs),
+    /// The operator's review page in a browser, served on 127.0.0.1 only.
+    Review(review::ReviewArgs),
     /// Synthetic photo pairs of many people with exact ground truth.
     Synth(synth::SynthArgs),
 }
@@ -56,6 +59,7 @@ pub fn main() -> i32 {
         Command::Demo(a) => a.settings().and_then(|s| demo::run(&s)),
         Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
+        Command::Review(a) => a.settings().and_then(review::run),
         Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
     };
     match result {
