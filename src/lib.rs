@@ -28,6 +28,7 @@ pub mod render;
 pub mod review;
 pub mod sample;
 pub mod subject;
+pub mod synth;
 pub mod texture;
 
 pub use error::{Error, Result};

@@ -8,6 +8,7 @@ mod demo;
 mod detect;
 mod fit;
 mod review;
+mod synth;
 
 use clap::{Parser, Subcommand};
 
@@ -42,6 +43,8 @@ enum Command {
     Animate(animate::AnimateArgs),
     /// The operator's review page in a browser, served on 127.0.0.1 only.
     Review(review::ReviewArgs),
+    /// Synthetic photo pairs of many people with exact ground truth.
+    Synth(synth::SynthArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -61,6 +64,7 @@ pub fn main() -> i32 {
         Command::Fit(a) => a.settings().and_then(|s| fit::run(&s)),
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
         Command::Review(a) => a.settings().and_then(review::run),
+        Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
     };
     match result {
         Ok(()) => EXIT_OK,
