@@ -88,6 +88,42 @@ mod tests {
         );
     }
 
+    /// A 40 x 20 JPEG whose EXIF says "rotate 90 degrees clockwise to view" (orientation 6).
+    fn jpeg_turned_a_quarter() -> Vec<u8> {
+        let img = RgbImage::from_fn(40, 20, |x, _| image::Rgb([x as u8 * 6, 80, 80]));
+        let mut bytes = Vec::new();
+        image::DynamicImage::ImageRgb8(img)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Jpeg,
+            )
+            .unwrap();
+        // APP1: "Exif\0\0", little-endian TIFF header, one IFD entry 0x0112 = 6.
+        let mut app1 = vec![0xFF, 0xE1, 0x00, 0x22];
+        app1.extend_from_slice(b"Exif\0\0II\x2a\0\x08\0\0\0\x01\0");
+        app1.extend_from_slice(&[
+            0x12, 0x01, 0x03, 0x00, 0x01, 0, 0, 0, 0x06, 0, 0, 0, 0, 0, 0, 0,
+        ]);
+        let mut out = bytes[..2].to_vec();
+        out.extend_from_slice(&app1);
+        out.extend_from_slice(&bytes[2..]);
+        out
+    }
+
+    #[test]
+    fn a_photo_is_turned_upright_by_its_exif_orientation() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("turned.jpg");
+        std::fs::write(&path, jpeg_turned_a_quarter()).unwrap();
+        assert_eq!(load_photo(&path).unwrap().dimensions(), (20, 40));
+        let info = crate::landmarks::file::ViewInfo::for_image(&path, None).unwrap();
+        assert_eq!(
+            (info.width, info.height),
+            (20, 40),
+            "the landmark file records the upright size"
+        );
+    }
+
     #[test]
     fn a_good_png_loads_with_its_size() {
         let dir = tempfile::tempdir().unwrap();

@@ -394,15 +394,25 @@ fn short_hash(h: &str) -> &str {
 }
 
 fn image_dimensions(path: &Path, bytes: &[u8]) -> Result<(u32, u32)> {
+    use image::ImageDecoder;
     let image_error = |message: String| Error::Image {
         path: path.to_path_buf(),
         message,
     };
-    image::ImageReader::new(std::io::Cursor::new(bytes))
+    let mut decoder = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| image_error(format!("cannot read: {e}")))?
-        .into_dimensions()
-        .map_err(|e| image_error(format!("cannot read the image size: {e}")))
+        .into_decoder()
+        .map_err(|e| image_error(format!("cannot read the image size: {e}")))?;
+    let (w, h) = decoder.dimensions();
+    // Points are in upright pixels (crate::photo applies the EXIF orientation), so the
+    // recorded size is the upright one: a quarter turn swaps width and height.
+    use image::metadata::Orientation as O;
+    let turned = matches!(
+        decoder.orientation().unwrap_or(O::NoTransforms),
+        O::Rotate90 | O::Rotate270 | O::Rotate90FlipH | O::Rotate270FlipH
+    );
+    Ok(if turned { (h, w) } else { (w, h) })
 }
 
 /// Levenshtein distance, for "did you mean" suggestions.
