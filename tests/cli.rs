@@ -57,6 +57,22 @@ fn assert_fit_refused(dir: &Path, landmarks: &Path, needle: &str) {
     );
 }
 
+/// Fits the sample copy into `dir/fit` with the real binary and returns that folder.
+fn fit_sample(dir: &Path, landmarks: &Path) -> PathBuf {
+    let out = dir.join("fit");
+    let o = facefit(
+        &[
+            "fit",
+            landmarks.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ],
+        dir,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    out
+}
+
 #[test]
 fn fit_on_the_sample_writes_every_output_and_says_where() {
     let (dir, lm) = sample_copy();
@@ -200,12 +216,7 @@ fn every_command_has_help_with_an_example() {
 #[test]
 fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
     let (dir, lm) = sample_copy();
-    let out = dir.path().join("fit");
-    let o = facefit(
-        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
-        dir.path(),
-    );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = fit_sample(dir.path(), &lm);
     let anim = dir.path().join("anim");
     let model = out.join("model.json");
     let o = facefit(
@@ -253,12 +264,7 @@ fn animate_renders_frames_and_a_gif_of_a_fitted_model() {
 #[test]
 fn animate_plays_the_bundled_sequence_file() {
     let (dir, lm) = sample_copy();
-    let out = dir.path().join("fit");
-    let o = facefit(
-        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
-        dir.path(),
-    );
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = fit_sample(dir.path(), &lm);
     let seq = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/sequences/greeting.json");
     let anim = dir.path().join("greeting");
     let o = facefit(
