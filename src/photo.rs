@@ -2,7 +2,7 @@
 //! line when it is corrupt, truncated or unreasonably large.
 
 use crate::error::{Error, Result};
-use image::{ImageDecoder, ImageReader, RgbImage};
+use image::{ImageDecoder, ImageFormat, ImageReader, RgbImage};
 use std::path::Path;
 
 /// Largest photo accepted, in pixels: 100 megapixels, above any camera's output in common
@@ -13,15 +13,29 @@ pub const MAX_PIXELS: u64 = 100_000_000;
 /// Reads a photo as 8-bit RGB, rotated upright by its EXIF orientation.
 ///
 /// # Errors
-/// [`Error::Io`] when the file cannot be read; [`Error::Image`] naming the file when it is
-/// not a decodable image (corrupt, truncated, an unknown format) or exceeds [`MAX_PIXELS`].
+/// [`Error::Io`] when the file cannot be read; otherwise those of [`decode_photo`].
 pub fn load_photo(path: &Path) -> Result<RgbImage> {
+    decode_photo(path, &crate::io::read(path)?)
+}
+
+/// Decodes a photo's bytes, already read from `path`, as 8-bit RGB rotated upright by its
+/// EXIF orientation. Callers that also hash the file read it once and pass the bytes here.
+///
+/// # Errors
+/// [`Error::Image`] naming `path` when the bytes are not a decodable image (corrupt,
+/// truncated, an unknown format) or exceed [`MAX_PIXELS`].
+pub fn decode_photo(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
     let bad = |message: String| Error::Image {
         path: path.to_path_buf(),
         message,
     };
-    let reader = ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
+    let mut reader = ImageReader::new(std::io::Cursor::new(bytes));
+    // As ImageReader::open does: the extension names the format when the content does not,
+    // so a damaged file is reported by the decoder of the format it claims to be.
+    if let Ok(format) = ImageFormat::from_path(path) {
+        reader.set_format(format);
+    }
+    let reader = reader
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?;
     if reader.format().is_none() {

@@ -107,20 +107,10 @@ fn load_view_photo(
         ));
         return Ok(None);
     }
-    let img = crate::photo::load_photo(&path)?;
-    if img.dimensions() != (info.width, info.height) {
-        return Err(Error::Image {
-            path,
-            message: format!(
-                "is {} x {} pixels but the landmark file says {} x {}: the landmarks were made for another photo",
-                img.width(),
-                img.height(),
-                info.width,
-                info.height
-            ),
-        });
-    }
-    Ok(Some(img))
+    // One read serves both the hash check and the decoding.
+    let bytes = crate::io::read(&path)?;
+    file.check_image(view, &path, &bytes)?;
+    Ok(Some(crate::photo::decode_photo(&path, &bytes)?))
 }
 
 /// A photo with its projection, when both exist.
@@ -137,7 +127,7 @@ fn photo<'a>(
 /// Fits one subject from its landmark file, in memory.
 ///
 /// # Errors
-/// Anything [`LandmarkFile::load`], [`LandmarkFile::check_images`],
+/// Anything [`LandmarkFile::load`], [`LandmarkFile::check_image`],
 /// [`crate::photo::load_photo`] or [`crate::fit::fit`] refuses, naming the file and problem.
 pub fn fit_subject(
     generic: &FaceModel,
@@ -148,7 +138,6 @@ pub fn fit_subject(
     let mut timings = BTreeMap::new();
     let file = LandmarkFile::load(landmarks_path)?;
     let dir = landmarks_path.parent().unwrap_or(Path::new("."));
-    file.check_images(dir)?;
     let mut warnings = Vec::new();
     let front_img = load_view_photo(&file, dir, View::Front, &mut warnings)?;
     let side_img = load_view_photo(&file, dir, View::Side, &mut warnings)?;

@@ -994,32 +994,43 @@ impl LandmarkFile {
                 continue;
             };
             let path = dir.join(&info.image);
-            if !path.is_file() {
-                continue;
+            if path.is_file() {
+                self.check_image(view, &path, &crate::io::read(&path)?)?;
             }
-            let bytes = crate::io::read(&path)?;
-            let mismatch = |detail: String| Error::Image {
-                path: path.clone(),
-                message: format!(
-                    "this landmark file was made for another photo ({view} view: {detail})"
-                ),
-            };
-            let (width, height) = image_dimensions(&path, &bytes)?;
-            if (width, height) != (info.width, info.height) {
+        }
+        Ok(())
+    }
+
+    /// Checks one view's photo, already read from `path`, against the size and hash the
+    /// file recorded for it (nothing to check when the file has no such view).
+    ///
+    /// # Errors
+    /// As [`LandmarkFile::check_images`].
+    pub fn check_image(&self, view: View, path: &Path, bytes: &[u8]) -> Result<()> {
+        let Some(info) = self.views.get(view) else {
+            return Ok(());
+        };
+        let mismatch = |detail: String| Error::Image {
+            path: path.to_path_buf(),
+            message: format!(
+                "this landmark file was made for another photo ({view} view: {detail})"
+            ),
+        };
+        let (width, height) = image_dimensions(path, bytes)?;
+        if (width, height) != (info.width, info.height) {
+            return Err(mismatch(format!(
+                "{}x{} in the landmark file, {width}x{height} in the photo",
+                info.width, info.height
+            )));
+        }
+        if let Some(expected) = &info.sha256 {
+            let actual = sha256_hex(bytes);
+            if !expected.eq_ignore_ascii_case(&actual) {
                 return Err(mismatch(format!(
-                    "{}x{} in the landmark file, {width}x{height} in the photo",
-                    info.width, info.height
+                    "sha256 {} in the landmark file, {} of the photo",
+                    short_hash(expected),
+                    short_hash(&actual)
                 )));
-            }
-            if let Some(expected) = &info.sha256 {
-                let actual = sha256_hex(&bytes);
-                if !expected.eq_ignore_ascii_case(&actual) {
-                    return Err(mismatch(format!(
-                        "sha256 {} in the landmark file, {} of the photo",
-                        short_hash(expected),
-                        short_hash(&actual)
-                    )));
-                }
             }
         }
         Ok(())
