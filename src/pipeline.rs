@@ -5,7 +5,7 @@
 //! Everything is computed in memory first and only then written, each file atomically, so a
 //! refused input leaves no output files and a crash never leaves a half-written one.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::export::{self, ExportInput};
 use crate::expression::ExpressionSet;
 use crate::fit::projection::ViewProjection;
