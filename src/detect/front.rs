@@ -53,8 +53,16 @@ pub struct FrontConfig {
     pub brow_penalty: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
-    /// Smallest pupil distance (box widths): real ones are ~0.42 box widths.
+    /// Smallest pupil distance (box widths): real ones are ~0.42 box widths, and adults'
+    /// interpupillary distances vary by about +-15% around their mean.
     pub min_pupil_gap: f64,
+    /// The pupil distance expected, box widths: OpenCV's frontal cascades frame a face
+    /// about 2.4 interpupillary distances wide (~150 mm for ~63 mm).
+    pub pupil_gap: f64,
+    /// Score lost per box width the pupil distance is off [`FrontConfig::pupil_gap`]: a
+    /// natural +-0.05 costs 15%, a shadow beside the nose taken for an eye (0.15 off)
+    /// nearly half.
+    pub gap_cost: f64,
     /// Score lost per box width of height difference between the pupils.
     pub tilt_cost: f64,
     /// Score lost per box width the pupils' midpoint is off the box centre.
@@ -124,6 +132,21 @@ pub struct FrontConfig {
     pub zygion_rows: Vec<f64>,
     /// Outline search range, as fractions of the prior distance from the midline.
     pub outline_range: (f64, f64),
+    /// The zygion's search range, as fractions of its prior distance from the midline:
+    /// narrower outwards than the rest of the outline, since at the cheekbones' rows the
+    /// ears stand out ~20-30% beyond the face, while adults' face widths at a given eye
+    /// spacing vary by about +-10%.
+    pub zygion_range: (f64, f64),
+    /// How far beyond the search range the backdrop is sampled, as a fraction of the prior
+    /// distance: ~15 mm of backdrop beside the face.
+    pub backdrop_reach: f64,
+    /// Departure from the backdrop (its standard deviations, root-mean-square over Y, Cr,
+    /// Cb) at which a pixel is taken for the face; 3 is the usual 3-sigma outlier limit.
+    pub backdrop_departure: f64,
+    /// Cost of each backdrop edge in the left-right pairing, in face half-widths of
+    /// asymmetry: the skin edge is preferred unless the backdrop edge makes the face at
+    /// least this much more symmetric.
+    pub backdrop_cost: f64,
     /// Width of the prior's pull on the outline, as a fraction of the prior distance.
     pub outline_spread: f64,
     /// Smoothing of the skin mask (iod): closes pores, highlights and stubble.
@@ -148,7 +171,9 @@ impl Default for FrontConfig {
             stack_dy: (0.04, 0.16),
             brow_penalty: 0.4,
             eye_box_bonus: 1.5,
-            min_pupil_gap: 0.25,
+            min_pupil_gap: 0.3,
+            pupil_gap: 0.42,
+            gap_cost: 3.0,
             tilt_cost: 1.0,
             centre_cost: 2.0,
             edge_half: 0.03,
@@ -181,6 +206,10 @@ impl Default for FrontConfig {
             lip_half: 6.0,
             zygion_rows: vec![-0.1, 0.0, 0.1],
             outline_range: (0.6, 1.4),
+            zygion_range: (0.6, 1.2),
+            backdrop_reach: 0.2,
+            backdrop_departure: 3.0,
+            backdrop_cost: 0.05,
             outline_spread: 0.25,
             skin_sigma: 0.02,
             mask_margin: 0.3,

@@ -1,15 +1,198 @@
-//! The face outline in the front photo, from the skin region: at the rows the shape prior
-//! gives the zygion, gonion and jaw_mid (moved with the found features), a ray from the
-//! midline outwards finds the strongest fall of the smoothed skin mask (face to background
-//! or hair); the zygion takes the widest of a few rows around its prior, as the definition
-//! asks (most lateral point). The menton is the strongest fall below the mouth of skin and
-//! brightness together (the chin's edge is also the shadow under it, even when the neck is
-//! skin-coloured too).
+//! The face outline in the front photo. At the rows the shape prior gives the zygion,
+//! gonion and jaw_mid (moved with the features found above them), a ray from the midline
+//! outwards is searched for two kinds of edge: where the smoothed skin mask falls (face to
+//! background or hair), and where the photo stops looking like the backdrop seen just
+//! beyond the face on that same ray (scanning inwards from outside). The first is right
+//! when hair or ears frame the face; the second when one cheek is in shadow, since a
+//! shadowed cheek leaves the skin model's colours but is still not the backdrop. Faces are
+//! near-symmetric, so the two sides are chosen together: the pair of edges whose distances
+//! from the midline agree best, the skin edge preferred on a tie. The zygion takes the
+//! widest of a few rows around its prior, as the definition asks (most lateral point),
+//! within a band that stops short of the ears. The menton is the strongest fall below the
+//! mouth of skin and brightness together (the chin's edge is also the shadow under it,
+//! even when the neck is skin-coloured too).
 
 use super::front::{Found, FrontCtx};
-use super::scan::{confidence, strongest_fall, Range, Ray};
+use super::plane::ycrcb;
+use super::scan::{confidence, strongest_fall, Hit, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+
+/// Samples of the inward backdrop scan over the search range: ~1 px steps on a face box
+/// scaled to 400 px.
+const SCAN_SAMPLES: usize = 120;
+/// Consecutive scan samples that must all depart from the backdrop: a lone noisy pixel
+/// or JPEG block edge is not the face.
+const SCAN_RUN: usize = 3;
+/// Fewest backdrop samples a model is learnt from; fewer (the face touches the photo's
+/// edge) means no backdrop edge on that ray.
+const MIN_BACKDROP_SAMPLES: usize = 8;
+/// Smallest backdrop standard deviation assumed per channel (8-bit units): a flat studio
+/// wall has almost none, and noise alone must not count as the face.
+const MIN_BACKDROP_STD: f64 = 4.0;
+
+/// A per-ray backdrop colour model: mean and spread in (Y, Cr, Cb).
+struct Backdrop {
+    mean: [f64; 3],
+    std: [f64; 3],
+}
+
+impl Backdrop {
+    /// Learns the backdrop from the ray between `t0` and `t1` (inside the photo only).
+    fn learn(ctx: &FrontCtx<'_>, ray: &Ray, t0: f64, t1: f64) -> Option<Backdrop> {
+        let steps = (t1 - t0).max(0.0).ceil() as usize;
+        let vals: Vec<[f32; 3]> = (0..steps)
+            .filter_map(|i| pixel(ctx, ray.at(t0 + i as f64)))
+            .collect();
+        if vals.len() < MIN_BACKDROP_SAMPLES {
+            return None;
+        }
+        let n = vals.len() as f64;
+        let mut mean = [0.0; 3];
+        let mut std = [0.0; 3];
+        for c in 0..3 {
+            mean[c] = vals.iter().map(|v| f64::from(v[c])).sum::<f64>() / n;
+            let var = vals
+                .iter()
+                .map(|v| (f64::from(v[c]) - mean[c]).powi(2))
+                .sum::<f64>()
+                / n;
+            std[c] = var.sqrt().max(MIN_BACKDROP_STD);
+        }
+        Some(Backdrop { mean, std })
+    }
+
+    /// Root-mean-square distance of a pixel from the backdrop, in its standard deviations.
+    fn departure(&self, v: [f32; 3]) -> f64 {
+        let d2: f64 = (0..3)
+            .map(|c| ((f64::from(v[c]) - self.mean[c]) / self.std[c]).powi(2))
+            .sum();
+        (d2 / 3.0).sqrt()
+    }
+}
+
+/// The pixel at `p` in (Y, Cr, Cb), `None` off the photo.
+fn pixel(ctx: &FrontCtx<'_>, p: PixelPoint) -> Option<[f32; 3]> {
+    let (w, h) = ctx.rgb.dimensions();
+    if p.x < 0.0 || p.y < 0.0 || p.x >= f64::from(w) || p.y >= f64::from(h) {
+        return None;
+    }
+    Some(ycrcb(ctx.rgb.get_pixel(p.x as u32, p.y as u32).0))
+}
+
+/// The outermost point of the range, scanning inwards, where the photo departs from the
+/// backdrop seen just beyond the range; strength is the run's smallest departure.
+fn backdrop_edge(ctx: &FrontCtx<'_>, ray: &Ray, r: &Range) -> Option<Hit> {
+    let cfg = ctx.cfg;
+    let bg = Backdrop::learn(
+        ctx,
+        ray,
+        r.t_max,
+        r.t_max + cfg.backdrop_reach * r.t_prior,
+    )?;
+    let mut run: Vec<(f64, f64)> = Vec::new();
+    for i in 0..SCAN_SAMPLES {
+        let t = r.t_max - (r.t_max - r.t_min) * i as f64 / (SCAN_SAMPLES - 1) as f64;
+        let d = pixel(ctx, ray.at(t)).map_or(0.0, |v| bg.departure(v));
+        if d > cfg.backdrop_departure {
+            run.push((t, d));
+            if run.len() == SCAN_RUN {
+                let t = run[0].0;
+                let strength = run.iter().map(|x| x.1).fold(f64::INFINITY, f64::min);
+                return Some(Hit {
+                    t,
+                    point: ray.at(t),
+                    strength,
+                });
+            }
+        } else {
+            run.clear();
+        }
+    }
+    None
+}
+
+/// Which kind of edge a candidate is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum EdgeKind {
+    /// The skin mask's fall.
+    Skin,
+    /// The departure from the backdrop.
+    Backdrop,
+}
+
+/// One side's candidate edge on one row, with the strength normalised to confidence
+/// units (0.5 at the measure's half value).
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    hit: Hit,
+    kind: EdgeKind,
+    score: f64,
+}
+
+/// Both sides' edges on one outline row, subject's left first; `None` for a side without
+/// any edge.
+fn row_edges(
+    ctx: &FrontCtx<'_>,
+    targets: [PixelPoint; 2],
+    range: (f64, f64),
+) -> [Option<Candidate>; 2] {
+    let cfg = ctx.cfg;
+    let half = cfg.edge_half * ctx.iod;
+    let mask = |p: PixelPoint| f64::from(ctx.skin_mask.sample(p.x, p.y));
+    let mut per_side: [Vec<Candidate>; 2] = [Vec::new(), Vec::new()];
+    let mut t_priors = [0.0; 2];
+    for (k, side) in Side::ALL.into_iter().enumerate() {
+        let s = side.x_sign();
+        let origin = ctx.midline_at(targets[k]);
+        let ray = Ray::new(origin, s * ctx.axis.0, s * ctx.axis.1);
+        let t_prior = origin.distance(targets[k]).max(1.0);
+        t_priors[k] = t_prior;
+        let r = Range {
+            t_min: t_prior * range.0,
+            t_max: t_prior * range.1,
+            t_prior,
+            spread: t_prior * cfg.outline_spread,
+        };
+        if let Some(hit) = strongest_fall(&ray, &r, half, mask) {
+            per_side[k].push(Candidate {
+                hit,
+                kind: EdgeKind::Skin,
+                score: hit.strength / (hit.strength + cfg.mask_half),
+            });
+        }
+        if let Some(hit) = backdrop_edge(ctx, &ray, &r) {
+            per_side[k].push(Candidate {
+                hit,
+                kind: EdgeKind::Backdrop,
+                score: hit.strength / (hit.strength + cfg.backdrop_departure),
+            });
+        }
+    }
+    let width = 0.5 * (t_priors[0] + t_priors[1]);
+    let mut best: Option<(f64, Candidate, Candidate)> = None;
+    for l in &per_side[0] {
+        for r in &per_side[1] {
+            let asym = (l.hit.t - r.hit.t).abs() / width;
+            let extra = [l, r]
+                .iter()
+                .filter(|c| c.kind == EdgeKind::Backdrop)
+                .count() as f64;
+            let cost = asym + cfg.backdrop_cost * extra;
+            if best.is_none_or(|(b, _, _)| cost < b) {
+                best = Some((cost, *l, *r));
+            }
+        }
+    }
+    match best {
+        Some((_, l, r)) => [Some(l), Some(r)],
+        // One side has no edge at all: the other keeps its skin edge (or backdrop edge).
+        None => {
+            let pick = |v: &Vec<Candidate>| v.first().copied();
+            [pick(&per_side[0]), pick(&per_side[1])]
+        }
+    }
+}
 
 /// Zygia, gonia, jaw_mid points and the menton.
 pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
@@ -20,55 +203,47 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
     // The jaw is expected relative to the mouth found above it.
     let st_id = LandmarkId::Midline(Midline::Stomion);
     let st = found.get(&st_id).map(|f| f.0);
-    for side in Side::ALL {
-        let s = side.x_sign();
-        for l in [Lateral::Zygion, Lateral::Gonion, Lateral::JawMid] {
-            let id = LandmarkId::Lateral(side, l);
+    for l in [Lateral::Zygion, Lateral::Gonion, Lateral::JawMid] {
+        let ids = Side::ALL.map(|side| LandmarkId::Lateral(side, l));
+        let targets = ids.map(|id| match (l, st) {
+            (Lateral::Zygion, _) | (_, None) => ctx.expect(id),
+            (_, Some(p)) => ctx.expect_from(id, st_id, p),
+        });
+        let (rows, range): (&[f64], _) = if l == Lateral::Zygion {
+            (&cfg.zygion_rows, cfg.zygion_range)
+        } else {
+            (&[0.0], cfg.outline_range)
+        };
+        // Per side, the widest row's edge (zygion) or the one row's.
+        let mut best: [Option<(Candidate, PixelPoint)>; 2] = [None, None];
+        for dv in rows {
+            let off = dv * ctx.iod;
+            let moved = targets
+                .map(|t| PixelPoint::new(t.x + off * ctx.down.0, t.y + off * ctx.down.1));
+            let edges = row_edges(ctx, moved, range);
+            for k in 0..2 {
+                if let Some(c) = edges[k] {
+                    if best[k].is_none_or(|(b, _)| c.hit.t > b.hit.t) {
+                        best[k] = Some((c, moved[k]));
+                    }
+                }
+            }
+        }
+        for k in 0..2 {
+            let id = ids[k];
             if let Some(p) = ctx.fixed(id) {
                 found.insert(id, (p, 1.0));
                 continue;
             }
-            let target = match (l, st) {
-                (Lateral::Zygion, _) | (_, None) => ctx.expect(id),
-                (_, Some(p)) => ctx.expect_from(id, st_id, p),
-            };
-            let rows: &[f64] = if l == Lateral::Zygion {
-                &cfg.zygion_rows
-            } else {
-                &[0.0]
-            };
-            let mut best: Option<(f64, PixelPoint, f64)> = None;
-            for dv in rows {
-                let off = dv * ctx.iod;
-                let row_point =
-                    PixelPoint::new(target.x + off * ctx.down.0, target.y + off * ctx.down.1);
-                let origin = mid_x(row_point);
-                let ray = Ray::new(origin, s * ctx.axis.0, s * ctx.axis.1);
-                let t_prior = origin.distance(row_point).max(1.0);
-                let r = Range {
-                    t_min: t_prior * cfg.outline_range.0,
-                    t_max: t_prior * cfg.outline_range.1,
-                    t_prior,
-                    spread: t_prior * cfg.outline_spread,
-                };
-                if let Some(h) = strongest_fall(&ray, &r, half, mask) {
-                    if best.is_none_or(|(t, _, _)| h.t > t) {
-                        best = Some((h.t, h.point, h.strength));
-                    }
-                }
-            }
-            match best {
-                Some((_, p, strength)) => {
-                    let conf = confidence(
-                        strength,
-                        cfg.mask_half,
-                        p.distance(target),
-                        cfg.tolerance * ctx.iod,
-                    );
-                    found.insert(id, (p, conf));
+            match best[k] {
+                Some((c, target)) => {
+                    let p = c.hit.point;
+                    let near = (-0.5 * (p.distance(target) / (cfg.tolerance * ctx.iod)).powi(2))
+                        .exp();
+                    found.insert(id, (p, (c.score * near).clamp(0.0, 1.0)));
                 }
                 None => {
-                    found.insert(id, (target, cfg.prior_confidence));
+                    found.insert(id, (targets[k], cfg.prior_confidence));
                 }
             }
         }
