@@ -24,7 +24,10 @@ const BANDS: usize = 5;
 
 fn truth_point(truth: &Value, id: LandmarkId) -> Option<PixelPoint> {
     let p = &truth["points"][id.to_string()][View::Front.name()];
-    Some(PixelPoint::new(p.get("x")?.as_f64()?, p.get("y")?.as_f64()?))
+    Some(PixelPoint::new(
+        p.get("x")?.as_f64()?,
+        p.get("y")?.as_f64()?,
+    ))
 }
 
 type Errors = Vec<(LandmarkId, f64, f64)>;

@@ -132,8 +132,8 @@ pub fn pupils(
             // drawn from the eyes' own Haar features): a pair much closer or wider than
             // that is an eye and a shadow beside the nose, or an eye and a brow end.
             let gap = (dx / face.w - cfg.pupil_gap).abs();
-            let penalty = (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w
-                + cfg.gap_cost * gap;
+            let penalty =
+                (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w + cfg.gap_cost * gap;
             let score = (r.response + l.response) * (1.0 - penalty).max(0.0);
             if best.is_none_or(|(b, _, _)| score > b) {
                 best = Some((score, *r, *l));

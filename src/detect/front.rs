@@ -129,6 +129,9 @@ pub struct FrontConfig {
     /// Lip-measure change giving confidence 0.5.
     pub lip_half: f64,
     /// Row offsets (iod) around the zygion's prior row where the widest point is sought.
+    /// One row by default: the cheek's contour is nearly vertical there, so "widest" is
+    /// decided by noise, ears and the jaw below rather than by the cheekbone; the prior's
+    /// row is the better estimate of its height.
     pub zygion_rows: Vec<f64>,
     /// Outline search range, as fractions of the prior distance from the midline.
     pub outline_range: (f64, f64),
@@ -204,7 +207,7 @@ impl Default for FrontConfig {
             corner_darkness: 0.35,
             lip_darkness_weight: 0.3,
             lip_half: 6.0,
-            zygion_rows: vec![-0.1, 0.0, 0.1],
+            zygion_rows: vec![0.0],
             outline_range: (0.6, 1.4),
             zygion_range: (0.6, 1.2),
             backdrop_reach: 0.2,

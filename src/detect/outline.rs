@@ -7,8 +7,8 @@
 //! shadowed cheek leaves the skin model's colours but is still not the backdrop. Faces are
 //! near-symmetric, so the two sides are chosen together: the pair of edges whose distances
 //! from the midline agree best, the skin edge preferred on a tie. The zygion takes the
-//! widest of a few rows around its prior, as the definition asks (most lateral point),
-//! within a band that stops short of the ears. The menton is the strongest fall below the
+//! widest of the configured rows around its prior (most lateral point), within a band
+//! that stops short of the ears. The menton is the strongest fall below the
 //! mouth of skin and brightness together (the chin's edge is also the shadow under it,
 //! even when the neck is skin-coloured too).
 
@@ -84,12 +84,7 @@ fn pixel(ctx: &FrontCtx<'_>, p: PixelPoint) -> Option<[f32; 3]> {
 /// backdrop seen just beyond the range; strength is the run's smallest departure.
 fn backdrop_edge(ctx: &FrontCtx<'_>, ray: &Ray, r: &Range) -> Option<Hit> {
     let cfg = ctx.cfg;
-    let bg = Backdrop::learn(
-        ctx,
-        ray,
-        r.t_max,
-        r.t_max + cfg.backdrop_reach * r.t_prior,
-    )?;
+    let bg = Backdrop::learn(ctx, ray, r.t_max, r.t_max + cfg.backdrop_reach * r.t_prior)?;
     let mut run: Vec<(f64, f64)> = Vec::new();
     for i in 0..SCAN_SAMPLES {
         let t = r.t_max - (r.t_max - r.t_min) * i as f64 / (SCAN_SAMPLES - 1) as f64;
@@ -218,8 +213,8 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
         let mut best: [Option<(Candidate, PixelPoint)>; 2] = [None, None];
         for dv in rows {
             let off = dv * ctx.iod;
-            let moved = targets
-                .map(|t| PixelPoint::new(t.x + off * ctx.down.0, t.y + off * ctx.down.1));
+            let moved =
+                targets.map(|t| PixelPoint::new(t.x + off * ctx.down.0, t.y + off * ctx.down.1));
             let edges = row_edges(ctx, moved, range);
             for k in 0..2 {
                 if let Some(c) = edges[k] {
@@ -238,8 +233,8 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
             match best[k] {
                 Some((c, target)) => {
                     let p = c.hit.point;
-                    let near = (-0.5 * (p.distance(target) / (cfg.tolerance * ctx.iod)).powi(2))
-                        .exp();
+                    let near =
+                        (-0.5 * (p.distance(target) / (cfg.tolerance * ctx.iod)).powi(2)).exp();
                     found.insert(id, (p, (c.score * near).clamp(0.0, 1.0)));
                 }
                 None => {
