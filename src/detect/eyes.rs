@@ -273,4 +273,30 @@ mod tests {
         assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
         assert!(r.1 > 0.5 && l.1 > 0.5);
     }
+
+    #[test]
+    fn a_dark_shadow_beside_the_nose_loses_to_a_faint_eye_at_the_right_distance() {
+        // A pale (blue) right iris at the expected distance, a black shadow between it and
+        // the nose: the shadow is the stronger blob but makes an implausibly narrow pair.
+        let (w, h) = (200usize, 200usize);
+        let mut gray = Plane::filled(w, h, 200.0);
+        for (cx, cy, v) in [(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)] {
+            for y in 0..h {
+                for x in 0..w {
+                    if (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) < 6.0 {
+                        gray.set(x, y, v);
+                    }
+                }
+            }
+        }
+        let face = FaceBox {
+            x: 20.0,
+            y: 20.0,
+            w: 160.0,
+            h: 160.0,
+        };
+        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
+        assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
+        assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
+    }
 }

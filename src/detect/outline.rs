@@ -39,10 +39,15 @@ struct Backdrop {
 
 impl Backdrop {
     /// Learns the backdrop from the ray between `t0` and `t1` (inside the photo only).
-    fn learn(ctx: &FrontCtx<'_>, ray: &Ray, t0: f64, t1: f64) -> Option<Backdrop> {
+    fn learn(
+        px: &impl Fn(PixelPoint) -> Option<[f32; 3]>,
+        ray: &Ray,
+        t0: f64,
+        t1: f64,
+    ) -> Option<Backdrop> {
         let steps = (t1 - t0).max(0.0).ceil() as usize;
         let vals: Vec<[f32; 3]> = (0..steps)
-            .filter_map(|i| pixel(ctx, ray.at(t0 + i as f64)))
+            .filter_map(|i| px(ray.at(t0 + i as f64)))
             .collect();
         if vals.len() < MIN_BACKDROP_SAMPLES {
             return None;
@@ -71,25 +76,32 @@ impl Backdrop {
     }
 }
 
-/// The pixel at `p` in (Y, Cr, Cb), `None` off the photo.
-fn pixel(ctx: &FrontCtx<'_>, p: PixelPoint) -> Option<[f32; 3]> {
-    let (w, h) = ctx.rgb.dimensions();
+/// The pixel at `p` of `img` in (Y, Cr, Cb), `None` off the photo.
+fn pixel(img: &image::RgbImage, p: PixelPoint) -> Option<[f32; 3]> {
+    let (w, h) = img.dimensions();
     if p.x < 0.0 || p.y < 0.0 || p.x >= f64::from(w) || p.y >= f64::from(h) {
         return None;
     }
-    Some(ycrcb(ctx.rgb.get_pixel(p.x as u32, p.y as u32).0))
+    Some(ycrcb(img.get_pixel(p.x as u32, p.y as u32).0))
 }
 
-/// The outermost point of the range, scanning inwards, where the photo departs from the
-/// backdrop seen just beyond the range; strength is the run's smallest departure.
-fn backdrop_edge(ctx: &FrontCtx<'_>, ray: &Ray, r: &Range) -> Option<Hit> {
-    let cfg = ctx.cfg;
-    let bg = Backdrop::learn(ctx, ray, r.t_max, r.t_max + cfg.backdrop_reach * r.t_prior)?;
+/// The outermost point of the range, scanning inwards, where the photo (`px`: a pixel in
+/// Y, Cr, Cb, `None` off the photo) departs by more than `departure` from the backdrop seen
+/// on the ray between the range's end and `reach` prior distances beyond it; strength is
+/// the run's smallest departure.
+fn backdrop_edge(
+    px: impl Fn(PixelPoint) -> Option<[f32; 3]>,
+    ray: &Ray,
+    r: &Range,
+    reach: f64,
+    departure: f64,
+) -> Option<Hit> {
+    let bg = Backdrop::learn(&px, ray, r.t_max, r.t_max + reach * r.t_prior)?;
     let mut run: Vec<(f64, f64)> = Vec::new();
     for i in 0..SCAN_SAMPLES {
         let t = r.t_max - (r.t_max - r.t_min) * i as f64 / (SCAN_SAMPLES - 1) as f64;
-        let d = pixel(ctx, ray.at(t)).map_or(0.0, |v| bg.departure(v));
-        if d > cfg.backdrop_departure {
+        let d = px(ray.at(t)).map_or(0.0, |v| bg.departure(v));
+        if d > departure {
             run.push((t, d));
             if run.len() == SCAN_RUN {
                 let t = run[0].0;
@@ -156,7 +168,8 @@ fn row_edges(
                 score: hit.strength / (hit.strength + cfg.mask_half),
             });
         }
-        if let Some(hit) = backdrop_edge(ctx, &ray, &r) {
+        let px = |p: PixelPoint| pixel(ctx.rgb, p);
+        if let Some(hit) = backdrop_edge(px, &ray, &r, cfg.backdrop_reach, cfg.backdrop_departure) {
             per_side[k].push(Candidate {
                 hit,
                 kind: EdgeKind::Backdrop,
@@ -164,16 +177,26 @@ fn row_edges(
             });
         }
     }
-    let width = 0.5 * (t_priors[0] + t_priors[1]);
+    pair(
+        &per_side,
+        0.5 * (t_priors[0] + t_priors[1]),
+        cfg.backdrop_cost,
+    )
+}
+
+/// The left and right candidates (subject's left first) whose distances from the midline
+/// agree best, in units of the prior half-width `width`, each backdrop edge costing
+/// `backdrop_cost`; a side without candidates leaves the other its first one.
+fn pair(per_side: &[Vec<Candidate>; 2], width: f64, backdrop_cost: f64) -> [Option<Candidate>; 2] {
     let mut best: Option<(f64, Candidate, Candidate)> = None;
     for l in &per_side[0] {
         for r in &per_side[1] {
-            let asym = (l.hit.t - r.hit.t).abs() / width;
+            let asym = (l.hit.t - r.hit.t).abs() / width.max(f64::EPSILON);
             let extra = [l, r]
                 .iter()
                 .filter(|c| c.kind == EdgeKind::Backdrop)
                 .count() as f64;
-            let cost = asym + cfg.backdrop_cost * extra;
+            let cost = asym + backdrop_cost * extra;
             if best.is_none_or(|(b, _, _)| cost < b) {
                 best = Some((cost, *l, *r));
             }
@@ -181,11 +204,7 @@ fn row_edges(
     }
     match best {
         Some((_, l, r)) => [Some(l), Some(r)],
-        // One side has no edge at all: the other keeps its skin edge (or backdrop edge).
-        None => {
-            let pick = |v: &Vec<Candidate>| v.first().copied();
-            [pick(&per_side[0]), pick(&per_side[1])]
-        }
+        None => [per_side[0].first().copied(), per_side[1].first().copied()],
     }
 }
 
@@ -274,5 +293,96 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
         None => {
             found.insert(me, (target, cfg.prior_confidence));
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn candidate(t: f64, kind: EdgeKind) -> Candidate {
+        Candidate {
+            hit: Hit {
+                t,
+                point: PixelPoint::new(t, 0.0),
+                strength: 1.0,
+            },
+            kind,
+            score: 0.5,
+        }
+    }
+
+    /// A row: lit skin, then shadowed skin from x = 100, then a grey backdrop from 150.
+    fn row(p: PixelPoint) -> Option<[f32; 3]> {
+        if p.x < 0.0 || p.x >= 300.0 {
+            return None;
+        }
+        let rgb = if p.x < 100.0 {
+            [200, 150, 120]
+        } else if p.x < 150.0 {
+            [90, 62, 50]
+        } else {
+            [150, 152, 155]
+        };
+        Some(ycrcb(rgb))
+    }
+
+    #[test]
+    fn a_shadowed_cheek_is_still_not_the_backdrop() {
+        let ray = Ray::new(PixelPoint::new(0.0, 0.0), 1.0, 0.0);
+        let r = Range {
+            t_min: 60.0,
+            t_max: 180.0,
+            t_prior: 130.0,
+            spread: 30.0,
+        };
+        let h = backdrop_edge(row, &ray, &r, 0.3, 3.0).unwrap();
+        assert!((h.t - 150.0).abs() < 2.0, "{h:?}");
+    }
+
+    #[test]
+    fn a_ray_leaving_the_photo_at_once_has_no_backdrop_edge() {
+        let ray = Ray::new(PixelPoint::new(0.0, 0.0), 1.0, 0.0);
+        let r = Range {
+            t_min: 200.0,
+            t_max: 298.0,
+            t_prior: 250.0,
+            spread: 30.0,
+        };
+        assert!(backdrop_edge(row, &ray, &r, 0.3, 3.0).is_none());
+    }
+
+    #[test]
+    fn the_backdrop_edge_is_taken_where_it_makes_the_face_symmetric() {
+        let sides = [
+            vec![
+                candidate(60.0, EdgeKind::Skin),
+                candidate(98.0, EdgeKind::Backdrop),
+            ],
+            vec![
+                candidate(100.0, EdgeKind::Skin),
+                candidate(101.0, EdgeKind::Backdrop),
+            ],
+        ];
+        let [l, r] = pair(&sides, 100.0, 0.05);
+        assert_eq!(l.unwrap().kind, EdgeKind::Backdrop);
+        assert_eq!(r.unwrap().kind, EdgeKind::Skin);
+    }
+
+    #[test]
+    fn symmetric_skin_edges_are_kept_over_symmetric_backdrop_edges() {
+        let sides = [
+            vec![
+                candidate(100.0, EdgeKind::Skin),
+                candidate(125.0, EdgeKind::Backdrop),
+            ],
+            vec![
+                candidate(101.0, EdgeKind::Skin),
+                candidate(125.0, EdgeKind::Backdrop),
+            ],
+        ];
+        let [l, r] = pair(&sides, 100.0, 0.05);
+        assert_eq!(l.unwrap().kind, EdgeKind::Skin);
+        assert_eq!(r.unwrap().kind, EdgeKind::Skin);
     }
 }
