@@ -158,7 +158,12 @@ fn to_mat(gray: &Plane) -> Result<Mat> {
     Ok(eq)
 }
 
-/// Finds the faces of a front photo's working copy with the first cascade that finds any.
+/// Finds the faces of a front photo's working copy with the first cascade that finds a
+/// face the eye cascade confirms (at least one eye in its upper part): a harshly lit or
+/// turned face can be missed by one cascade while it fires on a patch of backdrop or
+/// clothing, and the next cascade may find the real one. When no cascade's box is
+/// confirmed (the eye cascade is not installed, or misses small or grey faces), the first
+/// cascade's boxes are returned as before.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming `photo` when no cascade file is installed; [`Error::OpenCv`]
@@ -168,6 +173,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
     let short = gray.width.min(gray.height) as f64;
     let min = (short * cfg.min_face_fraction).round().max(1.0) as i32;
     let mut any_cascade = false;
+    let mut fallback: Option<Faces> = None;
     for name in &cfg.cascades {
         let Some(path) = find_cascade(cfg, name) else {
             continue;
@@ -208,12 +214,30 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
                 distinct.push(b);
             }
         }
-        if !distinct.is_empty() {
+        if distinct.is_empty() {
+            continue;
+        }
+        let mut confirmed = Vec::new();
+        for b in &distinct {
+            if !find_eyes(gray, b, cfg)?.is_empty() {
+                confirmed.push(*b);
+            }
+        }
+        if !confirmed.is_empty() {
             return Ok(Faces {
+                boxes: confirmed,
+                cascade: name.clone(),
+            });
+        }
+        if fallback.is_none() {
+            fallback = Some(Faces {
                 boxes: distinct,
                 cascade: name.clone(),
             });
         }
+    }
+    if let Some(f) = fallback {
+        return Ok(f);
     }
     if !any_cascade {
         return Err(Error::invalid(
