@@ -14,6 +14,7 @@
 pub mod cli;
 pub mod detect;
 pub mod error;
+pub mod eval;
 pub mod export;
 pub mod expression;
 pub mod fit;

@@ -6,6 +6,7 @@
 mod animate;
 mod demo;
 mod detect;
+mod eval;
 mod fit;
 mod review;
 mod synth;
@@ -45,6 +46,8 @@ enum Command {
     Review(review::ReviewArgs),
     /// Synthetic photo pairs of many people with exact ground truth.
     Synth(synth::SynthArgs),
+    /// Detection and fit accuracy on a set whose subjects carry truth files.
+    Eval(eval::EvalArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -65,6 +68,7 @@ pub fn main() -> i32 {
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
         Command::Review(a) => a.settings().and_then(review::run),
         Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
+        Command::Eval(a) => a.settings().and_then(|s| eval::run(&s)),
     };
     match result {
         Ok(()) => EXIT_OK,

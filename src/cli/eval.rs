@@ -1,0 +1,195 @@
+//! `facefit eval SET [-o OUT]`: detection and fit accuracy on a set with truth files.
+
+use crate::error::{Error, Result};
+use crate::eval::{
+    evaluate_all, list_subjects, report, sheet, summarise, EvalConfig, Timings, EVAL_FILE,
+    REPORT_FILE, WORST_FILE,
+};
+use crate::model::generic::bundled_generic;
+use clap::Args;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Most worker threads accepted: far beyond any machine this runs on; a larger number is
+/// a typo.
+const MAX_JOBS: usize = 256;
+/// Most subjects the contact sheet shows: 64 is 16 rows of four, already a large image.
+const MAX_WORST: usize = 64;
+/// Name of the default output folder inside the set.
+const DEFAULT_OUT: &str = "eval";
+
+/// Flags of `facefit eval`.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per spec/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders."
+)]
+pub struct EvalArgs {
+    /// The set: a folder of subject folders, each with truth.json and its photos.
+    set: PathBuf,
+    /// Output folder (created if missing); default SET/eval.
+    #[arg(short, long)]
+    out: Option<PathBuf>,
+    /// Worker threads (default: every core).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Evaluate only the first N subjects (by folder name).
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Subjects on the worst-subjects contact sheet.
+    #[arg(long, default_value_t = EvalConfig::default().worst)]
+    worst: usize,
+}
+
+/// Validated settings of `facefit eval`.
+#[derive(Debug)]
+pub struct EvalSettings {
+    /// The set folder.
+    pub set: PathBuf,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Worker threads; `None` for rayon's default (every core).
+    pub jobs: Option<usize>,
+    /// Subjects to evaluate at most.
+    pub limit: Option<usize>,
+    /// Evaluation tunables.
+    pub config: EvalConfig,
+}
+
+impl EvalArgs {
+    /// Checks the flags before any work.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] when SET is not a folder, OUT is a file, or --jobs, --limit or
+    /// --worst is out of range.
+    pub fn settings(self) -> Result<EvalSettings> {
+        if !self.set.is_dir() {
+            return Err(Error::Setting(format!(
+                "{}: the set is not a folder (give a folder of subject folders with truth.json)",
+                self.set.display()
+            )));
+        }
+        if let Some(j) = self.jobs {
+            if j == 0 || j > MAX_JOBS {
+                return Err(Error::Setting(format!(
+                    "--jobs {j} is not in 1..={MAX_JOBS}"
+                )));
+            }
+        }
+        if self.limit == Some(0) {
+            return Err(Error::Setting("--limit 0: nothing to evaluate".into()));
+        }
+        if self.worst > MAX_WORST {
+            return Err(Error::Setting(format!(
+                "--worst {} is not in 0..={MAX_WORST}",
+                self.worst
+            )));
+        }
+        let out = self.out.unwrap_or_else(|| self.set.join(DEFAULT_OUT));
+        super::fit::check_out_dir(&out)?;
+        Ok(EvalSettings {
+            set: self.set,
+            out,
+            jobs: self.jobs,
+            limit: self.limit,
+            config: EvalConfig {
+                worst: self.worst,
+                ..EvalConfig::default()
+            },
+        })
+    }
+}
+
+/// Runs `facefit eval`.
+///
+/// # Errors
+/// [`Error::Invalid`] when no subject folder has a truth file; a failed write, naming
+/// the file. A subject that cannot be evaluated is recorded in eval.json, not an error.
+pub fn run(s: &EvalSettings) -> Result<()> {
+    let started = Instant::now();
+    let (mut subjects, skipped) = list_subjects(&s.set, Some(&s.out))?;
+    for d in &skipped {
+        eprintln!("facefit: warning: {}: no truth.json, skipped", d.display());
+    }
+    if subjects.is_empty() {
+        return Err(Error::invalid(
+            &s.set,
+            "no subject folder has a truth.json (expected SET/<id>/truth.json, as facefit synth writes)",
+        ));
+    }
+    if let Some(n) = s.limit {
+        subjects.truncate(n);
+    }
+    let generic = bundled_generic()?;
+    crate::io::create_dir(&s.out)?;
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = s.jobs {
+        builder = builder.num_threads(j);
+    }
+    let pool = builder
+        .build()
+        .map_err(|e| Error::Setting(format!("--jobs: cannot start the worker threads: {e}")))?;
+    let jobs = pool.current_num_threads();
+    let results = pool.install(|| evaluate_all(&subjects, &s.out, &generic, &s.config));
+    for r in &results {
+        if let Some(e) = &r.error {
+            eprintln!("facefit: warning: {}: not evaluated: {e}", r.id);
+        }
+    }
+    let subject_ms = results
+        .iter()
+        .map(|r| (r.id.clone(), r.elapsed_ms))
+        .collect();
+    let mut report = summarise(
+        &s.set,
+        results,
+        &skipped,
+        s.config.worst,
+        Timings {
+            total_s: 0.0,
+            jobs,
+            subject_ms,
+        },
+    );
+    let sheet = sheet::worst_sheet(&s.set, &s.out, &report.worst)?;
+    if let Some(img) = &sheet {
+        crate::io::write_png_atomic(
+            &s.out.join(WORST_FILE),
+            &image::DynamicImage::ImageRgb8(img.clone()),
+        )?;
+    }
+    report.timings.total_s = started.elapsed().as_secs_f64();
+    crate::io::write_json_atomic(&s.out.join(EVAL_FILE), &report)?;
+    crate::io::write_atomic(
+        &s.out.join(REPORT_FILE),
+        report::html(&report, sheet.is_some()).as_bytes(),
+    )?;
+    for (v, d) in &report.detection {
+        println!(
+            "{v}: {} subject-views, {} refused, NME mean {} median {}, failure@{} {:.1}%, AUC {:.3}",
+            d.count,
+            d.refused,
+            d.nme_mean.map_or("-".into(), |x| format!("{x:.4}")),
+            d.nme_median.map_or("-".into(), |x| format!("{x:.4}")),
+            report.failure_threshold,
+            100.0 * d.failure_rate,
+            d.auc
+        );
+    }
+    for (label, f) in [("detected", &report.fit.auto), ("truth", &report.fit.truth)] {
+        match f.facemask {
+            Some(m) => println!(
+                "fit from {label} points: {} measured, {} failed, facemask RMSE {:.2} mm, median {:.2}, max {:.2}",
+                f.measured, f.failed, m.rmse_mm, m.median_mm, m.max_mm
+            ),
+            None => println!("fit from {label} points: none measured ({} failed)", f.failed),
+        }
+    }
+    println!(
+        "evaluated {} subjects ({} failed) in {:.1} s; wrote {}",
+        report.subjects_evaluated,
+        report.subjects_failed,
+        report.timings.total_s,
+        s.out.join(REPORT_FILE).display()
+    );
+    Ok(())
+}
