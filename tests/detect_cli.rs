@@ -338,13 +338,19 @@ fn two_faces_give_the_larger_ones_points_with_a_warning() {
 }
 
 /// Accuracy on a synthetic set made by `facefit synth` (DIR/<id>/front.png, side.png,
-/// truth.json), printed as a table: NME per view (spec/landmarks.md normalisation), the
-/// failure rate at 0.08, per-point mean errors and error by confidence band. Not run by
-/// default (it needs a generated set); run it with
+/// truth.json), printed as a table, scored by the library's one NME implementation
+/// (`facefit::eval::metrics`, the same code `facefit eval` uses; see its conventions for
+/// misses and refusals). `facefit eval DIR` gives the full report; this stays as the quick
+/// detector-only check. Not run by default (it needs a generated set); run it with
 /// `FACEFIT_SYNTH_DIR=DIR cargo test --test detect_cli -- --ignored --nocapture`.
 #[test]
 #[ignore = "needs a synthetic set: FACEFIT_SYNTH_DIR=DIR"]
 fn accuracy_on_a_synthetic_set() {
+    use facefit::eval::metrics::{
+        auc, failure_rate, median, nme_or_infinity, score_view, FAILURE_THRESHOLD,
+    };
+    use facefit::geometry::View;
+    use facefit::landmarks::file::LandmarkFile;
     let Some(root) = std::env::var_os("FACEFIT_SYNTH_DIR") else {
         panic!("set FACEFIT_SYNTH_DIR to a folder made by facefit synth");
     };
@@ -356,10 +362,7 @@ fn accuracy_on_a_synthetic_set() {
         .filter(|p| p.join("truth.json").is_file())
         .collect();
     subjects.sort();
-    let mut per_view: std::collections::BTreeMap<&str, Vec<f64>> = Default::default();
-    let mut per_point: std::collections::BTreeMap<String, Vec<f64>> = Default::default();
-    let mut bands = [[0.0f64; 2]; 5];
-    let mut refused = 0;
+    let mut per_view: std::collections::BTreeMap<View, Vec<f64>> = Default::default();
     for s in &subjects {
         let lm = out
             .path()
@@ -376,89 +379,32 @@ fn accuracy_on_a_synthetic_set() {
                 lm.to_str().unwrap(),
             ],
         );
-        if o.status.code() != Some(0) {
-            refused += 1;
+        // A refusal here refuses both views (the CLI needs both); `facefit eval` retries
+        // the other view alone.
+        let got = (o.status.code() == Some(0)).then(|| LandmarkFile::load(&lm).unwrap());
+        if got.is_none() {
             println!("{}: {}", s.display(), stderr(&o).trim());
-            continue;
         }
-        let (got, want) = (load(&lm), load(&s.join("truth.json")));
-        for view in ["front", "side"] {
-            let n = nme_norm(&want, view);
-            let mut errs = Vec::new();
-            for (id, p) in want["points"].as_object().unwrap() {
-                let Some((tx, ty)) = xy(&p[view]) else {
-                    continue;
-                };
-                let g = &got["points"][id.as_str()][view];
-                // A visible point the detector called hidden (a wrong facing) counts as a
-                // failure: an error of one normalising length.
-                let e = xy(g).map_or(1.0, |(gx, gy)| (gx - tx).hypot(gy - ty) / n);
-                errs.push(e);
-                per_point.entry(format!("{view} {id}")).or_default().push(e);
-                // A point called hidden claims nothing: it counts in the lowest band.
-                let c = g["confidence"].as_f64().unwrap_or(0.0);
-                let b = ((c * 5.0) as usize).min(4);
-                bands[b][0] += e;
-                bands[b][1] += 1.0;
-            }
-            if !errs.is_empty() {
+        let want = LandmarkFile::load(&s.join("truth.json")).unwrap();
+        for view in View::ALL {
+            if let Some(score) = score_view(&want, got.as_ref(), view) {
                 per_view
                     .entry(view)
                     .or_default()
-                    .push(errs.iter().sum::<f64>() / errs.len() as f64);
+                    .push(nme_or_infinity(score.nme));
             }
         }
     }
-    println!(
-        "{}: {} subjects, {refused} refused",
-        root.display(),
-        subjects.len()
-    );
+    println!("{}: {} subjects", root.display(), subjects.len());
     for (view, v) in &per_view {
-        let mut s = v.clone();
-        s.sort_by(f64::total_cmp);
-        let fail = v.iter().filter(|x| **x > 0.08).count() as f64 / v.len() as f64;
+        let answered: Vec<f64> = v.iter().copied().filter(|x| x.is_finite()).collect();
         println!(
-            "{view}: NME mean {:.4} median {:.4} failure@0.08 {fail:.3}",
-            v.iter().sum::<f64>() / v.len() as f64,
-            s[s.len() / 2]
+            "{view}: NME mean {:.4} median {:.4} failure@{FAILURE_THRESHOLD} {:.3} AUC {:.3} ({} refused)",
+            answered.iter().sum::<f64>() / answered.len().max(1) as f64,
+            median(v).unwrap_or(f64::NAN),
+            failure_rate(v, FAILURE_THRESHOLD),
+            auc(v, FAILURE_THRESHOLD),
+            v.len() - answered.len()
         );
-    }
-    for (k, v) in &per_point {
-        println!("  {k:32} {:.4}", v.iter().sum::<f64>() / v.len() as f64);
-    }
-    for (b, [sum, n]) in bands.iter().enumerate() {
-        if *n > 0.0 {
-            println!(
-                "  confidence [{:.1}, {:.1}): {n} points, mean error {:.4}",
-                b as f64 / 5.0,
-                (b + 1) as f64 / 5.0,
-                sum / n
-            );
-        }
-    }
-}
-
-fn nme_norm(want: &Value, view: &str) -> f64 {
-    let pts: Vec<(f64, f64)> = want["points"]
-        .as_object()
-        .unwrap()
-        .values()
-        .filter_map(|p| xy(&p[view]))
-        .collect();
-    if view == "front" {
-        let (a, b) = (
-            xy(&want["points"]["left.exocanthion"]["front"]).unwrap(),
-            xy(&want["points"]["right.exocanthion"]["front"]).unwrap(),
-        );
-        (a.0 - b.0).hypot(a.1 - b.1)
-    } else {
-        let (x0, x1) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
-        let (y0, y1) = pts
-            .iter()
-            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
-        ((x1 - x0) * (y1 - y0)).sqrt()
     }
 }
