@@ -163,6 +163,20 @@ pub fn run(s: &EvalSettings) -> Result<()> {
         &s.out.join(REPORT_FILE),
         report::html(&report, sheet.is_some()).as_bytes(),
     )?;
+    if report.subjects_failed == report.subjects_evaluated {
+        let first = report
+            .subjects
+            .iter()
+            .find_map(|r| r.error.clone())
+            .unwrap_or_default();
+        return Err(Error::invalid(
+            &s.set,
+            format!(
+                "none of {} subjects could be evaluated (first: {first})",
+                report.subjects_evaluated
+            ),
+        ));
+    }
     for (v, d) in &report.detection {
         println!(
             "{v}: {} subject-views, {} refused, NME mean {} median {}, failure@{} {:.1}%, AUC {:.3}",
