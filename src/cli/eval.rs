@@ -207,3 +207,58 @@ pub fn run(s: &EvalSettings) -> Result<()> {
     );
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(set: PathBuf) -> EvalArgs {
+        EvalArgs {
+            set,
+            out: None,
+            jobs: None,
+            limit: None,
+            worst: EvalConfig::default().worst,
+        }
+    }
+
+    #[test]
+    fn out_defaults_to_an_eval_folder_inside_the_set() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = args(dir.path().to_path_buf()).settings().unwrap();
+        assert_eq!(s.out, dir.path().join(DEFAULT_OUT));
+    }
+
+    #[test]
+    fn out_of_range_flags_are_refused_naming_the_flag_and_value() {
+        let dir = tempfile::tempdir().unwrap();
+        let set = dir.path().to_path_buf();
+        for (a, needle) in [
+            (
+                EvalArgs {
+                    jobs: Some(0),
+                    ..args(set.clone())
+                },
+                "--jobs 0",
+            ),
+            (
+                EvalArgs {
+                    limit: Some(0),
+                    ..args(set.clone())
+                },
+                "--limit 0",
+            ),
+            (
+                EvalArgs {
+                    worst: MAX_WORST + 1,
+                    ..args(set.clone())
+                },
+                "--worst 65",
+            ),
+        ] {
+            let e = a.settings().unwrap_err();
+            assert!(matches!(e, Error::Setting(_)), "{e}");
+            assert!(e.to_string().contains(needle), "{e}");
+        }
+    }
+}
