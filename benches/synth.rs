@@ -1,13 +1,13 @@
 //! Speed of `facefit synth`: subject pairs per second at 800 x 1000 per view, the clean
 //! and the hard preset, everything but the file writes (identity, texture, both renders,
-//! flaws, encoding, truth). Criterion reports the time per pair; pairs per second is its
+//! flaws, encoding, truth; the set's texture plan is made once, outside). Criterion reports the time per pair; pairs per second is its
 //! inverse. One subject at a time uses both cores through the renderer's bands; the CLI
 //! additionally runs subjects in parallel.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use facefit::expression::ExpressionSet;
 use facefit::model::generic::bundled_generic;
-use facefit::synth::{synthesise, Preset, SynthConfig};
+use facefit::synth::{Preset, SynthConfig, Synthesiser};
 
 fn bench_pairs(c: &mut Criterion) {
     let generic = match bundled_generic() {
@@ -20,13 +20,18 @@ fn bench_pairs(c: &mut Criterion) {
     };
     for preset in [Preset::Clean, Preset::Hard] {
         let config = SynthConfig::preset(preset);
+        // The set's shared work (the texture plan) is made once per set, as the CLI does.
+        let maker = match Synthesiser::new(&generic, &library, &config) {
+            Ok(m) => m,
+            Err(e) => panic!("{e}"),
+        };
         let mut index = 0;
         c.bench_function(
             &format!("synth one {} pair, 800x1000 per view", preset.name()),
             |b| {
                 b.iter(|| {
                     index += 1;
-                    synthesise(&generic, &library, &config, 1, index)
+                    maker.subject(1, index)
                 })
             },
         );

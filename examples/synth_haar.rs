@@ -14,7 +14,7 @@ use facefit::expression::ExpressionSet;
 use facefit::geometry::{PixelPoint, View};
 use facefit::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use facefit::model::generic::bundled_generic;
-use facefit::synth::{synthesise, Preset, SynthConfig};
+use facefit::synth::{Preset, SynthConfig, Synthesiser};
 use opencv::core::{Rect, Size, Vector};
 use opencv::objdetect::CascadeClassifier;
 use opencv::prelude::*;
@@ -80,12 +80,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut front_hits, mut side_hits, mut side_hits_mirrored_only) = (0u64, 0u64, 0u64);
     let mut misses = Vec::new();
     let started = std::time::Instant::now();
+    let maker = Synthesiser::new(&generic, &library, &config)?;
     let mut first = 0;
     while first < count {
         let last = (first + BATCH).min(count);
         let subjects: Vec<_> = (first..last)
             .into_par_iter()
-            .map(|i| synthesise(&generic, &library, &config, seed, i))
+            .map(|i| maker.subject(seed, i))
             .collect::<Result<_, _>>()?;
         for s in &subjects {
             let nasion = s

@@ -450,6 +450,29 @@ fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
     (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
 }
 
+/// Samples tested beyond each end of a row's computed span: the span comes from a
+/// division, the exact test from the edge functions, and they may round apart.
+const SPAN_MARGIN: f64 = 1.0;
+
+/// The x range (sample coordinates) of row `py` where all three barycentric weights of
+/// triangle `v` are non-negative, or `None` when the row misses it.
+fn row_span(v: &[[f64; 4]; 3], py: f64, inv_area: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (a, b) in [(&v[1], &v[2]), (&v[2], &v[0]), (&v[0], &v[1])] {
+        // The weight along the row: alpha + beta * px.
+        let alpha = ((b[0] - a[0]) * (py - a[1]) + (b[1] - a[1]) * a[0]) * inv_area;
+        let beta = -(b[1] - a[1]) * inv_area;
+        if beta > 0.0 {
+            lo = lo.max(-alpha / beta);
+        } else if beta < 0.0 {
+            hi = hi.min(-alpha / beta);
+        } else if alpha < 0.0 {
+            return None;
+        }
+    }
+    (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
+}
+
 impl Band<'_> {
     fn run(&self, bin: &[(u32, u32)], color_out: &mut [u8], depth_out: &mut [f64]) {
         let ss = self.ss as usize;
@@ -459,10 +482,13 @@ impl Band<'_> {
         let mut colours = vec![[0f32; 3]; sw * sh];
         let mut zbuf = vec![f64::INFINITY; sw * sh];
         let mut hits: Vec<Option<Hit>> = vec![None; sw * sh];
-        self.fill_background(&mut colours, sw, sh, y0);
         for &(mi, ti) in bin {
             self.raster_triangle(mi, ti, &mut hits, &mut zbuf, sw, sh, y0);
         }
+        // The background only where no surface landed: a photo's face and head cover
+        // half the frame, and the image background's bilinear look-ups were a fifth of a
+        // frame's time.
+        self.fill_background(&mut colours, &hits, sw, sh, y0);
         // Deferred shading: only the sample's final surface is shaded, once.
         for (colour, hit) in colours.iter_mut().zip(&hits) {
             if let Some(h) = hit {
@@ -495,18 +521,37 @@ impl Band<'_> {
         }
     }
 
-    fn fill_background(&self, colours: &mut [[f32; 3]], sw: usize, sh: usize, y0: usize) {
+    fn fill_background(
+        &self,
+        colours: &mut [[f32; 3]],
+        hits: &[Option<Hit>],
+        sw: usize,
+        sh: usize,
+        y0: usize,
+    ) {
         match &self.settings.background {
-            Background::Colour(c) => colours.fill(c.map(f32::from)),
+            Background::Colour(c) => {
+                let c = c.map(f32::from);
+                for (colour, hit) in colours.iter_mut().zip(hits) {
+                    if hit.is_none() {
+                        *colour = c;
+                    }
+                }
+            }
             Background::Image(img) => {
                 let ssf = f64::from(self.ss);
                 let kx = f64::from(img.width()) / f64::from(self.width);
                 let ky = f64::from(img.height()) / f64::from(self.height);
                 for sy in 0..sh {
                     let y = ((y0 + sy) as f64 + 0.5) / ssf * ky;
-                    for sx in 0..sw {
-                        let x = (sx as f64 + 0.5) / ssf * kx;
-                        colours[sy * sw + sx] = bilinear(img, x, y);
+                    let row = sy * sw..(sy + 1) * sw;
+                    for (sx, (colour, hit)) in
+                        colours[row.clone()].iter_mut().zip(&hits[row]).enumerate()
+                    {
+                        if hit.is_none() {
+                            let x = (sx as f64 + 0.5) / ssf * kx;
+                            *colour = bilinear(img, x, y);
+                        }
                     }
                 }
             }
@@ -554,7 +599,18 @@ impl Band<'_> {
         let inv_w = v.map(|s| 1.0 / s[3]);
         for row in r0..=r1 {
             let py = (y0 + row) as f64 + 0.5;
-            for col in c0..=c1 {
+            // Only the row's span inside the triangle (and a sample either side for
+            // rounding) goes through the exact test below: walking the whole bounding box
+            // was most of a frame's time, and the exact test keeps every pixel as it was.
+            let Some((lo, hi)) = row_span(&v, py, inv_area) else {
+                continue;
+            };
+            let lo = ((lo - 0.5).ceil() - SPAN_MARGIN).max(c0 as f64);
+            let hi = ((hi - 0.5).floor() + SPAN_MARGIN).min(c1 as f64);
+            if lo > hi {
+                continue;
+            }
+            for col in lo as usize..=hi as usize {
                 let px = col as f64 + 0.5;
                 let b0 = edge(&v[1], &v[2], px, py) * inv_area;
                 let b1 = edge(&v[2], &v[0], px, py) * inv_area;

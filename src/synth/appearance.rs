@@ -67,6 +67,8 @@ pub struct AppearanceRanges {
     pub fringe_probability: f64,
     /// Lowest fringe edge above the brow peak, mm (0 reaches the brows).
     pub fringe_min_above_brow_mm: f64,
+    /// Highest fringe edge above the brow peak, mm.
+    pub fringe_max_above_brow_mm: f64,
     /// Key light's largest sideways and upward direction components (camera axes; the
     /// toward-camera component is 1).
     pub light_spread: [f64; 2],
@@ -91,6 +93,7 @@ impl Default for AppearanceRanges {
             hair_probability: 0.85,
             fringe_probability: 0.35,
             fringe_min_above_brow_mm: 12.0,
+            fringe_max_above_brow_mm: FRINGE_HIGHEST_MM,
             light_spread: [0.7, 0.6],
             light_intensity: [0.55, 0.85],
             ambient: [0.28, 0.42],
@@ -107,6 +110,7 @@ impl AppearanceRanges {
             hair_probability: 0.8,
             fringe_probability: 0.5,
             fringe_min_above_brow_mm: 0.0,
+            fringe_max_above_brow_mm: FRINGE_HIGHEST_MM,
             light_spread: [1.6, 1.0],
             light_intensity: [0.35, 1.0],
             ambient: [0.15, 0.5],
@@ -238,8 +242,12 @@ impl Appearance {
         ])];
         let has_hair = rng.chance(ranges.hair_probability);
         let fringe = rng.chance(ranges.fringe_probability);
-        let fringe_above_brow_mm = (has_hair && fringe)
-            .then(|| rng.uniform(ranges.fringe_min_above_brow_mm, FRINGE_HIGHEST_MM));
+        let fringe_above_brow_mm = (has_hair && fringe).then(|| {
+            rng.uniform(
+                ranges.fringe_min_above_brow_mm,
+                ranges.fringe_max_above_brow_mm,
+            )
+        });
         let brow_density = rng.uniform(0.55, 0.9);
         let socket_shadow = rng.uniform(0.08, 0.2);
         let skin_noise_seed = rng.next_u64();
@@ -534,63 +542,84 @@ const HAIRLINE_RISE: f64 = 0.004;
 /// the height below.
 const SIDEBURN_S_MM: f64 = 102.0;
 /// Lowest point of the sideburns, mm (about the zygion's height).
-const SIDEBURN_Y_MM: f64 = 18.0;
+pub const SIDEBURN_Y_MM: f64 = 18.0;
 /// How far the hair's front edge comes forward per mm of height above the sideburn's
 /// lowest point (the temple's hairline runs up and forward to the forehead's corner).
 const SIDEBURN_SLANT: f64 = 0.3;
 
-/// Paints the face texture for `generic`'s uv atlas: `size` x `size` texels.
-pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbImage {
-    let d = Domain::new(generic);
-    let skin = as_f64(look.skin);
-    let lips = as_f64(look.lips);
-    let hair = as_f64(look.hair);
-    // Brows are the hair colour, darkened for the lightest hair (brows are darker than
-    // scalp hair, most of all in blond and grey people).
-    let brow = hair.map(|c| c * 0.55 + 10.0);
-    let (endo, exo) = (d.left(Lateral::Endocanthion), d.left(Lateral::Exocanthion));
-    let upper_lid = [endo, d.left(Lateral::PalpebraleSuperius), exo];
-    let lower_lid = [endo, d.left(Lateral::PalpebraleInferius), exo];
-    let brow_pts = [
-        d.left(Lateral::BrowInner),
-        d.left(Lateral::BrowPeak),
-        d.left(Lateral::BrowOuter),
-    ];
-    let pupil = d.left(Lateral::Pupil);
-    let alare = d.left(Lateral::Alare);
-    let cheilion = d.left(Lateral::Cheilion);
-    let sn = d.mid(Midline::Subnasale);
-    let ls = d.mid(Midline::LabraleSuperius);
-    let st = d.mid(Midline::Stomion);
-    let li = d.mid(Midline::LabraleInferius);
-    let brow_peak_y = brow_pts[1][1];
-    let fringe_y = look.fringe_above_brow_mm.map(|h| brow_peak_y + h);
-    let seed = look.skin_noise_seed;
-    let n = size as usize;
-    let mut buf = vec![0u8; n * n * 3];
-    buf.par_chunks_mut(n * 3)
-        .enumerate()
-        .for_each(|(row, out)| {
+/// What the face texture's painter needs at one texel that is the same for every person:
+/// its place in the atlas domain and the feature masks drawn from the generic model's
+/// landmarks (alphas in [0, 1], shading factors).
+#[derive(Clone, Copy, Debug, Default)]
+struct Texel {
+    /// Signed s (mm around the head, + on the left) and y (mm up).
+    s_signed: f32,
+    y: f32,
+    /// Weight of the cheeks' redness.
+    cheek: f32,
+    /// The eye socket's Gaussian (scaled per person by [`Appearance::socket_shadow`]).
+    socket: f32,
+    /// The product of the person-independent shading factors (canthus, lid crease, under
+    /// the nose, alar crease).
+    shade: f32,
+    /// Lip coverage and the dark line where the lips meet.
+    lips: f32,
+    lip_line: f32,
+    /// Nostril coverage.
+    nostril: f32,
+    /// Upper lash line and lower lid line.
+    lash: f32,
+    lower_lid: f32,
+    /// Brow coverage (before the person's density and hair streaks).
+    brow: f32,
+    /// Temple hair and sideburn coverage.
+    sideburn: f32,
+}
+
+/// The person-independent half of the face texture, computed once per set: every texel's
+/// domain position and feature masks. Painting a person then costs a few noise look-ups
+/// and blends per texel instead of a dozen Gaussians (the masks were two thirds of the
+/// painter's time).
+pub struct TexturePlan {
+    size: u32,
+    texels: Vec<Texel>,
+    /// The brow peak's height in the domain, mm (the fringe is placed above it).
+    brow_peak_y: f64,
+    domain: Domain,
+}
+
+impl TexturePlan {
+    /// The plan for `generic`'s uv atlas at `size` x `size` texels.
+    pub fn new(generic: &FaceModel, size: u32) -> TexturePlan {
+        let d = Domain::new(generic);
+        let (endo, exo) = (d.left(Lateral::Endocanthion), d.left(Lateral::Exocanthion));
+        let upper_lid = [endo, d.left(Lateral::PalpebraleSuperius), exo];
+        let lower_lid = [endo, d.left(Lateral::PalpebraleInferius), exo];
+        let brow_pts = [
+            d.left(Lateral::BrowInner),
+            d.left(Lateral::BrowPeak),
+            d.left(Lateral::BrowOuter),
+        ];
+        let pupil = d.left(Lateral::Pupil);
+        let alare = d.left(Lateral::Alare);
+        let cheilion = d.left(Lateral::Cheilion);
+        let sn = d.mid(Midline::Subnasale);
+        let ls = d.mid(Midline::LabraleSuperius);
+        let st = d.mid(Midline::Stomion);
+        let li = d.mid(Midline::LabraleInferius);
+        let n = size as usize;
+        let mut texels = vec![Texel::default(); n * n];
+        texels.par_chunks_mut(n).enumerate().for_each(|(row, out)| {
             let v = (row as f64 + 0.5) / n as f64;
             let y = d.y_ref - (v - d.v_ref) / d.k;
-            for col in 0..n {
+            for (col, t) in out.iter_mut().enumerate() {
                 let u = (col as f64 + 0.5) / n as f64;
                 let s_signed = (u - 0.5) / d.k;
                 let s = s_signed.abs();
-                let blotch = 1.0
-                    + SKIN_NOISE.1
-                        * (2.0 * value_noise(seed, s_signed / SKIN_NOISE.0, y / SKIN_NOISE.0)
-                            - 1.0);
-                let mut c = skin.map(|x| x * blotch);
                 // Cheeks a little redder.
                 let cheek = gauss2(s - 40.0, y + 4.0, 14.0, 10.0);
-                blend(
-                    &mut c,
-                    [skin[0] * 1.02, skin[1] * 0.86, skin[2] * 0.86],
-                    0.35 * cheek,
-                );
-                // Eye socket shadow, deepest under the brow's inner half.
-                // Mostly above the eye (under the brow ridge), little below it.
+                // Eye socket shadow, deepest under the brow's inner half: mostly above
+                // the eye (under the brow ridge), little below it.
                 let below_eye = y < pupil[1];
                 let socket = gauss2(
                     s - pupil[0] + 3.0,
@@ -598,10 +627,9 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                     12.0,
                     if below_eye { 4.0 } else { 7.0 },
                 );
-                let mut shade = 1.0 - look.socket_shadow * socket;
-                // The outer corner's shadow and the lid crease above the margin: what makes the
-                // eye a dark wedge in a profile.
-                shade *=
+                // The outer corner's shadow and the lid crease above the margin: what
+                // makes the eye a dark wedge in a profile.
+                let mut shade =
                     1.0 - CANTHUS_SHADOW * gauss2(s - exo[0] - 2.0, y - exo[1] - 1.0, 5.0, 4.0);
                 if s > endo[0] && s < exo[0] + 2.0 {
                     let crease = parabola(upper_lid, s.min(exo[0])) + LID_CREASE_MM;
@@ -610,31 +638,27 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                 // Shadow under the nose and in the alar crease.
                 shade *= 1.0 - 0.22 * gauss2(s, y - sn[1], 7.0, 2.5);
                 shade *= 1.0 - ALAR_SHADOW * gauss2(s - alare[0], y - alare[1], 3.0, 5.0);
-                c = c.map(|x| x * shade);
-                // Lips.
+                let (mut lips, mut lip_line) = (0.0, 0.0);
                 if s < cheilion[0] + 2.0 && y < ls[1] + 2.0 && y > li[1] - 2.0 {
                     let t = (s / cheilion[0]).min(1.0);
                     let base = st[1] + (cheilion[1] - st[1]) * t * t;
                     let bow = 1.0 - 0.15 * (-(t / 0.12).powi(2)).exp();
                     let top = base + (ls[1] - st[1]) * (1.0 - t * t).max(0.0).powf(0.55) * bow;
                     let bottom = base - (st[1] - li[1]) * (1.0 - t * t).max(0.0).powf(0.5);
-                    let inside = (top - y).min(y - bottom);
-                    blend(&mut c, lips, coverage(inside, EDGE_MM));
+                    lips = coverage((top - y).min(y - bottom), EDGE_MM);
                     // The line where the lips meet.
                     let line = 1.0 - ((y - base).abs() / 0.7).min(1.0);
-                    blend(
-                        &mut c,
-                        lips.map(|x| x * 0.35),
-                        0.8 * line * (1.0 - t.powi(4)),
-                    );
+                    lip_line = 0.8 * line * (1.0 - t.powi(4));
                 }
-                // Nostrils.
                 let nc = [NOSTRIL[0] * alare[0], sn[1] + NOSTRIL[1]];
                 let e = ((s - nc[0]) / NOSTRIL[2]).powi(2) + ((y - nc[1]) / NOSTRIL[3]).powi(2);
-                if e < 1.5 {
-                    blend(&mut c, skin.map(|x| x * 0.22), 0.9 * coverage(1.0 - e, 0.5));
-                }
+                let nostril = if e < 1.5 {
+                    0.9 * coverage(1.0 - e, 0.5)
+                } else {
+                    0.0
+                };
                 // Lashes along the upper lid, a thinner line along the lower one.
+                let (mut lash, mut lower) = (0.0, 0.0);
                 if s > endo[0] - 1.0 && s < exo[0] + LASH_WING_MM {
                     let above = y - parabola(upper_lid, s.min(exo[0]));
                     if (0.0..LASH_MM).contains(&above) {
@@ -643,14 +667,16 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                         } else {
                             1.0
                         };
-                        blend(&mut c, LASH, 0.85 * (1.0 - above / LASH_MM) * fade);
+                        lash = 0.85 * (1.0 - above / LASH_MM) * fade;
                     }
                     let below = parabola(lower_lid, s.min(exo[0])) - y;
                     if (0.0..LOWER_LID_MM).contains(&below) && s < exo[0] {
-                        blend(&mut c, LASH, 0.35 * (1.0 - below / LOWER_LID_MM));
+                        lower = 0.35 * (1.0 - below / LOWER_LID_MM);
                     }
                 }
-                // Brows: a band whose upper edge passes through the three brow landmarks.
+                // Brows: a band whose upper edge passes through the three brow
+                // landmarks.
+                let mut brow = 0.0;
                 if s > brow_pts[0][0] - 3.0 && s < brow_pts[2][0] + 2.0 {
                     let t =
                         ((s - brow_pts[0][0]) / (brow_pts[2][0] - brow_pts[0][0])).clamp(0.0, 1.0);
@@ -660,40 +686,174 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
                     let inside = (upper - y).min(y - (upper - thick));
                     let ends = smoothstep((s - brow_pts[0][0] + 3.0) / 4.0)
                         * smoothstep((brow_pts[2][0] + 2.0 - s) / 4.0);
-                    // Hairs: fine streaks along the brow.
-                    let streak = 0.75 + 0.25 * value_noise(seed ^ 7, s / 0.6, y / 2.5);
-                    blend(
-                        &mut c,
-                        brow,
-                        look.brow_density * coverage(inside, EDGE_MM) * ends * streak,
-                    );
+                    brow = coverage(inside, EDGE_MM) * ends;
                 }
-                // Hair: a fringe and sideburns.
-                if look.has_hair {
-                    let strands = 0.85 + 0.3 * value_noise(seed ^ 11, s_signed / 0.8, y / 6.0);
-                    let hair_here = hair.map(|x| x * strands);
-                    if let Some(fy) = fringe_y {
-                        let wave = 1.5 * (s_signed / 4.0 + (seed % 97) as f64).sin();
-                        let edge = fy + HAIRLINE_RISE * s * s + wave;
-                        blend(&mut c, hair_here, coverage(y - edge, 2.0 * EDGE_MM));
-                    }
-                    // Temple hair and sideburn: behind a front edge that slants forward as it
-                    // rises, down to about the zygion's height.
-                    let front = SIDEBURN_S_MM - SIDEBURN_SLANT * (y - SIDEBURN_Y_MM).max(0.0);
-                    if s > front - 4.0 && y > SIDEBURN_Y_MM - 4.0 {
-                        let a = coverage(s - front, 3.0) * coverage(y - SIDEBURN_Y_MM, 3.0);
-                        blend(&mut c, hair_here, a);
-                    }
-                }
-                let px = &mut out[col * 3..col * 3 + 3];
-                for k in 0..3 {
-                    px[k] = to_byte(c[k]);
-                }
+                // Temple hair and sideburn: behind a front edge that slants forward as
+                // it rises, down to about the zygion's height.
+                let front = SIDEBURN_S_MM - SIDEBURN_SLANT * (y - SIDEBURN_Y_MM).max(0.0);
+                let sideburn = if s > front - 4.0 && y > SIDEBURN_Y_MM - 4.0 {
+                    coverage(s - front, 3.0) * coverage(y - SIDEBURN_Y_MM, 3.0)
+                } else {
+                    0.0
+                };
+                *t = Texel {
+                    s_signed: s_signed as f32,
+                    y: y as f32,
+                    cheek: cheek as f32,
+                    socket: socket as f32,
+                    shade: shade as f32,
+                    lips: lips as f32,
+                    lip_line: lip_line as f32,
+                    nostril: nostril as f32,
+                    lash: lash as f32,
+                    lower_lid: lower as f32,
+                    brow: brow as f32,
+                    sideburn: sideburn as f32,
+                };
             }
         });
-    // `buf` has exactly size * size * 3 bytes, so this cannot fail; fall back to plain skin.
-    RgbImage::from_raw(size, size, buf)
-        .unwrap_or_else(|| RgbImage::from_pixel(size, size, Rgb(look.skin)))
+        TexturePlan {
+            size,
+            texels,
+            brow_peak_y: brow_pts[1][1],
+            domain: d,
+        }
+    }
+
+    /// The atlas side, texels.
+    pub fn size(&self) -> u32 {
+        self.size
+    }
+
+    /// The height (mm, domain y) of `look`'s fringe edge at `s_signed`, or `None` without a
+    /// fringe.
+    fn fringe_edge(&self, look: &Appearance, s_signed: f64) -> Option<f64> {
+        let h = look.fringe_above_brow_mm.filter(|_| look.has_hair)?;
+        let s = s_signed.abs();
+        let wave = FRINGE_WAVE_MM * (s_signed / FRINGE_WAVE_PERIOD_MM + fringe_phase(look)).sin();
+        Some(self.brow_peak_y + h + HAIRLINE_RISE * s * s + wave)
+    }
+
+    /// The fringe's coverage at domain point `(s_signed, y)` (mm) for `look`: 1 under the
+    /// hair, 0 clear of it, a soft edge between. The painter and the truth's hidden flags
+    /// ([`TexturePlan::under_fringe`]) both use it, so a point is hidden exactly where the
+    /// hair is painted over it.
+    pub fn fringe_alpha(&self, look: &Appearance, s_signed: f64, y: f64) -> f64 {
+        self.fringe_edge(look, s_signed)
+            .map_or(0.0, |edge| fringe_coverage(y, edge))
+    }
+
+    /// Whether landmark `id` lies under `look`'s fringe (coverage at least
+    /// [`HIDDEN_UNDER_HAIR`]): an annotator cannot see a brow through the hair.
+    pub fn under_fringe(&self, look: &Appearance, id: LandmarkId) -> bool {
+        self.fringe_cover(look, id) >= HIDDEN_UNDER_HAIR
+    }
+
+    /// The fringe's coverage ([`TexturePlan::fringe_alpha`]) at landmark `id`.
+    pub fn fringe_cover(&self, look: &Appearance, id: LandmarkId) -> f64 {
+        let [s, y] = self.domain.at(id);
+        self.fringe_alpha(look, s, y)
+    }
+
+    /// Paints `look`'s face texture.
+    pub fn paint(&self, look: &Appearance) -> RgbImage {
+        let skin = as_f64(look.skin);
+        let lips = as_f64(look.lips);
+        let hair = as_f64(look.hair);
+        // Brows are the hair colour, darkened for the lightest hair (brows are darker than
+        // scalp hair, most of all in blond and grey people).
+        let brow = hair.map(|c| c * 0.55 + 10.0);
+        let nostril = skin.map(|x| x * 0.22);
+        let lip_line = lips.map(|x| x * 0.35);
+        let seed = look.skin_noise_seed;
+        let n = self.size as usize;
+        // The fringe's edge depends on s alone: one sine per column, not per texel.
+        let edges: Option<Vec<f64>> = self.texels[..n]
+            .iter()
+            .map(|t| self.fringe_edge(look, f64::from(t.s_signed)))
+            .collect();
+        let mut buf = vec![0u8; n * n * 3];
+        buf.par_chunks_mut(n * 3)
+            .zip(self.texels.par_chunks(n))
+            .for_each(|(out, texels)| {
+                for (col, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
+                    let (s_signed, y) = (f64::from(t.s_signed), f64::from(t.y));
+                    let blotch = 1.0
+                        + SKIN_NOISE.1
+                            * (2.0 * value_noise(seed, s_signed / SKIN_NOISE.0, y / SKIN_NOISE.0)
+                                - 1.0);
+                    let mut c = skin.map(|x| x * blotch);
+                    blend(
+                        &mut c,
+                        [skin[0] * 1.02, skin[1] * 0.86, skin[2] * 0.86],
+                        0.35 * f64::from(t.cheek),
+                    );
+                    let shade =
+                        (1.0 - look.socket_shadow * f64::from(t.socket)) * f64::from(t.shade);
+                    c = c.map(|x| x * shade);
+                    if t.lips > 0.0 || t.lip_line > 0.0 {
+                        blend(&mut c, lips, f64::from(t.lips));
+                        blend(&mut c, lip_line, f64::from(t.lip_line));
+                    }
+                    if t.nostril > 0.0 {
+                        blend(&mut c, nostril, f64::from(t.nostril));
+                    }
+                    if t.lash > 0.0 {
+                        blend(&mut c, LASH, f64::from(t.lash));
+                    }
+                    if t.lower_lid > 0.0 {
+                        blend(&mut c, LASH, f64::from(t.lower_lid));
+                    }
+                    if t.brow > 0.0 {
+                        // Hairs: fine streaks along the brow.
+                        let streak = 0.75 + 0.25 * value_noise(seed ^ 7, s_signed / 0.6, y / 2.5);
+                        blend(&mut c, brow, look.brow_density * f64::from(t.brow) * streak);
+                    }
+                    if look.has_hair {
+                        let fringe = edges.as_ref().map_or(0.0, |e| fringe_coverage(y, e[col]));
+                        let sideburn = f64::from(t.sideburn);
+                        if fringe > 0.0 || sideburn > 0.0 {
+                            let strands =
+                                0.85 + 0.3 * value_noise(seed ^ 11, s_signed / 0.8, y / 6.0);
+                            let hair_here = hair.map(|x| x * strands);
+                            blend(&mut c, hair_here, fringe);
+                            blend(&mut c, hair_here, sideburn);
+                        }
+                    }
+                    for k in 0..3 {
+                        px[k] = to_byte(c[k]);
+                    }
+                }
+            });
+        // `buf` has exactly size * size * 3 bytes, so this cannot fail; fall back to plain
+        // skin.
+        RgbImage::from_raw(self.size, self.size, buf)
+            .unwrap_or_else(|| RgbImage::from_pixel(self.size, self.size, Rgb(look.skin)))
+    }
+}
+
+/// Fringe coverage from which a point under it counts as hidden: the hair is painted more
+/// than half over it.
+pub const HIDDEN_UNDER_HAIR: f64 = 0.5;
+/// The fringe edge's wave: amplitude and period, mm (locks of hair along the edge).
+const FRINGE_WAVE_MM: f64 = 1.5;
+const FRINGE_WAVE_PERIOD_MM: f64 = 4.0;
+/// Number of distinct phases of the fringe's wave (drawn from the skin noise seed).
+const FRINGE_PHASES: u64 = 97;
+
+/// Coverage of a fringe whose edge is at height `edge` at a texel at height `y` (mm).
+fn fringe_coverage(y: f64, edge: f64) -> f64 {
+    coverage(y - edge, 2.0 * EDGE_MM)
+}
+
+fn fringe_phase(look: &Appearance) -> f64 {
+    (look.skin_noise_seed % FRINGE_PHASES) as f64
+}
+
+/// Paints the face texture for `generic`'s uv atlas: `size` x `size` texels (a
+/// [`TexturePlan`] made and used once; sets reuse one plan).
+pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbImage {
+    TexturePlan::new(generic, size).paint(look)
 }
 
 #[cfg(test)]

@@ -15,7 +15,8 @@
 //! `truth.json` as their rotation matrices (serde_json's float round trip keeps every
 //! bit), and a point is marked hidden exactly when the rendered z-buffer covers it
 //! ([`crate::render::is_visible`]) or when it is on the profile's far side or one of the
-//! points [`crate::subject::visible_in`] rules out. Every subject's streams depend only on
+//! points [`crate::subject::visible_in`] rules out, or when the hair fringe is painted
+//! over it ([`appearance::TexturePlan::under_fringe`]). Every subject's streams depend only on
 //! `(seed, index)`, so a subject is the same byte for byte whatever `--count` is and on any
 //! number of threads.
 
@@ -41,7 +42,7 @@ use crate::render::raster::{
     RenderSettings, Shading,
 };
 use crate::render::shapes::{uv_sphere, Shape};
-use appearance::{backdrop_image, face_texture, Appearance, AppearanceRanges};
+use appearance::{backdrop_image, Appearance, AppearanceRanges, TexturePlan};
 use identity::{place_pupils, Identity};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -49,7 +50,7 @@ use rayon::prelude::*;
 use rng::{Rng, Stream};
 use serde::Serialize;
 use serde_json::json;
-use shot::{sample_camera, sample_facing, CameraRanges, EffectRanges, Effects};
+use shot::{optical_low_pass, sample_camera, sample_facing, CameraRanges, EffectRanges, Effects};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
@@ -115,6 +116,8 @@ pub struct SynthConfig {
     pub eye_texture_size: u32,
     /// Rasterizer supersampling per axis.
     pub supersample: u32,
+    /// The lens's anti-aliasing blur applied to each render.
+    pub low_pass: LowPass,
     /// Probability that a subject shows an expression.
     pub expression_probability: f64,
     /// Range of the expression's strength (1 = the library's full expression).
@@ -153,7 +156,11 @@ impl SynthConfig {
             format: PhotoFormat::Png,
             texture_size: DEFAULT_TEXTURE_SIZE,
             eye_texture_size: DEFAULT_EYE_TEXTURE_SIZE,
-            supersample: 2,
+            // One sample per pixel and a camera's optical low-pass filter instead of 2 x 2
+            // supersampling: a quarter of the rasterizer's work, and silhouettes as soft
+            // as a real sensor's (see [`LowPass`]).
+            supersample: 1,
+            low_pass: LowPass::Binomial,
             // A third of hard subjects pull a face, at 20% to 60% of the library's
             // expressions (full expressions are caricatures on a photo).
             expression_probability: if hard { 0.3 } else { 0.0 },
@@ -197,6 +204,19 @@ impl SynthConfig {
         }
         Ok(())
     }
+}
+
+/// The anti-aliasing of the photos: what the optical low-pass filter in front of a
+/// camera's sensor does (it spreads each point over about a pixel so that edges do not
+/// alias).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LowPass {
+    /// The render as rasterized (anti-aliased only by supersampling).
+    Off,
+    /// A 3 x 3 binomial blur ([1, 2, 1] / 4 along each axis, sigma ~0.7 px): with one
+    /// sample per pixel, stair-stepped silhouettes become the soft edges of a photo.
+    Binomial,
 }
 
 /// Smallest photo side accepted, pixels: below this a face has no features left.
@@ -293,8 +313,10 @@ const EAR: ([f64; 3], [f64; 4]) = ([64.0, 5.0, -16.0], [6.0, 29.0, 13.0, 13.0]);
 /// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
 const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 /// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
-const ELLIPSOID_RINGS: u32 = 20;
-const ELLIPSOID_SEGMENTS: u32 = 32;
+/// (32 rings put a vertex every ~8 mm up the cranium, fine enough for the hairline's
+/// colour to be interpolated across.)
+const ELLIPSOID_RINGS: u32 = 32;
+const ELLIPSOID_SEGMENTS: u32 = 48;
 /// The neck's colour relative to the face's skin: under the chin it is in shadow.
 const NECK_SHADE: f64 = 0.85;
 
@@ -302,15 +324,51 @@ fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
     [0, 1, 2].map(|k| (f64::from(colour[k]) * factor[k]).round().clamp(0.0, 255.0) as u8)
 }
 
-fn ellipsoid(spec: ([f64; 3], [f64; 4]), warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>) -> Shape {
+/// An ellipsoid of the head and a colour per vertex (`paint` sees the generic frame's
+/// position, before `warp`).
+fn ellipsoid(
+    spec: ([f64; 3], [f64; 4]),
+    warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
+    paint: &dyn Fn(&Vector3<f64>) -> [u8; 3],
+) -> (Shape, Vec<[u8; 3]>) {
     let (c, r) = spec;
     let mut s = uv_sphere(Vector3::zeros(), 1.0, ELLIPSOID_RINGS, ELLIPSOID_SEGMENTS);
+    let mut colours = Vec::with_capacity(s.positions.len());
     for p in &mut s.positions {
         let rz = if p.z >= 0.0 { r[2] } else { r[3] };
         let q = Vector3::new(c[0] + r[0] * p.x, c[1] + r[1] * p.y, c[2] + rz * p.z);
+        colours.push(paint(&q));
         *p = warp(&q);
     }
-    s
+    (s, colours)
+}
+
+/// The scalp's hairline on the head ellipsoids, generic frame (mm): in front of the ear
+/// at the sideburns' lowest point (the face texture's [`appearance::SIDEBURN_Y_MM`]), so
+/// the temple and the cheek behind the mask are skin as in a real profile; behind the ear
+/// it falls to the nape.
+const HAIRLINE_FRONT_Y: f64 = appearance::SIDEBURN_Y_MM;
+const HAIRLINE_NAPE_Y: f64 = -40.0;
+/// Depth (z) where the hairline starts to fall towards the nape (the ear's back) and how
+/// far behind it reaches the nape, mm.
+const HAIRLINE_FALL_Z: f64 = -25.0;
+const HAIRLINE_FALL_MM: f64 = 35.0;
+/// Width of the hairline's soft edge, mm.
+const HAIRLINE_SOFT_MM: f64 = 6.0;
+
+/// How much hair covers the head ellipsoids at `p` (generic frame): 0 skin, 1 hair.
+fn scalp_hair(p: &Vector3<f64>) -> f64 {
+    let fall = ((HAIRLINE_FALL_Z - p.z) / HAIRLINE_FALL_MM).clamp(0.0, 1.0);
+    let line = HAIRLINE_FRONT_Y + (HAIRLINE_NAPE_Y - HAIRLINE_FRONT_Y) * fall;
+    ((p.y - line) / HAIRLINE_SOFT_MM + 0.5).clamp(0.0, 1.0)
+}
+
+fn mix_colour(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
+    [0, 1, 2].map(|k| {
+        (f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))
+            .round()
+            .clamp(0.0, 255.0) as u8
+    })
 }
 
 /// Backdrops are painted at 1 / this of the photo's size.
@@ -320,7 +378,8 @@ const BACKDROP_REDUCTION: u32 = 2;
 const SKIN_SPECULAR: f64 = 0.08;
 const SKIN_SHININESS: f64 = 24.0;
 
-/// Makes subject `index` of the set made with `seed`.
+/// Makes subject `index` of the set made with `seed` (a [`Synthesiser`] made and used
+/// once; sets reuse one).
 ///
 /// # Errors
 /// [`Error::Setting`] for an unusable configuration; rendering or encoding failures.
@@ -331,7 +390,48 @@ pub fn synthesise(
     seed: u64,
     index: u64,
 ) -> Result<SynthSubject> {
-    config.validate()?;
+    Synthesiser::new(generic, library, config)?.subject(seed, index)
+}
+
+/// What every subject of a set shares, prepared once: the generic model, the expression
+/// library, the settings and the person-independent half of the face texture.
+pub struct Synthesiser<'a> {
+    generic: &'a FaceModel,
+    library: &'a ExpressionSet,
+    config: SynthConfig,
+    plan: TexturePlan,
+}
+
+impl<'a> Synthesiser<'a> {
+    /// Checks `config` and prepares the set's shared work.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] for an unusable configuration.
+    pub fn new(
+        generic: &'a FaceModel,
+        library: &'a ExpressionSet,
+        config: &SynthConfig,
+    ) -> Result<Synthesiser<'a>> {
+        config.validate()?;
+        Ok(Synthesiser {
+            generic,
+            library,
+            config: config.clone(),
+            plan: TexturePlan::new(generic, config.texture_size),
+        })
+    }
+
+    /// Makes subject `index` of the set made with `seed`.
+    ///
+    /// # Errors
+    /// Rendering or encoding failures.
+    pub fn subject(&self, seed: u64, index: u64) -> Result<SynthSubject> {
+        subject(self, seed, index)
+    }
+}
+
+fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
+    let (generic, library, config) = (maker.generic, maker.library, &maker.config);
     let id = subject_id(index);
     let mut id_rng = Rng::for_subject(seed, index, Stream::Identity);
     let identity = Identity::sample(&mut id_rng);
@@ -350,19 +450,28 @@ pub fn synthesise(
 
     let mut look_rng = Rng::for_subject(seed, index, Stream::Appearance);
     let look = Appearance::sample(&mut look_rng, &config.appearance);
-    let texture = face_texture(generic, &look, config.texture_size);
+    let texture = maker.plan.paint(&look);
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
     let warp = identity.head_warp(generic);
-    let head_colour = if look.has_hair { look.hair } else { look.skin };
+    let scalp = |p: &Vector3<f64>| {
+        if look.has_hair {
+            mix_colour(look.skin, look.hair, scalp_hair(p))
+        } else {
+            look.skin
+        }
+    };
+    let plain = |c: [u8; 3]| move |_: &Vector3<f64>| c;
+    let neck = plain(tint(look.skin, [NECK_SHADE; 3]));
+    let ear = plain(tint(look.skin, EAR_TINT));
     let mirror_ear = ([-EAR.0[0], EAR.0[1], EAR.0[2]], EAR.1);
     let head = [
-        (ellipsoid(CRANIUM, &warp), head_colour),
-        (ellipsoid(OCCIPUT, &warp), head_colour),
-        (ellipsoid(NECK, &warp), tint(look.skin, [NECK_SHADE; 3])),
-        (ellipsoid(THROAT, &warp), tint(look.skin, [NECK_SHADE; 3])),
-        (ellipsoid(EAR, &warp), tint(look.skin, EAR_TINT)),
-        (ellipsoid(mirror_ear, &warp), tint(look.skin, EAR_TINT)),
+        ellipsoid(CRANIUM, &warp, &scalp),
+        ellipsoid(OCCIPUT, &warp, &scalp),
+        ellipsoid(NECK, &warp, &neck),
+        ellipsoid(THROAT, &warp, &neck),
+        ellipsoid(EAR, &warp, &ear),
+        ellipsoid(mirror_ear, &warp, &ear),
     ];
     let mut meshes = vec![Mesh {
         positions: &mesh,
@@ -384,11 +493,11 @@ pub fn synthesise(
             shading: Shading::Lit,
         });
     }
-    for (shape, colour) in &head {
+    for (shape, colours) in &head {
         meshes.push(Mesh {
             positions: &shape.positions,
             triangles: &shape.triangles,
-            material: Material::Flat(*colour),
+            material: Material::VertexColours(colours),
             shading: Shading::Lit,
         });
     }
@@ -436,7 +545,10 @@ pub fn synthesise(
             key.direction = light;
         }
         let frame = render(&meshes, &camera, &settings)?;
-        let flawed = effects.apply(&frame.color);
+        let flawed = match config.low_pass {
+            LowPass::Off => effects.apply(&frame.color),
+            LowPass::Binomial => effects.apply(&optical_low_pass(&frame.color)),
+        };
         let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
         records.push((choice, effects, [light.x, light.y, light.z]));
         photos.push(SynthPhoto {
@@ -447,7 +559,8 @@ pub fn synthesise(
             bytes,
         });
     }
-    let mut truth = truth_file(&id, &posed, &photos, &meshes, facing)?;
+    let under_hair = |lid: LandmarkId| maker.plan.under_fringe(&look, lid);
+    let mut truth = truth_file(&id, &posed, &photos, &meshes, facing, &under_hair)?;
     let mesh_json: Vec<[f64; 3]> = mesh.iter().map(|p| [p.x, p.y, p.z]).collect();
     truth.set_extra("mesh", json!({ "vertices": mesh_json }))?;
     truth.set_extra(
@@ -475,6 +588,7 @@ pub fn synthesise(
             "format": config.format,
             "texture_size": config.texture_size,
             "supersample": config.supersample,
+            "low_pass": config.low_pass,
             "zbuffer_tolerance_mm": visibility::ZBUFFER_TOLERANCE_MM,
             "facing": facing,
             "identity": identity,
@@ -540,6 +654,7 @@ fn truth_file(
     photos: &[SynthPhoto],
     meshes: &[Mesh],
     facing: Facing,
+    under_hair: &dyn Fn(LandmarkId) -> bool,
 ) -> Result<LandmarkFile> {
     let info = |p: &SynthPhoto| {
         ViewInfo::new(
@@ -554,8 +669,10 @@ fn truth_file(
     let points = LandmarkId::all()
         .map(|lid| {
             let p = posed.landmark_position(lid).0;
+            // A point under the fringe is painted over in both views.
+            let covered = under_hair(lid);
             let obs = |photo: &SynthPhoto| {
-                if truth_visible(photo, meshes, facing, lid, &p) {
+                if !covered && truth_visible(photo, meshes, facing, lid, &p) {
                     Observation::seen(photo.camera.project(&p).pixel, Source::Truth)
                 } else {
                     Observation::hidden(Source::Truth)
@@ -603,7 +720,9 @@ fn encode(image: &RgbImage, format: PhotoFormat, jpeg: Option<u8>, id: &str) -> 
             let encoder = image::codecs::png::PngEncoder::new_with_quality(
                 &mut bytes,
                 image::codecs::png::CompressionType::Fast,
-                image::codecs::png::FilterType::Adaptive,
+                // Paeth on every row: on these photos it was both faster than Adaptive
+                // (8 vs 13 ms per 800 x 1000 photo) and smaller (260 vs 330 kB for Up).
+                image::codecs::png::FilterType::Paeth,
             );
             image::ImageEncoder::write_image(
                 encoder,
@@ -711,14 +830,14 @@ pub fn write_set(
     out: &Path,
     with_sheet: bool,
 ) -> Result<(Vec<PathBuf>, Option<RgbImage>)> {
-    config.validate()?;
     let generic = crate::model::generic::bundled_generic()?;
     let library = ExpressionSet::bundled()?;
+    let maker = Synthesiser::new(&generic, &library, config)?;
     crate::io::create_dir(out)?;
     let results: Vec<Result<(PathBuf, Option<[RgbImage; 2]>)>> = (0..count)
         .into_par_iter()
         .map(|i| {
-            let subject = synthesise(&generic, &library, config, seed, i)?;
+            let subject = maker.subject(seed, i)?;
             let folder = write_subject(out, &subject)?;
             let thumbs = if with_sheet {
                 Some(thumbnails(&subject)?)

@@ -245,9 +245,77 @@ impl Effects {
     }
 }
 
+/// A camera's optical low-pass filter: the [1, 2, 1] / 4 binomial kernel along each axis
+/// (edges clamped), in integers so it costs a few milliseconds per photo. One sample per
+/// pixel and this blur give the soft, unaliased edges of a photo at a quarter of the cost
+/// of 2 x 2 supersampling.
+pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
+    use rayon::prelude::*;
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    if w == 0 || h == 0 {
+        return image.clone();
+    }
+    let raw = image.as_raw();
+    let stride = w * 3;
+    // Horizontal pass: weights 1 2 1, so each value is at most 4 x 255.
+    let mut across = vec![0u16; stride * h];
+    across
+        .par_chunks_mut(stride)
+        .zip(raw.par_chunks(stride))
+        .for_each(|(out, row)| {
+            for x in 0..w {
+                let (l, r) = (x.saturating_sub(1), (x + 1).min(w - 1));
+                for k in 0..3 {
+                    out[x * 3 + k] = u16::from(row[l * 3 + k])
+                        + 2 * u16::from(row[x * 3 + k])
+                        + u16::from(row[r * 3 + k]);
+                }
+            }
+        });
+    // Vertical pass: at most 16 x 255, then / 16 rounded.
+    let mut out = vec![0u8; stride * h];
+    out.par_chunks_mut(stride).enumerate().for_each(|(y, row)| {
+        let (up, down) = (y.saturating_sub(1), (y + 1).min(h - 1));
+        let (a, b, c) = (
+            &across[up * stride..(up + 1) * stride],
+            &across[y * stride..(y + 1) * stride],
+            &across[down * stride..(down + 1) * stride],
+        );
+        for i in 0..stride {
+            let sum = u32::from(a[i]) + 2 * u32::from(b[i]) + u32::from(c[i]);
+            row[i] = ((sum + BINOMIAL_HALF) / BINOMIAL_SUM) as u8;
+        }
+    });
+    // `out` has exactly the input's size, so this cannot fail; fall back to the input.
+    RgbImage::from_raw(image.width(), image.height(), out).unwrap_or_else(|| image.clone())
+}
+
+/// The 3 x 3 binomial kernel's total weight (4 x 4) and half of it, for rounding.
+const BINOMIAL_SUM: u32 = 16;
+const BINOMIAL_HALF: u32 = BINOMIAL_SUM / 2;
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_low_pass_keeps_flat_areas_and_softens_a_step_edge_symmetrically() {
+        let img = RgbImage::from_fn(9, 5, |x, _| {
+            if x < 4 {
+                image::Rgb([0, 0, 0])
+            } else {
+                image::Rgb([200, 100, 40])
+            }
+        });
+        let out = optical_low_pass(&img);
+        // Far from the edge: unchanged; at the edge's two pixels: 1/4 and 3/4 of the step.
+        assert_eq!(out.get_pixel(0, 2).0, [0, 0, 0]);
+        assert_eq!(out.get_pixel(8, 2).0, [200, 100, 40]);
+        assert_eq!(out.get_pixel(3, 2).0, [50, 25, 10]);
+        assert_eq!(out.get_pixel(4, 2).0, [150, 75, 30]);
+        // The borders are clamped, not darkened.
+        assert_eq!(out.get_pixel(8, 0).0, [200, 100, 40]);
+    }
 
     #[test]
     fn clean_cameras_are_the_papers_orthographic_views() {

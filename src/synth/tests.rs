@@ -3,6 +3,7 @@
 use super::*;
 use crate::model::generic::bundled_generic;
 use crate::render::{assert_matches_golden, GoldenTolerance};
+use appearance::TexturePlan;
 
 /// A small photo size: the truth checks do not depend on resolution, and it keeps the
 /// tests fast.
@@ -204,16 +205,84 @@ fn identities_vary_across_the_anthropometric_range() {
 #[test]
 fn a_clean_subject_matches_its_golden_render() {
     let s = make(&small(Preset::Clean), 1, 0);
-    assert_matches_golden(
-        "synth_clean_front",
-        &s.photos[0].frame.color,
-        GoldenTolerance::default(),
-    );
-    assert_matches_golden(
-        "synth_clean_side",
-        &s.photos[1].frame.color,
-        GoldenTolerance::default(),
-    );
+    // The photos as written (after the lens's low-pass), decoded.
+    for (photo, name) in s
+        .photos
+        .iter()
+        .zip(["synth_clean_front", "synth_clean_side"])
+    {
+        let img = image::load_from_memory(&photo.bytes).unwrap().to_rgb8();
+        assert_matches_golden(name, &img, GoldenTolerance::default());
+    }
+}
+
+#[test]
+fn points_under_a_fringe_are_hidden_in_both_views_exactly_where_the_hair_is_painted() {
+    /// Fringe coverage taken as the soft edge itself.
+    const SOFT_EDGE: (f64, f64) = (0.2, 0.8);
+    use crate::geometry::Side;
+    use crate::landmarks::scheme::Lateral;
+    let generic = bundled_generic().unwrap();
+    let mut config = small(Preset::Clean);
+    config.appearance.hair_probability = 1.0;
+    config.appearance.fringe_probability = 1.0;
+    // The fringe's edge 10 mm below the brow peak (it rises towards the temples).
+    config.appearance.fringe_min_above_brow_mm = -10.0;
+    config.appearance.fringe_max_above_brow_mm = -10.0;
+    let plan = TexturePlan::new(&generic, config.texture_size);
+    let size = config.texture_size;
+    let mut compared = 0;
+    for index in 0..2 {
+        let s = make(&config, 6, index);
+        let mut rng = Rng::for_subject(6, index, Stream::Appearance);
+        let mut look = Appearance::sample(&mut rng, &config.appearance);
+        // Blue hair on pale skin without brows, so hair is plain to see in the texture.
+        (look.hair, look.skin, look.brow_density) = ([0, 0, 255], [230, 190, 170], 0.0);
+        let texture = plan.paint(&look);
+        for side in [Side::Left, Side::Right] {
+            for l in [Lateral::BrowInner, Lateral::BrowPeak] {
+                let id = LandmarkId::Lateral(side, l);
+                assert!(
+                    plan.under_fringe(&look, id),
+                    "{index} {id} not under the fringe"
+                );
+            }
+        }
+        for id in LandmarkId::all() {
+            let covered = plan.under_fringe(&look, id);
+            if covered {
+                for view in View::ALL {
+                    assert!(s.truth.seen(id, view).is_none(), "{index} {id} {view} seen");
+                }
+            }
+            let [u, v] = generic.uvs[generic.landmark_vertex(id)];
+            let [r, _, b] = texture
+                .get_pixel(
+                    ((u * f64::from(size)) as u32).min(size - 1),
+                    ((v * f64::from(size)) as u32).min(size - 1),
+                )
+                .0;
+            let hair_painted = i32::from(b) > i32::from(r) + 100;
+            // Compared where the fringe's soft edge is not under the point (the texel
+            // read is up to half a texel from the point).
+            let alpha = plan.fringe_cover(&look, id);
+            if !(SOFT_EDGE.0..SOFT_EDGE.1).contains(&alpha) {
+                // The sideburns also paint over the zygia, which stay marked: the zygion is
+                // a point of the face's outline, drawn through the hair.
+                let sideburn = matches!(id, LandmarkId::Lateral(_, Lateral::Zygion));
+                if !sideburn {
+                    assert_eq!(hair_painted, covered, "{index} {id}: alpha {alpha}");
+                    compared += 1;
+                }
+            }
+        }
+    }
+    assert!(compared > 60, "{compared}");
+    // Without a fringe the brows show in the front photo.
+    config.appearance.fringe_probability = 0.0;
+    let s = make(&config, 6, 0);
+    let peak = LandmarkId::Lateral(Side::Left, Lateral::BrowPeak);
+    assert!(s.truth.seen(peak, View::Front).is_some());
 }
 
 #[test]
