@@ -353,8 +353,10 @@ const HAIRLINE_NAPE_Y: f64 = -40.0;
 /// far behind it reaches the nape, mm.
 const HAIRLINE_FALL_Z: f64 = -25.0;
 const HAIRLINE_FALL_MM: f64 = 35.0;
-/// Width of the hairline's soft edge, mm.
-const HAIRLINE_SOFT_MM: f64 = 6.0;
+/// Width of the hairline's soft edge, mm: two vertex spacings or more, or the colour's
+/// interpolation over the ellipsoid's triangles draws a sawtooth along the nape's line
+/// (seen at 6 mm).
+const HAIRLINE_SOFT_MM: f64 = 16.0;
 
 /// How much hair covers the head ellipsoids at `p` (generic frame): 0 skin, 1 hair.
 fn scalp_hair(p: &Vector3<f64>) -> f64 {
