@@ -453,21 +453,27 @@ fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
 /// Samples tested beyond each end of a row's computed span: the span comes from a
 /// division, the exact test from the edge functions, and they may round apart.
 const SPAN_MARGIN: f64 = 1.0;
+/// Height of an edge (samples) below which its crossing with a row is not used to cut
+/// the row's span.
+const NEAR_HORIZONTAL: f64 = 1e-6;
 
 /// The x range (sample coordinates) of row `py` where all three barycentric weights of
 /// triangle `v` are non-negative, or `None` when the row misses it.
 fn row_span(v: &[[f64; 4]; 3], py: f64, inv_area: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
     for (a, b) in [(&v[1], &v[2]), (&v[2], &v[0]), (&v[0], &v[1])] {
+        // A nearly horizontal edge's crossing is ill-conditioned: leave it to the exact
+        // test rather than risk cutting the span short.
+        if (b[1] - a[1]).abs() < NEAR_HORIZONTAL {
+            continue;
+        }
         // The weight along the row: alpha + beta * px.
         let alpha = ((b[0] - a[0]) * (py - a[1]) + (b[1] - a[1]) * a[0]) * inv_area;
         let beta = -(b[1] - a[1]) * inv_area;
         if beta > 0.0 {
             lo = lo.max(-alpha / beta);
-        } else if beta < 0.0 {
+        } else {
             hi = hi.min(-alpha / beta);
-        } else if alpha < 0.0 {
-            return None;
         }
     }
     (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
