@@ -11,6 +11,7 @@
 //! [`expression`] (animation), [`fit`] (the shared fitter), [`texture`], [`render`] (the
 //! software renderer) and [`export`] (model.json, glTF, OBJ).
 
+pub mod batch;
 pub mod cli;
 pub mod detect;
 pub mod error;

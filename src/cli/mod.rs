@@ -4,6 +4,7 @@
 //! some subjects failed.
 
 mod animate;
+mod batch;
 mod demo;
 mod detect;
 mod fit;
@@ -18,6 +19,8 @@ pub const EXIT_OK: i32 = 0;
 pub const EXIT_FAILED: i32 = 1;
 /// Exit code: the command line was wrong.
 pub const EXIT_USAGE: i32 = 2;
+/// Exit code: a batch finished but some subjects failed (see its summary).
+pub const EXIT_BATCH_PARTIAL: i32 = 3;
 
 /// facefit: two photos of a face, front and side, to an animation-ready 3D face with
 /// Waters' muscles, and its animation.
@@ -45,6 +48,8 @@ enum Command {
     Review(review::ReviewArgs),
     /// Synthetic photo pairs of many people with exact ground truth.
     Synth(synth::SynthArgs),
+    /// A whole photo set, in parallel, resumable, one failure never stopping the rest.
+    Batch(batch::BatchArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -65,6 +70,10 @@ pub fn main() -> i32 {
         Command::Animate(a) => a.settings().and_then(|s| animate::run(&s)),
         Command::Review(a) => a.settings().and_then(review::run),
         Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
+        Command::Batch(a) => match a.settings().and_then(|s| batch::run(&s)) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => EXIT_OK,

@@ -1,0 +1,344 @@
+//! One subject of a batch, start to finish: decide whether it is up to date, detect (the
+//! operator's points kept), fit, texture, export, and record the outcome in the subject's
+//! completion marker `OUT/<id>/batch.json`, written last.
+//!
+//! Why a marker written last: every output is written atomically, so a run killed at any
+//! moment leaves each file either complete or absent; the marker is what says "this
+//! subject's outputs belong together and to these inputs". A subject is up to date only
+//! when its marker says done, records the same input hash and settings, the landmark file
+//! it wrote is unchanged, and every output it lists exists.
+//!
+//! An operator who corrects `OUT/<id>/landmarks.json` (`facefit review OUT`) changes its
+//! hash; the next run sees the edit, redoes the subject, and takes that file as the
+//! existing one so its manual points are kept. The photo set `IN` is never written.
+
+use super::plan::{file_hash, input_hash, SubjectInputs, LANDMARKS_FILE};
+use super::summary::{ReviewPoint, StageTimings, Status, SubjectRecord};
+use super::BatchConfig;
+use crate::detect::{detect_files, relative_to, Photos};
+use crate::error::{Error, Result};
+use crate::expression::ExpressionSet;
+use crate::geometry::View;
+use crate::landmarks::file::{LandmarkFile, Observation, Source};
+use crate::model::FaceModel;
+use crate::pipeline::{fit_subject, write_outputs, OUTPUT_FILES};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The completion marker's name in `OUT/<id>/`.
+pub const MARKER_FILE: &str = "batch.json";
+/// `format` of the marker.
+pub const MARKER_FORMAT: &str = "facefit-batch-subject";
+/// Version of the marker format.
+pub const MARKER_VERSION: u32 = 1;
+
+/// `OUT/<id>/batch.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Marker {
+    /// Always [`MARKER_FORMAT`].
+    pub format: String,
+    /// [`MARKER_VERSION`].
+    pub version: u32,
+    /// The facefit that wrote it.
+    pub facefit_version: String,
+    /// Fingerprint of the settings that shape the outputs ([`BatchConfig::fingerprint`]).
+    pub settings: String,
+    /// [`input_hash`] of the subject's inputs when it was processed.
+    pub input_sha256: String,
+    /// sha256 of the `OUT/<id>/landmarks.json` this run wrote (or found), to notice an
+    /// operator's later edit.
+    pub landmarks_sha256: Option<String>,
+    /// The files of `OUT/<id>/` the run wrote.
+    pub outputs: Vec<String>,
+    /// The outcome (status `done` or `failed`).
+    pub record: SubjectRecord,
+}
+
+/// What the run shares between subjects: the models, loaded once.
+pub struct Shared<'a> {
+    /// The generic face.
+    pub generic: &'a FaceModel,
+    /// The expression library for the exports.
+    pub expressions: &'a ExpressionSet,
+    /// The batch's settings.
+    pub config: &'a BatchConfig,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+fn read_marker(path: &Path) -> Option<Marker> {
+    let m: Marker = crate::io::read_json(path).ok()?;
+    (m.format == MARKER_FORMAT && m.version == MARKER_VERSION).then_some(m)
+}
+
+/// Removes temporary files a killed run left in `dir` (`.NAME.PID.tmp`, see
+/// [`crate::io::write_atomic`]); only called on folders this process alone writes.
+fn remove_stale_temporaries(dir: &Path) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.starts_with('.') && name.ends_with(".tmp") {
+            // A leftover that cannot be removed is harmless: it is never read.
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
+}
+
+/// Processes one subject into `out/<id>/` and returns its summary record; never fails:
+/// every error becomes a failed record with the error's one line as its reason.
+pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> SubjectRecord {
+    let start = Instant::now();
+    let dir = out.join(&subject.id);
+    let marker_path = dir.join(MARKER_FILE);
+    let previous = read_marker(&marker_path);
+    let mut timings = StageTimings::default();
+    let outcome = (|| -> Result<Processed> {
+        crate::io::create_dir(&dir)?;
+        remove_stale_temporaries(&dir);
+        let inputs = input_hash(subject)?;
+        let landmarks_now = file_hash(&dir.join(LANDMARKS_FILE));
+        let settings = shared.config.fingerprint();
+        if let Some(m) = &previous {
+            let up_to_date = shared.config.redo == super::Redo::Changed
+                && m.record.status != Status::Failed
+                && m.input_sha256 == inputs
+                && m.settings == settings
+                && m.landmarks_sha256 == landmarks_now
+                && m.outputs.iter().all(|f| dir.join(f).is_file());
+            if up_to_date {
+                let mut record = m.record.clone();
+                record.status = Status::Skipped;
+                return Ok(Processed::UpToDate(record));
+            }
+        }
+        // The operator edited the landmark file this batch wrote: it is the existing file.
+        let edited = previous
+            .as_ref()
+            .and_then(|m| m.landmarks_sha256.as_ref())
+            .is_some_and(|h| landmarks_now.as_ref().is_some_and(|now| now != h));
+        let mut written_landmarks = None;
+        let result = fit_one(
+            subject,
+            &dir,
+            edited,
+            shared,
+            &mut timings,
+            &mut written_landmarks,
+        );
+        Ok(Processed::Ran {
+            result,
+            inputs,
+            settings,
+            written_landmarks,
+        })
+    })();
+    let (record, marker) = match outcome {
+        Ok(Processed::UpToDate(record)) => return record,
+        Ok(Processed::Ran {
+            result,
+            inputs,
+            settings,
+            written_landmarks,
+        }) => {
+            timings.total = ms(start);
+            let landmarks_sha256 = match &written_landmarks {
+                Some(_) => file_hash(&dir.join(LANDMARKS_FILE)),
+                // Nothing written: keep what the last marker knew, so an operator's edit
+                // of a failed subject's file is still recognised as one next time.
+                None => previous.as_ref().and_then(|m| m.landmarks_sha256.clone()),
+            };
+            let (record, outputs) = match result {
+                Ok((mut record, outputs)) => {
+                    record.timings_ms = timings;
+                    (record, outputs)
+                }
+                Err(e) => (
+                    SubjectRecord::failed(&subject.id, e.to_string(), timings),
+                    written_landmarks
+                        .iter()
+                        .map(|_| LANDMARKS_FILE.to_owned())
+                        .collect(),
+                ),
+            };
+            let marker = Marker {
+                format: MARKER_FORMAT.into(),
+                version: MARKER_VERSION,
+                facefit_version: env!("CARGO_PKG_VERSION").into(),
+                settings,
+                input_sha256: inputs,
+                landmarks_sha256,
+                outputs,
+                record: record.clone(),
+            };
+            (record, Some(marker))
+        }
+        Err(e) => {
+            timings.total = ms(start);
+            (
+                SubjectRecord::failed(&subject.id, e.to_string(), timings),
+                None,
+            )
+        }
+    };
+    if let Some(marker) = marker {
+        if let Err(e) = crate::io::write_json_atomic(&marker_path, &marker) {
+            // The outputs are there but unrecorded: the subject is redone next time.
+            let mut failed = SubjectRecord::failed(&subject.id, e.to_string(), timings);
+            failed.warnings = record.warnings;
+            return failed;
+        }
+    }
+    record
+}
+
+enum Processed {
+    UpToDate(SubjectRecord),
+    Ran {
+        result: Result<(SubjectRecord, Vec<String>)>,
+        inputs: String,
+        settings: String,
+        written_landmarks: Option<PathBuf>,
+    },
+}
+
+/// A photo's name as seen from `dir`, with forward slashes so the file travels.
+fn name_from(dir: &Path, photo: &Path) -> String {
+    relative_to(photo, dir).to_string_lossy().replace('\\', "/")
+}
+
+fn fit_one(
+    subject: &SubjectInputs,
+    dir: &Path,
+    edited: bool,
+    shared: &Shared<'_>,
+    timings: &mut StageTimings,
+    written_landmarks: &mut Option<PathBuf>,
+) -> Result<(SubjectRecord, Vec<String>)> {
+    if let Some(problem) = &subject.problem {
+        return Err(Error::invalid(&subject.dir, problem.clone()));
+    }
+    let cfg = shared.config;
+    let out_landmarks = dir.join(LANDMARKS_FILE);
+    // The file whose manual points are kept: the operator's edit of our output, else the
+    // operator's file in the photo set, else none (a name that does not exist).
+    let existing = if edited {
+        out_landmarks.clone()
+    } else if let Some(l) = &subject.landmarks {
+        l.clone()
+    } else {
+        dir.join(".no-existing-landmarks.json")
+    };
+    let t = Instant::now();
+    let photos = Photos {
+        front: subject.front.clone(),
+        side: subject.side.clone(),
+    };
+    let outcome = detect_files(&photos, &existing, &subject.id, shared.generic, &cfg.detect)?;
+    let mut file = outcome.file;
+    // The merged file names its photos as the existing file did (relative to the photo
+    // set); the output file lives in OUT/<id>/, so name them from there.
+    let source_dir = existing.parent().unwrap_or(Path::new("."));
+    for (view, photo) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
+        let info = match view {
+            View::Front => file.views.front.as_mut(),
+            View::Side => file.views.side.as_mut(),
+        };
+        let Some(info) = info else { continue };
+        info.image = match photo {
+            Some(p) => name_from(dir, p),
+            None => name_from(dir, &source_dir.join(&info.image)),
+        };
+    }
+    file.save(&out_landmarks)?;
+    *written_landmarks = Some(out_landmarks.clone());
+    timings.detect = ms(t);
+
+    let t = Instant::now();
+    let (file, fitted) = fit_subject(shared.generic, &out_landmarks, &cfg.fit)?;
+    let total_fit = ms(t);
+    timings.texture = fitted.timings_ms.get("texture").copied().unwrap_or(0.0);
+    timings.fit = (total_fit - timings.texture).max(0.0);
+
+    let t = Instant::now();
+    write_outputs(dir, &out_landmarks, &file, &fitted, shared.expressions)?;
+    timings.export = ms(t);
+
+    let mut warnings = outcome.warnings;
+    warnings.extend(fitted.fitted.report.warnings.iter().cloned());
+    warnings.extend(fitted.warnings.iter().cloned());
+    if subject.side.is_none() {
+        warnings.insert(
+            0,
+            "side photo missing: fitted from the front alone, depth from the generic model".into(),
+        );
+    } else if subject.front.is_none() {
+        warnings.insert(
+            0,
+            "front photo missing: fitted from the side alone, width from the generic model".into(),
+        );
+    }
+    let views = match (file.has_view(View::Front), file.has_view(View::Side)) {
+        (true, true) => "front+side",
+        (true, false) => "front",
+        (false, _) => "side",
+    };
+    let (mean, min, review) = confidences(&file, cfg.review_below);
+    let mut outputs: Vec<String> = vec![LANDMARKS_FILE.to_owned()];
+    outputs.extend(OUTPUT_FILES.iter().map(|f| (*f).to_owned()));
+    Ok((
+        SubjectRecord {
+            subject: subject.id.clone(),
+            status: Status::Done,
+            reason: None,
+            views: Some(views.to_owned()),
+            warnings,
+            timings_ms: StageTimings::default(),
+            confidence_mean: mean,
+            confidence_min: min,
+            review,
+        },
+        outputs,
+    ))
+}
+
+/// Mean and minimum confidence of the detector's (`auto`) points, and those below
+/// `review_below`, least confident first (ties in the scheme's order).
+pub fn confidences(
+    file: &LandmarkFile,
+    review_below: f64,
+) -> (Option<f64>, Option<f64>, Vec<ReviewPoint>) {
+    let mut all = Vec::new();
+    for view in View::ALL {
+        for (id, obs) in file.observations_in(view) {
+            if let Observation::Seen(s) = obs {
+                if let (Source::Auto, Some(c)) = (s.source, s.confidence) {
+                    all.push((id, view, c));
+                }
+            }
+        }
+    }
+    if all.is_empty() {
+        return (None, None, Vec::new());
+    }
+    let mean = all.iter().map(|(_, _, c)| c).sum::<f64>() / all.len() as f64;
+    let min = all.iter().map(|(_, _, c)| *c).fold(f64::INFINITY, f64::min);
+    let mut low: Vec<_> = all
+        .into_iter()
+        .filter(|(_, _, c)| *c < review_below)
+        .collect();
+    low.sort_by(|a, b| a.2.total_cmp(&b.2));
+    let review = low
+        .into_iter()
+        .map(|(id, view, c)| ReviewPoint {
+            point: id.to_string(),
+            view: view.to_string(),
+            confidence: c,
+        })
+        .collect();
+    (Some(mean), Some(min), review)
+}
