@@ -20,12 +20,26 @@ pub fn load_photo(path: &Path) -> Result<RgbImage> {
         path: path.to_path_buf(),
         message,
     };
-    let reader = ImageReader::open(path)
-        .map_err(|e| Error::io(path, e))?
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    let mut reader = ImageReader::new(std::io::Cursor::new(&bytes))
         .with_guessed_format()
         .map_err(|e| Error::io(path, e))?;
     if reader.format().is_none() {
+        // Unrecognised content: go by the extension, so a .png that is not one is reported
+        // as an unreadable image rather than as an unknown format.
+        if let Ok(f) = image::ImageFormat::from_path(path) {
+            reader.set_format(f);
+        }
+    }
+    if reader.format().is_none() {
         return Err(bad("not a JPEG or PNG image".into()));
+    }
+    // The JPEG decoder fills a cut-off file's missing rows with grey and reports success;
+    // a photo half grey would be fitted as if it were whole, so refuse it here.
+    if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(&bytes) {
+        return Err(bad(
+            "not a readable image (corrupt or truncated?): the JPEG data ends before its end marker".into(),
+        ));
     }
     let mut decoder = reader
         .into_decoder()
@@ -52,6 +66,54 @@ pub fn load_photo(path: &Path) -> Result<RgbImage> {
     Ok(img.to_rgb8())
 }
 
+/// Whether a JPEG's marker structure runs to its end-of-image marker: segments are skipped
+/// by their lengths and entropy-coded data (where a 0xFF byte is always followed by 0x00 or
+/// a restart marker) is scanned to the next marker, so an embedded thumbnail's end marker
+/// is not mistaken for the photo's. Bytes after the end marker (some phones append data)
+/// are allowed.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    const MARKER: u8 = 0xFF;
+    const END_OF_IMAGE: u8 = 0xD9;
+    const START_OF_SCAN: u8 = 0xDA;
+    const STUFFED_ZERO: u8 = 0x00;
+    const RESTARTS: std::ops::RangeInclusive<u8> = 0xD0..=0xD7;
+    // After the start-of-image marker FF D8.
+    let mut i = 2;
+    while i + 1 < bytes.len() {
+        if bytes[i] != MARKER {
+            return false;
+        }
+        let kind = bytes[i + 1];
+        i += 2;
+        match kind {
+            // Fill bytes before a marker.
+            MARKER => i -= 1,
+            END_OF_IMAGE => return true,
+            k if RESTARTS.contains(&k) => {}
+            _ => {
+                let Some(len) = bytes.get(i..i + 2) else {
+                    return false;
+                };
+                i += usize::from(u16::from_be_bytes([len[0], len[1]]));
+                if kind == START_OF_SCAN {
+                    // Entropy-coded data up to the next marker that is not a stuffed zero
+                    // or a restart.
+                    loop {
+                        let Some(b) = bytes.get(i..i + 2) else {
+                            return false;
+                        };
+                        if b[0] == MARKER && b[1] != STUFFED_ZERO && !RESTARTS.contains(&b[1]) {
+                            break;
+                        }
+                        i += 1;
+                    }
+                }
+            }
+        }
+    }
+    false
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -74,6 +136,36 @@ mod tests {
             err.contains("front.jpg") && err.contains("truncated"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn a_photo_sized_jpeg_cut_anywhere_is_refused_and_a_whole_one_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let img = RgbImage::from_fn(400, 300, |x, y| {
+            image::Rgb([(x % 251) as u8, (y % 241) as u8, ((x * y) % 239) as u8])
+        });
+        let mut bytes = Vec::new();
+        image::DynamicImage::ImageRgb8(img)
+            .write_to(
+                &mut std::io::Cursor::new(&mut bytes),
+                image::ImageFormat::Jpeg,
+            )
+            .unwrap();
+        let path = dir.path().join("side.jpg");
+        std::fs::write(&path, &bytes).unwrap();
+        assert_eq!(load_photo(&path).unwrap().dimensions(), (400, 300));
+        let mut trailing = bytes.clone();
+        trailing.extend_from_slice(b"appended by a phone");
+        std::fs::write(&path, &trailing).unwrap();
+        assert!(load_photo(&path).is_ok(), "bytes after the end marker");
+        for keep in [bytes.len() / 2, bytes.len() - 2, bytes.len() * 9 / 10] {
+            std::fs::write(&path, &bytes[..keep]).unwrap();
+            let err = load_photo(&path).unwrap_err().to_string();
+            assert!(
+                err.contains("side.jpg") && err.contains("truncated"),
+                "{keep}: {err}"
+            );
+        }
     }
 
     #[test]

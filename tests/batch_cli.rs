@@ -29,7 +29,11 @@ fn sample() -> PathBuf {
 }
 
 fn batch(cwd: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["batch", "in", "-o", "out", "--texture-size", TEXTURE];
+    batch_to(cwd, "out", extra)
+}
+
+fn batch_to(cwd: &Path, out: &str, extra: &[&str]) -> Output {
+    let mut args = vec!["batch", "in", "-o", out, "--texture-size", TEXTURE];
     args.extend_from_slice(extra);
     facefit(&args, cwd)
 }
@@ -97,7 +101,11 @@ fn broken_subjects(root: &Path) {
 }
 
 fn summary(root: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(root.join("out/summary.json")).unwrap()).unwrap()
+    summary_at(&root.join("out"))
+}
+
+fn summary_at(out: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
 }
 
 fn records(s: &Value) -> BTreeMap<String, Value> {
@@ -185,13 +193,6 @@ fn a_set_with_every_broken_kind_fits_the_rest_exits_3_and_a_rerun_redoes_only_ed
     let o = batch(root, &["--jobs", "2"]);
     let (out, err) = (text(&o.stdout), text(&o.stderr));
     assert_eq!(o.status.code(), Some(3), "stdout: {out}\nstderr: {err}");
-    assert!(
-        out.contains("4 done, 0 skipped, 4 failed; summary in out/summary.json"),
-        "{out}"
-    );
-    // Not a terminal: no progress bar, one line per failed subject.
-    assert!(!err.contains('\r') && !err.contains("ETA"), "{err}");
-    assert_eq!(err.lines().count(), 4, "{err}");
     let s = summary(root);
     let r = records(&s);
     let want = [
@@ -211,6 +212,13 @@ fn a_set_with_every_broken_kind_fits_the_rest_exits_3_and_a_rerun_redoes_only_ed
             .map(|(a, b)| (a.to_string(), b.to_string()))
             .collect(),
     );
+    assert!(
+        out.contains("4 done, 0 skipped, 4 failed; summary in out/summary.json"),
+        "{out}"
+    );
+    // Not a terminal: no progress bar, one line per failed subject.
+    assert!(!err.contains('\r') && !err.contains("ETA"), "{err}");
+    assert_eq!(err.lines().count(), 4, "{err}");
     let reason = |id: &str| r[id]["reason"].as_str().unwrap().to_owned();
     for (id, needles) in [
         ("bad-jpeg", &["front.jpg", "truncated"][..]),
@@ -338,22 +346,9 @@ fn a_batch_killed_midway_resumes_to_the_same_summary_as_an_uninterrupted_run() {
     let n = 6;
     sample_set(root, n);
     std::fs::create_dir_all(root.join("in/zz-empty")).unwrap();
-    let whole = tempfile::tempdir().unwrap();
-    let o = facefit(
-        &[
-            "batch",
-            root.join("in").to_str().unwrap(),
-            "-o",
-            "out",
-            "--texture-size",
-            TEXTURE,
-            "--jobs",
-            "1",
-        ],
-        whole.path(),
-    );
+    let o = batch_to(root, "whole", &["--jobs", "1"]);
     assert_eq!(o.status.code(), Some(3), "{}", text(&o.stderr));
-    let uninterrupted = summary(whole.path());
+    let uninterrupted = summary_at(&root.join("whole"));
 
     let mut child = Command::new(env!("CARGO_BIN_EXE_facefit"))
         .args([
@@ -453,7 +448,7 @@ fn shards_split_the_set_disjointly_and_merge_into_the_unsharded_summary() {
     for i in 14..40 {
         std::fs::create_dir_all(root.join(format!("in/e{i:02}"))).unwrap();
     }
-    let o = batch(root, &["--shard", "1/3", "-o", "out2"]);
+    let o = batch_to(root, "out2", &["--shard", "1/3"]);
     assert!(matches!(o.status.code(), Some(0 | 3)));
     let part: Value = serde_json::from_str(
         &std::fs::read_to_string(root.join("out2/summary-shard-1-of-3.json")).unwrap(),
