@@ -47,10 +47,11 @@ pub enum Progress {
     Hidden,
 }
 
-/// Detector confidence below which a point is listed for the operator to look at: the
-/// detector reports ~0.8-0.95 for a clean feature and halves it for a contradicted or
-/// prior-placed one, so under 0.5 means "probably guessed".
-pub const DEFAULT_REVIEW_BELOW: f64 = 0.5;
+/// Detector confidence below which a point is listed for the operator to look at. On 200
+/// clean synthetic subjects (README, Results) points under 0.4 had a mean error of 0.12 to
+/// 0.22 of the normalising distance, beyond the 0.08 that counts as a failure; points
+/// above it, 0.086 and less.
+pub const DEFAULT_REVIEW_BELOW: f64 = 0.4;
 
 /// Every tunable of a batch.
 #[derive(Clone, Debug, PartialEq)]

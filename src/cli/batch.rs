@@ -49,8 +49,8 @@ pub enum BatchSettings {
         input: PathBuf,
         /// The output folder.
         out: PathBuf,
-        /// Everything else.
-        config: BatchConfig,
+        /// Everything else (boxed: it carries the detector's and fitter's configs).
+        config: Box<BatchConfig>,
     },
     /// Join shard summaries.
     Merge {
@@ -135,7 +135,11 @@ impl BatchArgs {
             )));
         }
         config.review_below = self.review_below;
-        Ok(BatchSettings::Run { input, out, config })
+        Ok(BatchSettings::Run {
+            input,
+            out,
+            config: Box::new(config),
+        })
     }
 }
 
