@@ -263,7 +263,11 @@ fn a_set_with_every_broken_kind_fits_the_rest_exits_3_and_a_rerun_redoes_only_ed
     .unwrap();
     assert_eq!(lm["points"]["pronasale"]["front"]["x"], 401.5);
     assert_eq!(lm["points"]["pronasale"]["front"]["source"], "manual");
-    assert_eq!(lm["views"]["front"]["image"], "../../in/operator/front.png");
+    assert_eq!(lm["views"]["front"]["image"], "front.png");
+    assert_eq!(
+        std::fs::read(root.join("out/operator/front.png")).unwrap(),
+        std::fs::read(op.join("front.png")).unwrap()
+    );
     assert!(
         digest_tree(&root.join("in")) == input_before,
         "IN was written"
@@ -314,9 +318,12 @@ fn a_set_with_every_broken_kind_fits_the_rest_exits_3_and_a_rerun_redoes_only_ed
     edited["points"]["stomion"]["front"] =
         serde_json::json!({"x": 398.25, "y": 640.5, "source": "manual"});
     std::fs::write(&out_lm, serde_json::to_string_pretty(&edited).unwrap()).unwrap();
+    // A fixed subject is retried: the wall's front photo replaced by a real one.
+    std::fs::copy(sample().join("front.png"), root.join("in/wall/front.png")).unwrap();
     let o = batch(root, &["--jobs", "2"]);
     assert_eq!(o.status.code(), Some(3));
     let st = status_of(&summary(root));
+    assert_eq!(st["wall"], "done");
     assert_eq!(st["good-a"], "done");
     assert_eq!(st["good-b"], "skipped");
     let lm: Value = serde_json::from_str(&std::fs::read_to_string(&out_lm).unwrap()).unwrap();
@@ -325,7 +332,7 @@ fn a_set_with_every_broken_kind_fits_the_rest_exits_3_and_a_rerun_redoes_only_ed
 
     // --force redoes every subject.
     let o = batch(root, &["--jobs", "2", "--force"]);
-    assert!(text(&o.stdout).contains("4 done, 0 skipped, 4 failed"));
+    assert!(text(&o.stdout).contains("5 done, 0 skipped, 3 failed"));
 }
 
 /// Subject folders `in/k00..` of sample copies.

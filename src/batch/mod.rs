@@ -29,8 +29,9 @@ use summary::{ShardInfo, Status, Summary};
 /// Which subjects a run redoes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Redo {
-    /// Only those not yet done or whose inputs, landmark edits or settings changed, and
-    /// those that failed (a failure may have been a full disk or a since-fixed photo).
+    /// Only those not yet processed or whose inputs, landmark edits or settings changed,
+    /// and failures from an I/O error (a full disk); other failures are final until their
+    /// inputs change (fix the photo, add an operator's landmark file).
     #[default]
     Changed,
     /// Every subject (`--force`).
@@ -197,4 +198,28 @@ pub fn run_batch(input: &Path, out: &Path, config: &BatchConfig) -> Result<Batch
         summary,
         summary_path,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_settings_fingerprint_follows_what_shapes_outputs_and_not_parallelism() {
+        let base = BatchConfig::default();
+        let more_jobs = BatchConfig {
+            jobs: base.jobs + 3,
+            shard: Shard { index: 1, count: 2 },
+            redo: Redo::All,
+            progress: Progress::Hidden,
+            ..base.clone()
+        };
+        assert_eq!(base.fingerprint(), more_jobs.fingerprint());
+        let mut texture = base.clone();
+        texture.fit.texture.size /= 2;
+        assert_ne!(base.fingerprint(), texture.fingerprint());
+        let mut threshold = base.clone();
+        threshold.review_below = 0.2;
+        assert_ne!(base.fingerprint(), threshold.fingerprint());
+    }
 }

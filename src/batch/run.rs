@@ -53,6 +53,10 @@ pub struct Marker {
     pub outputs: Vec<String>,
     /// The outcome (status `done` or `failed`).
     pub record: SubjectRecord,
+    /// Whether a failure may pass on its own (an I/O error: a full disk, a network file
+    /// system hiccup), so the next run retries it even with the same inputs.
+    #[serde(default)]
+    pub retry: bool,
 }
 
 /// What the run shares between subjects: the models, loaded once.
@@ -104,15 +108,19 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
         let landmarks_now = file_hash(&dir.join(LANDMARKS_FILE));
         let settings = shared.config.fingerprint();
         if let Some(m) = &previous {
+            // A failure is final for the same inputs (the same photo gives the same
+            // refusal) unless it was an I/O error.
             let up_to_date = shared.config.redo == super::Redo::Changed
-                && m.record.status != Status::Failed
+                && !(m.record.status == Status::Failed && m.retry)
                 && m.input_sha256 == inputs
                 && m.settings == settings
                 && m.landmarks_sha256 == landmarks_now
                 && m.outputs.iter().all(|f| dir.join(f).is_file());
             if up_to_date {
                 let mut record = m.record.clone();
-                record.status = Status::Skipped;
+                if record.status == Status::Done {
+                    record.status = Status::Skipped;
+                }
                 return Ok(Processed::UpToDate(record));
             }
         }
@@ -152,10 +160,10 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
                 // of a failed subject's file is still recognised as one next time.
                 None => previous.as_ref().and_then(|m| m.landmarks_sha256.clone()),
             };
-            let (record, outputs) = match result {
+            let (record, outputs, retry) = match result {
                 Ok((mut record, outputs)) => {
                     record.timings_ms = timings;
-                    (record, outputs)
+                    (record, outputs, false)
                 }
                 Err(e) => (
                     SubjectRecord::failed(&subject.id, e.to_string(), timings),
@@ -163,6 +171,7 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
                         .iter()
                         .map(|_| LANDMARKS_FILE.to_owned())
                         .collect(),
+                    matches!(e, Error::Io { .. }),
                 ),
             };
             let marker = Marker {
@@ -174,6 +183,7 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
                 landmarks_sha256,
                 outputs,
                 record: record.clone(),
+                retry,
             };
             (record, Some(marker))
         }
@@ -211,6 +221,28 @@ fn name_from(dir: &Path, photo: &Path) -> String {
     relative_to(photo, dir).to_string_lossy().replace('\\', "/")
 }
 
+/// Puts the photo `src` at `dest` atomically: a hard link where the file system allows
+/// (no second copy of every photo; the bytes in IN are not touched), else a copy.
+///
+/// # Errors
+/// [`Error::Io`] naming `dest` when neither works.
+fn place_photo(src: &Path, dest: &Path) -> Result<()> {
+    let name = dest
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = dest.with_file_name(format!(".{name}.{}.tmp", std::process::id()));
+    let _ = std::fs::remove_file(&tmp);
+    if std::fs::hard_link(src, &tmp).is_err() {
+        std::fs::copy(src, &tmp).map_err(|e| Error::io(dest, e))?;
+    }
+    let renamed = std::fs::rename(&tmp, dest);
+    // Renaming a link over another link to the same file does nothing and leaves the
+    // temporary name behind (POSIX): remove it either way.
+    let _ = std::fs::remove_file(&tmp);
+    renamed.map_err(|e| Error::io(dest, e))
+}
+
 fn fit_one(
     subject: &SubjectInputs,
     dir: &Path,
@@ -240,9 +272,12 @@ fn fit_one(
     };
     let outcome = detect_files(&photos, &existing, &subject.id, shared.generic, &cfg.detect)?;
     let mut file = outcome.file;
-    // The merged file names its photos as the existing file did (relative to the photo
-    // set); the output file lives in OUT/<id>/, so name them from there.
+    // The photos go beside the output landmark file, so OUT/<id>/ is self-contained (the
+    // review page serves only photos inside a subject's folder) and the file names them
+    // plainly. A view the existing file declares without a photo now keeps a path to where
+    // that file said it was.
     let source_dir = existing.parent().unwrap_or(Path::new("."));
+    let mut placed = Vec::new();
     for (view, photo) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
         let info = match view {
             View::Front => file.views.front.as_mut(),
@@ -250,7 +285,15 @@ fn fit_one(
         };
         let Some(info) = info else { continue };
         info.image = match photo {
-            Some(p) => name_from(dir, p),
+            Some(p) => {
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .ok_or_else(|| Error::invalid(p, "not a file name"))?;
+                place_photo(p, &dir.join(&name))?;
+                placed.push(name.clone());
+                name
+            }
             None => name_from(dir, &source_dir.join(&info.image)),
         };
     }
@@ -288,7 +331,8 @@ fn fit_one(
         (false, _) => "side",
     };
     let (mean, min, review) = confidences(&file, cfg.review_below);
-    let mut outputs: Vec<String> = vec![LANDMARKS_FILE.to_owned()];
+    let mut outputs = placed;
+    outputs.push(LANDMARKS_FILE.to_owned());
     outputs.extend(OUTPUT_FILES.iter().map(|f| (*f).to_owned()));
     Ok((
         SubjectRecord {
@@ -341,4 +385,71 @@ pub fn confidences(
         })
         .collect();
     (Some(mean), Some(min), review)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::PixelPoint;
+    use crate::landmarks::file::{ViewInfo, Views};
+    use crate::landmarks::scheme::{LandmarkId, Midline};
+
+    #[test]
+    fn confidences_average_the_detector_points_and_list_the_weak_ones_weakest_first() {
+        let views = Views::new(Some(ViewInfo::new("front.png", 100, 100, None, None)), None);
+        let mut file = LandmarkFile::new("s", views, Default::default()).unwrap();
+        let p = PixelPoint::new(10.0, 10.0);
+        file.set(
+            LandmarkId::Midline(Midline::Nasion),
+            View::Front,
+            Observation::auto(p, 0.9),
+        );
+        file.set(
+            LandmarkId::Midline(Midline::Stomion),
+            View::Front,
+            Observation::auto(p, 0.3),
+        );
+        file.set(
+            LandmarkId::Midline(Midline::Menton),
+            View::Front,
+            Observation::auto(p, 0.1),
+        );
+        // An operator's point has no confidence and is not counted.
+        file.set(
+            LandmarkId::Midline(Midline::Pronasale),
+            View::Front,
+            Observation::manual(p),
+        );
+        let (mean, min, review) = confidences(&file, 0.4);
+        assert!((mean.unwrap() - 1.3 / 3.0).abs() < 1e-12);
+        assert_eq!(min, Some(0.1));
+        let ids: Vec<&str> = review.iter().map(|r| r.point.as_str()).collect();
+        assert_eq!(ids, ["menton", "stomion"]);
+        assert_eq!(review[0].view, "front");
+    }
+
+    #[test]
+    fn a_photo_is_placed_twice_without_leaving_a_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let src = dir.path().join("src.png");
+        std::fs::write(&src, b"photo").unwrap();
+        let dest = dir.path().join("front.png");
+        place_photo(&src, &dest).unwrap();
+        place_photo(&src, &dest).unwrap();
+        assert_eq!(std::fs::read(&dest).unwrap(), b"photo");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn stale_temporaries_are_removed_and_finished_files_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join(".model.json.123.tmp"), b"half").unwrap();
+        std::fs::write(dir.path().join("model.json"), b"{}").unwrap();
+        remove_stale_temporaries(dir.path());
+        let names: Vec<String> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["model.json"]);
+    }
 }

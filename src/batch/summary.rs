@@ -327,8 +327,13 @@ pub fn merge(out: &Path) -> Result<Summary> {
         return Err(Error::invalid(
             out,
             format!(
-                "shard {} of {count} has no summary yet (not run, or still running)",
-                missing.join(", ")
+                "{} {} no summary yet (not run, or still running)",
+                if missing.len() == 1 {
+                    "shard"
+                } else {
+                    "shards"
+                },
+                missing.join(", ") + if missing.len() == 1 { " has" } else { " have" }
             ),
         ));
     }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 /// Flags of `facefit batch`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  facefit batch photos -o out\n  facefit batch photos -o out --jobs 2 --texture-size 512\n  facefit batch photos -o out --shard 0/4     # one of 4 machines (K counts from 0)\n  facefit batch --merge out                 # join the 4 shards' summaries\n\nIN holds one folder per subject (front.*, side.*, optionally an operator's landmarks.json);\nOUT/<id>/ gets that subject's landmarks.json and fit outputs, OUT/summary.json and .csv the\noutcome of every subject. A second run redoes only subjects whose inputs, landmark edits or\nsettings changed, and those that failed. Exit 0 when all are fitted, 3 when some failed."
+    after_help = "Examples:\n  facefit batch photos -o out\n  facefit batch photos -o out --jobs 2 --texture-size 512\n  facefit batch photos -o out --shard 0/4     # one of 4 machines (K counts from 0)\n  facefit batch --merge out                 # join the 4 shards' summaries\n\nIN holds one folder per subject (front.*, side.*, optionally an operator's landmarks.json);\nOUT/<id>/ gets that subject's landmarks.json and fit outputs, OUT/summary.json and .csv the\noutcome of every subject. A second run redoes only subjects whose inputs, landmark edits or\nsettings changed (failures too: a fixed photo is retried, an unchanged one is not). Exit 0 when all are fitted, 3 when some failed."
 )]
 pub struct BatchArgs {
     /// The photo set: one folder per subject.
@@ -186,4 +186,18 @@ pub fn run(s: &BatchSettings) -> Result<i32> {
     } else {
         super::EXIT_OK
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_path_that_does_not_exist_yet_resolves_through_its_existing_ancestor() {
+        let dir = tempfile::tempdir().unwrap();
+        let real = std::fs::canonicalize(dir.path()).unwrap();
+        let p = absolute(&dir.path().join("a/b"));
+        assert_eq!(p, real.join("a").join("b"));
+        assert!(p.starts_with(absolute(dir.path())));
+    }
 }
