@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # The bulk-run demonstration: 200 synthetic subjects (seed 1, clean, 800 x 1000),
-# 5 of them broken one way each, through `facefit batch`; then a rerun with nothing changed
+# 4 of them broken in place (truncated JPEG, wall, no side photo, NaN landmarks) plus an
+# empty 201st folder, through `facefit batch`; then a rerun with nothing changed
 # and a rerun after one landmark edit. Prints counts, wall times and exit codes.
 # Usage: scripts/batch_200.sh [FACEFIT_BINARY] [WORK_DIR] [EXTRA BATCH FLAGS...]
 set -uo pipefail
