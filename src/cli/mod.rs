@@ -4,6 +4,7 @@
 //! some subjects failed.
 
 mod animate;
+mod batch;
 mod demo;
 mod detect;
 mod eval;
@@ -19,6 +20,8 @@ pub const EXIT_OK: i32 = 0;
 pub const EXIT_FAILED: i32 = 1;
 /// Exit code: the command line was wrong.
 pub const EXIT_USAGE: i32 = 2;
+/// Exit code: a batch finished but some subjects failed (see its summary).
+pub const EXIT_BATCH_PARTIAL: i32 = 3;
 
 /// facefit: two photos of a face, front and side, to an animation-ready 3D face with
 /// Waters' muscles, and its animation.
@@ -48,6 +51,8 @@ enum Command {
     Synth(synth::SynthArgs),
     /// Detection and fit accuracy on a set whose subjects carry truth files.
     Eval(eval::EvalArgs),
+    /// A whole photo set, in parallel, resumable, one failure never stopping the rest.
+    Batch(batch::BatchArgs),
 }
 
 /// Runs the command line and returns the process exit code.
@@ -69,6 +74,10 @@ pub fn main() -> i32 {
         Command::Review(a) => a.settings().and_then(review::run),
         Command::Synth(a) => a.settings().and_then(|s| synth::run(&s)),
         Command::Eval(a) => a.settings().and_then(|s| eval::run(&s)),
+        Command::Batch(a) => match a.settings().and_then(|s| batch::run(&s)) {
+            Ok(code) => return code,
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => EXIT_OK,
