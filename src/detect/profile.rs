@@ -142,11 +142,26 @@ const BG_TERMS: usize = 5;
 /// Border samples farther than this many median residuals from the first fit are dropped
 /// before the second (hair or a shoulder touching the border).
 const BG_OUTLIER: f64 = 3.0;
+/// Quantile of the border residuals at each end of the backdrop's colour segment: 1%,
+/// so a few border pixels of hair or shoulder do not widen it.
+const BG_SPAN_QUANTILE: f64 = 0.01;
+/// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
+/// hair or a shoulder reaching a tenth of the border does not raise it.
+const BORDER_QUANTILE: f64 = 0.9;
+/// The threshold in backdrop spreads: three, well clear of the backdrop's own variation
+/// and still far below a face's contrast on any backdrop that shows it.
+const BORDER_MARGIN: f64 = 3.0;
 
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
 struct BackgroundModel {
     coef: [[f64; BG_TERMS]; 3],
+    /// The border residuals' principal colour direction (unit) and the range they span
+    /// along it: a mottled or two-tone backdrop varies between two colours, so its
+    /// residuals lie on a segment in colour space, and a pixel's distance from the
+    /// backdrop is its distance from that segment rather than from the mean.
+    axis: [f64; 3],
+    span: (f64, f64),
     /// Median colour distance of the border samples from the model: the backdrop's grain.
     noise: f64,
 }
@@ -204,6 +219,8 @@ impl BackgroundModel {
         let all: Vec<_> = samples.iter().collect();
         let first = BackgroundModel {
             coef: solve(&all),
+            axis: [0.0; 3],
+            span: (0.0, 0.0),
             noise: 0.0,
         };
         let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
@@ -221,10 +238,41 @@ impl BackgroundModel {
                 ..first
             };
         }
-        let second = BackgroundModel {
+        let mut second = BackgroundModel {
             coef: solve(&kept),
+            axis: [0.0; 3],
+            span: (0.0, 0.0),
             noise: 0.0,
         };
+        // The principal direction of the residuals and their range along it (robust
+        // percentiles, so a strand of hair on the border does not stretch it).
+        let resid: Vec<[f64; 3]> = kept
+            .iter()
+            .map(|(t, c)| {
+                let m = second.eval(t);
+                [c[0] - m[0], c[1] - m[1], c[2] - m[2]]
+            })
+            .collect();
+        let mut cov = nalgebra::Matrix3::<f64>::zeros();
+        for r in &resid {
+            let v = nalgebra::Vector3::from_row_slice(r);
+            cov += v * v.transpose();
+        }
+        let eig = nalgebra::SymmetricEigen::new(cov / resid.len() as f64);
+        let k = eig.eigenvalues.imax();
+        let axis = [
+            eig.eigenvectors[(0, k)],
+            eig.eigenvectors[(1, k)],
+            eig.eigenvectors[(2, k)],
+        ];
+        let mut along: Vec<f64> = resid
+            .iter()
+            .map(|r| r[0] * axis[0] + r[1] * axis[1] + r[2] * axis[2])
+            .collect();
+        along.sort_by(f64::total_cmp);
+        let pick = |q: f64| along[((along.len() - 1) as f64 * q).round() as usize];
+        second.axis = axis;
+        second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
         BackgroundModel {
             noise: median(&mut r),
@@ -238,7 +286,18 @@ impl BackgroundModel {
 
     fn residual(&self, t: &[f64; BG_TERMS], c: &[f64; 3]) -> f64 {
         let m = self.eval(t);
-        (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt()
+        self.distance(&m, c)
+    }
+
+    /// Colour distance of `c` from the backdrop segment around the model colour `m`.
+    fn distance(&self, m: &[f64; 3], c: &[f64; 3]) -> f64 {
+        let r = [c[0] - m[0], c[1] - m[1], c[2] - m[2]];
+        let along = (r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2])
+            .clamp(self.span.0, self.span.1);
+        (0..3)
+            .map(|k| (r[k] - along * self.axis[k]).powi(2))
+            .sum::<f64>()
+            .sqrt()
     }
 
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
@@ -290,16 +349,33 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         for x in 0..w {
             let p = img.get_pixel(x as u32, y as u32).0;
             let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
-            let d2: f64 = (0..3).map(|c| (f64::from(p[c]) - m[c]).powi(2)).sum();
-            dist.set(x, y, d2.sqrt() as f32);
+            let c = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+            dist.set(x, y, bg.distance(&m, &c) as f32);
         }
     }
     // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
     let dist = dist.blurred(sigma);
-    let max = 255.0 * 3f64.sqrt();
-    let thr = otsu(&dist.data, max).max(cfg.min_contrast);
+    // The threshold from the backdrop's own spread, not from the whole image's histogram:
+    // a head is three populations (backdrop, skin, hair), and Otsu's method then splits
+    // skin from hair and floods the face as background. A pixel farther from the backdrop
+    // than the border's own pixels by a clear margin is not backdrop.
+    let mut border: Vec<f64> = (0..w)
+        .map(|x| f64::from(dist.data[x]))
+        .chain((0..h).flat_map(|y| {
+            [
+                f64::from(dist.data[y * w]),
+                f64::from(dist.data[y * w + w - 1]),
+            ]
+        }))
+        .collect();
+    border.sort_by(f64::total_cmp);
+    let spread = border
+        .get(((border.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
+        .copied()
+        .unwrap_or(0.0);
+    let thr = (BORDER_MARGIN * spread).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
     let mut queue = VecDeque::new();
@@ -329,6 +405,7 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
             }
         }
     }
+    keep_largest_foreground(&mut is_bg, w, h);
     let mut left = vec![None; h];
     let mut right = vec![None; h];
     let mut area = 0;
@@ -363,6 +440,48 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         }
     }
     (Outline { left, right, area }, dist, thr)
+}
+
+/// Marks every foreground component but the largest as background: specks of a mottled
+/// backdrop that pass the threshold are not the head, and the outline must be the head's.
+fn keep_largest_foreground(is_bg: &mut [bool], w: usize, h: usize) {
+    let mut label = vec![0u32; w * h];
+    let mut sizes = vec![0usize];
+    let mut queue = VecDeque::new();
+    for start in 0..w * h {
+        if is_bg[start] || label[start] != 0 {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        let mut size = 0;
+        label[start] = id;
+        queue.push_back(start);
+        while let Some(i) = queue.pop_front() {
+            size += 1;
+            let (x, y) = (i % w, i / w);
+            let n = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (y + 1 < h).then(|| i + w),
+            ];
+            for j in n.into_iter().flatten() {
+                if !is_bg[j] && label[j] == 0 {
+                    label[j] = id;
+                    queue.push_back(j);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    let Some(best) = (1..sizes.len()).max_by_key(|&k| sizes[k]) else {
+        return;
+    };
+    for (b, l) in is_bg.iter_mut().zip(&label) {
+        if *l != best as u32 {
+            *b = true;
+        }
+    }
 }
 
 /// How far the profile reaches towards the nose side per row (larger = more anterior):
