@@ -73,6 +73,20 @@ pub struct ProfileConfig {
     pub chin_window: (f64, f64),
     /// Bump or hollow depth, in hysteresis units, giving confidence 0.5.
     pub depth_half: f64,
+    /// Half-width of the window in which a lower-profile extremum must be the most (or
+    /// least) anterior, in nasion-to-nose-tip heights: the lips are ~0.15 of it apart, so
+    /// 0.06 keeps each lip's bump and the stomion's hollow separate.
+    pub extremum_window: f64,
+    /// Shallowest extremum (hysteresis units) offered to the lower chain: below half a
+    /// hysteresis step it is the outline's pixel staircase.
+    pub chain_min_depth: f64,
+    /// Spread of a lower point's row about its prior, as a fraction of its prior distance
+    /// below the nose tip, plus [`Self::chain_floor`] nasion-to-tip heights: faces'
+    /// lower-face to nose proportions vary by ~15%, and the columella's length by a few
+    /// millimetres whatever the face's size.
+    pub chain_spread: f64,
+    /// See [`Self::chain_spread`].
+    pub chain_floor: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -107,6 +121,10 @@ impl Default for ProfileConfig {
             menton_slope: 2.0,
             chin_window: (0.8, 1.6),
             depth_half: 2.0,
+            extremum_window: 0.06,
+            chain_min_depth: 0.5,
+            chain_spread: 0.15,
+            chain_floor: 0.06,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
@@ -654,6 +672,179 @@ fn walk(
     None
 }
 
+/// One candidate extremum of the lower profile: its row, kind and depth (pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Candidate {
+    row: usize,
+    kind: Extremum,
+    depth: f64,
+}
+
+/// Every strict local extremum of the curve in `from..=to`: a row that is the most (bump)
+/// or least (hollow) anterior within `window` rows each way, with its depth, the smaller of
+/// the curve's falls (rises) within the window on either side.
+fn extrema(o: &[Option<f64>], from: usize, to: usize, window: usize) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let to = to.min(o.len().saturating_sub(1));
+    for y in from..=to {
+        let Some(v) = o[y] else { continue };
+        let lo = y.saturating_sub(window);
+        let hi = (y + window).min(o.len() - 1);
+        for kind in [Extremum::Bump, Extremum::Hollow] {
+            let sign = match kind {
+                Extremum::Bump => 1.0,
+                Extremum::Hollow => -1.0,
+            };
+            let sv = sign * v;
+            let (mut ok, mut fall_a, mut fall_b) = (true, 0.0f64, 0.0f64);
+            for (j, u) in o.iter().enumerate().take(hi + 1).skip(lo) {
+                let Some(u) = u else {
+                    ok = false;
+                    break;
+                };
+                let su = sign * u;
+                // Ties go to the first row, so a flat top yields one candidate.
+                if su > sv || (su == sv && j < y) {
+                    ok = false;
+                    break;
+                }
+                if j < y {
+                    fall_a = fall_a.max(sv - su);
+                } else if j > y {
+                    fall_b = fall_b.max(sv - su);
+                }
+            }
+            let depth = fall_a.min(fall_b);
+            if ok && depth > 0.0 {
+                out.push(Candidate {
+                    row: y,
+                    kind,
+                    depth,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The lower midline points in their order down the face, with the extremum kind each is.
+const LOWER_CHAIN: [(Midline, Extremum); 5] = [
+    (Midline::Subnasale, Extremum::Hollow),
+    (Midline::LabraleSuperius, Extremum::Bump),
+    (Midline::Stomion, Extremum::Hollow),
+    (Midline::LabraleInferius, Extremum::Bump),
+    (Midline::Pogonion, Extremum::Bump),
+];
+
+/// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
+/// profile's extrema to them (dynamic programming): each point scores the log of its
+/// extremum's depth confidence plus a Gaussian log-prior on its row, the generic face's
+/// height below the nose tip scaled by this face's nasion-to-tip height with a spread of
+/// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
+/// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
+/// between its neighbours. One weak or missing lip then costs that point, not the chain:
+/// the old greedy walk took the first extremum of each kind and, when one was missed, every
+/// point below slid onto the next feature. Returns (point, row, confidence).
+fn lower_chain(
+    o: &[Option<f64>],
+    prn_y: usize,
+    nose: f64,
+    hyst: f64,
+    prior: &ShapePrior,
+    cfg: &ProfileConfig,
+) -> Vec<(Midline, usize, f64)> {
+    let my = |m| prior.get(LandmarkId::Midline(m)).1;
+    let model_nose = my(Midline::Pronasale) - my(Midline::Nasion);
+    if model_nose <= 0.0 || nose <= 0.0 {
+        return Vec::new();
+    }
+    let s = nose / model_nose;
+    let predicted: Vec<f64> = LOWER_CHAIN
+        .iter()
+        .map(|(m, _)| prn_y as f64 + s * (my(*m) - my(Midline::Pronasale)))
+        .collect();
+    let reach = (nose * cfg.chin_reach) as usize;
+    let window = ((cfg.extremum_window * nose).round() as usize).max(2);
+    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
+        .into_iter()
+        .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
+        .collect();
+    let score = |k: usize, c: &Candidate| -> f64 {
+        let conf = c.depth / (c.depth + cfg.depth_half * hyst);
+        let sigma = (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose)
+            .max(hyst);
+        let z = (c.row as f64 - predicted[k]) / sigma;
+        conf.ln() - 0.5 * z * z
+    };
+    let miss = cfg.prior_confidence.ln();
+    // best[k][state]: the best score of the first k points with the last assigned
+    // candidate `state - 1` (0: none yet), and the choice that led there.
+    let n = cands.len() + 1;
+    let mut best = vec![vec![f64::NEG_INFINITY; n]; LOWER_CHAIN.len() + 1];
+    let mut from = vec![vec![(0usize, None::<usize>); n]; LOWER_CHAIN.len() + 1];
+    best[0][0] = 0.0;
+    for (k, (_, kind)) in LOWER_CHAIN.iter().enumerate() {
+        for st in 0..n {
+            let b = best[k][st];
+            if b == f64::NEG_INFINITY {
+                continue;
+            }
+            if b + miss > best[k + 1][st] {
+                best[k + 1][st] = b + miss;
+                from[k + 1][st] = (st, None);
+            }
+            for (ci, c) in cands.iter().enumerate().skip(st) {
+                if c.kind != *kind {
+                    continue;
+                }
+                let v = b + score(k, c);
+                if v > best[k + 1][ci + 1] {
+                    best[k + 1][ci + 1] = v;
+                    from[k + 1][ci + 1] = (st, Some(ci));
+                }
+            }
+        }
+    }
+    let Some(mut st) = (0..n).max_by(|a, b| {
+        best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b])
+    }) else {
+        return Vec::new();
+    };
+    let mut picks = vec![None; LOWER_CHAIN.len()];
+    for k in (1..=LOWER_CHAIN.len()).rev() {
+        let (prev, pick) = from[k][st];
+        picks[k - 1] = pick;
+        st = prev;
+    }
+    let mut out = Vec::new();
+    for (k, (m, _)) in LOWER_CHAIN.iter().enumerate() {
+        match picks[k] {
+            Some(ci) => {
+                let c = &cands[ci];
+                out.push((*m, c.row, score(k, c).exp()));
+            }
+            None => {
+                // Between the neighbours that were found.
+                let lo = picks[..k]
+                    .iter()
+                    .rev()
+                    .flatten()
+                    .next()
+                    .map_or(prn_y, |ci| cands[*ci].row);
+                let hi = picks[k + 1..]
+                    .iter()
+                    .flatten()
+                    .next()
+                    .map_or(usize::MAX, |ci| cands[*ci].row);
+                let row = (predicted[k].round().max(0.0) as usize)
+                    .clamp(lo + 1, hi.saturating_sub(1).max(lo + 1));
+                out.push((*m, row, cfg.prior_confidence));
+            }
+        }
+    }
+    out
+}
+
 /// Detects the side view's points on a working-size photo.
 ///
 /// # Errors
@@ -703,6 +894,7 @@ pub fn detect_side(
         }
     }
     let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
+    let prior = ShapePrior::new(generic, View::Side, facing);
     let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
     let mid = |m| LandmarkId::Midline(m);
     found.insert(
@@ -720,62 +912,34 @@ pub fn detect_side(
         // chin's front) rather than the image vertical, so a head tipped forwards or back
         // keeps its lips as bumps and hollows.
         let o = detrended(&o, n_y, prn_y, cfg);
-        let order = [
-            (Midline::Subnasale, Extremum::Hollow),
-            (Midline::LabraleSuperius, Extremum::Bump),
-            (Midline::Stomion, Extremum::Hollow),
-            (Midline::LabraleInferius, Extremum::Bump),
-        ];
-        let mut y = prn_y;
-        let mut ok = true;
-        for (m, kind) in order {
-            match walk(&o, y, 1, kind, hyst, chin.saturating_sub(y - prn_y).max(1)) {
-                Some((ny, d)) if ok => {
-                    found.insert(mid(m), (ny as f64, depth_conf(d)));
-                    y = ny;
-                }
-                _ => ok = false,
-            }
+        let nose = (prn_y - n_y) as f64;
+        let chain = lower_chain(&o, prn_y, nose, hyst, &prior, cfg);
+        for (m, row, c) in &chain {
+            found.insert(mid(*m), (*row as f64, *c));
         }
-        if ok {
-            // The mentolabial sulcus, then the chin's bump.
-            if let Some((sy, _)) = walk(
-                &o,
-                y,
-                1,
-                Extremum::Hollow,
-                hyst,
-                chin.saturating_sub(y - prn_y).max(1),
-            ) {
-                if let Some((py, d)) = walk(
-                    &o,
-                    sy,
-                    1,
-                    Extremum::Bump,
-                    hyst,
-                    chin.saturating_sub(sy - prn_y).max(1),
-                ) {
-                    found.insert(mid(Midline::Pogonion), (py as f64, depth_conf(d)));
-                    // Menton: where the outline turns under the chin.
-                    let mut yy = py;
-                    let mut menton = None;
-                    while yy + 1 < o.len() && yy < py + chin {
-                        match (o[yy], o[yy + 1]) {
-                            (Some(a), Some(b)) if a - b >= cfg.menton_slope => {
-                                menton = Some(yy);
-                                break;
-                            }
-                            (Some(_), Some(_)) => yy += 1,
-                            _ => {
-                                menton = Some(yy);
-                                break;
-                            }
-                        }
+        if let Some((_, py, pc)) = chain
+            .iter()
+            .find(|(m, _, c)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
+        {
+            // Menton: where the outline turns under the chin.
+            let py = *py;
+            let mut yy = py;
+            let mut menton = None;
+            while yy + 1 < o.len() && yy < py + chin {
+                match (o[yy], o[yy + 1]) {
+                    (Some(a), Some(b)) if a - b >= cfg.menton_slope => {
+                        menton = Some(yy);
+                        break;
                     }
-                    if let Some(my) = menton {
-                        found.insert(mid(Midline::Menton), (my as f64 + 0.5, depth_conf(d)));
+                    (Some(_), Some(_)) => yy += 1,
+                    _ => {
+                        menton = Some(yy);
+                        break;
                     }
                 }
+            }
+            if let Some(my) = menton {
+                found.insert(mid(Midline::Menton), (my as f64 + 0.5, *pc));
             }
         }
     }
@@ -803,7 +967,6 @@ pub fn detect_side(
     for (id, p) in manual {
         points.insert(*id, (*p, 1.0));
     }
-    let prior = ShapePrior::new(generic, View::Side, facing);
     let anchors: Vec<_> = points.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
     let Some(sim) = prior.align(&anchors, Rotation::Fitted) else {
         return Err(no_face());
