@@ -136,6 +136,12 @@ impl Default for ProfileConfig {
 
 /// Surround-to-centre ratio of the pupil's difference of Gaussians (the classical 3:1).
 const SURROUND_RATIO: f64 = 3.0;
+/// Nose-tip candidates read through per facing: the true tip is nearly always among the
+/// three most prominent bumps (the others being the brow, the lips, the chin or hair).
+const NOSE_CANDIDATES: usize = 3;
+/// A reading of the other facing scoring above this fraction of the best one is reported
+/// as a doubtful facing.
+const FACING_DOUBT: f64 = 0.7;
 
 /// The silhouette's two outlines, per row: the left-most and right-most edge (sub-pixel),
 /// `None` on rows without foreground.
@@ -534,10 +540,11 @@ fn smooth(c: &[Option<f64>], sigma: f64) -> Vec<Option<f64>> {
         .collect()
 }
 
-/// The nose tip: the row best satisfying "the curve falls back both above and below",
-/// and its score (the smaller of the two falls, pixels).
-fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
-    let mut best: Option<(usize, f64)> = None;
+/// Nose-tip candidates: rows where "the curve falls back both above and below" and nothing
+/// in either window passes them, with their scores (the smaller of the two falls, pixels);
+/// the `count` best, at least the lower window apart, best first.
+fn nose_tips(o: &[Option<f64>], up: usize, down: usize, count: usize) -> Vec<(usize, f64)> {
+    let mut all: Vec<(usize, f64)> = Vec::new();
     for y in 0..o.len() {
         let Some(v) = o[y] else { continue };
         let lo = y.saturating_sub(up);
@@ -557,12 +564,19 @@ fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
         if above.iter().chain(&below).any(|u| *u > v) {
             continue;
         }
-        let score = fa.min(fb);
-        if best.is_none_or(|(_, b)| score > b) {
-            best = Some((y, score));
+        all.push((y, fa.min(fb)));
+    }
+    all.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for c in all {
+        if out.len() == count {
+            break;
+        }
+        if out.iter().all(|k| k.0.abs_diff(c.0) > down) {
+            out.push(c);
         }
     }
-    best
+    out
 }
 
 /// The curve minus the straight line from the nasion to the chin's most anterior point
@@ -845,54 +859,41 @@ fn lower_chain(
     out
 }
 
-/// Detects the side view's points on a working-size photo.
-///
-/// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
-pub fn detect_side(
-    img: &RgbImage,
-    photo: &Path,
+/// One reading of the side photo: a facing and a nose tip, and the midline chain, the
+/// generic profile's fit and the plausibility that follow from them.
+struct Hypothesis {
+    facing: Facing,
+    prn_y: usize,
+    found: BTreeMap<LandmarkId, (f64, f64)>,
+    points: BTreeMap<LandmarkId, (PixelPoint, f64)>,
+    prior: ShapePrior,
+    sim: super::prior::Similarity,
+    plausibility: f64,
+}
+
+impl Hypothesis {
+    /// How much the reading is believed: its fit to a face's proportions times the mean
+    /// confidence of the midline points it found.
+    fn score(&self) -> f64 {
+        let c: Vec<f64> = self.found.values().map(|(_, c)| *c).collect();
+        self.plausibility * c.iter().sum::<f64>() / c.len().max(1) as f64
+    }
+}
+
+/// The midline chain for the nose tip at `prn_y` on the curve `o` of `facing`; `None`
+/// when the generic profile cannot be placed through it.
+#[allow(clippy::too_many_arguments)]
+fn hypothesis(
+    outline: &Outline,
+    o: &[Option<f64>],
+    facing: Facing,
+    prn_y: usize,
+    nose_score: f64,
+    hyst: f64,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Result<ViewDetection> {
-    let h = img.height() as f64;
-    let (outline, _, _) = silhouette(img, cfg);
-    let no_face = || Error::NoFace(photo.to_path_buf());
-    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
-        return Err(no_face());
-    }
-    let sigma = (cfg.smooth * h).max(1.0);
-    let up = (cfg.nose_up * h).round() as usize;
-    let down = (cfg.nose_down * h).round().max(1.0) as usize;
-    let mut candidates = Vec::new();
-    for facing in [Facing::Left, Facing::Right] {
-        let o = smooth(&outwardness(&outline, facing), sigma);
-        if let Some((y, s)) = nose_tip(&o, up, down) {
-            candidates.push((s, facing, y, o));
-        }
-    }
-    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut warnings = Vec::new();
-    let Some((nose_score, facing, prn_y, o)) = candidates.first().cloned() else {
-        return Err(no_face());
-    };
-    let hyst = (cfg.hysteresis * h).max(0.75);
-    if nose_score < 2.0 * hyst {
-        return Err(no_face());
-    }
-    if let Some(second) = candidates.get(1) {
-        if second.0 > 0.7 * nose_score {
-            warnings.push(format!(
-                "{}: facing uncertain (profile bumps on both sides); took {}",
-                photo.display(),
-                match facing {
-                    Facing::Left => "left",
-                    Facing::Right => "right",
-                }
-            ));
-        }
-    }
+) -> Option<Hypothesis> {
     let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
     let prior = ShapePrior::new(generic, View::Side, facing);
     let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
@@ -901,8 +902,8 @@ pub fn detect_side(
         mid(Midline::Pronasale),
         (prn_y as f64, depth_conf(nose_score)),
     );
-    let long = h as usize;
-    if let Some((n_y, d, glabella)) = nasion_and_glabella(&o, prn_y, hyst, long, cfg) {
+    let long = o.len();
+    if let Some((n_y, d, glabella)) = nasion_and_glabella(o, prn_y, hyst, long, cfg) {
         found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
         if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
@@ -911,7 +912,7 @@ pub fn detect_side(
         // The lower face's bumps are measured against the face's own axis (nasion to the
         // chin's front) rather than the image vertical, so a head tipped forwards or back
         // keeps its lips as bumps and hollows.
-        let o = detrended(&o, n_y, prn_y, cfg);
+        let o = detrended(o, n_y, prn_y, cfg);
         let nose = (prn_y - n_y) as f64;
         let chain = lower_chain(&o, prn_y, nose, hyst, &prior, cfg);
         for (m, row, c) in &chain {
@@ -968,9 +969,7 @@ pub fn detect_side(
         points.insert(*id, (*p, 1.0));
     }
     let anchors: Vec<_> = points.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
-    let Some(sim) = prior.align(&anchors, Rotation::Fitted) else {
-        return Err(no_face());
-    };
+    let sim = prior.align(&anchors, Rotation::Fitted)?;
     // How well the found midline points keep a face's proportions: the RMS distance, in
     // model millimetres, between them and the generic profile fitted through them. A chain
     // of bumps taken from hair, a collar or the wrong side fits badly, and every point of
@@ -989,6 +988,84 @@ pub fn detect_side(
         }
     };
     let plausibility = (-0.5 * (rms_mm / cfg.shape_tolerance_mm).powi(2)).exp();
+    Some(Hypothesis {
+        facing,
+        prn_y,
+        found,
+        points,
+        prior,
+        sim,
+        plausibility,
+    })
+}
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let (outline, _, _) = silhouette(img, cfg);
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
+        return Err(no_face());
+    }
+    let sigma = (cfg.smooth * h).max(1.0);
+    let up = (cfg.nose_up * h).round() as usize;
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let mut candidates = Vec::new();
+    for facing in [Facing::Left, Facing::Right] {
+        let o = smooth(&outwardness(&outline, facing), sigma);
+        for (y, s) in nose_tips(&o, up, down, NOSE_CANDIDATES) {
+            candidates.push((s, facing, y, o.clone()));
+        }
+    }
+    let hyst = (cfg.hysteresis * h).max(0.75);
+    // Every facing and each of its few best nose-tip candidates is read through; the
+    // reading whose chain best keeps a face's proportions wins. A bun of hair or the back
+    // of the head can make a bigger bump than the nose, but not a profile.
+    let mut hyps: Vec<Hypothesis> = candidates
+        .iter()
+        .filter(|(s, ..)| *s >= 2.0 * hyst)
+        .filter_map(|(s, facing, y, o)| {
+            hypothesis(&outline, o, *facing, *y, *s, hyst, manual, generic, cfg)
+        })
+        .collect();
+    hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    let mut warnings = Vec::new();
+    let mut hyps = hyps.into_iter();
+    let Some(best) = hyps.next() else {
+        return Err(no_face());
+    };
+    if let Some(other) = hyps.find(|o| o.facing != best.facing) {
+        if other.score() > FACING_DOUBT * best.score() {
+            warnings.push(format!(
+                "{}: facing uncertain (profile bumps on both sides); took {}",
+                photo.display(),
+                match best.facing {
+                    Facing::Left => "left",
+                    Facing::Right => "right",
+                }
+            ));
+        }
+    }
+    let Hypothesis {
+        facing,
+        prn_y,
+        found,
+        mut points,
+        prior,
+        sim,
+        plausibility,
+    } = best;
+    let mid = |m| LandmarkId::Midline(m);
+    let raw = outwardness(&outline, facing);
     let near = match facing {
         Facing::Left => Side::Left,
         Facing::Right => Side::Right,
