@@ -47,6 +47,14 @@ pub enum Error {
     /// A photo shows no face the detector can find.
     #[error("no face found in {}", .0.display())]
     NoFace(PathBuf),
+    /// One of the two photos shows no face; the other view's points were written.
+    #[error("no face found in {}; the other photo's points were written to {}", .photo.display(), .written.display())]
+    NoFaceInOne {
+        /// The photo without a face.
+        photo: PathBuf,
+        /// The landmark file holding the other view's points.
+        written: PathBuf,
+    },
     /// An OpenCV call failed.
     #[error("OpenCV: {0}")]
     OpenCv(String),

@@ -121,6 +121,63 @@ fn a_photo_of_a_plain_wall_exits_1_saying_no_face_and_writes_nothing() {
 }
 
 #[test]
+fn a_side_photo_without_a_face_still_writes_the_front_points_and_exits_1_naming_it() {
+    let dir = tempfile::tempdir().unwrap();
+    // A plain wall as the side photo, the sample's front photo as the front.
+    let wall = RgbImage::from_fn(480, 600, |x, y| {
+        let t = ((x * 7 + y * 13) % 5) as u8;
+        image::Rgb([200 + t, 195 + (y / 60) as u8, 185 + t])
+    });
+    wall.save(dir.path().join("wall.png")).unwrap();
+    let f = sample().join("front.png");
+    let o = detect(
+        dir.path(),
+        &[
+            "--front",
+            f.to_str().unwrap(),
+            "--side",
+            "wall.png",
+            "-o",
+            "lm.json",
+        ],
+    );
+    assert_one_line_failure(&o, &["no face found in", "wall.png", "lm.json"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("wrote lm.json"), "stdout: {out}");
+    let got = load(&dir.path().join("lm.json"));
+    assert!(got["views"].get("side").is_none(), "{}", got["views"]);
+    assert!(got["views"].get("front").is_some());
+    assert_eq!(got["points"].as_object().unwrap().len(), 35);
+    assert!(nme(&got, &truth(), "front", 1.0, None) <= SAMPLE_FRONT_NME);
+}
+
+#[test]
+fn a_front_photo_without_a_face_still_writes_the_side_points_and_exits_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let wall = RgbImage::from_fn(480, 600, |x, y| {
+        let t = ((x * 7 + y * 13) % 5) as u8;
+        image::Rgb([200 + t, 195 + (y / 60) as u8, 185 + t])
+    });
+    wall.save(dir.path().join("wall.png")).unwrap();
+    let s = sample().join("side.png");
+    let o = detect(
+        dir.path(),
+        &[
+            "--front",
+            "wall.png",
+            "--side",
+            s.to_str().unwrap(),
+            "-o",
+            "lm.json",
+        ],
+    );
+    assert_one_line_failure(&o, &["no face found in", "wall.png", "lm.json"]);
+    let got = load(&dir.path().join("lm.json"));
+    assert!(got["views"].get("front").is_none(), "{}", got["views"]);
+    assert_eq!(got["views"]["side"]["facing"], "left");
+}
+
+#[test]
 fn a_corrupt_image_exits_1_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
     let bytes = std::fs::read(sample().join("front.png")).unwrap();

@@ -82,6 +82,9 @@ fn detect_sample(
         generic,
         &crate::detect::DetectConfig::default(),
     )?;
+    if let Some(photo) = outcome.no_face {
+        return Err(crate::error::Error::NoFace(photo));
+    }
     outcome.file.save(&path)?;
     println!(
         "  landmarks: detected on the sample photos: {}",

@@ -111,13 +111,25 @@ pub fn run(s: &DetectSettings) -> Result<()> {
     if let Some(dir) = &s.overlay {
         crate::io::create_dir(dir)?;
         for (view, path) in [(View::Front, &s.photos.front), (View::Side, &s.photos.side)] {
-            let Some(path) = path else { continue };
+            let Some(path) = path
+                .as_ref()
+                .filter(|p| outcome.no_face.as_ref() != Some(*p))
+            else {
+                continue;
+            };
             let img = crate::photo::load_photo(path)?;
             let pic = overlay::draw_overlay(&img, &outcome.file, view)?;
             let p = dir.join(format!("{view}.png"));
             crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(pic))?;
             println!("  overlay: {}", p.display());
         }
+    }
+    if let Some(photo) = outcome.no_face {
+        // The good view's points are saved; the run still fails, so a script notices.
+        return Err(Error::NoFaceInOne {
+            photo,
+            written: s.out.clone(),
+        });
     }
     Ok(())
 }

@@ -268,6 +268,9 @@ pub struct DetectOutcome {
     pub detections: BTreeMap<View, ViewDetection>,
     /// Warnings for the operator.
     pub warnings: Vec<String>,
+    /// The photo that showed no face when both were given (its view is left out of the
+    /// file, or kept as it was in an existing file); the command then fails after saving.
+    pub no_face: Option<PathBuf>,
 }
 
 /// `path` relative to `base` (both made absolute first); the landmark file names its photos
@@ -308,7 +311,9 @@ fn image_name(photo: &Path, landmarks: &Path) -> String {
 /// detects, cross-checks the views, and returns the merged file (not yet saved).
 ///
 /// # Errors
-/// [`Error::Setting`] when no photo is given; the photo loader's errors; [`Error::NoFace`];
+/// [`Error::Setting`] when no photo is given; the photo loader's errors; [`Error::NoFace`]
+/// when the only photo, or both, show no face (one of two without a face is reported in
+/// [`DetectOutcome::no_face`] instead);
 /// an existing landmark file's refusal; [`LandmarkFile::merge`]'s refusal when the existing
 /// file was made for other photos.
 pub fn detect_files(
@@ -336,13 +341,24 @@ pub fn detect_files(
     };
     let mut detections = BTreeMap::new();
     let mut infos: BTreeMap<View, ViewInfo> = BTreeMap::new();
+    let mut no_face: Option<PathBuf> = None;
     for (view, path) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
         let Some(path) = path else { continue };
         let img = crate::photo::load_photo(path)?;
         let manual = manual_in(view);
         let d = match view {
-            View::Front => detect_front_photo(&img, path, &manual, generic, cfg)?,
-            View::Side => detect_side_photo(&img, path, &manual, generic, cfg)?,
+            View::Front => detect_front_photo(&img, path, &manual, generic, cfg),
+            View::Side => detect_side_photo(&img, path, &manual, generic, cfg),
+        };
+        // With both photos given, one without a face does not lose the other's points:
+        // the run goes on and the caller reports the missing one.
+        let both = photos.front.is_some() && photos.side.is_some();
+        let d = match d {
+            Err(Error::NoFace(p)) if both && no_face.is_none() => {
+                no_face = Some(p);
+                continue;
+            }
+            other => other?,
         };
         let mut info = ViewInfo::for_image(path, d.facing)?;
         // The loader turned the photo upright by its EXIF orientation; the points are in
@@ -393,6 +409,7 @@ pub fn detect_files(
         file,
         detections,
         warnings,
+        no_face,
     })
 }
 

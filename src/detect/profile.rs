@@ -180,10 +180,12 @@ const BORDER_MARGIN: f64 = 3.0;
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
 struct BackgroundModel {
     coef: [[f64; BG_TERMS]; 3],
-    /// The border residuals' principal colour direction (unit) and the range they span
-    /// along it: a mottled or two-tone backdrop varies between two colours, so its
-    /// residuals lie on a segment in colour space, and a pixel's distance from the
-    /// backdrop is its distance from that segment rather than from the mean.
+    /// The border colours' mean, principal colour direction (unit) and the range they
+    /// span along it: a mottled or two-tone backdrop varies between two colours wherever
+    /// they fall, which a smooth function of position cannot follow, but its colours lie
+    /// on a segment in colour space. A pixel is as far from the backdrop as the nearer of
+    /// the two models puts it.
+    centre: [f64; 3],
     axis: [f64; 3],
     span: (f64, f64),
     /// Median colour distance of the border samples from the model: the backdrop's grain.
@@ -243,8 +245,9 @@ impl BackgroundModel {
         let all: Vec<_> = samples.iter().collect();
         let first = BackgroundModel {
             coef: solve(&all),
+            centre: [0.0; 3],
             axis: [0.0; 3],
-            span: (0.0, 0.0),
+            span: (f64::INFINITY, f64::INFINITY),
             noise: 0.0,
         };
         let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
@@ -264,18 +267,18 @@ impl BackgroundModel {
         }
         let mut second = BackgroundModel {
             coef: solve(&kept),
+            centre: [0.0; 3],
             axis: [0.0; 3],
-            span: (0.0, 0.0),
+            span: (f64::INFINITY, f64::INFINITY),
             noise: 0.0,
         };
         // The principal direction of the residuals and their range along it (robust
         // percentiles, so a strand of hair on the border does not stretch it).
+        let n = kept.len() as f64;
+        let centre = [0, 1, 2].map(|k| kept.iter().map(|(_, c)| c[k]).sum::<f64>() / n);
         let resid: Vec<[f64; 3]> = kept
             .iter()
-            .map(|(t, c)| {
-                let m = second.eval(t);
-                [c[0] - m[0], c[1] - m[1], c[2] - m[2]]
-            })
+            .map(|(_, c)| [c[0] - centre[0], c[1] - centre[1], c[2] - centre[2]])
             .collect();
         let mut cov = nalgebra::Matrix3::<f64>::zeros();
         for r in &resid {
@@ -295,6 +298,7 @@ impl BackgroundModel {
             .collect();
         along.sort_by(f64::total_cmp);
         let pick = |q: f64| along[((along.len() - 1) as f64 * q).round() as usize];
+        second.centre = centre;
         second.axis = axis;
         second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
@@ -313,52 +317,26 @@ impl BackgroundModel {
         self.distance(&m, c)
     }
 
-    /// Colour distance of `c` from the backdrop segment around the model colour `m`.
+    /// Colour distance of `c` from the backdrop: from the smooth model's colour `m` there,
+    /// or from the border colours' segment, whichever is nearer.
     fn distance(&self, m: &[f64; 3], c: &[f64; 3]) -> f64 {
-        let r = [c[0] - m[0], c[1] - m[1], c[2] - m[2]];
+        let smooth = (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt();
+        if !self.span.0.is_finite() {
+            return smooth;
+        }
+        let r = [0, 1, 2].map(|k| c[k] - self.centre[k]);
         let along = (r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2])
             .clamp(self.span.0, self.span.1);
-        (0..3)
+        let segment = (0..3)
             .map(|k| (r[k] - along * self.axis[k]).powi(2))
             .sum::<f64>()
-            .sqrt()
+            .sqrt();
+        smooth.min(segment)
     }
 
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
         self.eval(&Self::terms(x / w as f64, y / h as f64))
     }
-}
-
-/// Otsu's threshold of values in 0..=max over 256 bins.
-fn otsu(values: &[f32], max: f64) -> f64 {
-    const BINS: usize = 256;
-    let mut hist = [0usize; BINS];
-    for v in values {
-        let b = ((f64::from(*v) / max) * (BINS - 1) as f64).round() as usize;
-        hist[b.min(BINS - 1)] += 1;
-    }
-    let total = values.len() as f64;
-    let sum_all: f64 = hist
-        .iter()
-        .enumerate()
-        .map(|(i, c)| i as f64 * *c as f64)
-        .sum();
-    let (mut w0, mut sum0, mut best, mut best_t) = (0.0, 0.0, -1.0, 0usize);
-    for (t, c) in hist.iter().enumerate() {
-        w0 += *c as f64;
-        sum0 += t as f64 * *c as f64;
-        let w1 = total - w0;
-        if w0 == 0.0 || w1 == 0.0 {
-            continue;
-        }
-        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
-        let between = w0 * w1 * (m0 - m1).powi(2);
-        if between > best {
-            best = between;
-            best_t = t;
-        }
-    }
-    (best_t as f64 + 0.5) / (BINS - 1) as f64 * max
 }
 
 /// The silhouette: pixels not connected to the image's top and side borders through
@@ -785,8 +763,8 @@ fn lower_chain(
         .collect();
     let score = |k: usize, c: &Candidate| -> f64 {
         let conf = c.depth / (c.depth + cfg.depth_half * hyst);
-        let sigma = (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose)
-            .max(hyst);
+        let sigma =
+            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose).max(hyst);
         let z = (c.row as f64 - predicted[k]) / sigma;
         conf.ln() - 0.5 * z * z
     };
@@ -819,9 +797,9 @@ fn lower_chain(
             }
         }
     }
-    let Some(mut st) = (0..n).max_by(|a, b| {
-        best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b])
-    }) else {
+    let Some(mut st) =
+        (0..n).max_by(|a, b| best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b]))
+    else {
         return Vec::new();
     };
     let mut picks = vec![None; LOWER_CHAIN.len()];
@@ -1177,12 +1155,81 @@ pub fn detect_side(
 mod tests {
     use super::*;
 
+    /// A head-like disc on a backdrop mottled between two colours (as a textured
+    /// studio backdrop is), in the disc's own third colour.
+    fn disc_on_mottled_backdrop() -> RgbImage {
+        RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb([200, 150, 120]);
+            }
+            // A deterministic mottle in 8-pixel cells between dark green and light grey.
+            let cell = ((x / 8) * 7 + (y / 8) * 13) % 11;
+            let t = cell as f64 / 10.0;
+            let mix = |a: f64, b: f64| (a + t * (b - a)) as u8;
+            image::Rgb([mix(60.0, 190.0), mix(90.0, 195.0), mix(60.0, 185.0)])
+        })
+    }
+
     #[test]
-    fn otsu_splits_two_clusters() {
-        let mut v = vec![10.0f32; 100];
-        v.extend(vec![200.0f32; 100]);
-        let t = otsu(&v, 441.0);
-        assert!(t > 10.0 && t < 200.0, "{t}");
+    fn a_disc_on_a_mottled_two_colour_backdrop_is_segmented_whole() {
+        let img = disc_on_mottled_backdrop();
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        // Row 150 crosses the disc's centre: its edges are at 40 and 160.
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
+        // Above the disc only backdrop: no outline at all, the mottle is not a head.
+        assert!(o.left[50].is_none(), "{:?}", o.left[50]);
+        let disc = std::f64::consts::PI * 60.0 * 60.0;
+        assert!((o.area as f64 - disc).abs() < 0.05 * disc, "{}", o.area);
+    }
+
+    #[test]
+    fn the_lower_chain_keeps_its_order_when_a_lip_is_too_weak_to_show() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        let s = nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        // A profile with a hollow at the subnasale and the stomion and a bump at the
+        // upper lip and the chin, but no lower-lip bump; a curve falling away elsewhere.
+        let feats = [
+            (row(Midline::Subnasale), -6.0),
+            (row(Midline::LabraleSuperius), 6.0),
+            (row(Midline::Stomion), -6.0),
+            (row(Midline::Pogonion), 8.0),
+        ];
+        let o: Vec<Option<f64>> = (0..400)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 6.0).powi(2)).exp())
+                    .sum();
+                Some(v)
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        let got: BTreeMap<Midline, (usize, f64)> =
+            chain.iter().map(|(m, r, c)| (*m, (*r, *c))).collect();
+        for m in [
+            Midline::Subnasale,
+            Midline::LabraleSuperius,
+            Midline::Stomion,
+            Midline::Pogonion,
+        ] {
+            let (r, c) = got[&m];
+            assert!(r.abs_diff(row(m)) <= 1, "{m:?}: {r} vs {}", row(m));
+            assert!(c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        // The missing lower lip sits between the stomion and the chin at prior confidence.
+        let (r, c) = got[&Midline::LabraleInferius];
+        assert!(
+            r > got[&Midline::Stomion].0 && r < got[&Midline::Pogonion].0,
+            "{r}"
+        );
+        assert_eq!(c, cfg.prior_confidence);
     }
 
     #[test]
