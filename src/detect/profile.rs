@@ -922,7 +922,7 @@ fn hypothesis(
             }
         }
     }
-    let raw = outwardness(&outline, facing);
+    let raw = outwardness(outline, facing);
     let x_at = |row: f64| -> Option<f64> {
         let r = (row as usize).min(raw.len() - 1);
         let v = raw[r]?;
