@@ -99,6 +99,8 @@ pub struct ProfileConfig {
     pub iris_sigma: f64,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
+    /// How the pupil is placed.
+    pub pupil: SidePupil,
 }
 
 impl Default for ProfileConfig {
@@ -130,8 +132,21 @@ impl Default for ProfileConfig {
             eye_reach: 0.25,
             iris_sigma: 0.03,
             blob_half: 8.0,
+            pupil: SidePupil::Prior,
         }
     }
+}
+
+/// How the side view's pupil is placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SidePupil {
+    /// Where the generic face fitted through the midline points puts it. In profile the
+    /// iris is a sliver behind the cornea, and the darkest blob near the prior is most
+    /// often the upper lid's lash line ~5 mm above: on seed 1 (100 clean subjects) the
+    /// blob put the pupil 0.054 of the face off (median), the prior 0.014.
+    Prior,
+    /// The darkest blob near the prior (difference of Gaussians).
+    DarkBlob,
 }
 
 /// Surround-to-centre ratio of the pupil's difference of Gaussians (the classical 3:1).
@@ -1096,8 +1111,8 @@ pub fn detect_side(
     }
     let (pupil_at, pupil_conf) = match manual.get(&pupil_id) {
         Some(p) => (*p, 1.0),
-        None => match best {
-            Some((r, p)) if r > 0.0 => (p, r / (r + cfg.blob_half)),
+        None => match (cfg.pupil, best) {
+            (SidePupil::DarkBlob, Some((r, p))) if r > 0.0 => (p, r / (r + cfg.blob_half)),
             _ => (pupil_prior, cfg.prior_confidence),
         },
     };
