@@ -3,7 +3,7 @@
 //! midline points (glabella bump, nasion hollow, nose tip, subnasale hollow, upper lip,
 //! stomion, lower lip, the chin's bump, and the menton where the outline turns under the
 //! chin). Then the near side's lateral points from the generic face's proportions fitted
-//! through those nine, the pupil refined as the darkest blob near its prior; the
+//! through those nine (the pupil too: in profile the iris is a sliver, see [`SidePupil`]); the
 //! endocanthion, the zygion and the far side's points are recorded hidden.
 //!
 //! Why a silhouette: profile photos are taken against a plain backdrop far more often than
