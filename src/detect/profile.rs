@@ -3,7 +3,7 @@
 //! midline points (glabella bump, nasion hollow, nose tip, subnasale hollow, upper lip,
 //! stomion, lower lip, the chin's bump, and the menton where the outline turns under the
 //! chin). Then the near side's lateral points from the generic face's proportions fitted
-//! through those nine, the pupil refined as the darkest blob near its prior; the
+//! through those nine (the pupil too: in profile the iris is a sliver, see [`SidePupil`]); the
 //! endocanthion, the zygion and the far side's points are recorded hidden.
 //!
 //! Why a silhouette: profile photos are taken against a plain backdrop far more often than
@@ -73,6 +73,20 @@ pub struct ProfileConfig {
     pub chin_window: (f64, f64),
     /// Bump or hollow depth, in hysteresis units, giving confidence 0.5.
     pub depth_half: f64,
+    /// Half-width of the window in which a lower-profile extremum must be the most (or
+    /// least) anterior, in nasion-to-nose-tip heights: the lips are ~0.15 of it apart, so
+    /// 0.06 keeps each lip's bump and the stomion's hollow separate.
+    pub extremum_window: f64,
+    /// Shallowest extremum (hysteresis units) offered to the lower chain: below half a
+    /// hysteresis step it is the outline's pixel staircase.
+    pub chain_min_depth: f64,
+    /// Spread of a lower point's row about its prior, as a fraction of its prior distance
+    /// below the nose tip, plus [`Self::chain_floor`] nasion-to-tip heights: faces'
+    /// lower-face to nose proportions vary by ~15%, and the columella's length by a few
+    /// millimetres whatever the face's size.
+    pub chain_spread: f64,
+    /// See [`Self::chain_spread`].
+    pub chain_floor: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -85,6 +99,8 @@ pub struct ProfileConfig {
     pub iris_sigma: f64,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
+    /// How the pupil is placed.
+    pub pupil: SidePupil,
 }
 
 impl Default for ProfileConfig {
@@ -107,17 +123,40 @@ impl Default for ProfileConfig {
             menton_slope: 2.0,
             chin_window: (0.8, 1.6),
             depth_half: 2.0,
+            extremum_window: 0.06,
+            chain_min_depth: 0.5,
+            chain_spread: 0.15,
+            chain_floor: 0.06,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
             iris_sigma: 0.03,
             blob_half: 8.0,
+            pupil: SidePupil::Prior,
         }
     }
 }
 
+/// How the side view's pupil is placed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SidePupil {
+    /// Where the generic face fitted through the midline points puts it. In profile the
+    /// iris is a sliver behind the cornea, and the darkest blob near the prior is most
+    /// often the upper lid's lash line ~5 mm above: on seed 1 (100 clean subjects) the
+    /// blob put the pupil 0.054 of the face off (median), the prior 0.014.
+    Prior,
+    /// The darkest blob near the prior (difference of Gaussians).
+    DarkBlob,
+}
+
 /// Surround-to-centre ratio of the pupil's difference of Gaussians (the classical 3:1).
 const SURROUND_RATIO: f64 = 3.0;
+/// Nose-tip candidates read through per facing: the true tip is nearly always among the
+/// three most prominent bumps (the others being the brow, the lips, the chin or hair).
+const NOSE_CANDIDATES: usize = 3;
+/// A reading of the other facing scoring above this fraction of the best one is reported
+/// as a doubtful facing.
+const FACING_DOUBT: f64 = 0.7;
 
 /// The silhouette's two outlines, per row: the left-most and right-most edge (sub-pixel),
 /// `None` on rows without foreground.
@@ -142,11 +181,28 @@ const BG_TERMS: usize = 5;
 /// Border samples farther than this many median residuals from the first fit are dropped
 /// before the second (hair or a shoulder touching the border).
 const BG_OUTLIER: f64 = 3.0;
+/// Quantile of the border residuals at each end of the backdrop's colour segment: 1%,
+/// so a few border pixels of hair or shoulder do not widen it.
+const BG_SPAN_QUANTILE: f64 = 0.01;
+/// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
+/// hair or a shoulder reaching a tenth of the border does not raise it.
+const BORDER_QUANTILE: f64 = 0.9;
+/// The threshold in backdrop spreads: three, well clear of the backdrop's own variation
+/// and still far below a face's contrast on any backdrop that shows it.
+const BORDER_MARGIN: f64 = 3.0;
 
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
 struct BackgroundModel {
     coef: [[f64; BG_TERMS]; 3],
+    /// The border colours' mean, principal colour direction (unit) and the range they
+    /// span along it: a mottled or two-tone backdrop varies between two colours wherever
+    /// they fall, which a smooth function of position cannot follow, but its colours lie
+    /// on a segment in colour space. A pixel is as far from the backdrop as the nearer of
+    /// the two models puts it.
+    centre: [f64; 3],
+    axis: [f64; 3],
+    span: (f64, f64),
     /// Median colour distance of the border samples from the model: the backdrop's grain.
     noise: f64,
 }
@@ -204,6 +260,9 @@ impl BackgroundModel {
         let all: Vec<_> = samples.iter().collect();
         let first = BackgroundModel {
             coef: solve(&all),
+            centre: [0.0; 3],
+            axis: [0.0; 3],
+            span: (f64::INFINITY, f64::INFINITY),
             noise: 0.0,
         };
         let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
@@ -221,10 +280,42 @@ impl BackgroundModel {
                 ..first
             };
         }
-        let second = BackgroundModel {
+        let mut second = BackgroundModel {
             coef: solve(&kept),
+            centre: [0.0; 3],
+            axis: [0.0; 3],
+            span: (f64::INFINITY, f64::INFINITY),
             noise: 0.0,
         };
+        // The principal direction of the residuals and their range along it (robust
+        // percentiles, so a strand of hair on the border does not stretch it).
+        let n = kept.len() as f64;
+        let centre = [0, 1, 2].map(|k| kept.iter().map(|(_, c)| c[k]).sum::<f64>() / n);
+        let resid: Vec<[f64; 3]> = kept
+            .iter()
+            .map(|(_, c)| [c[0] - centre[0], c[1] - centre[1], c[2] - centre[2]])
+            .collect();
+        let mut cov = nalgebra::Matrix3::<f64>::zeros();
+        for r in &resid {
+            let v = nalgebra::Vector3::from_row_slice(r);
+            cov += v * v.transpose();
+        }
+        let eig = nalgebra::SymmetricEigen::new(cov / resid.len() as f64);
+        let k = eig.eigenvalues.imax();
+        let axis = [
+            eig.eigenvectors[(0, k)],
+            eig.eigenvectors[(1, k)],
+            eig.eigenvectors[(2, k)],
+        ];
+        let mut along: Vec<f64> = resid
+            .iter()
+            .map(|r| r[0] * axis[0] + r[1] * axis[1] + r[2] * axis[2])
+            .collect();
+        along.sort_by(f64::total_cmp);
+        let pick = |q: f64| along[((along.len() - 1) as f64 * q).round() as usize];
+        second.centre = centre;
+        second.axis = axis;
+        second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
         BackgroundModel {
             noise: median(&mut r),
@@ -238,44 +329,29 @@ impl BackgroundModel {
 
     fn residual(&self, t: &[f64; BG_TERMS], c: &[f64; 3]) -> f64 {
         let m = self.eval(t);
-        (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt()
+        self.distance(&m, c)
+    }
+
+    /// Colour distance of `c` from the backdrop: from the smooth model's colour `m` there,
+    /// or from the border colours' segment, whichever is nearer.
+    fn distance(&self, m: &[f64; 3], c: &[f64; 3]) -> f64 {
+        let smooth = (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt();
+        if !self.span.0.is_finite() {
+            return smooth;
+        }
+        let r = [0, 1, 2].map(|k| c[k] - self.centre[k]);
+        let along = (r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2])
+            .clamp(self.span.0, self.span.1);
+        let segment = (0..3)
+            .map(|k| (r[k] - along * self.axis[k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        smooth.min(segment)
     }
 
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
         self.eval(&Self::terms(x / w as f64, y / h as f64))
     }
-}
-
-/// Otsu's threshold of values in 0..=max over 256 bins.
-fn otsu(values: &[f32], max: f64) -> f64 {
-    const BINS: usize = 256;
-    let mut hist = [0usize; BINS];
-    for v in values {
-        let b = ((f64::from(*v) / max) * (BINS - 1) as f64).round() as usize;
-        hist[b.min(BINS - 1)] += 1;
-    }
-    let total = values.len() as f64;
-    let sum_all: f64 = hist
-        .iter()
-        .enumerate()
-        .map(|(i, c)| i as f64 * *c as f64)
-        .sum();
-    let (mut w0, mut sum0, mut best, mut best_t) = (0.0, 0.0, -1.0, 0usize);
-    for (t, c) in hist.iter().enumerate() {
-        w0 += *c as f64;
-        sum0 += t as f64 * *c as f64;
-        let w1 = total - w0;
-        if w0 == 0.0 || w1 == 0.0 {
-            continue;
-        }
-        let (m0, m1) = (sum0 / w0, (sum_all - sum0) / w1);
-        let between = w0 * w1 * (m0 - m1).powi(2);
-        if between > best {
-            best = between;
-            best_t = t;
-        }
-    }
-    (best_t as f64 + 0.5) / (BINS - 1) as f64 * max
 }
 
 /// The silhouette: pixels not connected to the image's top and side borders through
@@ -290,16 +366,33 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         for x in 0..w {
             let p = img.get_pixel(x as u32, y as u32).0;
             let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
-            let d2: f64 = (0..3).map(|c| (f64::from(p[c]) - m[c]).powi(2)).sum();
-            dist.set(x, y, d2.sqrt() as f32);
+            let c = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+            dist.set(x, y, bg.distance(&m, &c) as f32);
         }
     }
     // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
     let dist = dist.blurred(sigma);
-    let max = 255.0 * 3f64.sqrt();
-    let thr = otsu(&dist.data, max).max(cfg.min_contrast);
+    // The threshold from the backdrop's own spread, not from the whole image's histogram:
+    // a head is three populations (backdrop, skin, hair), and Otsu's method then splits
+    // skin from hair and floods the face as background. A pixel farther from the backdrop
+    // than the border's own pixels by a clear margin is not backdrop.
+    let mut border: Vec<f64> = (0..w)
+        .map(|x| f64::from(dist.data[x]))
+        .chain((0..h).flat_map(|y| {
+            [
+                f64::from(dist.data[y * w]),
+                f64::from(dist.data[y * w + w - 1]),
+            ]
+        }))
+        .collect();
+    border.sort_by(f64::total_cmp);
+    let spread = border
+        .get(((border.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
+        .copied()
+        .unwrap_or(0.0);
+    let thr = (BORDER_MARGIN * spread).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
     let mut queue = VecDeque::new();
@@ -329,6 +422,7 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
             }
         }
     }
+    keep_largest_foreground(&mut is_bg, w, h);
     let mut left = vec![None; h];
     let mut right = vec![None; h];
     let mut area = 0;
@@ -365,6 +459,48 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     (Outline { left, right, area }, dist, thr)
 }
 
+/// Marks every foreground component but the largest as background: specks of a mottled
+/// backdrop that pass the threshold are not the head, and the outline must be the head's.
+fn keep_largest_foreground(is_bg: &mut [bool], w: usize, h: usize) {
+    let mut label = vec![0u32; w * h];
+    let mut sizes = vec![0usize];
+    let mut queue = VecDeque::new();
+    for start in 0..w * h {
+        if is_bg[start] || label[start] != 0 {
+            continue;
+        }
+        let id = sizes.len() as u32;
+        let mut size = 0;
+        label[start] = id;
+        queue.push_back(start);
+        while let Some(i) = queue.pop_front() {
+            size += 1;
+            let (x, y) = (i % w, i / w);
+            let n = [
+                (x > 0).then(|| i - 1),
+                (x + 1 < w).then(|| i + 1),
+                (y > 0).then(|| i - w),
+                (y + 1 < h).then(|| i + w),
+            ];
+            for j in n.into_iter().flatten() {
+                if !is_bg[j] && label[j] == 0 {
+                    label[j] = id;
+                    queue.push_back(j);
+                }
+            }
+        }
+        sizes.push(size);
+    }
+    let Some(best) = (1..sizes.len()).max_by_key(|&k| sizes[k]) else {
+        return;
+    };
+    for (b, l) in is_bg.iter_mut().zip(&label) {
+        if *l != best as u32 {
+            *b = true;
+        }
+    }
+}
+
 /// How far the profile reaches towards the nose side per row (larger = more anterior):
 /// minus the left edge when facing left, the right edge when facing right.
 fn outwardness(o: &Outline, facing: Facing) -> Vec<Option<f64>> {
@@ -397,10 +533,11 @@ fn smooth(c: &[Option<f64>], sigma: f64) -> Vec<Option<f64>> {
         .collect()
 }
 
-/// The nose tip: the row best satisfying "the curve falls back both above and below",
-/// and its score (the smaller of the two falls, pixels).
-fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
-    let mut best: Option<(usize, f64)> = None;
+/// Nose-tip candidates: rows where "the curve falls back both above and below" and nothing
+/// in either window passes them, with their scores (the smaller of the two falls, pixels);
+/// the `count` best, at least the lower window apart, best first.
+fn nose_tips(o: &[Option<f64>], up: usize, down: usize, count: usize) -> Vec<(usize, f64)> {
+    let mut all: Vec<(usize, f64)> = Vec::new();
     for y in 0..o.len() {
         let Some(v) = o[y] else { continue };
         let lo = y.saturating_sub(up);
@@ -420,12 +557,19 @@ fn nose_tip(o: &[Option<f64>], up: usize, down: usize) -> Option<(usize, f64)> {
         if above.iter().chain(&below).any(|u| *u > v) {
             continue;
         }
-        let score = fa.min(fb);
-        if best.is_none_or(|(_, b)| score > b) {
-            best = Some((y, score));
+        all.push((y, fa.min(fb)));
+    }
+    all.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for c in all {
+        if out.len() == count {
+            break;
+        }
+        if out.iter().all(|k| k.0.abs_diff(c.0) > down) {
+            out.push(c);
         }
     }
-    best
+    out
 }
 
 /// The curve minus the straight line from the nasion to the chin's most anterior point
@@ -535,63 +679,224 @@ fn walk(
     None
 }
 
-/// Detects the side view's points on a working-size photo.
-///
-/// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
-pub fn detect_side(
-    img: &RgbImage,
-    photo: &Path,
+/// One candidate extremum of the lower profile: its row, kind and depth (pixels).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Candidate {
+    row: usize,
+    kind: Extremum,
+    depth: f64,
+}
+
+/// Every strict local extremum of the curve in `from..=to`: a row that is the most (bump)
+/// or least (hollow) anterior within `window` rows each way, with its depth, the smaller of
+/// the curve's falls (rises) within the window on either side.
+fn extrema(o: &[Option<f64>], from: usize, to: usize, window: usize) -> Vec<Candidate> {
+    let mut out = Vec::new();
+    let to = to.min(o.len().saturating_sub(1));
+    for y in from..=to {
+        let Some(v) = o[y] else { continue };
+        let lo = y.saturating_sub(window);
+        let hi = (y + window).min(o.len() - 1);
+        for kind in [Extremum::Bump, Extremum::Hollow] {
+            let sign = match kind {
+                Extremum::Bump => 1.0,
+                Extremum::Hollow => -1.0,
+            };
+            let sv = sign * v;
+            let (mut ok, mut fall_a, mut fall_b) = (true, 0.0f64, 0.0f64);
+            for (j, u) in o.iter().enumerate().take(hi + 1).skip(lo) {
+                let Some(u) = u else {
+                    ok = false;
+                    break;
+                };
+                let su = sign * u;
+                // Ties go to the first row, so a flat top yields one candidate.
+                if su > sv || (su == sv && j < y) {
+                    ok = false;
+                    break;
+                }
+                if j < y {
+                    fall_a = fall_a.max(sv - su);
+                } else if j > y {
+                    fall_b = fall_b.max(sv - su);
+                }
+            }
+            let depth = fall_a.min(fall_b);
+            if ok && depth > 0.0 {
+                out.push(Candidate {
+                    row: y,
+                    kind,
+                    depth,
+                });
+            }
+        }
+    }
+    out
+}
+
+/// The lower midline points in their order down the face, with the extremum kind each is.
+const LOWER_CHAIN: [(Midline, Extremum); 5] = [
+    (Midline::Subnasale, Extremum::Hollow),
+    (Midline::LabraleSuperius, Extremum::Bump),
+    (Midline::Stomion, Extremum::Hollow),
+    (Midline::LabraleInferius, Extremum::Bump),
+    (Midline::Pogonion, Extremum::Bump),
+];
+
+/// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
+/// profile's extrema to them (dynamic programming): each point scores the log of its
+/// extremum's depth confidence plus a Gaussian log-prior on its row, the generic face's
+/// height below the nose tip scaled by this face's nasion-to-tip height with a spread of
+/// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
+/// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
+/// between its neighbours. One weak or missing lip then costs that point, not the chain:
+/// the old greedy walk took the first extremum of each kind and, when one was missed, every
+/// point below slid onto the next feature. Returns (point, row, confidence).
+fn lower_chain(
+    o: &[Option<f64>],
+    prn_y: usize,
+    nose: f64,
+    hyst: f64,
+    prior: &ShapePrior,
+    cfg: &ProfileConfig,
+) -> Vec<(Midline, usize, f64)> {
+    let my = |m| prior.get(LandmarkId::Midline(m)).1;
+    let model_nose = my(Midline::Pronasale) - my(Midline::Nasion);
+    if model_nose <= 0.0 || nose <= 0.0 {
+        return Vec::new();
+    }
+    let s = nose / model_nose;
+    let predicted: Vec<f64> = LOWER_CHAIN
+        .iter()
+        .map(|(m, _)| prn_y as f64 + s * (my(*m) - my(Midline::Pronasale)))
+        .collect();
+    let reach = (nose * cfg.chin_reach) as usize;
+    let window = ((cfg.extremum_window * nose).round() as usize).max(2);
+    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
+        .into_iter()
+        .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
+        .collect();
+    let score = |k: usize, c: &Candidate| -> f64 {
+        let conf = c.depth / (c.depth + cfg.depth_half * hyst);
+        let sigma =
+            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose).max(hyst);
+        let z = (c.row as f64 - predicted[k]) / sigma;
+        conf.ln() - 0.5 * z * z
+    };
+    let miss = cfg.prior_confidence.ln();
+    // best[k][state]: the best score of the first k points with the last assigned
+    // candidate `state - 1` (0: none yet), and the choice that led there.
+    let n = cands.len() + 1;
+    let mut best = vec![vec![f64::NEG_INFINITY; n]; LOWER_CHAIN.len() + 1];
+    let mut from = vec![vec![(0usize, None::<usize>); n]; LOWER_CHAIN.len() + 1];
+    best[0][0] = 0.0;
+    for (k, (_, kind)) in LOWER_CHAIN.iter().enumerate() {
+        for st in 0..n {
+            let b = best[k][st];
+            if b == f64::NEG_INFINITY {
+                continue;
+            }
+            if b + miss > best[k + 1][st] {
+                best[k + 1][st] = b + miss;
+                from[k + 1][st] = (st, None);
+            }
+            for (ci, c) in cands.iter().enumerate().skip(st) {
+                if c.kind != *kind {
+                    continue;
+                }
+                let v = b + score(k, c);
+                if v > best[k + 1][ci + 1] {
+                    best[k + 1][ci + 1] = v;
+                    from[k + 1][ci + 1] = (st, Some(ci));
+                }
+            }
+        }
+    }
+    let Some(mut st) =
+        (0..n).max_by(|a, b| best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b]))
+    else {
+        return Vec::new();
+    };
+    let mut picks = vec![None; LOWER_CHAIN.len()];
+    for k in (1..=LOWER_CHAIN.len()).rev() {
+        let (prev, pick) = from[k][st];
+        picks[k - 1] = pick;
+        st = prev;
+    }
+    let mut out = Vec::new();
+    for (k, (m, _)) in LOWER_CHAIN.iter().enumerate() {
+        match picks[k] {
+            Some(ci) => {
+                let c = &cands[ci];
+                out.push((*m, c.row, score(k, c).exp()));
+            }
+            None => {
+                // Between the neighbours that were found.
+                let lo = picks[..k]
+                    .iter()
+                    .rev()
+                    .flatten()
+                    .next()
+                    .map_or(prn_y, |ci| cands[*ci].row);
+                let hi = picks[k + 1..]
+                    .iter()
+                    .flatten()
+                    .next()
+                    .map_or(usize::MAX, |ci| cands[*ci].row);
+                let row = (predicted[k].round().max(0.0) as usize)
+                    .clamp(lo + 1, hi.saturating_sub(1).max(lo + 1));
+                out.push((*m, row, cfg.prior_confidence));
+            }
+        }
+    }
+    out
+}
+
+/// One reading of the side photo: a facing and a nose tip, and the midline chain, the
+/// generic profile's fit and the plausibility that follow from them.
+struct Hypothesis {
+    facing: Facing,
+    prn_y: usize,
+    found: BTreeMap<LandmarkId, (f64, f64)>,
+    points: BTreeMap<LandmarkId, (PixelPoint, f64)>,
+    prior: ShapePrior,
+    sim: super::prior::Similarity,
+    plausibility: f64,
+}
+
+impl Hypothesis {
+    /// How much the reading is believed: its fit to a face's proportions times the mean
+    /// confidence of the midline points it found.
+    fn score(&self) -> f64 {
+        let c: Vec<f64> = self.found.values().map(|(_, c)| *c).collect();
+        self.plausibility * c.iter().sum::<f64>() / c.len().max(1) as f64
+    }
+}
+
+/// The midline chain for the nose tip at `prn_y` on the curve `o` of `facing`; `None`
+/// when the generic profile cannot be placed through it.
+#[allow(clippy::too_many_arguments)]
+fn hypothesis(
+    outline: &Outline,
+    o: &[Option<f64>],
+    facing: Facing,
+    prn_y: usize,
+    nose_score: f64,
+    hyst: f64,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Result<ViewDetection> {
-    let h = img.height() as f64;
-    let (outline, _, _) = silhouette(img, cfg);
-    let no_face = || Error::NoFace(photo.to_path_buf());
-    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
-        return Err(no_face());
-    }
-    let sigma = (cfg.smooth * h).max(1.0);
-    let up = (cfg.nose_up * h).round() as usize;
-    let down = (cfg.nose_down * h).round().max(1.0) as usize;
-    let mut candidates = Vec::new();
-    for facing in [Facing::Left, Facing::Right] {
-        let o = smooth(&outwardness(&outline, facing), sigma);
-        if let Some((y, s)) = nose_tip(&o, up, down) {
-            candidates.push((s, facing, y, o));
-        }
-    }
-    candidates.sort_by(|a, b| b.0.total_cmp(&a.0));
-    let mut warnings = Vec::new();
-    let Some((nose_score, facing, prn_y, o)) = candidates.first().cloned() else {
-        return Err(no_face());
-    };
-    let hyst = (cfg.hysteresis * h).max(0.75);
-    if nose_score < 2.0 * hyst {
-        return Err(no_face());
-    }
-    if let Some(second) = candidates.get(1) {
-        if second.0 > 0.7 * nose_score {
-            warnings.push(format!(
-                "{}: facing uncertain (profile bumps on both sides); took {}",
-                photo.display(),
-                match facing {
-                    Facing::Left => "left",
-                    Facing::Right => "right",
-                }
-            ));
-        }
-    }
+) -> Option<Hypothesis> {
     let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
+    let prior = ShapePrior::new(generic, View::Side, facing);
     let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
     let mid = |m| LandmarkId::Midline(m);
     found.insert(
         mid(Midline::Pronasale),
         (prn_y as f64, depth_conf(nose_score)),
     );
-    let long = h as usize;
-    if let Some((n_y, d, glabella)) = nasion_and_glabella(&o, prn_y, hyst, long, cfg) {
+    let long = o.len();
+    if let Some((n_y, d, glabella)) = nasion_and_glabella(o, prn_y, hyst, long, cfg) {
         found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
         if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
@@ -600,67 +905,39 @@ pub fn detect_side(
         // The lower face's bumps are measured against the face's own axis (nasion to the
         // chin's front) rather than the image vertical, so a head tipped forwards or back
         // keeps its lips as bumps and hollows.
-        let o = detrended(&o, n_y, prn_y, cfg);
-        let order = [
-            (Midline::Subnasale, Extremum::Hollow),
-            (Midline::LabraleSuperius, Extremum::Bump),
-            (Midline::Stomion, Extremum::Hollow),
-            (Midline::LabraleInferius, Extremum::Bump),
-        ];
-        let mut y = prn_y;
-        let mut ok = true;
-        for (m, kind) in order {
-            match walk(&o, y, 1, kind, hyst, chin.saturating_sub(y - prn_y).max(1)) {
-                Some((ny, d)) if ok => {
-                    found.insert(mid(m), (ny as f64, depth_conf(d)));
-                    y = ny;
-                }
-                _ => ok = false,
-            }
+        let o = detrended(o, n_y, prn_y, cfg);
+        let nose = (prn_y - n_y) as f64;
+        let chain = lower_chain(&o, prn_y, nose, hyst, &prior, cfg);
+        for (m, row, c) in &chain {
+            found.insert(mid(*m), (*row as f64, *c));
         }
-        if ok {
-            // The mentolabial sulcus, then the chin's bump.
-            if let Some((sy, _)) = walk(
-                &o,
-                y,
-                1,
-                Extremum::Hollow,
-                hyst,
-                chin.saturating_sub(y - prn_y).max(1),
-            ) {
-                if let Some((py, d)) = walk(
-                    &o,
-                    sy,
-                    1,
-                    Extremum::Bump,
-                    hyst,
-                    chin.saturating_sub(sy - prn_y).max(1),
-                ) {
-                    found.insert(mid(Midline::Pogonion), (py as f64, depth_conf(d)));
-                    // Menton: where the outline turns under the chin.
-                    let mut yy = py;
-                    let mut menton = None;
-                    while yy + 1 < o.len() && yy < py + chin {
-                        match (o[yy], o[yy + 1]) {
-                            (Some(a), Some(b)) if a - b >= cfg.menton_slope => {
-                                menton = Some(yy);
-                                break;
-                            }
-                            (Some(_), Some(_)) => yy += 1,
-                            _ => {
-                                menton = Some(yy);
-                                break;
-                            }
-                        }
+        if let Some((_, py, pc)) = chain
+            .iter()
+            .find(|(m, _, c)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
+        {
+            // Menton: where the outline turns under the chin.
+            let py = *py;
+            let mut yy = py;
+            let mut menton = None;
+            while yy + 1 < o.len() && yy < py + chin {
+                match (o[yy], o[yy + 1]) {
+                    (Some(a), Some(b)) if a - b >= cfg.menton_slope => {
+                        menton = Some(yy);
+                        break;
                     }
-                    if let Some(my) = menton {
-                        found.insert(mid(Midline::Menton), (my as f64 + 0.5, depth_conf(d)));
+                    (Some(_), Some(_)) => yy += 1,
+                    _ => {
+                        menton = Some(yy);
+                        break;
                     }
                 }
+            }
+            if let Some(my) = menton {
+                found.insert(mid(Midline::Menton), (my as f64 + 0.5, *pc));
             }
         }
     }
-    let raw = outwardness(&outline, facing);
+    let raw = outwardness(outline, facing);
     let x_at = |row: f64| -> Option<f64> {
         let r = (row as usize).min(raw.len() - 1);
         let v = raw[r]?;
@@ -684,11 +961,8 @@ pub fn detect_side(
     for (id, p) in manual {
         points.insert(*id, (*p, 1.0));
     }
-    let prior = ShapePrior::new(generic, View::Side, facing);
     let anchors: Vec<_> = points.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
-    let Some(sim) = prior.align(&anchors, Rotation::Fitted) else {
-        return Err(no_face());
-    };
+    let sim = prior.align(&anchors, Rotation::Fitted)?;
     // How well the found midline points keep a face's proportions: the RMS distance, in
     // model millimetres, between them and the generic profile fitted through them. A chain
     // of bumps taken from hair, a collar or the wrong side fits badly, and every point of
@@ -707,6 +981,84 @@ pub fn detect_side(
         }
     };
     let plausibility = (-0.5 * (rms_mm / cfg.shape_tolerance_mm).powi(2)).exp();
+    Some(Hypothesis {
+        facing,
+        prn_y,
+        found,
+        points,
+        prior,
+        sim,
+        plausibility,
+    })
+}
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let (outline, _, _) = silhouette(img, cfg);
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
+        return Err(no_face());
+    }
+    let sigma = (cfg.smooth * h).max(1.0);
+    let up = (cfg.nose_up * h).round() as usize;
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let mut candidates = Vec::new();
+    for facing in [Facing::Left, Facing::Right] {
+        let o = smooth(&outwardness(&outline, facing), sigma);
+        for (y, s) in nose_tips(&o, up, down, NOSE_CANDIDATES) {
+            candidates.push((s, facing, y, o.clone()));
+        }
+    }
+    let hyst = (cfg.hysteresis * h).max(0.75);
+    // Every facing and each of its few best nose-tip candidates is read through; the
+    // reading whose chain best keeps a face's proportions wins. A bun of hair or the back
+    // of the head can make a bigger bump than the nose, but not a profile.
+    let mut hyps: Vec<Hypothesis> = candidates
+        .iter()
+        .filter(|(s, ..)| *s >= 2.0 * hyst)
+        .filter_map(|(s, facing, y, o)| {
+            hypothesis(&outline, o, *facing, *y, *s, hyst, manual, generic, cfg)
+        })
+        .collect();
+    hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    let mut warnings = Vec::new();
+    let mut hyps = hyps.into_iter();
+    let Some(best) = hyps.next() else {
+        return Err(no_face());
+    };
+    if let Some(other) = hyps.find(|o| o.facing != best.facing) {
+        if other.score() > FACING_DOUBT * best.score() {
+            warnings.push(format!(
+                "{}: facing uncertain (profile bumps on both sides); took {}",
+                photo.display(),
+                match best.facing {
+                    Facing::Left => "left",
+                    Facing::Right => "right",
+                }
+            ));
+        }
+    }
+    let Hypothesis {
+        facing,
+        prn_y,
+        found,
+        mut points,
+        prior,
+        sim,
+        plausibility,
+    } = best;
+    let mid = |m| LandmarkId::Midline(m);
+    let raw = outwardness(&outline, facing);
     let near = match facing {
         Facing::Left => Side::Left,
         Facing::Right => Side::Right,
@@ -759,8 +1111,8 @@ pub fn detect_side(
     }
     let (pupil_at, pupil_conf) = match manual.get(&pupil_id) {
         Some(p) => (*p, 1.0),
-        None => match best {
-            Some((r, p)) if r > 0.0 => (p, r / (r + cfg.blob_half)),
+        None => match (cfg.pupil, best) {
+            (SidePupil::DarkBlob, Some((r, p))) if r > 0.0 => (p, r / (r + cfg.blob_half)),
             _ => (pupil_prior, cfg.prior_confidence),
         },
     };
@@ -818,12 +1170,81 @@ pub fn detect_side(
 mod tests {
     use super::*;
 
+    /// A head-like disc on a backdrop mottled between two colours (as a textured
+    /// studio backdrop is), in the disc's own third colour.
+    fn disc_on_mottled_backdrop() -> RgbImage {
+        RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb([200, 150, 120]);
+            }
+            // A deterministic mottle in 8-pixel cells between dark green and light grey.
+            let cell = ((x / 8) * 7 + (y / 8) * 13) % 11;
+            let t = cell as f64 / 10.0;
+            let mix = |a: f64, b: f64| (a + t * (b - a)) as u8;
+            image::Rgb([mix(60.0, 190.0), mix(90.0, 195.0), mix(60.0, 185.0)])
+        })
+    }
+
     #[test]
-    fn otsu_splits_two_clusters() {
-        let mut v = vec![10.0f32; 100];
-        v.extend(vec![200.0f32; 100]);
-        let t = otsu(&v, 441.0);
-        assert!(t > 10.0 && t < 200.0, "{t}");
+    fn a_disc_on_a_mottled_two_colour_backdrop_is_segmented_whole() {
+        let img = disc_on_mottled_backdrop();
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        // Row 150 crosses the disc's centre: its edges are at 40 and 160.
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
+        // Above the disc only backdrop: no outline at all, the mottle is not a head.
+        assert!(o.left[50].is_none(), "{:?}", o.left[50]);
+        let disc = std::f64::consts::PI * 60.0 * 60.0;
+        assert!((o.area as f64 - disc).abs() < 0.05 * disc, "{}", o.area);
+    }
+
+    #[test]
+    fn the_lower_chain_keeps_its_order_when_a_lip_is_too_weak_to_show() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        let s = nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        // A profile with a hollow at the subnasale and the stomion and a bump at the
+        // upper lip and the chin, but no lower-lip bump; a curve falling away elsewhere.
+        let feats = [
+            (row(Midline::Subnasale), -6.0),
+            (row(Midline::LabraleSuperius), 6.0),
+            (row(Midline::Stomion), -6.0),
+            (row(Midline::Pogonion), 8.0),
+        ];
+        let o: Vec<Option<f64>> = (0..400)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 6.0).powi(2)).exp())
+                    .sum();
+                Some(v)
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        let got: BTreeMap<Midline, (usize, f64)> =
+            chain.iter().map(|(m, r, c)| (*m, (*r, *c))).collect();
+        for m in [
+            Midline::Subnasale,
+            Midline::LabraleSuperius,
+            Midline::Stomion,
+            Midline::Pogonion,
+        ] {
+            let (r, c) = got[&m];
+            assert!(r.abs_diff(row(m)) <= 1, "{m:?}: {r} vs {}", row(m));
+            assert!(c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        // The missing lower lip sits between the stomion and the chin at prior confidence.
+        let (r, c) = got[&Midline::LabraleInferius];
+        assert!(
+            r > got[&Midline::Stomion].0 && r < got[&Midline::Pogonion].0,
+            "{r}"
+        );
+        assert_eq!(c, cfg.prior_confidence);
     }
 
     #[test]
