@@ -300,6 +300,15 @@ fn fit_one(
     file.save(&out_landmarks)?;
     *written_landmarks = Some(out_landmarks.clone());
     timings.detect = ms(t);
+    // One of two photos shows no face: the other view's points are kept in the subject's
+    // landmark file for the operator, but the subject fails, as `facefit detect` does, rather
+    // than be fitted from one view without saying so.
+    if let Some(photo) = outcome.no_face {
+        return Err(Error::NoFaceInOne {
+            photo,
+            written: out_landmarks,
+        });
+    }
 
     let t = Instant::now();
     let (file, fitted) = fit_subject(shared.generic, &out_landmarks, &cfg.fit)?;

@@ -217,7 +217,15 @@ fn detect_with_refusals(
                 .then(|| photos[&View::Side].clone()),
         };
         match detect_files(&p, out_file, id, generic, cfg) {
-            Ok(o) => return Ok((Some(o.file), o.warnings)),
+            Ok(o) => {
+                let mut warnings = o.warnings;
+                // One of two photos without a face: the file holds the other view only,
+                // and the faceless view is scored as refused.
+                if let Some(photo) = o.no_face {
+                    warnings.push(format!("no face found in {}", photo.display()));
+                }
+                return Ok((Some(o.file), warnings));
+            }
             Err(Error::NoFace(path)) => {
                 let before = views.len();
                 views.retain(|v| photos[v] != path);
