@@ -9,16 +9,11 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant, SystemTime};
 
+mod common;
+use common::facefit;
+
 /// A small atlas keeps each fit quick; batch mechanics do not depend on it.
 const TEXTURE: &str = "128";
-
-fn facefit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefit"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the facefit binary runs")
-}
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

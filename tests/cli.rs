@@ -2,19 +2,9 @@
 //! for every kind of bad input the core refuses.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn facefit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefit"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the facefit binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{facefit, stderr};
 
 /// A copy of the bundled sample in a fresh temp dir; returns (dir, landmarks.json path).
 fn sample_copy() -> (tempfile::TempDir, PathBuf) {

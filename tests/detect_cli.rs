@@ -5,7 +5,10 @@
 use image::{GrayImage, RgbImage};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+
+mod common;
+use common::{facefit, stderr};
 
 /// Front NME bound on the bundled sample (mean error over the outer-eye-corner distance):
 /// measured 0.043 when this test was written; the bound leaves room for small changes but
@@ -16,18 +19,6 @@ const SAMPLE_FRONT_NME: f64 = 0.08;
 const SAMPLE_SIDE_NME: f64 = 0.03;
 /// Front NME bound on altered copies (grey, small): measured 0.040-0.042.
 const ALTERED_FRONT_NME: f64 = 0.10;
-
-fn facefit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefit"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the facefit binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001")

@@ -4,23 +4,13 @@
 
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
+
+mod common;
+use common::{facefit, stderr};
 
 /// Small photos keep the test quick; at 400 x 500 the detector still finds the faces.
 const SIZE: &str = "400x500";
 const COUNT: &str = "3";
-
-fn facefit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefit"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the facefit binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn load(p: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()

@@ -1,20 +1,9 @@
 //! `facefit synth` as a user runs it: the real binary in a temp dir.
 
 use facefit::landmarks::file::LandmarkFile;
-use std::path::Path;
-use std::process::{Command, Output};
 
-fn facefit(args: &[&str], cwd: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_facefit"))
-        .args(args)
-        .current_dir(cwd)
-        .output()
-        .expect("the facefit binary runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{facefit, stderr};
 
 /// A small size keeps the test quick; the layout does not depend on it.
 const SIZE: &str = "200x250";
