@@ -162,6 +162,14 @@ pub fn run_batch(input: &Path, out: &Path, config: &BatchConfig) -> Result<Batch
                 config.jobs
             ))
         })?;
+    // Subjects are the unit of parallelism: OpenCV's own worker pool inside each cascade
+    // search would compete with the `jobs` threads for the same cores (and make `--jobs 1`
+    // use more than one), so OpenCV runs single-threaded for the batch and is restored after.
+    let opencv_threads = opencv::core::get_num_threads().ok();
+    if opencv_threads.is_some() {
+        // A refusal only costs speed, never correctness.
+        opencv::core::set_num_threads(1).ok();
+    }
     let bar = progress_bar(subjects.len() as u64, config.progress);
     let failed = AtomicUsize::new(0);
     bar.set_message("0 failed");
@@ -188,6 +196,9 @@ pub fn run_batch(input: &Path, out: &Path, config: &BatchConfig) -> Result<Batch
             .collect()
     });
     bar.finish_and_clear();
+    if let Some(n) = opencv_threads {
+        opencv::core::set_num_threads(n).ok();
+    }
     let shard = (!config.shard.is_whole()).then_some(ShardInfo {
         index: config.shard.index,
         count: config.shard.count,
