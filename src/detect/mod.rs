@@ -344,7 +344,9 @@ pub fn detect_files(
     let mut no_face: Option<PathBuf> = None;
     for (view, path) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
         let Some(path) = path else { continue };
-        let img = crate::photo::load_photo(path)?;
+        // One read serves the decoding and the hash the landmark file records.
+        let bytes = crate::io::read(path)?;
+        let img = crate::photo::decode_photo(path, &bytes)?;
         let manual = manual_in(view);
         let d = match view {
             View::Front => detect_front_photo(&img, path, &manual, generic, cfg),
@@ -360,7 +362,7 @@ pub fn detect_files(
             }
             other => other?,
         };
-        let mut info = ViewInfo::for_image(path, d.facing)?;
+        let mut info = ViewInfo::for_image_bytes(path, &bytes, d.facing)?;
         // The loader turned the photo upright by its EXIF orientation; the points are in
         // those upright pixels, so the view records the upright size.
         info.width = img.width();

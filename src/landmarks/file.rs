@@ -293,8 +293,16 @@ impl ViewInfo {
     /// [`Error::Io`] when the file cannot be read, [`Error::Image`] when its format or size
     /// cannot be recognised.
     pub fn for_image(path: &Path, facing: Option<Facing>) -> Result<ViewInfo> {
-        let bytes = crate::io::read(path)?;
-        let (width, height) = image_dimensions(path, &bytes)?;
+        ViewInfo::for_image_bytes(path, &crate::io::read(path)?, facing)
+    }
+
+    /// As [`ViewInfo::for_image`], from the bytes already read from `path` (callers that
+    /// also decode the photo read it once).
+    ///
+    /// # Errors
+    /// [`Error::Image`] when the format or size cannot be recognised.
+    pub fn for_image_bytes(path: &Path, bytes: &[u8], facing: Option<Facing>) -> Result<ViewInfo> {
+        let (width, height) = image_dimensions(path, bytes)?;
         let image = path
             .file_name()
             .map(|n| n.to_string_lossy().into_owned())
@@ -306,7 +314,7 @@ impl ViewInfo {
             image,
             width,
             height,
-            Some(sha256_hex(&bytes)),
+            Some(sha256_hex(bytes)),
             facing,
         ))
     }
