@@ -194,8 +194,9 @@ pub fn truth_mesh(truth: &LandmarkFile, path: &Path, vertices: usize) -> Result<
         .collect()
 }
 
-/// Runs detection on the subject's photos; a view the detector refuses is retried without
-/// it, so one refused view does not lose the other. `None` when both are refused.
+/// Runs detection on the subject's photos. With two photos, [`detect_files`] keeps the
+/// view that shows a face when the other does not (that view is then scored as refused);
+/// `None` when no photo shows a face, or there is no photo.
 fn detect_with_refusals(
     photos: &BTreeMap<View, PathBuf>,
     out_file: &Path,
@@ -203,38 +204,24 @@ fn detect_with_refusals(
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<(Option<LandmarkFile>, Vec<String>)> {
-    let mut views: Vec<View> = photos.keys().copied().collect();
-    loop {
-        if views.is_empty() {
-            return Ok((None, Vec::new()));
-        }
-        let p = Photos {
-            front: views
-                .contains(&View::Front)
-                .then(|| photos[&View::Front].clone()),
-            side: views
-                .contains(&View::Side)
-                .then(|| photos[&View::Side].clone()),
-        };
-        match detect_files(&p, out_file, id, generic, cfg) {
-            Ok(o) => {
-                let mut warnings = o.warnings;
-                // One of two photos without a face: the file holds the other view only,
-                // and the faceless view is scored as refused.
-                if let Some(photo) = o.no_face {
-                    warnings.push(format!("no face found in {}", photo.display()));
-                }
-                return Ok((Some(o.file), warnings));
+    if photos.is_empty() {
+        return Ok((None, Vec::new()));
+    }
+    let p = Photos {
+        front: photos.get(&View::Front).cloned(),
+        side: photos.get(&View::Side).cloned(),
+    };
+    match detect_files(&p, out_file, id, generic, cfg) {
+        Ok(o) => {
+            let mut warnings = o.warnings;
+            if let Some(photo) = o.no_face {
+                warnings.push(format!("no face found in {}", photo.display()));
             }
-            Err(Error::NoFace(path)) => {
-                let before = views.len();
-                views.retain(|v| photos[v] != path);
-                if views.len() == before {
-                    return Err(Error::NoFace(path));
-                }
-            }
-            Err(e) => return Err(e),
+            Ok((Some(o.file), warnings))
         }
+        // detect_files refuses only when no given photo shows a face.
+        Err(Error::NoFace(_)) => Ok((None, Vec::new())),
+        Err(e) => Err(e),
     }
 }
 
