@@ -249,25 +249,35 @@ pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) {
 mod tests {
     use super::*;
 
-    #[test]
-    fn two_dark_discs_are_found_as_the_pupils_in_image_order() {
-        let (w, h) = (200usize, 200usize);
+    /// A light plane with dark discs of radius 6 px at (x, y) of the given grey values.
+    fn discs(w: usize, h: usize, centres: &[(f64, f64, f32)]) -> Plane {
         let mut gray = Plane::filled(w, h, 200.0);
-        for (cx, cy) in [(70.0, 80.0), (130.0, 82.0)] {
+        for &(cx, cy, v) in centres {
             for y in 0..h {
                 for x in 0..w {
                     if (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) < 6.0 {
-                        gray.set(x, y, 30.0);
+                        gray.set(x, y, v);
                     }
                 }
             }
         }
-        let face = FaceBox {
+        gray
+    }
+
+    fn test_face() -> FaceBox {
+        FaceBox {
             x: 20.0,
             y: 20.0,
             w: 160.0,
             h: 160.0,
-        };
+        }
+    }
+
+    #[test]
+    fn two_dark_discs_are_found_as_the_pupils_in_image_order() {
+        let (w, h) = (200usize, 200usize);
+        let gray = discs(w, h, &[(70.0, 80.0, 30.0), (130.0, 82.0, 30.0)]);
+        let face = test_face();
         let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
         assert!(r.0.distance(PixelPoint::new(70.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
@@ -279,22 +289,12 @@ mod tests {
         // A pale (blue) right iris at the expected distance, a black shadow between it and
         // the nose: the shadow is the stronger blob but makes an implausibly narrow pair.
         let (w, h) = (200usize, 200usize);
-        let mut gray = Plane::filled(w, h, 200.0);
-        for (cx, cy, v) in [(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)] {
-            for y in 0..h {
-                for x in 0..w {
-                    if (x as f64 + 0.5 - cx).hypot(y as f64 + 0.5 - cy) < 6.0 {
-                        gray.set(x, y, v);
-                    }
-                }
-            }
-        }
-        let face = FaceBox {
-            x: 20.0,
-            y: 20.0,
-            w: 160.0,
-            h: 160.0,
-        };
+        let gray = discs(
+            w,
+            h,
+            &[(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)],
+        );
+        let face = test_face();
         let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
