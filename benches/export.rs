@@ -17,7 +17,7 @@ const SAMPLES: usize = 10;
 
 fn bench_export(c: &mut Criterion) {
     let generic = bundled_generic().expect("the bundled generic model");
-    let landmarks = sample_dir().join("landmarks.json");
+    let landmarks = facefit::sample::sample_truth_path();
     let opts = FitOptions::default();
     let (_, fitted) = fit_subject(&generic, &landmarks, &opts).expect("the sample fits");
     let load = |name: &str| {

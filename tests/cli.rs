@@ -12,9 +12,14 @@ fn sample_copy() -> (tempfile::TempDir, PathBuf) {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001");
     let dst = dir.path().join("s001");
     std::fs::create_dir_all(&dst).unwrap();
-    for f in ["front.png", "side.png", "landmarks.json"] {
+    for f in ["front.png", "side.png"] {
         std::fs::copy(src.join(f), dst.join(f)).unwrap();
     }
+    // The sample's seen truth points as an operator's file, the shape these tests edit.
+    facefit::sample::sample_landmarks()
+        .unwrap()
+        .save(&dst.join("landmarks.json"))
+        .unwrap();
     (dir, dst.join("landmarks.json"))
 }
 

@@ -104,7 +104,7 @@ fn the_validator_rejects_a_glb_whose_binary_chunk_is_cut_short() {
 fn the_fitted_sample_faces_glb_passes_the_khronos_validator() {
     use facefit::pipeline::{fit_subject, write_outputs, FitOptions};
     let generic = facefit::model::generic::bundled_generic().unwrap();
-    let landmarks = facefit::sample::sample_dir().join("landmarks.json");
+    let landmarks = facefit::sample::sample_truth_path();
     let (file, result) = fit_subject(&generic, &landmarks, &FitOptions::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let expressions = ExpressionSet::bundled().unwrap();

@@ -6,7 +6,6 @@
 use facefit::geometry::View;
 use facefit::landmarks::file::{LandmarkFile, Observation, Source};
 use facefit::landmarks::scheme::{LandmarkId, Midline};
-use facefit::model::generic::bundled_generic;
 use facefit::review::security::Token;
 use facefit::review::{ReviewConfig, ReviewServer};
 use std::io::{Read, Write};
@@ -34,11 +33,11 @@ pub struct Subject {
 /// front point inferred and the rest auto with confidences spread over [0.30, 0.98], as a
 /// detector would leave it. `offset` shifts the confidences, for queues.
 pub fn sample_subject_in(dir: &Path, offset: f64) -> PathBuf {
-    let generic = bundled_generic().unwrap();
-    let (front, side, mut file) = facefit::sample::make_sample(&generic).unwrap();
+    let mut file = facefit::sample::sample_landmarks().unwrap();
     std::fs::create_dir_all(dir).unwrap();
-    std::fs::write(dir.join("front.png"), front).unwrap();
-    std::fs::write(dir.join("side.png"), side).unwrap();
+    for f in ["front.png", "side.png"] {
+        std::fs::copy(facefit::sample::sample_dir().join(f), dir.join(f)).unwrap();
+    }
     let seen: Vec<(LandmarkId, View, facefit::geometry::PixelPoint)> = View::ALL
         .into_iter()
         .flat_map(|v| {

@@ -62,6 +62,40 @@ fn a_subject_is_the_same_whatever_the_count_and_jpeg_output_works() {
 }
 
 #[test]
+fn one_index_makes_that_subject_of_the_set_under_the_given_id() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |args: &[&str]| {
+        let mut a = vec!["synth", "--seed", "3", "--size", SIZE];
+        a.extend_from_slice(args);
+        let o = facefit(&a, dir.path());
+        assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
+    };
+    run(&["--count", "3", "-o", "set"]);
+    run(&["--index", "2", "--id", "demo", "-o", "one"]);
+    run(&["--index", "2", "-o", "plain"]);
+    let set = dir.path().join("set/s0002");
+    let one = dir.path().join("one/demo");
+    for f in ["front.png", "side.png"] {
+        let a = std::fs::read(set.join(f)).unwrap();
+        assert!(a == std::fs::read(one.join(f)).unwrap(), "{f} differs");
+    }
+    let truth = LandmarkFile::load(&one.join("truth.json")).unwrap();
+    assert_eq!(truth.subject, "demo");
+    let mut renamed = truth.clone();
+    renamed.subject = "s0002".into();
+    assert_eq!(
+        renamed,
+        LandmarkFile::load(&set.join("truth.json")).unwrap()
+    );
+    let plain = std::fs::read(dir.path().join("plain/s0002/truth.json")).unwrap();
+    assert!(plain == std::fs::read(set.join("truth.json")).unwrap());
+    assert_eq!(
+        std::fs::read_dir(dir.path().join("one")).unwrap().count(),
+        1
+    );
+}
+
+#[test]
 fn bad_flags_are_refused_with_exit_2_and_one_line() {
     let dir = tempfile::tempdir().unwrap();
     for (args, needle) in [
@@ -88,6 +122,25 @@ fn bad_flags_are_refused_with_exit_2_and_one_line() {
             "medium",
         ),
         (vec!["synth", "--count", "1", "-o", "x"], "--seed"),
+        (vec!["synth", "--seed", "1", "-o", "x"], "--count"),
+        (
+            vec![
+                "synth", "--count", "2", "--index", "1", "--seed", "1", "-o", "x",
+            ],
+            "--index",
+        ),
+        (
+            vec![
+                "synth", "--count", "1", "--id", "a", "--seed", "1", "-o", "x",
+            ],
+            "--index",
+        ),
+        (
+            vec![
+                "synth", "--index", "1", "--id", "../up", "--seed", "1", "-o", "x",
+            ],
+            "--id '../up'",
+        ),
     ] {
         let o = facefit(&args, dir.path());
         let err = stderr(&o);

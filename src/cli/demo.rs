@@ -96,7 +96,7 @@ fn detect_sample(
     Ok(path)
 }
 
-/// The fit of the bundled (exact) landmark file.
+/// The fit of the sample's exact truth points (its truth.json is a landmark file).
 ///
 /// # Errors
 /// Whatever the fit refuses.
@@ -108,7 +108,7 @@ fn bundled_fit(
     crate::landmarks::file::LandmarkFile,
     crate::pipeline::SubjectFit,
 )> {
-    let path = sample.join("landmarks.json");
+    let path = sample.join(crate::synth::TRUTH_FILE);
     let (file, result) = fit_subject(generic, &path, &FitOptions::default())?;
     Ok((path, file, result))
 }
@@ -124,15 +124,17 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     println!("facefit demo: sample subject {}", sample.display());
     crate::io::create_dir(&s.out)?;
     let (landmarks, file, result) = match detect_sample(&generic, &sample, &s.out) {
-        Ok(detected) => match fit_subject(&generic, &detected, &FitOptions::default()) {
-            Ok((file, result)) => (detected, file, result),
-            Err(e) => {
-                println!("  the detected landmarks do not fit ({e}); using the bundled ones");
-                bundled_fit(&generic, &sample)?
+        Ok(detected) => {
+            match fit_subject(&generic, &detected, &FitOptions::default()) {
+                Ok((file, result)) => (detected, file, result),
+                Err(e) => {
+                    println!("  the detected landmarks do not fit ({e}); using the sample's truth points");
+                    bundled_fit(&generic, &sample)?
+                }
             }
-        },
+        }
         Err(e) => {
-            println!("  detection failed ({e}); using the bundled landmarks");
+            println!("  detection failed ({e}); using the sample's truth points");
             bundled_fit(&generic, &sample)?
         }
     };

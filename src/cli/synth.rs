@@ -1,8 +1,12 @@
 //! `facefit synth --count N --seed S -o DIR`: synthetic photo pairs with exact truth.
 
 use crate::error::{Error, Result};
-use crate::synth::{write_set, PhotoFormat, Preset, SynthConfig, CONTACT_SHEET_FILE};
-use clap::{Args, ValueEnum};
+use crate::expression::ExpressionSet;
+use crate::synth::{
+    contact_sheet, thumbnails, write_set, write_subject, PhotoFormat, Preset, SynthConfig,
+    Synthesiser, CONTACT_SHEET_FILE,
+};
+use clap::{ArgGroup, Args, ValueEnum};
 use std::path::PathBuf;
 
 /// The presets as command-line values.
@@ -27,12 +31,20 @@ pub enum FormatArg {
 /// Flags of `facefit synth`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit synth --count 200 --seed 1 -o sets/clean\n  facefit synth --count 50 --seed 7 --preset hard --size 1024x1280 --format jpg -o sets/hard --contact-sheet\n\nWrites DIR/s0000/front.png, side.png and truth.json (a landmarks.json with source\n\"truth\", plus the exact mesh, both cameras and every sampled parameter), one folder per\nsubject, the photo-set layout `facefit batch` reads. Subject i depends only on the seed\nand i, so a larger --count only adds subjects."
+    group(ArgGroup::new("which").args(["count", "index"]).required(true)),
+    after_help = "Example:\n  facefit synth --count 200 --seed 1 -o sets/clean\n  facefit synth --count 50 --seed 7 --preset hard --size 1024x1280 --format jpg -o sets/hard --contact-sheet\n  facefit synth --seed 1 --index 4 --id s001 -o data/samples\n\nWrites DIR/s0000/front.png, side.png and truth.json (a landmarks.json with source\n\"truth\", plus the exact mesh, both cameras and every sampled parameter), one folder per\nsubject, the photo-set layout `facefit batch` reads. Subject i depends only on the seed\nand i, so a larger --count only adds subjects, and --index i makes subject i alone (the\nsame bytes as in any --count above i; --id renames its folder and truth `subject`)."
 )]
 pub struct SynthArgs {
-    /// Number of subjects.
+    /// Number of subjects (s0000 .. s<N-1>).
     #[arg(long)]
-    count: u64,
+    count: Option<u64>,
+    /// Make only subject INDEX of the seed's set, the same person and photos as in a set
+    /// made with a larger --count.
+    #[arg(long)]
+    index: Option<u64>,
+    /// With --index: the subject's id (folder name and truth `subject`) instead of s<INDEX>.
+    #[arg(long)]
+    id: Option<String>,
     /// Seed of the whole set.
     #[arg(long)]
     seed: u64,
@@ -54,11 +66,25 @@ pub struct SynthArgs {
     contact_sheet: bool,
 }
 
+/// Which subjects of a seed's set to make.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Subjects {
+    /// Subjects 0 .. N, named `s0000` ...
+    First(u64),
+    /// Subject `index` alone, named `id`.
+    One {
+        /// Its index in the seed's set.
+        index: u64,
+        /// Its folder name and truth `subject`.
+        id: String,
+    },
+}
+
 /// Validated settings of `facefit synth`.
 #[derive(Debug)]
 pub struct SynthSettings {
     /// Subjects to make.
-    pub count: u64,
+    pub subjects: Subjects,
     /// Seed.
     pub seed: u64,
     /// Output folder.
@@ -93,15 +119,39 @@ impl SynthArgs {
     /// Checks the flags before any work.
     ///
     /// # Errors
-    /// [`Error::Setting`] for a count of 0 or above the limit, a malformed or out-of-range
-    /// size, or an output path that is a file.
+    /// [`Error::Setting`] for a count of 0 or above the limit, an index at or above it, an
+    /// id with --count or one that is not a plain folder name, a malformed or out-of-range size, or an output
+    /// path that is a file.
     pub fn settings(self) -> Result<SynthSettings> {
-        if self.count == 0 || self.count > MAX_COUNT {
-            return Err(Error::Setting(format!(
-                "--count {} is not in 1..={MAX_COUNT}",
-                self.count
-            )));
-        }
+        let subjects = match (self.count, self.index) {
+            (Some(count), None) => {
+                if let Some(id) = &self.id {
+                    return Err(Error::Setting(format!(
+                        "--id {id} names one subject: give it with --index I, not --count"
+                    )));
+                }
+                if count == 0 || count > MAX_COUNT {
+                    return Err(Error::Setting(format!(
+                        "--count {count} is not in 1..={MAX_COUNT}"
+                    )));
+                }
+                Subjects::First(count)
+            }
+            (None, Some(index)) => {
+                if index >= MAX_COUNT {
+                    return Err(Error::Setting(format!(
+                        "--index {index} is not in 0..{MAX_COUNT}"
+                    )));
+                }
+                let id = match self.id {
+                    Some(id) => check_id(&id)?,
+                    None => crate::synth::subject_id(index),
+                };
+                Subjects::One { index, id }
+            }
+            // clap's group makes exactly one of the two present.
+            _ => return Err(Error::Setting("give either --count N or --index I".into())),
+        };
         let (width, height) = parse_size(&self.size)?;
         let preset = match self.preset {
             PresetArg::Clean => Preset::Clean,
@@ -121,7 +171,7 @@ impl SynthArgs {
             .map_err(|e| Error::Setting(format!("--size {}: {e}", self.size)))?;
         super::fit::check_out_dir(&self.out)?;
         Ok(SynthSettings {
-            count: self.count,
+            subjects,
             seed: self.seed,
             out: self.out,
             config,
@@ -136,7 +186,10 @@ impl SynthArgs {
 /// The first subject that could not be made or written, naming the file.
 pub fn run(s: &SynthSettings) -> Result<()> {
     let started = std::time::Instant::now();
-    let (folders, sheet) = write_set(&s.config, s.seed, s.count, &s.out, s.contact_sheet)?;
+    let (folders, sheet) = match &s.subjects {
+        Subjects::First(count) => write_set(&s.config, s.seed, *count, &s.out, s.contact_sheet)?,
+        Subjects::One { index, id } => write_one(s, *index, id)?,
+    };
     let seconds = started.elapsed().as_secs_f64();
     println!(
         "made {} {} subjects (seed {}) in {seconds:.1} s ({:.1} pairs/s) in {}",
@@ -154,6 +207,50 @@ pub fn run(s: &SynthSettings) -> Result<()> {
     Ok(())
 }
 
+/// Longest `--id`: a folder name, not a sentence.
+const MAX_ID_LEN: usize = 64;
+
+/// Checks that `id` is a plain folder name: ASCII letters, digits, `-`, `_` and `.`, not
+/// starting with `.` (so never `..` or a hidden folder).
+///
+/// # Errors
+/// [`Error::Setting`] naming the id.
+fn check_id(id: &str) -> Result<String> {
+    let plain = |c: char| c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.');
+    if id.is_empty() || id.len() > MAX_ID_LEN || id.starts_with('.') || !id.chars().all(plain) {
+        return Err(Error::Setting(format!(
+            "--id '{id}' is not a plain folder name (letters, digits, - _ ., at most {MAX_ID_LEN})"
+        )));
+    }
+    Ok(id.to_string())
+}
+
+/// Makes subject `index` of the seed's set alone and writes it as `out/<id>`.
+///
+/// # Errors
+/// As [`write_set`].
+fn write_one(
+    s: &SynthSettings,
+    index: u64,
+    id: &str,
+) -> Result<(Vec<std::path::PathBuf>, Option<image::RgbImage>)> {
+    let generic = crate::model::generic::bundled_generic()?;
+    let library = ExpressionSet::bundled()?;
+    let mut subject = Synthesiser::new(&generic, &library, &s.config)?.subject(s.seed, index)?;
+    // The id names the folder and the truth only: the person and photos depend on
+    // (seed, index) alone.
+    subject.id = id.to_string();
+    subject.truth.subject = id.to_string();
+    crate::io::create_dir(&s.out)?;
+    let folder = write_subject(&s.out, &subject)?;
+    let sheet = if s.contact_sheet {
+        Some(contact_sheet(&[thumbnails(&subject)?]))
+    } else {
+        None
+    };
+    Ok((vec![folder], sheet))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -165,5 +262,16 @@ mod tests {
         let err = parse_size("800by1000").unwrap_err().to_string();
         assert!(err.contains("800by1000"), "{err}");
         assert!(parse_size("x100").is_err());
+    }
+
+    #[test]
+    fn ids_are_plain_folder_names_and_others_are_refused_by_name() {
+        assert_eq!(check_id("s001").unwrap(), "s001");
+        assert_eq!(check_id("demo-1_a.b").unwrap(), "demo-1_a.b");
+        for bad in ["", "..", ".hidden", "a/b", "a b", "é"] {
+            let err = check_id(bad).unwrap_err().to_string();
+            assert!(err.contains(&format!("'{bad}'")), "{err}");
+        }
+        assert!(check_id(&"x".repeat(MAX_ID_LEN + 1)).is_err());
     }
 }
