@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Remakes the bundled sample data/samples/s001 (front.png, side.png, truth.json) with
-# `facefit synth`: subject 4 of the clean seed-1 set, renamed s001. Run it after a
-# deliberate change to the synthetic renderer; tests/sample.rs fails until you do.
+# `facefit synth` (subject 4 of the clean seed-1 set, renamed s001) and the README's
+# docs/demo.png from `facefit demo` on it. Run it after a deliberate change to the
+# synthetic renderer; tests/sample.rs fails until you do.
 #
 # The folder is made beside the old one and swapped in by two renames, so data/samples
 # never holds a half-written sample. Set CARGO_TARGET_DIR to reuse a release build.
@@ -22,3 +23,10 @@ if [ -d "$samples/s001" ]; then
 fi
 mv "$tmp/new/s001" "$samples/s001"
 echo "remade $samples/s001 with: facefit ${SAMPLE_ARGS[*]} -o $samples"
+
+# The README's picture of the demo (the sample's photos and the fitted face) depends on the
+# sample's pixels: remake it from the demo on the new sample.
+"$bin" demo -o "$tmp/demo" > /dev/null
+cp "$tmp/demo/renders/overview.png" "$tmp/demo.png"
+mv "$tmp/demo.png" docs/demo.png
+echo "remade docs/demo.png from facefit demo"

@@ -60,6 +60,45 @@ impl DemoArgs {
 /// Size of the demo's stills and animation frames.
 const DEMO_FRAME: (u32, u32) = (400, 500);
 
+/// The overview picture in `DIR/renders/`: the sample's two photos, then the three stills
+/// (the README's docs/demo.png, remade by scripts/make_sample.sh).
+pub const OVERVIEW_FILE: &str = "overview.png";
+/// Background of the overview behind the photos: white, so the photos' own backdrops show
+/// as photos.
+const OVERVIEW_PAPER: [u8; 3] = [255, 255, 255];
+
+/// The photos, each scaled to fit [`DEMO_FRAME`] at 80 % (so they read as pictures within
+/// the page), side by side and centred, then the stills at their own size.
+fn overview(photos: &[image::RgbImage], stills: &[image::RgbImage]) -> image::RgbImage {
+    /// Share of a frame a photo takes: a margin of paper round each.
+    const PHOTO_SHARE: f64 = 0.8;
+    let (fw, fh) = DEMO_FRAME;
+    let cells = u32::try_from(photos.len() + stills.len()).unwrap_or(u32::MAX);
+    let mut page = image::RgbImage::from_pixel(fw * cells, fh, image::Rgb(OVERVIEW_PAPER));
+    let mut x = 0;
+    for p in photos {
+        let f = (f64::from(fw) / f64::from(p.width())).min(f64::from(fh) / f64::from(p.height()))
+            * PHOTO_SHARE;
+        let (w, h) = (
+            ((f64::from(p.width()) * f).round() as u32).max(1),
+            ((f64::from(p.height()) * f).round() as u32).max(1),
+        );
+        let small = image::imageops::resize(p, w, h, image::imageops::FilterType::Triangle);
+        image::imageops::replace(
+            &mut page,
+            &small,
+            i64::from(x + (fw - w) / 2),
+            i64::from((fh - h) / 2),
+        );
+        x += fw;
+    }
+    for s in stills {
+        image::imageops::replace(&mut page, s, i64::from(x), 0);
+        x += fw;
+    }
+    page
+}
+
 /// Detects the landmarks on the sample's photos into `out/landmarks.json` and returns its
 /// path.
 ///
@@ -156,6 +195,7 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     };
     let positions = model.positions();
     let (w, h) = DEMO_FRAME;
+    let mut stills = Vec::new();
     for (name, preset) in [
         ("front", ViewPreset::Front),
         ("side", ViewPreset::Side(Facing::Left)),
@@ -171,9 +211,17 @@ pub fn run(s: &DemoSettings) -> Result<()> {
             &RenderSettings::default(),
         )?;
         let p = renders.join(format!("{name}.png"));
-        crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(frame.color))?;
+        crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(frame.color.clone()))?;
         println!("  render: {}", p.display());
+        stills.push(frame.color);
     }
+    let photos = [
+        crate::photo::load_photo(&sample.join("front.png"))?,
+        crate::photo::load_photo(&sample.join("side.png"))?,
+    ];
+    let p = renders.join(OVERVIEW_FILE);
+    crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(overview(&photos, &stills)))?;
+    println!("  overview (photos and renders): {}", p.display());
     for name in SIX_EXPRESSIONS {
         let seq = Sequence::for_expression(name, s.fps);
         let frames = render_frames(
@@ -192,4 +240,28 @@ pub fn run(s: &DemoSettings) -> Result<()> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_overview_puts_the_scaled_photos_then_the_stills_side_by_side() {
+        let (fw, fh) = DEMO_FRAME;
+        let photo = image::RgbImage::from_pixel(800, 1000, image::Rgb([10, 20, 30]));
+        let still = image::RgbImage::from_pixel(fw, fh, image::Rgb([200, 100, 50]));
+        let page = overview(
+            &[photo.clone(), photo],
+            &[still.clone(), still.clone(), still],
+        );
+        assert_eq!((page.width(), page.height()), (5 * fw, fh));
+        // Each photo is centred in its cell with paper round it.
+        assert_eq!(page.get_pixel(fw / 2, fh / 2).0, [10, 20, 30]);
+        assert_eq!(page.get_pixel(fw + fw / 2, fh / 2).0, [10, 20, 30]);
+        assert_eq!(page.get_pixel(2, 2).0, OVERVIEW_PAPER);
+        // The stills fill their cells.
+        assert_eq!(page.get_pixel(2 * fw + 1, 1).0, [200, 100, 50]);
+        assert_eq!(page.get_pixel(5 * fw - 1, fh - 1).0, [200, 100, 50]);
+    }
 }
