@@ -43,8 +43,8 @@ fn good_subject(root: &Path, id: &str) -> PathBuf {
     d
 }
 
-/// The sample's seen truth points as manual ones, cut down to two operator points (front view), the rest left
-/// for the detector: what an operator's partial correction looks like.
+/// The sample's seen truth points as manual ones, cut down to two operator points (front
+/// view), the rest left for the detector: what an operator's partial correction looks like.
 fn operator_file(x: f64) -> String {
     let full: Value = serde_json::to_value(facefit::sample::sample_landmarks().unwrap()).unwrap();
     let mut file = full.clone();

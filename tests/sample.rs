@@ -77,7 +77,7 @@ fn the_shipped_sample_is_what_the_scripts_command_makes() {
     let extra: Vec<_> = std::fs::read_dir(&shipped)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| !SHIPPED.contains(&n.as_str()) && n != "README.md")
+        .filter(|n| !SHIPPED.contains(&n.as_str()))
         .collect();
     assert!(
         extra.is_empty(),

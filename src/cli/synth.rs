@@ -120,8 +120,8 @@ impl SynthArgs {
     ///
     /// # Errors
     /// [`Error::Setting`] for a count of 0 or above the limit, an index at or above it, an
-    /// id with --count or one that is not a plain folder name, a malformed or out-of-range size, or an output
-    /// path that is a file.
+    /// id with --count or one that is not a plain folder name, a malformed or out-of-range
+    /// size, or an output path that is a file.
     pub fn settings(self) -> Result<SynthSettings> {
         let subjects = match (self.count, self.index) {
             (Some(count), None) => {
