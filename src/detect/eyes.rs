@@ -243,6 +243,7 @@ pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
+    super::template::refine(ctx, found, &[Lateral::Exocanthion, Lateral::Endocanthion]);
 }
 
 #[cfg(test)]

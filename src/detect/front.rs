@@ -157,6 +157,8 @@ pub struct FrontConfig {
     /// Margin of the skin mask around the face box, in box sizes: the outline and chin lie
     /// up to a quarter box outside the cascade's box.
     pub mask_margin: f64,
+    /// Template refinement of the canthi, alare and cheilia.
+    pub templates: super::template::TemplateConfig,
 }
 
 impl Default for FrontConfig {
@@ -216,6 +218,7 @@ impl Default for FrontConfig {
             outline_spread: 0.25,
             skin_sigma: 0.02,
             mask_margin: 0.3,
+            templates: super::template::TemplateConfig::default(),
         }
     }
 }

@@ -29,6 +29,8 @@ pub mod plane;
 pub mod prior;
 pub mod profile;
 pub mod scan;
+pub mod template;
+pub mod template_make;
 
 use crate::error::{Error, Result};
 use crate::geometry::{Facing, PixelPoint, View};

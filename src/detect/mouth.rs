@@ -124,6 +124,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
+    super::template::refine(ctx, found, &[Lateral::Cheilion]);
     // Vermilion borders: the lip measure falls from lip to skin going away from the stomion.
     let skin_cr = ctx.skin.mean_cr();
     let skin_y = ctx.skin.mean_luma();

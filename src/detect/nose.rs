@@ -124,4 +124,5 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
+    super::template::refine(ctx, found, &[Lateral::Alare]);
 }
