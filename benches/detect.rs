@@ -29,6 +29,12 @@ fn bench(c: &mut Criterion) {
     c.bench_function("detect front 1 MP", |b| {
         b.iter(|| detect_front_photo(&front, Path::new("front.png"), &none, &generic, &cfg))
     });
+    // The same without template refinement: the difference is the templates' cost.
+    let mut plain = cfg.clone();
+    plain.front.templates = facefit::detect::template::TemplateConfig::off();
+    c.bench_function("detect front 1 MP without templates", |b| {
+        b.iter(|| detect_front_photo(&front, Path::new("front.png"), &none, &generic, &plain))
+    });
     c.bench_function("detect side 1 MP", |b| {
         b.iter(|| detect_side_photo(&side, Path::new("side.png"), &none, &generic, &cfg))
     });

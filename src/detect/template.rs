@@ -370,6 +370,17 @@ impl Default for TemplateConfig {
 }
 
 impl TemplateConfig {
+    /// Every point left to its cues (the defaults' thresholds kept).
+    pub fn off() -> Self {
+        Self {
+            exocanthion: Use::Off,
+            endocanthion: Use::Off,
+            alare: Use::Off,
+            cheilion: Use::Off,
+            ..Self::default()
+        }
+    }
+
     /// The setting for `point` (`Off` for points without a template).
     pub fn use_for(&self, point: Lateral) -> Use {
         match point {

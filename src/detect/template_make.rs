@@ -366,8 +366,10 @@ mod tests {
 
     #[test]
     fn the_average_patch_of_an_outer_eye_corner_is_darker_inside_the_eye_than_outside() {
-        // The template's columns run outwards: the eye opening (dark lashes and iris side)
-        // is in the inner half, the skin beyond the corner in the outer half.
+        // The template's columns run outwards: 5-10 mm inwards of the outer corner lie the
+        // iris's edge and the lashes, darker than the skin 5-10 mm beyond the corner in
+        // any light. A process that mirrored the wrong side, or cut patches at the wrong
+        // scale or place, loses that order.
         let t = super::super::template::shipped()
             .iter()
             .find(|t| t.spec.point == Lateral::Exocanthion && t.kind == TemplateKind::Intensity)
