@@ -3,7 +3,9 @@
 //! core's time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use facefit::detect::{detect_front_photo, detect_side_photo, DetectConfig};
+use facefit::detect::{detect_front_photo, detect_side_photo, template, DetectConfig, Finding};
+use facefit::geometry::Side;
+use facefit::landmarks::scheme::{LandmarkId, Lateral};
 use facefit::model::generic::bundled_generic;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -34,6 +36,34 @@ fn bench(c: &mut Criterion) {
     plain.front.templates = facefit::detect::template::TemplateConfig::off();
     c.bench_function("detect front 1 MP without templates", |b| {
         b.iter(|| detect_front_photo(&front, Path::new("front.png"), &none, &generic, &plain))
+    });
+    // One template match alone (the detector makes eight): where the detector put the
+    // right outer eye corner, at the detected eyes' scale.
+    let d = detect_front_photo(&front, Path::new("front.png"), &none, &generic, &plain)
+        .expect("the sample's front is detected");
+    let seen = |side| match d
+        .points
+        .get(&LandmarkId::Lateral(side, Lateral::Exocanthion))
+    {
+        Some(Finding::Seen { position, .. }) => *position,
+        _ => panic!("no exocanthion on the sample"),
+    };
+    let (r, l) = (seen(Side::Right), seen(Side::Left));
+    let iod = r.distance(l);
+    let frame = template::FaceFrame {
+        iod,
+        axis: ((l.x - r.x) / iod, (l.y - r.y) / iod),
+        down: (-(l.y - r.y) / iod, (l.x - r.x) / iod),
+    };
+    let t = template::shipped()
+        .iter()
+        .find(|t| {
+            t.spec.point == Lateral::Exocanthion && t.kind == template::TemplateKind::Gradient
+        })
+        .expect("the shipped exocanthion template");
+    let reach = template::TemplateConfig::default().reach;
+    c.bench_function("template peak, one point", |b| {
+        b.iter(|| template::peak(&front, t, Side::Right, r, frame, reach))
     });
     c.bench_function("detect side 1 MP", |b| {
         b.iter(|| detect_side_photo(&side, Path::new("side.png"), &none, &generic, &cfg))
