@@ -670,6 +670,35 @@ mod tests {
     }
 
     #[test]
+    fn an_operators_eye_corner_is_never_moved_by_its_template() {
+        use crate::detect::{detect_front_photo, DetectConfig, Finding};
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let photo = crate::sample::sample_dir().join("front.png");
+        let img = crate::photo::load_photo(&photo).unwrap();
+        let cfg = DetectConfig::default();
+        let seen = |d: &crate::detect::ViewDetection, id| match d.points.get(&id) {
+            Some(Finding::Seen {
+                position,
+                confidence,
+            }) => (*position, *confidence),
+            other => panic!("{id}: {other:?}"),
+        };
+        let free = detect_front_photo(&img, &photo, &Default::default(), &generic, &cfg).unwrap();
+        let exo = LandmarkId::Lateral(Side::Right, Lateral::Exocanthion);
+        let other = LandmarkId::Lateral(Side::Left, Lateral::Exocanthion);
+        let (found, _) = seen(&free, exo);
+        let iod = found.distance(seen(&free, other).0);
+        // 0.04 iod off the corner the template found: well inside its reach, so a template
+        // applied to it would pull it back.
+        let placed = PixelPoint::new(found.x + 0.03 * iod, found.y + 0.03 * iod);
+        let manual = [(exo, placed)].into_iter().collect();
+        let d = detect_front_photo(&img, &photo, &manual, &generic, &cfg).unwrap();
+        let (p, c) = seen(&d, exo);
+        assert!(p.distance(placed) < 1e-6, "{p:?} != {placed:?}");
+        assert_eq!(c, 1.0);
+    }
+
+    #[test]
     fn a_flat_patch_has_no_normalised_form() {
         assert!(normalised(&Plane::filled(8, 8, 3.0)).is_none());
         let mut p = Plane::filled(2, 1, 0.0);
