@@ -2,7 +2,8 @@
 //! Gaussians at the iris's scale: dark iris and lashes inside, bright sclera and lid skin
 //! around) in the upper half of the face box, chosen as a pair at similar heights; then the
 //! canthi and lid margins as the ends of the eye opening (the non-skin region around the
-//! iris) along and across the eye's axis. Blob-plus-edges needs no training data, works on
+//! iris) along and across the eye's axis, the canthi then refined by template matching
+//! ([`super::template`]). Blob-plus-edges needs no training data, works on
 //! any iris colour (the iris is darker than its surround in every natural photo) and on grey
 //! photos.
 

@@ -1,6 +1,7 @@
 //! The mouth in the front photo: the stomion is the darkest row of the lips' meeting line
 //! on the midline (the shadow between closed lips is the most reliable mouth feature under
-//! any light); the cheilia are where that dark line ends, followed outwards row by row; the
+//! any light); the cheilia are where that dark line ends, followed outwards row by row and
+//! refined by template matching ([`super::template`]); the
 //! labrale superius and inferius are the vermilion borders above and below, the strongest
 //! change from lip to skin in a "lip" measure that combines redness (Cr above the face's
 //! own skin) with darkness, so it still works on grey photos.

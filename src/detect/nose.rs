@@ -2,8 +2,9 @@
 //! at the nostril's scale) either side of the midline below the nose tip; the subnasale lies
 //! between them on the midline, each alare is the nose wing's outer edge (the strongest
 //! brightening going outwards from the nostril, where the shadowed wing meets the cheek),
-//! and the pronasale is placed above the subnasale by the shape prior (a frontal photo shows
-//! the tip only as a highlight, too light-dependent to measure).
+//! then refined by template matching ([`super::template`]), and the pronasale is placed
+//! above the subnasale by the shape prior (a frontal photo shows the tip only as a
+//! highlight, too light-dependent to measure).
 
 use super::front::{Found, FrontCtx};
 use super::scan::{confidence, strongest_fall, Range, Ray};

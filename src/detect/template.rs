@@ -393,9 +393,9 @@ impl TemplateConfig {
     }
 }
 
-/// The best match of `template` within `reach` template pixels of `grid`'s centre, where
-/// `grid` already covers the template plus `reach` on every side: (offset of the match's
-/// centre from the grid's centre in template pixels (sub-pixel), correlation).
+/// The best match of `template` anywhere in `window` (sampled to cover the template plus
+/// the search reach on every side): (offset of the match's centre from the window's centre
+/// in template pixels, sub-pixel; correlation).
 ///
 /// # Errors
 /// OpenCV failures.
