@@ -1,6 +1,7 @@
 //! The mouth in the front photo: the stomion is the darkest row of the lips' meeting line
 //! on the midline (the shadow between closed lips is the most reliable mouth feature under
-//! any light); the cheilia are where that dark line ends, followed outwards row by row; the
+//! any light); the cheilia are where that dark line ends, followed outwards row by row and
+//! refined by template matching ([`super::template`]); the
 //! labrale superius and inferius are the vermilion borders above and below, the strongest
 //! change from lip to skin in a "lip" measure that combines redness (Cr above the face's
 //! own skin) with darkness, so it still works on grey photos.
@@ -124,6 +125,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
+    super::template::refine(ctx, found, &[Lateral::Cheilion]);
     // Vermilion borders: the lip measure falls from lip to skin going away from the stomion.
     let skin_cr = ctx.skin.mean_cr();
     let skin_y = ctx.skin.mean_luma();
