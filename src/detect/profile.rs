@@ -87,6 +87,15 @@ pub struct ProfileConfig {
     pub chain_spread: f64,
     /// See [`Self::chain_spread`].
     pub chain_floor: f64,
+    /// Range of lower-face scales tried (the lower face's length relative to what the
+    /// generic face predicts from the nose): noses differ in length far more than lower
+    /// faces, so the nose alone mis-predicts the lips by a third on some faces.
+    pub lower_scale: (f64, f64),
+    /// Ratio between successive scales tried (5%, well inside [`Self::chain_spread`]).
+    pub lower_scale_step: f64,
+    /// Spread of the log lower-face scale (log-normal prior): faces' lower-face to nose
+    /// proportions vary by ~25%.
+    pub lower_scale_sigma: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -121,12 +130,15 @@ impl Default for ProfileConfig {
             nasion_tries: 3,
             chin_reach: 2.0,
             menton_slope: 2.0,
-            chin_window: (0.8, 1.6),
+            chin_window: (0.7, 2.0),
             depth_half: 2.0,
             extremum_window: 0.06,
             chain_min_depth: 0.5,
             chain_spread: 0.15,
             chain_floor: 0.06,
+            lower_scale: (0.6, 1.8),
+            lower_scale_step: 1.05,
+            lower_scale_sigma: 0.25,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
@@ -734,14 +746,120 @@ fn extrema(o: &[Option<f64>], from: usize, to: usize, window: usize) -> Vec<Cand
     out
 }
 
-/// The lower midline points in their order down the face, with the extremum kind each is.
-const LOWER_CHAIN: [(Midline, Extremum); 5] = [
-    (Midline::Subnasale, Extremum::Hollow),
-    (Midline::LabraleSuperius, Extremum::Bump),
-    (Midline::Stomion, Extremum::Hollow),
-    (Midline::LabraleInferius, Extremum::Bump),
-    (Midline::Pogonion, Extremum::Bump),
+/// The lower profile's features in their order down the face, with the extremum kind each
+/// is; `None` is the labiomental sulcus, the hollow between the lower lip and the chin. It
+/// is no landmark, but left out of the chain its hollow (often the deepest of the lower
+/// face) is taken for the stomion and every point below slides onto the next feature.
+const LOWER_CHAIN: [(Option<Midline>, Extremum); 6] = [
+    (Some(Midline::Subnasale), Extremum::Hollow),
+    (Some(Midline::LabraleSuperius), Extremum::Bump),
+    (Some(Midline::Stomion), Extremum::Hollow),
+    (Some(Midline::LabraleInferius), Extremum::Bump),
+    (None, Extremum::Hollow),
+    (Some(Midline::Pogonion), Extremum::Bump),
 ];
+/// Where the labiomental sulcus lies between the lower lip and the pogonion, as a fraction
+/// of their distance: about halfway (the generic face has no point there).
+const SULCUS_AT: f64 = 0.5;
+
+/// One assignment of the lower chain's points to candidate extrema at one lower-face scale:
+/// its total log score, the candidate each point took (`None`: left to the prior), each
+/// point's own log score and the rows predicted at that scale.
+#[derive(Clone, Debug, PartialEq)]
+struct ChainFit {
+    total: f64,
+    picks: Vec<Option<usize>>,
+    scores: Vec<f64>,
+    predicted: Vec<f64>,
+}
+
+/// The lower-face scales tried: geometric steps across [`ProfileConfig::lower_scale`].
+fn lower_scales(cfg: &ProfileConfig) -> Vec<f64> {
+    let (lo, hi) = cfg.lower_scale;
+    let step = cfg.lower_scale_step.max(1.0 + f64::EPSILON);
+    let mut out = vec![1.0];
+    let mut f = step;
+    while f <= hi {
+        out.push(f);
+        f *= step;
+    }
+    let mut f = 1.0 / step;
+    while f >= lo {
+        out.push(f);
+        f /= step;
+    }
+    out
+}
+
+/// The best ordered assignment (dynamic programming) of `cands` to the lower chain given
+/// each point's predicted row; `unit` is the nose length at this scale (pixels).
+fn assign_chain(
+    cands: &[Candidate],
+    predicted: &[f64],
+    prn_y: usize,
+    unit: f64,
+    hyst: f64,
+    miss: f64,
+    cfg: &ProfileConfig,
+) -> ChainFit {
+    let score = |k: usize, c: &Candidate| -> f64 {
+        let conf = c.depth / (c.depth + cfg.depth_half * hyst);
+        let sigma =
+            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * unit).max(hyst);
+        let z = (c.row as f64 - predicted[k]) / sigma;
+        conf.ln() - 0.5 * z * z
+    };
+    // best[k][state]: the best score of the first k points with the last assigned
+    // candidate `state - 1` (0: none yet), and the choice that led there.
+    let n = cands.len() + 1;
+    let len = LOWER_CHAIN.len();
+    let mut best = vec![vec![f64::NEG_INFINITY; n]; len + 1];
+    let mut from = vec![vec![(0usize, None::<usize>); n]; len + 1];
+    best[0][0] = 0.0;
+    for (k, (_, kind)) in LOWER_CHAIN.iter().enumerate() {
+        for st in 0..n {
+            let b = best[k][st];
+            if b == f64::NEG_INFINITY {
+                continue;
+            }
+            if b + miss > best[k + 1][st] {
+                best[k + 1][st] = b + miss;
+                from[k + 1][st] = (st, None);
+            }
+            for (ci, c) in cands.iter().enumerate().skip(st) {
+                if c.kind != *kind {
+                    continue;
+                }
+                let v = b + score(k, c);
+                if v > best[k + 1][ci + 1] {
+                    best[k + 1][ci + 1] = v;
+                    from[k + 1][ci + 1] = (st, Some(ci));
+                }
+            }
+        }
+    }
+    let mut st = (0..n)
+        .max_by(|a, b| best[len][*a].total_cmp(&best[len][*b]))
+        .unwrap_or(0);
+    let total = best[len][st];
+    let mut picks = vec![None; len];
+    for k in (1..=len).rev() {
+        let (prev, pick) = from[k][st];
+        picks[k - 1] = pick;
+        st = prev;
+    }
+    let scores = picks
+        .iter()
+        .enumerate()
+        .map(|(k, p)| p.map_or(miss, |ci| score(k, &cands[ci])))
+        .collect();
+    ChainFit {
+        total,
+        picks,
+        scores,
+        predicted: predicted.to_vec(),
+    }
+}
 
 /// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
 /// profile's extrema to them (dynamic programming): each point scores the log of its
@@ -766,69 +884,70 @@ fn lower_chain(
         return Vec::new();
     }
     let s = nose / model_nose;
-    let predicted: Vec<f64> = LOWER_CHAIN
+    let below = |m| s * (my(m) - my(Midline::Pronasale));
+    let offsets: Vec<f64> = LOWER_CHAIN
         .iter()
-        .map(|(m, _)| prn_y as f64 + s * (my(*m) - my(Midline::Pronasale)))
+        .map(|(m, _)| match m {
+            Some(m) => below(*m),
+            None => {
+                let (li, pg) = (below(Midline::LabraleInferius), below(Midline::Pogonion));
+                li + SULCUS_AT * (pg - li)
+            }
+        })
         .collect();
-    let reach = (nose * cfg.chin_reach) as usize;
+    let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
     let window = ((cfg.extremum_window * nose).round() as usize).max(2);
     let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
         .into_iter()
         .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
         .collect();
-    let score = |k: usize, c: &Candidate| -> f64 {
-        let conf = c.depth / (c.depth + cfg.depth_half * hyst);
-        let sigma =
-            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose).max(hyst);
-        let z = (c.row as f64 - predicted[k]) / sigma;
-        conf.ln() - 0.5 * z * z
-    };
     let miss = cfg.prior_confidence.ln();
-    // best[k][state]: the best score of the first k points with the last assigned
-    // candidate `state - 1` (0: none yet), and the choice that led there.
-    let n = cands.len() + 1;
-    let mut best = vec![vec![f64::NEG_INFINITY; n]; LOWER_CHAIN.len() + 1];
-    let mut from = vec![vec![(0usize, None::<usize>); n]; LOWER_CHAIN.len() + 1];
-    best[0][0] = 0.0;
-    for (k, (_, kind)) in LOWER_CHAIN.iter().enumerate() {
-        for st in 0..n {
-            let b = best[k][st];
-            if b == f64::NEG_INFINITY {
-                continue;
-            }
-            if b + miss > best[k + 1][st] {
-                best[k + 1][st] = b + miss;
-                from[k + 1][st] = (st, None);
-            }
-            for (ci, c) in cands.iter().enumerate().skip(st) {
-                if c.kind != *kind {
-                    continue;
+    // The lower face's length relative to the nose varies from face to face by far more
+    // than the spacing of its features relative to each other: the chain is assigned at
+    // each of a range of lower-face scales and the best assignment, with a log-normal
+    // prior on the scale, wins.
+    let mut best: Option<ChainFit> = None;
+    let mut runner_up = f64::NEG_INFINITY;
+    for f in lower_scales(cfg) {
+        let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
+        let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
+        let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+        match &best {
+            Some(b) if total <= b.total => {
+                if fit.picks != b.picks {
+                    runner_up = runner_up.max(total);
                 }
-                let v = b + score(k, c);
-                if v > best[k + 1][ci + 1] {
-                    best[k + 1][ci + 1] = v;
-                    from[k + 1][ci + 1] = (st, Some(ci));
+            }
+            _ => {
+                if let Some(b) = &best {
+                    if b.picks != fit.picks {
+                        runner_up = runner_up.max(b.total);
+                    }
                 }
+                best = Some(ChainFit { total, ..fit });
             }
         }
     }
-    let Some(mut st) =
-        (0..n).max_by(|a, b| best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b]))
+    let Some(ChainFit {
+        picks,
+        predicted,
+        scores,
+        ..
+    }) = best
     else {
         return Vec::new();
     };
-    let mut picks = vec![None; LOWER_CHAIN.len()];
-    for k in (1..=LOWER_CHAIN.len()).rev() {
-        let (prev, pick) = from[k][st];
-        picks[k - 1] = pick;
-        st = prev;
+    let _ = runner_up;
+    if std::env::var_os("FACEFIT_DEBUG_CHAIN").is_some() {
+        eprintln!("prn {prn_y} nose {nose:.1} cands {:?}", cands.iter().map(|c| (c.row, matches!(c.kind, Extremum::Bump), (c.depth * 10.0).round() / 10.0)).collect::<Vec<_>>());
+        eprintln!("picks {picks:?} predicted {predicted:?} scores {scores:?}");
     }
     let mut out = Vec::new();
     for (k, (m, _)) in LOWER_CHAIN.iter().enumerate() {
+        let Some(m) = m else { continue };
         match picks[k] {
             Some(ci) => {
-                let c = &cands[ci];
-                out.push((*m, c.row, score(k, c).exp()));
+                out.push((*m, cands[ci].row, scores[k].exp()));
             }
             None => {
                 // Between the neighbours that were found.
