@@ -94,7 +94,7 @@ pub struct ProfileConfig {
     /// Ratio between successive scales tried (5%, well inside [`Self::chain_spread`]).
     pub lower_scale_step: f64,
     /// Spread of the log lower-face scale (log-normal prior): faces' lower-face to nose
-    /// proportions vary by ~25%.
+    /// proportions vary by a third (a long nose over a short lower face and the reverse).
     pub lower_scale_sigma: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
@@ -136,9 +136,9 @@ impl Default for ProfileConfig {
             chain_min_depth: 0.5,
             chain_spread: 0.15,
             chain_floor: 0.06,
-            lower_scale: (0.6, 1.8),
+            lower_scale: (0.5, 2.0),
             lower_scale_step: 1.05,
-            lower_scale_sigma: 0.25,
+            lower_scale_sigma: 0.35,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
