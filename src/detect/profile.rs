@@ -971,6 +971,104 @@ fn lower_chain(
     out
 }
 
+/// The background-distance image and the threshold above which a pixel is not backdrop.
+struct Foreground {
+    dist: Plane,
+    thr: f64,
+}
+
+impl Foreground {
+    fn is_fg(&self, x: i64, y: i64) -> bool {
+        x >= 0
+            && y >= 0
+            && (x as usize) < self.dist.width
+            && (y as usize) < self.dist.height
+            && f64::from(self.dist.at(x, y)) >= self.thr
+    }
+}
+
+/// The menton as the corner of the chin's lower contour: column by column back from the
+/// pogonion, the chin's underside is the first backdrop pixel below it (sub-pixel, where the
+/// distance crosses the threshold), until a column reaches the neck (no backdrop within
+/// `reach` rows); the menton is the contour point farthest below the chord from the
+/// pogonion to that last column, where the chin's front turns into its underside whatever
+/// the head's pitch. Returns the point and its depth below the chord (pixels); `None`
+/// when the contour is too short to have a corner.
+fn menton_corner(
+    fg: &Foreground,
+    pog: PixelPoint,
+    facing: Facing,
+    reach: usize,
+) -> Option<(PixelPoint, f64)> {
+    // Columns step away from the nose side.
+    let back: i64 = match facing {
+        Facing::Left => 1,
+        Facing::Right => -1,
+    };
+    let (x0, y0) = (pog.x.floor() as i64, pog.y.floor() as i64);
+    let mut contour = vec![pog];
+    let reach = reach as i64;
+    let mut prev: Option<i64> = None;
+    for k in 1..=reach {
+        let x = x0 + back * k;
+        if !fg.is_fg(x, y0) {
+            // In front of the chin (a column or two at the pogonion's own row), or, once
+            // the contour has begun, where it rises above the pogonion: not the chin.
+            if prev.is_some() {
+                break;
+            }
+            continue;
+        }
+        let Some(y) = (y0 + 1..=y0 + reach).find(|&y| !fg.is_fg(x, y)) else {
+            break;
+        };
+        // A jump of half the reach between neighbouring columns leaves the chin's contour
+        // (a gap between chin and collar, a strand of hair).
+        if prev.is_some_and(|p| (y - p).abs() > reach / 2) {
+            break;
+        }
+        prev = Some(y);
+        let (df, db) = (
+            f64::from(fg.dist.at(x, y - 1)),
+            f64::from(fg.dist.at(x, y)),
+        );
+        let t = if (df - db).abs() > f64::EPSILON {
+            ((df - fg.thr) / (df - db)).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        contour.push(PixelPoint::new(x as f64 + 0.5, y as f64 - 0.5 + t));
+    }
+    let last = *contour.last()?;
+    let (cx, cy) = (last.x - pog.x, last.y - pog.y);
+    let len = cx.hypot(cy);
+    if contour.len() < MENTON_MIN_COLUMNS || len <= f64::EPSILON {
+        return None;
+    }
+    // Below the chord is the side away from the face: the cross product's sign depends on
+    // which way the chord runs.
+    let sign = back as f64;
+    let box_side = MENTON_BOX * reach as f64;
+    contour
+        .iter()
+        .map(|p| {
+            let d = sign * (cx * (p.y - pog.y) - cy * (p.x - pog.x)) / len;
+            (*p, d)
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(p, d)| {
+            *d > 0.0 && (p.x - pog.x).abs() <= box_side && p.y - pog.y <= box_side
+        })
+}
+
+/// The menton lies within this fraction of the search reach (0.4 of two nose lengths)
+/// behind and below the pogonion: the chin is about as deep and as tall as the nose is
+/// long. A corner found farther off is not the chin's and the slope rule is kept.
+const MENTON_BOX: f64 = 0.4;
+
+/// Fewest contour columns for a menton corner: three, the least that has a corner.
+const MENTON_MIN_COLUMNS: usize = 3;
+
 /// One reading of the side photo: a facing and a nose tip, and the midline chain, the
 /// generic profile's fit and the plausibility that follow from them.
 struct Hypothesis {
@@ -997,6 +1095,7 @@ impl Hypothesis {
 #[allow(clippy::too_many_arguments)]
 fn hypothesis(
     outline: &Outline,
+    fg: &Foreground,
     o: &[Option<f64>],
     facing: Facing,
     prn_y: usize,
@@ -1077,6 +1176,18 @@ fn hypothesis(
             );
         }
     }
+    // The menton at the corner of the chin's lower contour, when the pogonion was found:
+    // the row-wise outline cannot follow the chin's underside, which runs nearly level.
+    let (pog_id, men_id) = (mid(Midline::Pogonion), mid(Midline::Menton));
+    if let (Some((pog, _)), Some((_, mc))) = (points.get(&pog_id).copied(), found.get(&men_id)) {
+        let nose = found
+            .get(&mid(Midline::Nasion))
+            .map_or(0.0, |(n, _)| prn_y as f64 - n);
+        let reach = (nose * cfg.chin_reach).round() as usize;
+        if let Some((p, depth)) = menton_corner(fg, pog, facing, reach) {
+            points.insert(men_id, (p, mc * depth_conf(depth)));
+        }
+    }
     for (id, p) in manual {
         points.insert(*id, (*p, 1.0));
     }
@@ -1123,7 +1234,8 @@ pub fn detect_side(
     cfg: &ProfileConfig,
 ) -> Result<ViewDetection> {
     let h = img.height() as f64;
-    let (outline, _, _) = silhouette(img, cfg);
+    let (outline, dist, thr) = silhouette(img, cfg);
+    let fg = Foreground { dist, thr };
     let no_face = || Error::NoFace(photo.to_path_buf());
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
         return Err(no_face());
@@ -1146,7 +1258,7 @@ pub fn detect_side(
         .iter()
         .filter(|(s, ..)| *s >= 2.0 * hyst)
         .filter_map(|(s, facing, y, o)| {
-            hypothesis(&outline, o, *facing, *y, *s, hyst, manual, generic, cfg)
+            hypothesis(&outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg)
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
