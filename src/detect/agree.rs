@@ -4,8 +4,8 @@
 //! Fitting that line robustly through every point seen in both views (the midline and the
 //! near side's lateral points) recovers the relative scale and offset; a point whose two
 //! heights disagree with it is wrong in at least one view, so its confidence is lowered in
-//! both by how far off it is, and where one view is clearly more confident the other takes
-//! the height it implies (the refinement). A robust line rather than the fitter's full projection recovery
+//! both by how far off it is, and where the side view is clearly more confident the front
+//! takes the height it implies (the refinement; the side's points stay on its silhouette). A robust line rather than the fitter's full projection recovery
 //! because at this stage no 3D positions are known, only the heights' consistency.
 
 use super::{Finding, ViewDetection};
@@ -167,16 +167,20 @@ pub fn cross_check(
         // Refine: far off the line, the less confident view takes the height the more
         // confident one implies, with a confidence derived from it.
         let refine = factor <= cfg.refine_below && (cf - cs).abs() >= cfg.refine_margin;
-        for (d, mine, other, new_y) in [
-            (&mut f2, cf, cs, (ys - b) / a),
-            (&mut s2, cs, cf, a * yf + b),
+        // Only the front is ever moved: a side point lies on the profile's silhouette (the
+        // midline) or was placed from it, and a new height alone would take it off the
+        // outline. On seed 1 (100 clean) moving side points put the refined mentons 0.08-0.16
+        // of the face off at confidence ~0.43, the worst band of the side's confidences.
+        for (d, mine, other, new_y, movable) in [
+            (&mut f2, cf, cs, (ys - b) / a, true),
+            (&mut s2, cs, cf, a * yf + b, false),
         ] {
             if let Some(Finding::Seen {
                 position,
                 confidence,
             }) = d.points.get_mut(&id)
             {
-                if refine && mine < other {
+                if refine && movable && mine < other {
                     position.y = new_y;
                     *confidence = other * cfg.derived_factor;
                     moved.push(id.to_string());

@@ -877,7 +877,7 @@ fn lower_chain(
     hyst: f64,
     prior: &ShapePrior,
     cfg: &ProfileConfig,
-) -> Vec<(Midline, usize, f64)> {
+) -> Vec<(Midline, usize, f64, f64)> {
     let my = |m| prior.get(LandmarkId::Midline(m)).1;
     let model_nose = my(Midline::Pronasale) - my(Midline::Nasion);
     if model_nose <= 0.0 || nose <= 0.0 {
@@ -906,48 +906,43 @@ fn lower_chain(
     // than the spacing of its features relative to each other: the chain is assigned at
     // each of a range of lower-face scales and the best assignment, with a log-normal
     // prior on the scale, wins.
-    let mut best: Option<ChainFit> = None;
-    let mut runner_up = f64::NEG_INFINITY;
-    for f in lower_scales(cfg) {
-        let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
-        let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
-        let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
-        match &best {
-            Some(b) if total <= b.total => {
-                if fit.picks != b.picks {
-                    runner_up = runner_up.max(total);
-                }
-            }
-            _ => {
-                if let Some(b) = &best {
-                    if b.picks != fit.picks {
-                        runner_up = runner_up.max(b.total);
-                    }
-                }
-                best = Some(ChainFit { total, ..fit });
-            }
-        }
-    }
+    let fits: Vec<ChainFit> = lower_scales(cfg)
+        .into_iter()
+        .map(|f| {
+            let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
+            let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
+            let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            ChainFit { total, ..fit }
+        })
+        .collect();
     let Some(ChainFit {
         picks,
         predicted,
         scores,
-        ..
-    }) = best
+        total,
+    }) = fits.iter().max_by(|a, b| a.total.total_cmp(&b.total)).cloned()
     else {
         return Vec::new();
     };
-    let _ = runner_up;
-    if std::env::var_os("FACEFIT_DEBUG_CHAIN").is_some() {
-        eprintln!("prn {prn_y} nose {nose:.1} cands {:?}", cands.iter().map(|c| (c.row, matches!(c.kind, Extremum::Bump), (c.depth * 10.0).round() / 10.0)).collect::<Vec<_>>());
-        eprintln!("picks {picks:?} predicted {predicted:?} scores {scores:?}");
-    }
+    // The confidence of a point the runner-up assignment (the best one that differs) puts
+    // elsewhere is scaled by the best's posterior against it, 1 / (1 + e^-margin): an
+    // assignment barely ahead of another is a coin toss for the points they disagree on.
+    let runner = fits
+        .iter()
+        .filter(|f| f.picks != picks)
+        .max_by(|a, b| a.total.total_cmp(&b.total));
+    let ambiguity = |k: usize| -> f64 {
+        match runner {
+            Some(r) if r.picks[k] != picks[k] => 1.0 / (1.0 + (r.total - total).exp()),
+            _ => 1.0,
+        }
+    };
     let mut out = Vec::new();
     for (k, (m, _)) in LOWER_CHAIN.iter().enumerate() {
         let Some(m) = m else { continue };
         match picks[k] {
             Some(ci) => {
-                out.push((*m, cands[ci].row, scores[k].exp()));
+                out.push((*m, cands[ci].row, scores[k].exp(), ambiguity(k)));
             }
             None => {
                 // Between the neighbours that were found.
@@ -964,7 +959,7 @@ fn lower_chain(
                     .map_or(usize::MAX, |ci| cands[*ci].row);
                 let row = (predicted[k].round().max(0.0) as usize)
                     .clamp(lo + 1, hi.saturating_sub(1).max(lo + 1));
-                out.push((*m, row, cfg.prior_confidence));
+                out.push((*m, row, cfg.prior_confidence, ambiguity(k)));
             }
         }
     }
@@ -1079,6 +1074,10 @@ struct Hypothesis {
     prior: ShapePrior,
     sim: super::prior::Similarity,
     plausibility: f64,
+    /// Per lower-chain point, the factor its reported confidence takes for the chain's
+    /// ambiguity (not used as a weight: the fit and the hypotheses' scores keep the
+    /// evidence of each point alone).
+    ambiguity: BTreeMap<LandmarkId, f64>,
 }
 
 impl Hypothesis {
@@ -1108,6 +1107,7 @@ fn hypothesis(
     let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
     let prior = ShapePrior::new(generic, View::Side, facing);
     let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
+    let mut ambiguity: BTreeMap<LandmarkId, f64> = BTreeMap::new();
     let mid = |m| LandmarkId::Midline(m);
     found.insert(
         mid(Midline::Pronasale),
@@ -1126,12 +1126,13 @@ fn hypothesis(
         let o = detrended(o, n_y, prn_y, cfg);
         let nose = (prn_y - n_y) as f64;
         let chain = lower_chain(&o, prn_y, nose, hyst, &prior, cfg);
-        for (m, row, c) in &chain {
+        for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));
+            ambiguity.insert(mid(*m), *a);
         }
-        if let Some((_, py, pc)) = chain
+        if let Some((_, py, pc, _)) = chain
             .iter()
-            .find(|(m, _, c)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
+            .find(|(m, _, c, _)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
         {
             // Menton: where the outline turns under the chin.
             let py = *py;
@@ -1219,6 +1220,7 @@ fn hypothesis(
         prior,
         sim,
         plausibility,
+        ambiguity,
     })
 }
 
@@ -1287,6 +1289,7 @@ pub fn detect_side(
         prior,
         sim,
         plausibility,
+        ambiguity,
     } = best;
     let mid = |m| LandmarkId::Midline(m);
     let raw = outwardness(&outline, facing);
@@ -1386,7 +1389,9 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence: confidence * plausibility,
+                confidence: confidence
+                    * plausibility
+                    * ambiguity.get(&id).copied().unwrap_or(1.0),
             },
         );
     }
@@ -1458,7 +1463,7 @@ mod tests {
         let cfg = ProfileConfig::default();
         let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
         let got: BTreeMap<Midline, (usize, f64)> =
-            chain.iter().map(|(m, r, c)| (*m, (*r, *c))).collect();
+            chain.iter().map(|(m, r, c, _)| (*m, (*r, *c))).collect();
         for m in [
             Midline::Subnasale,
             Midline::LabraleSuperius,
