@@ -5,8 +5,10 @@
 //! near side's lateral points) recovers the relative scale and offset; a point whose two
 //! heights disagree with it is wrong in at least one view, so its confidence is lowered in
 //! both by how far off it is, and where the side view is clearly more confident the front
-//! takes the height it implies (the refinement; the side's points stay on its silhouette). A robust line rather than the fitter's full projection recovery
-//! because at this stage no 3D positions are known, only the heights' consistency.
+//! takes the height it implies (the refinement; the side's points stay on its silhouette,
+//! which a new height alone would take them off). A robust line rather than the fitter's
+//! full projection recovery because at this stage no 3D positions are known, only the
+//! heights' consistency.
 
 use super::{Finding, ViewDetection};
 use crate::landmarks::scheme::LandmarkId;
@@ -249,5 +251,58 @@ mod tests {
         assert!(conf(ids[3]) < 0.3, "{}", conf(ids[3]));
         assert!(conf(ids[0]) > 0.85 && conf(ids[7]) > 0.85);
         assert_eq!(w.len(), 1);
+    }
+
+    #[test]
+    fn a_less_confident_side_point_off_the_line_keeps_its_place_and_loses_confidence() {
+        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
+        let front: Vec<_> = ids
+            .iter()
+            .enumerate()
+            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
+            .collect();
+        let mut side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        side[3].1 += 60.0;
+        let mut s = view(&side);
+        if let Some(Finding::Seen { confidence, .. }) = s.points.get_mut(&ids[3]) {
+            *confidence = 0.3;
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let (_, s2, _) = cross_check(&view(&front), &s, &generic, &AgreeConfig::default());
+        match s2.points[&ids[3]] {
+            Finding::Seen {
+                position,
+                confidence,
+            } => {
+                assert_eq!(position.y, side[3].1);
+                assert!(confidence < 0.3 * 0.5, "{confidence}");
+            }
+            Finding::Hidden => panic!("the point was hidden"),
+        }
+    }
+
+    #[test]
+    fn a_less_confident_front_point_off_the_line_takes_the_side_height() {
+        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
+        let mut front: Vec<_> = ids
+            .iter()
+            .enumerate()
+            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
+            .collect();
+        let side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        let want = front[3].1;
+        front[3].1 += 60.0;
+        let mut f = view(&front);
+        if let Some(Finding::Seen { confidence, .. }) = f.points.get_mut(&ids[3]) {
+            *confidence = 0.3;
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let (f2, _, _) = cross_check(&f, &view(&side), &generic, &AgreeConfig::default());
+        match f2.points[&ids[3]] {
+            Finding::Seen { position, .. } => {
+                assert!((position.y - want).abs() < 2.0, "{} vs {want}", position.y);
+            }
+            Finding::Hidden => panic!("the point was hidden"),
+        }
     }
 }

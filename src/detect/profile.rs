@@ -920,7 +920,10 @@ fn lower_chain(
         predicted,
         scores,
         total,
-    }) = fits.iter().max_by(|a, b| a.total.total_cmp(&b.total)).cloned()
+    }) = fits
+        .iter()
+        .max_by(|a, b| a.total.total_cmp(&b.total))
+        .cloned()
     else {
         return Vec::new();
     };
@@ -1023,10 +1026,7 @@ fn menton_corner(
             break;
         }
         prev = Some(y);
-        let (df, db) = (
-            f64::from(fg.dist.at(x, y - 1)),
-            f64::from(fg.dist.at(x, y)),
-        );
+        let (df, db) = (f64::from(fg.dist.at(x, y - 1)), f64::from(fg.dist.at(x, y)));
         let t = if (df - db).abs() > f64::EPSILON {
             ((df - fg.thr) / (df - db)).clamp(0.0, 1.0)
         } else {
@@ -1051,9 +1051,7 @@ fn menton_corner(
             (*p, d)
         })
         .max_by(|a, b| a.1.total_cmp(&b.1))
-        .filter(|(p, d)| {
-            *d > 0.0 && (p.x - pog.x).abs() <= box_side && p.y - pog.y <= box_side
-        })
+        .filter(|(p, d)| *d > 0.0 && (p.x - pog.x).abs() <= box_side && p.y - pog.y <= box_side)
 }
 
 /// The menton lies within this fraction of the search reach (0.4 of two nose lengths)
@@ -1260,7 +1258,9 @@ pub fn detect_side(
         .iter()
         .filter(|(s, ..)| *s >= 2.0 * hyst)
         .filter_map(|(s, facing, y, o)| {
-            hypothesis(&outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg)
+            hypothesis(
+                &outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg,
+            )
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
@@ -1389,9 +1389,7 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence: confidence
-                    * plausibility
-                    * ambiguity.get(&id).copied().unwrap_or(1.0),
+                confidence: confidence * plausibility * ambiguity.get(&id).copied().unwrap_or(1.0),
             },
         );
     }
@@ -1506,5 +1504,66 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert_eq!(err, "no face found in wall.png");
+    }
+
+    /// A foreground plane of a chin: a face filling x >= 50 above row 100, its lower
+    /// contour a quarter circle from the chin's front (50, 60) round to (90, 100), the
+    /// underside level from there back to a neck at x >= 140 reaching the bottom.
+    fn chin_plane() -> Foreground {
+        let mut dist = Plane::filled(200, 200, 0.0);
+        for y in 0..200usize {
+            for x in 0..200usize {
+                let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+                let face = fx >= 50.0
+                    && (fy < 60.0
+                        || (fx >= 90.0 && fy < 100.0)
+                        || (fx - 90.0).hypot(fy - 60.0) < 40.0);
+                let neck = fx >= 140.0;
+                if face || neck {
+                    dist.set(x, y, 100.0);
+                }
+            }
+        }
+        Foreground { dist, thr: 50.0 }
+    }
+
+    #[test]
+    fn the_menton_is_the_corner_where_the_chin_turns_under() {
+        let fg = chin_plane();
+        let (p, depth) =
+            menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        // Farthest below the chord from the chin's front to the last column before the
+        // neck (139.5, 100): on the arc, where its normal is perpendicular to the chord.
+        let (cx, cy) = (89.5f64, 40.0f64);
+        let len = cx.hypot(cy);
+        let (ex, ey) = (90.0 - 40.0 * cy / len, 60.0 + 40.0 * cx / len);
+        assert!(
+            (p.x - ex).abs() < 3.0 && (p.y - ey).abs() < 3.0,
+            "{p:?} vs ({ex:.1}, {ey:.1})"
+        );
+        assert!(depth > 5.0, "{depth}");
+    }
+
+    #[test]
+    fn a_chin_mirrored_for_the_other_facing_gives_the_mirrored_menton() {
+        let fg = chin_plane();
+        let mut mirrored = Plane::filled(200, 200, 0.0);
+        for y in 0..200 {
+            for x in 0..200 {
+                mirrored.set(199 - x, y, fg.dist.at(x as i64, y as i64));
+            }
+        }
+        let fg2 = Foreground {
+            dist: mirrored,
+            thr: fg.thr,
+        };
+        let (a, _) = menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        // Column 149 of the mirror is column 50 of the original.
+        let (b, _) =
+            menton_corner(&fg2, PixelPoint::new(149.99, 60.0), Facing::Right, 100).unwrap();
+        assert!(
+            (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
+            "{a:?} {b:?}"
+        );
     }
 }
