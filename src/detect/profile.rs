@@ -1482,6 +1482,43 @@ mod tests {
     }
 
     #[test]
+    fn a_short_lower_face_under_a_long_nose_keeps_its_chain_in_place() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        // The lower face is 0.6 of what the nose predicts, and the labiomental sulcus is
+        // the deepest hollow: unscaled, the lips' priors fall on the sulcus and the chin.
+        let s = 0.6 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let sulcus = (row(Midline::LabraleInferius) + row(Midline::Pogonion)) / 2;
+        let feats = [
+            (row(Midline::Subnasale), -4.0),
+            (row(Midline::LabraleSuperius), 5.0),
+            (row(Midline::Stomion), -4.0),
+            (row(Midline::LabraleInferius), 5.0),
+            (sulcus, -10.0),
+            (row(Midline::Pogonion), 8.0),
+        ];
+        let o: Vec<Option<f64>> = (0..400)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 4.0).powi(2)).exp())
+                    .sum();
+                Some(v)
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        for (m, r, c, _) in &chain {
+            assert!(r.abs_diff(row(*m)) <= 1, "{m:?}: {r} vs {}", row(*m));
+            assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        assert_eq!(chain.len(), 5);
+    }
+
+    #[test]
     fn a_walk_finds_the_next_hollow() {
         let o: Vec<Option<f64>> = (0..50).map(|y| Some(((y as f64) - 20.0).abs())).collect();
         // From row 0 going down, the curve falls to 0 at row 20, then rises.
