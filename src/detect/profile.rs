@@ -64,7 +64,8 @@ pub struct ProfileConfig {
     /// The farthest the chin features are sought below the nose tip, in nasion-to-nose-tip
     /// heights (the lower face is about 1.3 of them; 2 leaves room).
     pub chin_reach: f64,
-    /// Menton: where the outline's slope under the chin reaches this many pixels across
+    /// Menton, when the chin's lower contour shows no corner (see `menton_corner`): where
+    /// the outline's slope under the chin reaches this many pixels across
     /// per pixel down (2, 63 degrees from vertical: past the chin front's rounding, on its
     /// underside).
     pub menton_slope: f64,
@@ -869,7 +870,10 @@ fn assign_chain(
 /// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
 /// between its neighbours. One weak or missing lip then costs that point, not the chain:
 /// the old greedy walk took the first extremum of each kind and, when one was missed, every
-/// point below slid onto the next feature. Returns (point, row, confidence).
+/// point below slid onto the next feature. The assignment is made at each lower-face scale
+/// of [`ProfileConfig::lower_scale`] (log-normal prior) and the best kept. Returns (point,
+/// row, confidence, ambiguity), the last the best assignment's posterior against the
+/// runner-up for the points on which they differ (1 elsewhere).
 fn lower_chain(
     o: &[Option<f64>],
     prn_y: usize,
