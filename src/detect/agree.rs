@@ -4,9 +4,11 @@
 //! Fitting that line robustly through every point seen in both views (the midline and the
 //! near side's lateral points) recovers the relative scale and offset; a point whose two
 //! heights disagree with it is wrong in at least one view, so its confidence is lowered in
-//! both by how far off it is, and where one view is clearly more confident the other takes
-//! the height it implies (the refinement). A robust line rather than the fitter's full projection recovery
-//! because at this stage no 3D positions are known, only the heights' consistency.
+//! both by how far off it is, and where the side view is clearly more confident the front
+//! takes the height it implies (the refinement; the side's points stay on its silhouette,
+//! which a new height alone would take them off). A robust line rather than the fitter's
+//! full projection recovery because at this stage no 3D positions are known, only the
+//! heights' consistency.
 
 use super::{Finding, ViewDetection};
 use crate::landmarks::scheme::LandmarkId;
@@ -167,16 +169,20 @@ pub fn cross_check(
         // Refine: far off the line, the less confident view takes the height the more
         // confident one implies, with a confidence derived from it.
         let refine = factor <= cfg.refine_below && (cf - cs).abs() >= cfg.refine_margin;
-        for (d, mine, other, new_y) in [
-            (&mut f2, cf, cs, (ys - b) / a),
-            (&mut s2, cs, cf, a * yf + b),
+        // Only the front is ever moved: a side point lies on the profile's silhouette (the
+        // midline) or was placed from it, and a new height alone would take it off the
+        // outline. On seed 1 (100 clean) moving side points put the refined mentons 0.08-0.16
+        // of the face off at confidence ~0.43, the worst band of the side's confidences.
+        for (d, mine, other, new_y, movable) in [
+            (&mut f2, cf, cs, (ys - b) / a, true),
+            (&mut s2, cs, cf, a * yf + b, false),
         ] {
             if let Some(Finding::Seen {
                 position,
                 confidence,
             }) = d.points.get_mut(&id)
             {
-                if refine && mine < other {
+                if refine && movable && mine < other {
                     position.y = new_y;
                     *confidence = other * cfg.derived_factor;
                     moved.push(id.to_string());
@@ -245,5 +251,58 @@ mod tests {
         assert!(conf(ids[3]) < 0.3, "{}", conf(ids[3]));
         assert!(conf(ids[0]) > 0.85 && conf(ids[7]) > 0.85);
         assert_eq!(w.len(), 1);
+    }
+
+    #[test]
+    fn a_less_confident_side_point_off_the_line_keeps_its_place_and_loses_confidence() {
+        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
+        let front: Vec<_> = ids
+            .iter()
+            .enumerate()
+            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
+            .collect();
+        let mut side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        side[3].1 += 60.0;
+        let mut s = view(&side);
+        if let Some(Finding::Seen { confidence, .. }) = s.points.get_mut(&ids[3]) {
+            *confidence = 0.3;
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let (_, s2, _) = cross_check(&view(&front), &s, &generic, &AgreeConfig::default());
+        match s2.points[&ids[3]] {
+            Finding::Seen {
+                position,
+                confidence,
+            } => {
+                assert_eq!(position.y, side[3].1);
+                assert!(confidence < 0.3 * 0.5, "{confidence}");
+            }
+            Finding::Hidden => panic!("the point was hidden"),
+        }
+    }
+
+    #[test]
+    fn a_less_confident_front_point_off_the_line_takes_the_side_height() {
+        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
+        let mut front: Vec<_> = ids
+            .iter()
+            .enumerate()
+            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
+            .collect();
+        let side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        let want = front[3].1;
+        front[3].1 += 60.0;
+        let mut f = view(&front);
+        if let Some(Finding::Seen { confidence, .. }) = f.points.get_mut(&ids[3]) {
+            *confidence = 0.3;
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let (f2, _, _) = cross_check(&f, &view(&side), &generic, &AgreeConfig::default());
+        match f2.points[&ids[3]] {
+            Finding::Seen { position, .. } => {
+                assert!((position.y - want).abs() < 2.0, "{} vs {want}", position.y);
+            }
+            Finding::Hidden => panic!("the point was hidden"),
+        }
     }
 }

@@ -64,7 +64,8 @@ pub struct ProfileConfig {
     /// The farthest the chin features are sought below the nose tip, in nasion-to-nose-tip
     /// heights (the lower face is about 1.3 of them; 2 leaves room).
     pub chin_reach: f64,
-    /// Menton: where the outline's slope under the chin reaches this many pixels across
+    /// Menton, when the chin's lower contour shows no corner (see `menton_corner`): where
+    /// the outline's slope under the chin reaches this many pixels across
     /// per pixel down (2, 63 degrees from vertical: past the chin front's rounding, on its
     /// underside).
     pub menton_slope: f64,
@@ -87,6 +88,15 @@ pub struct ProfileConfig {
     pub chain_spread: f64,
     /// See [`Self::chain_spread`].
     pub chain_floor: f64,
+    /// Range of lower-face scales tried (the lower face's length relative to what the
+    /// generic face predicts from the nose): noses differ in length far more than lower
+    /// faces, so the nose alone mis-predicts the lips by a third on some faces.
+    pub lower_scale: (f64, f64),
+    /// Ratio between successive scales tried (5%, well inside [`Self::chain_spread`]).
+    pub lower_scale_step: f64,
+    /// Spread of the log lower-face scale (log-normal prior): faces' lower-face to nose
+    /// proportions vary by a third (a long nose over a short lower face and the reverse).
+    pub lower_scale_sigma: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -121,12 +131,15 @@ impl Default for ProfileConfig {
             nasion_tries: 3,
             chin_reach: 2.0,
             menton_slope: 2.0,
-            chin_window: (0.8, 1.6),
+            chin_window: (0.7, 2.0),
             depth_half: 2.0,
             extremum_window: 0.06,
             chain_min_depth: 0.5,
             chain_spread: 0.15,
             chain_floor: 0.06,
+            lower_scale: (0.5, 2.0),
+            lower_scale_step: 1.05,
+            lower_scale_sigma: 0.35,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
@@ -734,61 +747,75 @@ fn extrema(o: &[Option<f64>], from: usize, to: usize, window: usize) -> Vec<Cand
     out
 }
 
-/// The lower midline points in their order down the face, with the extremum kind each is.
-const LOWER_CHAIN: [(Midline, Extremum); 5] = [
-    (Midline::Subnasale, Extremum::Hollow),
-    (Midline::LabraleSuperius, Extremum::Bump),
-    (Midline::Stomion, Extremum::Hollow),
-    (Midline::LabraleInferius, Extremum::Bump),
-    (Midline::Pogonion, Extremum::Bump),
+/// The lower profile's features in their order down the face, with the extremum kind each
+/// is; `None` is the labiomental sulcus, the hollow between the lower lip and the chin. It
+/// is no landmark, but left out of the chain its hollow (often the deepest of the lower
+/// face) is taken for the stomion and every point below slides onto the next feature.
+const LOWER_CHAIN: [(Option<Midline>, Extremum); 6] = [
+    (Some(Midline::Subnasale), Extremum::Hollow),
+    (Some(Midline::LabraleSuperius), Extremum::Bump),
+    (Some(Midline::Stomion), Extremum::Hollow),
+    (Some(Midline::LabraleInferius), Extremum::Bump),
+    (None, Extremum::Hollow),
+    (Some(Midline::Pogonion), Extremum::Bump),
 ];
+/// Where the labiomental sulcus lies between the lower lip and the pogonion, as a fraction
+/// of their distance: about halfway (the generic face has no point there).
+const SULCUS_AT: f64 = 0.5;
 
-/// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
-/// profile's extrema to them (dynamic programming): each point scores the log of its
-/// extremum's depth confidence plus a Gaussian log-prior on its row, the generic face's
-/// height below the nose tip scaled by this face's nasion-to-tip height with a spread of
-/// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
-/// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
-/// between its neighbours. One weak or missing lip then costs that point, not the chain:
-/// the old greedy walk took the first extremum of each kind and, when one was missed, every
-/// point below slid onto the next feature. Returns (point, row, confidence).
-fn lower_chain(
-    o: &[Option<f64>],
-    prn_y: usize,
-    nose: f64,
-    hyst: f64,
-    prior: &ShapePrior,
-    cfg: &ProfileConfig,
-) -> Vec<(Midline, usize, f64)> {
-    let my = |m| prior.get(LandmarkId::Midline(m)).1;
-    let model_nose = my(Midline::Pronasale) - my(Midline::Nasion);
-    if model_nose <= 0.0 || nose <= 0.0 {
-        return Vec::new();
+/// One assignment of the lower chain's points to candidate extrema at one lower-face scale:
+/// its total log score, the candidate each point took (`None`: left to the prior), each
+/// point's own log score and the rows predicted at that scale.
+#[derive(Clone, Debug, PartialEq)]
+struct ChainFit {
+    total: f64,
+    picks: Vec<Option<usize>>,
+    scores: Vec<f64>,
+    predicted: Vec<f64>,
+}
+
+/// The lower-face scales tried: geometric steps across [`ProfileConfig::lower_scale`].
+fn lower_scales(cfg: &ProfileConfig) -> Vec<f64> {
+    let (lo, hi) = cfg.lower_scale;
+    let step = cfg.lower_scale_step.max(1.0 + f64::EPSILON);
+    let mut out = vec![1.0];
+    let mut f = step;
+    while f <= hi {
+        out.push(f);
+        f *= step;
     }
-    let s = nose / model_nose;
-    let predicted: Vec<f64> = LOWER_CHAIN
-        .iter()
-        .map(|(m, _)| prn_y as f64 + s * (my(*m) - my(Midline::Pronasale)))
-        .collect();
-    let reach = (nose * cfg.chin_reach) as usize;
-    let window = ((cfg.extremum_window * nose).round() as usize).max(2);
-    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
-        .into_iter()
-        .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
-        .collect();
+    let mut f = 1.0 / step;
+    while f >= lo {
+        out.push(f);
+        f /= step;
+    }
+    out
+}
+
+/// The best ordered assignment (dynamic programming) of `cands` to the lower chain given
+/// each point's predicted row; `unit` is the nose length at this scale (pixels).
+fn assign_chain(
+    cands: &[Candidate],
+    predicted: &[f64],
+    prn_y: usize,
+    unit: f64,
+    hyst: f64,
+    miss: f64,
+    cfg: &ProfileConfig,
+) -> ChainFit {
     let score = |k: usize, c: &Candidate| -> f64 {
         let conf = c.depth / (c.depth + cfg.depth_half * hyst);
         let sigma =
-            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * nose).max(hyst);
+            (cfg.chain_spread * (predicted[k] - prn_y as f64) + cfg.chain_floor * unit).max(hyst);
         let z = (c.row as f64 - predicted[k]) / sigma;
         conf.ln() - 0.5 * z * z
     };
-    let miss = cfg.prior_confidence.ln();
     // best[k][state]: the best score of the first k points with the last assigned
     // candidate `state - 1` (0: none yet), and the choice that led there.
     let n = cands.len() + 1;
-    let mut best = vec![vec![f64::NEG_INFINITY; n]; LOWER_CHAIN.len() + 1];
-    let mut from = vec![vec![(0usize, None::<usize>); n]; LOWER_CHAIN.len() + 1];
+    let len = LOWER_CHAIN.len();
+    let mut best = vec![vec![f64::NEG_INFINITY; n]; len + 1];
+    let mut from = vec![vec![(0usize, None::<usize>); n]; len + 1];
     best[0][0] = 0.0;
     for (k, (_, kind)) in LOWER_CHAIN.iter().enumerate() {
         for st in 0..n {
@@ -812,23 +839,117 @@ fn lower_chain(
             }
         }
     }
-    let Some(mut st) =
-        (0..n).max_by(|a, b| best[LOWER_CHAIN.len()][*a].total_cmp(&best[LOWER_CHAIN.len()][*b]))
-    else {
-        return Vec::new();
-    };
-    let mut picks = vec![None; LOWER_CHAIN.len()];
-    for k in (1..=LOWER_CHAIN.len()).rev() {
+    let mut st = (0..n)
+        .max_by(|a, b| best[len][*a].total_cmp(&best[len][*b]))
+        .unwrap_or(0);
+    let total = best[len][st];
+    let mut picks = vec![None; len];
+    for k in (1..=len).rev() {
         let (prev, pick) = from[k][st];
         picks[k - 1] = pick;
         st = prev;
     }
+    let scores = picks
+        .iter()
+        .enumerate()
+        .map(|(k, p)| p.map_or(miss, |ci| score(k, &cands[ci])))
+        .collect();
+    ChainFit {
+        total,
+        picks,
+        scores,
+        predicted: predicted.to_vec(),
+    }
+}
+
+/// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
+/// profile's extrema to them (dynamic programming): each point scores the log of its
+/// extremum's depth confidence plus a Gaussian log-prior on its row, the generic face's
+/// height below the nose tip scaled by this face's nasion-to-tip height with a spread of
+/// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
+/// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
+/// between its neighbours. One weak or missing lip then costs that point, not the chain:
+/// the old greedy walk took the first extremum of each kind and, when one was missed, every
+/// point below slid onto the next feature. The assignment is made at each lower-face scale
+/// of [`ProfileConfig::lower_scale`] (log-normal prior) and the best kept. Returns (point,
+/// row, confidence, ambiguity), the last the best assignment's posterior against the
+/// runner-up for the points on which they differ (1 elsewhere).
+fn lower_chain(
+    o: &[Option<f64>],
+    prn_y: usize,
+    nose: f64,
+    hyst: f64,
+    prior: &ShapePrior,
+    cfg: &ProfileConfig,
+) -> Vec<(Midline, usize, f64, f64)> {
+    let my = |m| prior.get(LandmarkId::Midline(m)).1;
+    let model_nose = my(Midline::Pronasale) - my(Midline::Nasion);
+    if model_nose <= 0.0 || nose <= 0.0 {
+        return Vec::new();
+    }
+    let s = nose / model_nose;
+    let below = |m| s * (my(m) - my(Midline::Pronasale));
+    let offsets: Vec<f64> = LOWER_CHAIN
+        .iter()
+        .map(|(m, _)| match m {
+            Some(m) => below(*m),
+            None => {
+                let (li, pg) = (below(Midline::LabraleInferius), below(Midline::Pogonion));
+                li + SULCUS_AT * (pg - li)
+            }
+        })
+        .collect();
+    let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
+    let window = ((cfg.extremum_window * nose).round() as usize).max(2);
+    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
+        .into_iter()
+        .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
+        .collect();
+    let miss = cfg.prior_confidence.ln();
+    // The lower face's length relative to the nose varies from face to face by far more
+    // than the spacing of its features relative to each other: the chain is assigned at
+    // each of a range of lower-face scales and the best assignment, with a log-normal
+    // prior on the scale, wins.
+    let fits: Vec<ChainFit> = lower_scales(cfg)
+        .into_iter()
+        .map(|f| {
+            let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
+            let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
+            let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            ChainFit { total, ..fit }
+        })
+        .collect();
+    let Some(ChainFit {
+        picks,
+        predicted,
+        scores,
+        total,
+    }) = fits
+        .iter()
+        .max_by(|a, b| a.total.total_cmp(&b.total))
+        .cloned()
+    else {
+        return Vec::new();
+    };
+    // The confidence of a point the runner-up assignment (the best one that differs) puts
+    // elsewhere is scaled by the best's posterior against it, 1 / (1 + e^-margin): an
+    // assignment barely ahead of another is a coin toss for the points they disagree on.
+    let runner = fits
+        .iter()
+        .filter(|f| f.picks != picks)
+        .max_by(|a, b| a.total.total_cmp(&b.total));
+    let ambiguity = |k: usize| -> f64 {
+        match runner {
+            Some(r) if r.picks[k] != picks[k] => 1.0 / (1.0 + (r.total - total).exp()),
+            _ => 1.0,
+        }
+    };
     let mut out = Vec::new();
     for (k, (m, _)) in LOWER_CHAIN.iter().enumerate() {
+        let Some(m) = m else { continue };
         match picks[k] {
             Some(ci) => {
-                let c = &cands[ci];
-                out.push((*m, c.row, score(k, c).exp()));
+                out.push((*m, cands[ci].row, scores[k].exp(), ambiguity(k)));
             }
             None => {
                 // Between the neighbours that were found.
@@ -845,12 +966,105 @@ fn lower_chain(
                     .map_or(usize::MAX, |ci| cands[*ci].row);
                 let row = (predicted[k].round().max(0.0) as usize)
                     .clamp(lo + 1, hi.saturating_sub(1).max(lo + 1));
-                out.push((*m, row, cfg.prior_confidence));
+                out.push((*m, row, cfg.prior_confidence, ambiguity(k)));
             }
         }
     }
     out
 }
+
+/// The background-distance image and the threshold above which a pixel is not backdrop.
+struct Foreground {
+    dist: Plane,
+    thr: f64,
+}
+
+impl Foreground {
+    fn is_fg(&self, x: i64, y: i64) -> bool {
+        x >= 0
+            && y >= 0
+            && (x as usize) < self.dist.width
+            && (y as usize) < self.dist.height
+            && f64::from(self.dist.at(x, y)) >= self.thr
+    }
+}
+
+/// The menton as the corner of the chin's lower contour: column by column back from the
+/// pogonion, the chin's underside is the first backdrop pixel below it (sub-pixel, where the
+/// distance crosses the threshold), until a column reaches the neck (no backdrop within
+/// `reach` rows); the menton is the contour point farthest below the chord from the
+/// pogonion to that last column, where the chin's front turns into its underside whatever
+/// the head's pitch. Returns the point and its depth below the chord (pixels); `None`
+/// when the contour is too short to have a corner.
+fn menton_corner(
+    fg: &Foreground,
+    pog: PixelPoint,
+    facing: Facing,
+    reach: usize,
+) -> Option<(PixelPoint, f64)> {
+    // Columns step away from the nose side.
+    let back: i64 = match facing {
+        Facing::Left => 1,
+        Facing::Right => -1,
+    };
+    let (x0, y0) = (pog.x.floor() as i64, pog.y.floor() as i64);
+    let mut contour = vec![pog];
+    let reach = reach as i64;
+    let mut prev: Option<i64> = None;
+    for k in 1..=reach {
+        let x = x0 + back * k;
+        if !fg.is_fg(x, y0) {
+            // In front of the chin (a column or two at the pogonion's own row), or, once
+            // the contour has begun, where it rises above the pogonion: not the chin.
+            if prev.is_some() {
+                break;
+            }
+            continue;
+        }
+        let Some(y) = (y0 + 1..=y0 + reach).find(|&y| !fg.is_fg(x, y)) else {
+            break;
+        };
+        // A jump of half the reach between neighbouring columns leaves the chin's contour
+        // (a gap between chin and collar, a strand of hair).
+        if prev.is_some_and(|p| (y - p).abs() > reach / 2) {
+            break;
+        }
+        prev = Some(y);
+        let (df, db) = (f64::from(fg.dist.at(x, y - 1)), f64::from(fg.dist.at(x, y)));
+        let t = if (df - db).abs() > f64::EPSILON {
+            ((df - fg.thr) / (df - db)).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        contour.push(PixelPoint::new(x as f64 + 0.5, y as f64 - 0.5 + t));
+    }
+    let last = *contour.last()?;
+    let (cx, cy) = (last.x - pog.x, last.y - pog.y);
+    let len = cx.hypot(cy);
+    if contour.len() < MENTON_MIN_COLUMNS || len <= f64::EPSILON {
+        return None;
+    }
+    // Below the chord is the side away from the face: the cross product's sign depends on
+    // which way the chord runs.
+    let sign = back as f64;
+    let box_side = MENTON_BOX * reach as f64;
+    contour
+        .iter()
+        .map(|p| {
+            let d = sign * (cx * (p.y - pog.y) - cy * (p.x - pog.x)) / len;
+            (*p, d)
+        })
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .filter(|(p, d)| *d > 0.0 && (p.x - pog.x).abs() <= box_side && p.y - pog.y <= box_side)
+}
+
+/// The menton lies within this fraction of the search reach (0.4 of two nose lengths)
+/// behind and below the pogonion: the chin is about as deep and as tall as the nose is
+/// long. A corner found farther off is not the chin's and the slope rule is kept.
+const MENTON_BOX: f64 = 0.4;
+
+/// Fewest contour columns for a menton corner: three, the least that has a corner.
+const MENTON_MIN_COLUMNS: usize = 3;
 
 /// One reading of the side photo: a facing and a nose tip, and the midline chain, the
 /// generic profile's fit and the plausibility that follow from them.
@@ -862,6 +1076,10 @@ struct Hypothesis {
     prior: ShapePrior,
     sim: super::prior::Similarity,
     plausibility: f64,
+    /// Per lower-chain point, the factor its reported confidence takes for the chain's
+    /// ambiguity (not used as a weight: the fit and the hypotheses' scores keep the
+    /// evidence of each point alone).
+    ambiguity: BTreeMap<LandmarkId, f64>,
 }
 
 impl Hypothesis {
@@ -878,6 +1096,7 @@ impl Hypothesis {
 #[allow(clippy::too_many_arguments)]
 fn hypothesis(
     outline: &Outline,
+    fg: &Foreground,
     o: &[Option<f64>],
     facing: Facing,
     prn_y: usize,
@@ -890,6 +1109,7 @@ fn hypothesis(
     let depth_conf = |d: f64| d / (d + cfg.depth_half * hyst);
     let prior = ShapePrior::new(generic, View::Side, facing);
     let mut found: BTreeMap<LandmarkId, (f64, f64)> = BTreeMap::new(); // row, confidence
+    let mut ambiguity: BTreeMap<LandmarkId, f64> = BTreeMap::new();
     let mid = |m| LandmarkId::Midline(m);
     found.insert(
         mid(Midline::Pronasale),
@@ -908,12 +1128,13 @@ fn hypothesis(
         let o = detrended(o, n_y, prn_y, cfg);
         let nose = (prn_y - n_y) as f64;
         let chain = lower_chain(&o, prn_y, nose, hyst, &prior, cfg);
-        for (m, row, c) in &chain {
+        for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));
+            ambiguity.insert(mid(*m), *a);
         }
-        if let Some((_, py, pc)) = chain
+        if let Some((_, py, pc, _)) = chain
             .iter()
-            .find(|(m, _, c)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
+            .find(|(m, _, c, _)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
         {
             // Menton: where the outline turns under the chin.
             let py = *py;
@@ -958,6 +1179,18 @@ fn hypothesis(
             );
         }
     }
+    // The menton at the corner of the chin's lower contour, when the pogonion was found:
+    // the row-wise outline cannot follow the chin's underside, which runs nearly level.
+    let (pog_id, men_id) = (mid(Midline::Pogonion), mid(Midline::Menton));
+    if let (Some((pog, _)), Some((_, mc))) = (points.get(&pog_id).copied(), found.get(&men_id)) {
+        let nose = found
+            .get(&mid(Midline::Nasion))
+            .map_or(0.0, |(n, _)| prn_y as f64 - n);
+        let reach = (nose * cfg.chin_reach).round() as usize;
+        if let Some((p, depth)) = menton_corner(fg, pog, facing, reach) {
+            points.insert(men_id, (p, mc * depth_conf(depth)));
+        }
+    }
     for (id, p) in manual {
         points.insert(*id, (*p, 1.0));
     }
@@ -989,6 +1222,7 @@ fn hypothesis(
         prior,
         sim,
         plausibility,
+        ambiguity,
     })
 }
 
@@ -1004,7 +1238,8 @@ pub fn detect_side(
     cfg: &ProfileConfig,
 ) -> Result<ViewDetection> {
     let h = img.height() as f64;
-    let (outline, _, _) = silhouette(img, cfg);
+    let (outline, dist, thr) = silhouette(img, cfg);
+    let fg = Foreground { dist, thr };
     let no_face = || Error::NoFace(photo.to_path_buf());
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
         return Err(no_face());
@@ -1027,7 +1262,9 @@ pub fn detect_side(
         .iter()
         .filter(|(s, ..)| *s >= 2.0 * hyst)
         .filter_map(|(s, facing, y, o)| {
-            hypothesis(&outline, o, *facing, *y, *s, hyst, manual, generic, cfg)
+            hypothesis(
+                &outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg,
+            )
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
@@ -1056,6 +1293,7 @@ pub fn detect_side(
         prior,
         sim,
         plausibility,
+        ambiguity,
     } = best;
     let mid = |m| LandmarkId::Midline(m);
     let raw = outwardness(&outline, facing);
@@ -1155,7 +1393,7 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence: confidence * plausibility,
+                confidence: confidence * plausibility * ambiguity.get(&id).copied().unwrap_or(1.0),
             },
         );
     }
@@ -1227,7 +1465,7 @@ mod tests {
         let cfg = ProfileConfig::default();
         let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
         let got: BTreeMap<Midline, (usize, f64)> =
-            chain.iter().map(|(m, r, c)| (*m, (*r, *c))).collect();
+            chain.iter().map(|(m, r, c, _)| (*m, (*r, *c))).collect();
         for m in [
             Midline::Subnasale,
             Midline::LabraleSuperius,
@@ -1245,6 +1483,43 @@ mod tests {
             "{r}"
         );
         assert_eq!(c, cfg.prior_confidence);
+    }
+
+    #[test]
+    fn a_short_lower_face_under_a_long_nose_keeps_its_chain_in_place() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        // The lower face is 0.6 of what the nose predicts, and the labiomental sulcus is
+        // the deepest hollow: unscaled, the lips' priors fall on the sulcus and the chin.
+        let s = 0.6 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let sulcus = (row(Midline::LabraleInferius) + row(Midline::Pogonion)) / 2;
+        let feats = [
+            (row(Midline::Subnasale), -4.0),
+            (row(Midline::LabraleSuperius), 5.0),
+            (row(Midline::Stomion), -4.0),
+            (row(Midline::LabraleInferius), 5.0),
+            (sulcus, -10.0),
+            (row(Midline::Pogonion), 8.0),
+        ];
+        let o: Vec<Option<f64>> = (0..400)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 4.0).powi(2)).exp())
+                    .sum();
+                Some(v)
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        for (m, r, c, _) in &chain {
+            assert!(r.abs_diff(row(*m)) <= 1, "{m:?}: {r} vs {}", row(*m));
+            assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        assert_eq!(chain.len(), 5);
     }
 
     #[test]
@@ -1270,5 +1545,66 @@ mod tests {
         .unwrap_err()
         .to_string();
         assert_eq!(err, "no face found in wall.png");
+    }
+
+    /// A foreground plane of a chin: a face filling x >= 50 above row 100, its lower
+    /// contour a quarter circle from the chin's front (50, 60) round to (90, 100), the
+    /// underside level from there back to a neck at x >= 140 reaching the bottom.
+    fn chin_plane() -> Foreground {
+        let mut dist = Plane::filled(200, 200, 0.0);
+        for y in 0..200usize {
+            for x in 0..200usize {
+                let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
+                let face = fx >= 50.0
+                    && (fy < 60.0
+                        || (fx >= 90.0 && fy < 100.0)
+                        || (fx - 90.0).hypot(fy - 60.0) < 40.0);
+                let neck = fx >= 140.0;
+                if face || neck {
+                    dist.set(x, y, 100.0);
+                }
+            }
+        }
+        Foreground { dist, thr: 50.0 }
+    }
+
+    #[test]
+    fn the_menton_is_the_corner_where_the_chin_turns_under() {
+        let fg = chin_plane();
+        let (p, depth) =
+            menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        // Farthest below the chord from the chin's front to the last column before the
+        // neck (139.5, 100): on the arc, where its normal is perpendicular to the chord.
+        let (cx, cy) = (89.5f64, 40.0f64);
+        let len = cx.hypot(cy);
+        let (ex, ey) = (90.0 - 40.0 * cy / len, 60.0 + 40.0 * cx / len);
+        assert!(
+            (p.x - ex).abs() < 3.0 && (p.y - ey).abs() < 3.0,
+            "{p:?} vs ({ex:.1}, {ey:.1})"
+        );
+        assert!(depth > 5.0, "{depth}");
+    }
+
+    #[test]
+    fn a_chin_mirrored_for_the_other_facing_gives_the_mirrored_menton() {
+        let fg = chin_plane();
+        let mut mirrored = Plane::filled(200, 200, 0.0);
+        for y in 0..200 {
+            for x in 0..200 {
+                mirrored.set(199 - x, y, fg.dist.at(x as i64, y as i64));
+            }
+        }
+        let fg2 = Foreground {
+            dist: mirrored,
+            thr: fg.thr,
+        };
+        let (a, _) = menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        // Column 149 of the mirror is column 50 of the original.
+        let (b, _) =
+            menton_corner(&fg2, PixelPoint::new(149.99, 60.0), Facing::Right, 100).unwrap();
+        assert!(
+            (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
+            "{a:?} {b:?}"
+        );
     }
 }
