@@ -208,10 +208,68 @@ pub use crate::model::smooth_normals;
 /// A mesh ready to raster: projected vertices (in sample coordinates) and normals.
 struct Prepared<'a> {
     mesh: &'a Mesh<'a>,
-    /// Sample-space x, y, depth, and the interpolation weight divisor w (depth for a
-    /// perspective camera, 1 for orthographic).
-    screen: Vec<[f64; 4]>,
     normals: Vec<Vector3<f64>>,
+    /// Per triangle, what both the depth pass and the shading need, computed once; `None`
+    /// for a triangle not drawn (degenerate, culled, not finite or behind the camera).
+    setups: Vec<Option<Setup>>,
+}
+
+/// A triangle's screen-space set-up: its vertices, the inverse of its doubled signed area
+/// and of each vertex's w, and which side faces the camera. Made once per render so that
+/// neither the depth pass nor the deferred shading gathers or divides per sample.
+#[derive(Clone, Copy)]
+struct Setup {
+    v: [[f64; 4]; 3],
+    inv_area: f64,
+    inv_w: [f64; 3],
+    front_facing: bool,
+}
+
+impl Setup {
+    /// `None` for a degenerate (zero or non-finite area) triangle.
+    fn new(v: [[f64; 4]; 3]) -> Option<Setup> {
+        let area = edge(&v[0], &v[1], v[2][0], v[2][1]);
+        if area == 0.0 || !area.is_finite() {
+            return None;
+        }
+        Some(Setup {
+            v,
+            inv_area: 1.0 / area,
+            inv_w: v.map(|s| 1.0 / s[3]),
+            // Counter-clockwise in model terms is clockwise with y down: negative area.
+            front_facing: area < 0.0,
+        })
+    }
+
+    /// The screen barycentric weights of sample (px, py); all non-negative inside.
+    #[inline(always)]
+    fn barycentrics(&self, px: f64, py: f64) -> [f64; 3] {
+        let v = &self.v;
+        [
+            edge(&v[1], &v[2], px, py) * self.inv_area,
+            edge(&v[2], &v[0], px, py) * self.inv_area,
+            edge(&v[0], &v[1], px, py) * self.inv_area,
+        ]
+    }
+
+    /// Perspective-correct weights from screen barycentrics: over w, renormalised (for an
+    /// orthographic camera w = 1 and this only removes rounding from their sum).
+    #[inline(always)]
+    fn perspective(&self, b: [f64; 3]) -> [f64; 3] {
+        let l = [
+            b[0] * self.inv_w[0],
+            b[1] * self.inv_w[1],
+            b[2] * self.inv_w[2],
+        ];
+        let r = 1.0 / (l[0] + l[1] + l[2]);
+        [l[0] * r, l[1] * r, l[2] * r]
+    }
+
+    /// The depth at perspective-correct weights `l`.
+    #[inline(always)]
+    fn depth(&self, l: [f64; 3]) -> f64 {
+        l[0] * self.v[0][2] + l[1] * self.v[1][2] + l[2] * self.v[2][2]
+    }
 }
 
 /// Largest whole-number shininess raised by repeated multiplication (powi) rather than
@@ -236,12 +294,12 @@ impl ResolvedLights {
 /// Lights resolved into model space.
 struct ResolvedLights {
     ambient: f64,
-    lights: Vec<(Vector3<f64>, f64)>,
+    /// Direction towards each light (unit), its intensity, and the Blinn-Phong half vector
+    /// between it and the direction to the camera (the same for every sample: exact for
+    /// orthographic, the long-lens approximation for perspective).
+    lights: Vec<(Vector3<f64>, f64, Vector3<f64>)>,
     specular: f64,
     shininess: f64,
-    /// Unit vector towards the camera (for the highlight; exact for orthographic, the
-    /// long-lens approximation for perspective).
-    to_camera: Vector3<f64>,
 }
 
 fn validate_mesh(index: usize, mesh: &Mesh) -> Result<()> {
@@ -292,23 +350,42 @@ fn validate_settings(settings: &RenderSettings) -> Result<()> {
 
 /// Bilinear sample of `img` at continuous pixel position (x, y) (centres at +0.5), clamped
 /// to the edge.
+#[inline]
 fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
     let (w, h) = (img.width() as i64, img.height() as i64);
-    let fx = x - 0.5;
-    let fy = y - 0.5;
-    let x0 = fx.floor();
-    let y0 = fy.floor();
-    let (ax, ay) = ((fx - x0) as f32, (fy - y0) as f32);
-    let clamp = |v: f64, max: i64| (v as i64).clamp(0, max - 1) as u32;
-    let (xa, xb) = (clamp(x0, w), clamp(x0 + 1.0, w));
-    let (ya, yb) = (clamp(y0, h), clamp(y0 + 1.0, h));
+    let (xa, xb, ax) = lerp_taps(x, w);
+    let (ya, yb, ay) = lerp_taps(y, h);
     let raw = img.as_raw();
     let stride = img.width() as usize * 3;
-    let p = |x: u32, y: u32| {
-        let i = y as usize * stride + x as usize * 3;
-        [raw[i], raw[i + 1], raw[i + 2]].map(f32::from)
+    lerp4(raw, [ya * stride, yb * stride], [xa * 3, xb * 3], ax, ay)
+}
+
+/// The two texel indices (clamped to `0..len`) and the weight of the second for linear
+/// interpolation at continuous position `x` (centres at +0.5).
+#[inline(always)]
+fn lerp_taps(x: f64, len: i64) -> (usize, usize, f32) {
+    let f = x - 0.5;
+    // floor without the libm call (x86-64's baseline has no rounding instruction and
+    // `f64::floor` was a twentieth of a frame's time); NaN goes to 0 like `as` does.
+    let t = f as i64;
+    let x0 = if (t as f64) > f { t - 1 } else { t };
+    let a = (f - x0 as f64) as f32;
+    let clamp = |v: i64| v.clamp(0, len - 1) as usize;
+    (clamp(x0), clamp(x0 + 1), a)
+}
+
+/// Bilinear mix of the four RGB texels at byte offsets `rows[i] + cols[j]` of `raw`.
+#[inline(always)]
+fn lerp4(raw: &[u8], rows: [usize; 2], cols: [usize; 2], ax: f32, ay: f32) -> [f32; 3] {
+    let p = |r: usize, c: usize| {
+        let i = r + c;
+        match raw.get(i..i + 3) {
+            Some(t) => [f32::from(t[0]), f32::from(t[1]), f32::from(t[2])],
+            None => [0.0; 3],
+        }
     };
-    let (p00, p10, p01, p11) = (p(xa, ya), p(xb, ya), p(xa, yb), p(xb, yb));
+    let (p00, p10) = (p(rows[0], cols[0]), p(rows[0], cols[1]));
+    let (p01, p11) = (p(rows[1], cols[0]), p(rows[1], cols[1]));
     let mut out = [0.0; 3];
     for (k, o) in out.iter_mut().enumerate() {
         let top = p00[k] + (p10[k] - p00[k]) * ax;
@@ -316,6 +393,13 @@ fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
         *o = top + (bottom - top) * ay;
     }
     out
+}
+
+/// A colour channel to a byte, rounded and clamped (`as` saturates, NaN becomes 0),
+/// without the libm `roundf` call that was a twentieth of a frame's time.
+#[inline(always)]
+fn to_byte(c: f32) -> u8 {
+    (c + 0.5) as u8
 }
 
 /// Renders `meshes` with `camera`.
@@ -334,9 +418,10 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
     let perspective = camera.is_perspective();
     let prepared: Vec<Prepared> = meshes
         .iter()
-        .map(|mesh| Prepared {
-            mesh,
-            screen: mesh
+        .map(|mesh| {
+            // Sample-space x, y, depth, and the interpolation weight divisor w (depth for a
+            // perspective camera, 1 for orthographic).
+            let screen: Vec<[f64; 4]> = mesh
                 .positions
                 .iter()
                 .map(|p| {
@@ -344,11 +429,34 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
                     let w = if perspective { q.depth } else { 1.0 };
                     [q.pixel.x * ssf, q.pixel.y * ssf, q.depth, w]
                 })
-                .collect(),
-            normals: match mesh.shading {
-                Shading::Lit => smooth_normals(mesh.positions, mesh.triangles),
-                Shading::Unlit => Vec::new(),
-            },
+                .collect();
+            let setups = mesh
+                .triangles
+                .iter()
+                .map(|t| {
+                    let v = t.map(|i| screen[i as usize]);
+                    if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
+                        return None;
+                    }
+                    if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
+                        return None;
+                    }
+                    let s = Setup::new(v)?;
+                    match settings.culling {
+                        Culling::BackFaces if !s.front_facing => None,
+                        Culling::FrontFaces if s.front_facing => None,
+                        _ => Some(s),
+                    }
+                })
+                .collect();
+            Prepared {
+                mesh,
+                normals: match mesh.shading {
+                    Shading::Lit => smooth_normals(mesh.positions, mesh.triangles),
+                    Shading::Unlit => Vec::new(),
+                },
+                setups,
+            }
         })
         .collect();
     let lighting = &settings.lighting;
@@ -362,11 +470,14 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
             .lights
             .iter()
             .filter(|l| l.direction.norm() > 0.0)
-            .map(|l| (to_world(&l.direction).normalize(), l.intensity))
+            .map(|l| {
+                let dir = to_world(&l.direction).normalize();
+                let half = (dir - camera.view_direction()).normalize();
+                (dir, l.intensity, half)
+            })
             .collect(),
         specular: lighting.specular,
         shininess: lighting.shininess,
-        to_camera: -camera.view_direction(),
     };
 
     let (width, height) = (camera.width, camera.height);
@@ -376,14 +487,11 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
     let mut bins: Vec<Vec<(u32, u32)>> = vec![Vec::new(); bands];
     let band_height = f64::from(band_rows) * ssf;
     for (mi, p) in prepared.iter().enumerate() {
-        for (ti, t) in p.mesh.triangles.iter().enumerate() {
-            let v = t.map(|i| p.screen[i as usize]);
-            if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
+        for (ti, s) in p.setups.iter().enumerate() {
+            let Some(s) = s else {
                 continue;
-            }
-            if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
-                continue;
-            }
+            };
+            let v = &s.v;
             let ymin = v[0][1].min(v[1][1]).min(v[2][1]);
             let ymax = v[0][1].max(v[1][1]).max(v[2][1]);
             if ymax < 0.0 || ymin >= f64::from(height) * ssf {
@@ -396,6 +504,20 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
             }
         }
     }
+    // An image background's horizontal taps, per sample column, shared by every band.
+    let background_columns: Vec<(usize, usize, f32)> = match &settings.background {
+        Background::Colour(_) => Vec::new(),
+        Background::Image(img) => {
+            let kx = f64::from(img.width()) / f64::from(width);
+            (0..width * ss)
+                .map(|sx| {
+                    let (a, b, t) =
+                        lerp_taps((f64::from(sx) + 0.5) / ssf * kx, i64::from(img.width()));
+                    (a * 3, b * 3, t)
+                })
+                .collect()
+        }
+    };
 
     let row_len = width as usize * 3;
     let mut color = vec![0u8; row_len * height as usize];
@@ -415,6 +537,7 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
                 settings,
                 lights: &lights,
                 prepared: &prepared,
+                background_columns: &background_columns,
             };
             job.run(bin, color_out, depth_out);
         });
@@ -433,19 +556,19 @@ struct Band<'a> {
     settings: &'a RenderSettings,
     lights: &'a ResolvedLights,
     prepared: &'a [Prepared<'a>],
+    /// Per sample column, an image background's two byte offsets and weight.
+    background_columns: &'a [(usize, usize, f32)],
 }
 
-/// The surface a sample shows after the depth test, shaded once all triangles are in.
-#[derive(Clone, Copy)]
-struct Hit {
-    mesh: u32,
-    triangle: u32,
-    /// Perspective-correct barycentric weights of the triangle's vertices.
-    weights: [f64; 3],
-    front_facing: bool,
-}
+/// The (mesh, triangle) a sample shows after the depth test; `NO_HIT` in the mesh slot
+/// where nothing was drawn. Eight bytes a sample: the weights are recomputed from the
+/// triangle's [`Setup`] when the sample is shaded (with the very arithmetic of the depth
+/// test), which is cheaper than storing them for every sample overdrawn.
+type HitId = [u32; 2];
+const NO_HIT: u32 = u32::MAX;
 
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
+#[inline(always)]
 fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
     (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
 }
@@ -485,83 +608,80 @@ impl Band<'_> {
         let sw = self.width as usize * ss;
         let sh = self.rows as usize * ss;
         let y0 = self.first_row as usize * ss;
-        let mut colours = vec![[0f32; 3]; sw * sh];
         let mut zbuf = vec![f64::INFINITY; sw * sh];
-        let mut hits: Vec<Option<Hit>> = vec![None; sw * sh];
+        let mut ids: Vec<HitId> = vec![[NO_HIT, 0]; sw * sh];
         for &(mi, ti) in bin {
-            self.raster_triangle(mi, ti, &mut hits, &mut zbuf, sw, sh, y0);
+            self.raster_triangle(mi, ti, &mut ids, &mut zbuf, sw, sh, y0);
         }
-        // The background only where no surface landed: a photo's face and head cover
-        // half the frame, and the image background's bilinear look-ups were a fifth of a
-        // frame's time.
-        self.fill_background(&mut colours, &hits, sw, sh, y0);
-        // Deferred shading: only the sample's final surface is shaded, once.
-        for (colour, hit) in colours.iter_mut().zip(&hits) {
-            if let Some(h) = hit {
-                let p = &self.prepared[h.mesh as usize];
-                let idx = p.mesh.triangles[h.triangle as usize].map(|i| i as usize);
-                *colour = self.shade(p, idx, h.weights, h.front_facing);
-            }
-        }
-        // Box-downsample.
+        // Deferred shading: only the sample's final surface is shaded, once, and the
+        // background only where no surface landed (a photo's head covers half the frame);
+        // then the box average of each pixel's samples.
         let n = (ss * ss) as f32;
+        let width = self.width as usize;
+        let mut background_rows = [(0usize, 0usize, 0f32); MAX_SUPERSAMPLE as usize];
         for row in 0..self.rows as usize {
-            for col in 0..self.width as usize {
+            if let Background::Image(img) = &self.settings.background {
+                let ky = f64::from(img.height()) / f64::from(self.height);
+                let stride = img.width() as usize * 3;
+                for (sy, taps) in background_rows.iter_mut().take(ss).enumerate() {
+                    let y = ((y0 + row * ss + sy) as f64 + 0.5) / f64::from(self.ss) * ky;
+                    let (a, b, t) = lerp_taps(y, i64::from(img.height()));
+                    *taps = (a * stride, b * stride, t);
+                }
+            }
+            for col in 0..width {
                 let mut sum = [0f32; 3];
                 let mut near = f64::INFINITY;
-                for sy in 0..ss {
+                for (sy, &bg_row) in background_rows.iter().take(ss).enumerate() {
+                    let srow = row * ss + sy;
                     for sx in 0..ss {
-                        let i = (row * ss + sy) * sw + col * ss + sx;
+                        let scol = col * ss + sx;
+                        let i = srow * sw + scol;
+                        let c = match ids[i] {
+                            [NO_HIT, _] => self.background(scol, bg_row),
+                            [mi, ti] => {
+                                let py = (y0 + srow) as f64 + 0.5;
+                                self.shade_sample(mi, ti, scol as f64 + 0.5, py)
+                            }
+                        };
                         for k in 0..3 {
-                            sum[k] += colours[i][k];
+                            sum[k] += c[k];
                         }
                         near = near.min(zbuf[i]);
                     }
                 }
-                let o = row * self.width as usize + col;
+                let o = row * width + col;
                 for k in 0..3 {
-                    color_out[o * 3 + k] = (sum[k] / n).round().clamp(0.0, 255.0) as u8;
+                    color_out[o * 3 + k] = to_byte(sum[k] / n);
                 }
                 depth_out[o] = near;
             }
         }
     }
 
-    fn fill_background(
-        &self,
-        colours: &mut [[f32; 3]],
-        hits: &[Option<Hit>],
-        sw: usize,
-        sh: usize,
-        y0: usize,
-    ) {
+    /// The background's colour at sample column `scol` of a sample row with image taps
+    /// `(top, bottom, weight)`.
+    #[inline]
+    fn background(&self, scol: usize, (top, bottom, ay): (usize, usize, f32)) -> [f32; 3] {
         match &self.settings.background {
-            Background::Colour(c) => {
-                let c = c.map(f32::from);
-                for (colour, hit) in colours.iter_mut().zip(hits) {
-                    if hit.is_none() {
-                        *colour = c;
-                    }
-                }
-            }
+            Background::Colour(c) => c.map(f32::from),
             Background::Image(img) => {
-                let ssf = f64::from(self.ss);
-                let kx = f64::from(img.width()) / f64::from(self.width);
-                let ky = f64::from(img.height()) / f64::from(self.height);
-                for sy in 0..sh {
-                    let y = ((y0 + sy) as f64 + 0.5) / ssf * ky;
-                    let row = sy * sw..(sy + 1) * sw;
-                    for (sx, (colour, hit)) in
-                        colours[row.clone()].iter_mut().zip(&hits[row]).enumerate()
-                    {
-                        if hit.is_none() {
-                            let x = (sx as f64 + 0.5) / ssf * kx;
-                            *colour = bilinear(img, x, y);
-                        }
-                    }
-                }
+                let (left, right, ax) = self.background_columns[scol];
+                lerp4(img.as_raw(), [top, bottom], [left, right], ax, ay)
             }
         }
+    }
+
+    /// The shaded colour of triangle `ti` of mesh `mi` at sample (px, py).
+    #[inline]
+    fn shade_sample(&self, mi: u32, ti: u32, px: f64, py: f64) -> [f32; 3] {
+        let p = &self.prepared[mi as usize];
+        let Some(Some(s)) = p.setups.get(ti as usize) else {
+            return [0.0; 3];
+        };
+        let l = s.perspective(s.barycentrics(px, py));
+        let idx = p.mesh.triangles[ti as usize].map(|i| i as usize);
+        self.shade(p, idx, l, s.front_facing)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -569,25 +689,17 @@ impl Band<'_> {
         &self,
         mi: u32,
         ti: u32,
-        hits: &mut [Option<Hit>],
+        ids: &mut [HitId],
         zbuf: &mut [f64],
         sw: usize,
         sh: usize,
         y0: usize,
     ) {
         let p = &self.prepared[mi as usize];
-        let v = p.mesh.triangles[ti as usize].map(|i| p.screen[i as usize]);
-        let area = edge(&v[0], &v[1], v[2][0], v[2][1]);
-        if area == 0.0 || !area.is_finite() {
+        let Some(Some(s)) = p.setups.get(ti as usize) else {
             return;
-        }
-        // Counter-clockwise in model terms is clockwise with y down: negative area.
-        let front_facing = area < 0.0;
-        match self.settings.culling {
-            Culling::BackFaces if !front_facing => return,
-            Culling::FrontFaces if front_facing => return,
-            _ => {}
-        }
+        };
+        let v = &s.v;
         let xmin = v[0][0].min(v[1][0]).min(v[2][0]);
         let xmax = v[0][0].max(v[1][0]).max(v[2][0]);
         let ymin = v[0][1].min(v[1][1]).min(v[2][1]) - y0 as f64;
@@ -601,14 +713,12 @@ impl Band<'_> {
             return;
         }
         let (c1, r1) = (c1 as usize, r1 as usize);
-        let inv_area = 1.0 / area;
-        let inv_w = v.map(|s| 1.0 / s[3]);
         for row in r0..=r1 {
             let py = (y0 + row) as f64 + 0.5;
             // Only the row's span inside the triangle (and a sample either side for
             // rounding) goes through the exact test below: walking the whole bounding box
             // was most of a frame's time, and the exact test keeps every pixel as it was.
-            let Some((lo, hi)) = row_span(&v, py, inv_area) else {
+            let Some((lo, hi)) = row_span(v, py, s.inv_area) else {
                 continue;
             };
             let lo = ((lo - 0.5).ceil() - SPAN_MARGIN).max(c0 as f64);
@@ -616,31 +726,22 @@ impl Band<'_> {
             if lo > hi {
                 continue;
             }
-            for col in lo as usize..=hi as usize {
-                let px = col as f64 + 0.5;
-                let b0 = edge(&v[1], &v[2], px, py) * inv_area;
-                let b1 = edge(&v[2], &v[0], px, py) * inv_area;
-                let b2 = edge(&v[0], &v[1], px, py) * inv_area;
-                if b0 < 0.0 || b1 < 0.0 || b2 < 0.0 {
+            let (lo, hi) = (lo as usize, hi as usize);
+            let zrow = &mut zbuf[row * sw + lo..=row * sw + hi];
+            let idrow = &mut ids[row * sw + lo..=row * sw + hi];
+            for (k, (z_here, id)) in zrow.iter_mut().zip(idrow.iter_mut()).enumerate() {
+                let px = (lo + k) as f64 + 0.5;
+                let b = s.barycentrics(px, py);
+                if b[0] < 0.0 || b[1] < 0.0 || b[2] < 0.0 {
                     continue;
                 }
-                // Perspective-correct weights: screen barycentrics over w, renormalised.
-                let l = [b0 * inv_w[0], b1 * inv_w[1], b2 * inv_w[2]];
-                let sum = l[0] + l[1] + l[2];
-                let l = l.map(|x| x / sum);
-                let z = l[0] * v[0][2] + l[1] * v[1][2] + l[2] * v[2][2];
-                let i = row * sw + col;
+                let z = s.depth(s.perspective(b));
                 // NaN depth (degenerate input) never wins.
-                if z.is_nan() || z >= zbuf[i] {
+                if z.is_nan() || z >= *z_here {
                     continue;
                 }
-                zbuf[i] = z;
-                hits[i] = Some(Hit {
-                    mesh: mi,
-                    triangle: ti,
-                    weights: l,
-                    front_facing,
-                });
+                *z_here = z;
+                *id = [mi, ti];
             }
         }
     }
@@ -682,15 +783,14 @@ impl Band<'_> {
         let lights = self.lights;
         let mut diffuse = lights.ambient;
         let mut highlight = 0.0;
-        for (dir, intensity) in &lights.lights {
+        for (dir, intensity, half) in &lights.lights {
             let ndl = n.dot(dir);
             if ndl <= 0.0 {
                 continue;
             }
             diffuse += intensity * ndl;
             if lights.specular > 0.0 {
-                let h = (dir + lights.to_camera).normalize();
-                highlight += lights.specular * intensity * lights.highlight(n.dot(&h));
+                highlight += lights.specular * intensity * lights.highlight(n.dot(half));
             }
         }
         let white = f32::from(u8::MAX);

@@ -320,8 +320,10 @@ fn muted_colour(rng: &mut Rng) -> [u8; 3] {
     [r, g, b].map(|v| to_byte((v + m) * 255.0))
 }
 
+/// Rounded and clamped to a byte: `as` saturates (NaN becomes 0), so no libm `round`
+/// call per channel (a texture paints 800 000 of them).
 fn to_byte(v: f64) -> u8 {
-    v.round().clamp(0.0, 255.0) as u8
+    (v + 0.5) as u8
 }
 
 /// The skin ramp at `t` in [0, 1], linear between the anchors.

@@ -234,15 +234,34 @@ impl Effects {
         };
         if self.noise_sd > 0.0 {
             let mut rng = Rng::from_seed(self.noise_seed);
-            for p in out.pixels_mut() {
-                for c in p.0.iter_mut() {
-                    let v = f64::from(*c) + self.noise_sd * rng.normal();
-                    *c = v.round().clamp(0.0, 255.0) as u8;
-                }
+            let sd = self.noise_sd as f32;
+            for c in out.iter_mut() {
+                let v = f32::from(*c) + sd * sensor_normal(&mut rng);
+                // Rounded and clamped: `as` saturates (and takes NaN to 0).
+                *c = (v + 0.5).max(0.0) as u8;
             }
         }
         out
     }
+}
+
+/// Uniform 16-bit draws summed per sensor-noise deviate (Irwin-Hall with n = 4).
+const NOISE_TERMS: u32 = 4;
+/// The sum's mean, `NOISE_TERMS` x 65535 / 2, and the inverse of its standard deviation,
+/// 65536 x sqrt(NOISE_TERMS / 12).
+const NOISE_MEAN: f32 = 2.0 * 65_535.0;
+const NOISE_INV_SD: f32 = 1.0 / (65_536.0 * 0.577_350_3);
+
+/// An approximately standard normal deviate for sensor noise from one 64-bit draw: the
+/// sum of four uniform 16-bit parts, centred and scaled (Irwin-Hall; its tails stop at
+/// 3.5 sd, which 8-bit pixel noise cannot tell from a Gaussian). Box-Muller's logarithm,
+/// root and cosine per channel made noise most of a hard photo's time.
+fn sensor_normal(rng: &mut Rng) -> f32 {
+    let bits = rng.next_u64();
+    let sum: u32 = (0..NOISE_TERMS)
+        .map(|k| ((bits >> (16 * k)) & 0xffff) as u32)
+        .sum();
+    (sum as f32 - NOISE_MEAN) * NOISE_INV_SD
 }
 
 /// A camera's optical low-pass filter: the [1, 2, 1] / 4 binomial kernel along each axis
@@ -257,18 +276,28 @@ pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
     }
     let raw = image.as_raw();
     let stride = w * 3;
-    // Horizontal pass: weights 1 2 1, so each value is at most 4 x 255.
+    // Horizontal pass: weights 1 2 1, so each value is at most 4 x 255. The interior is a
+    // plain loop over byte offsets (a neighbour is 3 bytes away) that the compiler
+    // vectorises; only the first and last pixel clamp.
     let mut across = vec![0u16; stride * h];
     across
         .par_chunks_mut(stride)
         .zip(raw.par_chunks(stride))
         .for_each(|(out, row)| {
-            for x in 0..w {
-                let (l, r) = (x.saturating_sub(1), (x + 1).min(w - 1));
-                for k in 0..3 {
-                    out[x * 3 + k] = u16::from(row[l * 3 + k])
-                        + 2 * u16::from(row[x * 3 + k])
-                        + u16::from(row[r * 3 + k]);
+            let at = |i: usize| u16::from(row[i]);
+            for k in 0..3 {
+                let last = stride - 3 + k;
+                let (right, left) = ((k + 3).min(last), last.saturating_sub(3).max(k));
+                out[k] = 3 * at(k) + at(right);
+                out[last] = at(left) + 3 * at(last);
+            }
+            if w > 2 {
+                for ((o, l), (c, r)) in out[3..stride - 3]
+                    .iter_mut()
+                    .zip(&row[..stride - 6])
+                    .zip(row[3..stride - 3].iter().zip(&row[6..]))
+                {
+                    *o = u16::from(*l) + 2 * u16::from(*c) + u16::from(*r);
                 }
             }
         });
@@ -281,9 +310,9 @@ pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
             &across[y * stride..(y + 1) * stride],
             &across[down * stride..(down + 1) * stride],
         );
-        for i in 0..stride {
-            let sum = u32::from(a[i]) + 2 * u32::from(b[i]) + u32::from(c[i]);
-            row[i] = ((sum + BINOMIAL_HALF) / BINOMIAL_SUM) as u8;
+        for (o, (a, (b, c))) in row.iter_mut().zip(a.iter().zip(b.iter().zip(c))) {
+            // At most 16 x 255 + 8: fits u16.
+            *o = ((a + 2 * b + c + BINOMIAL_HALF) / BINOMIAL_SUM) as u8;
         }
     });
     // `out` has exactly the input's size, so this cannot fail; fall back to the input.
@@ -291,8 +320,8 @@ pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
 }
 
 /// The 3 x 3 binomial kernel's total weight (4 x 4) and half of it, for rounding.
-const BINOMIAL_SUM: u32 = 16;
-const BINOMIAL_HALF: u32 = BINOMIAL_SUM / 2;
+const BINOMIAL_SUM: u16 = 16;
+const BINOMIAL_HALF: u16 = BINOMIAL_SUM / 2;
 
 #[cfg(test)]
 mod tests {
