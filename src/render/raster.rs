@@ -140,6 +140,12 @@ pub struct RenderSettings {
     pub background: Background,
     /// Output rows per parallel band (does not change the result, only the speed).
     pub band_rows: u32,
+    /// Indices (in the `meshes` given to [`render`]) of closed, outward-facing surfaces
+    /// seen from outside (the synthetic head's ellipsoids): their back faces are skipped
+    /// whatever `culling` says. Along any line of sight a closed surface is entered
+    /// through a front face, nearer than every back face, so this changes no pixel; it
+    /// halves such a mesh's raster work. Open meshes (the facemask) must not be listed.
+    pub closed_meshes: Vec<usize>,
 }
 
 /// Mid grey: neutral behind skin tones and distinct from both hair and sclera.
@@ -156,6 +162,7 @@ impl Default for RenderSettings {
             lighting: Lighting::default(),
             background: Background::Colour(DEFAULT_BACKGROUND),
             band_rows: 16,
+            closed_meshes: Vec::new(),
         }
     }
 }
@@ -222,6 +229,8 @@ struct Setup {
     v: [[f64; 4]; 3],
     inv_area: f64,
     inv_w: [f64; 3],
+    /// All three w are 1 (an orthographic camera): the screen weights are the weights.
+    affine: bool,
     front_facing: bool,
 }
 
@@ -236,6 +245,7 @@ impl Setup {
             v,
             inv_area: 1.0 / area,
             inv_w: v.map(|s| 1.0 / s[3]),
+            affine: v.iter().all(|s| s[3] == 1.0),
             // Counter-clockwise in model terms is clockwise with y down: negative area.
             front_facing: area < 0.0,
         })
@@ -253,9 +263,12 @@ impl Setup {
     }
 
     /// Perspective-correct weights from screen barycentrics: over w, renormalised (for an
-    /// orthographic camera w = 1 and this only removes rounding from their sum).
+    /// orthographic camera they are the screen weights, no division per sample).
     #[inline(always)]
     fn perspective(&self, b: [f64; 3]) -> [f64; 3] {
+        if self.affine {
+            return b;
+        }
         let l = [
             b[0] * self.inv_w[0],
             b[1] * self.inv_w[1],
@@ -395,6 +408,24 @@ fn lerp4(raw: &[u8], rows: [usize; 2], cols: [usize; 2], ax: f32, ay: f32) -> [f
     out
 }
 
+/// `x.floor()` without the libm call (x86-64's baseline has no rounding instruction):
+/// exact for |x| < 2^52, which sample coordinates are; NaN gives 0.
+#[inline(always)]
+fn floor_fast(x: f64) -> f64 {
+    let t = x as i64 as f64;
+    if t > x {
+        t - 1.0
+    } else {
+        t
+    }
+}
+
+/// `x.ceil()` as [`floor_fast`] does floor.
+#[inline(always)]
+fn ceil_fast(x: f64) -> f64 {
+    -floor_fast(-x)
+}
+
 /// A colour channel to a byte, rounded and clamped (`as` saturates, NaN becomes 0),
 /// without the libm `roundf` call that was a twentieth of a frame's time.
 #[inline(always)]
@@ -418,7 +449,9 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
     let perspective = camera.is_perspective();
     let prepared: Vec<Prepared> = meshes
         .iter()
-        .map(|mesh| {
+        .enumerate()
+        .map(|(index, mesh)| {
+            let closed = settings.closed_meshes.contains(&index);
             // Sample-space x, y, depth, and the interpolation weight divisor w (depth for a
             // perspective camera, 1 for orthographic).
             let screen: Vec<[f64; 4]> = mesh
@@ -443,6 +476,7 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
                     }
                     let s = Setup::new(v)?;
                     match settings.culling {
+                        _ if closed && !s.front_facing => None,
                         Culling::BackFaces if !s.front_facing => None,
                         Culling::FrontFaces if s.front_facing => None,
                         _ => Some(s),
@@ -527,20 +561,25 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
         .zip(depth.par_chunks_mut(width as usize * band_rows as usize))
         .zip(bins.par_iter())
         .enumerate()
-        .for_each(|(band, ((color_out, depth_out), bin))| {
-            let job = Band {
-                first_row: band as u32 * band_rows,
-                rows: (color_out.len() / row_len) as u32,
-                width,
-                height,
-                ss,
-                settings,
-                lights: &lights,
-                prepared: &prepared,
-                background_columns: &background_columns,
-            };
-            job.run(bin, color_out, depth_out);
-        });
+        // Each rayon job reuses one pair of sample buffers across its bands: a fresh
+        // 200 kB pair per band cost a tenth of a frame in page faults.
+        .for_each_init(
+            SampleBuffers::default,
+            |buffers, (band, ((color_out, depth_out), bin))| {
+                let job = Band {
+                    first_row: band as u32 * band_rows,
+                    rows: (color_out.len() / row_len) as u32,
+                    width,
+                    height,
+                    ss,
+                    settings,
+                    lights: &lights,
+                    prepared: &prepared,
+                    background_columns: &background_columns,
+                };
+                job.run(bin, color_out, depth_out, buffers);
+            },
+        );
     let color = RgbImage::from_raw(width, height, color)
         .ok_or_else(|| Error::Setting(format!("render: cannot build a {width}x{height} image")))?;
     Ok(Frame { color, depth })
@@ -602,16 +641,32 @@ fn row_span(v: &[[f64; 4]; 3], py: f64, inv_area: f64) -> Option<(f64, f64)> {
     (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
 }
 
+/// A band's depth and hit per sample, kept between the bands one job renders.
+#[derive(Default)]
+struct SampleBuffers {
+    zbuf: Vec<f64>,
+    ids: Vec<HitId>,
+}
+
 impl Band<'_> {
-    fn run(&self, bin: &[(u32, u32)], color_out: &mut [u8], depth_out: &mut [f64]) {
+    fn run(
+        &self,
+        bin: &[(u32, u32)],
+        color_out: &mut [u8],
+        depth_out: &mut [f64],
+        buffers: &mut SampleBuffers,
+    ) {
         let ss = self.ss as usize;
         let sw = self.width as usize * ss;
         let sh = self.rows as usize * ss;
         let y0 = self.first_row as usize * ss;
-        let mut zbuf = vec![f64::INFINITY; sw * sh];
-        let mut ids: Vec<HitId> = vec![[NO_HIT, 0]; sw * sh];
+        let SampleBuffers { zbuf, ids } = buffers;
+        zbuf.clear();
+        zbuf.resize(sw * sh, f64::INFINITY);
+        ids.clear();
+        ids.resize(sw * sh, [NO_HIT, 0]);
         for &(mi, ti) in bin {
-            self.raster_triangle(mi, ti, &mut ids, &mut zbuf, sw, sh, y0);
+            self.raster_triangle(mi, ti, ids, zbuf, sw, sh, y0);
         }
         // Deferred shading: only the sample's final surface is shaded, once, and the
         // background only where no surface landed (a photo's head covers half the frame);
@@ -705,10 +760,10 @@ impl Band<'_> {
         let ymin = v[0][1].min(v[1][1]).min(v[2][1]) - y0 as f64;
         let ymax = v[0][1].max(v[1][1]).max(v[2][1]) - y0 as f64;
         // Samples at centres c + 0.5 with c in [ceil(min - 0.5), floor(max - 0.5)].
-        let c0 = (xmin - 0.5).ceil().max(0.0) as usize;
-        let c1 = (xmax - 0.5).floor().min(sw as f64 - 1.0);
-        let r0 = (ymin - 0.5).ceil().max(0.0) as usize;
-        let r1 = (ymax - 0.5).floor().min(sh as f64 - 1.0);
+        let c0 = ceil_fast(xmin - 0.5).max(0.0) as usize;
+        let c1 = floor_fast(xmax - 0.5).min(sw as f64 - 1.0);
+        let r0 = ceil_fast(ymin - 0.5).max(0.0) as usize;
+        let r1 = floor_fast(ymax - 0.5).min(sh as f64 - 1.0);
         if c1 < 0.0 || r1 < 0.0 {
             return;
         }
@@ -721,8 +776,9 @@ impl Band<'_> {
             let Some((lo, hi)) = row_span(v, py, s.inv_area) else {
                 continue;
             };
-            let lo = ((lo - 0.5).ceil() - SPAN_MARGIN).max(c0 as f64);
-            let hi = ((hi - 0.5).floor() + SPAN_MARGIN).min(c1 as f64);
+            // (An unbounded end, +-infinity, saturates in the casts and is then clipped.)
+            let lo = (ceil_fast(lo - 0.5) - SPAN_MARGIN).max(c0 as f64);
+            let hi = (floor_fast(hi - 0.5) + SPAN_MARGIN).min(c1 as f64);
             if lo > hi {
                 continue;
             }
@@ -1099,6 +1155,42 @@ mod tests {
         }
         assert!(!drawn(&quad, &culled), "back faces go");
         assert!(drawn(&quad, &exact(1)), "no culling by default");
+    }
+
+    #[test]
+    fn listing_a_closed_mesh_skips_only_back_faces_that_never_show() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 20.0, 16, 24);
+        // A wall through the ball: only the ball's front half may cover it.
+        let wall = plane([-40.0, 40.0], [-40.0, 40.0], -5.0, 2, 2);
+        let cam = Camera::front(80, 80, 1.0, PixelPoint::new(40.0, 40.0));
+        let meshes = [flat(&ball, RED), flat(&wall, BLUE)];
+        let closed = RenderSettings {
+            closed_meshes: vec![0],
+            ..exact(1)
+        };
+        let plain = render(&meshes, &cam, &exact(1)).unwrap();
+        let listed = render(&meshes, &cam, &closed).unwrap();
+        assert_eq!(listed.color.as_raw(), plain.color.as_raw());
+        assert!(listed
+            .depth
+            .iter()
+            .zip(&plain.depth)
+            .all(|(a, b)| a.to_bits() == b.to_bits()));
+        // The culling is real: a bowl (the ball without its front half) shows its inside,
+        // back faces, unless it is (wrongly) listed as closed.
+        let mut bowl = ball.clone();
+        bowl.triangles
+            .retain(|t| t.iter().map(|&i| ball.positions[i as usize].z).sum::<f64>() < 0.0);
+        let bowl_mesh = [flat(&bowl, RED)];
+        let centre = |s: &RenderSettings| {
+            render(&bowl_mesh, &cam, s)
+                .unwrap()
+                .color
+                .get_pixel(40, 40)
+                .0
+        };
+        assert_eq!(centre(&exact(1)), RED);
+        assert_eq!(centre(&closed), [0, 0, 0]);
     }
 
     #[test]

@@ -56,7 +56,7 @@ use std::path::{Path, PathBuf};
 
 /// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
 /// different people or photos.
-pub const GENERATOR: &str = "facefit-synth/2";
+pub const GENERATOR: &str = "facefit-synth/3";
 
 /// How demanding the photos are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -495,6 +495,9 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             shading: Shading::Lit,
         });
     }
+    // The head's ellipsoids are closed and seen from outside: the renderer skips their back
+    // faces, half their raster work, without changing a pixel.
+    let first_ellipsoid = meshes.len();
     for (shape, colours) in &head {
         meshes.push(Mesh {
             positions: &shape.positions,
@@ -539,6 +542,7 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
                 config.width.div_ceil(BACKDROP_REDUCTION),
                 config.height.div_ceil(BACKDROP_REDUCTION),
             )),
+            closed_meshes: (first_ellipsoid..first_ellipsoid + head.len()).collect(),
             ..RenderSettings::default()
         };
         let mut settings = settings;
