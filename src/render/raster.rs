@@ -8,6 +8,12 @@
 //! triangles that touch it in mesh order, so the result does not depend on thread
 //! scheduling: the same input gives the same bytes. Samples sit at sub-pixel centres; an
 //! edge is inclusive and the first triangle in order wins an exact depth tie.
+//!
+//! Speed: shading is deferred. The depth pass keeps only a depth and an 8-byte
+//! (mesh, triangle) id per sample, walking each triangle's rows over the span its edges
+//! allow; once a band's triangles are in, each sample's final surface is shaded once, its
+//! weights recomputed from the triangle's set-up with the depth pass's own arithmetic. The
+//! per-triangle set-up (vertices, inverse area, culling) is made once per render.
 
 use super::camera::{Camera, NEAR_MM};
 use crate::error::{Error, Result};
