@@ -254,7 +254,7 @@ const NOISE_INV_SD: f32 = 1.0 / (65_536.0 * 0.577_350_3);
 
 /// An approximately standard normal deviate for sensor noise from one 64-bit draw: the
 /// sum of four uniform 16-bit parts, centred and scaled (Irwin-Hall; its tails stop at
-/// 3.5 sd, which 8-bit pixel noise cannot tell from a Gaussian). Box-Muller's logarithm,
+/// sqrt(12) = 3.46 sd, which 8-bit pixel noise cannot tell from a Gaussian). Box-Muller's logarithm,
 /// root and cosine per channel made noise most of a hard photo's time.
 fn sensor_normal(rng: &mut Rng) -> f32 {
     let bits = rng.next_u64();
@@ -378,6 +378,24 @@ mod tests {
             perspective += usize::from(cam.is_perspective());
         }
         assert!((60..140).contains(&perspective), "{perspective}");
+    }
+
+    #[test]
+    fn sensor_noise_deviates_have_zero_mean_unit_variance_and_bounded_tails() {
+        let mut rng = Rng::from_seed(9);
+        let n = 100_000;
+        let draws: Vec<f64> = (0..n).map(|_| f64::from(sensor_normal(&mut rng))).collect();
+        let mean = draws.iter().sum::<f64>() / f64::from(n);
+        let var = draws.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / f64::from(n);
+        assert!(mean.abs() < 0.02, "{mean}");
+        assert!((var - 1.0).abs() < 0.02, "{var}");
+        // A Gaussian puts 4.6% beyond 2 sd; Irwin-Hall with four terms about 4.2%.
+        let beyond = draws.iter().filter(|d| d.abs() > 2.0).count() as f64 / f64::from(n);
+        assert!((0.02..0.06).contains(&beyond), "{beyond}");
+        assert!(
+            draws.iter().all(|d| d.abs() <= 3.47),
+            "tails stop at sqrt(12)"
+        );
     }
 
     #[test]
