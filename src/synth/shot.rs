@@ -254,8 +254,9 @@ const NOISE_INV_SD: f32 = 1.0 / (65_536.0 * 0.577_350_3);
 
 /// An approximately standard normal deviate for sensor noise from one 64-bit draw: the
 /// sum of four uniform 16-bit parts, centred and scaled (Irwin-Hall; its tails stop at
-/// sqrt(12) = 3.46 sd, which 8-bit pixel noise cannot tell from a Gaussian). Box-Muller's logarithm,
-/// root and cosine per channel made noise most of a hard photo's time.
+/// sqrt(12) = 3.46 sd, which 8-bit pixel noise cannot tell from a Gaussian).
+/// Box-Muller's logarithm, root and cosine per channel made noise most of a hard photo's
+/// time.
 fn sensor_normal(rng: &mut Rng) -> f32 {
     let bits = rng.next_u64();
     let sum: u32 = (0..NOISE_TERMS)
