@@ -6,9 +6,10 @@
 //! preset sometimes a mild expression (Waters' muscles, [`crate::muscle::deform`]); an
 //! appearance (skin, lips, brows, irises, hair, background, light, [`appearance`]); the
 //! front and side cameras and the photos' flaws ([`shot`]). The face is drawn by facefit's
-//! own rasterizer together with the eyeballs and ellipsoids for the cranium, the occiput,
-//! the ears, the throat and the neck (hair- or skin-coloured), so the photos show a head
-//! rather than a mask.
+//! own rasterizer together with the eyeballs, ellipsoids for the cranium, the occiput,
+//! the throat and the neck (hair- or skin-coloured, the hair standing off the scalp), and
+//! [`head`]'s modelled ears and the skin skirt that blends the mask's edge into them, so
+//! the photos show a head rather than a mask.
 //!
 //! Why the truth is exact: the rasterizer projects every vertex with the same
 //! [`Camera::project`] that places the truth points, the cameras are stored in
@@ -21,6 +22,7 @@
 //! number of threads.
 
 pub mod appearance;
+pub mod head;
 pub mod identity;
 pub mod rng;
 pub mod shot;
@@ -307,9 +309,6 @@ const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -5.0], [46.0, 170.0, 55.0, 50.
 /// (the facemask stops at the jaw line), just behind the menton, and in the front view
 /// only shows below the chin.
 const THROAT: ([f64; 3], [f64; 4]) = ([0.0, -66.0, 10.0], [30.0, 24.0, 62.0, 40.0]);
-/// The left ear (the right one is its mirror): a flattened ellipsoid just behind the mask's
-/// back edge (so it never covers the zygion in the front view) at the height between the brows and the nose tip, as ears sit.
-const EAR: ([f64; 3], [f64; 4]) = ([64.0, 5.0, -16.0], [6.0, 29.0, 13.0, 13.0]);
 /// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
 const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 /// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
@@ -317,19 +316,19 @@ const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 /// colour to be interpolated across.)
 const ELLIPSOID_RINGS: u32 = 32;
 const ELLIPSOID_SEGMENTS: u32 = 48;
-/// The neck's colour relative to the face's skin: under the chin it is in shadow.
-const NECK_SHADE: f64 = 0.85;
 
 fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
     [0, 1, 2].map(|k| (f64::from(colour[k]) * factor[k]).round().clamp(0.0, 255.0) as u8)
 }
 
 /// An ellipsoid of the head and a colour per vertex (`paint` sees the generic frame's
-/// position, before `warp`).
+/// position, before `warp`), each vertex pushed out along its radius by `lift` mm (the
+/// hair's volume, [`head::hair_lift`]).
 fn ellipsoid(
     spec: ([f64; 3], [f64; 4]),
     warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
     paint: &dyn Fn(&Vector3<f64>) -> [u8; 3],
+    lift: &dyn Fn(&Vector3<f64>) -> f64,
 ) -> (Shape, Vec<[u8; 3]>) {
     let (c, r) = spec;
     let mut s = uv_sphere(Vector3::zeros(), 1.0, ELLIPSOID_RINGS, ELLIPSOID_SEGMENTS);
@@ -338,7 +337,7 @@ fn ellipsoid(
         let rz = if p.z >= 0.0 { r[2] } else { r[3] };
         let q = Vector3::new(c[0] + r[0] * p.x, c[1] + r[1] * p.y, c[2] + rz * p.z);
         colours.push(paint(&q));
-        *p = warp(&q);
+        *p = warp(&(q + lift(&q) * *p));
     }
     (s, colours)
 }
@@ -402,6 +401,8 @@ pub struct Synthesiser<'a> {
     library: &'a ExpressionSet,
     config: SynthConfig,
     plan: TexturePlan,
+    /// The mask's outer border ([`head::outer_border`]), where the skin skirt starts.
+    border: Vec<(u32, u32)>,
 }
 
 impl<'a> Synthesiser<'a> {
@@ -420,6 +421,7 @@ impl<'a> Synthesiser<'a> {
             library,
             config: config.clone(),
             plan: TexturePlan::new(generic, config.texture_size),
+            border: head::outer_border(&generic.triangles),
         })
     }
 
@@ -463,18 +465,46 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             look.skin
         }
     };
-    let plain = |c: [u8; 3]| move |_: &Vector3<f64>| c;
-    let neck = plain(tint(look.skin, [NECK_SHADE; 3]));
-    let ear = plain(tint(look.skin, EAR_TINT));
-    let mirror_ear = ([-EAR.0[0], EAR.0[1], EAR.0[2]], EAR.1);
+    // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]);
+    // the neck and the throat are the skin's colour (the light shades the underside of
+    // the jaw; a darker paint drew a seam along the jaw line).
+    let lift = |p: &Vector3<f64>| {
+        if look.has_hair {
+            head::hair_lift(p, scalp_hair(p))
+        } else {
+            0.0
+        }
+    };
+    let flat = |_: &Vector3<f64>| 0.0;
     let head = [
-        ellipsoid(CRANIUM, &warp, &scalp),
-        ellipsoid(OCCIPUT, &warp, &scalp),
-        ellipsoid(NECK, &warp, &neck),
-        ellipsoid(THROAT, &warp, &neck),
-        ellipsoid(EAR, &warp, &ear),
-        ellipsoid(mirror_ear, &warp, &ear),
+        ellipsoid(CRANIUM, &warp, &scalp, &lift),
+        ellipsoid(OCCIPUT, &warp, &scalp, &lift),
+        ellipsoid(NECK, &warp, &scalp, &flat),
+        ellipsoid(THROAT, &warp, &scalp, &flat),
     ];
+    let ear_colour = tint(look.skin, EAR_TINT);
+    let ears = [head::EarSide::Left, head::EarSide::Right].map(|side| {
+        let mut e = head::ear(side, ear_colour);
+        for p in &mut e.positions {
+            *p = warp(p);
+        }
+        e
+    });
+    let generic_positions = generic.positions();
+    let land = |g: &Vector3<f64>| {
+        let q = head::landing(g, &[CRANIUM, OCCIPUT, NECK, THROAT]);
+        (q, warp(&q))
+    };
+    let skirt = head::skirt(
+        &mesh,
+        &generic_positions,
+        &posed.triangles,
+        &posed.uvs,
+        &maker.border,
+        &texture,
+        &land,
+        &scalp,
+    );
     let mut meshes = vec![Mesh {
         positions: &mesh,
         triangles: &posed.triangles,
@@ -500,6 +530,14 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             positions: &shape.positions,
             triangles: &shape.triangles,
             material: Material::VertexColours(colours),
+            shading: Shading::Lit,
+        });
+    }
+    for part in ears.iter().chain(std::iter::once(&skirt)) {
+        meshes.push(Mesh {
+            positions: &part.positions,
+            triangles: &part.triangles,
+            material: Material::VertexColours(&part.colours),
             shading: Shading::Lit,
         });
     }

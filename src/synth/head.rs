@@ -1,0 +1,605 @@
+//! The parts of a synthetic head that the facemask lacks and a profile shows: modelled
+//! ears, a skin skirt that blends the mask's edge into the head, and the hair's volume.
+//!
+//! Why: the facemask stops at the jaw line, in front of the ears and at the hairline. Drawn
+//! against plain ellipsoids its edge shows as a seam (a change of colour and of shading
+//! along a line no real head has), its jaw edge ends in mid-air, and ellipsoid ears read
+//! as beans. So:
+//! - [`ear`] builds an ear procedurally: a height field over an egg-shaped outline (the
+//!   helix rim, the antihelix ridge, the concha's hollow, the tragus, a flat lobe), flared
+//!   away from the head at the back, tilted back as ears are, and closed by a short wall
+//!   to the scalp; a few hundred triangles per ear, darkened where it is hollow.
+//! - [`skirt`] continues the mask's outer border ring outward along the surface and curls
+//!   it under the head's ellipsoids, its colour fading from the mask's own edge colour to
+//!   the colour of the head surface it runs into, so no line marks where the mask ends;
+//!   under the jaw the skirt is longer and curls further, forming the jaw's underside.
+//! - [`hair_lift`] is how far the hair stands off the scalp: nothing at the hairline and
+//!   the forehead, growing towards the crown and the back of the head, so the hair is a
+//!   volume and not a painted cap.
+//!
+//! All three are functions of the generic model's frame and of the subject's posed mesh
+//! only, so they are deterministic; none carries landmarks (the truth's hidden flags come
+//! from the z-buffer, so an ear covering a point hides it, as it should).
+
+use crate::model::smooth_normals;
+use image::RgbImage;
+use nalgebra::Vector3;
+use std::collections::BTreeMap;
+
+/// Ear length (superaurale to subaurale) and width, mm: Farkas' adult means (~62 and ~34).
+const EAR_LENGTH_MM: f64 = 62.0;
+const EAR_WIDTH_MM: f64 = 33.0;
+/// The left ear's centre in the generic frame, mm: halfway between brow height (y ~44)
+/// and the nose base (subnasale y ~ -18), so the top is near the brows and the lobe near
+/// the nose base; z puts the tragus just behind the mask's back edge (the jaw's ramus,
+/// z ~ -10) and x just outside the scalp (the occiput's surface is at x ~63 to 66 there),
+/// so the concha's hollow stays outside the head.
+const EAR_CENTRE: [f64; 3] = [66.0, 13.0, -30.0];
+/// The ear's long axis leans back from the vertical by this much (anthropometric mean
+/// ~15 to 20 degrees).
+const EAR_TILT_DEG: f64 = 18.0;
+/// How far the ear stands off the head per mm behind its front edge: the back of the rim
+/// ends ~15 mm out (a cephalo-auricular angle of ~25 degrees).
+const EAR_FLARE: f64 = 0.45;
+/// The wall that closes the ear to the scalp ends this far inside the ear's root plane,
+/// mm (hidden inside the head).
+const EAR_ROOT_INSET_MM: f64 = 6.0;
+/// The lobe is this much narrower than the ear's top (fraction of the width).
+const EAR_LOBE_NARROWING: f64 = 0.3;
+/// Helix rim: height (mm), radial position and width (fractions of the outline's radius).
+const HELIX: [f64; 3] = [3.5, 0.88, 0.09];
+/// Antihelix ridge: height (mm), radial position and width.
+const ANTIHELIX: [f64; 3] = [2.2, 0.58, 0.1];
+/// Concha: depth (mm), centre (mm behind the front edge, mm above the ear's centre) and
+/// radius (mm).
+const CONCHA: [f64; 4] = [4.0, 12.0, -4.0, 8.0];
+/// Tragus: height (mm), centre (behind the front edge, above the centre) and radius (mm).
+const TRAGUS: [f64; 4] = [3.5, 2.5, -7.0, 3.5];
+/// Where the helix runs round the outline: from the front of the top (angle from the
+/// top, towards the back, degrees) to just above the lobe.
+const HELIX_ARC_DEG: [f64; 2] = [-60.0, 150.0];
+/// Grid of the ear's height field: rings out from the centre and segments round it.
+/// 8 x 28 gives ~500 triangles per ear, enough for the rim's curve at portrait scale.
+const EAR_RINGS: usize = 8;
+const EAR_SEGMENTS: usize = 28;
+/// Darkening per mm of hollow (the concha and behind the rim get less light than the open
+/// surface: a cheap ambient occlusion), and the wall's darkening (it faces the head).
+const EAR_OCCLUSION_PER_MM: f64 = 0.05;
+const EAR_WALL_SHADE: f64 = 0.75;
+
+/// Which ear.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EarSide {
+    /// The subject's left (+x in the model frame).
+    Left,
+    /// The subject's right (-x).
+    Right,
+}
+
+/// A coloured mesh of the head (positions in the generic frame until warped).
+#[derive(Clone, Debug, Default)]
+pub struct HeadPart {
+    /// Vertex positions, mm.
+    pub positions: Vec<Vector3<f64>>,
+    /// Triangles.
+    pub triangles: Vec<[u32; 3]>,
+    /// A colour per vertex.
+    pub colours: Vec<[u8; 3]>,
+}
+
+fn gauss(d: f64, width: f64) -> f64 {
+    (-(d / width).powi(2)).exp()
+}
+
+fn smoothstep(t: f64) -> f64 {
+    let t = t.clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+fn scale_colour(c: [u8; 3], f: f64) -> [u8; 3] {
+    c.map(|v| (f64::from(v) * f).round().clamp(0.0, 255.0) as u8)
+}
+
+fn mix(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
+    [0, 1, 2].map(|k| {
+        (f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))
+            .round()
+            .clamp(0.0, 255.0) as u8
+    })
+}
+
+/// The ear's surface height (mm, out from the flared root plane) at outline fraction `rho`
+/// and angle `theta` (radians from the top towards the back), with `(u, v)` the point's mm
+/// behind the front edge and above the centre.
+fn ear_height(rho: f64, theta: f64, u: f64, v: f64) -> f64 {
+    let deg = theta.to_degrees();
+    // The helix fades in and out at the ends of its arc (over 30 degrees).
+    let along =
+        smoothstep((deg - HELIX_ARC_DEG[0]) / 30.0) * smoothstep((HELIX_ARC_DEG[1] - deg) / 30.0);
+    let helix = HELIX[0] * gauss(rho - HELIX[1], HELIX[2]) * along;
+    // The antihelix runs over the upper back only (its crura meet under the helix's top).
+    let anti = ANTIHELIX[0]
+        * gauss(rho - ANTIHELIX[1], ANTIHELIX[2])
+        * smoothstep((deg + 10.0) / 30.0)
+        * smoothstep((140.0 - deg) / 30.0);
+    let concha = -CONCHA[0]
+        * gauss(
+            ((u - CONCHA[1]).powi(2) + (v - CONCHA[2]).powi(2)).sqrt(),
+            CONCHA[3],
+        );
+    let tragus = TRAGUS[0]
+        * gauss(
+            ((u - TRAGUS[1]).powi(2) + (v - TRAGUS[2]).powi(2)).sqrt(),
+            TRAGUS[3],
+        );
+    // The rim rolls over at the very edge.
+    let roll = -2.0 * smoothstep((rho - 0.94) / 0.06);
+    helix + anti + concha + tragus + roll
+}
+
+/// One ear in the generic frame, coloured from `ear_colour`.
+pub fn ear(side: EarSide, ear_colour: [u8; 3]) -> HeadPart {
+    let tilt = EAR_TILT_DEG.to_radians();
+    // In-plane axes (the ear's plane is the head's side, x = const): up leans back.
+    let up = Vector3::new(0.0, tilt.cos(), -tilt.sin());
+    let back = Vector3::new(0.0, -tilt.sin(), -tilt.cos());
+    let centre = Vector3::from(EAR_CENTRE);
+    let (half_w, half_l) = (EAR_WIDTH_MM / 2.0, EAR_LENGTH_MM / 2.0);
+    let place = |u: f64, v: f64, out: f64| {
+        // u is measured from the front edge; the centre is half a width behind it.
+        centre + back * (u - half_w) + up * v + Vector3::new(out, 0.0, 0.0)
+    };
+    let mut part = HeadPart::default();
+    let mut push = |p: Vector3<f64>, c: [u8; 3]| {
+        part.positions.push(p);
+        part.colours.push(c);
+    };
+    let shade = |h: f64| 1.0 + EAR_OCCLUSION_PER_MM * h.min(0.0);
+    // Centre vertex, then rings, then the wall's root ring.
+    let h0 = ear_height(0.0, 0.0, half_w, 0.0);
+    push(
+        place(half_w, 0.0, EAR_FLARE * half_w + h0),
+        scale_colour(ear_colour, shade(h0)),
+    );
+    let mut outline = Vec::with_capacity(EAR_SEGMENTS);
+    for r in 1..=EAR_RINGS {
+        let rho = r as f64 / EAR_RINGS as f64;
+        for s in 0..EAR_SEGMENTS {
+            let theta = std::f64::consts::TAU * s as f64 / EAR_SEGMENTS as f64;
+            let lower = (-theta.cos()).max(0.0);
+            let width = half_w * (1.0 - EAR_LOBE_NARROWING * lower * lower);
+            let (x, v) = (rho * width * theta.sin(), rho * half_l * theta.cos());
+            let u = half_w + x;
+            // Angles past 180 degrees are the front half: map to (-180, 0].
+            let signed = if theta > std::f64::consts::PI {
+                theta - std::f64::consts::TAU
+            } else {
+                theta
+            };
+            let h = ear_height(rho, signed, u, v);
+            push(
+                place(u, v, EAR_FLARE * u + h),
+                scale_colour(ear_colour, shade(h)),
+            );
+            if r == EAR_RINGS {
+                outline.push((u, v));
+            }
+        }
+    }
+    for &(u, v) in &outline {
+        push(
+            place(u, v, -EAR_ROOT_INSET_MM),
+            scale_colour(ear_colour, EAR_WALL_SHADE),
+        );
+    }
+    let ring = |r: usize, s: usize| (1 + (r - 1) * EAR_SEGMENTS + s % EAR_SEGMENTS) as u32;
+    let mut tris = Vec::new();
+    for s in 0..EAR_SEGMENTS {
+        // Wound so that the outer face's normal points away from the head (+x, left ear).
+        tris.push([0, ring(1, s), ring(1, s + 1)]);
+        for r in 1..EAR_RINGS {
+            let (a, b, c, d) = (
+                ring(r, s),
+                ring(r, s + 1),
+                ring(r + 1, s),
+                ring(r + 1, s + 1),
+            );
+            tris.push([a, c, b]);
+            tris.push([b, c, d]);
+        }
+        let (a, b) = (ring(EAR_RINGS, s), ring(EAR_RINGS, s + 1));
+        let (c, d) = (ring(EAR_RINGS + 1, s), ring(EAR_RINGS + 1, s + 1));
+        tris.push([a, c, b]);
+        tris.push([b, c, d]);
+    }
+    part.triangles = tris;
+    orient_outwards(&mut part, Vector3::new(1.0, 0.0, 0.0));
+    if side == EarSide::Right {
+        for p in &mut part.positions {
+            p.x = -p.x;
+        }
+        // The mirror turns the winding inside out: turn it back.
+        for t in &mut part.triangles {
+            t.swap(1, 2);
+        }
+    }
+    part
+}
+
+/// Flips every triangle of `part` when its centre vertex's normal (vertex 0) points
+/// against `outwards`, so the lit side faces away from the head whatever the winding.
+fn orient_outwards(part: &mut HeadPart, outwards: Vector3<f64>) {
+    let n = smooth_normals(&part.positions, &part.triangles);
+    if n.first().is_some_and(|n0| n0.dot(&outwards) < 0.0) {
+        for t in &mut part.triangles {
+            t.swap(1, 2);
+        }
+    }
+}
+
+/// The mask's outer border: its longest loop of boundary edges (the others are the eye
+/// openings), in order, as vertex indices, each with the third vertex of its edge's
+/// triangle (which lies inside the mask).
+pub fn outer_border(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
+    let mut count: BTreeMap<(u32, u32), u32> = BTreeMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b) = (t[k], t[(k + 1) % 3]);
+            *count.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    // Directed boundary edges a -> b with the triangle's third vertex.
+    let mut next: BTreeMap<u32, (u32, u32)> = BTreeMap::new();
+    for t in triangles {
+        for k in 0..3 {
+            let (a, b, c) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+            if count.get(&(a.min(b), a.max(b))) == Some(&1) {
+                next.insert(a, (b, c));
+            }
+        }
+    }
+    let mut best: Vec<(u32, u32)> = Vec::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for &start in next.keys() {
+        if seen.contains(&start) {
+            continue;
+        }
+        let mut lp = Vec::new();
+        let mut v = start;
+        while seen.insert(v) {
+            let Some(&(b, inner)) = next.get(&v) else {
+                break;
+            };
+            lp.push((v, inner));
+            v = b;
+        }
+        if lp.len() > best.len() {
+            best = lp;
+        }
+    }
+    best
+}
+
+/// Skirt rings beyond the mask's border.
+const SKIRT_RINGS: usize = 4;
+/// The skirt's end sinks this far under the surface it lands on, mm, so the z-buffer
+/// hides its last edge.
+const SKIRT_SINK_MM: f64 = 1.5;
+/// The skirt leaves the border along the mask's surface for this fraction of its span
+/// (the Bezier control point's distance), so the shading continues smoothly off the mask.
+const SKIRT_LEAD: f64 = 0.5;
+/// The skirt lands where a point this far out along the surface from the border projects
+/// onto the head, mm: the mask stands a few mm proud of the ellipsoids, and a skirt that
+/// dived straight down to them was seen edge-on as a dark line round the mask.
+const SKIRT_REACH_MM: f64 = 14.0;
+
+/// A head ellipsoid as (centre, radii x, y, z in front, z behind), generic frame, mm.
+pub type Ellipsoid = ([f64; 3], [f64; 4]);
+
+/// Where a skirt from generic point `p` lands: the radial projection of `p` onto the
+/// nearest of `ellipsoids`, sunk [`SKIRT_SINK_MM`] under it.
+pub fn landing(p: &Vector3<f64>, ellipsoids: &[Ellipsoid]) -> Vector3<f64> {
+    let mut best = (f64::INFINITY, *p);
+    for (c, r) in ellipsoids {
+        let c = Vector3::from(*c);
+        let d = p - c;
+        let rz = if d.z >= 0.0 { r[2] } else { r[3] };
+        let f = ((d.x / r[0]).powi(2) + (d.y / r[1]).powi(2) + (d.z / rz).powi(2)).sqrt();
+        if f <= f64::EPSILON {
+            continue;
+        }
+        let on = c + d / f;
+        let dist = (on - p).norm();
+        if dist < best.0 {
+            let inward = (c - on)
+                .try_normalize(f64::EPSILON)
+                .unwrap_or_else(Vector3::zeros);
+            best = (dist, on + SKIRT_SINK_MM * inward);
+        }
+    }
+    best.1
+}
+
+/// The unit direction leaving the mask at border vertex `i`: along the surface (normal to
+/// the vertex normal), across the border, away from the mask's inside.
+fn outward(
+    positions: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    border: &[(u32, u32)],
+    i: usize,
+) -> Vector3<f64> {
+    let n = border.len();
+    let (v, inner) = border[i];
+    let p = positions[v as usize];
+    let prev = positions[border[(i + n - 1) % n].0 as usize];
+    let next = positions[border[(i + 1) % n].0 as usize];
+    let out = (next - prev)
+        .cross(&normals[v as usize])
+        .try_normalize(f64::EPSILON)
+        .unwrap_or_else(Vector3::zeros);
+    if out.dot(&(p - positions[inner as usize])) < 0.0 {
+        -out
+    } else {
+        out
+    }
+}
+
+/// The rings of a skirt from `positions`' border `border` to `targets` (one per border
+/// vertex): ring 0 is the border itself, the last ring the targets, between them a
+/// quadratic Bezier curve that leaves the border along the surface.
+fn skirt_rings(
+    positions: &[Vector3<f64>],
+    normals: &[Vector3<f64>],
+    border: &[(u32, u32)],
+    targets: &[Vector3<f64>],
+) -> Vec<Vec<Vector3<f64>>> {
+    let n = border.len();
+    let controls: Vec<Vector3<f64>> = border
+        .iter()
+        .enumerate()
+        .map(|(i, &(v, _))| {
+            let p = positions[v as usize];
+            let span = (targets[i] - p).norm();
+            p + SKIRT_LEAD * span * outward(positions, normals, border, i)
+        })
+        .collect();
+    (0..=SKIRT_RINGS)
+        .map(|k| {
+            let s = k as f64 / SKIRT_RINGS as f64;
+            (0..n)
+                .map(|i| {
+                    let p = positions[border[i].0 as usize];
+                    (1.0 - s) * (1.0 - s) * p
+                        + 2.0 * s * (1.0 - s) * controls[i]
+                        + s * s * targets[i]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Half-width of the box over which the mask's edge colour is averaged, texels: wider than
+/// the skin's pores and the hair's strands, so one texel's detail does not set the skirt's
+/// colour.
+const EDGE_COLOUR_RADIUS: i64 = 3;
+
+/// The texture's mean colour over a small box at `uv`.
+fn edge_colour(texture: &RgbImage, uv: [f64; 2]) -> [u8; 3] {
+    let (w, h) = (i64::from(texture.width()), i64::from(texture.height()));
+    let cx = (uv[0] * w as f64).floor() as i64;
+    let cy = (uv[1] * h as f64).floor() as i64;
+    let mut sum = [0.0f64; 3];
+    let mut n = 0.0;
+    for y in cy - EDGE_COLOUR_RADIUS..=cy + EDGE_COLOUR_RADIUS {
+        for x in cx - EDGE_COLOUR_RADIUS..=cx + EDGE_COLOUR_RADIUS {
+            let px = texture.get_pixel(x.clamp(0, w - 1) as u32, y.clamp(0, h - 1) as u32);
+            for k in 0..3 {
+                sum[k] += f64::from(px[k]);
+            }
+            n += 1.0;
+        }
+    }
+    sum.map(|s| (s / n).round().clamp(0.0, 255.0) as u8)
+}
+
+/// The mask's blend skirt for one subject.
+///
+/// `posed` are the subject's mask vertices (the skirt starts exactly on them, so there is
+/// no crack), `generic` the generic model's (the same topology), `triangles` and `uvs`
+/// the mask's. For each border vertex, `land` gives where its skirt ends: the generic
+/// frame's landing point (for the colour) and the subject's (for the geometry) of a
+/// generic-frame point [`SKIRT_REACH_MM`] out beyond it.
+/// `texture` is the subject's face texture (the skirt starts with the mask's edge colour)
+/// and `surface` the colour of the head's ellipsoids at a generic-frame point (the skirt
+/// ends with it).
+pub fn skirt(
+    posed: &[Vector3<f64>],
+    generic: &[Vector3<f64>],
+    triangles: &[[u32; 3]],
+    uvs: &[[f64; 2]],
+    border: &[(u32, u32)],
+    texture: &RgbImage,
+    land: &dyn Fn(&Vector3<f64>) -> (Vector3<f64>, Vector3<f64>),
+    surface: &dyn Fn(&Vector3<f64>) -> [u8; 3],
+) -> HeadPart {
+    let generic_normals = smooth_normals(generic, triangles);
+    let (generic_ends, ends): (Vec<_>, Vec<_>) = (0..border.len())
+        .map(|i| {
+            let g = generic[border[i].0 as usize];
+            land(&(g + SKIRT_REACH_MM * outward(generic, &generic_normals, border, i)))
+        })
+        .unzip();
+    let rings = skirt_rings(posed, &smooth_normals(posed, triangles), border, &ends);
+    let n = border.len();
+    let mut part = HeadPart::default();
+    let edge: Vec<[u8; 3]> = border
+        .iter()
+        .map(|&(v, _)| edge_colour(texture, uvs[v as usize]))
+        .collect();
+    let end_colour: Vec<[u8; 3]> = generic_ends.iter().map(surface).collect();
+    for (k, ring) in rings.iter().enumerate() {
+        let t = smoothstep(k as f64 / SKIRT_RINGS as f64);
+        for i in 0..n {
+            part.positions.push(ring[i]);
+            part.colours.push(mix(edge[i], end_colour[i], t));
+        }
+    }
+    let at = |k: usize, i: usize| (k * n + i % n) as u32;
+    for k in 0..SKIRT_RINGS {
+        for i in 0..n {
+            let (a, b, c, d) = (at(k, i), at(k, i + 1), at(k + 1, i), at(k + 1, i + 1));
+            part.triangles.push([a, c, b]);
+            part.triangles.push([b, c, d]);
+        }
+    }
+    part
+}
+
+/// Hair thickness over the crown and the back of the head, mm.
+pub const HAIR_VOLUME_MM: f64 = 10.0;
+/// The hair's lift starts behind this depth (generic z, mm: the forehead's hairline stays
+/// on the scalp) and reaches full thickness this far further back.
+const HAIR_LIFT_FRONT_Z: f64 = 45.0;
+const HAIR_LIFT_RAMP_MM: f64 = 45.0;
+/// The lift starts above this height (mm: the ears and the nape stay clear) and reaches
+/// full thickness this far higher.
+const HAIR_LIFT_LOW_Y: f64 = 25.0;
+const HAIR_LIFT_RAMP_Y_MM: f64 = 40.0;
+
+/// How far the hair stands off the scalp at generic point `p`, mm, where `cover` (0..1)
+/// is how much hair covers it.
+pub fn hair_lift(p: &Vector3<f64>, cover: f64) -> f64 {
+    HAIR_VOLUME_MM
+        * cover
+        * smoothstep((HAIR_LIFT_FRONT_Z - p.z) / HAIR_LIFT_RAMP_MM)
+        * smoothstep((p.y - HAIR_LIFT_LOW_Y) / HAIR_LIFT_RAMP_Y_MM)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SKIN: [u8; 3] = [200, 150, 120];
+
+    #[test]
+    fn an_ear_has_a_few_hundred_triangles_and_spans_brow_to_nose_base() {
+        let e = ear(EarSide::Left, SKIN);
+        assert!(
+            (300..800).contains(&e.triangles.len()),
+            "{}",
+            e.triangles.len()
+        );
+        let ys: Vec<f64> = e.positions.iter().map(|p| p.y).collect();
+        let top = ys.iter().cloned().fold(f64::MIN, f64::max);
+        let bottom = ys.iter().cloned().fold(f64::MAX, f64::min);
+        assert!((35.0..50.0).contains(&top), "top {top}");
+        assert!((-25.0..-10.0).contains(&bottom), "bottom {bottom}");
+        assert_eq!(e.positions.len(), e.colours.len());
+    }
+
+    #[test]
+    fn an_ear_faces_away_from_the_head_and_the_right_one_is_the_mirror() {
+        let left = ear(EarSide::Left, SKIN);
+        let right = ear(EarSide::Right, SKIN);
+        let nl = smooth_normals(&left.positions, &left.triangles);
+        let nr = smooth_normals(&right.positions, &right.triangles);
+        assert!(nl[0].x > 0.5, "{:?}", nl[0]);
+        assert!(nr[0].x < -0.5, "{:?}", nr[0]);
+        for (a, b) in left.positions.iter().zip(&right.positions) {
+            assert_eq!(a.x, -b.x);
+            assert_eq!((a.y, a.z), (b.y, b.z));
+        }
+    }
+
+    #[test]
+    fn an_ear_has_a_hollow_concha_and_a_raised_rim() {
+        let at = |u: f64, v: f64| {
+            let rho =
+                ((u - EAR_WIDTH_MM / 2.0) / (EAR_WIDTH_MM / 2.0)).hypot(v / (EAR_LENGTH_MM / 2.0));
+            ear_height(rho, 0.0, u, v)
+        };
+        assert!(at(CONCHA[1], CONCHA[2]) < -3.0);
+        // The top of the helix stands above the surface just inside it.
+        let rim = ear_height(HELIX[1], 0.0, EAR_WIDTH_MM / 2.0, HELIX[1] * 31.0);
+        let inside = ear_height(0.75, 0.0, EAR_WIDTH_MM / 2.0, 0.75 * 31.0);
+        assert!(rim > inside + 1.0, "rim {rim} inside {inside}");
+    }
+
+    /// A square grid's triangles (a sheet with one border loop).
+    fn sheet(n: u32) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>, Vec<[f64; 2]>) {
+        let mut p = Vec::new();
+        let mut uv = Vec::new();
+        for y in 0..=n {
+            for x in 0..=n {
+                p.push(Vector3::new(f64::from(x) * 10.0, f64::from(y) * 10.0, 0.0));
+                uv.push([f64::from(x) / f64::from(n), f64::from(y) / f64::from(n)]);
+            }
+        }
+        let mut t = Vec::new();
+        let at = |x: u32, y: u32| y * (n + 1) + x;
+        for y in 0..n {
+            for x in 0..n {
+                t.push([at(x, y), at(x + 1, y), at(x, y + 1)]);
+                t.push([at(x + 1, y), at(x + 1, y + 1), at(x, y + 1)]);
+            }
+        }
+        (p, t, uv)
+    }
+
+    #[test]
+    fn the_outer_border_of_a_sheet_is_one_closed_loop_round_its_edge() {
+        let (_, t, _) = sheet(4);
+        let b = outer_border(&t);
+        assert_eq!(b.len(), 16);
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let mask = outer_border(&generic.triangles);
+        // The mask's border is longer than either eye opening's (35 vertices each).
+        assert!(mask.len() > 100, "{}", mask.len());
+    }
+
+    #[test]
+    fn a_skirt_starts_on_the_border_with_its_colour_and_ends_with_the_surfaces() {
+        let (p, t, uv) = sheet(4);
+        let border = outer_border(&t);
+        let texture = RgbImage::from_pixel(8, 8, image::Rgb([100, 50, 25]));
+        // Land everything 10 mm out beyond the sheet's corner-free edge, in the plane.
+        let land = |q: &Vector3<f64>| {
+            let c = Vector3::new(20.0, 20.0, 0.0);
+            let e = q + (q - c).normalize() * 10.0;
+            (e, e)
+        };
+        let s = skirt(&p, &p, &t, &uv, &border, &texture, &land, &|_| [10, 20, 30]);
+        let n = border.len();
+        assert_eq!(s.positions.len(), n * (SKIRT_RINGS + 1));
+        assert_eq!(s.triangles.len(), 2 * n * SKIRT_RINGS);
+        for (i, &(v, _)) in border.iter().enumerate() {
+            assert_eq!(s.positions[i], p[v as usize], "no crack at the border");
+            assert_eq!(s.colours[i], [100, 50, 25]);
+            assert_eq!(s.colours[SKIRT_RINGS * n + i], [10, 20, 30]);
+        }
+        // The skirt leaves the sheet outwards.
+        for q in &s.positions[SKIRT_RINGS * n..] {
+            let inside = (0.5..39.5).contains(&q.x) && (0.5..39.5).contains(&q.y);
+            assert!(!inside, "{q:?}");
+        }
+    }
+
+    #[test]
+    fn a_skirt_lands_just_under_the_nearest_ellipsoid() {
+        let small: Ellipsoid = ([0.0, 0.0, 0.0], [10.0, 10.0, 10.0, 10.0]);
+        let far: Ellipsoid = ([100.0, 0.0, 0.0], [10.0, 10.0, 10.0, 10.0]);
+        let q = landing(&Vector3::new(0.0, 20.0, 0.0), &[far, small]);
+        assert!(
+            (q - Vector3::new(0.0, 10.0 - SKIRT_SINK_MM, 0.0)).norm() < 1e-9,
+            "{q:?}"
+        );
+    }
+
+    #[test]
+    fn hair_stands_off_the_crown_but_not_the_forehead_or_over_the_ears() {
+        assert!(hair_lift(&Vector3::new(0.0, 120.0, -40.0), 1.0) > 0.9 * HAIR_VOLUME_MM);
+        assert_eq!(hair_lift(&Vector3::new(0.0, 100.0, 70.0), 1.0), 0.0);
+        assert_eq!(hair_lift(&Vector3::new(60.0, 20.0, -30.0), 1.0), 0.0);
+        assert_eq!(hair_lift(&Vector3::new(0.0, 120.0, -40.0), 0.0), 0.0);
+    }
+}
