@@ -58,7 +58,7 @@ use std::path::{Path, PathBuf};
 
 /// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
 /// different people or photos.
-pub const GENERATOR: &str = "facefit-synth/2";
+pub const GENERATOR: &str = "facefit-synth/3";
 
 /// How demanding the photos are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
