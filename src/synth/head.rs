@@ -402,26 +402,42 @@ fn edge_colour(texture: &RgbImage, uv: [f64; 2]) -> [u8; 3] {
     sum.map(|s| (s / n).round().clamp(0.0, 255.0) as u8)
 }
 
+/// The facemask a skirt is made for.
+pub struct Mask<'a> {
+    /// The subject's mask vertices (the skirt starts exactly on them: no crack).
+    pub posed: &'a [Vector3<f64>],
+    /// The generic model's (the same topology), for the colours of the head's surfaces.
+    pub generic: &'a [Vector3<f64>],
+    /// The mask's triangles and per-vertex texture coordinates.
+    pub triangles: &'a [[u32; 3]],
+    pub uvs: &'a [[f64; 2]],
+    /// Its outer border ([`outer_border`]).
+    pub border: &'a [(u32, u32)],
+}
+
+/// Where a skirt ends, given a generic-frame point: the generic frame's landing point (for
+/// the colour) and the subject's (for the geometry).
+pub type Landing<'a> = &'a dyn Fn(&Vector3<f64>) -> (Vector3<f64>, Vector3<f64>);
+
 /// The mask's blend skirt for one subject.
 ///
-/// `posed` are the subject's mask vertices (the skirt starts exactly on them, so there is
-/// no crack), `generic` the generic model's (the same topology), `triangles` and `uvs`
-/// the mask's. For each border vertex, `land` gives where its skirt ends: the generic
-/// frame's landing point (for the colour) and the subject's (for the geometry) of a
-/// generic-frame point [`SKIRT_REACH_MM`] out beyond it.
-/// `texture` is the subject's face texture (the skirt starts with the mask's edge colour)
-/// and `surface` the colour of the head's ellipsoids at a generic-frame point (the skirt
-/// ends with it).
+/// For each border vertex the skirt ends where `land` puts a generic-frame point
+/// [`SKIRT_REACH_MM`] out beyond it. `texture` is the subject's face texture (the skirt
+/// starts with the mask's edge colour) and `surface` the colour of the head's ellipsoids
+/// at a generic-frame point (the skirt ends with it).
 pub fn skirt(
-    posed: &[Vector3<f64>],
-    generic: &[Vector3<f64>],
-    triangles: &[[u32; 3]],
-    uvs: &[[f64; 2]],
-    border: &[(u32, u32)],
+    mask: &Mask,
     texture: &RgbImage,
-    land: &dyn Fn(&Vector3<f64>) -> (Vector3<f64>, Vector3<f64>),
+    land: Landing,
     surface: &dyn Fn(&Vector3<f64>) -> [u8; 3],
 ) -> HeadPart {
+    let Mask {
+        posed,
+        generic,
+        triangles,
+        uvs,
+        border,
+    } = *mask;
     let generic_normals = smooth_normals(generic, triangles);
     let (generic_ends, ends): (Vec<_>, Vec<_>) = (0..border.len())
         .map(|i| {
@@ -526,7 +542,9 @@ mod tests {
     }
 
     /// A square grid's triangles (a sheet with one border loop).
-    fn sheet(n: u32) -> (Vec<Vector3<f64>>, Vec<[u32; 3]>, Vec<[f64; 2]>) {
+    type Sheet = (Vec<Vector3<f64>>, Vec<[u32; 3]>, Vec<[f64; 2]>);
+
+    fn sheet(n: u32) -> Sheet {
         let mut p = Vec::new();
         let mut uv = Vec::new();
         for y in 0..=n {
@@ -568,7 +586,14 @@ mod tests {
             let e = q + (q - c).normalize() * 10.0;
             (e, e)
         };
-        let s = skirt(&p, &p, &t, &uv, &border, &texture, &land, &|_| [10, 20, 30]);
+        let mask = Mask {
+            posed: &p,
+            generic: &p,
+            triangles: &t,
+            uvs: &uv,
+            border: &border,
+        };
+        let s = skirt(&mask, &texture, &land, &|_| [10, 20, 30]);
         let n = border.len();
         assert_eq!(s.positions.len(), n * (SKIRT_RINGS + 1));
         assert_eq!(s.triangles.len(), 2 * n * SKIRT_RINGS);

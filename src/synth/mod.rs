@@ -309,6 +309,11 @@ const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -5.0], [46.0, 170.0, 55.0, 50.
 /// (the facemask stops at the jaw line), just behind the menton, and in the front view
 /// only shows below the chin.
 const THROAT: ([f64; 3], [f64; 4]) = ([0.0, -66.0, 10.0], [30.0, 24.0, 62.0, 40.0]);
+/// The neck's colour relative to the face's skin below the jaw (under the chin it is in
+/// shadow; the front view's chin outline needs that contrast), reached from full skin
+/// over the heights below (generic y, mm: from the jaw's angle to below the menton).
+const NECK_SHADE: f64 = 0.85;
+const NECK_SHADE_Y: [f64; 2] = [-50.0, -85.0];
 /// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
 const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 /// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
@@ -458,16 +463,19 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
     let warp = identity.head_warp(generic);
+    // One colour field for every head surface (and the skirt that lands on them), so
+    // surfaces meet without a change of paint.
     let scalp = |p: &Vector3<f64>| {
+        let [top, bottom] = NECK_SHADE_Y;
+        let below = ((top - p.y) / (top - bottom)).clamp(0.0, 1.0);
+        let skin = tint(look.skin, [1.0 - below * (1.0 - NECK_SHADE); 3]);
         if look.has_hair {
-            mix_colour(look.skin, look.hair, scalp_hair(p))
+            mix_colour(skin, look.hair, scalp_hair(p))
         } else {
-            look.skin
+            skin
         }
     };
-    // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]);
-    // the neck and the throat are the skin's colour (the light shades the underside of
-    // the jaw; a darker paint drew a seam along the jaw line).
+    // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]).
     let lift = |p: &Vector3<f64>| {
         if look.has_hair {
             head::hair_lift(p, scalp_hair(p))
@@ -495,16 +503,14 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         let q = head::landing(g, &[CRANIUM, OCCIPUT, NECK, THROAT]);
         (q, warp(&q))
     };
-    let skirt = head::skirt(
-        &mesh,
-        &generic_positions,
-        &posed.triangles,
-        &posed.uvs,
-        &maker.border,
-        &texture,
-        &land,
-        &scalp,
-    );
+    let mask = head::Mask {
+        posed: &mesh,
+        generic: &generic_positions,
+        triangles: &posed.triangles,
+        uvs: &posed.uvs,
+        border: &maker.border,
+    };
+    let skirt = head::skirt(&mask, &texture, &land, &scalp);
     let mut meshes = vec![Mesh {
         positions: &mesh,
         triangles: &posed.triangles,
