@@ -9,10 +9,12 @@
 //!   helix rim, the antihelix ridge, the concha's hollow, the tragus, a flat lobe), flared
 //!   away from the head at the back, tilted back as ears are, and closed by a short wall
 //!   to the scalp; a few hundred triangles per ear, darkened where it is hollow.
-//! - [`skirt`] continues the mask's outer border ring outward along the surface and curls
-//!   it under the head's ellipsoids, its colour fading from the mask's own edge colour to
-//!   the colour of the head surface it runs into, so no line marks where the mask ends;
-//!   under the jaw the skirt is longer and curls further, forming the jaw's underside.
+//! - [`skirt`] continues the mask's outer border ring outward along the surface and bends
+//!   it down onto the nearest head ellipsoid (a quadratic Bezier per border vertex, landing
+//!   just under the surface where a point 14 mm beyond the border projects), its colour
+//!   fading from the mask's own edge colour to the colour of the surface it lands on, so no
+//!   line marks where the mask ends; under the jaw it lands on the throat and the neck,
+//!   forming the jaw's underside.
 //! - [`hair_lift`] is how far the hair stands off the scalp: nothing at the hairline and
 //!   the forehead, growing towards the crown and the back of the head, so the hair is a
 //!   volume and not a painted cap.
