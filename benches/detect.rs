@@ -1,6 +1,6 @@
 //! Detection speed: one 1-megapixel view (the bundled sample's photos scaled to
-//! 900 x 1120), front and side separately. Detection is single-threaded, so this is one
-//! core's time.
+//! 900 x 1120), front and side separately. Detection is single-threaded and OpenCV's own
+//! worker threads are switched off here, so this is one core's time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use facefit::detect::{detect_front_photo, detect_side_photo, DetectConfig};
@@ -12,6 +12,8 @@ use std::path::Path;
 const MEGAPIXEL_VIEW: (u32, u32) = (900, 1120);
 
 fn bench(c: &mut Criterion) {
+    // OpenCV parallelises the cascades over its own threads by default; one core means one.
+    opencv::core::set_num_threads(1).expect("OpenCV takes a thread count");
     let generic = bundled_generic().expect("the bundled generic model loads");
     let dir = facefit::sample::sample_dir();
     let load = |name: &str| {

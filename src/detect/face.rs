@@ -8,9 +8,9 @@
 use super::plane::{ycrcb, Plane, Window};
 use crate::error::{Error, Result};
 use image::RgbImage;
-use opencv::core::{Mat, MatTraitManual, Rect, Scalar, Size, Vector, CV_8UC1};
+use opencv::core::{Mat, MatTraitConst, MatTraitManual, Rect, Scalar, Size, Vector, CV_8UC1};
 use opencv::objdetect::CascadeClassifier;
-use opencv::prelude::CascadeClassifierTrait;
+use opencv::prelude::{CascadeClassifierTrait, CascadeClassifierTraitConst};
 use std::path::{Path, PathBuf};
 
 /// A face box in working-image pixels (continuous coordinates).
@@ -51,18 +51,37 @@ pub struct FaceConfig {
     pub cascades: Vec<String>,
     /// Scale step of the cascade's image pyramid; OpenCV's documented default 1.1.
     pub scale_factor: f64,
+    /// Scale step of the first, whole-photo face search: coarser, since every box it
+    /// finds is searched again at [`FaceConfig::scale_factor`] around itself
+    /// ([`FaceConfig::refine_width`]); 1.2 needs about half the pyramid's levels.
+    pub coarse_scale_factor: f64,
     /// Neighbouring detections needed to accept a face; OpenCV's default 3.
     pub min_neighbors: i32,
     /// Smallest face, as a fraction of the image's shorter side: a portrait's face fills
     /// far more; 10% still accepts a group photo's largest face.
     pub min_face_fraction: f64,
+    /// Smallest face of the first, cheaper search, as a fraction of the image's shorter
+    /// side: the photos facefit takes are portraits whose face spans 30-60% of the frame,
+    /// and the search costs as the inverse square of this. Only when no face this large is
+    /// found is the search repeated down to [`FaceConfig::min_face_fraction`]; so beside a
+    /// face this large, smaller ones are not counted.
+    pub portrait_face_fraction: f64,
     /// The eye cascade (OpenCV's, trained with and without glasses).
     pub eye_cascade: String,
-    /// Smallest eye, as a fraction of the face box width (an eye is ~0.2 of it).
+    /// Smallest eye box, as a fraction of the face box width: the cascade's box around an
+    /// eye is ~0.3 of it (~0.2 the eye itself).
     pub min_eye_fraction: f64,
-    /// Face width (pixels) the eye cascade works at: eyes ~40 px wide, twice the
-    /// cascade's 20 px window.
+    /// Face width (pixels) the eye cascade works at: eye boxes ~36 px wide, nearly twice
+    /// the cascade's 20 px window (its cost grows with the square of this).
     pub eye_face_width: f64,
+    /// The smallest face each face cascade accepts is searched at this many of the
+    /// cascade's training windows wide (alt2's window is 20 px): 1.25 leaves a quarter
+    /// window of detail above the size it was trained at.
+    pub min_face_windows: f64,
+    /// Width (pixels) every face the coarse search found is searched again at, on a crop
+    /// of the working copy around it (never enlarged): ~100 px resolves the box to ~1% of
+    /// the face.
+    pub refine_width: f64,
     /// Skin: the Mahalanobis distance (in the face's own colour statistics) below which a
     /// pixel counts as skin; 3 keeps ~97% of a Gaussian's mass in 3D.
     pub skin_distance: f64,
@@ -88,11 +107,15 @@ impl Default for FaceConfig {
                 "lbpcascade_frontalface_improved.xml".into(),
             ],
             eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
-            min_eye_fraction: 0.1,
-            eye_face_width: 200.0,
+            min_eye_fraction: 0.2,
+            eye_face_width: 120.0,
+            min_face_windows: 1.25,
+            refine_width: 100.0,
             scale_factor: 1.1,
+            coarse_scale_factor: 1.2,
             min_neighbors: 3,
             min_face_fraction: 0.1,
+            portrait_face_fraction: 0.2,
             skin_distance: 3.0,
             skin_luma_slack: 2.5,
         }
@@ -104,6 +127,9 @@ impl Default for FaceConfig {
 pub struct Faces {
     /// Distinct (non-overlapping) faces, largest first.
     pub boxes: Vec<FaceBox>,
+    /// Per box, the eye cascade's boxes that confirmed it (same pixels as the boxes);
+    /// empty for a box no eye confirmed.
+    pub eyes: Vec<Vec<FaceBox>>,
     /// The cascade that found them.
     pub cascade: String,
 }
@@ -140,9 +166,8 @@ fn find_cascade(cfg: &FaceConfig, name: &str) -> Option<PathBuf> {
         .find(|p| p.is_file())
 }
 
-/// An 8-bit OpenCV matrix of a plane, histogram-equalised so the cascades see the same
-/// contrast under dim or bright light.
-fn to_mat(gray: &Plane) -> Result<Mat> {
+/// An 8-bit OpenCV matrix of a plane.
+fn to_mat8(gray: &Plane) -> Result<Mat> {
     let mut m = Mat::new_rows_cols_with_default(
         gray.height as i32,
         gray.width as i32,
@@ -153,54 +178,129 @@ fn to_mat(gray: &Plane) -> Result<Mat> {
     for (b, v) in bytes.iter_mut().zip(&gray.data) {
         *b = v.round().clamp(0.0, 255.0) as u8;
     }
+    Ok(m)
+}
+
+/// `m` histogram-equalised so the cascades see the same contrast under dim or bright
+/// light.
+fn equalised(m: &Mat) -> Result<Mat> {
     let mut eq = Mat::default();
-    opencv::imgproc::equalize_hist(&m, &mut eq)?;
+    opencv::imgproc::equalize_hist(m, &mut eq)?;
     Ok(eq)
 }
 
+/// `m` reduced by `shrink` (>= 1) with pixel-area averaging; a copy when 1.
+fn reduced(m: &Mat, shrink: f64) -> Result<Mat> {
+    if shrink <= 1.0 {
+        return Ok(m.clone());
+    }
+    let w = ((f64::from(m.cols()) / shrink).round() as i32).max(1);
+    let h = ((f64::from(m.rows()) / shrink).round() as i32).max(1);
+    let mut out = Mat::default();
+    opencv::imgproc::resize(
+        m,
+        &mut out,
+        Size::new(w, h),
+        0.0,
+        0.0,
+        opencv::imgproc::INTER_AREA,
+    )?;
+    Ok(out)
+}
+
+/// The cascade's detections on `mat` between `min` and `max` pixels (0 = no limit), as
+/// boxes scaled by `back` into the caller's pixels and shifted by `off`.
+fn cascade_boxes(
+    path: &Path,
+    mat: &Mat,
+    cfg: &FaceConfig,
+    step: f64,
+    (min, max): (f64, f64),
+    back: f64,
+    off: (f64, f64),
+) -> Result<Vec<FaceBox>> {
+    let mut found = Vector::<Rect>::new();
+    let size = |v: f64| v.round().max(0.0) as i32;
+    with_cascade(path, |cc| {
+        cc.detect_multi_scale(
+            mat,
+            &mut found,
+            step,
+            cfg.min_neighbors,
+            0,
+            Size::new(size(min).max(1), size(min).max(1)),
+            Size::new(size(max), size(max)),
+        )?;
+        Ok(())
+    })?;
+    Ok(found
+        .iter()
+        .map(|r| FaceBox {
+            x: off.0 + f64::from(r.x) * back,
+            y: off.1 + f64::from(r.y) * back,
+            w: f64::from(r.width) * back,
+            h: f64::from(r.height) * back,
+        })
+        .collect())
+}
+
+/// The cascade's own window width (pixels): the face size it was trained at.
+fn window_width(path: &Path) -> Result<f64> {
+    with_cascade(path, |cc| {
+        Ok(f64::from(cc.get_original_window_size()?.width).max(1.0))
+    })
+}
+
 /// Finds the faces of a front photo's working copy with the first cascade that finds a
-/// face the eye cascade confirms (at least one eye in its upper part): a harshly lit or
+/// face the eye cascade confirms, first among faces of a portrait's size
+/// ([`FaceConfig::portrait_face_fraction`]), then among any down to
+/// [`FaceConfig::min_face_fraction`] (at least one eye in its upper part): a harshly lit or
 /// turned face can be missed by one cascade while it fires on a patch of backdrop or
 /// clothing, and the next cascade may find the real one. When no cascade's box is
 /// confirmed (the eye cascade is not installed, or misses small or grey faces), the first
 /// cascade's boxes are returned as before.
 ///
+/// Each cascade searches a copy reduced so the smallest face accepted is
+/// [`FaceConfig::min_face_windows`] of its training windows wide: the search costs in
+/// proportion to the positions tried at the smallest scales, and a larger face gains
+/// nothing from more pixels than the cascade was trained on. That search steps coarsely
+/// through sizes; each box it finds is searched again on a crop of the working copy around
+/// it at [`FaceConfig::refine_width`], finely, for a precise box.
+///
 /// # Errors
 /// [`Error::Invalid`] naming `photo` when no cascade file is installed; [`Error::OpenCv`]
 /// when OpenCV fails. Finding no face is not an error here: `boxes` is empty.
 pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces> {
-    let mat = to_mat(gray)?;
+    let full = to_mat8(gray)?;
     let short = gray.width.min(gray.height) as f64;
-    let min = (short * cfg.min_face_fraction).round().max(1.0) as i32;
     let mut any_cascade = false;
     let mut fallback: Option<Faces> = None;
-    for name in &cfg.cascades {
+    let passes = [cfg.portrait_face_fraction, cfg.min_face_fraction];
+    for (fraction, name) in passes
+        .iter()
+        .flat_map(|f| cfg.cascades.iter().map(move |n| (*f, n)))
+    {
+        let min = (short * fraction).max(1.0);
         let Some(path) = find_cascade(cfg, name) else {
             continue;
         };
         any_cascade = true;
-        let mut found = Vector::<Rect>::new();
-        with_cascade(&path, |cc| {
-            cc.detect_multi_scale(
-                &mat,
-                &mut found,
-                cfg.scale_factor,
-                cfg.min_neighbors,
-                0,
-                Size::new(min, min),
-                Size::default(),
-            )?;
-            Ok(())
-        })?;
-        let mut boxes: Vec<FaceBox> = found
-            .iter()
-            .map(|r| FaceBox {
-                x: f64::from(r.x),
-                y: f64::from(r.y),
-                w: f64::from(r.width),
-                h: f64::from(r.height),
-            })
-            .collect();
+        let window = window_width(&path)?;
+        let shrink = (min / (window * cfg.min_face_windows)).max(1.0);
+        let mat = equalised(&reduced(&full, shrink)?)?;
+        let coarse = cascade_boxes(
+            &path,
+            &mat,
+            cfg,
+            cfg.coarse_scale_factor,
+            (min / shrink, 0.0),
+            shrink,
+            (0.0, 0.0),
+        )?;
+        let mut boxes = Vec::with_capacity(coarse.len());
+        for b in coarse {
+            boxes.push(refine(&path, &full, &b, window, cfg)?.unwrap_or(b));
+        }
         // Largest first; ties (equal areas) by position so the order is deterministic.
         boxes.sort_by(|a, b| {
             b.area()
@@ -218,19 +318,24 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             continue;
         }
         let mut confirmed = Vec::new();
+        let mut eyes = Vec::new();
         for b in &distinct {
-            if !find_eyes(gray, b, cfg)?.is_empty() {
+            let e = find_eyes(gray, b, cfg)?;
+            if !e.is_empty() {
                 confirmed.push(*b);
+                eyes.push(e);
             }
         }
         if !confirmed.is_empty() {
             return Ok(Faces {
                 boxes: confirmed,
+                eyes,
                 cascade: name.clone(),
             });
         }
         if fallback.is_none() {
             fallback = Some(Faces {
+                eyes: vec![Vec::new(); distinct.len()],
                 boxes: distinct,
                 cascade: name.clone(),
             });
@@ -255,8 +360,61 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
     }
     Ok(Faces {
         boxes: Vec::new(),
+        eyes: Vec::new(),
         cascade: String::new(),
     })
+}
+
+/// How far around a coarse box the refining search looks, in box sizes each way: the
+/// coarse box is off by at most a pyramid step or two (~20%).
+const REFINE_MARGIN: f64 = 0.3;
+/// The sizes the refining search accepts, relative to the coarse box: one pyramid step
+/// of 1.1 or two either way, and the coarse box's own rounding.
+const REFINE_SIZES: (f64, f64) = (0.75, 1.35);
+
+/// The box `b` (working-copy pixels) searched again on a crop of `full` around it, scaled
+/// so the box is [`FaceConfig::refine_width`] wide (never enlarged); the detection
+/// nearest in size to `b` that overlaps it, `None` when there is none.
+fn refine(
+    path: &Path,
+    full: &Mat,
+    b: &FaceBox,
+    window: f64,
+    cfg: &FaceConfig,
+) -> Result<Option<FaceBox>> {
+    let (cols, rows) = (f64::from(full.cols()), f64::from(full.rows()));
+    let x0 = (b.x - REFINE_MARGIN * b.w).max(0.0).floor();
+    let y0 = (b.y - REFINE_MARGIN * b.h).max(0.0).floor();
+    let x1 = (b.x + (1.0 + REFINE_MARGIN) * b.w).min(cols).ceil();
+    let y1 = (b.y + (1.0 + REFINE_MARGIN) * b.h).min(rows).ceil();
+    if x1 - x0 < 1.0 || y1 - y0 < 1.0 {
+        return Ok(None);
+    }
+    let roi = Mat::roi(
+        full,
+        Rect::new(x0 as i32, y0 as i32, (x1 - x0) as i32, (y1 - y0) as i32),
+    )?
+    .try_clone()?;
+    let shrink = (b.w / cfg.refine_width).max(1.0);
+    let mat = equalised(&reduced(&roi, shrink)?)?;
+    let lo = (b.w * REFINE_SIZES.0 / shrink).max(window);
+    let hi = b.w * REFINE_SIZES.1 / shrink;
+    if hi < lo {
+        return Ok(None);
+    }
+    let found = cascade_boxes(
+        path,
+        &mat,
+        cfg,
+        cfg.scale_factor,
+        (lo, hi),
+        shrink,
+        (x0, y0),
+    )?;
+    Ok(found
+        .into_iter()
+        .filter(|f| f.overlaps(b))
+        .min_by(|p, q| (p.w - b.w).abs().total_cmp(&(q.w - b.w).abs())))
 }
 
 /// Eye boxes inside the upper part of `face` found by OpenCV's eye cascade (the variant
@@ -270,42 +428,34 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
     };
     // Only the upper part of the face, scaled so the face is `eye_face_width` wide: the
     // cascade's cost grows with the area and the number of scales searched.
-    let (win, off) = gray.window(face.x, face.y, face.x + face.w, face.y + face.h * EYE_ROWS);
+    let (win, off) = gray.window(
+        face.x,
+        face.y + face.h * EYE_ROWS.0,
+        face.x + face.w,
+        face.y + face.h * EYE_ROWS.1,
+    );
     let shrink = (face.w / cfg.eye_face_width).max(1.0);
-    let small = if shrink > 1.0 {
-        win.resampled(shrink)
-    } else {
-        win
-    };
-    let mat = to_mat(&small)?;
-    let mut found = Vector::<Rect>::new();
-    let min = (face.w / shrink * cfg.min_eye_fraction).round().max(1.0) as i32;
-    with_cascade(&path, |cc| {
-        cc.detect_multi_scale(
-            &mat,
-            &mut found,
-            cfg.scale_factor,
-            cfg.min_neighbors,
-            0,
-            Size::new(min, min),
-            Size::default(),
-        )?;
-        Ok(())
-    })?;
-    Ok(found
-        .iter()
-        .map(|r| FaceBox {
-            x: off.0 + f64::from(r.x) * shrink,
-            y: off.1 + f64::from(r.y) * shrink,
-            w: f64::from(r.width) * shrink,
-            h: f64::from(r.height) * shrink,
-        })
-        .collect())
+    let mat = equalised(&reduced(&to_mat8(&win)?, shrink)?)?;
+    let width = face.w / shrink;
+    cascade_boxes(
+        &path,
+        &mat,
+        cfg,
+        cfg.scale_factor,
+        (width * cfg.min_eye_fraction, width * MAX_EYE_FRACTION),
+        shrink,
+        off,
+    )
 }
 
-/// The part of the face box, from its top, the eye cascade searches: the eyes lie at ~40%
-/// of its height, 60% leaves room for a tilted head.
-const EYE_ROWS: f64 = 0.6;
+/// Largest eye box searched, as a fraction of the face box width: an eye cascade box is
+/// ~0.25 of it; half the face is a brow-and-eye patch or a nose, never one eye.
+const MAX_EYE_FRACTION: f64 = 0.5;
+
+/// The rows of the face box the eye cascade searches (fractions of its height from the
+/// top): the eyes lie at ~40% of it, and an eye box is ~25% tall; from 15% to 60% holds
+/// both with room for a tilted head, and leaves out the forehead, which costs as much.
+const EYE_ROWS: (f64, f64) = (0.15, 0.6);
 
 /// The central part of a face box the skin statistics are learnt from, as box fractions
 /// (x0, y0, x1, y1): the cheeks and nose between the eyes and the mouth, which are skin
@@ -384,19 +534,32 @@ impl SkinModel {
     /// A plane of 1 for skin and 0 for not-skin over the part [x0, x1) x [y0, y1) of the
     /// image, smoothed by `sigma` pixels to close small gaps (pores, highlights).
     pub fn mask(&self, img: &RgbImage, sigma: f64, area: (f64, f64, f64, f64)) -> Window {
-        let full = Plane::filled(img.width() as usize, img.height() as usize, 0.0);
-        let (mut win, off) = full.window(area.0, area.1, area.2, area.3);
-        for y in 0..win.height {
-            for x in 0..win.width {
-                let p = img
-                    .get_pixel((x as f64 + off.0) as u32, (y as f64 + off.1) as u32)
-                    .0;
-                win.set(x, y, if self.distance(p) <= 1.0 { 1.0 } else { 0.0 });
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        // The area clipped to the image, at least one pixel (as `Plane::window` does).
+        let x0 = (area.0.floor().max(0.0) as usize).min(w.saturating_sub(1));
+        let y0 = (area.1.floor().max(0.0) as usize).min(h.saturating_sub(1));
+        let x1 = (area.2.ceil().max(0.0) as usize).clamp(x0 + 1, w.max(1));
+        let y1 = (area.3.ceil().max(0.0) as usize).clamp(y0 + 1, h.max(1));
+        let mut win = Plane::filled(x1 - x0, y1 - y0, 0.0);
+        if w > 0 && h > 0 {
+            // In f32 with the scales folded in: this runs on every pixel around the face.
+            let scale = |c: usize| (1.0 / (self.std[c] * self.limit)) as f32;
+            let inv = [scale(0), scale(1), scale(2)];
+            let mean = self.mean.map(|m| m as f32);
+            let raw = img.as_raw();
+            for (yy, row) in win.data.chunks_mut(x1 - x0).enumerate() {
+                let start = ((y0 + yy) * w + x0) * 3;
+                let src = &raw[start..start + (x1 - x0) * 3];
+                for (d, p) in row.iter_mut().zip(src.chunks_exact(3)) {
+                    let v = ycrcb([p[0], p[1], p[2]]);
+                    let d2: f32 = (0..3).map(|c| ((v[c] - mean[c]) * inv[c]).powi(2)).sum();
+                    *d = if d2 <= 1.0 { 1.0 } else { 0.0 };
+                }
             }
         }
         Window {
             plane: win.blurred(sigma),
-            off,
+            off: (x0 as f64, y0 as f64),
         }
     }
 }

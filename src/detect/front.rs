@@ -314,14 +314,23 @@ fn pupil_id(side: Side) -> LandmarkId {
     LandmarkId::Lateral(side, Lateral::Pupil)
 }
 
-/// Detects the 35 front points on a photo crop in which `face` is the face box. Positions
-/// are in the crop's pixels.
+/// The face the cascades found, in a crop's pixels.
+#[derive(Clone, Copy, Debug)]
+pub struct FaceFound<'a> {
+    /// The face box.
+    pub face: FaceBox,
+    /// The eye cascade's boxes that confirmed it; empty to search for them in the crop.
+    pub eyes: &'a [FaceBox],
+}
+
+/// Detects the 35 front points on a photo crop in which `found.face` is the face box.
+/// Positions are in the crop's pixels.
 ///
 /// # Errors
 /// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box.
 pub fn detect_front(
     rgb: &RgbImage,
-    face: FaceBox,
+    found_face: &FaceFound<'_>,
     photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     prior: &ShapePrior,
@@ -333,7 +342,12 @@ pub fn detect_front(
         manual.get(&pupil_id(Side::Right)).copied(),
         manual.get(&pupil_id(Side::Left)).copied(),
     ];
-    let eye_boxes = super::face::find_eyes(&gray, &face, &cfg.face)?;
+    let face = found_face.face;
+    let eye_boxes = if found_face.eyes.is_empty() {
+        super::face::find_eyes(&gray, &face, &cfg.face)?
+    } else {
+        found_face.eyes.to_vec()
+    };
     let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed, &eye_boxes) else {
         return Err(Error::NoFace(photo.to_path_buf()));
     };

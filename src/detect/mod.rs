@@ -181,23 +181,16 @@ pub fn detect_front_photo(
     let y0 = (by - m * bh).max(0.0).floor();
     let x1 = (bx + (1.0 + m) * bw).min(iw).ceil();
     let y1 = (by + (1.0 + m) * bh).min(ih).ceil();
-    let crop = image::imageops::crop_imm(
-        img,
-        x0 as u32,
-        y0 as u32,
-        (x1 - x0) as u32,
-        (y1 - y0) as u32,
-    )
-    .to_image();
+    let part = (x0 as u32, y0 as u32, (x1 - x0) as u32, (y1 - y0) as u32);
     let shrink = (bw / cfg.face_width).max(1.0);
     let (cw, ch) = (
-        ((f64::from(crop.width()) / shrink).round() as u32).max(1),
-        ((f64::from(crop.height()) / shrink).round() as u32).max(1),
+        ((f64::from(part.2) / shrink).round() as u32).max(1),
+        ((f64::from(part.3) / shrink).round() as u32).max(1),
     );
     let work = if shrink > 1.0 {
-        plane::shrink(&crop, cw, ch)
+        plane::shrink_part(img, part, cw, ch)
     } else {
-        crop
+        image::imageops::crop_imm(img, part.0, part.1, part.2, part.3).to_image()
     };
     let sx = (x1 - x0) / f64::from(work.width());
     let sy = (y1 - y0) / f64::from(work.height());
@@ -212,7 +205,23 @@ pub fn detect_front_photo(
         .map(|(id, p)| (*id, PixelPoint::new((p.x - x0) / sx, (p.y - y0) / sy)))
         .collect();
     let prior = prior::ShapePrior::new(generic, View::Front, Facing::Left);
-    let mut d = front::detect_front(&work, face_in_crop, photo, &manual_crop, &prior, &cfg.front)?;
+    // The eye boxes that confirmed the face, in the crop's pixels (none: searched there).
+    let to_crop = |e: &face::FaceBox| face::FaceBox {
+        x: (e.x * factor - x0) / sx,
+        y: (e.y * factor - y0) / sy,
+        w: e.w * factor / sx,
+        h: e.h * factor / sy,
+    };
+    let eyes: Vec<face::FaceBox> = faces
+        .eyes
+        .first()
+        .map(|e| e.iter().map(to_crop).collect())
+        .unwrap_or_default();
+    let found = front::FaceFound {
+        face: face_in_crop,
+        eyes: &eyes,
+    };
+    let mut d = front::detect_front(&work, &found, photo, &manual_crop, &prior, &cfg.front)?;
     if faces.boxes.len() > 1 {
         d.warnings.push(format!(
             "{}: {} faces found; using the largest",

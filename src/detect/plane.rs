@@ -248,32 +248,49 @@ impl Window {
     }
 }
 
-/// `img` reduced to `w` x `h` by pixel-area averaging (OpenCV's `INTER_AREA`, the
-/// alias-free choice for shrinking, and vectorised); the image crate's filter when OpenCV
-/// refuses.
+/// `img` reduced to `w` x `h`: pixel-area averaging by the largest whole factor
+/// (OpenCV's `INTER_AREA`, alias-free and fast for whole factors), then bilinear for the
+/// remaining factor below 2 (area averaging by a fractional factor costs ten times as
+/// much); the image crate's filter when OpenCV refuses.
 pub fn shrink(img: &RgbImage, w: u32, h: u32) -> RgbImage {
+    shrink_part(img, (0, 0, img.width(), img.height()), w, h)
+}
+
+/// The part (x, y, width, height) of `img` reduced to `w` x `h` as [`shrink`] does,
+/// without copying the part first.
+pub fn shrink_part(img: &RgbImage, part: (u32, u32, u32, u32), w: u32, h: u32) -> RgbImage {
     let cv = || -> opencv::Result<RgbImage> {
-        use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Size};
+        use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Rect, Size};
+        use opencv::imgproc::{resize, INTER_AREA, INTER_LINEAR};
         let src = Mat::new_rows_cols_with_data(
             img.height() as i32,
             img.width() as i32 * 3,
             img.as_raw(),
         )?;
         let src = src.reshape(3, img.height() as i32)?;
+        let (px, py, pw, ph) = part;
+        let src = Mat::roi(&src, Rect::new(px as i32, py as i32, pw as i32, ph as i32))?;
+        let whole = (f64::from(pw) / f64::from(w.max(1)))
+            .min(f64::from(ph) / f64::from(h.max(1)))
+            .floor()
+            .max(1.0) as u32;
         let mut dst = Mat::default();
-        opencv::imgproc::resize(
-            &src,
-            &mut dst,
-            Size::new(w as i32, h as i32),
-            0.0,
-            0.0,
-            opencv::imgproc::INTER_AREA,
-        )?;
+        let size = Size::new(w as i32, h as i32);
+        if whole > 1 {
+            let mut mid = Mat::default();
+            let mid_size = Size::new((pw / whole).max(1) as i32, (ph / whole).max(1) as i32);
+            resize(&src, &mut mid, mid_size, 0.0, 0.0, INTER_AREA)?;
+            resize(&mid, &mut dst, size, 0.0, 0.0, INTER_LINEAR)?;
+        } else {
+            resize(&src, &mut dst, size, 0.0, 0.0, INTER_LINEAR)?;
+        }
         let bytes = dst.data_bytes()?.to_vec();
         RgbImage::from_raw(w, h, bytes).ok_or_else(|| opencv::Error::new(0, "size mismatch"))
     };
     cv().unwrap_or_else(|_| {
-        image::imageops::resize(img, w, h, image::imageops::FilterType::Triangle)
+        let (px, py, pw, ph) = part;
+        let crop = image::imageops::crop_imm(img, px, py, pw, ph).to_image();
+        image::imageops::resize(&crop, w, h, image::imageops::FilterType::Triangle)
     })
 }
 
