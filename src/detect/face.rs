@@ -275,10 +275,17 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
     let short = gray.width.min(gray.height) as f64;
     let mut any_cascade = false;
     let mut fallback: Option<Faces> = None;
-    let passes = [cfg.portrait_face_fraction, cfg.min_face_fraction];
-    for (fraction, name) in passes
+    // Portrait-sized faces, then any, in coarse steps; then any in fine steps, which finds
+    // the odd face that falls between the coarse steps (only when nothing was confirmed,
+    // so only photos without a clear face pay for it).
+    let passes = [
+        (cfg.portrait_face_fraction, cfg.coarse_scale_factor),
+        (cfg.min_face_fraction, cfg.coarse_scale_factor),
+        (cfg.min_face_fraction, cfg.scale_factor),
+    ];
+    for ((fraction, step), name) in passes
         .iter()
-        .flat_map(|f| cfg.cascades.iter().map(move |n| (*f, n)))
+        .flat_map(|p| cfg.cascades.iter().map(move |n| (*p, n)))
     {
         let min = (short * fraction).max(1.0);
         let Some(path) = find_cascade(cfg, name) else {
@@ -292,7 +299,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             &path,
             &mat,
             cfg,
-            cfg.coarse_scale_factor,
+            step,
             (min / shrink, 0.0),
             shrink,
             (0.0, 0.0),
