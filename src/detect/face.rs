@@ -603,6 +603,24 @@ mod tests {
     }
 
     #[test]
+    fn the_sample_face_is_found_once_with_its_eyes() {
+        let img = crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let gray = Plane::luma(&img);
+        let faces = find_faces(&gray, Path::new("front.png"), &FaceConfig::default()).unwrap();
+        assert_eq!(faces.boxes.len(), 1, "{faces:?}");
+        assert_eq!(faces.eyes.len(), 1);
+        let b = faces.boxes[0];
+        // A portrait: the face is a large part of the frame, and the eye boxes lie in the
+        // upper half of the face box.
+        assert!(b.w > 0.3 * f64::from(img.width()), "{b:?}");
+        assert!(!faces.eyes[0].is_empty());
+        for e in &faces.eyes[0] {
+            assert!(e.x >= b.x && e.x + e.w <= b.x + b.w + 1.0, "{e:?} in {b:?}");
+            assert!(e.y + e.h / 2.0 < b.y + 0.6 * b.h, "{e:?} in {b:?}");
+        }
+    }
+
+    #[test]
     fn a_missing_cascade_folder_is_named_in_the_error() {
         let cfg = FaceConfig {
             cascade_dirs: vec![PathBuf::from("/nonexistent/cascades")],

@@ -312,6 +312,26 @@ mod tests {
     use super::*;
 
     #[test]
+    fn shrinking_a_part_matches_shrinking_a_copy_of_it() {
+        let img = RgbImage::from_fn(300, 200, |x, y| {
+            image::Rgb([(x % 256) as u8, (y % 256) as u8, ((x * y) % 251) as u8])
+        });
+        let part = (40, 30, 210, 150);
+        let copy = image::imageops::crop_imm(&img, part.0, part.1, part.2, part.3).to_image();
+        let a = shrink_part(&img, part, 70, 50);
+        let b = shrink(&copy, 70, 50);
+        assert_eq!(a.dimensions(), (70, 50));
+        assert_eq!(a, b);
+        // A whole factor (3) then none: the plain area average of each 3x3 block.
+        let flat = shrink(
+            &RgbImage::from_pixel(90, 60, image::Rgb([10, 200, 90])),
+            30,
+            20,
+        );
+        assert!(flat.pixels().all(|p| p.0 == [10, 200, 90]));
+    }
+
+    #[test]
     fn blurring_a_constant_plane_keeps_it_constant() {
         let p = Plane::filled(20, 10, 7.0);
         let b = p.blurred(2.0);
