@@ -397,6 +397,51 @@ fn two_faces_give_the_larger_ones_points_with_a_warning() {
     assert!(n <= SAMPLE_FRONT_NME, "front NME {n:.4}");
 }
 
+/// Subjects of a small synthetic set whose zygia are checked: enough to cover several
+/// head shapes, skin tones and hair, few enough for the dev profile.
+const ZYGION_SUBJECTS: usize = 6;
+/// Bound on the mean zygion error over those subjects' 12 zygia (outer-eye-corner
+/// distance): measured 0.057 (dev profile, 2026-12-15) with the zygion held to adults'
+/// face-width spread at a given eye spacing, + margin 0.033; 0.164 when the search reached
+/// 20% beyond the prior and 40% inside it, taking the ears' outer edges or a shading edge
+/// inside the cheek.
+const ZYGION_MEAN_ERROR: f64 = 0.09;
+
+#[test]
+fn the_zygia_are_found_on_the_cheeks_not_on_the_ears() {
+    let dir = tempfile::tempdir().unwrap();
+    let count = ZYGION_SUBJECTS.to_string();
+    let o = facefit(
+        &["synth", "--count", &count, "--seed", "5", "-o", "set"],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut errors = Vec::new();
+    for k in 0..ZYGION_SUBJECTS {
+        let s = dir.path().join(format!("set/s{k:04}"));
+        let f = s.join("front.png");
+        let lm = dir.path().join(format!("lm{k}.json"));
+        let o = detect(
+            dir.path(),
+            &["--front", f.to_str().unwrap(), "-o", lm.to_str().unwrap()],
+        );
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let (got, want) = (load(&lm), load(&s.join("truth.json")));
+        let p = |v: &Value, id: &str| xy(&v["points"][id]["front"]).unwrap();
+        let (l, r) = (p(&want, "left.exocanthion"), p(&want, "right.exocanthion"));
+        let iod = (l.0 - r.0).hypot(l.1 - r.1);
+        for id in ["left.zygion", "right.zygion"] {
+            let (g, w) = (p(&got, id), p(&want, id));
+            errors.push((g.0 - w.0).hypot(g.1 - w.1) / iod);
+        }
+    }
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(
+        mean <= ZYGION_MEAN_ERROR,
+        "mean zygion error {mean:.3} over {errors:.3?}"
+    );
+}
+
 /// Accuracy on a synthetic set made by `facefit synth` (DIR/<id>/front.png, side.png,
 /// truth.json), printed as a table, scored by the library's one NME implementation
 /// (`facefit::eval::metrics`, the same code `facefit eval` uses; see its conventions for

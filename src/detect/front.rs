@@ -136,9 +136,11 @@ pub struct FrontConfig {
     /// Outline search range, as fractions of the prior distance from the midline.
     pub outline_range: (f64, f64),
     /// The zygion's search range, as fractions of its prior distance from the midline:
-    /// narrower outwards than the rest of the outline, since at the cheekbones' rows the
-    /// ears stand out ~20-30% beyond the face, while adults' face widths at a given eye
-    /// spacing vary by about +-10%.
+    /// adults' face widths at a given eye spacing vary by about +-10% (+-2 SD), and the
+    /// range keeps to that on both sides. Outwards, the ears stand out ~20-30% beyond the
+    /// face at the cheekbones' rows; inwards, a cheek seen against skin-coloured temples
+    /// and ears has only a shading edge at its contour, and the shading on the cheek itself
+    /// falls off earlier. Both took the zygion when the range was (0.6, 1.2).
     pub zygion_range: (f64, f64),
     /// How far beyond the search range the backdrop is sampled, as a fraction of the prior
     /// distance: ~15 mm of backdrop beside the face.
@@ -211,7 +213,7 @@ impl Default for FrontConfig {
             lip_half: 6.0,
             zygion_rows: vec![0.0],
             outline_range: (0.6, 1.4),
-            zygion_range: (0.6, 1.2),
+            zygion_range: (0.9, 1.1),
             backdrop_reach: 0.2,
             backdrop_departure: 3.0,
             backdrop_cost: 0.05,
