@@ -193,10 +193,17 @@ pub fn cross_check(
         }
     }
     if !off.is_empty() {
+        let action = if moved.is_empty() {
+            "no point moved".to_string()
+        } else {
+            format!(
+                "moved the front's {} to the side's height",
+                moved.join(", ")
+            )
+        };
         warnings.push(format!(
-            "front and side heights disagree for {} (lowered their confidence; moved the less confident view's {} to the other's height)",
+            "front and side heights disagree for {} (lowered their confidence; {action})",
             off.join(", "),
-            if moved.is_empty() { "none".to_string() } else { moved.join(", ") }
         ));
     }
     (f2, s2, warnings)
@@ -268,7 +275,11 @@ mod tests {
             *confidence = 0.3;
         }
         let generic = crate::model::generic::bundled_generic().unwrap();
-        let (_, s2, _) = cross_check(&view(&front), &s, &generic, &AgreeConfig::default());
+        let (_, s2, w) = cross_check(&view(&front), &s, &generic, &AgreeConfig::default());
+        assert!(
+            w[0].ends_with("(lowered their confidence; no point moved)"),
+            "{w:?}"
+        );
         match s2.points[&ids[3]] {
             Finding::Seen {
                 position,
@@ -297,7 +308,9 @@ mod tests {
             *confidence = 0.3;
         }
         let generic = crate::model::generic::bundled_generic().unwrap();
-        let (f2, _, _) = cross_check(&f, &view(&side), &generic, &AgreeConfig::default());
+        let (f2, _, w) = cross_check(&f, &view(&side), &generic, &AgreeConfig::default());
+        let moved = format!("moved the front's {} to the side's height)", ids[3]);
+        assert!(w[0].ends_with(&moved), "{w:?}");
         match f2.points[&ids[3]] {
             Finding::Seen { position, .. } => {
                 assert!((position.y - want).abs() < 2.0, "{} vs {want}", position.y);
