@@ -11,25 +11,27 @@ mod common;
 use common::{facefit, stderr};
 
 // The bounds below are measured values on the bundled sample (`facefit synth --seed 1
-// --index 4`, see scripts/make_sample.sh; dev profile, the detector of 2026-12-15) plus a
+// --index 4`, see scripts/make_sample.sh; dev profile, the detector at the end of 2026-12-15) plus a
 // stated margin: room for small detector or renderer changes, but a lost eye or mouth
 // (> 0.03 on its own) fails. Re-measure when the sample is remade: the failure messages
 // print the value.
 
 /// Front NME bound on the bundled sample (mean error over the outer-eye-corner distance):
-/// measured 0.0515 (0.0544 with a second, smaller face beside it) + margin 0.025.
-const SAMPLE_FRONT_NME: f64 = 0.08;
+/// measured 0.0324 (0.0322 with a second, smaller face beside it) + margin 0.025, rounded
+/// up. (0.0515 before this stop's templates and zygion range.)
+const SAMPLE_FRONT_NME: f64 = 0.06;
 /// Side NME bound on the bundled sample (mean error over sqrt(w h) of the truth box):
-/// measured 0.0593 + margin 0.02. (The earlier hand-made sample, plain skin on a light
-/// backdrop, measured 0.013: the synth profile is harder for the detector.)
-const SAMPLE_SIDE_NME: f64 = 0.08;
+/// measured 0.0363 + margin 0.025, rounded up. (0.0593 before this stop's side work; the
+/// earlier hand-made sample, plain skin on a light backdrop, measured 0.013.)
+const SAMPLE_SIDE_NME: f64 = 0.065;
 /// Side NME bound on the mirrored (right-facing) copy of the sample's side photo, midline
 /// points only (normalised by their own, smaller box, so not comparable with the bound
-/// above): measured 0.1159 + margin 0.025. The old sample passed 0.03 here: a real loss.
-const MIRRORED_SIDE_NME: f64 = 0.14;
-/// Front NME bound on altered copies: measured 0.0345 (grey), 0.0533 (320 x 400) +
+/// above): measured 0.0704 + margin 0.025, rounded up (0.1159 before this stop's side
+/// work; the old hand-made sample passed 0.03 here).
+const MIRRORED_SIDE_NME: f64 = 0.1;
+/// Front NME bound on altered copies: measured 0.0206 (grey), 0.0403 (320 x 400) +
 /// margin 0.025.
-const ALTERED_FRONT_NME: f64 = 0.08;
+const ALTERED_FRONT_NME: f64 = 0.065;
 
 fn sample() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001")
