@@ -126,10 +126,8 @@ fn jpeg_is_complete(bytes: &[u8]) -> bool {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_truncated_jpeg_is_refused_naming_the_file() {
-        let dir = tempfile::tempdir().unwrap();
-        let img = RgbImage::from_fn(64, 48, |x, y| image::Rgb([x as u8 * 4, y as u8 * 5, 90]));
+    /// `img` encoded as a JPEG.
+    fn jpeg(img: RgbImage) -> Vec<u8> {
         let mut bytes = Vec::new();
         image::DynamicImage::ImageRgb8(img)
             .write_to(
@@ -137,6 +135,14 @@ mod tests {
                 image::ImageFormat::Jpeg,
             )
             .unwrap();
+        bytes
+    }
+
+    #[test]
+    fn a_truncated_jpeg_is_refused_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let img = RgbImage::from_fn(64, 48, |x, y| image::Rgb([x as u8 * 4, y as u8 * 5, 90]));
+        let bytes = jpeg(img);
         let path = dir.path().join("front.jpg");
         std::fs::write(&path, &bytes[..bytes.len() / 2]).unwrap();
         let err = load_photo(&path).unwrap_err().to_string();
@@ -152,13 +158,7 @@ mod tests {
         let img = RgbImage::from_fn(400, 300, |x, y| {
             image::Rgb([(x % 251) as u8, (y % 241) as u8, ((x * y) % 239) as u8])
         });
-        let mut bytes = Vec::new();
-        image::DynamicImage::ImageRgb8(img)
-            .write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Jpeg,
-            )
-            .unwrap();
+        let bytes = jpeg(img);
         let path = dir.path().join("side.jpg");
         std::fs::write(&path, &bytes).unwrap();
         assert_eq!(load_photo(&path).unwrap().dimensions(), (400, 300));
@@ -191,13 +191,7 @@ mod tests {
     /// A 40 x 20 JPEG whose EXIF says "rotate 90 degrees clockwise to view" (orientation 6).
     fn jpeg_turned_a_quarter() -> Vec<u8> {
         let img = RgbImage::from_fn(40, 20, |x, _| image::Rgb([x as u8 * 6, 80, 80]));
-        let mut bytes = Vec::new();
-        image::DynamicImage::ImageRgb8(img)
-            .write_to(
-                &mut std::io::Cursor::new(&mut bytes),
-                image::ImageFormat::Jpeg,
-            )
-            .unwrap();
+        let bytes = jpeg(img);
         // APP1: "Exif\0\0", little-endian TIFF header, one IFD entry 0x0112 = 6.
         let mut app1 = vec![0xFF, 0xE1, 0x00, 0x22];
         app1.extend_from_slice(b"Exif\0\0II\x2a\0\x08\0\0\0\x01\0");

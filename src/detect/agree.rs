@@ -234,15 +234,25 @@ mod tests {
         }
     }
 
-    #[test]
-    fn one_point_off_the_height_line_loses_confidence_and_the_rest_keep_it() {
+    /// Points and their heights in one view.
+    type Line = Vec<(LandmarkId, f64)>;
+
+    /// Eight points on a height line: their front heights, and side heights that are an
+    /// exact affine map of them (0.9 y + 20).
+    fn heights() -> (Vec<LandmarkId>, Line, Line) {
         let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
         let front: Vec<_> = ids
             .iter()
             .enumerate()
             .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
             .collect();
-        let mut side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        let side = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        (ids, front, side)
+    }
+
+    #[test]
+    fn one_point_off_the_height_line_loses_confidence_and_the_rest_keep_it() {
+        let (ids, front, mut side) = heights();
         side[3].1 += 60.0;
         let generic = crate::model::generic::bundled_generic().unwrap();
         let (f2, _, w) = cross_check(
@@ -262,13 +272,7 @@ mod tests {
 
     #[test]
     fn a_less_confident_side_point_off_the_line_keeps_its_place_and_loses_confidence() {
-        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
-        let front: Vec<_> = ids
-            .iter()
-            .enumerate()
-            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
-            .collect();
-        let mut side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        let (ids, front, mut side) = heights();
         side[3].1 += 60.0;
         let mut s = view(&side);
         if let Some(Finding::Seen { confidence, .. }) = s.points.get_mut(&ids[3]) {
@@ -294,13 +298,7 @@ mod tests {
 
     #[test]
     fn a_less_confident_front_point_off_the_line_takes_the_side_height() {
-        let ids: Vec<LandmarkId> = LandmarkId::all().take(8).collect();
-        let mut front: Vec<_> = ids
-            .iter()
-            .enumerate()
-            .map(|(k, id)| (*id, 100.0 + 40.0 * k as f64))
-            .collect();
-        let side: Vec<_> = front.iter().map(|(id, y)| (*id, 0.9 * y + 20.0)).collect();
+        let (ids, mut front, side) = heights();
         let want = front[3].1;
         front[3].1 += 60.0;
         let mut f = view(&front);

@@ -579,6 +579,28 @@ mod tests {
         })
     }
 
+    /// The sampling grid of a right-side template cut at the corner (100, 90) of
+    /// [`corner_image`] (columns run to image -x, rows down).
+    fn cut_at_corner(spec: TemplateSpec, iod: f64) -> Grid {
+        Grid {
+            centre: PixelPoint::new(100.0, 90.0),
+            u: (-1.0, 0.0),
+            v: (0.0, 1.0),
+            step: spec.step(iod),
+            cols: spec.pixels,
+            rows: spec.pixels,
+        }
+    }
+
+    /// An upright, unrolled face of eye-corner distance `iod`.
+    fn upright(iod: f64) -> FaceFrame {
+        FaceFrame {
+            iod,
+            axis: (1.0, 0.0),
+            down: (0.0, 1.0),
+        }
+    }
+
     #[test]
     fn a_template_cut_from_an_image_is_found_where_it_was_cut_from_a_nearby_start() {
         let img = corner_image(100, 90);
@@ -589,14 +611,7 @@ mod tests {
         };
         let iod = 120.0;
         for kind in TemplateKind::ALL {
-            let grid = Grid {
-                centre: PixelPoint::new(100.0, 90.0),
-                u: (-1.0, 0.0),
-                v: (0.0, 1.0),
-                step: spec.step(iod),
-                cols: spec.pixels,
-                rows: spec.pixels,
-            };
+            let grid = cut_at_corner(spec, iod);
             let plane = in_kind(grid.sample(&img), kind);
             let template = Template { spec, kind, plane };
             // Right side: columns run to image -x, as the grid above.
@@ -605,11 +620,7 @@ mod tests {
                 &template,
                 Side::Right,
                 PixelPoint::new(106.0, 86.0),
-                FaceFrame {
-                    iod,
-                    axis: (1.0, 0.0),
-                    down: (0.0, 1.0),
-                },
+                upright(iod),
                 0.1,
             )
             .unwrap();
@@ -638,14 +649,7 @@ mod tests {
             pixels: 16,
         };
         let iod = 120.0;
-        let grid = Grid {
-            centre: PixelPoint::new(100.0, 90.0),
-            u: (-1.0, 0.0),
-            v: (0.0, 1.0),
-            step: spec.step(iod),
-            cols: spec.pixels,
-            rows: spec.pixels,
-        };
+        let grid = cut_at_corner(spec, iod);
         let plane = grid.sample(&corner_image(100, 90));
         let template = Template {
             spec,
@@ -657,11 +661,7 @@ mod tests {
             &template,
             Side::Left,
             PixelPoint::new(95.0, 94.0),
-            FaceFrame {
-                iod,
-                axis: (1.0, 0.0),
-                down: (0.0, 1.0),
-            },
+            upright(iod),
             0.1,
         )
         .unwrap();

@@ -492,7 +492,8 @@ fn coverage(inside_by: f64, soft: f64) -> f64 {
     (inside_by / soft + 0.5).clamp(0.0, 1.0)
 }
 
-fn smoothstep(t: f64) -> f64 {
+/// Hermite ease from 0 at `t <= 0` to 1 at `t >= 1`.
+pub(crate) fn smoothstep(t: f64) -> f64 {
     let t = t.clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
 }

@@ -23,6 +23,8 @@
 //! only, so they are deterministic; none carries landmarks (the truth's hidden flags come
 //! from the z-buffer, so an ear covering a point hides it, as it should).
 
+use super::appearance::smoothstep;
+use super::{mix_colour, tint};
 use crate::model::smooth_normals;
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -93,23 +95,6 @@ fn gauss(d: f64, width: f64) -> f64 {
     (-(d / width).powi(2)).exp()
 }
 
-fn smoothstep(t: f64) -> f64 {
-    let t = t.clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
-}
-
-fn scale_colour(c: [u8; 3], f: f64) -> [u8; 3] {
-    c.map(|v| (f64::from(v) * f).round().clamp(0.0, 255.0) as u8)
-}
-
-fn mix(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
-    [0, 1, 2].map(|k| {
-        (f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))
-            .round()
-            .clamp(0.0, 255.0) as u8
-    })
-}
-
 /// The ear's surface height (mm, out from the flared root plane) at outline fraction `rho`
 /// and angle `theta` (radians from the top towards the back), with `(u, v)` the point's mm
 /// behind the front edge and above the centre.
@@ -161,7 +146,7 @@ pub fn ear(side: EarSide, ear_colour: [u8; 3]) -> HeadPart {
     let h0 = ear_height(0.0, 0.0, half_w, 0.0);
     push(
         place(half_w, 0.0, EAR_FLARE * half_w + h0),
-        scale_colour(ear_colour, shade(h0)),
+        tint(ear_colour, [shade(h0); 3]),
     );
     let mut outline = Vec::with_capacity(EAR_SEGMENTS);
     for r in 1..=EAR_RINGS {
@@ -181,7 +166,7 @@ pub fn ear(side: EarSide, ear_colour: [u8; 3]) -> HeadPart {
             let h = ear_height(rho, signed, u, v);
             push(
                 place(u, v, EAR_FLARE * u + h),
-                scale_colour(ear_colour, shade(h)),
+                tint(ear_colour, [shade(h); 3]),
             );
             if r == EAR_RINGS {
                 outline.push((u, v));
@@ -191,7 +176,7 @@ pub fn ear(side: EarSide, ear_colour: [u8; 3]) -> HeadPart {
     for &(u, v) in &outline {
         push(
             place(u, v, -EAR_ROOT_INSET_MM),
-            scale_colour(ear_colour, EAR_WALL_SHADE),
+            tint(ear_colour, [EAR_WALL_SHADE; 3]),
         );
     }
     let ring = |r: usize, s: usize| (1 + (r - 1) * EAR_SEGMENTS + s % EAR_SEGMENTS) as u32;
@@ -459,7 +444,7 @@ pub fn skirt(
         let t = smoothstep(k as f64 / SKIRT_RINGS as f64);
         for i in 0..n {
             part.positions.push(ring[i]);
-            part.colours.push(mix(edge[i], end_colour[i], t));
+            part.colours.push(mix_colour(edge[i], end_colour[i], t));
         }
     }
     let at = |k: usize, i: usize| (k * n + i % n) as u32;

@@ -322,7 +322,8 @@ const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
 const ELLIPSOID_RINGS: u32 = 32;
 const ELLIPSOID_SEGMENTS: u32 = 48;
 
-fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
+/// `colour` scaled per channel by `factor`, rounded to 8 bits.
+pub(crate) fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
     [0, 1, 2].map(|k| (f64::from(colour[k]) * factor[k]).round().clamp(0.0, 255.0) as u8)
 }
 
@@ -369,7 +370,8 @@ fn scalp_hair(p: &Vector3<f64>) -> f64 {
     ((p.y - line) / HAIRLINE_SOFT_MM + 0.5).clamp(0.0, 1.0)
 }
 
-fn mix_colour(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
+/// The colour a fraction `t` of the way from `a` to `b`, rounded to 8 bits.
+pub(crate) fn mix_colour(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
     [0, 1, 2].map(|k| {
         (f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))
             .round()
