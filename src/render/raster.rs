@@ -238,6 +238,10 @@ struct Setup {
     /// All three w are 1 (an orthographic camera): the screen weights are the weights.
     affine: bool,
     front_facing: bool,
+    /// How much each screen weight changes from one sample to the next along a row: the
+    /// depth pass steps the weights across a span instead of evaluating three edge
+    /// functions per sample.
+    step: [f64; 3],
 }
 
 impl Setup {
@@ -247,13 +251,16 @@ impl Setup {
         if area == 0.0 || !area.is_finite() {
             return None;
         }
+        let inv_area = 1.0 / area;
         Some(Setup {
             v,
-            inv_area: 1.0 / area,
+            inv_area,
             inv_w: v.map(|s| 1.0 / s[3]),
             affine: v.iter().all(|s| s[3] == 1.0),
             // Counter-clockwise in model terms is clockwise with y down: negative area.
             front_facing: area < 0.0,
+            // d edge(a, b, px, py) / d px = -(b.y - a.y), per edge of `barycentrics`.
+            step: [(1, 2), (2, 0), (0, 1)].map(|(a, b)| -(v[b][1] - v[a][1]) * inv_area),
         })
     }
 
@@ -301,13 +308,27 @@ impl ResolvedLights {
         if ndh <= 0.0 {
             return 0.0;
         }
-        if self.shininess.fract() == 0.0 && (0.0..=MAX_INTEGER_SHININESS).contains(&self.shininess)
-        {
-            ndh.powi(self.shininess as i32)
-        } else {
-            ndh.powf(self.shininess)
+        match self.whole_shininess {
+            Some(n) => power_by_squaring(ndh, n),
+            None => ndh.powf(self.shininess),
         }
     }
+}
+
+/// `x` to the whole power `n` by repeated squaring, inlined: `powi` with an exponent known
+/// only at run time is a call into the compiler's runtime (`__powidf2`), a fiftieth of a
+/// photo's time; this is five or six multiplications for the default exponent.
+#[inline(always)]
+fn power_by_squaring(mut x: f64, mut n: u32) -> f64 {
+    let mut out = 1.0;
+    while n > 0 {
+        if n & 1 == 1 {
+            out *= x;
+        }
+        x *= x;
+        n >>= 1;
+    }
+    out
 }
 
 /// Lights resolved into model space.
@@ -319,6 +340,9 @@ struct ResolvedLights {
     lights: Vec<(Vector3<f64>, f64, Vector3<f64>)>,
     specular: f64,
     shininess: f64,
+    /// `shininess` as a whole number when it is one (up to [`MAX_INTEGER_SHININESS`]),
+    /// decided once per render rather than per sample.
+    whole_shininess: Option<u32>,
 }
 
 fn validate_mesh(index: usize, mesh: &Mesh) -> Result<()> {
@@ -518,6 +542,9 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
             .collect(),
         specular: lighting.specular,
         shininess: lighting.shininess,
+        whole_shininess: (lighting.shininess.fract() == 0.0
+            && (0.0..=MAX_INTEGER_SHININESS).contains(&lighting.shininess))
+        .then_some(lighting.shininess as u32),
     };
 
     let (width, height) = (camera.width, camera.height);
@@ -561,7 +588,10 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
 
     let row_len = width as usize * 3;
     let mut color = vec![0u8; row_len * height as usize];
-    let mut depth = vec![f64::INFINITY; width as usize * height as usize];
+    // Every pixel's depth is written by its band, so this is only an allocation: zeroed
+    // pages from the system, touched first by the band that fills them, in parallel (an
+    // infinity fill here was a serial 8 MB pass and a twentieth of a photo's time).
+    let mut depth = vec![0.0; width as usize * height as usize];
     color
         .par_chunks_mut(row_len * band_rows as usize)
         .zip(depth.par_chunks_mut(width as usize * band_rows as usize))
@@ -605,12 +635,11 @@ struct Band<'a> {
     background_columns: &'a [(usize, usize, f32)],
 }
 
-/// The (mesh, triangle) a sample shows after the depth test; `NO_HIT` in the mesh slot
-/// where nothing was drawn. Eight bytes a sample: the weights are recomputed from the
-/// triangle's [`Setup`] when the sample is shaded (with the very arithmetic of the depth
-/// test), which is cheaper than storing them for every sample overdrawn.
+/// The (mesh, triangle) a sample shows after the depth test, meaningful only where the
+/// sample's depth is finite (something was drawn). Eight bytes a sample: the weights are
+/// recomputed from the triangle's [`Setup`] when the sample is shaded, which is cheaper
+/// than storing them for every sample overdrawn.
 type HitId = [u32; 2];
-const NO_HIT: u32 = u32::MAX;
 
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
 #[inline(always)]
@@ -669,8 +698,12 @@ impl Band<'_> {
         let SampleBuffers { zbuf, ids } = buffers;
         zbuf.clear();
         zbuf.resize(sw * sh, f64::INFINITY);
-        ids.clear();
-        ids.resize(sw * sh, [NO_HIT, 0]);
+        // Only the depths are reset: a sample's id is read only where a triangle won its
+        // depth test in this band (a finite depth), so stale ids from the job's previous
+        // band are never seen, and a band's reset costs half the memory traffic.
+        if ids.len() < sw * sh {
+            ids.resize(sw * sh, [0, 0]);
+        }
         for &(mi, ti) in bin {
             self.raster_triangle(mi, ti, ids, zbuf, sw, sh, y0);
         }
@@ -690,6 +723,28 @@ impl Band<'_> {
                     *taps = (a * stride, b * stride, t);
                 }
             }
+            if ss == 1 {
+                // One sample a pixel (the synthetic photos): no averaging to do.
+                let (zrow, idrow) = (&zbuf[row * sw..][..sw], &ids[row * sw..][..sw]);
+                let py = (y0 + row) as f64 + 0.5;
+                let out = &mut color_out[row * width * 3..][..width * 3];
+                for (col, (px_out, (&z, &[mi, ti]))) in out
+                    .chunks_exact_mut(3)
+                    .zip(zrow.iter().zip(idrow))
+                    .enumerate()
+                {
+                    let c = if z == f64::INFINITY {
+                        self.background(col, background_rows[0])
+                    } else {
+                        self.shade_sample(mi, ti, col as f64 + 0.5, py)
+                    };
+                    for (o, c) in px_out.iter_mut().zip(c) {
+                        *o = to_byte(c);
+                    }
+                }
+                depth_out[row * width..][..width].copy_from_slice(zrow);
+                continue;
+            }
             for col in 0..width {
                 let mut sum = [0f32; 3];
                 let mut near = f64::INFINITY;
@@ -698,12 +753,13 @@ impl Band<'_> {
                     for sx in 0..ss {
                         let scol = col * ss + sx;
                         let i = srow * sw + scol;
-                        let c = match ids[i] {
-                            [NO_HIT, _] => self.background(scol, bg_row),
-                            [mi, ti] => {
-                                let py = (y0 + srow) as f64 + 0.5;
-                                self.shade_sample(mi, ti, scol as f64 + 0.5, py)
-                            }
+                        // Infinity is the reset depth: no triangle won this sample.
+                        let c = if zbuf[i] == f64::INFINITY {
+                            self.background(scol, bg_row)
+                        } else {
+                            let [mi, ti] = ids[i];
+                            let py = (y0 + srow) as f64 + 0.5;
+                            self.shade_sample(mi, ti, scol as f64 + 0.5, py)
                         };
                         for k in 0..3 {
                             sum[k] += c[k];
@@ -791,13 +847,18 @@ impl Band<'_> {
             let (lo, hi) = (lo as usize, hi as usize);
             let zrow = &mut zbuf[row * sw + lo..=row * sw + hi];
             let idrow = &mut ids[row * sw + lo..=row * sw + hi];
-            for (k, (z_here, id)) in zrow.iter_mut().zip(idrow.iter_mut()).enumerate() {
-                let px = (lo + k) as f64 + 0.5;
-                let b = s.barycentrics(px, py);
-                if b[0] < 0.0 || b[1] < 0.0 || b[2] < 0.0 {
+            // The weights at the span's first sample, exactly, then stepped along the row:
+            // three additions a sample instead of three edge functions. Over a span of at
+            // most a few thousand samples the steps drift by ~1e-12 of a weight, far below
+            // the 1e-6 px at which a sample's side of an edge is ever tested.
+            let mut b = s.barycentrics(lo as f64 + 0.5, py);
+            for (z_here, id) in zrow.iter_mut().zip(idrow.iter_mut()) {
+                let here = b;
+                b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
+                if here[0] < 0.0 || here[1] < 0.0 || here[2] < 0.0 {
                     continue;
                 }
-                let z = s.depth(s.perspective(b));
+                let z = s.depth(s.perspective(here));
                 // NaN depth (degenerate input) never wins.
                 if z.is_nan() || z >= *z_here {
                     continue;
@@ -833,7 +894,8 @@ impl Band<'_> {
         if p.mesh.shading == Shading::Unlit {
             return base;
         }
-        let mut n: Vector3<f64> = (0..3).map(|j| l[j] * p.normals[idx[j]]).sum();
+        let ns = &p.normals;
+        let mut n: Vector3<f64> = ns[idx[0]] * l[0] + ns[idx[1]] * l[1] + ns[idx[2]] * l[2];
         let len = n.norm();
         if len > 0.0 {
             n /= len;
@@ -1310,6 +1372,19 @@ mod tests {
         let ambient = (0.1 * 255.0_f64).round() as u8;
         assert!(at(40).abs_diff(ambient) <= 3, "{}", at(40));
         assert!(at(12).abs_diff(ambient) <= 1, "{}", at(12));
+    }
+
+    #[test]
+    fn the_inlined_whole_power_agrees_with_powf() {
+        for x in [0.0, 0.3, 0.77, 0.999, 1.0, 1.5] {
+            for n in [0u32, 1, 2, 7, 24, 255, 256] {
+                let (got, want) = (power_by_squaring(x, n), x.powf(f64::from(n)));
+                assert!(
+                    (got - want).abs() <= 1e-12 * want.abs(),
+                    "{x}^{n}: {got} {want}"
+                );
+            }
+        }
     }
 
     #[test]

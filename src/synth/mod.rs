@@ -598,8 +598,8 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         }
         let frame = render(&meshes, &camera, &settings)?;
         let flawed = match config.low_pass {
-            LowPass::Off => effects.apply(&frame.color),
-            LowPass::Binomial => effects.apply(&optical_low_pass(&frame.color)),
+            LowPass::Off => effects.apply(frame.color.clone()),
+            LowPass::Binomial => effects.apply(optical_low_pass(&frame.color)),
         };
         let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
         records.push((choice, effects, [light.x, light.y, light.z]));

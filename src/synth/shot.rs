@@ -226,11 +226,14 @@ impl Effects {
     }
 
     /// Blur then noise (the sensor sees the defocused image, then adds its noise); JPEG is
-    /// applied when the photo is encoded.
-    pub fn apply(&self, image: &RgbImage) -> RgbImage {
+    /// applied when the photo is encoded. Takes the image so that a clean photo (no blur,
+    /// no noise) passes through without a copy.
+    pub fn apply(&self, image: RgbImage) -> RgbImage {
         let mut out = match self.blur_sigma {
-            Some(sigma) if sigma > 0.0 => imageproc::filter::gaussian_blur_f32(image, sigma as f32),
-            _ => image.clone(),
+            Some(sigma) if sigma > 0.0 => {
+                imageproc::filter::gaussian_blur_f32(&image, sigma as f32)
+            }
+            _ => image,
         };
         if self.noise_sd > 0.0 {
             let mut rng = Rng::from_seed(self.noise_seed);
@@ -269,6 +272,11 @@ fn sensor_normal(rng: &mut Rng) -> f32 {
 /// (edges clamped), in integers so it costs a few milliseconds per photo. One sample per
 /// pixel and this blur give the soft, unaliased edges of a photo at a quarter of the cost
 /// of 2 x 2 supersampling.
+///
+/// Done in parallel blocks of [`LOW_PASS_BLOCK_ROWS`] rows, each job keeping the
+/// horizontal pass of its block (and one row either side) in a small buffer it reuses:
+/// a whole-image intermediate (5 MB for a photo) cost more in fresh pages than the
+/// arithmetic.
 pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
     use rayon::prelude::*;
     let (w, h) = (image.width() as usize, image.height() as usize);
@@ -277,47 +285,62 @@ pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
     }
     let raw = image.as_raw();
     let stride = w * 3;
-    // Horizontal pass: weights 1 2 1, so each value is at most 4 x 255. The interior is a
-    // plain loop over byte offsets (a neighbour is 3 bytes away) that the compiler
-    // vectorises; only the first and last pixel clamp.
-    let mut across = vec![0u16; stride * h];
-    across
-        .par_chunks_mut(stride)
-        .zip(raw.par_chunks(stride))
-        .for_each(|(out, row)| {
-            let at = |i: usize| u16::from(row[i]);
-            for k in 0..3 {
-                let last = stride - 3 + k;
-                let (right, left) = ((k + 3).min(last), last.saturating_sub(3).max(k));
-                out[k] = 3 * at(k) + at(right);
-                out[last] = at(left) + 3 * at(last);
+    let mut out = vec![0u8; stride * h];
+    out.par_chunks_mut(stride * LOW_PASS_BLOCK_ROWS)
+        .enumerate()
+        .for_each_init(Vec::new, |across: &mut Vec<u16>, (block, rows_out)| {
+            let first = block * LOW_PASS_BLOCK_ROWS;
+            let rows = rows_out.len() / stride;
+            // Horizontal pass of rows first - 1 ..= first + rows, clamped to the image.
+            across.clear();
+            across.resize(stride * (rows + 2), 0);
+            for (j, dst) in across.chunks_exact_mut(stride).enumerate() {
+                let y = (first + j).saturating_sub(1).min(h - 1);
+                binomial_row(&raw[y * stride..(y + 1) * stride], dst);
             }
-            if w > 2 {
-                for ((o, l), (c, r)) in out[3..stride - 3]
-                    .iter_mut()
-                    .zip(&row[..stride - 6])
-                    .zip(row[3..stride - 3].iter().zip(&row[6..]))
-                {
-                    *o = u16::from(*l) + 2 * u16::from(*c) + u16::from(*r);
+            // Vertical pass: at most 16 x 255, then / 16 rounded.
+            for (r, row) in rows_out.chunks_exact_mut(stride).enumerate() {
+                let (a, b, c) = (
+                    &across[r * stride..(r + 1) * stride],
+                    &across[(r + 1) * stride..(r + 2) * stride],
+                    &across[(r + 2) * stride..(r + 3) * stride],
+                );
+                for (o, (a, (b, c))) in row.iter_mut().zip(a.iter().zip(b.iter().zip(c))) {
+                    // At most 16 x 255 + 8: fits u16.
+                    *o = ((a + 2 * b + c + BINOMIAL_HALF) / BINOMIAL_SUM) as u8;
                 }
             }
         });
-    // Vertical pass: at most 16 x 255, then / 16 rounded.
-    let mut out = vec![0u8; stride * h];
-    out.par_chunks_mut(stride).enumerate().for_each(|(y, row)| {
-        let (up, down) = (y.saturating_sub(1), (y + 1).min(h - 1));
-        let (a, b, c) = (
-            &across[up * stride..(up + 1) * stride],
-            &across[y * stride..(y + 1) * stride],
-            &across[down * stride..(down + 1) * stride],
-        );
-        for (o, (a, (b, c))) in row.iter_mut().zip(a.iter().zip(b.iter().zip(c))) {
-            // At most 16 x 255 + 8: fits u16.
-            *o = ((a + 2 * b + c + BINOMIAL_HALF) / BINOMIAL_SUM) as u8;
-        }
-    });
     // `out` has exactly the input's size, so this cannot fail; fall back to the input.
     RgbImage::from_raw(image.width(), image.height(), out).unwrap_or_else(|| image.clone())
+}
+
+/// Rows per parallel block of [`optical_low_pass`]: 32 rows of an 800-pixel photo keep the
+/// job's buffer at 160 kB (in cache) and give about 30 blocks to balance.
+const LOW_PASS_BLOCK_ROWS: usize = 32;
+
+/// One RGB row's horizontal [1, 2, 1] pass (weights summing to 4, so each value is at most
+/// 4 x 255), the ends clamped. The interior is a plain loop over byte offsets (a
+/// neighbour is 3 bytes away) that the compiler vectorises; only the first and last pixel
+/// clamp.
+fn binomial_row(row: &[u8], out: &mut [u16]) {
+    let stride = row.len();
+    let at = |i: usize| u16::from(row[i]);
+    for k in 0..3 {
+        let last = stride - 3 + k;
+        let (right, left) = ((k + 3).min(last), last.saturating_sub(3).max(k));
+        out[k] = 3 * at(k) + at(right);
+        out[last] = at(left) + 3 * at(last);
+    }
+    if stride > 6 {
+        for ((o, l), (c, r)) in out[3..stride - 3]
+            .iter_mut()
+            .zip(&row[..stride - 6])
+            .zip(row[3..stride - 3].iter().zip(&row[6..]))
+        {
+            *o = u16::from(*l) + 2 * u16::from(*c) + u16::from(*r);
+        }
+    }
 }
 
 /// The 3 x 3 binomial kernel's total weight (4 x 4) and half of it, for rounding.
@@ -345,6 +368,36 @@ mod tests {
         assert_eq!(out.get_pixel(4, 2).0, [150, 75, 30]);
         // The borders are clamped, not darkened.
         assert_eq!(out.get_pixel(8, 0).0, [200, 100, 40]);
+    }
+
+    #[test]
+    fn the_blocked_low_pass_equals_the_kernel_applied_pixel_by_pixel() {
+        // Rows spanning several blocks and a partial last block; odd, small width.
+        let (w, h) = (7u32, 2 * LOW_PASS_BLOCK_ROWS as u32 + 5);
+        let img = RgbImage::from_fn(w, h, |x, y| {
+            image::Rgb([
+                (x * 37 + y * 11) as u8,
+                (x * y * 7) as u8,
+                ((x ^ y) * 29) as u8,
+            ])
+        });
+        let out = optical_low_pass(&img);
+        let at = |x: i64, y: i64, k: usize| {
+            let (x, y) = (x.clamp(0, i64::from(w) - 1), y.clamp(0, i64::from(h) - 1));
+            u32::from(img.get_pixel(x as u32, y as u32).0[k])
+        };
+        for (x, y, p) in out.enumerate_pixels() {
+            let (x, y) = (i64::from(x), i64::from(y));
+            for k in 0..3 {
+                let mut sum = 0;
+                for (dy, wy) in [(-1, 1), (0, 2), (1, 1)] {
+                    for (dx, wx) in [(-1, 1), (0, 2), (1, 1)] {
+                        sum += wy * wx * at(x + dx, y + dy, k);
+                    }
+                }
+                assert_eq!(u32::from(p.0[k]), (sum + 8) / 16, "{x} {y} {k}");
+            }
+        }
     }
 
     #[test]
@@ -408,14 +461,14 @@ mod tests {
             jpeg_quality: None,
             noise_seed: 1,
         };
-        assert_eq!(none.apply(&img), img);
+        assert_eq!(none.apply(img.clone()), img);
         let noisy = Effects {
             noise_sd: 4.0,
             ..none
         };
-        let out = noisy.apply(&img);
+        let out = noisy.apply(img.clone());
         assert_ne!(out, img);
-        assert_eq!(out, noisy.apply(&img), "seeded");
+        assert_eq!(out, noisy.apply(img.clone()), "seeded");
         let mean: f64 = out.pixels().map(|p| f64::from(p.0[0])).sum::<f64>() / 1024.0;
         assert!((mean - 100.0).abs() < 0.6, "{mean}");
     }
