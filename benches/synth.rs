@@ -1,6 +1,7 @@
 //! Speed of `facefit synth`: subject pairs per second at 800 x 1000 per view, the clean
 //! and the hard preset, everything but the file writes (identity, texture, both renders,
-//! flaws, encoding, truth; the set's texture plan is made once, outside, as the CLI does).
+//! flaws, encoding, truth; the set's texture plan is made once, outside, and each finished
+//! subject's frames are handed back for the next, as the CLI does).
 //!
 //! Two figures per preset, so "pairs per second" is never ambiguous:
 //! - `one ... pair, 1 thread`: one subject at a time in a one-thread rayon pool; the
@@ -52,7 +53,14 @@ fn bench_pairs(c: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     index += 1;
-                    one.install(|| maker.subject(1, index))
+                    one.install(|| {
+                        maker.subject(1, index).map(|s| {
+                            let bytes = s.photos[0].bytes.len();
+                            // As the CLI does: the next subject renders into its frames.
+                            maker.recycle(s);
+                            bytes
+                        })
+                    })
                 })
             },
         );
@@ -67,7 +75,13 @@ fn bench_pairs(c: &mut Criterion) {
                     two.install(|| {
                         (first..first + BATCH)
                             .into_par_iter()
-                            .map(|i| maker.subject(1, i).map(|s| s.photos[0].bytes.len()))
+                            .map(|i| {
+                                maker.subject(1, i).map(|s| {
+                                    let bytes = s.photos[0].bytes.len();
+                                    maker.recycle(s);
+                                    bytes
+                                })
+                            })
                             .collect::<Vec<_>>()
                     })
                 })

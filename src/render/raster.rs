@@ -469,6 +469,32 @@ fn to_byte(c: f32) -> u8 {
 /// [`Error::Setting`] for an unusable camera or setting, or a mesh whose triangles or
 /// attributes do not match its vertices (naming the mesh and the triangle).
 pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Result<Frame> {
+    render_reusing(meshes, camera, settings, Frame::empty())
+}
+
+impl Frame {
+    /// A frame of no pixels, holding no memory.
+    pub fn empty() -> Frame {
+        Frame {
+            color: RgbImage::new(0, 0),
+            depth: Vec::new(),
+        }
+    }
+}
+
+/// [`render`] into the memory of a finished frame (of any size; its pixels are all
+/// overwritten). A photo's colour and depth are 9 MB at 800 x 1000, and fresh memory
+/// costs a page fault per 4 kB on first touch: a tenth of a synthetic photo's time, which
+/// reusing one frame's buffers for the next saves. The result is the same as [`render`]'s.
+///
+/// # Errors
+/// As [`render`].
+pub fn render_reusing(
+    meshes: &[Mesh],
+    camera: &Camera,
+    settings: &RenderSettings,
+    reuse: Frame,
+) -> Result<Frame> {
     camera.validate()?;
     validate_settings(settings)?;
     for (i, m) in meshes.iter().enumerate() {
@@ -587,11 +613,19 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
     };
 
     let row_len = width as usize * 3;
-    let mut color = vec![0u8; row_len * height as usize];
-    // Every pixel's depth is written by its band, so this is only an allocation: zeroed
+    // Every pixel's colour and depth is written by its band, so the buffers' old contents
+    // do not matter: a reused buffer of the right size is taken as it is, otherwise zeroed
     // pages from the system, touched first by the band that fills them, in parallel (an
     // infinity fill here was a serial 8 MB pass and a twentieth of a photo's time).
-    let mut depth = vec![0.0; width as usize * height as usize];
+    let pixels = width as usize * height as usize;
+    let mut color = reuse.color.into_raw();
+    if color.len() != pixels * 3 {
+        color = vec![0u8; pixels * 3];
+    }
+    let mut depth = reuse.depth;
+    if depth.len() != pixels {
+        depth = vec![0.0; pixels];
+    }
     color
         .par_chunks_mut(row_len * band_rows as usize)
         .zip(depth.par_chunks_mut(width as usize * band_rows as usize))
@@ -1078,6 +1112,34 @@ mod tests {
         (0..frame.color.width())
             .filter(|&x| frame.color.get_pixel(x, row).0 != [0, 0, 0])
             .count() as u32
+    }
+
+    #[test]
+    fn rendering_into_a_used_frame_gives_the_fresh_render() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 20.0, 12, 16);
+        let wall = plane([-30.0, 30.0], [-30.0, 30.0], -5.0, 2, 2);
+        let cam = Camera::front(70, 50, 1.0, PixelPoint::new(35.0, 25.0));
+        let scene = [flat(&ball, RED), flat(&wall, BLUE)];
+        let fresh = render(&scene, &cam, &exact(1)).unwrap();
+        // A used frame of the same size (other pixels) and one of another size.
+        let other = Camera::front(70, 50, 2.0, PixelPoint::new(10.0, 10.0));
+        let same_size = render(&[flat(&wall, WHITE)], &other, &exact(1)).unwrap();
+        let bigger = render(
+            &scene,
+            &Camera::front(90, 90, 1.0, PixelPoint::default()),
+            &exact(1),
+        )
+        .unwrap();
+        for used in [same_size, bigger, Frame::empty()] {
+            let again = render_reusing(&scene, &cam, &exact(1), used).unwrap();
+            assert_eq!(again.color, fresh.color);
+            assert!(again
+                .depth
+                .iter()
+                .zip(&fresh.depth)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+            assert_eq!(again.depth.len(), fresh.depth.len());
+        }
     }
 
     #[test]

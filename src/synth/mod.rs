@@ -40,7 +40,7 @@ use crate::model::FaceModel;
 use crate::muscle::{deform, Contractions};
 use crate::render::camera::Camera;
 use crate::render::raster::{
-    render, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
+    render_reusing, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
     RenderSettings, Shading,
 };
 use crate::render::shapes::{uv_sphere, Shape};
@@ -52,9 +52,12 @@ use rayon::prelude::*;
 use rng::{Rng, Stream};
 use serde::Serialize;
 use serde_json::json;
-use shot::{optical_low_pass, sample_camera, sample_facing, CameraRanges, EffectRanges, Effects};
+use shot::{
+    optical_low_pass_into, sample_camera, sample_facing, CameraRanges, EffectRanges, Effects,
+};
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 /// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
 /// different people or photos.
@@ -410,6 +413,43 @@ pub struct Synthesiser<'a> {
     plan: TexturePlan,
     /// The mask's outer border ([`head::outer_border`]), where the skin skirt starts.
     border: Vec<(u32, u32)>,
+    /// Big buffers of finished subjects ([`Synthesiser::recycle`]) for the next ones.
+    spares: Spares,
+}
+
+/// Frames and photo buffers handed back by [`Synthesiser::recycle`], taken by the next
+/// subjects: reused memory costs no page faults (fresh, a tenth of a subject's time).
+/// Shared by the set's worker threads under a lock held only to push or pop.
+#[derive(Default)]
+struct Spares {
+    frames: Mutex<Vec<Frame>>,
+    images: Mutex<Vec<Vec<u8>>>,
+}
+
+/// Most spare frames (and photo buffers) kept: two views for each of up to eight
+/// subjects in flight at once; more would only hold memory.
+const MAX_SPARES: usize = 16;
+
+impl Spares {
+    fn frame(&self) -> Frame {
+        let spare = self.frames.lock().ok().and_then(|mut f| f.pop());
+        spare.unwrap_or_else(Frame::empty)
+    }
+
+    fn image(&self) -> Vec<u8> {
+        let spare = self.images.lock().ok().and_then(|mut f| f.pop());
+        spare.unwrap_or_default()
+    }
+
+    /// Keeps `item` in `pool` unless the pool is full (or its lock poisoned: a pool is
+    /// only an optimisation).
+    fn keep<T>(pool: &Mutex<Vec<T>>, item: T) {
+        if let Ok(mut p) = pool.lock() {
+            if p.len() < MAX_SPARES {
+                p.push(item);
+            }
+        }
+    }
 }
 
 impl<'a> Synthesiser<'a> {
@@ -429,7 +469,16 @@ impl<'a> Synthesiser<'a> {
             config: config.clone(),
             plan: TexturePlan::new(generic, config.texture_size),
             border: head::outer_border(&generic.triangles),
+            spares: Spares::default(),
         })
+    }
+
+    /// Hands a finished subject's frames back so the next subjects render into their
+    /// memory (the result is the same; only the page faults of fresh memory are saved).
+    pub fn recycle(&self, subject: SynthSubject) {
+        for photo in subject.photos {
+            Spares::keep(&self.spares.frames, photo.frame);
+        }
     }
 
     /// Makes subject `index` of the set made with `seed`.
@@ -596,12 +645,15 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         if let Some(key) = settings.lighting.lights.first_mut() {
             key.direction = light;
         }
-        let frame = render(&meshes, &camera, &settings)?;
+        let frame = render_reusing(&meshes, &camera, &settings, maker.spares.frame())?;
         let flawed = match config.low_pass {
             LowPass::Off => effects.apply(frame.color.clone()),
-            LowPass::Binomial => effects.apply(optical_low_pass(&frame.color)),
+            LowPass::Binomial => {
+                effects.apply(optical_low_pass_into(&frame.color, maker.spares.image()))
+            }
         };
         let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
+        Spares::keep(&maker.spares.images, flawed.into_raw());
         records.push((choice, effects, [light.x, light.y, light.z]));
         photos.push(SynthPhoto {
             view,
@@ -896,6 +948,7 @@ pub fn write_set(
             } else {
                 None
             };
+            maker.recycle(subject);
             Ok((folder, thumbs))
         })
         .collect();

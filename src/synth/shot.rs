@@ -278,6 +278,12 @@ fn sensor_normal(rng: &mut Rng) -> f32 {
 /// a whole-image intermediate (5 MB for a photo) cost more in fresh pages than the
 /// arithmetic.
 pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
+    optical_low_pass_into(image, Vec::new())
+}
+
+/// [`optical_low_pass`] into the memory of `reuse` (any length; every byte is
+/// overwritten), which saves a fresh buffer's page faults when photos are made in a row.
+pub fn optical_low_pass_into(image: &RgbImage, reuse: Vec<u8>) -> RgbImage {
     use rayon::prelude::*;
     let (w, h) = (image.width() as usize, image.height() as usize);
     if w == 0 || h == 0 {
@@ -285,7 +291,10 @@ pub fn optical_low_pass(image: &RgbImage) -> RgbImage {
     }
     let raw = image.as_raw();
     let stride = w * 3;
-    let mut out = vec![0u8; stride * h];
+    let mut out = reuse;
+    if out.len() != stride * h {
+        out = vec![0u8; stride * h];
+    }
     out.par_chunks_mut(stride * LOW_PASS_BLOCK_ROWS)
         .enumerate()
         .for_each_init(Vec::new, |across: &mut Vec<u16>, (block, rows_out)| {
@@ -382,6 +391,8 @@ mod tests {
             ])
         });
         let out = optical_low_pass(&img);
+        let reused = optical_low_pass_into(&img, vec![7; img.as_raw().len()]);
+        assert_eq!(reused, out, "a used buffer gives the same picture");
         let at = |x: i64, y: i64, k: usize| {
             let (x, y) = (x.clamp(0, i64::from(w) - 1), y.clamp(0, i64::from(h) - 1));
             u32::from(img.get_pixel(x as u32, y as u32).0[k])

@@ -178,6 +178,31 @@ fn the_same_seed_gives_the_same_bytes_and_another_seed_another_person() {
 }
 
 #[test]
+fn a_subject_made_in_recycled_buffers_is_the_subject_made_fresh() {
+    let generic = bundled_generic().unwrap();
+    let library = ExpressionSet::bundled().unwrap();
+    for preset in [Preset::Clean, Preset::Hard] {
+        let config = small(preset);
+        let maker = Synthesiser::new(&generic, &library, &config).unwrap();
+        // Subject 4 after subject 2's frames and photo buffers were handed back.
+        maker.recycle(maker.subject(77, 2).unwrap());
+        let reused = maker.subject(77, 4).unwrap();
+        let fresh = make(&config, 77, 4);
+        for (p, q) in reused.photos.iter().zip(&fresh.photos) {
+            assert!(p.bytes == q.bytes, "{preset:?} {} photo differs", p.view);
+            assert_eq!(p.frame.color, q.frame.color);
+            assert!(p
+                .frame
+                .depth
+                .iter()
+                .zip(&q.frame.depth)
+                .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+        assert_eq!(truth_text(&reused), truth_text(&fresh));
+    }
+}
+
+#[test]
 fn identities_vary_across_the_anthropometric_range() {
     let generic = bundled_generic().unwrap();
     let ex = |m: &FaceModel| {
