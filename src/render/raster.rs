@@ -242,6 +242,8 @@ struct Setup {
     /// depth pass steps the weights across a span instead of evaluating three edge
     /// functions per sample.
     step: [f64; 3],
+    /// Where each edge cuts a row ([`row_span`]).
+    bounds: [EdgeBound; 3],
 }
 
 impl Setup {
@@ -261,6 +263,7 @@ impl Setup {
             front_facing: area < 0.0,
             // d edge(a, b, px, py) / d px = -(b.y - a.y), per edge of `barycentrics`.
             step: [(1, 2), (2, 0), (0, 1)].map(|(a, b)| -(v[b][1] - v[a][1]) * inv_area),
+            bounds: edge_bounds(&v, inv_area),
         })
     }
 
@@ -681,30 +684,56 @@ fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
     (b[0] - a[0]) * (py - a[1]) - (b[1] - a[1]) * (px - a[0])
 }
 
-/// Samples tested beyond each end of a row's computed span: the span comes from a
-/// division, the exact test from the edge functions, and they may round apart.
+/// Samples tested beyond each end of a row's computed span: the span comes from the
+/// edges' slopes, the exact test from the edge functions, and they may round apart.
 const SPAN_MARGIN: f64 = 1.0;
 /// Height of an edge (samples) below which its crossing with a row is not used to cut
 /// the row's span.
 const NEAR_HORIZONTAL: f64 = 1e-6;
 
-/// The x range (sample coordinates) of row `py` where all three barycentric weights of
-/// triangle `v` are non-negative, or `None` when the row misses it.
-fn row_span(v: &[[f64; 4]; 3], py: f64, inv_area: f64) -> Option<(f64, f64)> {
-    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    for (a, b) in [(&v[1], &v[2]), (&v[2], &v[0]), (&v[0], &v[1])] {
-        // A nearly horizontal edge's crossing is ill-conditioned: leave it to the exact
-        // test rather than risk cutting the span short.
-        if (b[1] - a[1]).abs() < NEAR_HORIZONTAL {
-            continue;
+/// Which end of a row's span an edge bounds, and where it crosses row `py`:
+/// `x = x0 + slope * (py - y0)`. Made once per triangle so that finding a row's span is
+/// three multiply-adds, not three divisions.
+#[derive(Clone, Copy)]
+enum EdgeBound {
+    /// Nearly horizontal: its crossing is ill-conditioned, left to the exact test rather
+    /// than risk cutting the span short.
+    None,
+    /// The weight grows to the right: the span starts at the crossing.
+    Left { x0: f64, y0: f64, slope: f64 },
+    /// The weight falls to the right: the span ends at the crossing.
+    Right { x0: f64, y0: f64, slope: f64 },
+}
+
+/// The three edges' bounds of triangle `v` (the edges of [`Setup::barycentrics`]).
+fn edge_bounds(v: &[[f64; 4]; 3], inv_area: f64) -> [EdgeBound; 3] {
+    [(1, 2), (2, 0), (0, 1)].map(|(i, j)| {
+        let (a, b) = (&v[i], &v[j]);
+        let dy = b[1] - a[1];
+        if dy.abs() < NEAR_HORIZONTAL {
+            return EdgeBound::None;
         }
-        // The weight along the row: alpha + beta * px.
-        let alpha = ((b[0] - a[0]) * (py - a[1]) + (b[1] - a[1]) * a[0]) * inv_area;
-        let beta = -(b[1] - a[1]) * inv_area;
-        if beta > 0.0 {
-            lo = lo.max(-alpha / beta);
+        // The weight along a row is alpha + beta * px with beta = -dy * inv_area; it is
+        // zero where the row meets the edge's line.
+        let (x0, y0, slope) = (a[0], a[1], (b[0] - a[0]) / dy);
+        if -dy * inv_area > 0.0 {
+            EdgeBound::Left { x0, y0, slope }
         } else {
-            hi = hi.min(-alpha / beta);
+            EdgeBound::Right { x0, y0, slope }
+        }
+    })
+}
+
+/// The x range (sample coordinates) of row `py` where all three barycentric weights of a
+/// triangle with edge bounds `bounds` are non-negative, or `None` when the row misses it.
+#[inline(always)]
+fn row_span(bounds: &[EdgeBound; 3], py: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+    for bound in bounds {
+        match *bound {
+            EdgeBound::None => {}
+            EdgeBound::Left { x0, y0, slope } => lo = lo.max(x0 + slope * (py - y0)),
+            EdgeBound::Right { x0, y0, slope } => hi = hi.min(x0 + slope * (py - y0)),
         }
     }
     (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
@@ -869,7 +898,7 @@ impl Band<'_> {
             // Only the row's span inside the triangle (and a sample either side for
             // rounding) goes through the exact test below: walking the whole bounding box
             // was most of a frame's time, and the exact test keeps every pixel as it was.
-            let Some((lo, hi)) = row_span(v, py, s.inv_area) else {
+            let Some((lo, hi)) = row_span(&s.bounds, py) else {
                 continue;
             };
             // (An unbounded end, +-infinity, saturates in the casts and is then clipped.)

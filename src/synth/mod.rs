@@ -424,6 +424,8 @@ pub struct Synthesiser<'a> {
 struct Spares {
     frames: Mutex<Vec<Frame>>,
     images: Mutex<Vec<Vec<u8>>>,
+    /// Encoded photos' buffers.
+    bytes: Mutex<Vec<Vec<u8>>>,
 }
 
 /// Most spare frames (and photo buffers) kept: two views for each of up to eight
@@ -438,6 +440,11 @@ impl Spares {
 
     fn image(&self) -> Vec<u8> {
         let spare = self.images.lock().ok().and_then(|mut f| f.pop());
+        spare.unwrap_or_default()
+    }
+
+    fn bytes(&self) -> Vec<u8> {
+        let spare = self.bytes.lock().ok().and_then(|mut f| f.pop());
         spare.unwrap_or_default()
     }
 
@@ -473,11 +480,12 @@ impl<'a> Synthesiser<'a> {
         })
     }
 
-    /// Hands a finished subject's frames back so the next subjects render into their
-    /// memory (the result is the same; only the page faults of fresh memory are saved).
+    /// Hands a finished subject's frames and photo bytes back so the next subjects render
+    /// and encode into their memory (the result is the same; only the page faults of fresh memory are saved).
     pub fn recycle(&self, subject: SynthSubject) {
         for photo in subject.photos {
             Spares::keep(&self.spares.frames, photo.frame);
+            Spares::keep(&self.spares.bytes, photo.bytes);
         }
     }
 
@@ -652,7 +660,13 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
                 effects.apply(optical_low_pass_into(&frame.color, maker.spares.image()))
             }
         };
-        let bytes = encode(&flawed, config.format, effects.jpeg_quality, &id)?;
+        let bytes = encode(
+            &flawed,
+            config.format,
+            effects.jpeg_quality,
+            &id,
+            maker.spares.bytes(),
+        )?;
         Spares::keep(&maker.spares.images, flawed.into_raw());
         records.push((choice, effects, [light.x, light.y, light.z]));
         photos.push(SynthPhoto {
@@ -791,7 +805,15 @@ fn truth_file(
     LandmarkFile::new(id, views, points)
 }
 
-fn encode(image: &RgbImage, format: PhotoFormat, jpeg: Option<u8>, id: &str) -> Result<Vec<u8>> {
+/// Encodes `image` into `reuse`'s memory (its old bytes are dropped; a recycled buffer
+/// has room for a photo, so the file does not grow by reallocation and copying).
+fn encode(
+    image: &RgbImage,
+    format: PhotoFormat,
+    jpeg: Option<u8>,
+    id: &str,
+    reuse: Vec<u8>,
+) -> Result<Vec<u8>> {
     let fail = |e: image::ImageError| Error::Image {
         path: PathBuf::from(id),
         message: format!("cannot encode the photo: {e}"),
@@ -820,7 +842,8 @@ fn encode(image: &RgbImage, format: PhotoFormat, jpeg: Option<u8>, id: &str) -> 
                 }
                 None => image,
             };
-            let mut bytes = Vec::new();
+            let mut bytes = reuse;
+            bytes.clear();
             let encoder = image::codecs::png::PngEncoder::new_with_quality(
                 &mut bytes,
                 image::codecs::png::CompressionType::Fast,
