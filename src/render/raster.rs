@@ -12,8 +12,10 @@
 //! Speed: shading is deferred. The depth pass keeps only a depth and an 8-byte
 //! (mesh, triangle) id per sample, walking each triangle's rows over the span its edges
 //! allow; once a band's triangles are in, each sample's final surface is shaded once, its
-//! weights recomputed from the triangle's set-up with the depth pass's own arithmetic. The
-//! per-triangle set-up (vertices, inverse area, culling) is made once per render.
+//! weights recomputed from the triangle's set-up (the depth pass steps them along each row
+//! span from an exact value at its start). The per-triangle set-up (vertices, inverse area,
+//! per-sample weight steps, edge slopes, culling) is made once per render, and a finished
+//! frame's buffers can be rendered into again ([`render_reusing`]).
 
 use super::camera::{Camera, NEAR_MM};
 use crate::error::{Error, Result};

@@ -481,7 +481,8 @@ impl<'a> Synthesiser<'a> {
     }
 
     /// Hands a finished subject's frames and photo bytes back so the next subjects render
-    /// and encode into their memory (the result is the same; only the page faults of fresh memory are saved).
+    /// and encode into their memory: the results are the same, only the page faults of
+    /// fresh memory are saved.
     pub fn recycle(&self, subject: SynthSubject) {
         for photo in subject.photos {
             Spares::keep(&self.spares.frames, photo.frame);
@@ -805,8 +806,9 @@ fn truth_file(
     LandmarkFile::new(id, views, points)
 }
 
-/// Encodes `image` into `reuse`'s memory (its old bytes are dropped; a recycled buffer
-/// has room for a photo, so the file does not grow by reallocation and copying).
+/// Encodes `image`; a PNG goes into `reuse`'s memory (its old bytes are dropped; a
+/// recycled buffer has room for a photo, so the file does not grow by reallocation and
+/// copying).
 fn encode(
     image: &RgbImage,
     format: PhotoFormat,
