@@ -96,6 +96,12 @@ pub struct DirectionalLight {
 pub struct Lighting {
     /// Intensity everywhere, also in shadow.
     pub ambient: f64,
+    /// How much of the ambient comes from above (0 = even from every direction, 1 = all
+    /// from the sky): a surface facing up gets all of `ambient`, facing sideways `1 - sky
+    /// / 2` of it, facing down `1 - sky`, as under a ceiling or the open sky. It darkens
+    /// what faces the floor (under the jaw, the nose, the brow) without casting shadows.
+    /// "Up" is the model's +y whatever the light frame.
+    pub sky: f64,
     /// The directional lights.
     pub lights: Vec<DirectionalLight>,
     /// The frame `lights` are given in.
@@ -107,12 +113,13 @@ pub struct Lighting {
 }
 
 impl Default for Lighting {
-    /// Ambient 0.35 plus a key light 0.7 from upper left in front of the camera, a soft
-    /// portrait light that models shape without black shadows; a faint highlight (0.08,
-    /// exponent 24) as skin has.
+    /// Ambient 0.35 (even, no sky term) plus a key light 0.7 from upper left in front of
+    /// the camera, a soft portrait light that models shape without black shadows; a faint
+    /// highlight (0.08, exponent 24) as skin has.
     fn default() -> Self {
         Self {
             ambient: 0.35,
+            sky: 0.0,
             lights: vec![DirectionalLight {
                 direction: Vector3::new(-0.4, 0.5, 1.0),
                 intensity: 0.7,
@@ -313,6 +320,7 @@ impl ResolvedLights {
 /// Lights resolved into model space.
 struct ResolvedLights {
     ambient: f64,
+    sky: f64,
     /// Direction towards each light (unit), its intensity, and the Blinn-Phong half vector
     /// between it and the direction to the camera (the same for every sample: exact for
     /// orthographic, the long-lens approximation for perspective).
@@ -506,6 +514,7 @@ pub fn render(meshes: &[Mesh], camera: &Camera, settings: &RenderSettings) -> Re
     };
     let lights = ResolvedLights {
         ambient: lighting.ambient,
+        sky: lighting.sky.clamp(0.0, 1.0),
         lights: lighting
             .lights
             .iter()
@@ -843,7 +852,9 @@ impl Band<'_> {
             n = -n;
         }
         let lights = self.lights;
-        let mut diffuse = lights.ambient;
+        // The sky term: the normal's up component takes the ambient from (1 - sky) facing
+        // down to 1 facing up.
+        let mut diffuse = lights.ambient * (1.0 - lights.sky * 0.5 * (1.0 - n.y));
         let mut highlight = 0.0;
         for (dir, intensity, half) in &lights.lights {
             let ndl = n.dot(dir);
@@ -1292,6 +1303,7 @@ mod tests {
         let settings = RenderSettings {
             lighting: Lighting {
                 ambient: 0.1,
+                sky: 0.0,
                 lights: vec![DirectionalLight {
                     direction: Vector3::new(1.0, 0.0, 0.0),
                     intensity: 0.8,
@@ -1310,6 +1322,42 @@ mod tests {
         let ambient = (0.1 * 255.0_f64).round() as u8;
         assert!(at(40).abs_diff(ambient) <= 3, "{}", at(40));
         assert!(at(12).abs_diff(ambient) <= 1, "{}", at(12));
+    }
+
+    #[test]
+    fn a_sky_ambient_lights_what_faces_up_and_leaves_what_faces_down_dark() {
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32);
+        let mesh = Mesh {
+            positions: &ball.positions,
+            triangles: &ball.triangles,
+            material: Material::Flat(WHITE),
+            shading: Shading::Lit,
+        };
+        let lit = |sky: f64| {
+            let settings = RenderSettings {
+                lighting: Lighting {
+                    ambient: 0.5,
+                    sky,
+                    lights: Vec::new(),
+                    frame: LightFrame::Model,
+                    specular: 0.0,
+                    shininess: 1.0,
+                },
+                ..exact(1)
+            };
+            let cam = Camera::front(80, 80, 1.0, PixelPoint::new(40.0, 40.0));
+            let frame = render(std::slice::from_ref(&mesh), &cam, &settings).unwrap();
+            // Near the top (normal up), the centre (facing the camera), near the bottom.
+            [14, 40, 66].map(|row| frame.color.get_pixel(40, row).0[0])
+        };
+        // Without the sky term the ambient is even.
+        let even = lit(0.0);
+        assert!(even.iter().all(|&v| v.abs_diff(128) <= 1), "{even:?}");
+        // All from above: half the ambient facing sideways, little facing down.
+        let [top, centre, bottom] = lit(1.0);
+        assert!(top > 105, "{top}");
+        assert!(centre.abs_diff(64) <= 3, "{centre}");
+        assert!(bottom < 20, "{bottom}");
     }
 
     #[test]

@@ -63,7 +63,9 @@ const LASH: [f64; 3] = [28.0, 22.0, 20.0];
 pub struct AppearanceRanges {
     /// Probability that a subject has hair (the rest are shaved or bald).
     pub hair_probability: f64,
-    /// Probability of a fringe over the forehead, given hair.
+    /// Probability that the hair is cropped short, given hair.
+    pub cropped_probability: f64,
+    /// Probability of a fringe over the forehead, given full hair.
     pub fringe_probability: f64,
     /// Lowest fringe edge above the brow peak, mm (0 reaches the brows).
     pub fringe_min_above_brow_mm: f64,
@@ -76,27 +78,40 @@ pub struct AppearanceRanges {
     pub light_intensity: [f64; 2],
     /// Ambient intensity range.
     pub ambient: [f64; 2],
+    /// Range of the ambient's share from above ([`crate::render::raster::Lighting::sky`]).
+    pub sky: [f64; 2],
+    /// Range of the fill light's intensity as a fraction of the key's.
+    pub fill_ratio: [f64; 2],
     /// Least sideways component of the profile's key light towards the nose (camera axes,
     /// the toward-camera component being 1); see [`super::light_for`].
     pub profile_key_lead: f64,
 }
 
 impl Default for AppearanceRanges {
-    /// The clean preset: most people with hair (85%), a third of them with a fringe that
-    /// stops at least 12 mm above the brows so the brows stay readable; a portrait key
-    /// light from up to 35 degrees aside and 30 up (0.55 to 0.85) with ambient 0.28 to 0.42,
-    /// the range of ordinary studio and window light. The profile's key light leads by 0.3
-    /// (17 degrees) towards the nose: lit from the face's front, OpenCV's profile cascade
-    /// found 50% of 48 clean profiles against 35% with the light on either side.
+    /// The clean preset: most people with hair (85%, a fifth of them cropped), a third of
+    /// the others with a fringe that stops at least 12 mm above the brows so the brows stay
+    /// readable. Light as in a portrait studio: a key light from up to 35 degrees aside and
+    /// 30 up (0.6 to 0.9), a fill from the camera's other side at a quarter to nearly half
+    /// the key (key-to-fill ratios of 2:1 to 4:1, the photographer's usual range) and an
+    /// ambient of 0.22 to 0.32 coming 40% to 70% from above (so what faces down, under the
+    /// jaw, nose and brows, falls darker). The profile's key light leads by 1.5 (at least
+    /// 56 degrees from the camera) towards the nose: the face's front is lit and the back of
+    /// the head falls off, as photographers light a profile. Over the first 48 clean
+    /// profiles of seed 1, OpenCV's profile cascade found 48% with this lead against 46% at
+    /// 0.8 and 35% at 2.5 (and 50% of 48 at 0.3 against 35% with the light on either side,
+    /// before the fill and sky terms).
     fn default() -> Self {
         Self {
             hair_probability: 0.85,
+            cropped_probability: CROPPED_PROBABILITY,
             fringe_probability: 0.35,
             fringe_min_above_brow_mm: 12.0,
             fringe_max_above_brow_mm: FRINGE_HIGHEST_MM,
             light_spread: [0.7, 0.6],
-            light_intensity: [0.55, 0.85],
-            ambient: [0.28, 0.42],
+            light_intensity: [0.6, 0.9],
+            ambient: [0.22, 0.32],
+            sky: [0.4, 0.7],
+            fill_ratio: [0.25, 0.45],
             profile_key_lead: PROFILE_KEY_LEAD,
         }
     }
@@ -104,23 +119,30 @@ impl Default for AppearanceRanges {
 
 impl AppearanceRanges {
     /// The hard preset: fringes down to the brows, light from far aside or below, dim or
-    /// strong.
+    /// strong, with little or no fill and an ambient from anywhere between mostly even
+    /// and mostly overhead.
     pub fn hard() -> Self {
         Self {
             hair_probability: 0.8,
+            cropped_probability: CROPPED_PROBABILITY,
             fringe_probability: 0.5,
             fringe_min_above_brow_mm: 0.0,
             fringe_max_above_brow_mm: FRINGE_HIGHEST_MM,
             light_spread: [1.6, 1.0],
             light_intensity: [0.35, 1.0],
             ambient: [0.15, 0.5],
+            sky: [0.3, 0.8],
+            fill_ratio: [0.0, 0.4],
             profile_key_lead: PROFILE_KEY_LEAD,
         }
     }
 }
 
+/// A fifth of people with hair wear it cropped short.
+const CROPPED_PROBABILITY: f64 = 0.2;
+
 /// See [`AppearanceRanges::profile_key_lead`].
-const PROFILE_KEY_LEAD: f64 = 0.3;
+const PROFILE_KEY_LEAD: f64 = 1.5;
 
 /// What a background looks like.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -173,6 +195,16 @@ impl Backdrop {
     }
 }
 
+/// How a person's hair is cut.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum HairCut {
+    /// Hair with volume standing off the scalp.
+    Full,
+    /// Cropped short: little volume, the scalp showing through.
+    Cropped,
+}
+
 /// A person's colouring and the photo's light (recorded in truth.json's `synth`).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Appearance {
@@ -190,6 +222,8 @@ pub struct Appearance {
     pub hair: [u8; 3],
     /// Whether the head carries hair; without, the skull is skin-coloured.
     pub has_hair: bool,
+    /// How the hair is cut (meaningful with hair).
+    pub hair_cut: HairCut,
     /// Height of the fringe's edge above the brow peak, mm, when there is a fringe.
     pub fringe_above_brow_mm: Option<f64>,
     /// Brow opacity, 0 to 1.
@@ -206,6 +240,10 @@ pub struct Appearance {
     pub light_intensity: f64,
     /// Ambient intensity.
     pub ambient: f64,
+    /// The ambient's share from above ([`crate::render::raster::Lighting::sky`]).
+    pub sky: f64,
+    /// Fill light intensity as a fraction of the key's (from the other side of the camera).
+    pub fill_ratio: f64,
 }
 
 impl Appearance {
@@ -249,13 +287,22 @@ impl Appearance {
             )
         });
         let brow_density = rng.uniform(0.55, 0.9);
-        let socket_shadow = rng.uniform(0.08, 0.2);
+        let socket_shadow = rng.uniform(SOCKET_SHADOW[0], SOCKET_SHADOW[1]);
         let skin_noise_seed = rng.next_u64();
         let backdrops = [backdrop(rng), backdrop(rng)];
         let [sx, sy] = ranges.light_spread;
         let light_direction = [rng.symmetric(sx), rng.uniform(-0.3 * sy, sy), 1.0];
         let light_intensity = rng.uniform(ranges.light_intensity[0], ranges.light_intensity[1]);
         let ambient = rng.uniform(ranges.ambient[0], ranges.ambient[1]);
+        let sky = rng.uniform(ranges.sky[0], ranges.sky[1]);
+        let fill_ratio = rng.uniform(ranges.fill_ratio[0], ranges.fill_ratio[1]);
+        let hair_cut = if rng.chance(ranges.cropped_probability) {
+            HairCut::Cropped
+        } else {
+            HairCut::Full
+        };
+        // Cropped hair does not reach the forehead.
+        let fringe_above_brow_mm = fringe_above_brow_mm.filter(|_| hair_cut == HairCut::Full);
         Appearance {
             skin_tone,
             skin_lab,
@@ -264,6 +311,7 @@ impl Appearance {
             iris,
             hair,
             has_hair,
+            hair_cut,
             fringe_above_brow_mm,
             brow_density,
             socket_shadow,
@@ -272,9 +320,70 @@ impl Appearance {
             light_direction,
             light_intensity,
             ambient,
+            sky,
+            fill_ratio,
         }
     }
 }
+
+impl Appearance {
+    /// The hair's colour at generic point `p` (mm) of the head: clumps lighter and darker
+    /// at two scales (hair is never a flat block), and for cropped hair the scalp's skin
+    /// showing through.
+    pub fn hair_colour_at(&self, p: &nalgebra::Vector3<f64>) -> [u8; 3] {
+        let clumps = self.hair_noise(p, HAIR_CLUMP_MM);
+        let grain = self.hair_noise(p, HAIR_GRAIN_MM);
+        let f = 1.0
+            + HAIR_CLUMP_CONTRAST * (2.0 * clumps - 1.0)
+            + HAIR_GRAIN_CONTRAST * (2.0 * grain - 1.0);
+        let hair = self.hair.map(|c| to_byte(f64::from(c) * f));
+        match self.hair_cut {
+            HairCut::Full => hair,
+            HairCut::Cropped => {
+                let t = CROPPED_SCALP_SHOWING;
+                [0, 1, 2].map(|k| {
+                    to_byte(f64::from(hair[k]) + t * (f64::from(self.skin[k]) - f64::from(hair[k])))
+                })
+            }
+        }
+    }
+
+    /// The factor on the hair's standing-off ([`super::head::hair_lift`]) at generic point
+    /// `p`: cropped hair lies close; full hair is uneven, fuller in some places than others,
+    /// so its outline against the backdrop is not a smooth ellipse.
+    pub fn hair_volume_at(&self, p: &nalgebra::Vector3<f64>) -> f64 {
+        match self.hair_cut {
+            HairCut::Cropped => CROPPED_VOLUME,
+            HairCut::Full => {
+                let lumps = self.hair_noise(p, HAIR_LUMP_MM);
+                1.0 + HAIR_LUMP_AMPLITUDE * (2.0 * lumps - 1.0)
+            }
+        }
+    }
+
+    /// Smooth noise in [0, 1] over the head at `cell` mm, the person's own: the sum of two
+    /// planes' value noise (sideways-up and front-up) so every side of the head varies.
+    fn hair_noise(&self, p: &nalgebra::Vector3<f64>, cell: f64) -> f64 {
+        let seed = self.skin_noise_seed ^ HAIR_NOISE_SALT;
+        0.5 * (value_noise(seed, p.x / cell, p.y / cell)
+            + value_noise(seed ^ 1, p.z / cell, p.y / cell + 0.5))
+    }
+}
+
+/// Hair clumps and grain on the head: sizes (mm) and brightness half-ranges. The head's
+/// vertices are ~8 mm apart, so the grain is the finest the colours can carry.
+const HAIR_CLUMP_MM: f64 = 28.0;
+const HAIR_GRAIN_MM: f64 = 9.0;
+const HAIR_CLUMP_CONTRAST: f64 = 0.16;
+const HAIR_GRAIN_CONTRAST: f64 = 0.08;
+/// Lumps of the hair's volume: size, mm, and the lift's relative half-range.
+const HAIR_LUMP_MM: f64 = 35.0;
+const HAIR_LUMP_AMPLITUDE: f64 = 0.45;
+/// Cropped hair: how much of the skin shows through, and its lift relative to full hair.
+const CROPPED_SCALP_SHOWING: f64 = 0.35;
+const CROPPED_VOLUME: f64 = 0.2;
+/// Decorrelates the hair's noise from the skin's (same person seed).
+const HAIR_NOISE_SALT: u64 = 0x6861_6972;
 
 /// Highest fringe edge drawn, mm above the brow peak: lower than the mask's top edge
 /// (about 42 mm above the brow peak) so the fringe shows.
@@ -517,20 +626,27 @@ const CANTHUS_SHADOW: f64 = 0.3;
 /// Height of the upper lid's crease above the lid margin, mm (Farkas: 7 to 10 mm above the
 /// lashes in adults; the fold itself sits lower), and its darkening.
 const LID_CREASE_MM: f64 = 4.0;
-const LID_CREASE_SHADOW: f64 = 0.25;
+const LID_CREASE_SHADOW: f64 = 0.3;
+/// Range of the person's eye-socket darkening under the brow ridge
+/// ([`Appearance::socket_shadow`]): the socket is the darkest skin of a lit face.
+const SOCKET_SHADOW: [f64; 2] = [0.1, 0.24];
 /// Darkening of the alar crease: the nose wing's groove, the feature that outlines the
 /// nose in a profile.
 const ALAR_SHADOW: f64 = 0.3;
 /// Soft edge of painted features, mm: about a texel and a half at the default atlas size,
 /// so edges are smooth but sharp at portrait scale.
 const EDGE_MM: f64 = 0.8;
-/// Height of the upper lash line above the lid margin, mm.
-const LASH_MM: f64 = 1.8;
+/// Height of the upper lash line above the lid margin, mm, and its opacity at the margin
+/// (lashes read as a near-black stroke, the eye's outline in a profile).
+const LASH_MM: f64 = 2.0;
+const LASH_OPACITY: f64 = 0.92;
 /// How far the lash line runs on past the outer eye corner, mm: the lashes' outer tuft,
 /// which marks the eye in a profile.
 const LASH_WING_MM: f64 = 5.0;
-/// Height of the lower lid line, mm.
+/// Height of the lower lid line, mm, and its opacity (the lower lashes and the lid's wet
+/// margin, fainter than the upper line).
 const LOWER_LID_MM: f64 = 0.7;
+const LOWER_LID_OPACITY: f64 = 0.5;
 /// Brow thickness at its inner end and at its outer end, mm (Farkas' brow height ~ 6 to
 /// 8 mm medially, tapering laterally).
 const BROW_THICKNESS_MM: [f64; 2] = [7.5, 3.0];
@@ -546,6 +662,13 @@ const HAIRLINE_RISE: f64 = 0.004;
 const SIDEBURN_S_MM: f64 = 102.0;
 /// Lowest point of the sideburns, mm (about the zygion's height).
 pub const SIDEBURN_Y_MM: f64 = 18.0;
+/// Clamp of the sideburn's stored depth, mm: far enough past the raggedness and soft edge.
+const SIDEBURN_DEPTH_MM: f64 = 12.0;
+/// The sideburn edge's raggedness (half-range of its noise offset) and softness, mm.
+const SIDEBURN_RAGGED_MM: f64 = 3.0;
+const SIDEBURN_SOFT_MM: f64 = 3.0;
+/// Hair density at the sideburn's edge relative to inside (temples thin out).
+const SIDEBURN_THIN: f64 = 0.55;
 /// How far the hair's front edge comes forward per mm of height above the sideburn's
 /// lowest point (the temple's hairline runs up and forward to the forehead's corner).
 const SIDEBURN_SLANT: f64 = 0.3;
@@ -575,7 +698,9 @@ struct Texel {
     lower_lid: f32,
     /// Brow coverage (before the person's density and hair streaks).
     brow: f32,
-    /// Temple hair and sideburn coverage.
+    /// How far inside the temple hair and sideburn's smooth outline the texel is, mm
+    /// (negative outside, clamped to +-[`SIDEBURN_DEPTH_MM`]); the painter roughens the
+    /// edge per person.
     sideburn: f32,
 }
 
@@ -666,15 +791,15 @@ impl TexturePlan {
                     let above = y - parabola(upper_lid, s.min(exo[0]));
                     if (0.0..LASH_MM).contains(&above) {
                         let fade = if s > exo[0] {
-                            1.0 - (s - exo[0]) / 3.0
+                            1.0 - (s - exo[0]) / LASH_WING_MM
                         } else {
                             1.0
                         };
-                        lash = 0.85 * (1.0 - above / LASH_MM) * fade;
+                        lash = LASH_OPACITY * (1.0 - above / LASH_MM) * fade;
                     }
                     let below = parabola(lower_lid, s.min(exo[0])) - y;
                     if (0.0..LOWER_LID_MM).contains(&below) && s < exo[0] {
-                        lower = 0.35 * (1.0 - below / LOWER_LID_MM);
+                        lower = LOWER_LID_OPACITY * (1.0 - below / LOWER_LID_MM);
                     }
                 }
                 // Brows: a band whose upper edge passes through the three brow
@@ -694,11 +819,9 @@ impl TexturePlan {
                 // Temple hair and sideburn: behind a front edge that slants forward as
                 // it rises, down to about the zygion's height.
                 let front = SIDEBURN_S_MM - SIDEBURN_SLANT * (y - SIDEBURN_Y_MM).max(0.0);
-                let sideburn = if s > front - 4.0 && y > SIDEBURN_Y_MM - 4.0 {
-                    coverage(s - front, 3.0) * coverage(y - SIDEBURN_Y_MM, 3.0)
-                } else {
-                    0.0
-                };
+                let sideburn = (s - front)
+                    .min(y - SIDEBURN_Y_MM)
+                    .clamp(-SIDEBURN_DEPTH_MM, SIDEBURN_DEPTH_MM);
                 *t = Texel {
                     s_signed: s_signed as f32,
                     y: y as f32,
@@ -766,6 +889,15 @@ impl TexturePlan {
         // Brows are the hair colour, darkened for the lightest hair (brows are darker than
         // scalp hair, most of all in blond and grey people).
         let brow = hair.map(|c| c * 0.55 + 10.0);
+        // Cropped hair shows the skin through, as on the head ([`Appearance::hair_colour_at`]).
+        let hair = match look.hair_cut {
+            HairCut::Full => hair,
+            HairCut::Cropped => {
+                let mut h = hair;
+                blend(&mut h, skin, CROPPED_SCALP_SHOWING);
+                h
+            }
+        };
         let nostril = skin.map(|x| x * 0.22);
         let lip_line = lips.map(|x| x * 0.35);
         let seed = look.skin_noise_seed;
@@ -814,7 +946,18 @@ impl TexturePlan {
                     }
                     if look.has_hair {
                         let fringe = edges.as_ref().map_or(0.0, |e| fringe_coverage(y, e[col]));
-                        let sideburn = f64::from(t.sideburn);
+                        let depth = f64::from(t.sideburn);
+                        let sideburn = if depth > -SIDEBURN_RAGGED_MM - SIDEBURN_SOFT_MM {
+                            // A ragged edge (noise at two scales), hair thinning over the
+                            // first millimetres inside it.
+                            let rag = 0.65 * value_noise(seed ^ 13, s_signed / 3.0, y / 3.0)
+                                + 0.35 * value_noise(seed ^ 17, s_signed / 1.2, y / 1.2);
+                            let d = depth + SIDEBURN_RAGGED_MM * (2.0 * rag - 1.0);
+                            coverage(d, SIDEBURN_SOFT_MM)
+                                * (SIDEBURN_THIN + (1.0 - SIDEBURN_THIN) * smoothstep(d / 6.0))
+                        } else {
+                            0.0
+                        };
                         if fringe > 0.0 || sideburn > 0.0 {
                             let strands =
                                 0.85 + 0.3 * value_noise(seed ^ 11, s_signed / 0.8, y / 6.0);
@@ -909,6 +1052,91 @@ mod tests {
         // The forehead between the brows and the top: plain skin.
         let forehead = at(LandmarkId::Midline(Midline::Glabella), -0.06);
         assert!((i32::from(forehead[0]) - 200).abs() < 25, "{forehead:?}");
+    }
+
+    fn haired(cut: HairCut) -> Appearance {
+        let mut rng = Rng::from_seed(9);
+        let mut look = Appearance::sample(&mut rng, &AppearanceRanges::default());
+        look.has_hair = true;
+        look.hair_cut = cut;
+        look.fringe_above_brow_mm = None;
+        look.skin = [200, 200, 200];
+        look.hair = [40, 40, 40];
+        look
+    }
+
+    /// Points over the crown and the back of the head, generic frame (mm).
+    fn head_points() -> Vec<nalgebra::Vector3<f64>> {
+        (0..60)
+            .map(|k| {
+                let a = f64::from(k) * 0.1;
+                nalgebra::Vector3::new(
+                    60.0 * a.cos(),
+                    60.0 + 20.0 * (3.0 * a).sin(),
+                    -40.0 * a.sin(),
+                )
+            })
+            .collect()
+    }
+
+    #[test]
+    fn full_hair_varies_in_colour_and_volume_over_the_head() {
+        let look = haired(HairCut::Full);
+        let pts = head_points();
+        let grey: Vec<u8> = pts.iter().map(|p| look.hair_colour_at(p)[0]).collect();
+        let (lo, hi) = (grey.iter().min().unwrap(), grey.iter().max().unwrap());
+        assert!(hi - lo >= 8, "hair from {lo} to {hi}");
+        let vol: Vec<f64> = pts.iter().map(|p| look.hair_volume_at(p)).collect();
+        let lo = vol.iter().cloned().fold(f64::MAX, f64::min);
+        let hi = vol.iter().cloned().fold(f64::MIN, f64::max);
+        assert!(hi - lo > 0.3 && lo > 0.3, "volume from {lo} to {hi}");
+    }
+
+    #[test]
+    fn cropped_hair_shows_the_skin_through_and_lies_close() {
+        let full = haired(HairCut::Full);
+        let cropped = haired(HairCut::Cropped);
+        for p in head_points() {
+            let c = cropped.hair_colour_at(&p)[0];
+            assert!(c > 80 && c < 140, "{c}");
+            assert!(cropped.hair_volume_at(&p) < full.hair_volume_at(&p));
+        }
+        // No fringe on cropped hair, whatever the draw.
+        let mut rng = Rng::from_seed(3);
+        let ranges = AppearanceRanges {
+            cropped_probability: 1.0,
+            fringe_probability: 1.0,
+            hair_probability: 1.0,
+            ..AppearanceRanges::default()
+        };
+        let look = Appearance::sample(&mut rng, &ranges);
+        assert_eq!(look.hair_cut, HairCut::Cropped);
+        assert_eq!(look.fringe_above_brow_mm, None);
+    }
+
+    #[test]
+    fn the_sideburn_edge_is_ragged_not_a_straight_cut() {
+        let g = bundled_generic().unwrap();
+        let plan = TexturePlan::new(&g, 256);
+        let look = haired(HairCut::Full);
+        let tex = plan.paint(&look);
+        // Texels on the sideburn's smooth outline: a straight soft edge would paint them
+        // all half way (neither skin nor hair); the ragged one leaves some skin and covers
+        // some with hair.
+        let on_edge: Vec<u8> = plan
+            .texels
+            .iter()
+            .zip(tex.pixels())
+            .filter(|(t, _)| t.sideburn.abs() < 0.5)
+            .map(|(_, p)| p.0[0])
+            .collect();
+        assert!(on_edge.len() > 50, "{}", on_edge.len());
+        let share = |f: &dyn Fn(u8) -> bool| {
+            on_edge.iter().filter(|&&v| f(v)).count() as f64 / on_edge.len() as f64
+        };
+        let skin = share(&|v| v > 170);
+        let hair = share(&|v| v < 110);
+        assert!(skin > 0.1 && hair > 0.1, "skin {skin} hair {hair}");
     }
 
     #[test]

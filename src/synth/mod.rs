@@ -472,7 +472,7 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         let below = ((top - p.y) / (top - bottom)).clamp(0.0, 1.0);
         let skin = tint(look.skin, [1.0 - below * (1.0 - NECK_SHADE); 3]);
         if look.has_hair {
-            mix_colour(skin, look.hair, scalp_hair(p))
+            mix_colour(skin, look.hair_colour_at(p), scalp_hair(p))
         } else {
             skin
         }
@@ -480,7 +480,7 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
     // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]).
     let lift = |p: &Vector3<f64>| {
         if look.has_hair {
-            head::hair_lift(p, scalp_hair(p))
+            head::hair_lift(p, scalp_hair(p)) * look.hair_volume_at(p)
         } else {
             0.0
         }
@@ -554,10 +554,17 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
     }
     let lighting = Lighting {
         ambient: look.ambient,
-        lights: vec![DirectionalLight {
-            direction: Vector3::from(look.light_direction),
-            intensity: look.light_intensity,
-        }],
+        sky: look.sky,
+        lights: vec![
+            DirectionalLight {
+                direction: Vector3::from(look.light_direction),
+                intensity: look.light_intensity,
+            },
+            DirectionalLight {
+                direction: Vector3::from(look.light_direction),
+                intensity: look.light_intensity * look.fill_ratio,
+            },
+        ],
         frame: LightFrame::Camera,
         specular: SKIN_SPECULAR,
         shininess: SKIN_SHININESS,
@@ -593,8 +600,10 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         };
         let mut settings = settings;
         let light = light_for(view, facing, &look, &config.appearance);
-        if let Some(key) = settings.lighting.lights.first_mut() {
+        let fill = fill_for(&light);
+        if let [key, fill_light] = settings.lighting.lights.as_mut_slice() {
             key.direction = light;
+            fill_light.direction = fill;
         }
         let frame = render(&meshes, &camera, &settings)?;
         let flawed = match config.low_pass {
@@ -685,6 +694,17 @@ pub fn light_for(
         }
     }
 }
+
+/// The fill light's direction (camera axes) for the key light `key`: from the camera's
+/// other side, [`FILL_SIDE`] aside and level, as a reflector or second lamp opposite the
+/// key fills its shadows.
+pub fn fill_for(key: &Vector3<f64>) -> Vector3<f64> {
+    let side = if key.x > 0.0 { -1.0 } else { 1.0 };
+    Vector3::new(side * FILL_SIDE, 0.0, 1.0)
+}
+
+/// The fill light's sideways component (the toward-camera one being 1): about 30 degrees.
+const FILL_SIDE: f64 = 0.6;
 
 /// Whether landmark `id` at `p` shows in `photo` (rendered from `meshes`): allowed by
 /// the views' rules ([`crate::subject::visible_in`]) and not covered

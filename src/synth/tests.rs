@@ -286,6 +286,14 @@ fn points_under_a_fringe_are_hidden_in_both_views_exactly_where_the_hair_is_pain
 }
 
 #[test]
+fn the_fill_light_comes_from_the_camera_s_other_side_than_the_key() {
+    for key in [Vector3::new(-0.8, 0.3, 1.0), Vector3::new(1.2, -0.1, 1.0)] {
+        let fill = fill_for(&key);
+        assert!(fill.x * key.x < 0.0 && fill.z > 0.0, "{key:?} {fill:?}");
+    }
+}
+
+#[test]
 fn the_profile_key_light_comes_from_the_side_the_nose_points_to() {
     let mut rng = Rng::from_seed(8);
     let ranges = AppearanceRanges::default();
