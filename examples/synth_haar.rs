@@ -8,6 +8,10 @@
 //! nasion in the front photo; in the profile, the mean of the near exocanthion, the
 //! subnasale and the pronasale (those the truth shows).
 //!
+//! `profile_raw_windows_*` is a diagnostic: per subject, the profile cascade's raw windows
+//! (minNeighbors 0, before grouping) that contain the centre point; their mean is a
+//! smoother objective than the rate, and subjects with none are far from a hit.
+//!
 //! `cargo run --example synth_haar -- [COUNT] [SEED] [clean|hard]` (defaults 200, 1, clean).
 
 use facefit::expression::ExpressionSet;
@@ -52,6 +56,23 @@ fn detect(cc: &mut CascadeClassifier, gray: &Mat) -> opencv::Result<Vec<Rect>> {
     Ok(faces.to_vec())
 }
 
+/// How many raw windows of `cc` (before grouping: minNeighbors 0) contain `p`: a smoother
+/// measure of how face-like the cascade finds the image than the hit itself (a hit needs
+/// 3 overlapping windows).
+fn raw_windows(cc: &mut CascadeClassifier, gray: &Mat, p: PixelPoint) -> opencv::Result<usize> {
+    let mut faces = Vector::<Rect>::new();
+    cc.detect_multi_scale(
+        gray,
+        &mut faces,
+        SCALE_FACTOR,
+        0,
+        0,
+        Size::new(MIN_FACE_PX, MIN_FACE_PX),
+        Size::new(0, 0),
+    )?;
+    Ok(faces.iter().filter(|r| contains(r, p)).count())
+}
+
 fn gray(bytes: &[u8]) -> opencv::Result<Mat> {
     let img = imgcodecs::imdecode(
         &Vector::<u8>::from_slice(bytes),
@@ -79,6 +100,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut profile = CascadeClassifier::new(format!("{CASCADES}/haarcascade_profileface.xml"))?;
     let (mut front_hits, mut side_hits, mut side_hits_mirrored_only) = (0u64, 0u64, 0u64);
     let mut misses = Vec::new();
+    // Per subject, the profile's raw windows round the centre (the better of direct and
+    // mirrored).
+    let mut raw_counts: Vec<usize> = Vec::new();
     let started = std::time::Instant::now();
     let maker = Synthesiser::new(&generic, &library, &config)?;
     let mut first = 0;
@@ -145,6 +169,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let mirrored = detect(&mut profile, &flipped)?
                 .iter()
                 .any(|r| contains(r, mirrored_centre));
+            raw_counts.push(raw_windows(&mut profile, &g, centre)?.max(raw_windows(
+                &mut profile,
+                &flipped,
+                mirrored_centre,
+            )?));
             front_hits += u64::from(front_ok);
             side_hits += u64::from(direct || mirrored);
             side_hits_mirrored_only += u64::from(mirrored && !direct);
@@ -170,6 +199,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "frontal_cascade_rate": front_hits as f64 / n,
             "profile_cascade_rate": side_hits as f64 / n,
             "profile_found_only_in_mirror": side_hits_mirrored_only,
+            "profile_raw_windows_mean": raw_counts.iter().sum::<usize>() as f64 / n,
+            "profile_raw_windows_none": raw_counts.iter().filter(|&&c| c == 0).count(),
+            "profile_raw_windows_one_or_two": raw_counts.iter().filter(|&&c| (1..3).contains(&c)).count(),
             "misses": misses,
             "seconds": started.elapsed().as_secs_f64(),
         }))?

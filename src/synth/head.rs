@@ -26,6 +26,7 @@
 use super::appearance::smoothstep;
 use super::{mix_colour, tint};
 use crate::model::smooth_normals;
+use crate::render::shapes::{uv_sphere, Shape};
 use image::RgbImage;
 use nalgebra::Vector3;
 use std::collections::BTreeMap;
@@ -37,8 +38,9 @@ const EAR_WIDTH_MM: f64 = 33.0;
 /// and the nose base (subnasale y ~ -18), so the top is near the brows and the lobe near
 /// the nose base; z puts the tragus just behind the mask's back edge (the jaw's ramus,
 /// z ~ -10) and x just outside the scalp (the occiput's surface is at x ~63 to 66 there),
-/// so the concha's hollow stays outside the head.
-const EAR_CENTRE: [f64; 3] = [66.0, 13.0, -30.0];
+/// so the concha's hollow stays outside the head (the braincase's rounded union is a few
+/// mm fuller there than the occiput alone).
+const EAR_CENTRE: [f64; 3] = [69.0, 13.0, -30.0];
 /// The ear's long axis leans back from the vertical by this much (anthropometric mean
 /// ~15 to 20 degrees).
 const EAR_TILT_DEG: f64 = 18.0;
@@ -267,44 +269,208 @@ pub fn outer_border(triangles: &[[u32; 3]]) -> Vec<(u32, u32)> {
     best
 }
 
-/// Skirt rings beyond the mask's border.
-const SKIRT_RINGS: usize = 4;
+/// Skirt rings beyond the mask's border: enough for the roll under the jaw to read as a
+/// curve and not as facets.
+const SKIRT_RINGS: usize = 6;
 /// The skirt's end sinks this far under the surface it lands on, mm, so the z-buffer
-/// hides its last edge.
-const SKIRT_SINK_MM: f64 = 1.5;
+/// hides its last edge (it arrives tangent to the surface, so a small sink suffices).
+const SKIRT_SINK_MM: f64 = 0.8;
 /// The skirt leaves the border along the mask's surface for this fraction of its span
-/// (the Bezier control point's distance), so the shading continues smoothly off the mask.
-const SKIRT_LEAD: f64 = 0.5;
+/// (the first Bezier control point's distance), so the shading continues smoothly off
+/// the mask.
+const SKIRT_LEAD: f64 = 0.45;
+/// The skirt arrives along the surface it lands on for this fraction of its span (the
+/// second control point, in the landing point's tangent plane): a skirt that dived into
+/// the surface drew a crease where it met it (seen as a line where the mask's top meets a
+/// bald scalp).
+const SKIRT_LAND_LEAD: f64 = 0.35;
 /// The skirt lands where a point this far out along the surface from the border projects
 /// onto the head, mm: the mask stands a few mm proud of the ellipsoids, and a skirt that
 /// dived straight down to them was seen edge-on as a dark line round the mask.
 const SKIRT_REACH_MM: f64 = 14.0;
+/// Passes of neighbour averaging along the border loop applied to the skirt's aim points
+/// (where it heads and where it lands): the mask's border is a polygon with a corner at
+/// the jaw's angle, and a skirt that copied it drew that corner under the jaw.
+const SKIRT_SMOOTHING_PASSES: usize = 12;
 
 /// A head ellipsoid as (centre, radii x, y, z in front, z behind), generic frame, mm.
 pub type Ellipsoid = ([f64; 3], [f64; 4]);
 
-/// Where a skirt from generic point `p` lands: the radial projection of `p` onto the
-/// nearest of `ellipsoids`, sunk [`SKIRT_SINK_MM`] under it.
-pub fn landing(p: &Vector3<f64>, ellipsoids: &[Ellipsoid]) -> Vector3<f64> {
-    let mut best = (f64::INFINITY, *p);
-    for (c, r) in ellipsoids {
-        let c = Vector3::from(*c);
-        let d = p - c;
-        let rz = if d.z >= 0.0 { r[2] } else { r[3] };
-        let f = ((d.x / r[0]).powi(2) + (d.y / r[1]).powi(2) + (d.z / rz).powi(2)).sqrt();
-        if f <= f64::EPSILON {
-            continue;
-        }
-        let on = c + d / f;
-        let dist = (on - p).norm();
-        if dist < best.0 {
-            let inward = (c - on)
-                .try_normalize(f64::EPSILON)
-                .unwrap_or_else(Vector3::zeros);
-            best = (dist, on + SKIRT_SINK_MM * inward);
+/// The distance from `from` (inside `e`) along the unit direction `d` to `e`'s surface.
+fn exit_distance(e: &Ellipsoid, from: &Vector3<f64>, d: &Vector3<f64>) -> f64 {
+    let (c, r) = e;
+    let o = from - Vector3::from(*c);
+    let solve = |rz: f64| {
+        let s = Vector3::new(1.0 / r[0], 1.0 / r[1], 1.0 / rz);
+        let (oo, dd) = (o.component_mul(&s), d.component_mul(&s));
+        let a = dd.norm_squared().max(f64::EPSILON);
+        let b = oo.dot(&dd);
+        let cc = oo.norm_squared() - 1.0;
+        (-b + (b * b - a * cc).max(0.0).sqrt()) / a
+    };
+    let t = solve(r[2]);
+    if o.z + t * d.z >= 0.0 {
+        t
+    } else {
+        solve(r[3])
+    }
+}
+
+/// The larger of `a` and `b`, rounded over a band `width` wide (a polynomial smooth
+/// maximum: equal to the maximum when they differ by more than `width`, at most
+/// `width / 4` above it where they meet).
+fn smooth_max(a: f64, b: f64, width: f64) -> f64 {
+    let h = (0.5 + 0.5 * (a - b) / width).clamp(0.0, 1.0);
+    b + (a - b) * h + width * h * (1.0 - h)
+}
+
+/// The braincase as one smooth surface: the union of a cranium and an occiput ellipsoid
+/// seen radially from a common centre, their meeting rounded by [`smooth_max`] so no
+/// ridge runs where one passes into the other (two separate ellipsoids drew one round the
+/// back of the head).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Skull {
+    /// A point inside both ellipsoids, mm.
+    pub centre: [f64; 3],
+    /// The cranium and the occiput.
+    pub parts: [Ellipsoid; 2],
+    /// Width of the rounded band where they meet, mm.
+    pub blend_mm: f64,
+}
+
+impl Skull {
+    /// The distance from the centre to the surface along the unit direction `d`.
+    pub fn radius(&self, d: &Vector3<f64>) -> f64 {
+        let c = Vector3::from(self.centre);
+        let [a, b] = self.parts.map(|e| exit_distance(&e, &c, d));
+        smooth_max(a, b, self.blend_mm)
+    }
+}
+
+/// A closed surface of the head around the mask, generic frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Surface {
+    /// The braincase.
+    Skull(Skull),
+    /// An ellipsoid (the neck, the throat), its z sheared by `tilt` mm per mm of height
+    /// above `pivot_y` (a neck leans forward: its top is ahead of its base).
+    Ellipsoid {
+        /// The shape before the shear.
+        shape: Ellipsoid,
+        /// Forward lean, mm of z per mm of y.
+        tilt: f64,
+        /// Height where the shear is zero, mm.
+        pivot_y: f64,
+    },
+}
+
+impl Surface {
+    /// An unsheared ellipsoid.
+    pub const fn ellipsoid(shape: Ellipsoid) -> Surface {
+        Surface::Ellipsoid {
+            shape,
+            tilt: 0.0,
+            pivot_y: 0.0,
         }
     }
-    best.1
+
+    /// The radial projection of `p` onto the surface and the outward direction there.
+    fn project(&self, p: &Vector3<f64>) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        match *self {
+            Surface::Skull(s) => {
+                let c = Vector3::from(s.centre);
+                let d = (p - c).try_normalize(f64::EPSILON)?;
+                Some((c + s.radius(&d) * d, d))
+            }
+            Surface::Ellipsoid {
+                shape: (c, r),
+                tilt,
+                pivot_y,
+            } => {
+                let shear = |q: Vector3<f64>, k: f64| {
+                    Vector3::new(q.x, q.y, q.z + k * tilt * (q.y - pivot_y))
+                };
+                let q = shear(*p, -1.0);
+                let c = Vector3::from(c);
+                let d = q - c;
+                let rz = if d.z >= 0.0 { r[2] } else { r[3] };
+                let f = ((d.x / r[0]).powi(2) + (d.y / r[1]).powi(2) + (d.z / rz).powi(2)).sqrt();
+                if f <= f64::EPSILON {
+                    return None;
+                }
+                let on = c + d / f;
+                // The ellipsoid's normal: the gradient of its implicit function.
+                let g = Vector3::new(
+                    (on.x - c.x) / (r[0] * r[0]),
+                    (on.y - c.y) / (r[1] * r[1]),
+                    (on.z - c.z) / (rz * rz),
+                );
+                let n = Vector3::new(g.x, g.y - tilt * g.z, g.z).try_normalize(f64::EPSILON)?;
+                Some((shear(on, 1.0), n))
+            }
+        }
+    }
+
+    /// The surface as a mesh (`rings` x `segments` of a UV sphere mapped onto it) and a
+    /// colour per vertex: `paint` sees the generic frame's position, each vertex is pushed
+    /// out by `lift` mm (the hair's volume, [`hair_lift`]) and then placed by `warp`.
+    pub fn mesh(
+        &self,
+        rings: u32,
+        segments: u32,
+        warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
+        paint: &dyn Fn(&Vector3<f64>) -> [u8; 3],
+        lift: &dyn Fn(&Vector3<f64>) -> f64,
+    ) -> (Shape, Vec<[u8; 3]>) {
+        let mut s = uv_sphere(Vector3::zeros(), 1.0, rings, segments);
+        let mut colours = Vec::with_capacity(s.positions.len());
+        for p in &mut s.positions {
+            let q = match *self {
+                Surface::Skull(skull) => Vector3::from(skull.centre) + skull.radius(p) * *p,
+                Surface::Ellipsoid {
+                    shape: (c, r),
+                    tilt,
+                    pivot_y,
+                } => {
+                    let rz = if p.z >= 0.0 { r[2] } else { r[3] };
+                    let y = c[1] + r[1] * p.y;
+                    Vector3::new(c[0] + r[0] * p.x, y, c[2] + rz * p.z + tilt * (y - pivot_y))
+                }
+            };
+            colours.push(paint(&q));
+            *p = warp(&(q + lift(&q) * *p));
+        }
+        (s, colours)
+    }
+}
+
+/// Where a skirt from generic point `p` lands: the radial projection of `p` onto the
+/// nearest of `surfaces`, sunk [`SKIRT_SINK_MM`] under it, and the surface's outward
+/// direction there.
+pub fn landing(p: &Vector3<f64>, surfaces: &[Surface]) -> (Vector3<f64>, Vector3<f64>) {
+    let mut best = (f64::INFINITY, *p, Vector3::zeros());
+    for s in surfaces {
+        let Some((on, n)) = s.project(p) else {
+            continue;
+        };
+        let dist = (on - p).norm();
+        if dist < best.0 {
+            best = (dist, on - SKIRT_SINK_MM * n, n);
+        }
+    }
+    (best.1, best.2)
+}
+
+/// `points` (a closed loop) averaged with their neighbours `passes` times.
+fn smooth_loop(points: &[Vector3<f64>], passes: usize) -> Vec<Vector3<f64>> {
+    let n = points.len();
+    let mut cur = points.to_vec();
+    for _ in 0..passes {
+        cur = (0..n)
+            .map(|i| 0.25 * cur[(i + n - 1) % n] + 0.5 * cur[i] + 0.25 * cur[(i + 1) % n])
+            .collect();
+    }
+    cur
 }
 
 /// The unit direction leaving the mask at border vertex `i`: along the surface (normal to
@@ -331,38 +497,57 @@ fn outward(
     }
 }
 
-/// The rings of a skirt from `positions`' border `border` to `targets` (one per border
-/// vertex): ring 0 is the border itself, the last ring the targets, between them a
-/// quadratic Bezier curve that leaves the border along the surface.
+/// The rings of a skirt from `positions`' border `border` to `ends` (one per border
+/// vertex: where it lands and the landing surface's outward direction): ring 0 is the
+/// border itself, the last ring the landing points, between them a cubic Bezier curve
+/// that leaves the border along the mask's surface (towards `aims`) and arrives along the
+/// landing surface.
 fn skirt_rings(
     positions: &[Vector3<f64>],
-    normals: &[Vector3<f64>],
     border: &[(u32, u32)],
-    targets: &[Vector3<f64>],
+    leads: &[Vector3<f64>],
+    ends: &[(Vector3<f64>, Vector3<f64>)],
 ) -> Vec<Vec<Vector3<f64>>> {
     let n = border.len();
-    let controls: Vec<Vector3<f64>> = border
+    let controls: Vec<[Vector3<f64>; 2]> = border
         .iter()
         .enumerate()
         .map(|(i, &(v, _))| {
             let p = positions[v as usize];
-            let span = (targets[i] - p).norm();
-            p + SKIRT_LEAD * span * outward(positions, normals, border, i)
+            let (end, normal) = ends[i];
+            let span = (end - p).norm();
+            let first = p + SKIRT_LEAD * span * leads[i];
+            let back = first - end;
+            let along = (back - back.dot(&normal) * normal)
+                .try_normalize(f64::EPSILON)
+                .unwrap_or_else(Vector3::zeros);
+            [first, end + SKIRT_LAND_LEAD * span * along]
         })
         .collect();
     (0..=SKIRT_RINGS)
         .map(|k| {
-            let s = k as f64 / SKIRT_RINGS as f64;
+            let s = ring_parameter(k);
+            let (a, b) = (1.0 - s, s);
             (0..n)
                 .map(|i| {
                     let p = positions[border[i].0 as usize];
-                    (1.0 - s) * (1.0 - s) * p
-                        + 2.0 * s * (1.0 - s) * controls[i]
-                        + s * s * targets[i]
+                    let [c1, c2] = controls[i];
+                    a * a * a * p
+                        + 3.0 * a * a * b * c1
+                        + 3.0 * a * b * b * c2
+                        + b * b * b * ends[i].0
                 })
                 .collect()
         })
         .collect()
+}
+
+/// Where ring `k` lies along the skirt's curve (0 at the border, 1 at the landing):
+/// quadratically spaced, so the first ring is a short step along the mask's own tangent
+/// plane and the skirt's normals at the border agree with the mask's (the renderer
+/// smooths normals per mesh; a long first step bent them and lit the border as a line).
+fn ring_parameter(k: usize) -> f64 {
+    (k as f64 / SKIRT_RINGS as f64).powi(2)
 }
 
 /// Half-width of the box over which the mask's edge colour is averaged, texels: wider than
@@ -403,8 +588,9 @@ pub struct Mask<'a> {
 }
 
 /// Where a skirt ends, given a generic-frame point: the generic frame's landing point (for
-/// the colour) and the subject's (for the geometry).
-pub type Landing<'a> = &'a dyn Fn(&Vector3<f64>) -> (Vector3<f64>, Vector3<f64>);
+/// the colour) and the subject's (for the geometry) with the landing surface's outward
+/// direction there.
+pub type Landing<'a> = &'a dyn Fn(&Vector3<f64>) -> (Vector3<f64>, (Vector3<f64>, Vector3<f64>));
 
 /// The mask's blend skirt for one subject.
 ///
@@ -426,13 +612,24 @@ pub fn skirt(
         border,
     } = *mask;
     let generic_normals = smooth_normals(generic, triangles);
-    let (generic_ends, ends): (Vec<_>, Vec<_>) = (0..border.len())
+    let posed_normals = smooth_normals(posed, triangles);
+    let nb = border.len();
+    // Aim points beyond the border, smoothed along the loop so the skirt's landing line
+    // rounds the border's corners instead of copying them.
+    let aims: Vec<Vector3<f64>> = (0..nb)
         .map(|i| {
-            let g = generic[border[i].0 as usize];
-            land(&(g + SKIRT_REACH_MM * outward(generic, &generic_normals, border, i)))
+            generic[border[i].0 as usize]
+                + SKIRT_REACH_MM * outward(generic, &generic_normals, border, i)
         })
+        .collect();
+    let (generic_ends, ends): (Vec<_>, Vec<_>) = smooth_loop(&aims, SKIRT_SMOOTHING_PASSES)
+        .iter()
+        .map(land)
         .unzip();
-    let rings = skirt_rings(posed, &smooth_normals(posed, triangles), border, &ends);
+    let leads: Vec<Vector3<f64>> = (0..nb)
+        .map(|i| outward(posed, &posed_normals, border, i))
+        .collect();
+    let rings = skirt_rings(posed, border, &leads, &ends);
     let n = border.len();
     let mut part = HeadPart::default();
     let edge: Vec<[u8; 3]> = border
@@ -441,7 +638,7 @@ pub fn skirt(
         .collect();
     let end_colour: Vec<[u8; 3]> = generic_ends.iter().map(surface).collect();
     for (k, ring) in rings.iter().enumerate() {
-        let t = smoothstep(k as f64 / SKIRT_RINGS as f64);
+        let t = smoothstep(ring_parameter(k));
         for i in 0..n {
             part.positions.push(ring[i]);
             part.colours.push(mix_colour(edge[i], end_colour[i], t));
@@ -570,8 +767,9 @@ mod tests {
         // Land everything 10 mm out beyond the sheet's corner-free edge, in the plane.
         let land = |q: &Vector3<f64>| {
             let c = Vector3::new(20.0, 20.0, 0.0);
-            let e = q + (q - c).normalize() * 10.0;
-            (e, e)
+            let out = (q - c).normalize();
+            let e = q + out * 10.0;
+            (e, (e, Vector3::new(0.0, 0.0, 1.0)))
         };
         let mask = Mask {
             posed: &p,
@@ -597,14 +795,94 @@ mod tests {
     }
 
     #[test]
-    fn a_skirt_lands_just_under_the_nearest_ellipsoid() {
+    fn a_skirt_lands_just_under_the_nearest_surface_with_its_outward_direction() {
         let small: Ellipsoid = ([0.0, 0.0, 0.0], [10.0, 10.0, 10.0, 10.0]);
         let far: Ellipsoid = ([100.0, 0.0, 0.0], [10.0, 10.0, 10.0, 10.0]);
-        let q = landing(&Vector3::new(0.0, 20.0, 0.0), &[far, small]);
+        let surfaces = [Surface::ellipsoid(far), Surface::ellipsoid(small)];
+        let (q, n) = landing(&Vector3::new(0.0, 20.0, 0.0), &surfaces);
         assert!(
             (q - Vector3::new(0.0, 10.0 - SKIRT_SINK_MM, 0.0)).norm() < 1e-9,
             "{q:?}"
         );
+        assert!((n - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-9, "{n:?}");
+    }
+
+    #[test]
+    fn a_sheared_ellipsoid_lands_points_on_its_leaning_surface() {
+        let neck = Surface::Ellipsoid {
+            shape: ([0.0, 0.0, 0.0], [40.0, 200.0, 50.0, 50.0]),
+            tilt: 0.2,
+            pivot_y: 0.0,
+        };
+        // The landing point, raised back out of its sink, is on the leaning surface.
+        let on_surface = |p: &Vector3<f64>| {
+            let z = p.z - 0.2 * p.y;
+            (p.x / 40.0).powi(2) + (p.y / 200.0).powi(2) + (z / 50.0).powi(2)
+        };
+        let (q, n) = landing(&Vector3::new(0.0, 100.0, 200.0), &[neck]);
+        let f = on_surface(&(q + SKIRT_SINK_MM * n));
+        assert!((f - 1.0).abs() < 1e-3, "{q:?} ({f})");
+        // 100 mm up its front has moved 20 mm forward: a point just ahead of it is
+        // outside, one just behind it inside.
+        let front = 50.0 * (1.0 - 0.25f64).sqrt() + 20.0;
+        assert!(on_surface(&Vector3::new(0.0, 100.0, front + 1.0)) > 1.0);
+        assert!(on_surface(&Vector3::new(0.0, 100.0, front - 1.0)) < 1.0);
+        let (mesh, colours) = neck.mesh(8, 12, &|p| *p, &|_| [1, 2, 3], &|_| 0.0);
+        assert_eq!(mesh.positions.len(), colours.len());
+        for p in &mesh.positions {
+            let z = p.z - 0.2 * p.y;
+            let f = (p.x / 40.0).powi(2) + (p.y / 200.0).powi(2) + (z / 50.0).powi(2);
+            assert!((f - 1.0).abs() < 1e-9, "{p:?} off the surface ({f})");
+        }
+    }
+
+    #[test]
+    fn a_skull_is_the_rounded_union_of_its_two_ellipsoids() {
+        let skull = Skull {
+            centre: [0.0, 0.0, 0.0],
+            parts: [
+                ([0.0, 20.0, 0.0], [60.0, 60.0, 60.0, 60.0]),
+                ([0.0, -20.0, 0.0], [60.0, 60.0, 60.0, 60.0]),
+            ],
+            blend_mm: 16.0,
+        };
+        // Straight up only the upper ellipsoid reaches: its top, 80 mm.
+        let up = skull.radius(&Vector3::new(0.0, 1.0, 0.0));
+        assert!((up - 80.0).abs() < 1e-9, "{up}");
+        // Sideways both reach sqrt(60^2 - 20^2) = 56.6 mm: the union is rounded out by
+        // a quarter of the blend there, no more.
+        let side = skull.radius(&Vector3::new(1.0, 0.0, 0.0));
+        let each = (60.0f64 * 60.0 - 20.0 * 20.0).sqrt();
+        assert!((side - each - 4.0).abs() < 1e-9, "{side}");
+        // No ridge: the radius changes smoothly with the direction across the meeting.
+        let r = |deg: f64| {
+            let a = deg.to_radians();
+            skull.radius(&Vector3::new(a.cos(), a.sin(), 0.0))
+        };
+        let step = 0.5;
+        for k in -20..20 {
+            let a = f64::from(k) * step;
+            let bend = r(a + step) - 2.0 * r(a) + r(a - step);
+            assert!(bend.abs() < 0.2, "a kink of {bend} mm at {a} degrees");
+        }
+    }
+
+    #[test]
+    fn the_skirt_starts_along_the_mask_and_lands_along_the_surface() {
+        let p = vec![Vector3::new(0.0, 0.0, 0.0), Vector3::new(10.0, 0.0, 0.0)];
+        let border = [(0, 1), (1, 0)];
+        let leads = [Vector3::new(0.0, 1.0, 0.0); 2];
+        let ends = [(Vector3::new(0.0, 30.0, -30.0), Vector3::new(0.0, 0.0, 1.0)); 2];
+        let rings = skirt_rings(&p, &border, &leads, &ends);
+        assert_eq!(rings.len(), SKIRT_RINGS + 1);
+        assert_eq!(rings[0][0], p[0]);
+        assert_eq!(rings[SKIRT_RINGS][0], ends[0].0);
+        // The first step runs along the lead (+y), the last in the landing plane (z const).
+        let first = rings[1][0] - rings[0][0];
+        assert!(first.y > 0.0 && first.z.abs() < 0.2 * first.y, "{first:?}");
+        // The last step comes in flatter than the straight chord's 45 degrees.
+        let last = rings[SKIRT_RINGS][0] - rings[SKIRT_RINGS - 1][0];
+        assert!(last.z.abs() < 0.6 * last.norm(), "{last:?}");
     }
 
     #[test]

@@ -43,7 +43,6 @@ use crate::render::raster::{
     render, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
     RenderSettings, Shading,
 };
-use crate::render::shapes::{uv_sphere, Shape};
 use appearance::{backdrop_image, Appearance, AppearanceRanges, TexturePlan};
 use identity::{place_pupils, Identity};
 use image::RgbImage;
@@ -296,19 +295,49 @@ fn sample_expression(
 /// The head around the facemask, in the generic model's frame (mm): ellipsoids as
 /// (centre, radii). The cranium's front meets the mask's top edge (y 95, z 76) from just
 /// behind and stays behind the forehead, the eye openings and the brows; the occiput fills
-/// the back of the head down to the neck; the neck is narrower than the jaw and hidden
-/// behind the chin in the front view. A test checks that none covers a landmark in the
-/// ideal views.
+/// the back of the head down to the nape; the two are one smooth braincase
+/// ([`head::Skull`]). A test checks that no head surface covers a landmark in the ideal
+/// views.
 /// The radii are x, y, z in front of the centre and z behind it: the cranium's front must
 /// be long to follow the forehead, its back short for a head length (glabella to
 /// opisthocranion) of ~190 mm.
-const CRANIUM: ([f64; 3], [f64; 4]) = ([0.0, 65.0, -35.0], [74.0, 80.0, 118.0, 64.0]);
-const OCCIPUT: ([f64; 3], [f64; 4]) = ([0.0, 20.0, -40.0], [68.0, 75.0, 75.0, 58.0]);
-const NECK: ([f64; 3], [f64; 4]) = ([0.0, -190.0, -5.0], [46.0, 170.0, 55.0, 50.0]);
+const CRANIUM: head::Ellipsoid = ([0.0, 65.0, -35.0], [74.0, 80.0, 118.0, 64.0]);
+const OCCIPUT: head::Ellipsoid = ([0.0, 20.0, -40.0], [68.0, 75.0, 75.0, 58.0]);
+/// The braincase's centre (inside both) and the width of the band where cranium and
+/// occiput are rounded into each other, mm (wide enough that the meeting reads as one
+/// curve at portrait scale; at most a quarter of it, 4 mm, of bulge, which would bury the
+/// ears' roots if larger).
+const SKULL: head::Skull = head::Skull {
+    centre: [0.0, 40.0, -38.0],
+    parts: [CRANIUM, OCCIPUT],
+    blend_mm: 16.0,
+};
+/// The neck: ~105 mm wide and ~125 mm deep at mid-height (a ~38 cm circumference), its
+/// top far up inside the head so the visible part is nearly a cylinder, leaning forward
+/// by [`NECK_TILT`]: its front leaves the throat ~55 mm behind the pogonion, its back
+/// meets the occiput at the nape ~25 mm ahead of the head's back.
+const NECK: head::Ellipsoid = ([0.0, -200.0, -20.0], [55.0, 260.0, 60.0, 78.0]);
+/// The neck's forward lean, mm of depth per mm of height (~9 degrees from the vertical:
+/// the cervical spine carries the head ahead of the shoulders; with the ellipsoid's
+/// widening downwards the front stays nearly upright and the back slopes to the
+/// shoulders). 0.3 drew a swan's neck.
+const NECK_TILT: f64 = 0.15;
+/// The height about which the neck leans, mm (mid-neck, under the jaw).
+const NECK_PIVOT_Y: f64 = -100.0;
 /// The throat and the skin under the jaw: fills the profile between the chin and the neck
 /// (the facemask stops at the jaw line), just behind the menton, and in the front view
 /// only shows below the chin.
-const THROAT: ([f64; 3], [f64; 4]) = ([0.0, -66.0, 10.0], [30.0, 24.0, 62.0, 40.0]);
+const THROAT: head::Ellipsoid = ([0.0, -68.0, 10.0], [36.0, 24.0, 60.0, 40.0]);
+/// Every head surface the skirt may land on.
+const SURFACES: [head::Surface; 3] = [
+    head::Surface::Skull(SKULL),
+    head::Surface::Ellipsoid {
+        shape: NECK,
+        tilt: NECK_TILT,
+        pivot_y: NECK_PIVOT_Y,
+    },
+    head::Surface::ellipsoid(THROAT),
+];
 /// The neck's colour relative to the face's skin below the jaw (under the chin it is in
 /// shadow; the front view's chin outline needs that contrast), reached from full skin
 /// over the heights below (generic y, mm: from the jaw's angle to below the menton).
@@ -316,36 +345,16 @@ const NECK_SHADE: f64 = 0.85;
 const NECK_SHADE_Y: [f64; 2] = [-50.0, -85.0];
 /// The ear's colour relative to the skin: a little darker and redder (thin, vascular skin).
 const EAR_TINT: [f64; 3] = [0.95, 0.85, 0.85];
-/// Rings and segments of the head ellipsoids: smooth silhouettes at portrait scale.
-/// (32 rings put a vertex every ~8 mm up the cranium, fine enough for the hairline's
-/// colour to be interpolated across.)
-const ELLIPSOID_RINGS: u32 = 32;
-const ELLIPSOID_SEGMENTS: u32 = 48;
+/// Rings and segments of each head surface's mesh, in [`SURFACES`]' order: the braincase
+/// 32 x 48, a vertex every ~8 mm up the cranium, fine enough for a smooth silhouette and
+/// for the hairline's colour to be interpolated across; the neck, seen only between the
+/// jaw and the photo's edge and nearly straight there, and the small throat need fewer
+/// (their silhouettes stay within a pixel of the finer meshes' at portrait scale).
+const SURFACE_RESOLUTION: [(u32, u32); 3] = [(32, 48), (24, 32), (16, 24)];
 
 /// `colour` scaled per channel by `factor`, rounded to 8 bits.
 pub(crate) fn tint(colour: [u8; 3], factor: [f64; 3]) -> [u8; 3] {
     [0, 1, 2].map(|k| (f64::from(colour[k]) * factor[k]).round().clamp(0.0, 255.0) as u8)
-}
-
-/// An ellipsoid of the head and a colour per vertex (`paint` sees the generic frame's
-/// position, before `warp`), each vertex pushed out along its radius by `lift` mm (the
-/// hair's volume, [`head::hair_lift`]).
-fn ellipsoid(
-    spec: ([f64; 3], [f64; 4]),
-    warp: &dyn Fn(&Vector3<f64>) -> Vector3<f64>,
-    paint: &dyn Fn(&Vector3<f64>) -> [u8; 3],
-    lift: &dyn Fn(&Vector3<f64>) -> f64,
-) -> (Shape, Vec<[u8; 3]>) {
-    let (c, r) = spec;
-    let mut s = uv_sphere(Vector3::zeros(), 1.0, ELLIPSOID_RINGS, ELLIPSOID_SEGMENTS);
-    let mut colours = Vec::with_capacity(s.positions.len());
-    for p in &mut s.positions {
-        let rz = if p.z >= 0.0 { r[2] } else { r[3] };
-        let q = Vector3::new(c[0] + r[0] * p.x, c[1] + r[1] * p.y, c[2] + rz * p.z);
-        colours.push(paint(&q));
-        *p = warp(&(q + lift(&q) * *p));
-    }
-    (s, colours)
 }
 
 /// The scalp's hairline on the head ellipsoids, generic frame (mm): in front of the ear
@@ -486,12 +495,17 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         }
     };
     let flat = |_: &Vector3<f64>| 0.0;
-    let head = [
-        ellipsoid(CRANIUM, &warp, &scalp, &lift),
-        ellipsoid(OCCIPUT, &warp, &scalp, &lift),
-        ellipsoid(NECK, &warp, &scalp, &flat),
-        ellipsoid(THROAT, &warp, &scalp, &flat),
-    ];
+    let head: Vec<_> = SURFACES
+        .iter()
+        .zip(SURFACE_RESOLUTION)
+        .map(|(s, (rings, segments))| {
+            let lifted: &dyn Fn(&Vector3<f64>) -> f64 = match s {
+                head::Surface::Skull(_) => &lift,
+                head::Surface::Ellipsoid { .. } => &flat,
+            };
+            s.mesh(rings, segments, &warp, &scalp, lifted)
+        })
+        .collect();
     let ear_colour = tint(look.skin, EAR_TINT);
     let ears = [head::EarSide::Left, head::EarSide::Right].map(|side| {
         let mut e = head::ear(side, ear_colour);
@@ -502,8 +516,8 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
     });
     let generic_positions = generic.positions();
     let land = |g: &Vector3<f64>| {
-        let q = head::landing(g, &[CRANIUM, OCCIPUT, NECK, THROAT]);
-        (q, warp(&q))
+        let (q, n) = head::landing(g, &SURFACES);
+        (q, (warp(&q), n))
     };
     let mask = head::Mask {
         posed: &mesh,
