@@ -1,17 +1,24 @@
-//! The parts of a synthetic head that the facemask lacks and a profile shows: modelled
-//! ears, a skin skirt that blends the mask's edge into the head, and the hair's volume.
+//! The parts of a synthetic head that the facemask lacks and a profile shows: the head's
+//! surfaces, modelled ears, a skin skirt that blends the mask's edge into the head, and
+//! the hair's volume.
 //!
 //! Why: the facemask stops at the jaw line, in front of the ears and at the hairline. Drawn
 //! against plain ellipsoids its edge shows as a seam (a change of colour and of shading
 //! along a line no real head has), its jaw edge ends in mid-air, and ellipsoid ears read
 //! as beans. So:
+//! - [`Surface`]s: the braincase as one [`Skull`] (the cranium and occiput ellipsoids
+//!   joined by a rounded maximum of their radii seen from one centre: two ellipsoids drew
+//!   a ridge where they crossed), and ellipsoids for the throat and the neck, the neck
+//!   sheared so it leans forward as necks do and its back meets the occiput at the nape.
 //! - [`ear`] builds an ear procedurally: a height field over an egg-shaped outline (the
 //!   helix rim, the antihelix ridge, the concha's hollow, the tragus, a flat lobe), flared
 //!   away from the head at the back, tilted back as ears are, and closed by a short wall
 //!   to the scalp; a few hundred triangles per ear, darkened where it is hollow.
 //! - [`skirt`] continues the mask's outer border ring outward along the surface and bends
-//!   it down onto the nearest head ellipsoid (a quadratic Bezier per border vertex, landing
-//!   just under the surface where a point 14 mm beyond the border projects), its colour
+//!   it down onto the nearest head surface (a cubic Bezier per border vertex that leaves
+//!   along the mask's tangent and arrives along the surface's, landing just under it where
+//!   a point 14 mm beyond the border projects, the landing line smoothed round the
+//!   border's corners so the jaw's angle leaves no corner under the jaw), its colour
 //!   fading from the mask's own edge colour to the colour of the surface it lands on, so no
 //!   line marks where the mask ends; under the jaw it lands on the throat and the neck,
 //!   forming the jaw's underside.
@@ -19,7 +26,7 @@
 //!   the forehead, growing towards the crown and the back of the head, so the hair is a
 //!   volume and not a painted cap.
 //!
-//! All three are functions of the generic model's frame and of the subject's posed mesh
+//! All are functions of the generic model's frame and of the subject's posed mesh
 //! only, so they are deterministic; none carries landmarks (the truth's hidden flags come
 //! from the z-buffer, so an ear covering a point hides it, as it should).
 

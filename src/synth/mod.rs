@@ -6,10 +6,10 @@
 //! preset sometimes a mild expression (Waters' muscles, [`crate::muscle::deform`]); an
 //! appearance (skin, lips, brows, irises, hair, background, light, [`appearance`]); the
 //! front and side cameras and the photos' flaws ([`shot`]). The face is drawn by facefit's
-//! own rasterizer together with the eyeballs, ellipsoids for the cranium, the occiput,
-//! the throat and the neck (hair- or skin-coloured, the hair standing off the scalp), and
-//! [`head`]'s modelled ears and the skin skirt that blends the mask's edge into them, so
-//! the photos show a head rather than a mask.
+//! own rasterizer together with the eyeballs, [`head`]'s surfaces around the mask (one
+//! smooth braincase, a forward-leaning neck and the throat; hair- or skin-coloured, the
+//! hair standing off the scalp), its modelled ears and the skin skirt that blends the
+//! mask's edge into them, so the photos show a head rather than a mask.
 //!
 //! Why the truth is exact: the rasterizer projects every vertex with the same
 //! [`Camera::project`] that places the truth points, the cameras are stored in
