@@ -312,10 +312,10 @@ const SKULL: head::Skull = head::Skull {
     parts: [CRANIUM, OCCIPUT],
     blend_mm: 16.0,
 };
-/// The neck: ~105 mm wide and ~125 mm deep at mid-height (a ~38 cm circumference), its
+/// The neck: ~110 mm wide and ~125 mm deep at mid-height (a ~38 cm circumference), its
 /// top far up inside the head so the visible part is nearly a cylinder, leaning forward
 /// by [`NECK_TILT`]: its front leaves the throat ~55 mm behind the pogonion, its back
-/// meets the occiput at the nape ~25 mm ahead of the head's back.
+/// meets the occiput at the nape ~20 mm ahead of the head's back.
 const NECK: head::Ellipsoid = ([0.0, -200.0, -20.0], [55.0, 260.0, 60.0, 78.0]);
 /// The neck's forward lean, mm of depth per mm of height (~9 degrees from the vertical:
 /// the cervical spine carries the head ahead of the shoulders; with the ellipsoid's
