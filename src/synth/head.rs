@@ -296,8 +296,9 @@ const SKIRT_LAND_LEAD: f64 = 0.35;
 /// dived straight down to them was seen edge-on as a dark line round the mask.
 const SKIRT_REACH_MM: f64 = 14.0;
 /// Passes of neighbour averaging along the border loop applied to the skirt's aim points
-/// (where it lands; it still leaves along each border vertex's own tangent): the mask's border is a polygon with a corner at
-/// the jaw's angle, and a skirt that copied it drew that corner under the jaw.
+/// (where it lands; it still leaves along each border vertex's own tangent): the mask's
+/// border is a polygon with a corner at the jaw's angle, and a skirt that copied it drew
+/// that corner under the jaw.
 const SKIRT_SMOOTHING_PASSES: usize = 12;
 
 /// A head ellipsoid as (centre, radii x, y, z in front, z behind), generic frame, mm.
