@@ -52,7 +52,49 @@ pub fn write_json_atomic<T: Serialize>(path: &Path, value: &T) -> Result<()> {
 /// # Errors
 /// [`Error::Io`] naming `path`.
 pub fn read(path: &Path) -> Result<Vec<u8>> {
+    #[cfg(test)]
+    counted::READS.note(path);
     std::fs::read(path).map_err(|e| Error::io(path, e))
+}
+
+/// Test builds count how often each file is read ([`read`]) and each photo decoded
+/// ([`crate::photo::decode_photo`]), so a test can show that a command reads and decodes
+/// every photo once. The counts are per path, so tests running at once on their own temp
+/// folders do not see each other's.
+#[cfg(test)]
+pub(crate) mod counted {
+    use std::collections::BTreeMap;
+    use std::path::{Path, PathBuf};
+    use std::sync::Mutex;
+
+    /// Per-path counts.
+    pub(crate) struct Counter(Mutex<BTreeMap<PathBuf, usize>>);
+
+    impl Counter {
+        const fn new() -> Self {
+            Counter(Mutex::new(BTreeMap::new()))
+        }
+
+        /// Counts one event on `path`.
+        pub(crate) fn note(&self, path: &Path) {
+            if let Ok(mut m) = self.0.lock() {
+                *m.entry(path.to_path_buf()).or_default() += 1;
+            }
+        }
+
+        /// The count of `path`.
+        pub(crate) fn of(&self, path: &Path) -> usize {
+            self.0
+                .lock()
+                .map(|m| m.get(path).copied().unwrap_or(0))
+                .unwrap_or(0)
+        }
+    }
+
+    /// Reads of whole files by [`super::read`].
+    pub(crate) static READS: Counter = Counter::new();
+    /// Photo decodes by [`crate::photo::decode_photo`].
+    pub(crate) static DECODES: Counter = Counter::new();
 }
 
 /// Reads and parses a JSON file.

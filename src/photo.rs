@@ -1,9 +1,15 @@
 //! Reading photos: any JPEG or PNG, upright by its EXIF orientation, refused with one clear
 //! line when it is corrupt, truncated or unreasonably large.
+//!
+//! A command that needs a photo's bytes (for a hash) and its pixels reads and decodes it
+//! once into a [`LoadedPhoto`] and hands that to every stage ([`SubjectPhotos`] holds a
+//! subject's two): a 1-megapixel PNG costs milliseconds to decode, and a batch of thousands
+//! of subjects should pay that once per photo, not once per stage.
 
 use crate::error::{Error, Result};
+use crate::geometry::View;
 use image::{ImageDecoder, ImageFormat, ImageReader, RgbImage};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Largest photo accepted, in pixels: 100 megapixels, above any camera's output in common
 /// use (a 6000 x 8000 frame is 48 MP), and small enough that decoding it cannot exhaust
@@ -25,6 +31,8 @@ pub fn load_photo(path: &Path) -> Result<RgbImage> {
 /// [`Error::Image`] naming `path` when the bytes are not a decodable image (corrupt,
 /// truncated, an unknown format) or exceed [`MAX_PIXELS`].
 pub fn decode_photo(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
+    #[cfg(test)]
+    crate::io::counted::DECODES.note(path);
     let bad = |message: String| Error::Image {
         path: path.to_path_buf(),
         message,
@@ -72,6 +80,72 @@ pub fn decode_photo(path: &Path, bytes: &[u8]) -> Result<RgbImage> {
     })?;
     img.apply_orientation(orientation);
     Ok(img.to_rgb8())
+}
+
+/// A photo read and decoded once: where it came from, its bytes (for the hashes a landmark
+/// file and a batch record) and its upright pixels (for detection, the texture and the
+/// review pictures).
+#[derive(Clone, Debug)]
+pub struct LoadedPhoto {
+    /// The file it was read from (named in errors).
+    pub path: PathBuf,
+    /// The file's bytes.
+    pub bytes: Vec<u8>,
+    /// The decoded photo, upright by its EXIF orientation.
+    pub image: RgbImage,
+}
+
+impl LoadedPhoto {
+    /// Reads and decodes the photo at `path`.
+    ///
+    /// # Errors
+    /// As [`load_photo`].
+    pub fn load(path: &Path) -> Result<LoadedPhoto> {
+        LoadedPhoto::decode(path, crate::io::read(path)?)
+    }
+
+    /// Decodes `bytes`, already read from `path`, keeping them.
+    ///
+    /// # Errors
+    /// As [`decode_photo`].
+    pub fn decode(path: &Path, bytes: Vec<u8>) -> Result<LoadedPhoto> {
+        let image = decode_photo(path, &bytes)?;
+        Ok(LoadedPhoto {
+            path: path.to_path_buf(),
+            bytes,
+            image,
+        })
+    }
+}
+
+/// A subject's photos, each read and decoded once.
+#[derive(Clone, Debug, Default)]
+pub struct SubjectPhotos {
+    /// The front photo.
+    pub front: Option<LoadedPhoto>,
+    /// The side photo.
+    pub side: Option<LoadedPhoto>,
+}
+
+impl SubjectPhotos {
+    /// Reads and decodes the given photos, front first.
+    ///
+    /// # Errors
+    /// As [`load_photo`], for the first photo that cannot be read or decoded.
+    pub fn load(front: Option<&Path>, side: Option<&Path>) -> Result<SubjectPhotos> {
+        Ok(SubjectPhotos {
+            front: front.map(LoadedPhoto::load).transpose()?,
+            side: side.map(LoadedPhoto::load).transpose()?,
+        })
+    }
+
+    /// The photo of `view`, if given.
+    pub fn get(&self, view: View) -> Option<&LoadedPhoto> {
+        match view {
+            View::Front => self.front.as_ref(),
+            View::Side => self.side.as_ref(),
+        }
+    }
 }
 
 /// Whether a JPEG's marker structure runs to its end-of-image marker: segments are skipped

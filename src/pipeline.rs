@@ -14,9 +14,11 @@ use crate::geometry::{Facing, View};
 use crate::landmarks::file::LandmarkFile;
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
+use crate::photo::SubjectPhotos;
 use crate::texture::{build_texture, iris_colour, Photo, Texture, TextureConfig};
 use image::RgbImage;
 use serde::Serialize;
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -90,15 +92,22 @@ pub struct FitReportFile<'a> {
     pub timings_ms: BTreeMap<String, f64>,
 }
 
-fn load_view_photo(
+/// The view's photo: the one the caller decoded (checked against the file), else read from
+/// where the file names it.
+fn load_view_photo<'a>(
     file: &LandmarkFile,
     dir: &Path,
     view: View,
+    given: &'a SubjectPhotos,
     warnings: &mut Vec<String>,
-) -> Result<Option<RgbImage>> {
+) -> Result<Option<Cow<'a, RgbImage>>> {
     let Some(info) = file.view(view) else {
         return Ok(None);
     };
+    if let Some(p) = given.get(view) {
+        file.check_image(view, &p.path, &p.bytes)?;
+        return Ok(Some(Cow::Borrowed(&p.image)));
+    }
     let path = dir.join(&info.image);
     if !path.exists() {
         warnings.push(format!(
@@ -110,7 +119,7 @@ fn load_view_photo(
     // One read serves both the hash check and the decoding.
     let bytes = crate::io::read(&path)?;
     file.check_image(view, &path, &bytes)?;
-    Ok(Some(crate::photo::decode_photo(&path, &bytes)?))
+    Ok(Some(Cow::Owned(crate::photo::decode_photo(&path, &bytes)?)))
 }
 
 /// A photo with its projection, when both exist.
@@ -134,13 +143,29 @@ pub fn fit_subject(
     landmarks_path: &Path,
     opts: &FitOptions,
 ) -> Result<(LandmarkFile, SubjectFit)> {
+    fit_subject_with_photos(generic, landmarks_path, &SubjectPhotos::default(), opts)
+}
+
+/// As [`fit_subject`], with photos the caller has already read and decoded (a batch, the
+/// demo: they ran detection on them): a view's photo in `photos` is used instead of reading
+/// the one the landmark file names, after the same size and hash check; a view without one
+/// is read from the file's name as [`fit_subject`] does.
+///
+/// # Errors
+/// As [`fit_subject`]; a given photo the landmark file was not made for is refused naming it.
+pub fn fit_subject_with_photos(
+    generic: &FaceModel,
+    landmarks_path: &Path,
+    photos: &SubjectPhotos,
+    opts: &FitOptions,
+) -> Result<(LandmarkFile, SubjectFit)> {
     let start = Instant::now();
     let mut timings = BTreeMap::new();
     let file = LandmarkFile::load(landmarks_path)?;
     let dir = landmarks_path.parent().unwrap_or(Path::new("."));
     let mut warnings = Vec::new();
-    let front_img = load_view_photo(&file, dir, View::Front, &mut warnings)?;
-    let side_img = load_view_photo(&file, dir, View::Side, &mut warnings)?;
+    let front_img = load_view_photo(&file, dir, View::Front, photos, &mut warnings)?;
+    let side_img = load_view_photo(&file, dir, View::Side, photos, &mut warnings)?;
     timings.insert("read".to_string(), start.elapsed().as_secs_f64() * 1e3);
 
     let input = input_from_landmarks(&file);
@@ -148,8 +173,8 @@ pub fn fit_subject(
 
     let t = Instant::now();
     let projections = &fitted.report.projections;
-    let front = photo(front_img.as_ref(), projections.get(&View::Front));
-    let side = photo(side_img.as_ref(), projections.get(&View::Side));
+    let front = photo(front_img.as_deref(), projections.get(&View::Front));
+    let side = photo(side_img.as_deref(), projections.get(&View::Side));
     let texture = build_texture(&fitted.model, front, side, &opts.texture)?;
     let iris = front
         .and_then(|p| iris_colour(&fitted.model, &p))
@@ -223,4 +248,54 @@ pub fn write_outputs(
     };
     crate::io::write_json_atomic(&out.join("fit-report.json"), &report)?;
     Ok(OUTPUT_FILES.iter().map(|f| out.join(f)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::photo::LoadedPhoto;
+
+    #[test]
+    fn given_photos_are_used_without_reading_the_files_the_landmark_file_names() {
+        let dir = tempfile::tempdir().unwrap();
+        let sample = crate::sample::sample_dir();
+        // The landmark file alone: the photos it names are not beside it.
+        let landmarks = dir.path().join("truth.json");
+        std::fs::copy(sample.join(crate::synth::TRUTH_FILE), &landmarks).unwrap();
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let mut opts = FitOptions::default();
+        opts.texture.size = 256;
+        let photos = SubjectPhotos::load(
+            Some(&sample.join("front.png")),
+            Some(&sample.join("side.png")),
+        )
+        .unwrap();
+        let (_, fit) = fit_subject_with_photos(&generic, &landmarks, &photos, &opts).unwrap();
+        assert!(fit.warnings.is_empty(), "{:?}", fit.warnings);
+        assert!(fit.texture.side_colour_transform.is_some());
+        let (_, plain) = fit_subject(&generic, &landmarks, &opts).unwrap();
+        assert_eq!(plain.warnings.len(), 2, "without them both are missing");
+    }
+
+    #[test]
+    fn a_given_photo_the_landmark_file_was_not_made_for_is_refused_naming_it() {
+        let sample = crate::sample::sample_dir();
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let photos = SubjectPhotos {
+            front: Some(LoadedPhoto::load(&sample.join("side.png")).unwrap()),
+            side: None,
+        };
+        let err = fit_subject_with_photos(
+            &generic,
+            &sample.join(crate::synth::TRUTH_FILE),
+            &photos,
+            &FitOptions::default(),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("side.png") && err.contains("made for another photo"),
+            "{err}"
+        );
+    }
 }

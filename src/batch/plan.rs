@@ -219,21 +219,55 @@ fn subject_in(dir: &Path, id: String) -> Result<SubjectInputs> {
 /// # Errors
 /// [`Error::Io`] naming the file that cannot be read.
 pub fn input_hash(subject: &SubjectInputs) -> Result<String> {
-    let mut h = Sha256::new();
-    for (role, path) in subject.files() {
-        let bytes = crate::io::read(path)?;
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
-        h.update(role.as_bytes());
-        h.update([0]);
-        h.update(name.as_bytes());
-        h.update([0]);
-        h.update((bytes.len() as u64).to_be_bytes());
-        h.update(&bytes);
+    Ok(read_inputs(subject)?.hash())
+}
+
+/// A subject's input files as read once, in [`SubjectInputs::files`]' order: the hash is
+/// computed from these bytes and the photos are decoded from them, so a photo is read once
+/// per run whether the subject is skipped or processed.
+#[derive(Clone, Debug, Default)]
+pub struct InputBytes {
+    files: Vec<(&'static str, PathBuf, Vec<u8>)>,
+}
+
+/// Reads every input file of `subject`.
+///
+/// # Errors
+/// [`Error::Io`] naming the file that cannot be read.
+pub fn read_inputs(subject: &SubjectInputs) -> Result<InputBytes> {
+    let files = subject
+        .files()
+        .map(|(role, path)| Ok((role, path.clone(), crate::io::read(path)?)))
+        .collect::<Result<_>>()?;
+    Ok(InputBytes { files })
+}
+
+impl InputBytes {
+    /// The fingerprint [`input_hash`] describes.
+    pub fn hash(&self) -> String {
+        let mut h = Sha256::new();
+        for (role, path, bytes) in &self.files {
+            let name = path
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            h.update(role.as_bytes());
+            h.update([0]);
+            h.update(name.as_bytes());
+            h.update([0]);
+            h.update((bytes.len() as u64).to_be_bytes());
+            h.update(bytes);
+        }
+        h.finalize().iter().map(|b| format!("{b:02x}")).collect()
     }
-    Ok(h.finalize().iter().map(|b| format!("{b:02x}")).collect())
+
+    /// Hands over the bytes of the file of `role` ("front", "side", "landmarks") with its
+    /// path, if the subject has one.
+    pub fn take(&mut self, role: &str) -> Option<(PathBuf, Vec<u8>)> {
+        let i = self.files.iter().position(|(r, _, _)| *r == role)?;
+        let (_, path, bytes) = self.files.swap_remove(i);
+        Some((path, bytes))
+    }
 }
 
 /// sha256 of a file's bytes, or `None` when it does not exist or cannot be read.

@@ -12,16 +12,17 @@
 //! hash; the next run sees the edit, redoes the subject, and takes that file as the
 //! existing one so its manual points are kept. The photo set `IN` is never written.
 
-use super::plan::{file_hash, input_hash, SubjectInputs, LANDMARKS_FILE};
+use super::plan::{file_hash, read_inputs, InputBytes, SubjectInputs, LANDMARKS_FILE};
 use super::summary::{ReviewPoint, StageTimings, Status, SubjectRecord};
 use super::BatchConfig;
-use crate::detect::{detect_files, relative_to, Photos};
+use crate::detect::{detect_images, relative_to};
 use crate::error::{Error, Result};
 use crate::expression::ExpressionSet;
 use crate::geometry::View;
 use crate::landmarks::file::{LandmarkFile, Observation, Source};
 use crate::model::FaceModel;
-use crate::pipeline::{fit_subject, write_outputs, OUTPUT_FILES};
+use crate::photo::{LoadedPhoto, SubjectPhotos};
+use crate::pipeline::{fit_subject_with_photos, write_outputs, OUTPUT_FILES};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -104,7 +105,10 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
     let outcome = (|| -> Result<Processed> {
         crate::io::create_dir(&dir)?;
         remove_stale_temporaries(&dir);
-        let inputs = input_hash(subject)?;
+        // One read of each input serves the hash and, when the subject is redone, the
+        // decoding for detection and the texture.
+        let bytes = read_inputs(subject)?;
+        let inputs = bytes.hash();
         let landmarks_now = file_hash(&dir.join(LANDMARKS_FILE));
         let settings = shared.config.fingerprint();
         if let Some(m) = &previous {
@@ -132,6 +136,7 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
         let mut written_landmarks = None;
         let result = fit_one(
             subject,
+            bytes,
             &dir,
             edited,
             shared,
@@ -245,6 +250,7 @@ fn place_photo(src: &Path, dest: &Path) -> Result<()> {
 
 fn fit_one(
     subject: &SubjectInputs,
+    mut bytes: InputBytes,
     dir: &Path,
     edited: bool,
     shared: &Shared<'_>,
@@ -266,11 +272,19 @@ fn fit_one(
         dir.join(".no-existing-landmarks.json")
     };
     let t = Instant::now();
-    let photos = Photos {
-        front: subject.front.clone(),
-        side: subject.side.clone(),
+    // Decoded once, for detection and then the texture (the detect stage's time includes
+    // the decoding, as it did when detection read the photos itself).
+    let mut decode = |role: &str| {
+        bytes
+            .take(role)
+            .map(|(path, b)| LoadedPhoto::decode(&path, b))
+            .transpose()
     };
-    let outcome = detect_files(&photos, &existing, &subject.id, shared.generic, &cfg.detect)?;
+    let photos = SubjectPhotos {
+        front: decode("front")?,
+        side: decode("side")?,
+    };
+    let outcome = detect_images(&photos, &existing, &subject.id, shared.generic, &cfg.detect)?;
     let mut file = outcome.file;
     // The photos go beside the output landmark file, so OUT/<id>/ is self-contained (the
     // review page serves only photos inside a subject's folder) and the file names them
@@ -278,7 +292,7 @@ fn fit_one(
     // that file said it was.
     let source_dir = existing.parent().unwrap_or(Path::new("."));
     let mut placed = Vec::new();
-    for (view, photo) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
+    for (view, photo) in [(View::Front, &subject.front), (View::Side, &subject.side)] {
         let info = match view {
             View::Front => file.views.front.as_mut(),
             View::Side => file.views.side.as_mut(),
@@ -311,7 +325,8 @@ fn fit_one(
     }
 
     let t = Instant::now();
-    let (file, fitted) = fit_subject(shared.generic, &out_landmarks, &cfg.fit)?;
+    let (file, fitted) =
+        fit_subject_with_photos(shared.generic, &out_landmarks, &photos, &cfg.fit)?;
     let total_fit = ms(t);
     timings.texture = fitted.timings_ms.get("texture").copied().unwrap_or(0.0);
     timings.fit = (total_fit - timings.texture).max(0.0);
@@ -447,6 +462,65 @@ mod tests {
         place_photo(&src, &dest).unwrap();
         assert_eq!(std::fs::read(&dest).unwrap(), b"photo");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn a_subject_reads_and_decodes_each_photo_once_and_a_rerun_decodes_none() {
+        use crate::io::counted::{DECODES, READS};
+        let dir = tempfile::tempdir().unwrap();
+        let input = dir.path().join("in");
+        std::fs::create_dir_all(input.join("s1")).unwrap();
+        for f in ["front.png", "side.png"] {
+            std::fs::copy(
+                crate::sample::sample_dir().join(f),
+                input.join("s1").join(f),
+            )
+            .unwrap();
+        }
+        let subject = super::super::plan::discover(&input).unwrap().remove(0);
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let expressions = ExpressionSet::bundled().unwrap();
+        let mut config = BatchConfig {
+            jobs: 1,
+            progress: super::super::Progress::Hidden,
+            ..BatchConfig::default()
+        };
+        // A small atlas keeps the test quick; reads and decodes do not depend on it.
+        config.fit.texture.size = 256;
+        let shared = Shared {
+            generic: &generic,
+            expressions: &expressions,
+            config: &config,
+        };
+        let out = dir.path().join("out");
+        let first = process(&subject, &out, &shared);
+        assert_eq!(first.status, Status::Done, "{:?}", first.reason);
+        let photos = [input.join("s1/front.png"), input.join("s1/side.png")];
+        for p in &photos {
+            assert_eq!(
+                READS.of(p),
+                1,
+                "{} read once for hash, detection and fit",
+                p.display()
+            );
+            assert_eq!(DECODES.of(p), 1, "{} decoded once", p.display());
+        }
+        // The fit textured from the decoded photos, not from the copies placed in OUT.
+        for p in ["front.png", "side.png"] {
+            let placed = out.join("s1").join(p);
+            assert!(placed.is_file());
+            assert_eq!((READS.of(&placed), DECODES.of(&placed)), (0, 0), "{p}");
+        }
+        let second = process(&subject, &out, &shared);
+        assert_eq!(second.status, Status::Skipped);
+        for p in &photos {
+            assert_eq!(
+                READS.of(p),
+                2,
+                "the rerun reads each photo once, for its hash"
+            );
+            assert_eq!(DECODES.of(p), 1, "the rerun decodes nothing");
+        }
     }
 
     #[test]

@@ -4,7 +4,8 @@ use crate::error::Result;
 use crate::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
 use crate::geometry::{Facing, Side};
 use crate::model::generic::bundled_generic;
-use crate::pipeline::{fit_subject, write_outputs, FitOptions};
+use crate::photo::SubjectPhotos;
+use crate::pipeline::{fit_subject_with_photos, write_outputs, FitOptions};
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;
 use crate::render::{preset_camera, render_face, FaceStyle};
@@ -69,7 +70,7 @@ const OVERVIEW_PAPER: [u8; 3] = [255, 255, 255];
 
 /// The photos, each scaled to fit [`DEMO_FRAME`] at 80 % (so they read as pictures within
 /// the page), side by side and centred, then the stills at their own size.
-fn overview(photos: &[image::RgbImage], stills: &[image::RgbImage]) -> image::RgbImage {
+fn overview(photos: &[&image::RgbImage], stills: &[image::RgbImage]) -> image::RgbImage {
     /// Share of a frame a photo takes: a margin of paper round each.
     const PHOTO_SHARE: f64 = 0.8;
     let (fw, fh) = DEMO_FRAME;
@@ -83,7 +84,7 @@ fn overview(photos: &[image::RgbImage], stills: &[image::RgbImage]) -> image::Rg
             ((f64::from(p.width()) * f).round() as u32).max(1),
             ((f64::from(p.height()) * f).round() as u32).max(1),
         );
-        let small = image::imageops::resize(p, w, h, image::imageops::FilterType::Triangle);
+        let small = image::imageops::resize(*p, w, h, image::imageops::FilterType::Triangle);
         image::imageops::replace(
             &mut page,
             &small,
@@ -106,16 +107,12 @@ fn overview(photos: &[image::RgbImage], stills: &[image::RgbImage]) -> image::Rg
 /// Whatever detection refuses.
 fn detect_sample(
     generic: &crate::model::FaceModel,
-    sample: &std::path::Path,
+    photos: &SubjectPhotos,
     out: &std::path::Path,
 ) -> Result<PathBuf> {
     let path = out.join("landmarks.json");
-    let photos = crate::detect::Photos {
-        front: Some(sample.join("front.png")),
-        side: Some(sample.join("side.png")),
-    };
-    let outcome = crate::detect::detect_files(
-        &photos,
+    let outcome = crate::detect::detect_images(
+        photos,
         &path,
         crate::sample::SAMPLE_ID,
         generic,
@@ -142,14 +139,51 @@ fn detect_sample(
 fn bundled_fit(
     generic: &crate::model::FaceModel,
     sample: &std::path::Path,
-) -> Result<(
+    photos: &SubjectPhotos,
+) -> Result<SampleFit> {
+    let path = sample.join(crate::synth::TRUTH_FILE);
+    let (file, result) = fit_subject_with_photos(generic, &path, photos, &FitOptions::default())?;
+    Ok((path, file, result))
+}
+
+/// The landmark file fitted, as loaded, and the fit.
+type SampleFit = (
     PathBuf,
     crate::landmarks::file::LandmarkFile,
     crate::pipeline::SubjectFit,
-)> {
-    let path = sample.join(crate::synth::TRUTH_FILE);
-    let (file, result) = fit_subject(generic, &path, &FitOptions::default())?;
-    Ok((path, file, result))
+);
+
+/// Fits the sample in `sample` from its detected landmarks (written to `out`), or from its
+/// truth points when detection or that fit fails; returns the fit and the sample's photos,
+/// read and decoded once for detection, the texture and the overview picture.
+///
+/// # Errors
+/// An unreadable sample photo; whatever the truth points' fit refuses.
+fn fit_sample(
+    generic: &crate::model::FaceModel,
+    sample: &std::path::Path,
+    out: &std::path::Path,
+) -> Result<(SampleFit, SubjectPhotos)> {
+    let photos = SubjectPhotos::load(
+        Some(&sample.join("front.png")),
+        Some(&sample.join("side.png")),
+    )?;
+    let fitted = match detect_sample(generic, &photos, out) {
+        Ok(detected) => {
+            match fit_subject_with_photos(generic, &detected, &photos, &FitOptions::default()) {
+                Ok((file, result)) => (detected, file, result),
+                Err(e) => {
+                    println!("  the detected landmarks do not fit ({e}); using the sample's truth points");
+                    bundled_fit(generic, sample, &photos)?
+                }
+            }
+        }
+        Err(e) => {
+            println!("  detection failed ({e}); using the sample's truth points");
+            bundled_fit(generic, sample, &photos)?
+        }
+    };
+    Ok((fitted, photos))
 }
 
 /// Runs the demo.
@@ -162,21 +196,7 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     let sample = crate::sample::sample_dir();
     println!("facefit demo: sample subject {}", sample.display());
     crate::io::create_dir(&s.out)?;
-    let (landmarks, file, result) = match detect_sample(&generic, &sample, &s.out) {
-        Ok(detected) => {
-            match fit_subject(&generic, &detected, &FitOptions::default()) {
-                Ok((file, result)) => (detected, file, result),
-                Err(e) => {
-                    println!("  the detected landmarks do not fit ({e}); using the sample's truth points");
-                    bundled_fit(&generic, &sample)?
-                }
-            }
-        }
-        Err(e) => {
-            println!("  detection failed ({e}); using the sample's truth points");
-            bundled_fit(&generic, &sample)?
-        }
-    };
+    let ((landmarks, file, result), photos) = fit_sample(&generic, &sample, &s.out)?;
     let written = write_outputs(&s.out, &landmarks, &file, &result, &expressions)?;
     println!(
         "  fitted in {:.1} ms; model and exports:",
@@ -215,12 +235,14 @@ pub fn run(s: &DemoSettings) -> Result<()> {
         println!("  render: {}", p.display());
         stills.push(frame.color);
     }
-    let photos = [
-        crate::photo::load_photo(&sample.join("front.png"))?,
-        crate::photo::load_photo(&sample.join("side.png"))?,
-    ];
+    // The photos decoded for detection and the texture, not read again.
+    let pictures: Vec<&image::RgbImage> = [&photos.front, &photos.side]
+        .into_iter()
+        .flatten()
+        .map(|p| &p.image)
+        .collect();
     let p = renders.join(OVERVIEW_FILE);
-    crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(overview(&photos, &stills)))?;
+    crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(overview(&pictures, &stills)))?;
     println!("  overview (photos and renders): {}", p.display());
     for name in SIX_EXPRESSIONS {
         let seq = Sequence::for_expression(name, s.fps);
@@ -247,14 +269,41 @@ mod tests {
     use super::*;
 
     #[test]
+    fn the_demo_reads_and_decodes_each_sample_photo_once_for_detection_fit_and_overview() {
+        use crate::io::counted::{DECODES, READS};
+        let dir = tempfile::tempdir().unwrap();
+        let sample = dir.path().join("sample");
+        std::fs::create_dir_all(&sample).unwrap();
+        for f in ["front.png", "side.png", crate::synth::TRUTH_FILE] {
+            std::fs::copy(crate::sample::sample_dir().join(f), sample.join(f)).unwrap();
+        }
+        let generic = bundled_generic().unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir_all(&out).unwrap();
+        let ((landmarks, _, result), photos) = fit_sample(&generic, &sample, &out).unwrap();
+        assert_eq!(
+            landmarks,
+            out.join("landmarks.json"),
+            "fitted from the detection"
+        );
+        assert!(
+            result.texture.side_colour_transform.is_some(),
+            "both photos textured"
+        );
+        // The photos handed back are the ones the overview draws.
+        assert!(photos.front.is_some() && photos.side.is_some());
+        for f in ["front.png", "side.png"] {
+            let p = sample.join(f);
+            assert_eq!((READS.of(&p), DECODES.of(&p)), (1, 1), "{f}");
+        }
+    }
+
+    #[test]
     fn the_overview_puts_the_scaled_photos_then_the_stills_side_by_side() {
         let (fw, fh) = DEMO_FRAME;
         let photo = image::RgbImage::from_pixel(800, 1000, image::Rgb([10, 20, 30]));
         let still = image::RgbImage::from_pixel(fw, fh, image::Rgb([200, 100, 50]));
-        let page = overview(
-            &[photo.clone(), photo],
-            &[still.clone(), still.clone(), still],
-        );
+        let page = overview(&[&photo, &photo], &[still.clone(), still.clone(), still]);
         assert_eq!((page.width(), page.height()), (5 * fw, fh));
         // Each photo is centred in its cell with paper round it.
         assert_eq!(page.get_pixel(fw / 2, fh / 2).0, [10, 20, 30]);

@@ -1,6 +1,6 @@
 //! `facefit detect --front F --side S -o landmarks.json [--overlay DIR]`.
 
-use crate::detect::{detect_files, overlay, DetectConfig, Photos};
+use crate::detect::{detect_images, overlay, DetectConfig, Photos};
 use crate::error::{Error, Result};
 use crate::geometry::View;
 use crate::model::generic::bundled_generic;
@@ -93,8 +93,10 @@ impl DetectArgs {
 /// photos), naming the file.
 pub fn run(s: &DetectSettings) -> Result<()> {
     let generic = bundled_generic()?;
-    let outcome = detect_files(
-        &s.photos,
+    // Read and decoded once: for detection and for the overlays.
+    let photos = s.photos.load()?;
+    let outcome = detect_images(
+        &photos,
         &s.out,
         &s.subject,
         &generic,
@@ -110,15 +112,14 @@ pub fn run(s: &DetectSettings) -> Result<()> {
     println!("wrote {}", s.out.display());
     if let Some(dir) = &s.overlay {
         crate::io::create_dir(dir)?;
-        for (view, path) in [(View::Front, &s.photos.front), (View::Side, &s.photos.side)] {
-            let Some(path) = path
-                .as_ref()
-                .filter(|p| outcome.no_face.as_ref() != Some(*p))
+        for view in View::ALL {
+            let Some(photo) = photos
+                .get(view)
+                .filter(|p| outcome.no_face.as_ref() != Some(&p.path))
             else {
                 continue;
             };
-            let img = crate::photo::load_photo(path)?;
-            let pic = overlay::draw_overlay(&img, &outcome.file, view)?;
+            let pic = overlay::draw_overlay(&photo.image, &outcome.file, view)?;
             let p = dir.join(format!("{view}.png"));
             crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(pic))?;
             println!("  overlay: {}", p.display());
@@ -132,4 +133,39 @@ pub fn run(s: &DetectSettings) -> Result<()> {
         });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn detect_with_overlays_reads_and_decodes_each_photo_once() {
+        use crate::io::counted::{DECODES, READS};
+        let dir = tempfile::tempdir().unwrap();
+        let photos: Vec<PathBuf> = ["front.png", "side.png"]
+            .iter()
+            .map(|f| {
+                let p = dir.path().join(f);
+                std::fs::copy(crate::sample::sample_dir().join(f), &p).unwrap();
+                p
+            })
+            .collect();
+        let settings = DetectArgs {
+            front: Some(photos[0].clone()),
+            side: Some(photos[1].clone()),
+            out: dir.path().join("landmarks.json"),
+            overlay: Some(dir.path().join("review")),
+            subject: None,
+        }
+        .settings()
+        .unwrap();
+        run(&settings).unwrap();
+        for view in ["front", "side"] {
+            assert!(dir.path().join(format!("review/{view}.png")).is_file());
+        }
+        for p in &photos {
+            assert_eq!((READS.of(p), DECODES.of(p)), (1, 1), "{}", p.display());
+        }
+    }
 }

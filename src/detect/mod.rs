@@ -39,6 +39,7 @@ use crate::landmarks::file::{
 };
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
+use crate::photo::SubjectPhotos;
 use image::RgbImage;
 use std::collections::BTreeMap;
 use std::path::{Component, Path, PathBuf};
@@ -270,6 +271,17 @@ pub struct Photos {
     pub side: Option<PathBuf>,
 }
 
+impl Photos {
+    /// Reads and decodes the photos once, for [`detect_images`] and whatever else the
+    /// caller does with them (draw, texture).
+    ///
+    /// # Errors
+    /// As [`crate::photo::load_photo`], naming the photo.
+    pub fn load(&self) -> Result<SubjectPhotos> {
+        SubjectPhotos::load(self.front.as_deref(), self.side.as_deref())
+    }
+}
+
 /// The outcome of a run: the merged landmark file and what the operator should know.
 #[derive(Clone, Debug)]
 pub struct DetectOutcome {
@@ -337,6 +349,24 @@ pub fn detect_files(
     if photos.front.is_none() && photos.side.is_none() {
         return Err(Error::Setting("give --front, --side or both".into()));
     }
+    detect_images(&photos.load()?, landmarks, subject, generic, cfg)
+}
+
+/// As [`detect_files`], on photos the caller has already read and decoded (once, for every
+/// stage that needs them: a batch's hash and fit, the overlays, an evaluation's truth check).
+///
+/// # Errors
+/// As [`detect_files`], except the photo loader's.
+pub fn detect_images(
+    photos: &SubjectPhotos,
+    landmarks: &Path,
+    subject: &str,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<DetectOutcome> {
+    if photos.front.is_none() && photos.side.is_none() {
+        return Err(Error::Setting("give --front, --side or both".into()));
+    }
     let existing = if landmarks.is_file() {
         Some(LandmarkFile::load(landmarks)?)
     } else {
@@ -353,15 +383,15 @@ pub fn detect_files(
     let mut detections = BTreeMap::new();
     let mut infos: BTreeMap<View, ViewInfo> = BTreeMap::new();
     let mut no_face: Option<PathBuf> = None;
-    for (view, path) in [(View::Front, &photos.front), (View::Side, &photos.side)] {
-        let Some(path) = path else { continue };
-        // One read serves the decoding and the hash the landmark file records.
-        let bytes = crate::io::read(path)?;
-        let img = crate::photo::decode_photo(path, &bytes)?;
+    for view in View::ALL {
+        let Some(photo) = photos.get(view) else {
+            continue;
+        };
+        let (path, img) = (photo.path.as_path(), &photo.image);
         let manual = manual_in(view);
         let d = match view {
-            View::Front => detect_front_photo(&img, path, &manual, generic, cfg),
-            View::Side => detect_side_photo(&img, path, &manual, generic, cfg),
+            View::Front => detect_front_photo(img, path, &manual, generic, cfg),
+            View::Side => detect_side_photo(img, path, &manual, generic, cfg),
         };
         // With both photos given, one without a face does not lose the other's points:
         // the run goes on and the caller reports the missing one.
@@ -373,7 +403,7 @@ pub fn detect_files(
             }
             other => other?,
         };
-        let mut info = ViewInfo::for_image_bytes(path, &bytes, d.facing)?;
+        let mut info = ViewInfo::for_image_bytes(path, &photo.bytes, d.facing)?;
         // The loader turned the photo upright by its EXIF orientation; the points are in
         // those upright pixels, so the view records the upright size.
         info.width = img.width();

@@ -15,13 +15,14 @@ pub mod metrics;
 pub mod report;
 pub mod sheet;
 
-use crate::detect::{detect_files, DetectConfig, Photos};
+use crate::detect::{detect_images, DetectConfig};
 use crate::error::{Error, Result};
 use crate::fit::{fit, FitConfig};
 use crate::geometry::View;
 use crate::landmarks::file::LandmarkFile;
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
+use crate::photo::{LoadedPhoto, SubjectPhotos};
 use crate::pipeline::input_from_landmarks;
 use crate::synth::TRUTH_FILE;
 use mesh::{mesh_accuracy, MeshAccuracy};
@@ -194,24 +195,20 @@ pub fn truth_mesh(truth: &LandmarkFile, path: &Path, vertices: usize) -> Result<
         .collect()
 }
 
-/// Runs detection on the subject's photos. With two photos, [`detect_files`] keeps the
+/// Runs detection on the subject's photos. With two photos, [`detect_images`] keeps the
 /// view that shows a face when the other does not (that view is then scored as refused);
 /// `None` when no photo shows a face, or there is no photo.
 fn detect_with_refusals(
-    photos: &BTreeMap<View, PathBuf>,
+    photos: &SubjectPhotos,
     out_file: &Path,
     id: &str,
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<(Option<LandmarkFile>, Vec<String>)> {
-    if photos.is_empty() {
+    if photos.front.is_none() && photos.side.is_none() {
         return Ok((None, Vec::new()));
     }
-    let p = Photos {
-        front: photos.get(&View::Front).cloned(),
-        side: photos.get(&View::Side).cloned(),
-    };
-    match detect_files(&p, out_file, id, generic, cfg) {
+    match detect_images(photos, out_file, id, generic, cfg) {
         Ok(o) => {
             let mut warnings = o.warnings;
             if let Some(photo) = o.no_face {
@@ -219,7 +216,7 @@ fn detect_with_refusals(
             }
             Ok((Some(o.file), warnings))
         }
-        // detect_files refuses only when no given photo shows a face.
+        // detect_images refuses only when no given photo shows a face.
         Err(Error::NoFace(_)) => Ok((None, Vec::new())),
         Err(e) => Err(e),
     }
@@ -258,12 +255,23 @@ pub fn evaluate_subject(
         .unwrap_or_default();
     let truth_path = dir.join(TRUTH_FILE);
     let truth = LandmarkFile::load(&truth_path)?;
-    truth.check_images(dir)?;
+    // Each photo is read once: its bytes are checked against the truth's size and hash (as
+    // `LandmarkFile::check_images` does) and then decoded for detection.
+    let mut read: BTreeMap<View, (PathBuf, Vec<u8>)> = BTreeMap::new();
+    for view in View::ALL {
+        let Some(info) = truth.view(view) else {
+            continue;
+        };
+        let path = dir.join(&info.image);
+        // A missing photo is refused when it is decoded below, after the mesh check and
+        // the clearing of an earlier run's file, in the order the checks always ran.
+        if path.is_file() {
+            let bytes = crate::io::read(&path)?;
+            truth.check_image(view, &path, &bytes)?;
+            read.insert(view, (path, bytes));
+        }
+    }
     let mesh = truth_mesh(&truth, &truth_path, generic.vertices.len())?;
-    let photos: BTreeMap<View, PathBuf> = View::ALL
-        .iter()
-        .filter_map(|v| truth.view(*v).map(|i| (*v, dir.join(&i.image))))
-        .collect();
     crate::io::create_dir(out)?;
     let out_file = out.join(DETECTED_FILE);
     // A file from an earlier run would be merged into this one; start afresh so the
@@ -273,6 +281,24 @@ pub fn evaluate_subject(
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(Error::io(&out_file, e)),
     }
+    let mut decode = |view: View| -> Result<Option<LoadedPhoto>> {
+        let Some(info) = truth.view(view) else {
+            return Ok(None);
+        };
+        let (path, bytes) = match read.remove(&view) {
+            Some(r) => r,
+            None => {
+                let path = dir.join(&info.image);
+                let bytes = crate::io::read(&path)?;
+                (path, bytes)
+            }
+        };
+        LoadedPhoto::decode(&path, bytes).map(Some)
+    };
+    let photos = SubjectPhotos {
+        front: decode(View::Front)?,
+        side: decode(View::Side)?,
+    };
     let (detected, warnings) = detect_with_refusals(&photos, &out_file, &id, generic, &cfg.detect)?;
     if let Some(d) = &detected {
         d.save(&out_file)?;
@@ -605,5 +631,52 @@ pub fn summarise(
         worst: ranked.iter().take(worst).map(|s| s.id.clone()).collect(),
         subjects,
         timings,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_subject_reads_and_decodes_each_photo_once_for_the_truth_check_and_detection() {
+        use crate::io::counted::{DECODES, READS};
+        let dir = tempfile::tempdir().unwrap();
+        let subject = dir.path().join("set/s1");
+        std::fs::create_dir_all(&subject).unwrap();
+        for f in ["front.png", "side.png", TRUTH_FILE] {
+            std::fs::copy(crate::sample::sample_dir().join(f), subject.join(f)).unwrap();
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let out = dir.path().join("out/s1");
+        let e = evaluate_subject(&subject, &out, &generic, &EvalConfig::default()).unwrap();
+        assert_eq!(e.views.len(), 2, "{e:?}");
+        assert!(out.join(DETECTED_FILE).is_file());
+        for f in ["front.png", "side.png"] {
+            let p = subject.join(f);
+            assert_eq!((READS.of(&p), DECODES.of(&p)), (1, 1), "{f}");
+        }
+    }
+
+    #[test]
+    fn a_photo_that_is_not_the_truths_is_refused_naming_it_before_detection() {
+        let dir = tempfile::tempdir().unwrap();
+        let subject = dir.path().join("s1");
+        std::fs::create_dir_all(&subject).unwrap();
+        let sample = crate::sample::sample_dir();
+        std::fs::copy(sample.join(TRUTH_FILE), subject.join(TRUTH_FILE)).unwrap();
+        // The two photos swapped: same size, other hashes.
+        std::fs::copy(sample.join("side.png"), subject.join("front.png")).unwrap();
+        std::fs::copy(sample.join("front.png"), subject.join("side.png")).unwrap();
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let out = dir.path().join("out");
+        let err = evaluate_subject(&subject, &out, &generic, &EvalConfig::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("front.png") && err.contains("made for another photo"),
+            "{err}"
+        );
+        assert!(!out.join(DETECTED_FILE).exists());
     }
 }
