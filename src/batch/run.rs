@@ -11,6 +11,10 @@
 //! An operator who corrects `OUT/<id>/landmarks.json` (`facefit review OUT`) changes its
 //! hash; the next run sees the edit, redoes the subject, and takes that file as the
 //! existing one so its manual points are kept. The photo set `IN` is never written.
+//!
+//! Each input file is read once per run ([`read_inputs`]): those bytes give the input hash,
+//! and a subject that is redone decodes its photos from them once, for detection and the
+//! texture alike; a skipped subject decodes nothing.
 
 use super::plan::{file_hash, read_inputs, InputBytes, SubjectInputs, LANDMARKS_FILE};
 use super::summary::{ReviewPoint, StageTimings, Status, SubjectRecord};
