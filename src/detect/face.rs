@@ -71,8 +71,11 @@ pub struct FaceConfig {
     /// Smallest eye box, as a fraction of the face box width: the cascade's box around an
     /// eye is ~0.3 of it (~0.2 the eye itself).
     pub min_eye_fraction: f64,
-    /// Face width (pixels) the eye cascade works at: eye boxes ~36 px wide, nearly twice
-    /// the cascade's 20 px window (its cost grows with the square of this).
+    /// Face width (pixels) the eye cascade works at: the smallest eye box searched
+    /// ([`FaceConfig::min_eye_fraction`], 0.2) is then the cascade's own 20 px window, the
+    /// size it was trained at, and the usual boxes (~0.3 of the face) 1.5 windows. Its
+    /// cost grows with the square of this; at 120 it was a quarter of the front's time,
+    /// and on the synthetic sets (seeds 1 and 7) 100 picked the same pupils.
     pub eye_face_width: f64,
     /// The smallest face each face cascade accepts is searched at this many of the
     /// cascade's training windows wide (alt2's window is 20 px): 1.25 leaves a quarter
@@ -108,7 +111,7 @@ impl Default for FaceConfig {
             ],
             eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
             min_eye_fraction: 0.2,
-            eye_face_width: 120.0,
+            eye_face_width: 100.0,
             min_face_windows: 1.25,
             refine_width: 100.0,
             scale_factor: 1.1,
@@ -475,6 +478,12 @@ const MIN_CHROMA_STD: f64 = 2.0;
 /// Smallest luminance standard deviation assumed (8-bit units), for the same reason.
 const MIN_LUMA_STD: f64 = 6.0;
 
+/// The blur (reduced pixels) the skin mask's reduced copy is left to do: a binary map's
+/// edges are of full height, and the ~3% error of enlarging a field blurred by 2 pixels
+/// (see [`super::plane::COARSE_SIGMA`]) is far below the mask changes the detectors
+/// measure (`mask_half`, 0.3); at 4 the mask's usual blur would not be reduced at all.
+const MASK_COARSE_SIGMA: f64 = 2.0;
+
 /// A per-photo skin colour model: a Gaussian in (Y, Cr, Cb) with diagonal covariance.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SkinModel {
@@ -547,8 +556,37 @@ impl SkinModel {
         let y0 = (area.1.floor().max(0.0) as usize).min(h.saturating_sub(1));
         let x1 = (area.2.ceil().max(0.0) as usize).clamp(x0 + 1, w.max(1));
         let y1 = (area.3.ceil().max(0.0) as usize).clamp(y0 + 1, h.max(1));
+        // The mask's blur is wide for its detail (a binary map): the pixels are classified
+        // on a copy reduced by a whole factor ([`MASK_COARSE_SIGMA`]), blurred by
+        // what is left there and enlarged back, which costs a k-th squared of the
+        // full-size classification and blur. Classifying a block's mean colour differs from
+        // averaging its pixels' classes only in blocks the skin's edge crosses, a pixel or
+        // two that the blur spreads over ten.
+        let k = super::plane::wide_factor(sigma, MASK_COARSE_SIGMA);
+        let (cw, ch) = ((x1 - x0) / k, (y1 - y0) / k);
+        if k >= 2 && cw >= 2 && ch >= 2 {
+            let part = (x0 as u32, y0 as u32, (cw * k) as u32, (ch * k) as u32);
+            let small = super::plane::shrink_part(img, part, cw as u32, ch as u32);
+            let coarse = self.classified(&small, (0, 0, cw, ch));
+            return Window {
+                plane: coarse
+                    .blurred(super::plane::coarse_rest(sigma, k))
+                    .enlarged(k),
+                off: (x0 as f64, y0 as f64),
+            };
+        }
+        Window {
+            plane: self.classified(img, (x0, y0, x1, y1)).blurred(sigma),
+            off: (x0 as f64, y0 as f64),
+        }
+    }
+
+    /// 1 for skin and 0 for not-skin over the pixels [x0, x1) x [y0, y1) of `img` (inside
+    /// it).
+    fn classified(&self, img: &RgbImage, (x0, y0, x1, y1): (usize, usize, usize, usize)) -> Plane {
+        let w = img.width() as usize;
         let mut win = Plane::filled(x1 - x0, y1 - y0, 0.0);
-        if w > 0 && h > 0 {
+        if x1 > x0 && y1 > y0 && x1 <= w && y1 <= img.height() as usize {
             // In f32 with the scales folded in: this runs on every pixel around the face.
             let scale = |c: usize| (1.0 / (self.std[c] * self.limit)) as f32;
             let inv = [scale(0), scale(1), scale(2)];
@@ -564,10 +602,7 @@ impl SkinModel {
                 }
             }
         }
-        Window {
-            plane: win.blurred(sigma),
-            off: (x0 as f64, y0 as f64),
-        }
+        win
     }
 }
 
@@ -600,6 +635,47 @@ mod tests {
         let skin = SkinModel::learn(&img, &face, &FaceConfig::default());
         assert!(skin.distance([200, 150, 118]) < 0.1);
         assert!(skin.distance([214, 219, 224]) > 1.0);
+    }
+
+    #[test]
+    fn the_reduced_skin_mask_matches_the_full_size_one() {
+        // Skin in a disc on a grey backdrop, with a dark eye-sized hole.
+        let img = RgbImage::from_fn(240, 200, |x, y| {
+            let r = (f64::from(x) - 120.0).hypot(f64::from(y) - 100.0);
+            let eye = (f64::from(x) - 100.0).hypot(f64::from(y) - 80.0);
+            if r < 70.0 && eye > 8.0 {
+                image::Rgb([200, 150, 118])
+            } else {
+                image::Rgb([120, 124, 128])
+            }
+        });
+        let face = FaceBox {
+            x: 60.0,
+            y: 40.0,
+            w: 120.0,
+            h: 120.0,
+        };
+        let skin = SkinModel::learn(&img, &face, &FaceConfig::default());
+        let sigma = 5.0;
+        let area = (10.0, 5.0, 231.0, 197.0);
+        let fast = skin.mask(&img, sigma, area);
+        let exact = skin.classified(&img, (10, 5, 231, 197)).blurred(sigma);
+        assert_eq!(fast.off, (10.0, 5.0));
+        // Away from the area's border (three blurs in), where the two treat the border
+        // differently; the detectors search well inside the mask's margin.
+        let mut worst = 0.0f32;
+        for y in 20..182 {
+            for x in 25..216 {
+                let e = exact.at(x - 10, y - 5);
+                worst = worst.max((fast.at(x, y) - e).abs());
+            }
+        }
+        assert!(worst < 0.08, "{worst}");
+        // Inside the skin, on the backdrop and at the edge.
+        assert!(fast.sample(150.0, 130.0) > 0.95);
+        assert!(fast.sample(15.0, 10.0) < 0.05);
+        let edge = fast.sample(190.5, 100.5);
+        assert!((edge - 0.5).abs() < 0.15, "{edge}");
     }
 
     #[test]

@@ -9,6 +9,27 @@ use image::RgbImage;
 /// are below 1% of the centre and do not change an 8-bit result.
 const KERNEL_SIGMAS: f64 = 3.0;
 
+/// The blur (pixels) a reduced copy's pixels are left to do in [`Plane::blurred_wide`]:
+/// enlarging bilinearly a field blurred by `s` of its pixels errs by about `1/(8 s^2)` of
+/// its features' amplitude (the interpolation error of a Gaussian's curvature), so 4
+/// pixels keep it under 1%: the blob detectors read differences of Gaussians that are a
+/// few percent of the grey range, and 2 pixels (3%) moved nostrils on the synthetic set.
+pub const COARSE_SIGMA: f64 = 4.0;
+
+/// The whole factor a blur of `sigma` pixels is done at on a reduced copy whose pixels are
+/// left `coarse_sigma` of it to do (1: no reduction).
+pub fn wide_factor(sigma: f64, coarse_sigma: f64) -> usize {
+    (sigma / coarse_sigma).floor().max(1.0) as usize
+}
+
+/// The blur (reduced pixels) left to do on a copy area-reduced by `k` and enlarged back
+/// bilinearly for a Gaussian of `sigma` (full pixels): the box and the triangle add
+/// variances of about `k^2/12` and `k^2/6`.
+pub fn coarse_rest(sigma: f64, k: usize) -> f64 {
+    let kf = k as f64;
+    (sigma * sigma - kf * kf / 4.0).max(0.0).sqrt() / kf
+}
+
 /// A single-channel image of `f32` values, row-major.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plane {
@@ -144,6 +165,106 @@ impl Plane {
         out
     }
 
+    /// A Gaussian blur of standard deviation `sigma` for wide kernels, computed on a copy
+    /// reduced by a whole factor: a wide Gaussian passes nothing finer than a few sigma, so
+    /// it loses little by working on a copy reduced so that a sigma spans [`COARSE_SIGMA`]
+    /// of its pixels, at a cost that no longer grows with the kernel's width. The copy is the plane
+    /// area-averaged by `k` (a box of `k`), blurred by the rest of `sigma`, and brought back
+    /// to full size bilinearly (a triangle of `k`): the box and the triangle add variances
+    /// of about `k^2/12` and `k^2/6`, so the blur at the coarse scale is taken smaller by
+    /// those and the whole is a Gaussian of `sigma` to within the interpolation error.
+    /// Below `2 * COARSE_SIGMA` there is nothing to gain, and it is [`Plane::blurred`].
+    /// The fallback when OpenCV refuses is the exact blur.
+    pub fn blurred_wide(&self, sigma: f64) -> Plane {
+        let k = wide_factor(sigma, COARSE_SIGMA);
+        if k < 2 || self.width < 2 || self.height < 2 {
+            return self.blurred(sigma);
+        }
+        self.blurred_coarse(sigma, k)
+            .unwrap_or_else(|_| self.blurred(sigma))
+    }
+
+    /// The plane enlarged `k` times bilinearly, pixel centres mapped onto each other (the
+    /// inverse of an area reduction by `k`); the exact (slower) sampler when OpenCV
+    /// refuses.
+    pub fn enlarged(&self, k: usize) -> Plane {
+        let cv = || -> opencv::Result<Plane> {
+            use opencv::core::{Mat, MatTraitConstManual, Size};
+            let src =
+                Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, &self.data)?;
+            let mut fine = Mat::default();
+            let size = Size::new((self.width * k) as i32, (self.height * k) as i32);
+            opencv::imgproc::resize(
+                &src,
+                &mut fine,
+                size,
+                0.0,
+                0.0,
+                opencv::imgproc::INTER_LINEAR,
+            )?;
+            Ok(Plane {
+                width: self.width * k,
+                height: self.height * k,
+                data: fine.data_typed::<f32>()?.to_vec(),
+            })
+        };
+        cv().unwrap_or_else(|_| {
+            let kf = k as f64;
+            let mut out = Plane::filled(self.width * k, self.height * k, 0.0);
+            for y in 0..out.height {
+                for x in 0..out.width {
+                    let v = self.sample((x as f64 + 0.5) / kf, (y as f64 + 0.5) / kf);
+                    out.set(x, y, v);
+                }
+            }
+            out
+        })
+    }
+
+    fn blurred_coarse(&self, sigma: f64, k: usize) -> opencv::Result<Plane> {
+        use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Rect, Size, BORDER_REPLICATE};
+        use opencv::imgproc::{resize, INTER_AREA};
+        let (w, h) = (self.width, self.height);
+        // Padded (edge pixels repeated) to whole multiples of k, so that the area
+        // reduction and the bilinear enlargement map pixel centres exactly onto each other.
+        let (cw, ch) = (w.div_ceil(k), h.div_ceil(k));
+        let src = Mat::new_rows_cols_with_data(h as i32, w as i32, &self.data)?;
+        let mut padded = Mat::default();
+        opencv::core::copy_make_border(
+            &src,
+            &mut padded,
+            0,
+            (ch * k - h) as i32,
+            0,
+            (cw * k - w) as i32,
+            BORDER_REPLICATE,
+            opencv::core::Scalar::all(0.0),
+        )?;
+        let mut coarse = Mat::default();
+        resize(
+            &padded,
+            &mut coarse,
+            Size::new(cw as i32, ch as i32),
+            0.0,
+            0.0,
+            INTER_AREA,
+        )?;
+        let coarse = Plane {
+            width: cw,
+            height: ch,
+            data: coarse.data_typed::<f32>()?.to_vec(),
+        };
+        let fine = coarse.blurred(coarse_rest(sigma, k)).enlarged(k);
+        let src = Mat::new_rows_cols_with_data(fine.height as i32, fine.width as i32, &fine.data)?;
+        let part = Mat::roi(&src, Rect::new(0, 0, w as i32, h as i32))?.try_clone()?;
+        let data = part.data_typed::<f32>()?.to_vec();
+        Ok(Plane {
+            width: w,
+            height: h,
+            data,
+        })
+    }
+
     /// The part [x0, x1) x [y0, y1) (clipped to the plane; at least one pixel) and the
     /// offset of its origin. Filters run on such a window cost in proportion to it, not
     /// to the photo.
@@ -173,8 +294,13 @@ impl Plane {
     pub fn dark_blobs(&self, sigma: f64, ratio: f64, area: (f64, f64, f64, f64)) -> Window {
         let m = sigma * ratio * KERNEL_SIGMAS;
         let (win, off) = self.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+        // The surround from the centre: Gaussians compose, G(s) = G(sqrt(s^2 - c^2)) * G(c),
+        // and the surround's remaining blur is wide, so it runs on a reduced copy. The
+        // centre keeps full resolution: the blobs' maxima are read from it pixel by pixel.
+        let centre = win.blurred(sigma);
+        let rest = sigma * (ratio * ratio - 1.0).max(0.0).sqrt();
         Window {
-            plane: win.blurred(sigma * ratio).minus(&win.blurred(sigma)),
+            plane: centre.blurred_wide(rest).minus(&centre),
             off,
         }
     }
@@ -360,6 +486,111 @@ mod tests {
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f32::max);
         assert!(worst < 0.05, "{worst}");
+    }
+
+    /// Largest difference between two planes, over the range of the first.
+    fn worst_relative(a: &Plane, b: &Plane) -> f32 {
+        let (lo, hi) = a
+            .data
+            .iter()
+            .fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
+        let worst = a
+            .data
+            .iter()
+            .zip(&b.data)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f32::max);
+        worst / (hi - lo).max(f32::EPSILON)
+    }
+
+    #[test]
+    fn the_wide_blur_matches_the_exact_one_on_a_disc_and_an_edge() {
+        // A dark disc (a pupil) beside a vertical edge (a face's outline), sizes not
+        // multiples of the reduction so the padding is exercised.
+        let mut p = Plane::filled(203, 151, 200.0);
+        for y in 0..151 {
+            for x in 0..203 {
+                if (x as f64 - 60.0).hypot(y as f64 - 70.0) < 12.0 {
+                    p.set(x, y, 20.0);
+                }
+                if x > 140 {
+                    p.set(x, y, 90.0);
+                }
+            }
+        }
+        for sigma in [9.0, 17.0, 22.6] {
+            let (fast, exact) = (p.blurred_wide(sigma), p.blurred(sigma));
+            assert_eq!((fast.width, fast.height), (exact.width, exact.height));
+            let worst = worst_relative(&exact, &fast);
+            assert!(worst < 0.02, "sigma {sigma}: {worst}");
+        }
+        // Narrow blurs are the exact one.
+        assert_eq!(p.blurred_wide(7.0), p.blurred(7.0));
+    }
+
+    #[test]
+    fn the_dark_blob_response_matches_the_exact_difference_of_gaussians() {
+        // Two dark blobs of different contrast on a shaded background: what the pupil and
+        // nostril searches compare is the response's height between candidates, so the
+        // error must be small against the response, not only against the grey range.
+        let mut p = Plane::filled(260, 200, 0.0);
+        for y in 0..200 {
+            for x in 0..260 {
+                let mut v = 150.0 + 0.3 * x as f32;
+                if (x as f64 - 90.0).hypot(y as f64 - 100.0) < 9.0 {
+                    v -= 60.0;
+                }
+                if (x as f64 - 170.0).hypot(y as f64 - 96.0) < 7.0 {
+                    v -= 40.0;
+                }
+                p.set(x, y, v);
+            }
+        }
+        for sigma in [6.0, 8.0] {
+            let area = (60.0, 70.0, 200.0, 130.0);
+            let fast = p.dark_blobs(sigma, 3.0, area);
+            let m = sigma * 3.0 * KERNEL_SIGMAS;
+            let (win, off) = p.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+            let exact = win.blurred(sigma * 3.0).minus(&win.blurred(sigma));
+            // Compared over the area asked for, which is what the detectors read: the
+            // margin around it is the filter's reach, where the two borders differ.
+            let inside = |pl: &Plane| {
+                let (x0, y0) = ((area.0 - off.0) as usize, (area.1 - off.1) as usize);
+                let (x1, y1) = ((area.2 - off.0) as usize, (area.3 - off.1) as usize);
+                let mut out = Plane::filled(x1 - x0, y1 - y0, 0.0);
+                for y in y0..y1 {
+                    for x in x0..x1 {
+                        out.set(x - x0, y - y0, pl.at(x as i64, y as i64));
+                    }
+                }
+                out
+            };
+            let worst = worst_relative(&inside(&exact), &inside(&fast.plane));
+            assert!(worst < 0.02, "sigma {sigma}: {worst}");
+        }
+    }
+
+    #[test]
+    fn the_dark_blob_response_peaks_on_a_dark_disc() {
+        let mut p = Plane::filled(160, 120, 200.0);
+        for y in 0..120 {
+            for x in 0..160 {
+                if (x as f64 + 0.5 - 81.5).hypot(y as f64 + 0.5 - 57.5) < 8.0 {
+                    p.set(x, y, 30.0);
+                }
+            }
+        }
+        let r = p.dark_blobs(4.0, 3.0, (40.0, 30.0, 120.0, 90.0));
+        let mut best = (f32::MIN, 0, 0);
+        for y in 30..90 {
+            for x in 40..120 {
+                if r.at(x, y) > best.0 {
+                    best = (r.at(x, y), x, y);
+                }
+            }
+        }
+        assert_eq!((best.1, best.2), (81, 57), "{best:?}");
+        assert!(best.0 > 50.0, "{best:?}");
     }
 
     #[test]
