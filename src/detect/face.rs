@@ -482,6 +482,8 @@ const MIN_LUMA_STD: f64 = 6.0;
 /// edges are of full height, and the ~3% error of enlarging a field blurred by 2 pixels
 /// (see [`super::plane::COARSE_SIGMA`]) is far below the mask changes the detectors
 /// measure (`mask_half`, 0.3); at 4 the mask's usual blur would not be reduced at all.
+/// Classifying 2 x 2 blocks moves the mask's edges by at most a pixel (on synth seed 1
+/// the upper lids' mean error rose by ~0.001 iod; no other point moved beyond noise).
 const MASK_COARSE_SIGMA: f64 = 2.0;
 
 /// A per-photo skin colour model: a Gaussian in (Y, Cr, Cb) with diagonal covariance.
@@ -670,7 +672,11 @@ mod tests {
                 worst = worst.max((fast.at(x, y) - e).abs());
             }
         }
-        assert!(worst < 0.08, "{worst}");
+        // Classifying 2 x 2 blocks moves an edge by up to half a block (1 px), where the
+        // blurred mask's slope is 1 / (sqrt(2 pi) sigma), 0.08 per pixel: the bound is that
+        // plus the enlargement's error (the measured worst is 0.082).
+        let slope = 1.0 / ((2.0 * std::f32::consts::PI).sqrt() * sigma as f32);
+        assert!(worst < 1.25 * slope, "{worst}");
         // Inside the skin, on the backdrop and at the edge.
         assert!(fast.sample(150.0, 130.0) > 0.95);
         assert!(fast.sample(15.0, 10.0) < 0.05);

@@ -168,11 +168,12 @@ impl Plane {
     /// A Gaussian blur of standard deviation `sigma` for wide kernels, computed on a copy
     /// reduced by a whole factor: a wide Gaussian passes nothing finer than a few sigma, so
     /// it loses little by working on a copy reduced so that a sigma spans [`COARSE_SIGMA`]
-    /// of its pixels, at a cost that no longer grows with the kernel's width. The copy is the plane
-    /// area-averaged by `k` (a box of `k`), blurred by the rest of `sigma`, and brought back
-    /// to full size bilinearly (a triangle of `k`): the box and the triangle add variances
-    /// of about `k^2/12` and `k^2/6`, so the blur at the coarse scale is taken smaller by
-    /// those and the whole is a Gaussian of `sigma` to within the interpolation error.
+    /// of its pixels, at a cost that no longer grows with the kernel's width. The copy is
+    /// the plane area-averaged by `k` (a box of `k`), blurred by the rest of `sigma`, and
+    /// brought back to full size bilinearly (a triangle of `k`): the box and the triangle
+    /// add variances of about `k^2/12` and `k^2/6`, so the blur at the coarse scale is
+    /// taken smaller by those and the whole is a Gaussian of `sigma` to within the
+    /// interpolation error.
     /// Below `2 * COARSE_SIGMA` there is nothing to gain, and it is [`Plane::blurred`].
     /// The fallback when OpenCV refuses is the exact blur.
     pub fn blurred_wide(&self, sigma: f64) -> Plane {
