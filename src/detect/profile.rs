@@ -97,6 +97,17 @@ pub struct ProfileConfig {
     /// Spread of the log lower-face scale (log-normal prior): faces' lower-face to nose
     /// proportions vary by a third (a long nose over a short lower face and the reverse).
     pub lower_scale_sigma: f64,
+    /// Rows over which the chin's underside is recognised, in nasion-to-nose-tip heights
+    /// (see [`Self::underside_drop`]).
+    pub underside_window: f64,
+    /// How far the outline must recede within [`Self::underside_window`] rows, in
+    /// nasion-to-nose-tip heights, to be the chin's underside turning back to the throat:
+    /// the chin stands ~30-40 mm ahead of the throat, while no lip stands more than ~10-15
+    /// mm ahead of the hollow below it; 0.4 (~20 mm of a ~50 mm nose) lies between.
+    pub underside_drop: f64,
+    /// Spread of the log lower-face scale about the one the chin's front implies (the
+    /// pogonion at the chin's front, within a few millimetres of ~70 below the nose tip).
+    pub chin_scale_sigma: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -140,6 +151,9 @@ impl Default for ProfileConfig {
             lower_scale: (0.5, 2.0),
             lower_scale_step: 1.05,
             lower_scale_sigma: 0.35,
+            underside_window: 0.4,
+            underside_drop: 0.4,
+            chin_scale_sigma: 0.15,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
@@ -763,6 +777,44 @@ const LOWER_CHAIN: [(Option<Midline>, Extremum); 6] = [
 /// of their distance: about halfway (the generic face has no point there).
 const SULCUS_AT: f64 = 0.5;
 
+/// The chin's front: the most anterior row just above where the outline first recedes by
+/// [`ProfileConfig::underside_drop`] within [`ProfileConfig::underside_window`] rows below
+/// the subnasale (the first hollow under the nose tip), which is the chin turning under to
+/// the throat; `None` when the curve leaves the silhouette or the image first. The lower
+/// chain ends there: below it lie the throat and the collar, whose bumps are no lips, and
+/// the chin's height tells the lower face's length, which the nose alone mis-predicts on a
+/// long or short chin.
+fn chin_front(
+    o: &[Option<f64>],
+    prn_y: usize,
+    nose: f64,
+    hyst: f64,
+    cfg: &ProfileConfig,
+) -> Option<usize> {
+    let w = (cfg.underside_window * nose).round().max(1.0) as usize;
+    let drop = cfg.underside_drop * nose;
+    let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
+    let (start, _) = walk(o, prn_y, 1, Extremum::Hollow, hyst, reach)?;
+    for y in start..(prn_y + reach).min(o.len()) {
+        let v = o[y]?;
+        if y + w >= o.len() {
+            return None;
+        }
+        // Rows off the silhouette below the chin (a gap to the collar) count as receded.
+        let lowest = o[y..=y + w]
+            .iter()
+            .map(|u| u.unwrap_or(f64::NEG_INFINITY))
+            .fold(f64::INFINITY, f64::min);
+        if v - lowest >= drop {
+            return (y..=y + w)
+                .filter_map(|r| o[r].map(|u| (r, u)))
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                .map(|(r, _)| r);
+        }
+    }
+    None
+}
+
 /// One assignment of the lower chain's points to candidate extrema at one lower-face scale:
 /// its total log score, the candidate each point took (`None`: left to the prior), each
 /// point's own log score and the rows predicted at that scale.
@@ -901,10 +953,16 @@ fn lower_chain(
         .collect();
     let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
     let window = ((cfg.extremum_window * nose).round() as usize).max(2);
-    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
+    let front = chin_front(o, prn_y, nose, hyst, cfg);
+    let last = front.map_or(prn_y + reach, |f| f + window);
+    let cands: Vec<Candidate> = extrema(o, prn_y + 1, last, window)
         .into_iter()
         .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
         .collect();
+    // The lower-face scale the chin's front implies, taking it for the pogonion.
+    let chin_scale = front
+        .zip(offsets.last())
+        .and_then(|(f, pog)| (*pog > 0.0 && f > prn_y).then(|| (f - prn_y) as f64 / pog));
     let miss = cfg.prior_confidence.ln();
     // The lower face's length relative to the nose varies from face to face by far more
     // than the spacing of its features relative to each other: the chain is assigned at
@@ -915,7 +973,10 @@ fn lower_chain(
         .map(|f| {
             let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
             let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
-            let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            let mut total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            if let Some(c) = chin_scale {
+                total -= 0.5 * ((f / c).ln() / cfg.chin_scale_sigma).powi(2);
+            }
             ChainFit { total, ..fit }
         })
         .collect();
