@@ -211,6 +211,10 @@ const BG_OUTLIER: f64 = 3.0;
 /// Quantile of the border residuals at each end of the backdrop's colour segment: 1%,
 /// so a few border pixels of hair or shoulder do not widen it.
 const BG_SPAN_QUANTILE: f64 = 0.01;
+/// The border colours' segment is used only when the smooth model's median border residual
+/// exceeds the segment's by this factor: twice, a backdrop whose colours vary with position
+/// far less than they vary from pixel to pixel (a mottle), not a gradient both explain.
+const MOTTLE_RATIO: f64 = 2.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
 /// hair or a shoulder reaching a tenth of the border does not raise it.
 const BORDER_QUANTILE: f64 = 0.9;
@@ -343,6 +347,25 @@ impl BackgroundModel {
         second.centre = centre;
         second.axis = axis;
         second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        // The segment only where the backdrop is mottled, i.e. where it explains the border
+        // clearly better than position does. On a smooth gradient both explain it, and the
+        // segment between its two end colours then takes in any skin tone lying between
+        // them (a pink-to-brown backdrop behind a pink face), so that the face's front is
+        // flooded as backdrop and the profile loses its nose.
+        let mut by_position: Vec<f64> = kept
+            .iter()
+            .map(|(t, c)| {
+                let m = second.eval(t);
+                (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt()
+            })
+            .collect();
+        let mut by_segment: Vec<f64> = kept
+            .iter()
+            .map(|(_, c)| second.segment_distance(c))
+            .collect();
+        if median(&mut by_position) <= MOTTLE_RATIO * median(&mut by_segment) {
+            second.span = (f64::INFINITY, f64::INFINITY);
+        }
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
         BackgroundModel {
             noise: median(&mut r),
@@ -366,14 +389,21 @@ impl BackgroundModel {
         if !self.span.0.is_finite() {
             return smooth;
         }
+        smooth.min(self.segment_distance(c))
+    }
+
+    /// Colour distance of `c` from the border colours' segment (infinite when unset).
+    fn segment_distance(&self, c: &[f64; 3]) -> f64 {
+        if !self.span.0.is_finite() {
+            return f64::INFINITY;
+        }
         let r = [0, 1, 2].map(|k| c[k] - self.centre[k]);
         let along = (r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2])
             .clamp(self.span.0, self.span.1);
-        let segment = (0..3)
+        (0..3)
             .map(|k| (r[k] - along * self.axis[k]).powi(2))
             .sum::<f64>()
-            .sqrt();
-        smooth.min(segment)
+            .sqrt()
     }
 
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
@@ -1330,6 +1360,24 @@ pub fn detect_side(
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
     let mut warnings = Vec::new();
+    // A runner-up reading that puts the nose elsewhere and scores nearly as well makes the
+    // whole view a coin toss: every point's confidence takes the best reading's share of
+    // the two scores, 1 when the runner-up is far behind, 1/2 when level.
+    let rival = match hyps.first() {
+        Some(b) => hyps
+            .iter()
+            .skip(1)
+            .find(|o| o.facing != b.facing || o.prn_y.abs_diff(b.prn_y) > down)
+            .map_or(1.0, |o| {
+                let (sb, so) = (b.score(), o.score().max(0.0));
+                if sb > 0.0 {
+                    sb / (sb + so)
+                } else {
+                    1.0
+                }
+            }),
+        None => 1.0,
+    };
     let mut hyps = hyps.into_iter();
     let Some(best) = hyps.next() else {
         return Err(no_face());
@@ -1454,7 +1502,10 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence: confidence * plausibility * ambiguity.get(&id).copied().unwrap_or(1.0),
+                confidence: confidence
+                    * plausibility
+                    * rival
+                    * ambiguity.get(&id).copied().unwrap_or(1.0),
             },
         );
     }
@@ -1496,6 +1547,73 @@ mod tests {
         assert!(o.left[50].is_none(), "{:?}", o.left[50]);
         let disc = std::f64::consts::PI * 60.0 * 60.0;
         assert!((o.area as f64 - disc).abs() < 0.05 * disc, "{}", o.area);
+    }
+
+    #[test]
+    fn a_face_coloured_like_the_middle_of_a_gradient_backdrop_is_not_taken_for_backdrop() {
+        // The backdrop runs from a light pink on the left to a dark brown on the right;
+        // the disc on the left has the brown-pink of the backdrop's right half, so it lies
+        // on the segment between the border's colours but far from the backdrop beside it.
+        let colour = |x: f64| {
+            let t = x / 199.0;
+            [230.0 - 110.0 * t, 200.0 - 120.0 * t, 190.0 - 130.0 * t]
+        };
+        let disc = colour(170.0).map(|c| c as u8);
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 70.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 45.0 {
+                image::Rgb(disc)
+            } else {
+                image::Rgb(colour(x as f64).map(|c| c as u8))
+            }
+        });
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 25.0).abs() < 2.0 && (r - 115.0).abs() < 2.0, "{l} {r}");
+        let area = std::f64::consts::PI * 45.0 * 45.0;
+        assert!((o.area as f64 - area).abs() < 0.05 * area, "{}", o.area);
+    }
+
+    #[test]
+    fn a_long_chin_is_the_pogonion_and_a_bump_on_the_throat_below_it_is_not() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        // The lower face is 1.4 of what the nose predicts; below the chin the outline
+        // recedes by 0.6 of the nose to the throat, which has a bump of its own.
+        let s = 1.4 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let pog = row(Midline::Pogonion);
+        let sulcus = (row(Midline::LabraleInferius) + pog) / 2;
+        let feats = [
+            (row(Midline::Subnasale), -4.0),
+            (row(Midline::LabraleSuperius), 4.0),
+            (row(Midline::Stomion), -4.0),
+            (row(Midline::LabraleInferius), 4.0),
+            (sulcus, -6.0),
+            (pog, 8.0),
+            (pog + 70, 6.0),
+        ];
+        let o: Vec<Option<f64>> = (0..500)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 5.0).powi(2)).exp())
+                    .sum();
+                // The chin's underside: a smooth step back over ~20 rows below the chin.
+                let t = ((y as f64 - pog as f64 - 8.0) / 20.0).clamp(0.0, 1.0);
+                Some(v - 60.0 * t * t * (3.0 - 2.0 * t))
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        assert!(chin_front(&o, prn, nose, 1.0, &cfg).is_some_and(|f| f.abs_diff(pog) <= 3));
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        for (m, r, c, _) in &chain {
+            assert!(r.abs_diff(row(*m)) <= 2, "{m:?}: {r} vs {}", row(*m));
+            assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        assert_eq!(chain.len(), 5);
     }
 
     #[test]
