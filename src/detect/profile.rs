@@ -215,6 +215,9 @@ const BG_SPAN_QUANTILE: f64 = 0.01;
 /// exceeds the segment's by this factor: twice, a backdrop whose colours vary with position
 /// far less than they vary from pixel to pixel (a mottle), not a gradient both explain.
 const MOTTLE_RATIO: f64 = 2.0;
+/// Residuals below one 8-bit grey level are the image's quantisation, not a mottle (on a
+/// noise-free gradient it falls along the colour axis, so the segment explains it best).
+const QUANTISATION: f64 = 1.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
 /// hair or a shoulder reaching a tenth of the border does not raise it.
 const BORDER_QUANTILE: f64 = 0.9;
@@ -363,7 +366,8 @@ impl BackgroundModel {
             .iter()
             .map(|(_, c)| second.segment_distance(c))
             .collect();
-        if median(&mut by_position) <= MOTTLE_RATIO * median(&mut by_segment) {
+        let by_segment = median(&mut by_segment).max(QUANTISATION);
+        if median(&mut by_position) <= MOTTLE_RATIO * by_segment {
             second.span = (f64::INFINITY, f64::INFINITY);
         }
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
