@@ -97,6 +97,17 @@ pub struct ProfileConfig {
     /// Spread of the log lower-face scale (log-normal prior): faces' lower-face to nose
     /// proportions vary by a third (a long nose over a short lower face and the reverse).
     pub lower_scale_sigma: f64,
+    /// Rows over which the chin's underside is recognised, in nasion-to-nose-tip heights
+    /// (see [`Self::underside_drop`]).
+    pub underside_window: f64,
+    /// How far the outline must recede within [`Self::underside_window`] rows, in
+    /// nasion-to-nose-tip heights, to be the chin's underside turning back to the throat:
+    /// the chin stands ~30-40 mm ahead of the throat, while no lip stands more than ~10-15
+    /// mm ahead of the hollow below it; 0.4 (~20 mm of a ~50 mm nose) lies between.
+    pub underside_drop: f64,
+    /// Spread of the log lower-face scale about the one the chin's front implies (the
+    /// pogonion at the chin's front, within a few millimetres of ~70 below the nose tip).
+    pub chin_scale_sigma: f64,
     /// Confidence of a point placed by the prior alone.
     pub prior_confidence: f64,
     /// RMS misfit (model mm) of the midline points against the generic profile at which the
@@ -140,6 +151,9 @@ impl Default for ProfileConfig {
             lower_scale: (0.5, 2.0),
             lower_scale_step: 1.05,
             lower_scale_sigma: 0.35,
+            underside_window: 0.4,
+            underside_drop: 0.4,
+            chin_scale_sigma: 0.15,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
             eye_reach: 0.25,
@@ -197,6 +211,10 @@ const BG_OUTLIER: f64 = 3.0;
 /// Quantile of the border residuals at each end of the backdrop's colour segment: 1%,
 /// so a few border pixels of hair or shoulder do not widen it.
 const BG_SPAN_QUANTILE: f64 = 0.01;
+/// The border colours' segment is used only when the smooth model's median border residual
+/// exceeds the segment's by this factor: twice, a backdrop whose colours vary with position
+/// far less than they vary from pixel to pixel (a mottle), not a gradient both explain.
+const MOTTLE_RATIO: f64 = 2.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
 /// hair or a shoulder reaching a tenth of the border does not raise it.
 const BORDER_QUANTILE: f64 = 0.9;
@@ -329,6 +347,25 @@ impl BackgroundModel {
         second.centre = centre;
         second.axis = axis;
         second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        // The segment only where the backdrop is mottled, i.e. where it explains the border
+        // clearly better than position does. On a smooth gradient both explain it, and the
+        // segment between its two end colours then takes in any skin tone lying between
+        // them (a pink-to-brown backdrop behind a pink face), so that the face's front is
+        // flooded as backdrop and the profile loses its nose.
+        let mut by_position: Vec<f64> = kept
+            .iter()
+            .map(|(t, c)| {
+                let m = second.eval(t);
+                (0..3).map(|k| (c[k] - m[k]).powi(2)).sum::<f64>().sqrt()
+            })
+            .collect();
+        let mut by_segment: Vec<f64> = kept
+            .iter()
+            .map(|(_, c)| second.segment_distance(c))
+            .collect();
+        if median(&mut by_position) <= MOTTLE_RATIO * median(&mut by_segment) {
+            second.span = (f64::INFINITY, f64::INFINITY);
+        }
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
         BackgroundModel {
             noise: median(&mut r),
@@ -352,14 +389,21 @@ impl BackgroundModel {
         if !self.span.0.is_finite() {
             return smooth;
         }
+        smooth.min(self.segment_distance(c))
+    }
+
+    /// Colour distance of `c` from the border colours' segment (infinite when unset).
+    fn segment_distance(&self, c: &[f64; 3]) -> f64 {
+        if !self.span.0.is_finite() {
+            return f64::INFINITY;
+        }
         let r = [0, 1, 2].map(|k| c[k] - self.centre[k]);
         let along = (r[0] * self.axis[0] + r[1] * self.axis[1] + r[2] * self.axis[2])
             .clamp(self.span.0, self.span.1);
-        let segment = (0..3)
+        (0..3)
             .map(|k| (r[k] - along * self.axis[k]).powi(2))
             .sum::<f64>()
-            .sqrt();
-        smooth.min(segment)
+            .sqrt()
     }
 
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
@@ -763,6 +807,44 @@ const LOWER_CHAIN: [(Option<Midline>, Extremum); 6] = [
 /// of their distance: about halfway (the generic face has no point there).
 const SULCUS_AT: f64 = 0.5;
 
+/// The chin's front: the most anterior row just above where the outline first recedes by
+/// [`ProfileConfig::underside_drop`] within [`ProfileConfig::underside_window`] rows below
+/// the subnasale (the first hollow under the nose tip), which is the chin turning under to
+/// the throat; `None` when the curve leaves the silhouette or the image first. The lower
+/// chain ends there: below it lie the throat and the collar, whose bumps are no lips, and
+/// the chin's height tells the lower face's length, which the nose alone mis-predicts on a
+/// long or short chin.
+fn chin_front(
+    o: &[Option<f64>],
+    prn_y: usize,
+    nose: f64,
+    hyst: f64,
+    cfg: &ProfileConfig,
+) -> Option<usize> {
+    let w = (cfg.underside_window * nose).round().max(1.0) as usize;
+    let drop = cfg.underside_drop * nose;
+    let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
+    let (start, _) = walk(o, prn_y, 1, Extremum::Hollow, hyst, reach)?;
+    for y in start..(prn_y + reach).min(o.len()) {
+        let v = o[y]?;
+        if y + w >= o.len() {
+            return None;
+        }
+        // Rows off the silhouette below the chin (a gap to the collar) count as receded.
+        let lowest = o[y..=y + w]
+            .iter()
+            .map(|u| u.unwrap_or(f64::NEG_INFINITY))
+            .fold(f64::INFINITY, f64::min);
+        if v - lowest >= drop {
+            return (y..=y + w)
+                .filter_map(|r| o[r].map(|u| (r, u)))
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+                .map(|(r, _)| r);
+        }
+    }
+    None
+}
+
 /// One assignment of the lower chain's points to candidate extrema at one lower-face scale:
 /// its total log score, the candidate each point took (`None`: left to the prior), each
 /// point's own log score and the rows predicted at that scale.
@@ -901,10 +983,16 @@ fn lower_chain(
         .collect();
     let reach = (nose * cfg.chin_reach * cfg.lower_scale.1) as usize;
     let window = ((cfg.extremum_window * nose).round() as usize).max(2);
-    let cands: Vec<Candidate> = extrema(o, prn_y + 1, prn_y + reach, window)
+    let front = chin_front(o, prn_y, nose, hyst, cfg);
+    let last = front.map_or(prn_y + reach, |f| f + window);
+    let cands: Vec<Candidate> = extrema(o, prn_y + 1, last, window)
         .into_iter()
         .filter(|c| c.depth >= cfg.chain_min_depth * hyst)
         .collect();
+    // The lower-face scale the chin's front implies, taking it for the pogonion.
+    let chin_scale = front
+        .zip(offsets.last())
+        .and_then(|(f, pog)| (*pog > 0.0 && f > prn_y).then(|| (f - prn_y) as f64 / pog));
     let miss = cfg.prior_confidence.ln();
     // The lower face's length relative to the nose varies from face to face by far more
     // than the spacing of its features relative to each other: the chain is assigned at
@@ -915,7 +1003,10 @@ fn lower_chain(
         .map(|f| {
             let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
             let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
-            let total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            let mut total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            if let Some(c) = chin_scale {
+                total -= 0.5 * ((f / c).ln() / cfg.chin_scale_sigma).powi(2);
+            }
             ChainFit { total, ..fit }
         })
         .collect();
@@ -1269,6 +1360,24 @@ pub fn detect_side(
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
     let mut warnings = Vec::new();
+    // A runner-up reading that puts the nose elsewhere and scores nearly as well makes the
+    // whole view a coin toss: every point's confidence takes the best reading's share of
+    // the two scores, 1 when the runner-up is far behind, 1/2 when level.
+    let rival = match hyps.first() {
+        Some(b) => hyps
+            .iter()
+            .skip(1)
+            .find(|o| o.facing != b.facing || o.prn_y.abs_diff(b.prn_y) > down)
+            .map_or(1.0, |o| {
+                let (sb, so) = (b.score(), o.score().max(0.0));
+                if sb > 0.0 {
+                    sb / (sb + so)
+                } else {
+                    1.0
+                }
+            }),
+        None => 1.0,
+    };
     let mut hyps = hyps.into_iter();
     let Some(best) = hyps.next() else {
         return Err(no_face());
@@ -1393,7 +1502,10 @@ pub fn detect_side(
             id,
             Finding::Seen {
                 position,
-                confidence: confidence * plausibility * ambiguity.get(&id).copied().unwrap_or(1.0),
+                confidence: confidence
+                    * plausibility
+                    * rival
+                    * ambiguity.get(&id).copied().unwrap_or(1.0),
             },
         );
     }
@@ -1435,6 +1547,85 @@ mod tests {
         assert!(o.left[50].is_none(), "{:?}", o.left[50]);
         let disc = std::f64::consts::PI * 60.0 * 60.0;
         assert!((o.area as f64 - disc).abs() < 0.05 * disc, "{}", o.area);
+    }
+
+    #[test]
+    fn a_face_coloured_like_the_middle_of_a_gradient_backdrop_is_not_taken_for_backdrop() {
+        // The backdrop runs from a light pink on the left to a dark brown on the right;
+        // the disc on the left has the brown-pink of the backdrop's right half, so it lies
+        // on the segment between the border's colours but far from the backdrop beside it.
+        // A camera's few grey levels of noise on each channel (deterministic): without it
+        // the rounding of a noise-free gradient falls along the colour axis and looks like
+        // a mottle the segment explains.
+        let colour = |x: f64| {
+            let t = x / 199.0;
+            [230.0 - 110.0 * t, 200.0 - 120.0 * t, 190.0 - 130.0 * t]
+        };
+        let noisy = |c: [f64; 3], x: u32, y: u32| {
+            let mut k = 0u32;
+            c.map(|v| {
+                k += 1;
+                let n = (x * 7919 + y * 104_729 + k * 15_485_863) % 5;
+                (v + f64::from(n) - 2.0) as u8
+            })
+        };
+        let disc = colour(170.0);
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 70.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 45.0 {
+                image::Rgb(noisy(disc, x, y))
+            } else {
+                image::Rgb(noisy(colour(x as f64), x, y))
+            }
+        });
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 25.0).abs() < 2.0 && (r - 115.0).abs() < 2.0, "{l} {r}");
+        // Within 10%: the noise widens the smoothing, and the blur a pixel-wide ring.
+        let area = std::f64::consts::PI * 45.0 * 45.0;
+        assert!((o.area as f64 - area).abs() < 0.1 * area, "{}", o.area);
+    }
+
+    #[test]
+    fn a_long_chin_is_the_pogonion_and_a_bump_on_the_throat_below_it_is_not() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let (prn, nose) = (100usize, 100.0);
+        // The lower face is 1.4 of what the nose predicts; below the chin the outline
+        // recedes by 0.6 of the nose to the throat, which has a bump of its own.
+        let s = 1.4 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let pog = row(Midline::Pogonion);
+        let sulcus = (row(Midline::LabraleInferius) + pog) / 2;
+        let feats = [
+            (row(Midline::Subnasale), -4.0),
+            (row(Midline::LabraleSuperius), 4.0),
+            (row(Midline::Stomion), -4.0),
+            (row(Midline::LabraleInferius), 4.0),
+            (sulcus, -6.0),
+            (pog, 8.0),
+            (pog + 70, 6.0),
+        ];
+        let o: Vec<Option<f64>> = (0..500)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 5.0).powi(2)).exp())
+                    .sum();
+                // The chin's underside: a smooth step back over ~20 rows below the chin.
+                let t = ((y as f64 - pog as f64 - 8.0) / 20.0).clamp(0.0, 1.0);
+                Some(v - 60.0 * t * t * (3.0 - 2.0 * t))
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        assert!(chin_front(&o, prn, nose, 1.0, &cfg).is_some_and(|f| f.abs_diff(pog) <= 3));
+        let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+        for (m, r, c, _) in &chain {
+            assert!(r.abs_diff(row(*m)) <= 2, "{m:?}: {r} vs {}", row(*m));
+            assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
+        }
+        assert_eq!(chain.len(), 5);
     }
 
     #[test]
