@@ -381,10 +381,13 @@ fn a_grey_photo_and_a_small_photo_still_work() {
 fn two_faces_give_the_larger_ones_points_with_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let face = image::open(sample().join("front.png")).unwrap().to_rgb8();
-    let small = image::imageops::resize(&face, 400, 500, image::imageops::FilterType::Triangle);
-    let mut both = RgbImage::from_pixel(1300, 1000, image::Rgb([214, 219, 224]));
+    // The second face is 0.6 of the first: big enough for the frontal cascade to find it
+    // (at 0.5 the facefit-synth/5 sample's copy is no longer found, so the test would not
+    // see two faces), small enough that "the largest" is unambiguous.
+    let small = image::imageops::resize(&face, 480, 600, image::imageops::FilterType::Triangle);
+    let mut both = RgbImage::from_pixel(1400, 1000, image::Rgb([214, 219, 224]));
     image::imageops::replace(&mut both, &face, 0, 0);
-    image::imageops::replace(&mut both, &small, 850, 250);
+    image::imageops::replace(&mut both, &small, 870, 200);
     both.save(dir.path().join("two.png")).unwrap();
     let o = detect(dir.path(), &["--front", "two.png", "-o", "lm.json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
