@@ -37,7 +37,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(args.get(1).ok_or("usage: front_eval DIR [WORST]")?);
     let worst: usize = args.get(2).map_or(Ok(10), |a| a.parse())?;
     let generic = bundled_generic()?;
-    let cfg = DetectConfig::default();
+    let mut cfg = DetectConfig::default();
+    if let Some(v) = std::env::var_os("FRONT_EVAL_SCLERA_BONUS") {
+        // Tuning aid: the pupils' eye-likeness factor (0 turns it off).
+        cfg.front.sclera_bonus = v.to_string_lossy().parse()?;
+    }
     let mut subjects: Vec<PathBuf> = std::fs::read_dir(&root)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("truth.json").is_file())
@@ -174,8 +178,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     nmes.sort_by(|a, b| b.0.total_cmp(&a.0));
     println!("worst:");
+    let by_subject: BTreeMap<&PathBuf, &Errors> = results
+        .iter()
+        .filter_map(|(s, r)| r.as_ref().map(|e| (s, e)))
+        .collect();
     for (nme, s) in nmes.iter().take(worst) {
-        println!("  {:.4} {}", nme, s.display());
+        // The three points furthest off: what the failure is made of.
+        let mut errs: Vec<_> = by_subject.get(s).map(|e| e.to_vec()).unwrap_or_default();
+        errs.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let top: Vec<String> = errs
+            .iter()
+            .take(3)
+            .map(|(id, e, c)| format!("{id} {e:.3} (c {c:.2})"))
+            .collect();
+        println!("  {:.4} {}  {}", nme, s.display(), top.join(", "));
     }
     Ok(())
 }
