@@ -37,11 +37,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = PathBuf::from(args.get(1).ok_or("usage: front_eval DIR [WORST]")?);
     let worst: usize = args.get(2).map_or(Ok(10), |a| a.parse())?;
     let generic = bundled_generic()?;
-    let mut cfg = DetectConfig::default();
-    if let Some(v) = std::env::var_os("FRONT_EVAL_SCLERA_BONUS") {
-        // Tuning aid: the pupils' eye-likeness factor (0 turns it off).
-        cfg.front.sclera_bonus = v.to_string_lossy().parse()?;
-    }
+    let cfg = DetectConfig::default();
     let mut subjects: Vec<PathBuf> = std::fs::read_dir(&root)?
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.join("truth.json").is_file())

@@ -59,31 +59,10 @@ fn blobs(resp: &Window, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: us
     out
 }
 
-/// How eye-like the surround of a dark blob at `at` is, in grey levels: the brighter of
-/// its two flanks along the row (the sclera either side of an iris) over the mean of the
-/// points above and below (the lids), all `reach` away. An iris lies in a horizontal slit
-/// of white; a shadow beside the nose or a brow's end has skin all round, or darker brow
-/// along the row, and scores about zero or below.
-fn eye_likeness(gray: &Plane, at: PixelPoint, reach: f64) -> f64 {
-    let g = |x: f64, y: f64| f64::from(gray.sample(x, y));
-    let flank = g(at.x - reach, at.y).max(g(at.x + reach, at.y));
-    let lids = 0.5 * (g(at.x, at.y - reach) + g(at.x, at.y + reach));
-    flank - lids
-}
-
 /// Re-weights candidates: one with another strong candidate just below it is probably a
 /// brow above its eye (brows are as dark as eyes, and always above them); one inside a box
-/// of the eye cascade is probably an eye; one with sclera beside it and lids above and
-/// below ([`eye_likeness`]) is probably an iris (up to `1 + sclera_bonus` times, half of
-/// that at `gray_half` grey levels).
-fn rank(
-    c: &[Blob],
-    gray: &Plane,
-    face: &FaceBox,
-    eye_boxes: &[FaceBox],
-    cfg: &FrontConfig,
-) -> Vec<Blob> {
-    let reach = cfg.sclera_reach * cfg.iris_sigma * face.w;
+/// of the eye cascade is probably an eye.
+fn rank(c: &[Blob], face: &FaceBox, eye_boxes: &[FaceBox], cfg: &FrontConfig) -> Vec<Blob> {
     c.iter()
         .map(|b| {
             let below = c.iter().any(|o| {
@@ -103,10 +82,6 @@ fn rank(
             }
             if in_eye {
                 response *= cfg.eye_box_bonus;
-            }
-            let a = eye_likeness(gray, b.at, reach);
-            if a > 0.0 {
-                response *= 1.0 + cfg.sclera_bonus * a / (a + cfg.gray_half);
             }
             Blob { at: b.at, response }
         })
@@ -140,8 +115,8 @@ pub fn pupils(
     };
     let (right, left) = (pick(fixed[0], &right), pick(fixed[1], &left));
     let (right, left) = (
-        rank(&right, gray, face, eye_boxes, cfg),
-        rank(&left, gray, face, eye_boxes, cfg),
+        rank(&right, face, eye_boxes, cfg),
+        rank(&left, face, eye_boxes, cfg),
     );
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
@@ -325,42 +300,5 @@ mod tests {
         let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
-    }
-
-    #[test]
-    fn an_iris_in_a_white_slit_is_more_eye_like_than_a_shadow_or_a_brow_end() {
-        // Skin 150; a white slit (sclera) 40 px wide and 10 high round the first disc; a
-        // dark bar (brow) along the row of the third.
-        let mut gray = discs(
-            200,
-            200,
-            &[
-                (50.0, 50.0, 30.0),
-                (150.0, 50.0, 30.0),
-                (100.0, 150.0, 30.0),
-            ],
-        );
-        for y in 0..200 {
-            for x in 0..200 {
-                let v = gray.at(x as i64, y as i64);
-                let (fx, fy) = (x as f64 + 0.5, y as f64 + 0.5);
-                let skin: f32 = if (fx - 50.0).abs() < 20.0 && (fy - 50.0).abs() < 5.0 {
-                    240.0
-                } else if (fy - 150.0).abs() < 4.0 && (fx - 100.0).abs() < 30.0 {
-                    60.0
-                } else {
-                    150.0
-                };
-                if v > 100.0 {
-                    gray.set(x, y, skin);
-                }
-            }
-        }
-        let eye = eye_likeness(&gray, PixelPoint::new(50.0, 50.0), 9.0);
-        let shadow = eye_likeness(&gray, PixelPoint::new(150.0, 50.0), 9.0);
-        let brow = eye_likeness(&gray, PixelPoint::new(100.0, 150.0), 9.0);
-        assert!(eye > 50.0, "{eye}");
-        assert!(shadow.abs() < 1.0, "{shadow}");
-        assert!(brow < -50.0, "{brow}");
     }
 }

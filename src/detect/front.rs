@@ -53,13 +53,6 @@ pub struct FrontConfig {
     pub brow_penalty: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
-    /// Where an iris candidate's sclera and lids are sampled, in iris sigmas from its
-    /// centre: 3 sigmas (1.5 iris radii, ~9 mm) lies on the sclera beside an iris and on
-    /// the lids above and below it.
-    pub sclera_reach: f64,
-    /// Most an eye-like surround multiplies a candidate's response by, less one: as much
-    /// as the cascade's eye box, a cue of the same weight.
-    pub sclera_bonus: f64,
     /// Smallest pupil distance (box widths): real ones are ~0.42 box widths, and adults'
     /// interpupillary distances vary by about +-15% around their mean.
     pub min_pupil_gap: f64,
@@ -185,8 +178,6 @@ impl Default for FrontConfig {
             stack_dy: (0.04, 0.16),
             brow_penalty: 0.4,
             eye_box_bonus: 1.5,
-            sclera_reach: 3.0,
-            sclera_bonus: 0.5,
             min_pupil_gap: 0.3,
             pupil_gap: 0.42,
             gap_cost: 3.0,
