@@ -174,8 +174,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     nmes.sort_by(|a, b| b.0.total_cmp(&a.0));
     println!("worst:");
+    let by_subject: BTreeMap<&PathBuf, &Errors> = results
+        .iter()
+        .filter_map(|(s, r)| r.as_ref().map(|e| (s, e)))
+        .collect();
     for (nme, s) in nmes.iter().take(worst) {
-        println!("  {:.4} {}", nme, s.display());
+        // The three points furthest off: what the failure is made of.
+        let mut errs: Vec<_> = by_subject.get(s).map(|e| e.to_vec()).unwrap_or_default();
+        errs.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let top: Vec<String> = errs
+            .iter()
+            .take(3)
+            .map(|(id, e, c)| format!("{id} {e:.3} (c {c:.2})"))
+            .collect();
+        println!("  {:.4} {}  {}", nme, s.display(), top.join(", "));
     }
     Ok(())
 }
