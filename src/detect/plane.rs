@@ -480,13 +480,17 @@ mod tests {
             *v = ((k * 37) % 101) as f32;
         }
         let (a, b) = (p.blurred(2.5), p.blurred_plain(2.5));
-        let worst = a
-            .data
+        let worst = worst_abs(&a, &b);
+        assert!(worst < 0.05, "{worst}");
+    }
+
+    /// Largest absolute difference between two planes of one size.
+    fn worst_abs(a: &Plane, b: &Plane) -> f32 {
+        a.data
             .iter()
             .zip(&b.data)
             .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f32::max);
-        assert!(worst < 0.05, "{worst}");
+            .fold(0.0, f32::max)
     }
 
     /// Largest difference between two planes, over the range of the first.
@@ -495,12 +499,7 @@ mod tests {
             .data
             .iter()
             .fold((f32::MAX, f32::MIN), |(l, h), v| (l.min(*v), h.max(*v)));
-        let worst = a
-            .data
-            .iter()
-            .zip(&b.data)
-            .map(|(x, y)| (x - y).abs())
-            .fold(0.0, f32::max);
+        let worst = worst_abs(a, b);
         worst / (hi - lo).max(f32::EPSILON)
     }
 

@@ -1446,15 +1446,24 @@ mod tests {
         }
     }
 
-    #[test]
-    fn lambert_shading_is_brightest_where_the_surface_faces_the_light() {
-        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32);
-        let mesh = Mesh {
+    /// A sphere of radius 30 at the origin, for the shading tests.
+    fn lit_ball() -> crate::render::shapes::Shape {
+        uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32)
+    }
+
+    fn white_lit(ball: &crate::render::shapes::Shape) -> Mesh<'_> {
+        Mesh {
             positions: &ball.positions,
             triangles: &ball.triangles,
             material: Material::Flat(WHITE),
             shading: Shading::Lit,
-        };
+        }
+    }
+
+    #[test]
+    fn lambert_shading_is_brightest_where_the_surface_faces_the_light() {
+        let ball = lit_ball();
+        let mesh = white_lit(&ball);
         let settings = RenderSettings {
             lighting: Lighting {
                 ambient: 0.1,
@@ -1494,13 +1503,8 @@ mod tests {
 
     #[test]
     fn a_sky_ambient_lights_what_faces_up_and_leaves_what_faces_down_dark() {
-        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 24, 32);
-        let mesh = Mesh {
-            positions: &ball.positions,
-            triangles: &ball.triangles,
-            material: Material::Flat(WHITE),
-            shading: Shading::Lit,
-        };
+        let ball = lit_ball();
+        let mesh = white_lit(&ball);
         let lit = |sky: f64| {
             let settings = RenderSettings {
                 lighting: Lighting {
