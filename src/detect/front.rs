@@ -17,6 +17,12 @@ use image::RgbImage;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Cost per prior distance off the prior in the outline's left-right pairing
+/// ([`FrontConfig::outline_prior_cost`]): one prior distance off costs as much as one face
+/// half-width of asymmetry. On synth clean seed 1, 0 / 0.5 / 1 / 2 gave gonion errors of
+/// 0.131 / 0.038 / 0.032 / 0.030 iod; the middle of the flat part is taken.
+const OUTLINE_PRIOR_COST: f64 = 1.0;
+
 /// Points found so far, in working pixels, with confidences.
 pub type Found = BTreeMap<LandmarkId, (PixelPoint, f64)>;
 
@@ -152,6 +158,16 @@ pub struct FrontConfig {
     /// asymmetry: the skin edge is preferred unless the backdrop edge makes the face at
     /// least this much more symmetric.
     pub backdrop_cost: f64,
+    /// Cost per prior distance that a side's edge lies off the prior in the left-right
+    /// pairing, in the same units as the asymmetry: a symmetric pair of shading edges deep
+    /// inside the face (the jaw's sides turning away from a frontal light both fall out of
+    /// the skin model) loses to the symmetric outline near where the generic face puts it.
+    pub outline_prior_cost: f64,
+    /// Half-step (iod, ~1 mm) of the luminance measurement of the menton and the jaw's
+    /// lower border, where the face is seen against the neck: an occluding contour is
+    /// sharp, the shading of the chin turning away from the light is not (at the usual
+    /// 3 mm step the chin's shading won on most subjects).
+    pub contour_edge_half: f64,
     /// Width of the prior's pull on the outline, as a fraction of the prior distance.
     pub outline_spread: f64,
     /// Smoothing of the skin mask (iod): closes pores, highlights and stubble.
@@ -217,6 +233,8 @@ impl Default for FrontConfig {
             backdrop_reach: 0.2,
             backdrop_departure: 3.0,
             backdrop_cost: 0.05,
+            outline_prior_cost: OUTLINE_PRIOR_COST,
+            contour_edge_half: 0.01,
             outline_spread: 0.25,
             skin_sigma: 0.02,
             mask_margin: 0.3,

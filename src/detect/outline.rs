@@ -6,11 +6,15 @@
 //! when hair or ears frame the face; the second when one cheek is in shadow, since a
 //! shadowed cheek leaves the skin model's colours but is still not the backdrop. Faces are
 //! near-symmetric, so the two sides are chosen together: the pair of edges whose distances
-//! from the midline agree best, the skin edge preferred on a tie. The zygion takes the
+//! from the midline agree best and lie nearest the prior, the skin edge preferred on a tie
+//! (without the prior's term, the shading of both jaw sides turning away from the light was
+//! a symmetric pair well inside the face). The jaw's lower border (jaw_mid) is seen against
+//! the neck, so a sharp luminance fall is a third candidate there. The zygion takes the
 //! widest of the configured rows around its prior (most lateral point), within a band
-//! that stops short of the ears. The menton is the strongest fall below the
-//! mouth of skin and brightness together (the chin's edge is also the shadow under it,
-//! even when the neck is skin-coloured too).
+//! that stops short of the ears. The menton is the sharpest fall of brightness below the
+//! mouth (the chin's edge is also the shadow under it, even when the neck is skin-coloured
+//! too), measured at a ~1 mm step so that the occluding contour wins over the gradual
+//! shading of the chin's front.
 
 use super::front::{Found, FrontCtx};
 use super::plane::ycrcb;
@@ -27,6 +31,9 @@ const SCAN_RUN: usize = 3;
 /// Fewest backdrop samples a model is learnt from; fewer (the face touches the photo's
 /// edge) means no backdrop edge on that ray.
 const MIN_BACKDROP_SAMPLES: usize = 8;
+/// Smallest half-step of a contour measurement, working pixels: below one pixel the two
+/// samples fall inside the same blurred edge.
+const MIN_HALF_STEP: f64 = 1.0;
 /// Smallest backdrop standard deviation assumed per channel (8-bit units): a flat studio
 /// wall has almost none, and noise alone must not count as the face.
 const MIN_BACKDROP_STD: f64 = 4.0;
@@ -126,6 +133,9 @@ enum EdgeKind {
     Skin,
     /// The departure from the backdrop.
     Backdrop,
+    /// A sharp fall of luminance: the jaw's lower border against the neck, which is skin
+    /// too and often as far from the backdrop.
+    Luma,
 }
 
 /// One side's candidate edge on one row, with the strength normalised to confidence
@@ -137,12 +147,35 @@ struct Candidate {
     score: f64,
 }
 
+/// Whether an outline row also looks for a sharp luminance fall ([`EdgeKind::Luma`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum LumaEdges {
+    /// Skin and backdrop edges only.
+    Off,
+    /// Skin, backdrop and luminance edges.
+    On,
+}
+
+/// The sharpest fall of luminance (relative to the skin's mean) along `ray` within `r`,
+/// measured over `contour_edge_half` iod either side: an occluding contour (the jaw's
+/// border, the chin's underside) is as sharp as the focus, while the shading of a surface
+/// turning away from the light falls over millimetres, and a wider step would rate that
+/// gradual fall the stronger.
+fn contour_fall(ctx: &FrontCtx<'_>, ray: &Ray, r: &Range) -> Option<Hit> {
+    let lum_scale = ctx.skin.mean_luma().max(1.0);
+    let half = (ctx.cfg.contour_edge_half * ctx.iod).max(MIN_HALF_STEP);
+    strongest_fall(ray, r, half, |p| {
+        f64::from(ctx.gray.sample(p.x, p.y)) / lum_scale
+    })
+}
+
 /// Both sides' edges on one outline row, subject's left first; `None` for a side without
 /// any edge.
 fn row_edges(
     ctx: &FrontCtx<'_>,
     targets: [PixelPoint; 2],
     range: (f64, f64),
+    luma: LumaEdges,
 ) -> [Option<Candidate>; 2] {
     let cfg = ctx.cfg;
     let half = cfg.edge_half * ctx.iod;
@@ -168,6 +201,15 @@ fn row_edges(
                 score: hit.strength / (hit.strength + cfg.mask_half),
             });
         }
+        if luma == LumaEdges::On {
+            if let Some(hit) = contour_fall(ctx, &ray, &r) {
+                per_side[k].push(Candidate {
+                    hit,
+                    kind: EdgeKind::Luma,
+                    score: hit.strength / (hit.strength + cfg.mask_half),
+                });
+            }
+        }
         let px = |p: PixelPoint| pixel(ctx.rgb, p);
         if let Some(hit) = backdrop_edge(px, &ray, &r, cfg.backdrop_reach, cfg.backdrop_departure) {
             per_side[k].push(Candidate {
@@ -179,24 +221,32 @@ fn row_edges(
     }
     pair(
         &per_side,
-        0.5 * (t_priors[0] + t_priors[1]),
+        t_priors,
         cfg.backdrop_cost,
+        cfg.outline_prior_cost,
     )
 }
 
 /// The left and right candidates (subject's left first) whose distances from the midline
-/// agree best, in units of the prior half-width `width`, each backdrop edge costing
-/// `backdrop_cost`; a side without candidates leaves the other its first one.
-fn pair(per_side: &[Vec<Candidate>; 2], width: f64, backdrop_cost: f64) -> [Option<Candidate>; 2] {
+/// agree best, in units of the mean prior half-width of `t_priors` (each side's prior
+/// distance), each edge other than the skin mask's costing `backdrop_cost` and each side's
+/// distance off its prior `prior_cost` per prior distance; a side without candidates leaves
+/// the other its first one.
+fn pair(
+    per_side: &[Vec<Candidate>; 2],
+    t_priors: [f64; 2],
+    backdrop_cost: f64,
+    prior_cost: f64,
+) -> [Option<Candidate>; 2] {
+    let width = (0.5 * (t_priors[0] + t_priors[1])).max(f64::EPSILON);
+    let off =
+        |c: &Candidate, k: usize| (c.hit.t - t_priors[k]).abs() / t_priors[k].max(f64::EPSILON);
     let mut best: Option<(f64, Candidate, Candidate)> = None;
     for l in &per_side[0] {
         for r in &per_side[1] {
-            let asym = (l.hit.t - r.hit.t).abs() / width.max(f64::EPSILON);
-            let extra = [l, r]
-                .iter()
-                .filter(|c| c.kind == EdgeKind::Backdrop)
-                .count() as f64;
-            let cost = asym + backdrop_cost * extra;
+            let asym = (l.hit.t - r.hit.t).abs() / width;
+            let extra = [l, r].iter().filter(|c| c.kind != EdgeKind::Skin).count() as f64;
+            let cost = asym + backdrop_cost * extra + prior_cost * (off(l, 0) + off(r, 1));
             if best.is_none_or(|(b, _, _)| cost < b) {
                 best = Some((cost, *l, *r));
             }
@@ -211,8 +261,6 @@ fn pair(per_side: &[Vec<Candidate>; 2], width: f64, backdrop_cost: f64) -> [Opti
 /// Zygia, gonia, jaw_mid points and the menton.
 pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
     let cfg = ctx.cfg;
-    let mask = |p: PixelPoint| f64::from(ctx.skin_mask.sample(p.x, p.y));
-    let half = cfg.edge_half * ctx.iod;
     let mid_x = |p: PixelPoint| ctx.midline_at(p);
     // The jaw is expected relative to the mouth found above it.
     let st_id = LandmarkId::Midline(Midline::Stomion);
@@ -234,7 +282,16 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
             let off = dv * ctx.iod;
             let moved =
                 targets.map(|t| PixelPoint::new(t.x + off * ctx.down.0, t.y + off * ctx.down.1));
-            let edges = row_edges(ctx, moved, range);
+            // The jaw's lower border between its angle and the chin is seen against the
+            // neck: a luminance edge only. The zygion and gonion have the backdrop, hair
+            // or ears beside them, and a luminance fall there is the cheek's shading (on
+            // synth hard seed 7 it cost the gonion 0.011 iod).
+            let luma = if l == Lateral::JawMid {
+                LumaEdges::On
+            } else {
+                LumaEdges::Off
+            };
+            let edges = row_edges(ctx, moved, range, luma);
             for k in 0..2 {
                 if let Some(c) = edges[k] {
                     if best[k].is_none_or(|(b, _)| c.hit.t > b.hit.t) {
@@ -278,9 +335,7 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
         t_prior,
         spread: t_prior * cfg.outline_spread,
     };
-    let lum_scale = ctx.skin.mean_luma().max(1.0);
-    let f = |p: PixelPoint| mask(p) + f64::from(ctx.gray.sample(p.x, p.y)) / lum_scale;
-    match strongest_fall(&ray, &r, half, f) {
+    match contour_fall(ctx, &ray, &r) {
         Some(h) => {
             let conf = confidence(
                 h.strength,
@@ -364,7 +419,7 @@ mod tests {
                 candidate(101.0, EdgeKind::Backdrop),
             ],
         ];
-        let [l, r] = pair(&sides, 100.0, 0.05);
+        let [l, r] = pair(&sides, [100.0; 2], 0.05, 0.0);
         assert_eq!(l.unwrap().kind, EdgeKind::Backdrop);
         assert_eq!(r.unwrap().kind, EdgeKind::Skin);
     }
@@ -381,8 +436,62 @@ mod tests {
                 candidate(125.0, EdgeKind::Backdrop),
             ],
         ];
-        let [l, r] = pair(&sides, 100.0, 0.05);
+        let [l, r] = pair(&sides, [100.0; 2], 0.05, 0.0);
         assert_eq!(l.unwrap().kind, EdgeKind::Skin);
         assert_eq!(r.unwrap().kind, EdgeKind::Skin);
+    }
+
+    #[test]
+    fn a_symmetric_pair_of_shading_edges_deep_inside_loses_to_the_outline_near_the_prior() {
+        // Both jaw sides in shade: skin edges at 0.78 of the prior on both sides, the
+        // backdrop's at the prior itself.
+        let sides = [
+            vec![
+                candidate(78.0, EdgeKind::Skin),
+                candidate(100.0, EdgeKind::Backdrop),
+            ],
+            vec![
+                candidate(78.0, EdgeKind::Skin),
+                candidate(101.0, EdgeKind::Backdrop),
+            ],
+        ];
+        let [l, r] = pair(&sides, [100.0; 2], 0.05, 0.0);
+        assert_eq!(l.unwrap().kind, EdgeKind::Skin, "without the prior's term");
+        let cfg = crate::detect::front::FrontConfig::default();
+        let [l, r2] = pair(
+            &sides,
+            [100.0; 2],
+            cfg.backdrop_cost,
+            cfg.outline_prior_cost,
+        );
+        assert_eq!(l.unwrap().kind, EdgeKind::Backdrop);
+        assert_eq!(r2.unwrap().kind, EdgeKind::Backdrop);
+        assert_eq!(r.unwrap().kind, EdgeKind::Skin);
+    }
+
+    /// A chin seen down the midline: lit skin (160) shading off over 24 px to 64, then a
+    /// sharp step at 60 into the shadow under the chin (24).
+    fn chin(p: PixelPoint) -> f64 {
+        match p.y {
+            y if y < 10.0 => 160.0,
+            y if y < 34.0 => 160.0 - 4.0 * (y - 10.0),
+            y if y < 60.0 => 64.0,
+            _ => 24.0,
+        }
+    }
+
+    #[test]
+    fn a_fine_step_finds_the_sharp_contour_and_a_coarse_one_the_gradual_shading() {
+        let ray = Ray::new(PixelPoint::new(0.0, 0.0), 0.0, 1.0);
+        let r = Range {
+            t_min: 0.0,
+            t_max: 80.0,
+            t_prior: 45.0,
+            spread: 0.0,
+        };
+        let fine = strongest_fall(&ray, &r, 2.0, chin).unwrap();
+        assert!((fine.t - 60.0).abs() < 2.5, "{fine:?}");
+        let coarse = strongest_fall(&ray, &r, 8.0, chin).unwrap();
+        assert!(coarse.t > 10.0 && coarse.t < 34.0, "{coarse:?}");
     }
 }
