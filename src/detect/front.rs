@@ -17,6 +17,16 @@ use image::RgbImage;
 use std::collections::BTreeMap;
 use std::path::Path;
 
+/// Widths of the nostrils' vertical pull towards the prior's row, above and below it
+/// ([`FrontConfig::nostril_pull`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NostrilPull {
+    /// Above the prior's row (towards the nose tip), relative to the window's half-width.
+    pub above: f64,
+    /// Below it (towards the mouth).
+    pub below: f64,
+}
+
 /// Cost per prior distance off the prior in the outline's left-right pairing
 /// ([`FrontConfig::outline_prior_cost`]): one prior distance off costs as much as one face
 /// half-width of asymmetry. On synth clean seed 1, 0 / 0.5 / 1 / 2 gave gonion errors of
@@ -102,12 +112,16 @@ pub struct FrontConfig {
     /// Grid steps per axis of window searches.
     pub grid: usize,
     /// Rows of the nostril window relative to its half-width (negative is up): more room
-    /// above than below the prior, since below lies the mouth, whose corners are darker
-    /// blobs still.
+    /// above than below the prior, since below lies the mouth, whose corners and lip line
+    /// are darker blobs still, while above lies only the nose's own shading. Up to a
+    /// quarter iod (~22 mm) above: the pupils fix the prior, and a short nose (nose length
+    /// -2 SD, ~9 mm) on a face with high-set eyes puts the nostrils that far up.
     pub nostril_vertical: (f64, f64),
-    /// Width of the prior's vertical pull on the nostrils, relative to the window's
-    /// half-width.
-    pub nostril_pull: f64,
+    /// Widths of the prior's vertical pull on the nostrils above and below the prior's row,
+    /// relative to the window's half-width: gentle above, firm below towards the mouth. A
+    /// symmetric 0.3 took the lip line for the nostrils on short noses (synth clean seed 5:
+    /// failures 3.5% -> 1.5% with the window and pull widened upwards; hard seed 3: 5% -> 3%).
+    pub nostril_pull: NostrilPull,
     /// The columella base (subnasale) below the nostril centres (iod): ~3 mm.
     pub nostril_to_subnasale: f64,
     /// Confidence factor for a point derived from another by the prior.
@@ -213,8 +227,11 @@ impl Default for FrontConfig {
             nostril_sigma: 0.025,
             nostril_reach: 0.25,
             grid: 16,
-            nostril_vertical: (-0.6, 0.3),
-            nostril_pull: 0.3,
+            nostril_vertical: (-1.0, 0.3),
+            nostril_pull: NostrilPull {
+                above: 0.6,
+                below: 0.3,
+            },
             nostril_to_subnasale: 0.03,
             derived_factor: 0.8,
             wing_range: 1.8,

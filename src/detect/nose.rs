@@ -45,9 +45,14 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
                     sn_prior.x + u * ctx.axis.0 + v * ctx.down.0,
                     sn_prior.y + u * ctx.axis.1 + v * ctx.down.1,
                 );
-                // Pulled towards the prior's row: the mouth's corners below are darker
-                // blobs than most nostrils.
-                let pull = (-0.5 * (v / (reach * cfg.nostril_pull)).powi(2)).exp();
+                // Pulled towards the prior's row, firmly from below: the mouth's corners
+                // and lip line are darker blobs than most nostrils.
+                let width = if v < 0.0 {
+                    cfg.nostril_pull.above
+                } else {
+                    cfg.nostril_pull.below
+                };
+                let pull = (-0.5 * (v / (reach * width)).powi(2)).exp();
                 let r = f64::from(resp.sample(p.x, p.y));
                 if best.is_none_or(|(b, _)| r * pull > b) {
                     best = Some((r * pull, p));
