@@ -59,10 +59,50 @@ fn blobs(resp: &Window, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: us
     out
 }
 
+/// Side length of the patches the sclera is sampled in, box widths (~1.5 mm either side of
+/// the sample point): wide enough to average out noise and lashes, narrow enough to fit
+/// the white beside a small iris.
+const SCLERA_PATCH: f64 = 0.01;
+/// Distances sampled on each side, from the first to the last of `sclera_reach`.
+const SCLERA_STEPS: usize = 5;
+
+/// How bright the whites of an eye centred on `at` would be: on each side of it along the
+/// row, the brightest patch between `cfg.sclera_reach` box widths away; then the dimmer of
+/// the two sides. An iris looking straight ahead has sclera on both sides; an eye corner,
+/// a brow or a nostril has skin on at least one.
+fn sclera_brightness(gray: &Plane, face: &FaceBox, at: PixelPoint, cfg: &FrontConfig) -> f64 {
+    let r = (SCLERA_PATCH * face.w).max(1.0);
+    let (near, far) = cfg.sclera_reach;
+    let side = |s: f64| {
+        (0..SCLERA_STEPS)
+            .filter_map(|i| {
+                let d = near + (far - near) * i as f64 / (SCLERA_STEPS - 1) as f64;
+                let x = at.x + s * d * face.w;
+                gray.mean_in(
+                    (x - r).floor() as i64,
+                    (at.y - r).floor() as i64,
+                    (x + r).ceil() as i64,
+                    (at.y + r).ceil() as i64,
+                )
+            })
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    side(-1.0).min(side(1.0))
+}
+
 /// Re-weights candidates: one with another strong candidate just below it is probably a
 /// brow above its eye (brows are as dark as eyes, and always above them); one inside a box
-/// of the eye cascade is probably an eye.
-fn rank(c: &[Blob], face: &FaceBox, eye_boxes: &[FaceBox], cfg: &FrontConfig) -> Vec<Blob> {
+/// of the eye cascade is probably an eye; one with whites brighter than the face's skin on
+/// both sides of it is probably an iris (a light iris in a dark face is no darker than the
+/// skin, and the eye's corners or lashes then made stronger blobs).
+fn rank(
+    c: &[Blob],
+    face: &FaceBox,
+    eye_boxes: &[FaceBox],
+    cfg: &FrontConfig,
+    gray: &Plane,
+    skin_luma: f64,
+) -> Vec<Blob> {
     c.iter()
         .map(|b| {
             let below = c.iter().any(|o| {
@@ -76,7 +116,11 @@ fn rank(c: &[Blob], face: &FaceBox, eye_boxes: &[FaceBox], cfg: &FrontConfig) ->
             let in_eye = eye_boxes
                 .iter()
                 .any(|e| b.at.x > e.x && b.at.x < e.x + e.w && b.at.y > e.y && b.at.y < e.y + e.h);
+            let sclera = sclera_brightness(gray, face, b.at, cfg) - skin_luma;
             let mut response = b.response;
+            if sclera > 0.0 {
+                response *= 1.0 + cfg.sclera_bonus * sclera / (sclera + cfg.gray_half);
+            }
             if below {
                 response *= cfg.brow_penalty;
             }
@@ -96,6 +140,7 @@ pub fn pupils(
     cfg: &FrontConfig,
     fixed: [Option<PixelPoint>; 2],
     eye_boxes: &[FaceBox],
+    skin_luma: f64,
 ) -> Option<[(PixelPoint, f64); 2]> {
     let sigma = cfg.iris_sigma * face.w;
     let (ax, ay) = face.at(cfg.eye_cols.0, cfg.eye_rows.0);
@@ -115,8 +160,8 @@ pub fn pupils(
     };
     let (right, left) = (pick(fixed[0], &right), pick(fixed[1], &left));
     let (right, left) = (
-        rank(&right, face, eye_boxes, cfg),
-        rank(&left, face, eye_boxes, cfg),
+        rank(&right, face, eye_boxes, cfg, gray, skin_luma),
+        rank(&left, face, eye_boxes, cfg, gray, skin_luma),
     );
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
@@ -266,6 +311,9 @@ mod tests {
         gray
     }
 
+    /// The skin's mean luma in the synthetic planes: the planes' light background.
+    const SKIN: f64 = 200.0;
+
     fn test_face() -> FaceBox {
         FaceBox {
             x: 20.0,
@@ -280,7 +328,15 @@ mod tests {
         let (w, h) = (200usize, 200usize);
         let gray = discs(w, h, &[(70.0, 80.0, 30.0), (130.0, 82.0, 30.0)]);
         let face = test_face();
-        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
+        let [r, l] = pupils(
+            &gray,
+            &face,
+            &FrontConfig::default(),
+            [None, None],
+            &[],
+            SKIN,
+        )
+        .unwrap();
         assert!(r.0.distance(PixelPoint::new(70.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
         assert!(r.1 > 0.5 && l.1 > 0.5);
@@ -297,8 +353,49 @@ mod tests {
             &[(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)],
         );
         let face = test_face();
-        let [r, l] = pupils(&gray, &face, &FrontConfig::default(), [None, None], &[]).unwrap();
+        let [r, l] = pupils(
+            &gray,
+            &face,
+            &FrontConfig::default(),
+            [None, None],
+            &[],
+            SKIN,
+        )
+        .unwrap();
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
+    }
+
+    #[test]
+    fn a_blob_with_whites_on_both_sides_is_ranked_above_an_eye_corner_of_equal_response() {
+        // A dark face (skin 90) with one eye: white sclera (220) either side of a grey iris
+        // (110) at x = 100; its outer corner at x = 120 has white on one side only.
+        let (w, h) = (200usize, 200usize);
+        let mut gray = Plane::filled(w, h, 90.0);
+        for y in 90..110 {
+            for x in 80..120 {
+                let v = if (94..106).contains(&x) { 110.0 } else { 220.0 };
+                gray.set(x, y, v);
+            }
+        }
+        let face = test_face();
+        let iris = Blob {
+            at: PixelPoint::new(100.0, 100.0),
+            response: 10.0,
+        };
+        let corner = Blob {
+            at: PixelPoint::new(120.0, 100.0),
+            response: 10.0,
+        };
+        let cfg = FrontConfig::default();
+        let ranked = rank(&[iris, corner], &face, &[], &cfg, &gray, 90.0);
+        assert!(ranked[0].response > 2.0 * ranked[1].response, "{ranked:?}");
+        assert!((ranked[1].response - 10.0).abs() < 1e-9, "{ranked:?}");
+        let plain = FrontConfig {
+            sclera_bonus: 0.0,
+            ..cfg
+        };
+        let same = rank(&[iris, corner], &face, &[], &plain, &gray, 90.0);
+        assert_eq!(same[0].response, same[1].response);
     }
 }

@@ -69,6 +69,15 @@ pub struct FrontConfig {
     pub brow_penalty: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
+    /// Response gained by a candidate with whites on both sides: at most 1 + this, half
+    /// of it when the whites are `gray_half` grey levels brighter than the skin's mean.
+    /// Synth tuning seeds 1 and 5 (clean, 200 each): failures at 0.08 1.5% -> 0.5% both
+    /// (grey irises in dark faces); 4 took brows on hard seed 7.
+    pub sclera_bonus: f64,
+    /// Where the whites are sought beside an iris centre, box widths: from ~1.25 to ~2.25
+    /// iris radii (an iris radius is ~6 mm, 0.04 box widths; the canthi lie ~15 mm, 0.1
+    /// box widths, from the centre).
+    pub sclera_reach: (f64, f64),
     /// Smallest pupil distance (box widths): real ones are ~0.42 box widths, and adults'
     /// interpupillary distances vary by about +-15% around their mean.
     pub min_pupil_gap: f64,
@@ -208,6 +217,8 @@ impl Default for FrontConfig {
             stack_dy: (0.04, 0.16),
             brow_penalty: 0.4,
             eye_box_bonus: 1.5,
+            sclera_bonus: 2.0,
+            sclera_reach: (0.05, 0.09),
             min_pupil_gap: 0.3,
             pupil_gap: 0.42,
             gap_cost: 3.0,
@@ -388,7 +399,10 @@ pub fn detect_front(
     } else {
         found_face.eyes.to_vec()
     };
-    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed, &eye_boxes) else {
+    // The skin model comes first: the pupils' whites are judged against the skin.
+    let skin = SkinModel::learn(rgb, &face, &cfg.face);
+    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed, &eye_boxes, skin.mean_luma())
+    else {
         return Err(Error::NoFace(photo.to_path_buf()));
     };
     let mut found = Found::new();
@@ -412,7 +426,6 @@ pub fn detect_front(
     let (a, b) = (exo(Side::Left), exo(Side::Right));
     let iod = sim.scale() * (a.0 - b.0).hypot(a.1 - b.1);
     let angle = sim.angle();
-    let skin = SkinModel::learn(rgb, &face, &cfg.face);
     let ctx = FrontCtx {
         cfg,
         rgb,
