@@ -83,6 +83,9 @@ pub enum VertexFit {
     SmoothField,
 }
 
+/// Fewest reference points a projection is recovered from: scale and offset need two.
+const MIN_REFERENCES: usize = 2;
+
 /// Every tunable of the fitter.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitConfig {
@@ -92,10 +95,13 @@ pub struct FitConfig {
     /// that matter most (eye spacing, nose, mouth, jaw).
     pub front_references: Vec<LandmarkId>,
     /// Reference points of the side photo. Default: glabella, nasion and menton, on the
-    /// profile silhouette where they are easy to place, spanning its height.
+    /// profile silhouette where they are easy to place, spanning its height. When a photo
+    /// shows fewer than two of its references, the other midline points it shows stand in
+    /// (with a warning).
     pub side_references: Vec<LandmarkId>,
     /// The face width of global scaling (eq. 3): the distance between these two front
-    /// points. Default: the zygia (bizygomatic width, Farkas' zy-zy).
+    /// points. Default: the zygia (bizygomatic width, Farkas' zy-zy). When one of a
+    /// mirror pair is not seen, twice the other's distance from the midline (a warning).
     pub width_points: (LandmarkId, LandmarkId),
     /// The face height of global scaling: default nasion to menton (Farkas' n-gn).
     pub height_points: (LandmarkId, LandmarkId),
@@ -271,9 +277,10 @@ fn elapsed_ms(t: Instant) -> f64 {
 /// Fits the generic model to the landmarks.
 ///
 /// # Errors
-/// [`Error::Fit`] when neither photo has landmarks, a photo lacks the reference points
-/// its projection needs, the photos contradict each other, or fewer than 4 features are
-/// known.
+/// [`Error::Fit`] when neither photo has landmarks, a photo shows fewer than two of the
+/// reference points (and midline points standing in) its projection needs, the front
+/// lacks the face's height or both width points, the photos contradict each other, or
+/// fewer than 4 features are known.
 pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fitted> {
     let start = Instant::now();
     let mut timings = BTreeMap::new();
@@ -284,7 +291,7 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
 
     // Step 1: global scaling from the front photo's proportions.
     let y_scale = match input.front.as_ref() {
-        Some(_) => global_y_scale(generic, input, cfg)?,
+        Some(_) => global_y_scale(generic, input, cfg, &mut warnings)?,
         None => {
             warnings.push("no front photo: global scaling skipped (factor 1)".into());
             1.0
@@ -308,24 +315,41 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             View::Front => &cfg.front_references,
             View::Side => &cfg.side_references,
         };
-        let refs: Vec<(ModelPoint, PixelPoint)> = ids
-            .iter()
-            .filter_map(|id| {
-                obs.points
-                    .get(id)
-                    .map(|px| (scaled.landmark_position(*id), *px))
-            })
-            .collect();
-        if refs.len() < 2 {
+        let reference = |id: &LandmarkId| {
+            obs.points
+                .get(id)
+                .map(|px| (scaled.landmark_position(*id), *px))
+        };
+        let mut refs: Vec<(ModelPoint, PixelPoint)> = ids.iter().filter_map(reference).collect();
+        if refs.len() < MIN_REFERENCES {
+            // Hair over the forehead can hide the glabella and nasion of a profile: the
+            // other midline points the photo shows stand in for them. They vary more
+            // between faces than the configured references, hence the warning.
             let missing: Vec<String> = ids
                 .iter()
                 .filter(|id| !obs.points.contains_key(id))
                 .map(|id| id.to_string())
                 .collect();
-            return Err(Error::Fit(format!(
-                "{view} photo: missing required reference points {}",
-                missing.join(", ")
-            )));
+            let extra: Vec<LandmarkId> = LandmarkId::all()
+                .filter(|id| id.side().is_none() && !ids.contains(id))
+                .filter(|id| obs.points.contains_key(id))
+                .collect();
+            if refs.len() + extra.len() < MIN_REFERENCES {
+                return Err(Error::Fit(format!(
+                    "{view} photo: missing required reference points {}",
+                    missing.join(", ")
+                )));
+            }
+            refs.extend(extra.iter().filter_map(reference));
+            warnings.push(format!(
+                "{view} photo: reference points {} not seen; the projection also rests on {}",
+                missing.join(", "),
+                extra
+                    .iter()
+                    .map(|id| id.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
         }
         let facing = match view {
             View::Front => Facing::Left,
@@ -471,24 +495,70 @@ fn place_point(
 }
 
 /// Eq. 3's factor (h/w)/(h0/w0), measured on the front photo and the generic model.
-fn global_y_scale(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<f64> {
+///
+/// When one of the width points is missing (a slightly turned face hides its far zygion,
+/// and the operator or a synthetic truth marks it hidden) and the other is a lateral point,
+/// the width is twice the seen one's distance from the face's midline (the mean x of the
+/// midline points the front photo shows), with a warning: faces are near-symmetric, and the
+/// paper's scaling needs only the width's ratio to the height.
+///
+/// # Errors
+/// [`Error::Fit`] when a height point, both width points, or (with one width point) every
+/// midline point is missing, or a measured width or height is zero.
+fn global_y_scale(
+    generic: &FaceModel,
+    input: &FitInput,
+    cfg: &FitConfig,
+    warnings: &mut Vec<String>,
+) -> Result<f64> {
     let (w0, w1) = cfg.width_points;
     let (h0, h1) = cfg.height_points;
-    let needed = [w0, w1, h0, h1];
-    let missing: Vec<String> = needed
-        .iter()
-        .filter(|id| input.seen(View::Front, **id).is_none())
-        .map(|id| id.to_string())
-        .collect();
-    if !missing.is_empty() {
+    let seen = |id: LandmarkId| input.seen(View::Front, id);
+    let missing_of = |ids: &[LandmarkId]| -> Vec<String> {
+        ids.iter()
+            .filter(|id| seen(**id).is_none())
+            .map(|id| id.to_string())
+            .collect()
+    };
+    let missing_height = missing_of(&[h0, h1]);
+    let missing_width = missing_of(&[w0, w1]);
+    let width = match (seen(w0), seen(w1)) {
+        (Some(a), Some(b)) => Some((a.x - b.x).abs()),
+        (Some(p), None) | (None, Some(p)) if w0.mirrored() == w1 => {
+            let mids: Vec<f64> = LandmarkId::all()
+                .filter(|id| id.side().is_none())
+                .filter_map(|id| seen(id).map(|q| q.x))
+                .collect();
+            (!mids.is_empty()).then(|| {
+                let mid = mids.iter().sum::<f64>() / mids.len() as f64;
+                let (shown, hidden) = if seen(w0).is_some() {
+                    (w0, w1)
+                } else {
+                    (w1, w0)
+                };
+                warnings.push(format!(
+                    "front photo: {hidden} not seen; the face's width is {shown}'s distance \
+                     from the midline, doubled"
+                ));
+                2.0 * (p.x - mid).abs()
+            })
+        }
+        _ => None,
+    };
+    let (Some(w), true) = (width, missing_height.is_empty()) else {
+        let mut missing = if width.is_none() {
+            missing_width
+        } else {
+            Vec::new()
+        };
+        missing.extend(missing_height);
         return Err(Error::Fit(format!(
             "front photo: missing required points {} (needed for the face's proportions)",
             missing.join(", ")
         )));
-    }
-    let get = |id: LandmarkId| input.seen(View::Front, id).unwrap_or_default();
-    let (a, b, c, d) = (get(w0), get(w1), get(h0), get(h1));
-    let w = (a.x - b.x).abs();
+    };
+    let get = |id: LandmarkId| seen(id).unwrap_or_default();
+    let (c, d) = (get(h0), get(h1));
     let h = (c.y - d.y).abs();
     let gw = (generic.landmark_position(w0).x() - generic.landmark_position(w1).x()).abs();
     let gh = (generic.landmark_position(h0).y() - generic.landmark_position(h1).y()).abs();

@@ -155,13 +155,69 @@ fn missing_reference_points_are_named() {
     let (pf, ps) = typical_projections(Facing::Left);
     let mut input = project_landmarks(&generic, &pf, &ps);
     if let Some(side) = input.side.as_mut() {
-        side.points.remove(&LandmarkId::Midline(Midline::Nasion));
-        side.points.remove(&LandmarkId::Midline(Midline::Menton));
+        // Only the glabella is left on the midline: one point cannot give a scale.
+        side.points
+            .retain(|id, _| id.side().is_some() || *id == LandmarkId::Midline(Midline::Glabella));
     }
     let err = fit(&generic, &input, &FitConfig::default())
         .unwrap_err()
         .to_string();
     assert!(err.contains("nasion") && err.contains("menton"), "{err}");
+}
+
+#[test]
+fn a_hidden_zygion_takes_the_face_width_from_its_twin_mirrored_about_the_midline() {
+    let generic = bundled_generic().unwrap();
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let input = project_landmarks(&truth, &pf, &ps);
+    let both = fit(&generic, &input, &FitConfig::default()).unwrap();
+    let mut one = input.clone();
+    if let Some(front) = one.front.as_mut() {
+        front
+            .points
+            .remove(&LandmarkId::Lateral(Side::Right, Lateral::Zygion));
+    }
+    let fitted = fit(&generic, &one, &FitConfig::default()).unwrap();
+    // The known deformation is near-symmetric: the mirrored width is within 2% of the
+    // measured one.
+    let (a, b) = (both.report.y_scale, fitted.report.y_scale);
+    assert!((a - b).abs() <= 0.02 * a, "{a} vs {b}");
+    assert!(
+        fitted
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("right.zygion not seen")),
+        "{:?}",
+        fitted.report.warnings
+    );
+}
+
+#[test]
+fn a_profile_without_glabella_and_nasion_rests_on_the_other_midline_points() {
+    let generic = bundled_generic().unwrap();
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&generic, &pf, &ps);
+    if let Some(side) = input.side.as_mut() {
+        side.points.remove(&LandmarkId::Midline(Midline::Glabella));
+        side.points.remove(&LandmarkId::Midline(Midline::Nasion));
+    }
+    let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
+    let got = fitted.report.projections[&View::Side];
+    assert!(
+        (got.scale - ps.scale).abs() <= 1e-6 * ps.scale,
+        "{got:?} vs {ps:?}"
+    );
+    assert!(
+        fitted
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("glabella, nasion not seen")),
+        "{:?}",
+        fitted.report.warnings
+    );
 }
 
 #[test]
