@@ -491,17 +491,48 @@ fn lattice_hash(seed: u64, i: i64, j: i64) -> f64 {
 
 /// Smooth value noise in [0, 1] at (x, y) in lattice cells.
 pub fn value_noise(seed: u64, x: f64, y: f64) -> f64 {
-    let (x0, y0) = (x.floor(), y.floor());
-    let (fx, fy) = (x - x0, y - y0);
-    let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
-    let (i, j) = (x0 as i64, y0 as i64);
-    let a = lattice_hash(seed, i, j);
-    let b = lattice_hash(seed, i + 1, j);
-    let c = lattice_hash(seed, i, j + 1);
-    let d = lattice_hash(seed, i + 1, j + 1);
-    let top = a + (b - a) * sx;
-    let bottom = c + (d - c) * sx;
-    top + (bottom - top) * sy
+    CachedNoise::new(seed).at(x, y)
+}
+
+/// [`value_noise`] of one seed that keeps the last cell's four lattice values: a raster of
+/// nearby points stays in one cell for many samples, and the four hashes per sample were
+/// most of a noise backdrop's and the texture's noise cost. The same values, bit for bit.
+struct CachedNoise {
+    seed: u64,
+    cell: Option<(i64, i64)>,
+    corners: [f64; 4],
+}
+
+impl CachedNoise {
+    fn new(seed: u64) -> Self {
+        Self {
+            seed,
+            cell: None,
+            corners: [0.0; 4],
+        }
+    }
+
+    /// The noise at (x, y) in lattice cells.
+    fn at(&mut self, x: f64, y: f64) -> f64 {
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
+        let (i, j) = (x0 as i64, y0 as i64);
+        if self.cell != Some((i, j)) {
+            let seed = self.seed;
+            self.corners = [
+                lattice_hash(seed, i, j),
+                lattice_hash(seed, i + 1, j),
+                lattice_hash(seed, i, j + 1),
+                lattice_hash(seed, i + 1, j + 1),
+            ];
+            self.cell = Some((i, j));
+        }
+        let [a, b, c, d] = self.corners;
+        let top = a + (b - a) * sx;
+        let bottom = c + (d - c) * sx;
+        top + (bottom - top) * sy
+    }
 }
 
 /// The background image of `backdrop` at `width` x `height`.
@@ -532,12 +563,15 @@ pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage 
             to,
             cell_px,
             seed,
-        } => RgbImage::from_fn(width, height, |x, y| {
-            let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
-            // Two octaves: blotches and a finer grain at a third of their weight.
-            let t = 0.75 * value_noise(seed, u, v) + 0.25 * value_noise(seed ^ 1, 4.0 * u, 4.0 * v);
-            mix(from, to, t)
-        }),
+        } => {
+            let (mut coarse, mut fine) = (CachedNoise::new(seed), CachedNoise::new(seed ^ 1));
+            RgbImage::from_fn(width, height, |x, y| {
+                let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
+                // Two octaves: blotches and a finer grain at a third of their weight.
+                let t = 0.75 * coarse.at(u, v) + 0.25 * fine.at(4.0 * u, 4.0 * v);
+                mix(from, to, t)
+            })
+        }
     }
 }
 
@@ -911,12 +945,13 @@ impl TexturePlan {
         buf.par_chunks_mut(n * 3)
             .zip(self.texels.par_chunks(n))
             .for_each(|(out, texels)| {
+                let mut noise = [0, 7, 13, 17, 11].map(|k| CachedNoise::new(seed ^ k));
+                let [blotches, streaks, rag_coarse, rag_fine, strand] = &mut noise;
                 for (col, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
                     let (s_signed, y) = (f64::from(t.s_signed), f64::from(t.y));
                     let blotch = 1.0
                         + SKIN_NOISE.1
-                            * (2.0 * value_noise(seed, s_signed / SKIN_NOISE.0, y / SKIN_NOISE.0)
-                                - 1.0);
+                            * (2.0 * blotches.at(s_signed / SKIN_NOISE.0, y / SKIN_NOISE.0) - 1.0);
                     let mut c = skin.map(|x| x * blotch);
                     blend(
                         &mut c,
@@ -941,7 +976,7 @@ impl TexturePlan {
                     }
                     if t.brow > 0.0 {
                         // Hairs: fine streaks along the brow.
-                        let streak = 0.75 + 0.25 * value_noise(seed ^ 7, s_signed / 0.6, y / 2.5);
+                        let streak = 0.75 + 0.25 * streaks.at(s_signed / 0.6, y / 2.5);
                         blend(&mut c, brow, look.brow_density * f64::from(t.brow) * streak);
                     }
                     if look.has_hair {
@@ -950,8 +985,8 @@ impl TexturePlan {
                         let sideburn = if depth > -SIDEBURN_RAGGED_MM - SIDEBURN_SOFT_MM {
                             // A ragged edge (noise at two scales), hair thinning over the
                             // first millimetres inside it.
-                            let rag = 0.65 * value_noise(seed ^ 13, s_signed / 3.0, y / 3.0)
-                                + 0.35 * value_noise(seed ^ 17, s_signed / 1.2, y / 1.2);
+                            let rag = 0.65 * rag_coarse.at(s_signed / 3.0, y / 3.0)
+                                + 0.35 * rag_fine.at(s_signed / 1.2, y / 1.2);
                             let d = depth + SIDEBURN_RAGGED_MM * (2.0 * rag - 1.0);
                             coverage(d, SIDEBURN_SOFT_MM)
                                 * (SIDEBURN_THIN + (1.0 - SIDEBURN_THIN) * smoothstep(d / 6.0))
@@ -959,8 +994,7 @@ impl TexturePlan {
                             0.0
                         };
                         if fringe > 0.0 || sideburn > 0.0 {
-                            let strands =
-                                0.85 + 0.3 * value_noise(seed ^ 11, s_signed / 0.8, y / 6.0);
+                            let strands = 0.85 + 0.3 * strand.at(s_signed / 0.8, y / 6.0);
                             let hair_here = hair.map(|x| x * strands);
                             blend(&mut c, hair_here, fringe);
                             blend(&mut c, hair_here, sideburn);
