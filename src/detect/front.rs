@@ -177,9 +177,10 @@ pub struct FrontConfig {
     /// Departure from the backdrop (its standard deviations, root-mean-square over Y, Cr,
     /// Cb) at which a pixel is taken for the face; 3 is the usual 3-sigma outlier limit.
     pub backdrop_departure: f64,
-    /// Cost of each backdrop edge in the left-right pairing, in face half-widths of
-    /// asymmetry: the skin edge is preferred unless the backdrop edge makes the face at
-    /// least this much more symmetric.
+    /// Cost of each edge other than the skin mask's (the backdrop's, the jaw's luminance
+    /// fall) in the left-right pairing, in face half-widths of asymmetry: the skin edge is
+    /// preferred unless the other makes the face at least this much more symmetric or
+    /// nearer the prior.
     pub backdrop_cost: f64,
     /// Cost per prior distance that a side's edge lies off the prior in the left-right
     /// pairing, in the same units as the asymmetry: a symmetric pair of shading edges deep
