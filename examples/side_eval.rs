@@ -6,7 +6,9 @@
 //! the worst subjects. The same measure as the ignored test in tests/detect_cli.rs, without
 //! a process per subject.
 //!
-//! `cargo run --release --example side_eval -- DIR [side|both|both-noagree]`
+//! `cargo run --release --example side_eval -- DIR [side|both|both-noagree]`; with
+//! `SIDE_EVAL_CSV=FILE` it also writes every placed point's signed error (x, y over the
+//! normalisation) to FILE.
 
 use facefit::detect::{detect_files, detect_side_photo, DetectConfig, Finding, Photos};
 use facefit::landmarks::scheme::LandmarkId;
@@ -29,6 +31,8 @@ struct Outcome {
     name: String,
     nme: Option<f64>,
     points: Vec<(String, f64, f64)>,
+    /// Per point: id, detected minus truth (x, y) over the normalisation, for `SIDE_EVAL_CSV`.
+    signed: Vec<(String, f64, f64)>,
     note: String,
 }
 
@@ -99,6 +103,7 @@ fn main() {
                         name,
                         nme: None,
                         points: vec![],
+                        signed: vec![],
                         note: e.to_string(),
                     }
                 }
@@ -117,6 +122,7 @@ fn main() {
             );
             let norm = ((x1 - x0) * (y1 - y0)).sqrt();
             let mut points = Vec::new();
+            let mut signed = Vec::new();
             for (id, (tx, ty)) in &truth {
                 let got = LandmarkId::all()
                     .find(|l| l.to_string() == *id)
@@ -125,7 +131,14 @@ fn main() {
                     Some(Finding::Seen {
                         position,
                         confidence,
-                    }) => ((position.x - tx).hypot(position.y - ty) / norm, *confidence),
+                    }) => {
+                        signed.push((
+                            id.clone(),
+                            (position.x - tx) / norm,
+                            (position.y - ty) / norm,
+                        ));
+                        ((position.x - tx).hypot(position.y - ty) / norm, *confidence)
+                    }
                     _ => (1.0, 0.0),
                 };
                 points.push((id.clone(), e, c));
@@ -135,11 +148,24 @@ fn main() {
                 name,
                 nme: Some(nme),
                 points,
+                signed,
                 note: format!("{:?}", d.facing),
             }
         })
         .collect();
     let _ = std::fs::remove_dir_all(&out);
+    // `SIDE_EVAL_CSV=FILE`: every placed point's signed error, for plots.
+    if let Ok(csv) = std::env::var("SIDE_EVAL_CSV") {
+        let mut text = String::from("subject,point,dx,dy\n");
+        for o in &outcomes {
+            for (id, dx, dy) in &o.signed {
+                text.push_str(&format!("{},{id},{dx:.5},{dy:.5}\n", o.name));
+            }
+        }
+        if let Err(e) = std::fs::write(&csv, text) {
+            eprintln!("{csv}: {e}");
+        }
+    }
     let ok: Vec<&Outcome> = outcomes.iter().filter(|o| o.nme.is_some()).collect();
     let mut v: Vec<f64> = ok.iter().filter_map(|o| o.nme).collect();
     v.sort_by(f64::total_cmp);

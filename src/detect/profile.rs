@@ -27,8 +27,13 @@ use std::path::Path;
 /// unless stated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileConfig {
-    /// Smallest colour distance (0..441 in RGB) that can separate head from background:
-    /// below it Otsu's threshold is noise on a plain image.
+    /// Smallest colour distance (0..441 in RGB) that can separate head from background; the
+    /// threshold is otherwise [`BORDER_MARGIN`] backdrop spreads. Six: a few grey levels per
+    /// channel, an 8-bit photo's quantisation and compression noise, so a backdrop with no
+    /// measurable grain (rendered, or heavily denoised) does not take its last bits for a
+    /// head. At twelve, a skin tone lying 6-10 levels off a clean mottled backdrop's colours
+    /// (that backdrop's own spread is below one) was flooded as backdrop and the profile
+    /// taken from the back of the head (seeds 3, 5 and 42, clean).
     pub min_contrast: f64,
     /// Smallest fraction of the image the silhouette must cover to be a head.
     pub min_area: f64,
@@ -122,12 +127,26 @@ pub struct ProfileConfig {
     pub blob_half: f64,
     /// How the pupil is placed.
     pub pupil: SidePupil,
+    /// Where the outline is placed across the edge's blurred step, from the backdrop's
+    /// distance (0) to the head's (1): a half, where a blurred step edge was.
+    pub edge_level: f64,
+    /// How far either side of the edge its two levels are read, in blur sigmas: two, past
+    /// nearly all of a Gaussian blur's spread.
+    pub edge_reach: f64,
+    /// How far the backdrop's colour segment is extended past each end of the border
+    /// colours' range, as a fraction of that range. The border holds a few thousand of the
+    /// backdrop's pixels, the area inside it hundreds of times more, so a mottle's darkest
+    /// and lightest patches inside reach past the border's 1%-99% range (by 10-15% of it on
+    /// the mottled synthetic backdrops); a colour just past an end, along the backdrop's own
+    /// colour axis, is such a patch, and one touching the profile became a bump on it. A
+    /// head differs from the backdrop across that axis or far beyond its ends.
+    pub span_margin: f64,
 }
 
 impl Default for ProfileConfig {
     fn default() -> Self {
         Self {
-            min_contrast: 12.0,
+            min_contrast: 6.0,
             min_area: 0.02,
             min_run: 3,
             texture_sigma: 0.7,
@@ -160,6 +179,9 @@ impl Default for ProfileConfig {
             iris_sigma: 0.03,
             blob_half: 8.0,
             pupil: SidePupil::Prior,
+            span_margin: 0.1,
+            edge_level: 0.5,
+            edge_reach: 2.0,
         }
     }
 }
@@ -243,7 +265,7 @@ impl BackgroundModel {
         [1.0, u, v, u * u, v * v]
     }
 
-    fn fit(img: &RgbImage) -> Self {
+    fn fit(img: &RgbImage, cfg: &ProfileConfig) -> Self {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let mut samples: Vec<([f64; BG_TERMS], [f64; 3])> = Vec::new();
         let mut push = |x: usize, y: usize| {
@@ -346,7 +368,9 @@ impl BackgroundModel {
         let pick = |q: f64| along[((along.len() - 1) as f64 * q).round() as usize];
         second.centre = centre;
         second.axis = axis;
-        second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        let (lo, hi) = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        let margin = cfg.span_margin * (hi - lo);
+        second.span = (lo - margin, hi + margin);
         // The segment only where the backdrop is mottled, i.e. where it explains the border
         // clearly better than position does. On a smooth gradient both explain it, and the
         // segment between its two end colours then takes in any skin tone lying between
@@ -416,7 +440,7 @@ impl BackgroundModel {
 /// borders (a quadratic in position, refitted without outliers).
 pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let bg = BackgroundModel::fit(img);
+    let bg = BackgroundModel::fit(img, cfg);
     let dist = Plane::from_rgb(img, |_| 0.0);
     let mut dist = dist;
     for y in 0..h {
@@ -431,6 +455,8 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
     let dist = dist.blurred(sigma);
+    // The edge's level is read this far either side of it: past the blur's spread.
+    let reach = (cfg.edge_reach * sigma).ceil().max(1.0) as usize;
     // The threshold from the backdrop's own spread, not from the whole image's histogram:
     // a head is three populations (backdrop, skin, hair), and Otsu's method then splits
     // skin from hair and floods the face as background. A pixel farther from the backdrop
@@ -494,18 +520,8 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         };
         // Sub-pixel: the threshold crossing between the last background and first
         // foreground pixel centres.
-        let cross = |xb: usize, xf: usize| -> f64 {
-            let (db, df) = (
-                f64::from(dist.at(xb as i64, y as i64)),
-                f64::from(dist.at(xf as i64, y as i64)),
-            );
-            let t = if (df - db).abs() > f64::EPSILON {
-                ((thr - db) / (df - db)).clamp(0.0, 1.0)
-            } else {
-                0.5
-            };
-            xb as f64 + 0.5 + t * (xf as f64 - xb as f64)
-        };
+        let drow = &dist.data[y * w..(y + 1) * w];
+        let cross = |xb: usize, xf: usize| -> f64 { edge_at(drow, xb, xf, reach, cfg.edge_level) };
         if let Some(x) = (0..w).find(|&x| !row[x] && run_ok(x, 1)) {
             left[y] = Some(if x > 0 { cross(x - 1, x) } else { 0.0 });
         }
@@ -515,6 +531,52 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     }
     (Outline { left, right, area }, dist, thr)
 }
+
+/// Where the outline crosses between the backdrop pixel `xb` and the neighbouring head pixel
+/// `xf` of one row of the (blurred) background distance, to a fraction of a pixel: where the
+/// distance passes `level` of the way from the backdrop's value to the head's, each read
+/// `reach` pixels out on its side (the lowest backdrop and highest head value there). A
+/// blurred step passes half its contrast where the step was, wherever the threshold that
+/// found it lies, so the outline does not move with the threshold.
+fn edge_at(row: &[f32], xb: usize, xf: usize, reach: usize, level: f64) -> f64 {
+    let n = row.len() as isize;
+    let step: isize = if xf > xb { 1 } else { -1 };
+    let at = |i: isize| f64::from(row[i.clamp(0, n - 1) as usize]);
+    let r = reach as isize;
+    // The boundary pair's backdrop pixel; the levels are read about it, then once more
+    // about the first estimate, since a threshold low on the step puts the pair on its
+    // foot, too near the backdrop for the head's level to be read `reach` from it.
+    let mut b0 = xb as isize;
+    let mut x = xb as f64 + 0.5 + 0.5 * step as f64;
+    for _ in 0..EDGE_PASSES {
+        let back = (0..=r)
+            .map(|k| at(b0 - step * k))
+            .fold(f64::INFINITY, f64::min);
+        let head = (1..=r + 1)
+            .map(|k| at(b0 + step * k))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let cut = back + level * (head - back);
+        // The bracketing pair nearest the boundary pair, inwards first (the usual case:
+        // the threshold lies below the half-contrast point), then outwards.
+        let pairs = (0..=r)
+            .map(|k| b0 + step * k)
+            .chain((1..=r).map(|k| b0 - step * k));
+        let Some((a, t)) = pairs
+            .map(|a| (a, at(a), at(a + step)))
+            .find(|(_, va, vb)| *va < cut && *vb >= cut)
+            .map(|(a, va, vb)| (a, ((cut - va) / (vb - va)).clamp(0.0, 1.0)))
+        else {
+            // No clean crossing (a flat or noisy edge): keep the last estimate.
+            break;
+        };
+        x = a as f64 + 0.5 + t * step as f64;
+        b0 = a;
+    }
+    x
+}
+
+/// Passes of [`edge_at`]: the second reads the levels about the first's estimate.
+const EDGE_PASSES: usize = 2;
 
 /// Marks every foreground component but the largest as background: specks of a mottled
 /// backdrop that pass the threshold are not the head, and the outline must be the head's.
@@ -1797,5 +1859,86 @@ mod tests {
             (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
             "{a:?} {b:?}"
         );
+    }
+    /// A mottle between two colours as in [`disc_on_mottled_backdrop`], its shade at
+    /// `t` (0..1) of the way between them.
+    fn mottle_colour(t: f64) -> [f64; 3] {
+        let mix = |a: f64, b: f64| a + t * (b - a);
+        [mix(60.0, 190.0), mix(90.0, 195.0), mix(60.0, 185.0)]
+    }
+
+    #[test]
+    fn a_patch_of_the_mottle_a_little_darker_than_the_border_shows_does_not_join_the_head() {
+        // The border's cells span shades 0.1 to 0.9; a patch touching the disc's left side
+        // is shade 0.0, a tenth of the range darker than any border pixel.
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb([200, 150, 120]);
+            }
+            let t = if (20..45).contains(&x) && (140..160).contains(&y) {
+                0.0
+            } else {
+                0.1 + 0.8 * f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0
+            };
+            image::Rgb(mottle_colour(t).map(|v| v as u8))
+        });
+        let cfg = ProfileConfig::default();
+        let (o, _, _) = silhouette(&img, &cfg);
+        let l = o.left[150].unwrap();
+        assert!((l - 40.0).abs() < 2.0, "{l}");
+        // Without the margin the patch is the head's and the outline juts out to it.
+        let tight = ProfileConfig {
+            span_margin: 0.0,
+            ..cfg
+        };
+        let (o, _, _) = silhouette(&img, &tight);
+        let l = o.left[150].unwrap();
+        assert!(l < 25.0, "{l}");
+    }
+
+    #[test]
+    fn a_disc_a_few_levels_off_a_clean_mottles_colours_is_still_segmented() {
+        // The mottle's mid shade moved 8 levels across its colour axis (towards red, away
+        // from green): as close as some skin tones come to a mottled backdrop.
+        let mid = mottle_colour(0.5);
+        let disc = [mid[0] + 6.0, mid[1] - 5.0, mid[2]].map(|v| v as u8);
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb(disc);
+            }
+            let t = f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0;
+            image::Rgb(mottle_colour(t).map(|v| v as u8))
+        });
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
+    }
+
+    /// One row of a step from 0 to `contrast` at x = `at`, blurred by a Gaussian of
+    /// `sigma` (the logistic approximation of its integral).
+    fn blurred_step(n: usize, at: f64, sigma: f64, contrast: f32) -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                let z = (i as f64 + 0.5 - at) / sigma;
+                contrast / (1.0 + (-1.702 * z).exp()) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_outline_sits_where_the_blurred_step_was_whatever_the_threshold() {
+        let row = blurred_step(100, 50.3, 1.5, 80.0);
+        for thr in [6.0f32, 12.0, 30.0] {
+            let xf = row.iter().position(|v| *v >= thr).unwrap();
+            let x = edge_at(&row, xf - 1, xf, 4, 0.5);
+            assert!((x - 50.3).abs() < 0.1, "threshold {thr}: {x}");
+        }
+        // The same edge met from the other side (a right-hand outline).
+        let mirrored: Vec<f32> = row.iter().rev().copied().collect();
+        let xf = mirrored.iter().rposition(|v| *v >= 6.0).unwrap();
+        let x = edge_at(&mirrored, xf + 1, xf, 4, 0.5);
+        assert!((x - (100.0 - 50.3)).abs() < 0.1, "{x}");
     }
 }
