@@ -133,6 +133,16 @@ pub struct ProfileConfig {
     /// How far either side of the edge its two levels are read, in blur sigmas: two, past
     /// nearly all of a Gaussian blur's spread.
     pub edge_reach: f64,
+    /// Rows per column the chin's lower contour falls at most, once past the chin's front,
+    /// to be running under the jaw (one: within 45 degrees of level); see
+    /// [`Self::neck_slope`].
+    pub underside_slope: f64,
+    /// Rows per column past which the lower contour, once under the jaw, has turned down
+    /// the front of the neck (two, steeper than 63 degrees from level, as
+    /// [`Self::menton_slope`]): the menton's chord ends there. Followed down the neck, the
+    /// chord ran so steeply that the corner below it was the pogonion's own rounding, the
+    /// side menton ~0.09 of the face off (median, seed 1 clean).
+    pub neck_slope: f64,
     /// How far the backdrop's colour segment is extended past each end of the border
     /// colours' range, as a fraction of that range. The border holds a few thousand of the
     /// backdrop's pixels, the area inside it hundreds of times more, so a mottle's darkest
@@ -180,6 +190,8 @@ impl Default for ProfileConfig {
             blob_half: 8.0,
             pupil: SidePupil::Prior,
             span_margin: 0.1,
+            underside_slope: 1.0,
+            neck_slope: 2.0,
             edge_level: 0.5,
             edge_reach: 2.0,
         }
@@ -1145,7 +1157,8 @@ impl Foreground {
 /// The menton as the corner of the chin's lower contour: column by column back from the
 /// pogonion, the chin's underside is the first backdrop pixel below it (sub-pixel, where the
 /// distance crosses the threshold), until a column reaches the neck (no backdrop within
-/// `reach` rows); the menton is the contour point farthest below the chord from the
+/// `reach` rows) or, once a column has fallen by at most `slopes.0` rows (the contour running
+/// under the jaw), one falls by more than `slopes.1` (down the neck's front); the menton is the contour point farthest below the chord from the
 /// pogonion to that last column, where the chin's front turns into its underside whatever
 /// the head's pitch. Returns the point and its depth below the chord (pixels); `None`
 /// when the contour is too short to have a corner.
@@ -1154,6 +1167,7 @@ fn menton_corner(
     pog: PixelPoint,
     facing: Facing,
     reach: usize,
+    slopes: (f64, f64),
 ) -> Option<(PixelPoint, f64)> {
     // Columns step away from the nose side.
     let back: i64 = match facing {
@@ -1164,6 +1178,7 @@ fn menton_corner(
     let mut contour = vec![pog];
     let reach = reach as i64;
     let mut prev: Option<i64> = None;
+    let mut level = false;
     for k in 1..=reach {
         let x = x0 + back * k;
         if !fg.is_fg(x, y0) {
@@ -1181,6 +1196,18 @@ fn menton_corner(
         // (a gap between chin and collar, a strand of hair).
         if prev.is_some_and(|p| (y - p).abs() > reach / 2) {
             break;
+        }
+        // Past the chin's front the contour runs nearly level under the jaw; where it then
+        // falls steeply again it has turned down the front of the neck, which is no chin:
+        // a chord to a column far down the neck runs so steeply that the corner below it
+        // is the pogonion's own rounding.
+        if let Some(p) = prev {
+            let fall = (y - p) as f64;
+            if fall <= slopes.0 {
+                level = true;
+            } else if level && fall > slopes.1 {
+                break;
+            }
         }
         prev = Some(y);
         let (df, db) = (f64::from(fg.dist.at(x, y - 1)), f64::from(fg.dist.at(x, y)));
@@ -1340,7 +1367,13 @@ fn hypothesis(
             .get(&mid(Midline::Nasion))
             .map_or(0.0, |(n, _)| prn_y as f64 - n);
         let reach = (nose * cfg.chin_reach).round() as usize;
-        if let Some((p, depth)) = menton_corner(fg, pog, facing, reach) {
+        if let Some((p, depth)) = menton_corner(
+            fg,
+            pog,
+            facing,
+            reach,
+            (cfg.underside_slope, cfg.neck_slope),
+        ) {
             points.insert(men_id, (p, mc * depth_conf(depth)));
         }
     }
@@ -1804,6 +1837,12 @@ mod tests {
     /// contour a quarter circle from the chin's front (50, 60) round to (90, 100), the
     /// underside level from there back to a neck at x >= 140 reaching the bottom.
     fn chin_plane() -> Foreground {
+        chin_plane_with_neck(0.0)
+    }
+
+    /// [`chin_plane`] with the neck's front receding `lean` columns per row below the jaw
+    /// (0: upright), so that walking back under the chin runs down the neck's front.
+    fn chin_plane_with_neck(lean: f64) -> Foreground {
         let mut dist = Plane::filled(200, 200, 0.0);
         for y in 0..200usize {
             for x in 0..200usize {
@@ -1812,7 +1851,7 @@ mod tests {
                     && (fy < 60.0
                         || (fx >= 90.0 && fy < 100.0)
                         || (fx - 90.0).hypot(fy - 60.0) < 40.0);
-                let neck = fx >= 140.0;
+                let neck = fx >= 140.0 + lean * (fy - 100.0).max(0.0);
                 if face || neck {
                     dist.set(x, y, 100.0);
                 }
@@ -1824,8 +1863,14 @@ mod tests {
     #[test]
     fn the_menton_is_the_corner_where_the_chin_turns_under() {
         let fg = chin_plane();
-        let (p, depth) =
-            menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        let (p, depth) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         // Farthest below the chord from the chin's front to the last column before the
         // neck (139.5, 100): on the arc, where its normal is perpendicular to the chord.
         let (cx, cy) = (89.5f64, 40.0f64);
@@ -1836,6 +1881,41 @@ mod tests {
             "{p:?} vs ({ex:.1}, {ey:.1})"
         );
         assert!(depth > 5.0, "{depth}");
+    }
+
+    #[test]
+    fn the_menton_chord_stops_where_the_contour_turns_down_a_receding_neck() {
+        // The neck's front recedes a quarter column per row: past the underside each
+        // column meets it four rows lower, a contour that would lead the chord down the
+        // neck and the corner up onto the chin's front.
+        let fg = chin_plane_with_neck(0.25);
+        let (p, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
+        let (q, _) = menton_corner(
+            &chin_plane(),
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
+        assert!(p.distance(q) < 2.0, "{p:?} vs upright neck {q:?}");
+        // With no limit on the fall the chord follows the neck and the corner moves.
+        let (r, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, f64::INFINITY),
+        )
+        .unwrap();
+        assert!(r.distance(q) > 5.0, "{r:?} vs {q:?}");
     }
 
     #[test]
@@ -1851,10 +1931,23 @@ mod tests {
             dist: mirrored,
             thr: fg.thr,
         };
-        let (a, _) = menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        let (a, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         // Column 149 of the mirror is column 50 of the original.
-        let (b, _) =
-            menton_corner(&fg2, PixelPoint::new(149.99, 60.0), Facing::Right, 100).unwrap();
+        let (b, _) = menton_corner(
+            &fg2,
+            PixelPoint::new(149.99, 60.0),
+            Facing::Right,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         assert!(
             (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
             "{a:?} {b:?}"
