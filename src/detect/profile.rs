@@ -767,6 +767,41 @@ fn nasion_and_glabella(
     first
 }
 
+/// Every nasion the walk of [`nasion_and_glabella`] visits going up from the nose tip (at
+/// most [`ProfileConfig::nasion_tries`] hollows, each with the brow bump above it), the one
+/// that walk picks first. Each is read through to a whole chain and the chain that best keeps a
+/// face's proportions wins: a hump on the dorsum whose next bump rises enough passes the
+/// brow test, and a forehead sloping back from a hidden glabella fails it, and either way the
+/// nose length, which scales the whole lower chain, is then wrong.
+fn nasion_options(
+    o: &[Option<f64>],
+    prn_y: usize,
+    hyst: f64,
+    long: usize,
+    cfg: &ProfileConfig,
+) -> Vec<(usize, f64, Option<RowDepth>)> {
+    let mut out: Vec<(usize, f64, Option<RowDepth>)> =
+        nasion_and_glabella(o, prn_y, hyst, long, cfg)
+            .into_iter()
+            .collect();
+    let mut from = prn_y;
+    for _ in 0..cfg.nasion_tries {
+        let Some((n_y, d)) = walk(o, from, -1, Extremum::Hollow, hyst, long) else {
+            break;
+        };
+        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
+        let g = walk(o, n_y, -1, Extremum::Bump, hyst, reach.max(1));
+        if out.iter().all(|(y, ..)| *y != n_y) {
+            out.push((n_y, d, g));
+        }
+        match walk(o, n_y, -1, Extremum::Bump, hyst, long) {
+            Some((b_y, _)) => from = b_y,
+            None => break,
+        }
+    }
+    out
+}
+
 /// Which extremum a walk looks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Extremum {
@@ -1158,10 +1193,11 @@ impl Foreground {
 /// pogonion, the chin's underside is the first backdrop pixel below it (sub-pixel, where the
 /// distance crosses the threshold), until a column reaches the neck (no backdrop within
 /// `reach` rows) or, once a column has fallen by at most `slopes.0` rows (the contour running
-/// under the jaw), one falls by more than `slopes.1` (down the neck's front); the menton is the contour point farthest below the chord from the
-/// pogonion to that last column, where the chin's front turns into its underside whatever
-/// the head's pitch. Returns the point and its depth below the chord (pixels); `None`
-/// when the contour is too short to have a corner.
+/// under the jaw), one falls by more than `slopes.1` (down the neck's front); the menton is
+/// the contour point farthest below the chord from the pogonion to that last column, where
+/// the chin's front turns into its underside whatever the head's pitch. Returns the point
+/// and its depth below the chord (pixels); `None` when the contour is too short to have a
+/// corner.
 fn menton_corner(
     fg: &Foreground,
     pog: PixelPoint,
@@ -1271,7 +1307,8 @@ impl Hypothesis {
     }
 }
 
-/// The midline chain for the nose tip at `prn_y` on the curve `o` of `facing`; `None`
+/// The midline chain for the nose tip at `prn_y` and the `nasion` (row, depth, glabella;
+/// `None`: no nasion, the nose tip alone) on the curve `o` of `facing`; `None`
 /// when the generic profile cannot be placed through it.
 #[allow(clippy::too_many_arguments)]
 fn hypothesis(
@@ -1281,6 +1318,7 @@ fn hypothesis(
     facing: Facing,
     prn_y: usize,
     nose_score: f64,
+    nasion: Option<(usize, f64, Option<RowDepth>)>,
     hyst: f64,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
@@ -1295,8 +1333,7 @@ fn hypothesis(
         mid(Midline::Pronasale),
         (prn_y as f64, depth_conf(nose_score)),
     );
-    let long = o.len();
-    if let Some((n_y, d, glabella)) = nasion_and_glabella(o, prn_y, hyst, long, cfg) {
+    if let Some((n_y, d, glabella)) = nasion {
         found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
         if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
@@ -1447,10 +1484,22 @@ pub fn detect_side(
     let mut hyps: Vec<Hypothesis> = candidates
         .iter()
         .filter(|(s, ..)| *s >= 2.0 * hyst)
-        .filter_map(|(s, facing, y, o)| {
-            hypothesis(
-                &outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg,
-            )
+        .flat_map(|(s, facing, y, o)| {
+            let mut nasia: Vec<Option<_>> = nasion_options(o, *y, hyst, o.len(), cfg)
+                .into_iter()
+                .map(Some)
+                .collect();
+            if nasia.is_empty() {
+                nasia.push(None);
+            }
+            nasia
+                .into_iter()
+                .filter_map(|n| {
+                    hypothesis(
+                        &outline, &fg, o, *facing, *y, *s, n, hyst, manual, generic, cfg,
+                    )
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
@@ -2033,5 +2082,36 @@ mod tests {
         let xf = mirrored.iter().rposition(|v| *v >= 6.0).unwrap();
         let x = edge_at(&mirrored, xf + 1, xf, 4, 0.5);
         assert!((x - (100.0 - 50.3)).abs() < 0.1, "{x}");
+    }
+    #[test]
+    fn every_hollow_up_the_dorsum_is_offered_as_a_nasion_the_brow_tests_first() {
+        // Nose tip at row 200; a dorsal hump makes a hollow at 170 with a bump at 160 that
+        // rises enough to pass the brow test; the true nasion at 100 has the brow at 70.
+        let knots = [
+            (0.0, 40.0),
+            (70.0, 75.0),
+            (100.0, 60.0),
+            (160.0, 84.0),
+            (170.0, 80.0),
+            (200.0, 100.0),
+            (240.0, 60.0),
+        ];
+        let o: Vec<Option<f64>> = (0..240)
+            .map(|y| {
+                let y = f64::from(y);
+                let k = knots.windows(2).find(|w| y >= w[0].0 && y <= w[1].0)?;
+                let t = (y - k[0].0) / (k[1].0 - k[0].0);
+                Some(k[0].1 + t * (k[1].1 - k[0].1))
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let first = nasion_and_glabella(&o, 200, 1.0, o.len(), &cfg).unwrap();
+        assert_eq!(first.0, 170);
+        let rows: Vec<usize> = nasion_options(&o, 200, 1.0, o.len(), &cfg)
+            .iter()
+            .map(|n| n.0)
+            .collect();
+        assert_eq!(rows[0], 170);
+        assert!(rows.contains(&100), "{rows:?}");
     }
 }
