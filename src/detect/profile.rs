@@ -802,6 +802,23 @@ fn nasion_options(
     out
 }
 
+/// The least anterior row strictly between rows `a` and `b` of the curve and its depth
+/// below the lower of the two (pixels); `None` when no row between is below both or the
+/// curve has a gap there.
+fn deepest_between(o: &[Option<f64>], a: usize, b: usize) -> Option<RowDepth> {
+    let (va, vb) = (o.get(a).copied()??, o.get(b).copied()??);
+    let mut best: Option<(usize, f64)> = None;
+    for y in a + 1..b {
+        let v = o.get(y).copied()??;
+        if best.is_none_or(|(_, bv)| v < bv) {
+            best = Some((y, v));
+        }
+    }
+    let (y, v) = best?;
+    let depth = va.min(vb) - v;
+    (depth > 0.0).then_some((y, depth))
+}
+
 /// Which extremum a walk looks for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Extremum {
@@ -1348,6 +1365,37 @@ fn hypothesis(
         for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));
             ambiguity.insert(mid(*m), *a);
+        }
+        // A hollow the chain left to the prior, between two bumps it found: the deepest
+        // point between them, where the hollow is whatever its row. The prior's row falls
+        // on the columella's underside when the subnasale lies lower than the generic
+        // face's, and the outline there runs far ahead of the hollow.
+        let row_of = |found: &BTreeMap<LandmarkId, (f64, f64)>, m| {
+            found
+                .get(&mid(m))
+                .filter(|(_, c)| *c > cfg.prior_confidence)
+                .map(|(r, _)| *r as usize)
+        };
+        for (hollow, above, below) in [
+            (
+                Midline::Subnasale,
+                Midline::Pronasale,
+                Midline::LabraleSuperius,
+            ),
+            (
+                Midline::Stomion,
+                Midline::LabraleSuperius,
+                Midline::LabraleInferius,
+            ),
+        ] {
+            let left = found
+                .get(&mid(hollow))
+                .is_some_and(|(_, c)| *c <= cfg.prior_confidence);
+            if let (true, Some(a), Some(b)) = (left, row_of(&found, above), row_of(&found, below)) {
+                if let Some((row, depth)) = deepest_between(&o, a, b) {
+                    found.insert(mid(hollow), (row as f64, depth_conf(depth)));
+                }
+            }
         }
         if let Some((_, py, pc, _)) = chain
             .iter()
@@ -2113,5 +2161,24 @@ mod tests {
             .collect();
         assert_eq!(rows[0], 170);
         assert!(rows.contains(&100), "{rows:?}");
+    }
+    #[test]
+    fn the_deepest_point_between_two_bumps_is_the_hollow_whatever_its_row() {
+        // A nose tip at row 10 (value 30) falling steeply along the columella to a hollow at
+        // row 24 (value 2), then the upper lip rising slowly to its bump at row 40 (value 12).
+        let o: Vec<Option<f64>> = (0..50)
+            .map(|y| {
+                let y = f64::from(y);
+                Some(if y <= 24.0 {
+                    30.0 - 2.0 * (y - 10.0).max(0.0)
+                } else {
+                    2.0 + 10.0 * ((y - 24.0) / 16.0).min(1.0)
+                })
+            })
+            .collect();
+        assert_eq!(deepest_between(&o, 10, 40), Some((24, 10.0)));
+        // No row between lies below both ends: no hollow.
+        let rising: Vec<Option<f64>> = (0..50).map(|y| Some(f64::from(y))).collect();
+        assert_eq!(deepest_between(&rising, 10, 40), None);
     }
 }
