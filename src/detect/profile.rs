@@ -143,6 +143,15 @@ pub struct ProfileConfig {
     /// chord ran so steeply that the corner below it was the pogonion's own rounding, the
     /// side menton ~0.09 of the face off (median, seed 1 clean).
     pub neck_slope: f64,
+    /// Best reading's score (fit to the generic profile times mean confidence) below which
+    /// the photo is segmented again at [`Self::retry_contrast`]: right readings scored 0.32
+    /// and up (seeds 7 hard and 42 clean), those of a profile that lost the face's front to
+    /// the backdrop 0 to 0.27. 0.35 lies a little above the lowest right reading, since a
+    /// needless retry only costs time: the better-scoring reading of the two is kept.
+    pub retry_below: f64,
+    /// The threshold floor of the retry (see [`Self::min_contrast`]): three, a level or two
+    /// per channel, just above 8-bit quantisation.
+    pub retry_contrast: f64,
     /// How far the backdrop's colour segment is extended past each end of the border
     /// colours' range, as a fraction of that range. The border holds a few thousand of the
     /// backdrop's pixels, the area inside it hundreds of times more, so a mottle's darkest
@@ -190,6 +199,8 @@ impl Default for ProfileConfig {
             blob_half: 8.0,
             pupil: SidePupil::Prior,
             span_margin: 0.1,
+            retry_below: 0.35,
+            retry_contrast: 3.0,
             underside_slope: 1.0,
             neck_slope: 2.0,
             edge_level: 0.5,
@@ -1497,23 +1508,19 @@ fn hypothesis(
     })
 }
 
-/// Detects the side view's points on a working-size photo.
-///
-/// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
-pub fn detect_side(
+/// The silhouette's outline and every reading of it (facing, nose tip, nasion), best first;
+/// `None` when the silhouette is too small to be a head.
+fn readings(
     img: &RgbImage,
-    photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Result<ViewDetection> {
+) -> Option<(Outline, Vec<Hypothesis>)> {
     let h = img.height() as f64;
     let (outline, dist, thr) = silhouette(img, cfg);
     let fg = Foreground { dist, thr };
-    let no_face = || Error::NoFace(photo.to_path_buf());
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
-        return Err(no_face());
+        return None;
     }
     let sigma = (cfg.smooth * h).max(1.0);
     let up = (cfg.nose_up * h).round() as usize;
@@ -1551,6 +1558,45 @@ pub fn detect_side(
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    Some((outline, hyps))
+}
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
+        r.as_ref()
+            .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
+            .unwrap_or(0.0)
+    };
+    let mut reading = readings(img, manual, generic, cfg);
+    // A silhouette whose best reading keeps a face's proportions this poorly may have lost
+    // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
+    // segmented again at the lower floor, the better of the two readings is kept.
+    if best_score(&reading) < cfg.retry_below {
+        let low = ProfileConfig {
+            min_contrast: cfg.retry_contrast,
+            ..cfg.clone()
+        };
+        let again = readings(img, manual, generic, &low);
+        if best_score(&again) > best_score(&reading) {
+            reading = again;
+        }
+    }
+    let Some((outline, hyps)) = reading else {
+        return Err(no_face());
+    };
     let mut warnings = Vec::new();
     // A runner-up reading that puts the nose elsewhere and scores nearly as well makes the
     // whole view a coin toss: every point's confidence takes the best reading's share of
@@ -2180,5 +2226,37 @@ mod tests {
         // No row between lies below both ends: no hollow.
         let rising: Vec<Option<f64>> = (0..50).map(|y| Some(f64::from(y))).collect();
         assert_eq!(deepest_between(&rising, 10, 40), None);
+    }
+    #[test]
+    fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_floor() {
+        // The bundled sample's side photo at working size (800 px long side), segmented
+        // first with a floor no colour distance reaches, so that no head is found.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001/side.png");
+        let img = crate::photo::load_photo(&path).unwrap();
+        let (small, factor) = super::super::working_copy(&img, 800);
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let cfg = ProfileConfig {
+            min_contrast: 450.0,
+            retry_contrast: 6.0,
+            ..ProfileConfig::default()
+        };
+        let d = detect_side(&small, &path, &BTreeMap::new(), &generic, &cfg).unwrap();
+        let Some(Finding::Seen { position, .. }) =
+            d.points.get(&LandmarkId::Midline(Midline::Pronasale))
+        else {
+            panic!("no pronasale");
+        };
+        // The truth's nose tip, at working size.
+        let (tx, ty) = (71.0 / factor, 549.6 / factor);
+        assert!(
+            (position.x - tx).hypot(position.y - ty) < 4.0,
+            "{position:?} vs ({tx:.1}, {ty:.1})"
+        );
+        // Without the retry there is no head at all.
+        let no_retry = ProfileConfig {
+            retry_below: 0.0,
+            ..cfg
+        };
+        assert!(detect_side(&small, &path, &BTreeMap::new(), &generic, &no_retry).is_err());
     }
 }
