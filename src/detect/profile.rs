@@ -28,12 +28,12 @@ use std::path::Path;
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileConfig {
     /// Smallest colour distance (0..441 in RGB) that can separate head from background; the
-    /// threshold is otherwise [`BORDER_MARGIN`] backdrop spreads. Six: a few grey levels per
-    /// channel, an 8-bit photo's quantisation and compression noise, so a backdrop with no
-    /// measurable grain (rendered, or heavily denoised) does not take its last bits for a
-    /// head. At twelve, a skin tone lying 6-10 levels off a clean mottled backdrop's colours
-    /// (that backdrop's own spread is below one) was flooded as backdrop and the profile
-    /// taken from the back of the head (seeds 3, 5 and 42, clean).
+    /// threshold is otherwise [`Self::border_margin`] backdrop spreads. Six: a few grey
+    /// levels per channel, an 8-bit photo's quantisation and compression noise, so a
+    /// backdrop with no measurable grain (rendered, or heavily denoised) does not take its
+    /// last bits for a head. At twelve, a skin tone lying 6-10 levels off a clean mottled
+    /// backdrop's colours (that backdrop's own spread is below one) was flooded as backdrop
+    /// and the profile taken from the back of the head (seeds 3, 5 and 42, clean).
     pub min_contrast: f64,
     /// Smallest fraction of the image the silhouette must cover to be a head.
     pub min_area: f64,
@@ -152,6 +152,14 @@ pub struct ProfileConfig {
     /// The threshold floor of the retry (see [`Self::min_contrast`]): three, a level or two
     /// per channel, just above 8-bit quantisation.
     pub retry_contrast: f64,
+    /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
+    /// distances): three, well clear of the backdrop's own variation and still far below a
+    /// face's contrast on any backdrop that shows it.
+    pub border_margin: f64,
+    /// The threshold in backdrop spreads of the retry (see [`Self::retry_below`]): two, for
+    /// a noisy backdrop (its spread, not the floor, sets the threshold) whose colours a skin
+    /// tone comes within three spreads of.
+    pub retry_margin: f64,
     /// How far the backdrop's colour segment is extended past each end of the border
     /// colours' range, as a fraction of that range. The border holds a few thousand of the
     /// backdrop's pixels, the area inside it hundreds of times more, so a mottle's darkest
@@ -201,6 +209,8 @@ impl Default for ProfileConfig {
             span_margin: 0.1,
             retry_below: 0.35,
             retry_contrast: 3.0,
+            border_margin: 3.0,
+            retry_margin: 2.0,
             underside_slope: 1.0,
             neck_slope: 2.0,
             edge_level: 0.5,
@@ -263,9 +273,6 @@ const MOTTLE_RATIO: f64 = 2.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
 /// hair or a shoulder reaching a tenth of the border does not raise it.
 const BORDER_QUANTILE: f64 = 0.9;
-/// The threshold in backdrop spreads: three, well clear of the backdrop's own variation
-/// and still far below a face's contrast on any backdrop that shows it.
-const BORDER_MARGIN: f64 = 3.0;
 
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
@@ -498,7 +505,7 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         .get(((border.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
         .copied()
         .unwrap_or(0.0);
-    let thr = (BORDER_MARGIN * spread).max(cfg.min_contrast);
+    let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
     let mut queue = VecDeque::new();
@@ -1587,6 +1594,7 @@ pub fn detect_side(
     if best_score(&reading) < cfg.retry_below {
         let low = ProfileConfig {
             min_contrast: cfg.retry_contrast,
+            border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
         let again = readings(img, manual, generic, &low);
