@@ -27,8 +27,13 @@ use std::path::Path;
 /// unless stated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ProfileConfig {
-    /// Smallest colour distance (0..441 in RGB) that can separate head from background:
-    /// below it Otsu's threshold is noise on a plain image.
+    /// Smallest colour distance (0..441 in RGB) that can separate head from background; the
+    /// threshold is otherwise [`Self::border_margin`] backdrop spreads. Six: a few grey
+    /// levels per channel, an 8-bit photo's quantisation and compression noise, so a
+    /// backdrop with no measurable grain (rendered, or heavily denoised) does not take its
+    /// last bits for a head. At twelve, a skin tone lying 6-10 levels off a clean mottled
+    /// backdrop's colours (that backdrop's own spread is below one) was flooded as backdrop
+    /// and the profile taken from the back of the head (seeds 3, 5 and 42, clean).
     pub min_contrast: f64,
     /// Smallest fraction of the image the silhouette must cover to be a head.
     pub min_area: f64,
@@ -122,12 +127,53 @@ pub struct ProfileConfig {
     pub blob_half: f64,
     /// How the pupil is placed.
     pub pupil: SidePupil,
+    /// Where the outline is placed across the edge's blurred step, from the backdrop's
+    /// distance (0) to the head's (1): a half, where a blurred step edge was.
+    pub edge_level: f64,
+    /// How far either side of the edge its two levels are read, in blur sigmas: two, past
+    /// nearly all of a Gaussian blur's spread.
+    pub edge_reach: f64,
+    /// Rows per column the chin's lower contour falls at most, once past the chin's front,
+    /// to be running under the jaw (one: within 45 degrees of level); see
+    /// [`Self::neck_slope`].
+    pub underside_slope: f64,
+    /// Rows per column past which the lower contour, once under the jaw, has turned down
+    /// the front of the neck (two, steeper than 63 degrees from level, as
+    /// [`Self::menton_slope`]): the menton's chord ends there. Followed down the neck, the
+    /// chord ran so steeply that the corner below it was the pogonion's own rounding, the
+    /// side menton ~0.09 of the face off (median, seed 1 clean).
+    pub neck_slope: f64,
+    /// Best reading's score (fit to the generic profile times mean confidence) below which
+    /// the photo is segmented again at [`Self::retry_contrast`]: right readings scored 0.32
+    /// and up (seeds 7 hard and 42 clean), those of a profile that lost the face's front to
+    /// the backdrop 0 to 0.27. 0.35 lies a little above the lowest right reading, since a
+    /// needless retry only costs time: the better-scoring reading of the two is kept.
+    pub retry_below: f64,
+    /// The threshold floor of the retry (see [`Self::min_contrast`]): three, a level or two
+    /// per channel, just above 8-bit quantisation.
+    pub retry_contrast: f64,
+    /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
+    /// distances): three, well clear of the backdrop's own variation and still far below a
+    /// face's contrast on any backdrop that shows it.
+    pub border_margin: f64,
+    /// The threshold in backdrop spreads of the retry (see [`Self::retry_below`]): two, for
+    /// a noisy backdrop (its spread, not the floor, sets the threshold) whose colours a skin
+    /// tone comes within three spreads of.
+    pub retry_margin: f64,
+    /// How far the backdrop's colour segment is extended past each end of the border
+    /// colours' range, as a fraction of that range. The border holds a few thousand of the
+    /// backdrop's pixels, the area inside it hundreds of times more, so a mottle's darkest
+    /// and lightest patches inside reach past the border's 1%-99% range (by 10-15% of it on
+    /// the mottled synthetic backdrops); a colour just past an end, along the backdrop's own
+    /// colour axis, is such a patch, and one touching the profile became a bump on it. A
+    /// head differs from the backdrop across that axis or far beyond its ends.
+    pub span_margin: f64,
 }
 
 impl Default for ProfileConfig {
     fn default() -> Self {
         Self {
-            min_contrast: 12.0,
+            min_contrast: 6.0,
             min_area: 0.02,
             min_run: 3,
             texture_sigma: 0.7,
@@ -160,6 +206,15 @@ impl Default for ProfileConfig {
             iris_sigma: 0.03,
             blob_half: 8.0,
             pupil: SidePupil::Prior,
+            span_margin: 0.1,
+            retry_below: 0.35,
+            retry_contrast: 3.0,
+            border_margin: 3.0,
+            retry_margin: 2.0,
+            underside_slope: 1.0,
+            neck_slope: 2.0,
+            edge_level: 0.5,
+            edge_reach: 2.0,
         }
     }
 }
@@ -218,9 +273,6 @@ const MOTTLE_RATIO: f64 = 2.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
 /// hair or a shoulder reaching a tenth of the border does not raise it.
 const BORDER_QUANTILE: f64 = 0.9;
-/// The threshold in backdrop spreads: three, well clear of the backdrop's own variation
-/// and still far below a face's contrast on any backdrop that shows it.
-const BORDER_MARGIN: f64 = 3.0;
 
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
@@ -243,7 +295,7 @@ impl BackgroundModel {
         [1.0, u, v, u * u, v * v]
     }
 
-    fn fit(img: &RgbImage) -> Self {
+    fn fit(img: &RgbImage, cfg: &ProfileConfig) -> Self {
         let (w, h) = (img.width() as usize, img.height() as usize);
         let mut samples: Vec<([f64; BG_TERMS], [f64; 3])> = Vec::new();
         let mut push = |x: usize, y: usize| {
@@ -346,7 +398,9 @@ impl BackgroundModel {
         let pick = |q: f64| along[((along.len() - 1) as f64 * q).round() as usize];
         second.centre = centre;
         second.axis = axis;
-        second.span = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        let (lo, hi) = (pick(BG_SPAN_QUANTILE), pick(1.0 - BG_SPAN_QUANTILE));
+        let margin = cfg.span_margin * (hi - lo);
+        second.span = (lo - margin, hi + margin);
         // The segment only where the backdrop is mottled, i.e. where it explains the border
         // clearly better than position does. On a smooth gradient both explain it, and the
         // segment between its two end colours then takes in any skin tone lying between
@@ -416,7 +470,7 @@ impl BackgroundModel {
 /// borders (a quadratic in position, refitted without outliers).
 pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let bg = BackgroundModel::fit(img);
+    let bg = BackgroundModel::fit(img, cfg);
     let dist = Plane::from_rgb(img, |_| 0.0);
     let mut dist = dist;
     for y in 0..h {
@@ -431,6 +485,8 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
     let dist = dist.blurred(sigma);
+    // The edge's level is read this far either side of it: past the blur's spread.
+    let reach = (cfg.edge_reach * sigma).ceil().max(1.0) as usize;
     // The threshold from the backdrop's own spread, not from the whole image's histogram:
     // a head is three populations (backdrop, skin, hair), and Otsu's method then splits
     // skin from hair and floods the face as background. A pixel farther from the backdrop
@@ -449,7 +505,7 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         .get(((border.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
         .copied()
         .unwrap_or(0.0);
-    let thr = (BORDER_MARGIN * spread).max(cfg.min_contrast);
+    let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
     let mut queue = VecDeque::new();
@@ -494,18 +550,8 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
         };
         // Sub-pixel: the threshold crossing between the last background and first
         // foreground pixel centres.
-        let cross = |xb: usize, xf: usize| -> f64 {
-            let (db, df) = (
-                f64::from(dist.at(xb as i64, y as i64)),
-                f64::from(dist.at(xf as i64, y as i64)),
-            );
-            let t = if (df - db).abs() > f64::EPSILON {
-                ((thr - db) / (df - db)).clamp(0.0, 1.0)
-            } else {
-                0.5
-            };
-            xb as f64 + 0.5 + t * (xf as f64 - xb as f64)
-        };
+        let drow = &dist.data[y * w..(y + 1) * w];
+        let cross = |xb: usize, xf: usize| -> f64 { edge_at(drow, xb, xf, reach, cfg.edge_level) };
         if let Some(x) = (0..w).find(|&x| !row[x] && run_ok(x, 1)) {
             left[y] = Some(if x > 0 { cross(x - 1, x) } else { 0.0 });
         }
@@ -515,6 +561,52 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     }
     (Outline { left, right, area }, dist, thr)
 }
+
+/// Where the outline crosses between the backdrop pixel `xb` and the neighbouring head pixel
+/// `xf` of one row of the (blurred) background distance, to a fraction of a pixel: where the
+/// distance passes `level` of the way from the backdrop's value to the head's, each read
+/// `reach` pixels out on its side (the lowest backdrop and highest head value there). A
+/// blurred step passes half its contrast where the step was, wherever the threshold that
+/// found it lies, so the outline does not move with the threshold.
+fn edge_at(row: &[f32], xb: usize, xf: usize, reach: usize, level: f64) -> f64 {
+    let n = row.len() as isize;
+    let step: isize = if xf > xb { 1 } else { -1 };
+    let at = |i: isize| f64::from(row[i.clamp(0, n - 1) as usize]);
+    let r = reach as isize;
+    // The boundary pair's backdrop pixel; the levels are read about it, then once more
+    // about the first estimate, since a threshold low on the step puts the pair on its
+    // foot, too near the backdrop for the head's level to be read `reach` from it.
+    let mut b0 = xb as isize;
+    let mut x = xb as f64 + 0.5 + 0.5 * step as f64;
+    for _ in 0..EDGE_PASSES {
+        let back = (0..=r)
+            .map(|k| at(b0 - step * k))
+            .fold(f64::INFINITY, f64::min);
+        let head = (1..=r + 1)
+            .map(|k| at(b0 + step * k))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let cut = back + level * (head - back);
+        // The bracketing pair nearest the boundary pair, inwards first (the usual case:
+        // the threshold lies below the half-contrast point), then outwards.
+        let pairs = (0..=r)
+            .map(|k| b0 + step * k)
+            .chain((1..=r).map(|k| b0 - step * k));
+        let Some((a, t)) = pairs
+            .map(|a| (a, at(a), at(a + step)))
+            .find(|(_, va, vb)| *va < cut && *vb >= cut)
+            .map(|(a, va, vb)| (a, ((cut - va) / (vb - va)).clamp(0.0, 1.0)))
+        else {
+            // No clean crossing (a flat or noisy edge): keep the last estimate.
+            break;
+        };
+        x = a as f64 + 0.5 + t * step as f64;
+        b0 = a;
+    }
+    x
+}
+
+/// Passes of [`edge_at`]: the second reads the levels about the first's estimate.
+const EDGE_PASSES: usize = 2;
 
 /// Marks every foreground component but the largest as background: specks of a mottled
 /// backdrop that pass the threshold are not the head, and the outline must be the head's.
@@ -691,6 +783,58 @@ fn nasion_and_glabella(
         }
     }
     first
+}
+
+/// Every nasion the walk of [`nasion_and_glabella`] visits going up from the nose tip (at
+/// most [`ProfileConfig::nasion_tries`] hollows, each with the brow bump above it), the one
+/// that walk picks first. Each is read through to a whole chain and the chain that best keeps a
+/// face's proportions wins: a hump on the dorsum whose next bump rises enough passes the
+/// brow test, and a forehead sloping back from a hidden glabella fails it, and either way the
+/// nose length, which scales the whole lower chain, is then wrong.
+fn nasion_options(
+    o: &[Option<f64>],
+    prn_y: usize,
+    hyst: f64,
+    long: usize,
+    cfg: &ProfileConfig,
+) -> Vec<(usize, f64, Option<RowDepth>)> {
+    let mut out: Vec<(usize, f64, Option<RowDepth>)> =
+        nasion_and_glabella(o, prn_y, hyst, long, cfg)
+            .into_iter()
+            .collect();
+    let mut from = prn_y;
+    for _ in 0..cfg.nasion_tries {
+        let Some((n_y, d)) = walk(o, from, -1, Extremum::Hollow, hyst, long) else {
+            break;
+        };
+        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
+        let g = walk(o, n_y, -1, Extremum::Bump, hyst, reach.max(1));
+        if out.iter().all(|(y, ..)| *y != n_y) {
+            out.push((n_y, d, g));
+        }
+        match walk(o, n_y, -1, Extremum::Bump, hyst, long) {
+            Some((b_y, _)) => from = b_y,
+            None => break,
+        }
+    }
+    out
+}
+
+/// The least anterior row strictly between rows `a` and `b` of the curve and its depth
+/// below the lower of the two (pixels); `None` when no row between is below both or the
+/// curve has a gap there.
+fn deepest_between(o: &[Option<f64>], a: usize, b: usize) -> Option<RowDepth> {
+    let (va, vb) = (o.get(a).copied()??, o.get(b).copied()??);
+    let mut best: Option<(usize, f64)> = None;
+    for y in a + 1..b {
+        let v = o.get(y).copied()??;
+        if best.is_none_or(|(_, bv)| v < bv) {
+            best = Some((y, v));
+        }
+    }
+    let (y, v) = best?;
+    let depth = va.min(vb) - v;
+    (depth > 0.0).then_some((y, depth))
 }
 
 /// Which extremum a walk looks for.
@@ -1083,15 +1227,18 @@ impl Foreground {
 /// The menton as the corner of the chin's lower contour: column by column back from the
 /// pogonion, the chin's underside is the first backdrop pixel below it (sub-pixel, where the
 /// distance crosses the threshold), until a column reaches the neck (no backdrop within
-/// `reach` rows); the menton is the contour point farthest below the chord from the
-/// pogonion to that last column, where the chin's front turns into its underside whatever
-/// the head's pitch. Returns the point and its depth below the chord (pixels); `None`
-/// when the contour is too short to have a corner.
+/// `reach` rows) or, once a column has fallen by at most `slopes.0` rows (the contour running
+/// under the jaw), one falls by more than `slopes.1` (down the neck's front); the menton is
+/// the contour point farthest below the chord from the pogonion to that last column, where
+/// the chin's front turns into its underside whatever the head's pitch. Returns the point
+/// and its depth below the chord (pixels); `None` when the contour is too short to have a
+/// corner.
 fn menton_corner(
     fg: &Foreground,
     pog: PixelPoint,
     facing: Facing,
     reach: usize,
+    slopes: (f64, f64),
 ) -> Option<(PixelPoint, f64)> {
     // Columns step away from the nose side.
     let back: i64 = match facing {
@@ -1102,6 +1249,7 @@ fn menton_corner(
     let mut contour = vec![pog];
     let reach = reach as i64;
     let mut prev: Option<i64> = None;
+    let mut level = false;
     for k in 1..=reach {
         let x = x0 + back * k;
         if !fg.is_fg(x, y0) {
@@ -1119,6 +1267,18 @@ fn menton_corner(
         // (a gap between chin and collar, a strand of hair).
         if prev.is_some_and(|p| (y - p).abs() > reach / 2) {
             break;
+        }
+        // Past the chin's front the contour runs nearly level under the jaw; where it then
+        // falls steeply again it has turned down the front of the neck, which is no chin:
+        // a chord to a column far down the neck runs so steeply that the corner below it
+        // is the pogonion's own rounding.
+        if let Some(p) = prev {
+            let fall = (y - p) as f64;
+            if fall <= slopes.0 {
+                level = true;
+            } else if level && fall > slopes.1 {
+                break;
+            }
         }
         prev = Some(y);
         let (df, db) = (f64::from(fg.dist.at(x, y - 1)), f64::from(fg.dist.at(x, y)));
@@ -1182,7 +1342,8 @@ impl Hypothesis {
     }
 }
 
-/// The midline chain for the nose tip at `prn_y` on the curve `o` of `facing`; `None`
+/// The midline chain for the nose tip at `prn_y` and the `nasion` (row, depth, glabella;
+/// `None`: no nasion, the nose tip alone) on the curve `o` of `facing`; `None`
 /// when the generic profile cannot be placed through it.
 #[allow(clippy::too_many_arguments)]
 fn hypothesis(
@@ -1192,6 +1353,7 @@ fn hypothesis(
     facing: Facing,
     prn_y: usize,
     nose_score: f64,
+    nasion: Option<(usize, f64, Option<RowDepth>)>,
     hyst: f64,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
@@ -1206,8 +1368,7 @@ fn hypothesis(
         mid(Midline::Pronasale),
         (prn_y as f64, depth_conf(nose_score)),
     );
-    let long = o.len();
-    if let Some((n_y, d, glabella)) = nasion_and_glabella(o, prn_y, hyst, long, cfg) {
+    if let Some((n_y, d, glabella)) = nasion {
         found.insert(mid(Midline::Nasion), (n_y as f64, depth_conf(d)));
         if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, depth_conf(d)));
@@ -1222,6 +1383,37 @@ fn hypothesis(
         for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));
             ambiguity.insert(mid(*m), *a);
+        }
+        // A hollow the chain left to the prior, between two bumps it found: the deepest
+        // point between them, where the hollow is whatever its row. The prior's row falls
+        // on the columella's underside when the subnasale lies lower than the generic
+        // face's, and the outline there runs far ahead of the hollow.
+        let row_of = |found: &BTreeMap<LandmarkId, (f64, f64)>, m| {
+            found
+                .get(&mid(m))
+                .filter(|(_, c)| *c > cfg.prior_confidence)
+                .map(|(r, _)| *r as usize)
+        };
+        for (hollow, above, below) in [
+            (
+                Midline::Subnasale,
+                Midline::Pronasale,
+                Midline::LabraleSuperius,
+            ),
+            (
+                Midline::Stomion,
+                Midline::LabraleSuperius,
+                Midline::LabraleInferius,
+            ),
+        ] {
+            let left = found
+                .get(&mid(hollow))
+                .is_some_and(|(_, c)| *c <= cfg.prior_confidence);
+            if let (true, Some(a), Some(b)) = (left, row_of(&found, above), row_of(&found, below)) {
+                if let Some((row, depth)) = deepest_between(&o, a, b) {
+                    found.insert(mid(hollow), (row as f64, depth_conf(depth)));
+                }
+            }
         }
         if let Some((_, py, pc, _)) = chain
             .iter()
@@ -1278,7 +1470,13 @@ fn hypothesis(
             .get(&mid(Midline::Nasion))
             .map_or(0.0, |(n, _)| prn_y as f64 - n);
         let reach = (nose * cfg.chin_reach).round() as usize;
-        if let Some((p, depth)) = menton_corner(fg, pog, facing, reach) {
+        if let Some((p, depth)) = menton_corner(
+            fg,
+            pog,
+            facing,
+            reach,
+            (cfg.underside_slope, cfg.neck_slope),
+        ) {
             points.insert(men_id, (p, mc * depth_conf(depth)));
         }
     }
@@ -1317,23 +1515,19 @@ fn hypothesis(
     })
 }
 
-/// Detects the side view's points on a working-size photo.
-///
-/// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
-pub fn detect_side(
+/// The silhouette's outline and every reading of it (facing, nose tip, nasion), best first;
+/// `None` when the silhouette is too small to be a head.
+fn readings(
     img: &RgbImage,
-    photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Result<ViewDetection> {
+) -> Option<(Outline, Vec<Hypothesis>)> {
     let h = img.height() as f64;
     let (outline, dist, thr) = silhouette(img, cfg);
     let fg = Foreground { dist, thr };
-    let no_face = || Error::NoFace(photo.to_path_buf());
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
-        return Err(no_face());
+        return None;
     }
     let sigma = (cfg.smooth * h).max(1.0);
     let up = (cfg.nose_up * h).round() as usize;
@@ -1352,13 +1546,65 @@ pub fn detect_side(
     let mut hyps: Vec<Hypothesis> = candidates
         .iter()
         .filter(|(s, ..)| *s >= 2.0 * hyst)
-        .filter_map(|(s, facing, y, o)| {
-            hypothesis(
-                &outline, &fg, o, *facing, *y, *s, hyst, manual, generic, cfg,
-            )
+        .flat_map(|(s, facing, y, o)| {
+            let mut nasia: Vec<Option<_>> = nasion_options(o, *y, hyst, o.len(), cfg)
+                .into_iter()
+                .map(Some)
+                .collect();
+            if nasia.is_empty() {
+                nasia.push(None);
+            }
+            nasia
+                .into_iter()
+                .filter_map(|n| {
+                    hypothesis(
+                        &outline, &fg, o, *facing, *y, *s, n, hyst, manual, generic, cfg,
+                    )
+                })
+                .collect::<Vec<_>>()
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    Some((outline, hyps))
+}
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
+        r.as_ref()
+            .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
+            .unwrap_or(0.0)
+    };
+    let mut reading = readings(img, manual, generic, cfg);
+    // A silhouette whose best reading keeps a face's proportions this poorly may have lost
+    // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
+    // segmented again at the lower floor, the better of the two readings is kept.
+    if best_score(&reading) < cfg.retry_below {
+        let low = ProfileConfig {
+            min_contrast: cfg.retry_contrast,
+            border_margin: cfg.retry_margin,
+            ..cfg.clone()
+        };
+        let again = readings(img, manual, generic, &low);
+        if best_score(&again) > best_score(&reading) {
+            reading = again;
+        }
+    }
+    let Some((outline, hyps)) = reading else {
+        return Err(no_face());
+    };
     let mut warnings = Vec::new();
     // A runner-up reading that puts the nose elsewhere and scores nearly as well makes the
     // whole view a coin toss: every point's confidence takes the best reading's share of
@@ -1742,6 +1988,12 @@ mod tests {
     /// contour a quarter circle from the chin's front (50, 60) round to (90, 100), the
     /// underside level from there back to a neck at x >= 140 reaching the bottom.
     fn chin_plane() -> Foreground {
+        chin_plane_with_neck(0.0)
+    }
+
+    /// [`chin_plane`] with the neck's front receding `lean` columns per row below the jaw
+    /// (0: upright), so that walking back under the chin runs down the neck's front.
+    fn chin_plane_with_neck(lean: f64) -> Foreground {
         let mut dist = Plane::filled(200, 200, 0.0);
         for y in 0..200usize {
             for x in 0..200usize {
@@ -1750,7 +2002,7 @@ mod tests {
                     && (fy < 60.0
                         || (fx >= 90.0 && fy < 100.0)
                         || (fx - 90.0).hypot(fy - 60.0) < 40.0);
-                let neck = fx >= 140.0;
+                let neck = fx >= 140.0 + lean * (fy - 100.0).max(0.0);
                 if face || neck {
                     dist.set(x, y, 100.0);
                 }
@@ -1762,8 +2014,14 @@ mod tests {
     #[test]
     fn the_menton_is_the_corner_where_the_chin_turns_under() {
         let fg = chin_plane();
-        let (p, depth) =
-            menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        let (p, depth) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         // Farthest below the chord from the chin's front to the last column before the
         // neck (139.5, 100): on the arc, where its normal is perpendicular to the chord.
         let (cx, cy) = (89.5f64, 40.0f64);
@@ -1774,6 +2032,41 @@ mod tests {
             "{p:?} vs ({ex:.1}, {ey:.1})"
         );
         assert!(depth > 5.0, "{depth}");
+    }
+
+    #[test]
+    fn the_menton_chord_stops_where_the_contour_turns_down_a_receding_neck() {
+        // The neck's front recedes a quarter column per row: past the underside each
+        // column meets it four rows lower, a contour that would lead the chord down the
+        // neck and the corner up onto the chin's front.
+        let fg = chin_plane_with_neck(0.25);
+        let (p, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
+        let (q, _) = menton_corner(
+            &chin_plane(),
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
+        assert!(p.distance(q) < 2.0, "{p:?} vs upright neck {q:?}");
+        // With no limit on the fall the chord follows the neck and the corner moves.
+        let (r, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, f64::INFINITY),
+        )
+        .unwrap();
+        assert!(r.distance(q) > 5.0, "{r:?} vs {q:?}");
     }
 
     #[test]
@@ -1789,13 +2082,189 @@ mod tests {
             dist: mirrored,
             thr: fg.thr,
         };
-        let (a, _) = menton_corner(&fg, PixelPoint::new(50.0, 60.0), Facing::Left, 100).unwrap();
+        let (a, _) = menton_corner(
+            &fg,
+            PixelPoint::new(50.0, 60.0),
+            Facing::Left,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         // Column 149 of the mirror is column 50 of the original.
-        let (b, _) =
-            menton_corner(&fg2, PixelPoint::new(149.99, 60.0), Facing::Right, 100).unwrap();
+        let (b, _) = menton_corner(
+            &fg2,
+            PixelPoint::new(149.99, 60.0),
+            Facing::Right,
+            100,
+            (1.0, 2.0),
+        )
+        .unwrap();
         assert!(
             (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
             "{a:?} {b:?}"
         );
+    }
+    /// A mottle between two colours as in [`disc_on_mottled_backdrop`], its shade at
+    /// `t` (0..1) of the way between them.
+    fn mottle_colour(t: f64) -> [f64; 3] {
+        let mix = |a: f64, b: f64| a + t * (b - a);
+        [mix(60.0, 190.0), mix(90.0, 195.0), mix(60.0, 185.0)]
+    }
+
+    #[test]
+    fn a_patch_of_the_mottle_a_little_darker_than_the_border_shows_does_not_join_the_head() {
+        // The border's cells span shades 0.1 to 0.9; a patch touching the disc's left side
+        // is shade 0.0, a tenth of the range darker than any border pixel.
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb([200, 150, 120]);
+            }
+            let t = if (20..45).contains(&x) && (140..160).contains(&y) {
+                0.0
+            } else {
+                0.1 + 0.8 * f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0
+            };
+            image::Rgb(mottle_colour(t).map(|v| v as u8))
+        });
+        let cfg = ProfileConfig::default();
+        let (o, _, _) = silhouette(&img, &cfg);
+        let l = o.left[150].unwrap();
+        assert!((l - 40.0).abs() < 2.0, "{l}");
+        // Without the margin the patch is the head's and the outline juts out to it.
+        let tight = ProfileConfig {
+            span_margin: 0.0,
+            ..cfg
+        };
+        let (o, _, _) = silhouette(&img, &tight);
+        let l = o.left[150].unwrap();
+        assert!(l < 25.0, "{l}");
+    }
+
+    #[test]
+    fn a_disc_a_few_levels_off_a_clean_mottles_colours_is_still_segmented() {
+        // The mottle's mid shade moved 8 levels across its colour axis (towards red, away
+        // from green): as close as some skin tones come to a mottled backdrop.
+        let mid = mottle_colour(0.5);
+        let disc = [mid[0] + 6.0, mid[1] - 5.0, mid[2]].map(|v| v as u8);
+        let img = RgbImage::from_fn(200, 240, |x, y| {
+            let (dx, dy) = (x as f64 - 100.0, y as f64 - 150.0);
+            if dx.hypot(dy) < 60.0 {
+                return image::Rgb(disc);
+            }
+            let t = f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0;
+            image::Rgb(mottle_colour(t).map(|v| v as u8))
+        });
+        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
+        assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
+    }
+
+    /// One row of a step from 0 to `contrast` at x = `at`, blurred by a Gaussian of
+    /// `sigma` (the logistic approximation of its integral).
+    fn blurred_step(n: usize, at: f64, sigma: f64, contrast: f32) -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                let z = (i as f64 + 0.5 - at) / sigma;
+                contrast / (1.0 + (-1.702 * z).exp()) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_outline_sits_where_the_blurred_step_was_whatever_the_threshold() {
+        let row = blurred_step(100, 50.3, 1.5, 80.0);
+        for thr in [6.0f32, 12.0, 30.0] {
+            let xf = row.iter().position(|v| *v >= thr).unwrap();
+            let x = edge_at(&row, xf - 1, xf, 4, 0.5);
+            assert!((x - 50.3).abs() < 0.1, "threshold {thr}: {x}");
+        }
+        // The same edge met from the other side (a right-hand outline).
+        let mirrored: Vec<f32> = row.iter().rev().copied().collect();
+        let xf = mirrored.iter().rposition(|v| *v >= 6.0).unwrap();
+        let x = edge_at(&mirrored, xf + 1, xf, 4, 0.5);
+        assert!((x - (100.0 - 50.3)).abs() < 0.1, "{x}");
+    }
+    #[test]
+    fn every_hollow_up_the_dorsum_is_offered_as_a_nasion_the_brow_tests_first() {
+        // Nose tip at row 200; a dorsal hump makes a hollow at 170 with a bump at 160 that
+        // rises enough to pass the brow test; the true nasion at 100 has the brow at 70.
+        let knots = [
+            (0.0, 40.0),
+            (70.0, 75.0),
+            (100.0, 60.0),
+            (160.0, 84.0),
+            (170.0, 80.0),
+            (200.0, 100.0),
+            (240.0, 60.0),
+        ];
+        let o: Vec<Option<f64>> = (0..240)
+            .map(|y| {
+                let y = f64::from(y);
+                let k = knots.windows(2).find(|w| y >= w[0].0 && y <= w[1].0)?;
+                let t = (y - k[0].0) / (k[1].0 - k[0].0);
+                Some(k[0].1 + t * (k[1].1 - k[0].1))
+            })
+            .collect();
+        let cfg = ProfileConfig::default();
+        let first = nasion_and_glabella(&o, 200, 1.0, o.len(), &cfg).unwrap();
+        assert_eq!(first.0, 170);
+        let rows: Vec<usize> = nasion_options(&o, 200, 1.0, o.len(), &cfg)
+            .iter()
+            .map(|n| n.0)
+            .collect();
+        assert_eq!(rows[0], 170);
+        assert!(rows.contains(&100), "{rows:?}");
+    }
+    #[test]
+    fn the_deepest_point_between_two_bumps_is_the_hollow_whatever_its_row() {
+        // A nose tip at row 10 (value 30) falling steeply along the columella to a hollow at
+        // row 24 (value 2), then the upper lip rising slowly to its bump at row 40 (value 12).
+        let o: Vec<Option<f64>> = (0..50)
+            .map(|y| {
+                let y = f64::from(y);
+                Some(if y <= 24.0 {
+                    30.0 - 2.0 * (y - 10.0).max(0.0)
+                } else {
+                    2.0 + 10.0 * ((y - 24.0) / 16.0).min(1.0)
+                })
+            })
+            .collect();
+        assert_eq!(deepest_between(&o, 10, 40), Some((24, 10.0)));
+        // No row between lies below both ends: no hollow.
+        let rising: Vec<Option<f64>> = (0..50).map(|y| Some(f64::from(y))).collect();
+        assert_eq!(deepest_between(&rising, 10, 40), None);
+    }
+    #[test]
+    fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_floor() {
+        // The bundled sample's side photo at working size (800 px long side), segmented
+        // first with a floor no colour distance reaches, so that no head is found.
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001/side.png");
+        let img = crate::photo::load_photo(&path).unwrap();
+        let (small, factor) = super::super::working_copy(&img, 800);
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let cfg = ProfileConfig {
+            min_contrast: 450.0,
+            retry_contrast: 6.0,
+            ..ProfileConfig::default()
+        };
+        let d = detect_side(&small, &path, &BTreeMap::new(), &generic, &cfg).unwrap();
+        let Some(Finding::Seen { position, .. }) =
+            d.points.get(&LandmarkId::Midline(Midline::Pronasale))
+        else {
+            panic!("no pronasale");
+        };
+        // The truth's nose tip, at working size.
+        let (tx, ty) = (71.0 / factor, 549.6 / factor);
+        assert!(
+            (position.x - tx).hypot(position.y - ty) < 4.0,
+            "{position:?} vs ({tx:.1}, {ty:.1})"
+        );
+        // Without the retry there is no head at all.
+        let no_retry = ProfileConfig {
+            retry_below: 0.0,
+            ..cfg
+        };
+        assert!(detect_side(&small, &path, &BTreeMap::new(), &generic, &no_retry).is_err());
     }
 }
