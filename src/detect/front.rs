@@ -88,7 +88,13 @@ pub struct FrontConfig {
     /// natural +-0.05 costs 15%, a shadow beside the nose taken for an eye (0.15 off)
     /// nearly half.
     pub gap_cost: f64,
-    /// Score lost per box width of height difference between the pupils.
+    /// Score lost per box width of height difference between the pupils: at 2, a head
+    /// rolled by 10 degrees (0.07 box widths at the usual spacing) keeps 85% of its score,
+    /// while an eye paired with a shadow on the cheek below the other (0.1 to 0.2) loses a
+    /// fifth to two fifths; OpenCV's upright frontal cascades rarely find faces rolled
+    /// beyond ~15 degrees. At 1, synth hard seed 42's s0032 paired such a shadow (front
+    /// NME 0.33); 2 and 3 changed nothing else on the tuning sets (seeds 1, 3, 5, 7, 42)
+    /// nor on the two real photos.
     pub tilt_cost: f64,
     /// Score lost per box width the pupils' midpoint is off the box centre.
     pub centre_cost: f64,
@@ -223,7 +229,7 @@ impl Default for FrontConfig {
             min_pupil_gap: 0.3,
             pupil_gap: 0.42,
             gap_cost: 3.0,
-            tilt_cost: 1.0,
+            tilt_cost: 2.0,
             centre_cost: 2.0,
             edge_half: 0.03,
             corner_range: (0.5, 1.5),
