@@ -192,6 +192,19 @@ fn a_corrupt_image_exits_1_naming_the_file() {
 }
 
 #[test]
+fn a_broken_landmark_file_is_reported_before_a_broken_photo_and_left_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let bytes = std::fs::read(sample().join("front.png")).unwrap();
+    std::fs::write(dir.path().join("front.png"), &bytes[..bytes.len() / 3]).unwrap();
+    let broken = b"{\"format\": \"facefit-landmarks\", \"points\": ";
+    std::fs::write(dir.path().join("lm.json"), broken).unwrap();
+    let o = detect(dir.path(), &["--front", "front.png", "-o", "lm.json"]);
+    assert_one_line_failure(&o, &["lm.json"]);
+    assert!(!stderr(&o).contains("front.png"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(dir.path().join("lm.json")).unwrap(), broken);
+}
+
+#[test]
 fn no_photo_at_all_is_a_usage_error() {
     let dir = tempfile::tempdir().unwrap();
     let o = detect(dir.path(), &["-o", "lm.json"]);

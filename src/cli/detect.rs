@@ -1,6 +1,6 @@
 //! `facefit detect --front F --side S -o landmarks.json [--overlay DIR]`.
 
-use crate::detect::{detect_images, overlay, DetectConfig, Photos};
+use crate::detect::{detect_images_with, existing_landmarks, overlay, DetectConfig, Photos};
 use crate::error::{Error, Result};
 use crate::geometry::View;
 use crate::model::generic::bundled_generic;
@@ -93,10 +93,15 @@ impl DetectArgs {
 /// photos), naming the file.
 pub fn run(s: &DetectSettings) -> Result<()> {
     let generic = bundled_generic()?;
+    // An existing landmark file is checked first: it is quick, and a broken one is then
+    // reported at once, not after the photos' decoding nor only once a broken photo is
+    // fixed.
+    let existing = existing_landmarks(&s.out)?;
     // Read and decoded once: for detection and for the overlays.
     let photos = s.photos.load()?;
-    let outcome = detect_images(
+    let outcome = detect_images_with(
         &photos,
+        existing,
         &s.out,
         &s.subject,
         &generic,

@@ -367,11 +367,38 @@ pub fn detect_images(
     if photos.front.is_none() && photos.side.is_none() {
         return Err(Error::Setting("give --front, --side or both".into()));
     }
-    let existing = if landmarks.is_file() {
-        Some(LandmarkFile::load(landmarks)?)
+    let existing = existing_landmarks(landmarks)?;
+    detect_images_with(photos, existing, landmarks, subject, generic, cfg)
+}
+
+/// The landmark file at `landmarks` when there is one, checked.
+///
+/// # Errors
+/// [`LandmarkFile::load`]'s refusal (unreadable, wrong JSON, NaN coordinates, ...).
+pub fn existing_landmarks(landmarks: &Path) -> Result<Option<LandmarkFile>> {
+    if landmarks.is_file() {
+        LandmarkFile::load(landmarks).map(Some)
     } else {
-        None
-    };
+        Ok(None)
+    }
+}
+
+/// As [`detect_images`], with the existing landmark file already loaded (`None`: there is
+/// none), so a caller can check it before decoding the photos.
+///
+/// # Errors
+/// As [`detect_images`], except the landmark file's loading.
+pub fn detect_images_with(
+    photos: &SubjectPhotos,
+    existing: Option<LandmarkFile>,
+    landmarks: &Path,
+    subject: &str,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<DetectOutcome> {
+    if photos.front.is_none() && photos.side.is_none() {
+        return Err(Error::Setting("give --front, --side or both".into()));
+    }
     let manual_in = |view: View| -> BTreeMap<LandmarkId, PixelPoint> {
         existing
             .iter()
