@@ -314,6 +314,11 @@ mod tests {
     /// The skin's mean luma in the synthetic planes: the planes' light background.
     const SKIN: f64 = 200.0;
 
+    /// The pupils with the default settings, no manual points and no eye boxes.
+    fn default_pupils(gray: &Plane, face: &FaceBox) -> [(PixelPoint, f64); 2] {
+        pupils(gray, face, &FrontConfig::default(), [None, None], &[], SKIN).unwrap()
+    }
+
     fn test_face() -> FaceBox {
         FaceBox {
             x: 20.0,
@@ -328,15 +333,7 @@ mod tests {
         let (w, h) = (200usize, 200usize);
         let gray = discs(w, h, &[(70.0, 80.0, 30.0), (130.0, 82.0, 30.0)]);
         let face = test_face();
-        let [r, l] = pupils(
-            &gray,
-            &face,
-            &FrontConfig::default(),
-            [None, None],
-            &[],
-            SKIN,
-        )
-        .unwrap();
+        let [r, l] = default_pupils(&gray, &face);
         assert!(r.0.distance(PixelPoint::new(70.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(130.0, 82.0)) < 2.0, "{l:?}");
         assert!(r.1 > 0.5 && l.1 > 0.5);
@@ -353,15 +350,7 @@ mod tests {
             &[(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)],
         );
         let face = test_face();
-        let [r, l] = pupils(
-            &gray,
-            &face,
-            &FrontConfig::default(),
-            [None, None],
-            &[],
-            SKIN,
-        )
-        .unwrap();
+        let [r, l] = default_pupils(&gray, &face);
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
     }

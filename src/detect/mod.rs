@@ -364,9 +364,6 @@ pub fn detect_images(
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<DetectOutcome> {
-    if photos.front.is_none() && photos.side.is_none() {
-        return Err(Error::Setting("give --front, --side or both".into()));
-    }
     let existing = existing_landmarks(landmarks)?;
     detect_images_with(photos, existing, landmarks, subject, generic, cfg)
 }

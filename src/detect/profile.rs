@@ -2011,17 +2011,16 @@ mod tests {
         Foreground { dist, thr: 50.0 }
     }
 
+    /// [`menton_corner`] from a pogonion at (`x`, 60), reaching 100 rows, with a flat
+    /// underside (1 row per column) and the neck's front beyond `neck_slope` rows.
+    fn corner(fg: &Foreground, x: f64, facing: Facing, neck_slope: f64) -> (PixelPoint, f64) {
+        menton_corner(fg, PixelPoint::new(x, 60.0), facing, 100, (1.0, neck_slope)).unwrap()
+    }
+
     #[test]
     fn the_menton_is_the_corner_where_the_chin_turns_under() {
         let fg = chin_plane();
-        let (p, depth) = menton_corner(
-            &fg,
-            PixelPoint::new(50.0, 60.0),
-            Facing::Left,
-            100,
-            (1.0, 2.0),
-        )
-        .unwrap();
+        let (p, depth) = corner(&fg, 50.0, Facing::Left, 2.0);
         // Farthest below the chord from the chin's front to the last column before the
         // neck (139.5, 100): on the arc, where its normal is perpendicular to the chord.
         let (cx, cy) = (89.5f64, 40.0f64);
@@ -2040,32 +2039,11 @@ mod tests {
         // column meets it four rows lower, a contour that would lead the chord down the
         // neck and the corner up onto the chin's front.
         let fg = chin_plane_with_neck(0.25);
-        let (p, _) = menton_corner(
-            &fg,
-            PixelPoint::new(50.0, 60.0),
-            Facing::Left,
-            100,
-            (1.0, 2.0),
-        )
-        .unwrap();
-        let (q, _) = menton_corner(
-            &chin_plane(),
-            PixelPoint::new(50.0, 60.0),
-            Facing::Left,
-            100,
-            (1.0, 2.0),
-        )
-        .unwrap();
+        let (p, _) = corner(&fg, 50.0, Facing::Left, 2.0);
+        let (q, _) = corner(&chin_plane(), 50.0, Facing::Left, 2.0);
         assert!(p.distance(q) < 2.0, "{p:?} vs upright neck {q:?}");
         // With no limit on the fall the chord follows the neck and the corner moves.
-        let (r, _) = menton_corner(
-            &fg,
-            PixelPoint::new(50.0, 60.0),
-            Facing::Left,
-            100,
-            (1.0, f64::INFINITY),
-        )
-        .unwrap();
+        let (r, _) = corner(&fg, 50.0, Facing::Left, f64::INFINITY);
         assert!(r.distance(q) > 5.0, "{r:?} vs {q:?}");
     }
 
@@ -2082,23 +2060,9 @@ mod tests {
             dist: mirrored,
             thr: fg.thr,
         };
-        let (a, _) = menton_corner(
-            &fg,
-            PixelPoint::new(50.0, 60.0),
-            Facing::Left,
-            100,
-            (1.0, 2.0),
-        )
-        .unwrap();
+        let (a, _) = corner(&fg, 50.0, Facing::Left, 2.0);
         // Column 149 of the mirror is column 50 of the original.
-        let (b, _) = menton_corner(
-            &fg2,
-            PixelPoint::new(149.99, 60.0),
-            Facing::Right,
-            100,
-            (1.0, 2.0),
-        )
-        .unwrap();
+        let (b, _) = corner(&fg2, 149.99, Facing::Right, 2.0);
         assert!(
             (a.x - (200.0 - b.x)).abs() < 1.5 && (a.y - b.y).abs() < 1.5,
             "{a:?} {b:?}"
