@@ -59,9 +59,9 @@ fn blobs(resp: &Window, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: us
     out
 }
 
-/// Side length of the patches the sclera is sampled in, box widths (~1.5 mm either side of
-/// the sample point): wide enough to average out noise and lashes, narrow enough to fit
-/// the white beside a small iris.
+/// Half the side of the square patches the sclera is sampled in, box widths (~1.5 mm either
+/// side of the sample point): wide enough to average out noise and lashes, narrow enough to
+/// fit the white beside a small iris.
 const SCLERA_PATCH: f64 = 0.01;
 /// Distances sampled on each side, from the first to the last of `sclera_reach`.
 const SCLERA_STEPS: usize = 5;
