@@ -51,9 +51,7 @@ impl DetectArgs {
     /// [`Error::Setting`] when no photo is given, the output is a folder or the overlay
     /// folder is a file.
     pub fn settings(self) -> Result<DetectSettings> {
-        if self.front.is_none() && self.side.is_none() {
-            return Err(Error::Setting("give --front, --side or both".into()));
-        }
+        crate::detect::require_a_photo(self.front.is_some() || self.side.is_some())?;
         if self.out.is_dir() {
             return Err(Error::Setting(format!(
                 "-o {}: is a folder; give the landmark file's path",

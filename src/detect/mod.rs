@@ -329,6 +329,18 @@ fn image_name(photo: &Path, landmarks: &Path) -> String {
     relative_to(photo, dir).to_string_lossy().replace('\\', "/")
 }
 
+/// Refuses a detection with no photo at all (`given` false) as a usage error.
+///
+/// # Errors
+/// [`Error::Setting`] when `given` is false.
+pub(crate) fn require_a_photo(given: bool) -> Result<()> {
+    if given {
+        Ok(())
+    } else {
+        Err(Error::Setting("give --front, --side or both".into()))
+    }
+}
+
 /// Runs detection on the given photos for the landmark file at `landmarks`: loads the
 /// existing file there if any (its manual points constrain the search and are kept exactly),
 /// detects, cross-checks the views, and returns the merged file (not yet saved).
@@ -346,9 +358,7 @@ pub fn detect_files(
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<DetectOutcome> {
-    if photos.front.is_none() && photos.side.is_none() {
-        return Err(Error::Setting("give --front, --side or both".into()));
-    }
+    require_a_photo(photos.front.is_some() || photos.side.is_some())?;
     detect_images(&photos.load()?, landmarks, subject, generic, cfg)
 }
 
@@ -393,9 +403,7 @@ pub fn detect_images_with(
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<DetectOutcome> {
-    if photos.front.is_none() && photos.side.is_none() {
-        return Err(Error::Setting("give --front, --side or both".into()));
-    }
+    require_a_photo(photos.front.is_some() || photos.side.is_some())?;
     let manual_in = |view: View| -> BTreeMap<LandmarkId, PixelPoint> {
         existing
             .iter()

@@ -1832,16 +1832,46 @@ mod tests {
         assert!((o.area as f64 - area).abs() < 0.1 * area, "{}", o.area);
     }
 
+    /// The generic face's side prior, facing left.
+    fn side_prior() -> ShapePrior {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        ShapePrior::new(&generic, View::Side, Facing::Left)
+    }
+
+    /// The row of each midline point for a nose of `nose` rows ending at row `prn`, the
+    /// face below the nose tip `ratio` times as tall as that nose predicts.
+    fn prior_rows(
+        prior: &ShapePrior,
+        prn: usize,
+        nose: f64,
+        ratio: f64,
+    ) -> impl Fn(Midline) -> usize + '_ {
+        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let s = ratio * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
+        move |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize
+    }
+
+    /// A profile of `len` rows: Gaussian bumps (row, amplitude; negative is a hollow) of
+    /// width `sigma` rows.
+    fn bumps(feats: &[(usize, f64)], sigma: f64, len: usize) -> Vec<Option<f64>> {
+        (0..len)
+            .map(|y| {
+                let v: f64 = feats
+                    .iter()
+                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / sigma).powi(2)).exp())
+                    .sum();
+                Some(v)
+            })
+            .collect()
+    }
+
     #[test]
     fn a_long_chin_is_the_pogonion_and_a_bump_on_the_throat_below_it_is_not() {
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
-        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let prior = side_prior();
         let (prn, nose) = (100usize, 100.0);
         // The lower face is 1.4 of what the nose predicts; below the chin the outline
         // recedes by 0.6 of the nose to the throat, which has a bump of its own.
-        let s = 1.4 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
-        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let row = prior_rows(&prior, prn, nose, 1.4);
         let pog = row(Midline::Pogonion);
         let sulcus = (row(Midline::LabraleInferius) + pog) / 2;
         let feats = [
@@ -1853,15 +1883,13 @@ mod tests {
             (pog, 8.0),
             (pog + 70, 6.0),
         ];
-        let o: Vec<Option<f64>> = (0..500)
-            .map(|y| {
-                let v: f64 = feats
-                    .iter()
-                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 5.0).powi(2)).exp())
-                    .sum();
+        let o: Vec<Option<f64>> = bumps(&feats, 5.0, 500)
+            .into_iter()
+            .enumerate()
+            .map(|(y, v)| {
                 // The chin's underside: a smooth step back over ~20 rows below the chin.
                 let t = ((y as f64 - pog as f64 - 8.0) / 20.0).clamp(0.0, 1.0);
-                Some(v - 60.0 * t * t * (3.0 - 2.0 * t))
+                v.map(|v| v - 60.0 * t * t * (3.0 - 2.0 * t))
             })
             .collect();
         let cfg = ProfileConfig::default();
@@ -1876,12 +1904,9 @@ mod tests {
 
     #[test]
     fn the_lower_chain_keeps_its_order_when_a_lip_is_too_weak_to_show() {
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
-        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let prior = side_prior();
         let (prn, nose) = (100usize, 100.0);
-        let s = nose / (my(Midline::Pronasale) - my(Midline::Nasion));
-        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let row = prior_rows(&prior, prn, nose, 1.0);
         // A profile with a hollow at the subnasale and the stomion and a bump at the
         // upper lip and the chin, but no lower-lip bump; a curve falling away elsewhere.
         let feats = [
@@ -1890,15 +1915,7 @@ mod tests {
             (row(Midline::Stomion), -6.0),
             (row(Midline::Pogonion), 8.0),
         ];
-        let o: Vec<Option<f64>> = (0..400)
-            .map(|y| {
-                let v: f64 = feats
-                    .iter()
-                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 6.0).powi(2)).exp())
-                    .sum();
-                Some(v)
-            })
-            .collect();
+        let o = bumps(&feats, 6.0, 400);
         let cfg = ProfileConfig::default();
         let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
         let got: BTreeMap<Midline, (usize, f64)> =
@@ -1924,14 +1941,11 @@ mod tests {
 
     #[test]
     fn a_short_lower_face_under_a_long_nose_keeps_its_chain_in_place() {
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let prior = ShapePrior::new(&generic, View::Side, Facing::Left);
-        let my = |m| prior.get(LandmarkId::Midline(m)).1;
+        let prior = side_prior();
         let (prn, nose) = (100usize, 100.0);
         // The lower face is 0.6 of what the nose predicts, and the labiomental sulcus is
         // the deepest hollow: unscaled, the lips' priors fall on the sulcus and the chin.
-        let s = 0.6 * nose / (my(Midline::Pronasale) - my(Midline::Nasion));
-        let row = |m| (prn as f64 + s * (my(m) - my(Midline::Pronasale))).round() as usize;
+        let row = prior_rows(&prior, prn, nose, 0.6);
         let sulcus = (row(Midline::LabraleInferius) + row(Midline::Pogonion)) / 2;
         let feats = [
             (row(Midline::Subnasale), -4.0),
@@ -1941,15 +1955,7 @@ mod tests {
             (sulcus, -10.0),
             (row(Midline::Pogonion), 8.0),
         ];
-        let o: Vec<Option<f64>> = (0..400)
-            .map(|y| {
-                let v: f64 = feats
-                    .iter()
-                    .map(|(r, a)| a * (-0.5 * ((y as f64 - *r as f64) / 4.0).powi(2)).exp())
-                    .sum();
-                Some(v)
-            })
-            .collect();
+        let o = bumps(&feats, 4.0, 400);
         let cfg = ProfileConfig::default();
         let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
         for (m, r, c, _) in &chain {

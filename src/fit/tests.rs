@@ -16,6 +16,15 @@ fn rmse_and_max(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> (f64, f64) {
     ((sum / a.len() as f64).sqrt(), max)
 }
 
+/// Fails unless one of the fit's warnings contains `needle`.
+fn assert_warns(fitted: &Fitted, needle: &str) {
+    let w = &fitted.report.warnings;
+    assert!(
+        w.iter().any(|w| w.contains(needle)),
+        "{needle:?} not in {w:?}"
+    );
+}
+
 #[test]
 fn the_generic_models_own_landmarks_fit_back_to_the_generic_model() {
     let generic = bundled_generic().unwrap();
@@ -183,15 +192,7 @@ fn a_hidden_zygion_takes_the_face_width_from_its_twin_mirrored_about_the_midline
     // measured one.
     let (a, b) = (both.report.y_scale, fitted.report.y_scale);
     assert!((a - b).abs() <= 0.02 * a, "{a} vs {b}");
-    assert!(
-        fitted
-            .report
-            .warnings
-            .iter()
-            .any(|w| w.contains("right.zygion not seen")),
-        "{:?}",
-        fitted.report.warnings
-    );
+    assert_warns(&fitted, "right.zygion not seen");
 }
 
 #[test]
@@ -209,15 +210,7 @@ fn a_profile_without_glabella_and_nasion_rests_on_the_other_midline_points() {
         (got.scale - ps.scale).abs() <= 1e-6 * ps.scale,
         "{got:?} vs {ps:?}"
     );
-    assert!(
-        fitted
-            .report
-            .warnings
-            .iter()
-            .any(|w| w.contains("glabella, nasion not seen")),
-        "{:?}",
-        fitted.report.warnings
-    );
+    assert_warns(&fitted, "glabella, nasion not seen");
 }
 
 #[test]
@@ -230,13 +223,5 @@ fn a_front_photo_alone_still_fits_and_marks_depths_inferred() {
     let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
     let pr = &fitted.report.landmarks[&LandmarkId::Midline(Midline::Pronasale)];
     assert_eq!(pr.origin, FeatureOrigin::OneViewGeneric);
-    assert!(
-        fitted
-            .report
-            .warnings
-            .iter()
-            .any(|w| w.contains("no side photo")),
-        "{:?}",
-        fitted.report.warnings
-    );
+    assert_warns(&fitted, "no side photo");
 }
