@@ -2225,7 +2225,15 @@ mod tests {
             panic!("no pronasale");
         };
         // The truth's nose tip, at working size.
-        let (tx, ty) = (71.0 / factor, 549.6 / factor);
+        let truth: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(path.with_file_name("truth.json")).unwrap(),
+        )
+        .unwrap();
+        let tip = &truth["points"]["pronasale"]["side"];
+        let (tx, ty) = (
+            tip["x"].as_f64().unwrap() / factor,
+            tip["y"].as_f64().unwrap() / factor,
+        );
         assert!(
             (position.x - tx).hypot(position.y - ty) < 4.0,
             "{position:?} vs ({tx:.1}, {ty:.1})"

@@ -85,6 +85,8 @@ pub struct AppearanceRanges {
     /// Least sideways component of the profile's key light towards the nose (camera axes,
     /// the toward-camera component being 1); see [`super::light_for`].
     pub profile_key_lead: f64,
+    /// Range of the backdrops' lightness (HSL, 0 black to 1 white); see [`muted_colour`].
+    pub backdrop_lightness: [f64; 2],
 }
 
 impl Default for AppearanceRanges {
@@ -99,7 +101,7 @@ impl Default for AppearanceRanges {
     /// the head falls off, as photographers light a profile. Over the first 48 clean
     /// profiles of seed 1, OpenCV's profile cascade found 48% with this lead against 46% at
     /// 0.8 and 35% at 2.5 (and 50% of 48 at 0.3 against 35% with the light on either side,
-    /// before the fill and sky terms).
+    /// before the fill and sky terms). Backdrops are light ([`CLEAN_BACKDROP_LIGHTNESS`]).
     fn default() -> Self {
         Self {
             hair_probability: 0.85,
@@ -113,14 +115,15 @@ impl Default for AppearanceRanges {
             sky: [0.4, 0.7],
             fill_ratio: [0.25, 0.45],
             profile_key_lead: PROFILE_KEY_LEAD,
+            backdrop_lightness: CLEAN_BACKDROP_LIGHTNESS,
         }
     }
 }
 
 impl AppearanceRanges {
     /// The hard preset: fringes down to the brows, light from far aside or below, dim or
-    /// strong, with little or no fill and an ambient from anywhere between mostly even
-    /// and mostly overhead.
+    /// strong, with little or no fill, an ambient from anywhere between mostly even and
+    /// mostly overhead, and backdrops from dark to light ([`HARD_BACKDROP_LIGHTNESS`]).
     pub fn hard() -> Self {
         Self {
             hair_probability: 0.8,
@@ -134,9 +137,21 @@ impl AppearanceRanges {
             sky: [0.3, 0.8],
             fill_ratio: [0.0, 0.4],
             profile_key_lead: PROFILE_KEY_LEAD,
+            backdrop_lightness: HARD_BACKDROP_LIGHTNESS,
         }
     }
 }
+
+/// The clean preset's backdrops: light, from a mid grey to near white, as a studio's
+/// paper, a clinic's wall or the plain light background ID and passport photos ask for.
+/// OpenCV's profile cascade finds a profile mostly when the backdrop in front of the face
+/// is lighter than the face (on 400 clean profiles of seeds 1 and 5 drawn from the hard
+/// range: 78% of the 144 whose backdrop was 40 grey levels or more lighter than the cheek,
+/// 10% to 17% of the 146 whose backdrop was darker), as in the photos it was trained on.
+const CLEAN_BACKDROP_LIGHTNESS: [f64; 2] = [0.6, 0.95];
+/// The hard preset's backdrops: any lightness from dark offices to white walls (darker
+/// than many faces, so the silhouette's polarity cannot be assumed).
+const HARD_BACKDROP_LIGHTNESS: [f64; 2] = [0.15, 0.92];
 
 /// A fifth of people with hair wear it cropped short.
 const CROPPED_PROBABILITY: f64 = 0.2;
@@ -289,7 +304,7 @@ impl Appearance {
         let brow_density = rng.uniform(0.55, 0.9);
         let socket_shadow = rng.uniform(SOCKET_SHADOW[0], SOCKET_SHADOW[1]);
         let skin_noise_seed = rng.next_u64();
-        let backdrops = [backdrop(rng), backdrop(rng)];
+        let backdrops = [0, 1].map(|_| backdrop(rng, ranges.backdrop_lightness));
         let [sx, sy] = ranges.light_spread;
         let light_direction = [rng.symmetric(sx), rng.uniform(-0.3 * sy, sy), 1.0];
         let light_intensity = rng.uniform(ranges.light_intensity[0], ranges.light_intensity[1]);
@@ -389,8 +404,8 @@ const HAIR_NOISE_SALT: u64 = 0x6861_6972;
 /// (about 42 mm above the brow peak) so the fringe shows.
 const FRINGE_HIGHEST_MM: f64 = 32.0;
 
-fn backdrop(rng: &mut Rng) -> Backdrop {
-    let colour = |rng: &mut Rng| muted_colour(rng);
+fn backdrop(rng: &mut Rng, lightness: [f64; 2]) -> Backdrop {
+    let colour = |rng: &mut Rng| muted_colour(rng, lightness);
     match rng.weighted(&[1.0, 1.0, 1.0]) {
         0 => Backdrop::Plain {
             colour: colour(rng),
@@ -409,10 +424,10 @@ fn backdrop(rng: &mut Rng) -> Backdrop {
     }
 }
 
-/// A backdrop-like colour: any hue, lightness 15% to 92%, saturation at most 35% (studio
-/// paper, walls and offices rather than saturated posters).
-fn muted_colour(rng: &mut Rng) -> [u8; 3] {
-    let l = rng.uniform(0.15, 0.92);
+/// A backdrop-like colour: any hue, lightness drawn from `lightness`, saturation at most
+/// 35% (studio paper, walls and offices rather than saturated posters).
+fn muted_colour(rng: &mut Rng, lightness: [f64; 2]) -> [u8; 3] {
+    let l = rng.uniform(lightness[0], lightness[1]);
     let s = rng.uniform(0.0, 0.35);
     let h = rng.uniform(0.0, 6.0);
     let c = (1.0 - (2.0 * l - 1.0).abs()) * s;
@@ -1190,5 +1205,45 @@ mod tests {
             seed: 3,
         };
         assert_eq!(backdrop_image(&n, 50, 50), backdrop_image(&n, 50, 50));
+    }
+
+    /// The HSL lightness of every colour in `b`.
+    fn lightnesses(b: &Backdrop) -> Vec<f64> {
+        let colours = match *b {
+            Backdrop::Plain { colour } => vec![colour],
+            Backdrop::Gradient { from, to, .. } | Backdrop::Noise { from, to, .. } => {
+                vec![from, to]
+            }
+        };
+        colours
+            .iter()
+            .map(|c| {
+                let max = c.iter().copied().max().map_or(0.0, f64::from);
+                let min = c.iter().copied().min().map_or(0.0, f64::from);
+                (max + min) / 2.0 / 255.0
+            })
+            .collect()
+    }
+
+    #[test]
+    fn clean_backdrops_are_light_and_hard_ones_run_from_dark_to_light() {
+        // A byte's rounding moves the lightness by at most half a level.
+        let slack = 1.0 / 255.0;
+        let mut rng = Rng::from_seed(4);
+        let clean = AppearanceRanges::default();
+        let hard = AppearanceRanges::hard();
+        let (mut clean_l, mut hard_l) = (Vec::new(), Vec::new());
+        for _ in 0..100 {
+            for b in Appearance::sample(&mut rng, &clean).backdrops.iter() {
+                clean_l.extend(lightnesses(b));
+            }
+            for b in Appearance::sample(&mut rng, &hard).backdrops.iter() {
+                hard_l.extend(lightnesses(b));
+            }
+        }
+        let [lo, hi] = CLEAN_BACKDROP_LIGHTNESS;
+        assert!(clean_l.iter().all(|&l| l >= lo - slack && l <= hi + slack));
+        assert!(hard_l.iter().any(|&l| l < 0.3), "no dark hard backdrop");
+        assert!(hard_l.iter().any(|&l| l > 0.8), "no light hard backdrop");
     }
 }

@@ -69,6 +69,13 @@ const FRAMED_HEIGHT_MM: f64 = 340.0;
 /// head (so the profile is centred too), at the height of the cheekbones, which puts the
 /// head's top about 0.1 of the height below the image's top.
 const AIM: [f64; 3] = [0.0, 12.0, -5.0];
+/// How far [`AIM`] moves towards the nose in the profile, mm: the "nose room" of a profile
+/// portrait, more space in front of the face than behind the head (about 45 px at nominal
+/// scale, the back of the head still inside the frame). Centred, the nose tip sat about 8%
+/// of the width from the edge; OpenCV's profile cascade, whose window reaches about a sixth
+/// of its width ahead of the nose, found 57% of 100 clean profiles of seed 1 with this room
+/// against 47% without.
+const SIDE_NOSE_ROOM_MM: f64 = 15.0;
 
 /// What was chosen for one view (the camera itself is recorded in full beside it).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -113,6 +120,11 @@ pub fn sample_camera(
         base.pitch + angles_deg[1],
         base.roll + angles_deg[2],
     );
+    // Model z points out of the face, so the aim moves forwards and the head backwards.
+    let aim = match view {
+        View::Front => AIM,
+        View::Side => [AIM[0], AIM[1], AIM[2] + SIDE_NOSE_ROOM_MM],
+    };
     let px_per_mm = scale * h / FRAMED_HEIGHT_MM;
     let projection = match distance_mm {
         // The focal length that gives the same scale at the aim point.
@@ -126,7 +138,7 @@ pub fn sample_camera(
         width,
         height,
         orientation,
-        ModelPoint::new(AIM[0], AIM[1], AIM[2]),
+        ModelPoint::new(aim[0], aim[1], aim[2]),
         PixelPoint::new(w / 2.0 + offset_px[0], h / 2.0 + offset_px[1]),
         projection,
     );
@@ -424,6 +436,32 @@ mod tests {
         let nose = side.project(&nalgebra::Vector3::new(0.0, 0.0, 100.0)).pixel;
         let back = side.project(&nalgebra::Vector3::new(0.0, 0.0, -50.0)).pixel;
         assert!(nose.x < back.x);
+    }
+
+    #[test]
+    fn the_profile_leaves_more_room_ahead_of_the_nose_than_behind_the_head() {
+        let mut rng = Rng::from_seed(1);
+        let (side, _) = sample_camera(
+            &mut rng,
+            &CameraRanges::default(),
+            View::Side,
+            Facing::Left,
+            800,
+            1000,
+        );
+        // Two points equally far ahead of and behind the front's aim.
+        let reach = 100.0;
+        let nose = side.project(&nalgebra::Vector3::new(0.0, AIM[1], AIM[2] + reach));
+        let back = side.project(&nalgebra::Vector3::new(0.0, AIM[1], AIM[2] - reach));
+        let room_ahead = nose.pixel.x;
+        let room_behind = 800.0 - back.pixel.x;
+        let px_per_mm = (back.pixel.x - nose.pixel.x) / (2.0 * reach);
+        let expected = 2.0 * SIDE_NOSE_ROOM_MM * px_per_mm;
+        assert!(
+            (room_ahead - room_behind - expected).abs() < 0.05 * 800.0,
+            "{room_ahead} ahead, {room_behind} behind, {expected} expected"
+        );
+        assert!(room_ahead > room_behind);
     }
 
     #[test]
