@@ -1,6 +1,8 @@
 //! Eyes in the front photo: pupils as the two strongest dark blobs (a difference of
 //! Gaussians at the iris's scale: dark iris and lashes inside, bright sclera and lid skin
-//! around) in the upper half of the face box, chosen as a pair at similar heights; then the
+//! around) in the upper half of the face box, chosen as a pair at similar heights whose
+//! surroundings are mirror images of each other (a face is nearly symmetric; an iris and
+//! the other eye's corner, or a socket shadow, are not); then the
 //! canthi and lid margins as the ends of the eye opening (the non-skin region around the
 //! iris) along and across the eye's axis, the canthi then refined by template matching
 //! ([`super::template`]). Blob-plus-edges needs no training data, works on
@@ -90,6 +92,82 @@ fn sclera_brightness(gray: &Plane, face: &FaceBox, at: PixelPoint, cfg: &FrontCo
     side(-1.0).min(side(1.0))
 }
 
+/// Sample columns and rows of the patches compared by [`mirror_similarity`]: about one
+/// sample per 1.5 mm, finer than an iris radius (~6 mm) and a lid margin's blur (~3 mm).
+const MIRROR_SAMPLES: (usize, usize) = (13, 7);
+
+/// Reach of a Gaussian blur, in its sigmas: the window [`shading_free`] filters is grown by
+/// this much so its borders do not bias the local mean inside the area asked for.
+const BLUR_REACH: f64 = 3.0;
+
+/// `gray` over `area` (x0, y0, x1, y1) smoothed at the scale of `sigma` and divided by its
+/// local mean at `shading` pixels: the pattern of the face's features without the light's
+/// gradients.
+fn shading_free(gray: &Plane, area: (f64, f64, f64, f64), sigma: f64, shading: f64) -> Window {
+    let m = BLUR_REACH * shading;
+    let (win, off) = gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+    let fine = win.blurred(sigma);
+    let wide = win.blurred_wide(shading);
+    let plane = Plane {
+        width: fine.width,
+        height: fine.height,
+        data: fine
+            .data
+            .iter()
+            .zip(&wide.data)
+            .map(|(f, w)| f / w.max(1.0))
+            .collect(),
+    };
+    Window { plane, off }
+}
+
+/// How alike two candidate eyes look when one is mirrored: the normalised correlation
+/// (-1..1) of `plane` sampled on a grid `cfg.mirror_patch` box widths around each, the
+/// left one's grid mirrored across the perpendicular bisector of the line joining them
+/// (so a rolled head still matches). A face is nearly mirror-symmetric, so two irises
+/// match, while an iris paired with the other eye's corner, with a socket shadow or with a
+/// brow end does not. 0 when either patch is flat.
+fn mirror_similarity(
+    plane: &Window,
+    face: &FaceBox,
+    r: PixelPoint,
+    l: PixelPoint,
+    cfg: &FrontConfig,
+) -> f64 {
+    let (dx, dy) = (l.x - r.x, l.y - r.y);
+    let len = dx.hypot(dy).max(f64::MIN_POSITIVE);
+    let (ax, ay) = (dx / len, dy / len);
+    let (nx, ny) = (-ay, ax);
+    let (hw, hh) = (cfg.mirror_patch.0 * face.w, cfg.mirror_patch.1 * face.w);
+    let (cols, rows) = MIRROR_SAMPLES;
+    let step = |i: usize, n: usize| 2.0 * i as f64 / (n - 1) as f64 - 1.0;
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for j in 0..rows {
+        let v = hh * step(j, rows);
+        for i in 0..cols {
+            let u = hw * step(i, cols);
+            a.push(f64::from(
+                plane.sample(r.x + u * ax + v * nx, r.y + u * ay + v * ny),
+            ));
+            b.push(f64::from(
+                plane.sample(l.x - u * ax + v * nx, l.y - u * ay + v * ny),
+            ));
+        }
+    }
+    let n = a.len() as f64;
+    let (ma, mb) = (a.iter().sum::<f64>() / n, b.iter().sum::<f64>() / n);
+    let (mut ab, mut aa, mut bb) = (0.0, 0.0, 0.0);
+    for (x, y) in a.iter().zip(&b) {
+        ab += (x - ma) * (y - mb);
+        aa += (x - ma) * (x - ma);
+        bb += (y - mb) * (y - mb);
+    }
+    if aa <= 0.0 || bb <= 0.0 {
+        return 0.0;
+    }
+    ab / (aa * bb).sqrt()
+}
+
 /// Re-weights candidates: one with another strong candidate just below it is probably a
 /// brow above its eye (brows are as dark as eyes, and always above them); one inside a box
 /// of the eye cascade is probably an eye; one with whites brighter than the face's skin on
@@ -163,6 +241,13 @@ pub fn pupils(
         rank(&right, face, eye_boxes, cfg, gray, skin_luma),
         rank(&left, face, eye_boxes, cfg, gray, skin_luma),
     );
+    let reach = cfg.mirror_patch.0.max(cfg.mirror_patch.1) * face.w;
+    let pattern = shading_free(
+        gray,
+        (ax - reach, ay - reach, bx + reach, by + reach),
+        sigma / 2.0,
+        cfg.mirror_shading * face.w,
+    );
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
         for l in &left {
@@ -178,8 +263,16 @@ pub fn pupils(
             // drawn from the eyes' own Haar features): a pair much closer or wider than
             // that is an eye and a shadow beside the nose, or an eye and a brow end.
             let gap = (dx / face.w - cfg.pupil_gap).abs();
-            let penalty =
-                (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w + cfg.gap_cost * gap;
+            // A face is nearly mirror-symmetric: a pair whose surroundings are not mirror
+            // images (an iris and the other eye's corner) costs.
+            let mirror = if cfg.mirror_cost > 0.0 {
+                cfg.mirror_cost * (1.0 - mirror_similarity(&pattern, face, r.at, l.at, cfg)) / 2.0
+            } else {
+                0.0
+            };
+            let penalty = (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w
+                + cfg.gap_cost * gap
+                + mirror;
             let score = (r.response + l.response) * (1.0 - penalty).max(0.0);
             if best.is_none_or(|(b, _, _)| score > b) {
                 best = Some((score, *r, *l));
@@ -343,6 +436,8 @@ mod tests {
     fn a_dark_shadow_beside_the_nose_loses_to_a_faint_eye_at_the_right_distance() {
         // A pale (blue) right iris at the expected distance, a black shadow between it and
         // the nose: the shadow is the stronger blob but makes an implausibly narrow pair.
+        // Bare discs without whites or lids are no face, so the mirror cost is off: this
+        // checks the spacing cost alone.
         let (w, h) = (200usize, 200usize);
         let gray = discs(
             w,
@@ -350,9 +445,117 @@ mod tests {
             &[(66.0, 80.0, 110.0), (82.0, 80.0, 0.0), (134.0, 80.0, 30.0)],
         );
         let face = test_face();
-        let [r, l] = default_pupils(&gray, &face);
+        let cfg = FrontConfig {
+            mirror_cost: 0.0,
+            ..FrontConfig::default()
+        };
+        let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN).unwrap();
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
+    }
+
+    /// A grey plane with an eye at each of `irises`: a white opening 2 x 20 by 2 x 8 px
+    /// around a dark iris of radius 6 px, and a darker lid line above it.
+    fn eyes_plane(irises: &[(f64, f64)]) -> Plane {
+        let (w, h) = (200usize, 200usize);
+        let mut gray = Plane::filled(w, h, 140.0);
+        for y in 0..h {
+            for x in 0..w {
+                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                for &(cx, cy) in irises {
+                    let (dx, dy) = (px - cx, py - cy);
+                    if (dx / 20.0).powi(2) + (dy / 8.0).powi(2) < 1.0 {
+                        gray.set(x, y, if dx.hypot(dy) < 6.0 { 40.0 } else { 230.0 });
+                    } else if dy > -11.0 && dy < -8.0 && dx.abs() < 20.0 {
+                        gray.set(x, y, 70.0);
+                    }
+                }
+            }
+        }
+        gray
+    }
+
+    /// The whole plane as a window.
+    fn whole(plane: Plane) -> Window {
+        Window {
+            plane,
+            off: (0.0, 0.0),
+        }
+    }
+
+    #[test]
+    fn two_irises_are_mirror_images_and_an_iris_with_the_other_eyes_corner_is_not() {
+        let gray = eyes_plane(&[(70.0, 80.0), (130.0, 80.0)]);
+        let (face, cfg) = (test_face(), FrontConfig::default());
+        let plane = whole(gray.blurred(1.0));
+        let (r, l) = (PixelPoint::new(70.0, 80.0), PixelPoint::new(130.0, 80.0));
+        let pair = mirror_similarity(&plane, &face, r, l, &cfg);
+        assert!(pair > 0.95, "{pair}");
+        // The right iris with the left eye's outer corner, 20 px beyond its iris.
+        let corner = PixelPoint::new(150.0, 80.0);
+        let wrong = mirror_similarity(&plane, &face, r, corner, &cfg);
+        assert!(wrong < 0.5, "{wrong}");
+    }
+
+    #[test]
+    fn a_pair_shifted_onto_an_inner_and_an_outer_corner_loses_to_the_mirror_image_irises() {
+        // Pale irises, and dark blobs (shadows) just beyond the right eye's inner corner and the
+        // left eye's outer corner: that pair has the irises' spacing and height, stronger
+        // blobs, and a face box centred between the two pairs; only its looks differ.
+        let mut gray = eyes_plane(&[(64.0, 80.0), (136.0, 80.0)]);
+        for y in 0..gray.height {
+            for x in 0..gray.width {
+                let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                if (px - 64.0).hypot(py - 80.0) < 6.0 || (px - 136.0).hypot(py - 80.0) < 6.0 {
+                    gray.set(x, y, 110.0);
+                }
+                if (px - 90.0).hypot(py - 80.0) < 6.0 || (px - 162.0).hypot(py - 80.0) < 6.0 {
+                    gray.set(x, y, 100.0);
+                }
+            }
+        }
+        let face = FaceBox {
+            x: 33.0,
+            y: 20.0,
+            w: 160.0,
+            h: 160.0,
+        };
+        // The whites' bonus off, so only the symmetry tells the pairs apart; the brow test
+        // too, as the plane has no brows (the skin below each white would count as an eye
+        // below a brow).
+        let cfg = FrontConfig {
+            sclera_bonus: 0.0,
+            brow_penalty: 1.0,
+            ..FrontConfig::default()
+        };
+        let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN).unwrap();
+        assert!(r.0.distance(PixelPoint::new(64.0, 80.0)) < 2.0, "{r:?}");
+        assert!(l.0.distance(PixelPoint::new(136.0, 80.0)) < 2.0, "{l:?}");
+        let blind = FrontConfig {
+            mirror_cost: 0.0,
+            ..cfg
+        };
+        let [r, _] = pupils(&gray, &face, &blind, [None, None], &[], SKIN).unwrap();
+        assert!(r.0.distance(PixelPoint::new(90.0, 80.0)) < 2.0, "{r:?}");
+    }
+
+    #[test]
+    fn a_shading_gradient_across_the_face_does_not_break_the_mirror_match() {
+        // Light from the image's left: brightness falls from 1.3x to 0.4x across the face.
+        let mut gray = eyes_plane(&[(70.0, 80.0), (130.0, 80.0)]);
+        for y in 0..gray.height {
+            for x in 0..gray.width {
+                let gain = 1.3 - 0.9 * x as f64 / gray.width as f64;
+                let v = f64::from(gray.at(x as i64, y as i64)) * gain;
+                gray.set(x, y, v as f32);
+            }
+        }
+        let (face, cfg) = (test_face(), FrontConfig::default());
+        let (r, l) = (PixelPoint::new(70.0, 80.0), PixelPoint::new(130.0, 80.0));
+        let area = (0.0, 0.0, 200.0, 200.0);
+        let flat = shading_free(&gray, area, 1.0, cfg.mirror_shading * face.w);
+        let pair = mirror_similarity(&flat, &face, r, l, &cfg);
+        assert!(pair > 0.9, "{pair}");
     }
 
     #[test]

@@ -55,7 +55,11 @@ pub struct FrontConfig {
     pub eye_rows: (f64, f64),
     /// Columns of the box searched for pupils (fractions of its width).
     pub eye_cols: (f64, f64),
-    /// Pupil candidates kept per side.
+    /// Pupil candidates kept per side, strongest first. 8 rather than 5 since the pair's
+    /// mirror symmetry ([`FrontConfig::mirror_cost`]) rejects most wrong pairs: on harshly
+    /// lit faces a light iris in a shaded socket was not among the five strongest blobs
+    /// (synth hard seed 1 s0190). Tuning seeds: hard failures 10 -> 9 of 800, clean seed 5
+    /// 1 -> 0 of 200 (with the mirror cost); alone, without it, 16 -> 18.
     pub candidates: usize,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
@@ -98,6 +102,26 @@ pub struct FrontConfig {
     pub tilt_cost: f64,
     /// Score lost per box width the pupils' midpoint is off the box centre.
     pub centre_cost: f64,
+    /// Score lost by a pupil pair whose surroundings are not mirror images of each other:
+    /// this times (1 - correlation) / 2, so an uncorrelated pair loses 0.375 and a pair
+    /// of an iris and the other eye's corner (correlation below 0) more. A face is nearly
+    /// mirror-symmetric; the pair's other costs only weigh its geometry, and on harshly lit
+    /// faces an eye's inner corner with a socket shadow beside the nose, or an iris with
+    /// the other eye's outer corner, has a plausible geometry and stronger blobs. Synth hard
+    /// tuning seeds 1, 3, 5, 7, 42 (800 subjects, with [`FrontConfig::mirror_shading`] and
+    /// 8 candidates): failures at 0.08 16 -> 9; 0.5 gave 11 (5 or 8 candidates), 1.0 gave
+    /// 12 (5 candidates). Clean seeds 1 and 5: 1 -> 0 failures of 200 each.
+    pub mirror_cost: f64,
+    /// Half-width and half-height (box widths) of the patches compared for mirror
+    /// symmetry: ~18 x 9 mm around each pupil, the eye opening with its corners and lids
+    /// (an eye is ~30 mm wide) but not the brow or the nose's side.
+    pub mirror_patch: (f64, f64),
+    /// Scale (box widths, ~15 mm) of the local mean the patches are divided by before they
+    /// are compared: light falls on a face multiplicatively, so a shading gradient across a
+    /// patch, which mirroring turns into the opposite gradient, is removed while the eye's
+    /// own pattern (dark iris between bright whites, dark lid margins) is kept. Without it,
+    /// the side-lit eyes of synth hard seed 1 s0071 correlated at -0.35.
+    pub mirror_shading: f64,
     /// Half-step of edge measurements (iod): ~3 mm, the blur of an eyelid margin.
     pub edge_half: f64,
     /// Search range of the canthi and cheilia, as fractions of their prior distance.
@@ -217,7 +241,7 @@ impl Default for FrontConfig {
             surround_ratio: 3.0,
             eye_rows: (0.2, 0.55),
             eye_cols: (0.1, 0.9),
-            candidates: 5,
+            candidates: 8,
             blob_half: 8.0,
             stack_ratio: 0.3,
             stack_dx: 0.15,
@@ -231,6 +255,9 @@ impl Default for FrontConfig {
             gap_cost: 3.0,
             tilt_cost: 2.0,
             centre_cost: 2.0,
+            mirror_cost: 0.75,
+            mirror_patch: (0.12, 0.06),
+            mirror_shading: 0.1,
             edge_half: 0.03,
             corner_range: (0.5, 1.5),
             corner_spread: 0.35,
