@@ -101,6 +101,14 @@ pub struct DetectConfig {
     /// with the area, and at 480 px a face filling a tenth of the frame is still 48 px,
     /// twice the cascade's window.
     pub cascade_long_side: u32,
+    /// Long side of the copy the face search is repeated on when no face found on the
+    /// [`DetectConfig::cascade_long_side`] copy was confirmed by the eye cascade; the
+    /// working copy's size by default. At 480 px the eyes of a face in hard side light can
+    /// be too few pixels for the eye cascade, and the unconfirmed box taken then may be a
+    /// pattern in the backdrop (hard seed 20261221 s0121: a box in a mottled backdrop,
+    /// NME 1.59; found and confirmed at 800 px). Only such photos pay for the second
+    /// search. 0 turns it off.
+    pub confirm_long_side: u32,
     /// Width the face box is scaled to for measuring the features, pixels: ~4 px per
     /// millimetre of face, so an eye is ~100 px wide.
     pub face_width: f64,
@@ -120,6 +128,7 @@ impl Default for DetectConfig {
         Self {
             working_long_side: 800,
             cascade_long_side: 480,
+            confirm_long_side: 800,
             face_width: 400.0,
             crop_margin: 0.5,
             front: front::FrontConfig::default(),
@@ -156,6 +165,30 @@ fn to_working(
         .collect()
 }
 
+/// Whether the first face of `f` was confirmed by the eye cascade.
+fn confirmed(f: &face::Faces) -> bool {
+    f.eyes.first().is_some_and(|e| !e.is_empty())
+}
+
+/// The faces of `img` found on a [`DetectConfig::cascade_long_side`] copy, searched again
+/// on a [`DetectConfig::confirm_long_side`] copy when none was confirmed there; with the
+/// factor from that copy's pixels to `img`'s.
+///
+/// # Errors
+/// OpenCV failures, or no face cascade installed.
+fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::Faces, f64)> {
+    let (small, factor) = working_copy(img, cfg.cascade_long_side);
+    let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
+    if !confirmed(&faces) && factor > 1.0 && cfg.confirm_long_side > cfg.cascade_long_side {
+        let (larger, larger_factor) = working_copy(img, cfg.confirm_long_side);
+        let again = face::find_faces(&plane::Plane::luma(&larger), photo, &cfg.front.face)?;
+        if confirmed(&again) {
+            return Ok((again, larger_factor));
+        }
+    }
+    Ok((faces, factor))
+}
+
 /// Detects the front points of a full-size photo; positions in its pixels. The face is
 /// found on the working copy, then the features are measured on a crop around it taken from
 /// the full-size photo and scaled so the face box is [`DetectConfig::face_width`] pixels
@@ -171,8 +204,7 @@ pub fn detect_front_photo(
     cfg: &DetectConfig,
 ) -> Result<ViewDetection> {
     // The cascade runs on a smaller copy still: the box only seeds the crop below.
-    let (small, factor) = working_copy(img, cfg.cascade_long_side);
-    let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
+    let (faces, factor) = faces_in(img, photo, cfg)?;
     let Some(b) = faces.boxes.first().copied() else {
         return Err(Error::NoFace(photo.to_path_buf()));
     };
@@ -511,5 +543,23 @@ mod tests {
         std::fs::write(&photo, b"x").unwrap();
         let name = image_name(&photo, &dir.path().join("out/landmarks.json"));
         assert_eq!(name, "../photos/front.jpg");
+    }
+
+    #[test]
+    fn a_face_the_small_copy_cannot_confirm_is_searched_again_at_the_working_size() {
+        // At 100 px the sample's eyes are a few pixels, too few for the eye cascade, so
+        // the face found there is not confirmed; at 800 px it is.
+        let photo = crate::sample::sample_dir().join("front.png");
+        let img = crate::photo::load_photo(&photo).unwrap();
+        let cfg = |confirm| DetectConfig {
+            cascade_long_side: 100,
+            confirm_long_side: confirm,
+            ..DetectConfig::default()
+        };
+        let (once, small) = faces_in(&img, &photo, &cfg(0)).unwrap();
+        assert!(!once.boxes.is_empty() && !confirmed(&once));
+        let (again, factor) = faces_in(&img, &photo, &cfg(800)).unwrap();
+        assert!(confirmed(&again));
+        assert!(factor < small, "{factor} {small}");
     }
 }
