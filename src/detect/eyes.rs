@@ -241,13 +241,16 @@ pub fn pupils(
         rank(&right, face, eye_boxes, cfg, gray, skin_luma),
         rank(&left, face, eye_boxes, cfg, gray, skin_luma),
     );
+    // The shading-free pattern the mirror cost compares; not made when that cost is off.
     let reach = cfg.mirror_patch.0.max(cfg.mirror_patch.1) * face.w;
-    let pattern = shading_free(
-        gray,
-        (ax - reach, ay - reach, bx + reach, by + reach),
-        sigma / 2.0,
-        cfg.mirror_shading * face.w,
-    );
+    let pattern = (cfg.mirror_cost > 0.0).then(|| {
+        shading_free(
+            gray,
+            (ax - reach, ay - reach, bx + reach, by + reach),
+            sigma / 2.0,
+            cfg.mirror_shading * face.w,
+        )
+    });
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
         for l in &left {
@@ -265,11 +268,9 @@ pub fn pupils(
             let gap = (dx / face.w - cfg.pupil_gap).abs();
             // A face is nearly mirror-symmetric: a pair whose surroundings are not mirror
             // images (an iris and the other eye's corner) costs.
-            let mirror = if cfg.mirror_cost > 0.0 {
-                cfg.mirror_cost * (1.0 - mirror_similarity(&pattern, face, r.at, l.at, cfg)) / 2.0
-            } else {
-                0.0
-            };
+            let mirror = pattern.as_ref().map_or(0.0, |p| {
+                cfg.mirror_cost * (1.0 - mirror_similarity(p, face, r.at, l.at, cfg)) / 2.0
+            });
             let penalty = (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w
                 + cfg.gap_cost * gap
                 + mirror;

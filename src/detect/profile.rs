@@ -747,19 +747,17 @@ fn detrended(o: &[Option<f64>], n_y: usize, prn_y: usize, cfg: &ProfileConfig) -
 /// A row found on the profile and its depth (how far the curve turned back), pixels.
 type RowDepth = (usize, f64);
 
-/// The nasion and glabella above the nose tip: the first hollow going up whose following
-/// bump rises by at least [`ProfileConfig::brow_rise`] of the hollow's depth below the tip
-/// (a hump on the nasal dorsum makes a shallow hollow and a small rise; the brow rises
-/// well above the nasion); the first hollow when none qualifies.
-fn nasion_and_glabella(
+/// The hollows a walk up the curve from the nose tip visits, lowest first, each with the
+/// brow bump above it: at most [`ProfileConfig::nasion_tries`], each walk going on from
+/// the next bump up, however far.
+fn hollows_above_tip(
     o: &[Option<f64>],
     prn_y: usize,
     hyst: f64,
     long: usize,
     cfg: &ProfileConfig,
-) -> Option<(usize, f64, Option<RowDepth>)> {
-    let tip = o.get(prn_y).copied().flatten()?;
-    let mut first = None;
+) -> Vec<(usize, f64, Option<RowDepth>)> {
+    let mut out = Vec::new();
     let mut from = prn_y;
     for _ in 0..cfg.nasion_tries {
         let Some((n_y, d)) = walk(o, from, -1, Extremum::Hollow, hyst, long) else {
@@ -767,30 +765,43 @@ fn nasion_and_glabella(
         };
         let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
         let g = walk(o, n_y, -1, Extremum::Bump, hyst, reach.max(1));
-        let depth = o[n_y].map_or(0.0, |v| tip - v);
-        if first.is_none() {
-            first = Some((n_y, d, g));
-        }
-        if let Some((g_y, rise)) = g {
-            if rise >= cfg.brow_rise * depth {
-                return Some((n_y, d, Some((g_y, rise))));
-            }
-        }
-        // Not the nasion: go on from the next bump up, however far.
+        out.push((n_y, d, g));
         match walk(o, n_y, -1, Extremum::Bump, hyst, long) {
             Some((b_y, _)) => from = b_y,
             None => break,
         }
     }
-    first
+    out
 }
 
-/// Every nasion the walk of [`nasion_and_glabella`] visits going up from the nose tip (at
-/// most [`ProfileConfig::nasion_tries`] hollows, each with the brow bump above it), the one
-/// that walk picks first. Each is read through to a whole chain and the chain that best keeps a
-/// face's proportions wins: a hump on the dorsum whose next bump rises enough passes the
-/// brow test, and a forehead sloping back from a hidden glabella fails it, and either way the
-/// nose length, which scales the whole lower chain, is then wrong.
+/// Of `hollows` (from [`hollows_above_tip`]), the nasion and glabella: the first whose
+/// following bump rises by at least [`ProfileConfig::brow_rise`] of the hollow's depth below
+/// the tip (a hump on the nasal dorsum makes a shallow hollow and a small rise; the brow
+/// rises well above the nasion); the first hollow when none qualifies; `None` without a
+/// nose tip on the curve.
+fn brow_tested(
+    hollows: &[(usize, f64, Option<RowDepth>)],
+    o: &[Option<f64>],
+    prn_y: usize,
+    cfg: &ProfileConfig,
+) -> Option<(usize, f64, Option<RowDepth>)> {
+    let tip = o.get(prn_y).copied().flatten()?;
+    let passes = |&&(n_y, _, g): &&(usize, f64, Option<RowDepth>)| {
+        let depth = o[n_y].map_or(0.0, |v| tip - v);
+        g.is_some_and(|(_, rise)| rise >= cfg.brow_rise * depth)
+    };
+    hollows
+        .iter()
+        .find(passes)
+        .or_else(|| hollows.first())
+        .copied()
+}
+
+/// Every nasion the walk up from the nose tip visits ([`hollows_above_tip`]), the one
+/// [`brow_tested`] picks first. Each is read through to a whole chain and the chain that
+/// best keeps a face's proportions wins: a hump on the dorsum whose next bump rises enough
+/// passes the brow test, and a forehead sloping back from a hidden glabella fails it, and
+/// either way the nose length, which scales the whole lower chain, is then wrong.
 fn nasion_options(
     o: &[Option<f64>],
     prn_y: usize,
@@ -798,23 +809,11 @@ fn nasion_options(
     long: usize,
     cfg: &ProfileConfig,
 ) -> Vec<(usize, f64, Option<RowDepth>)> {
-    let mut out: Vec<(usize, f64, Option<RowDepth>)> =
-        nasion_and_glabella(o, prn_y, hyst, long, cfg)
-            .into_iter()
-            .collect();
-    let mut from = prn_y;
-    for _ in 0..cfg.nasion_tries {
-        let Some((n_y, d)) = walk(o, from, -1, Extremum::Hollow, hyst, long) else {
-            break;
-        };
-        let reach = ((prn_y - n_y) as f64 * cfg.glabella_reach) as usize;
-        let g = walk(o, n_y, -1, Extremum::Bump, hyst, reach.max(1));
-        if out.iter().all(|(y, ..)| *y != n_y) {
-            out.push((n_y, d, g));
-        }
-        match walk(o, n_y, -1, Extremum::Bump, hyst, long) {
-            Some((b_y, _)) => from = b_y,
-            None => break,
+    let hollows = hollows_above_tip(o, prn_y, hyst, long, cfg);
+    let mut out: Vec<_> = brow_tested(&hollows, o, prn_y, cfg).into_iter().collect();
+    for h in hollows {
+        if out.iter().all(|(y, ..)| *y != h.0) {
+            out.push(h);
         }
     }
     out
@@ -2177,7 +2176,8 @@ mod tests {
             })
             .collect();
         let cfg = ProfileConfig::default();
-        let first = nasion_and_glabella(&o, 200, 1.0, o.len(), &cfg).unwrap();
+        let hollows = hollows_above_tip(&o, 200, 1.0, o.len(), &cfg);
+        let first = brow_tested(&hollows, &o, 200, &cfg).unwrap();
         assert_eq!(first.0, 170);
         let rows: Vec<usize> = nasion_options(&o, 200, 1.0, o.len(), &cfg)
             .iter()
