@@ -210,6 +210,29 @@ fn rank(
         .collect()
 }
 
+/// The centres and widths of the eye-cascade boxes whose centre lies on `side` of the
+/// face (the subject's right is the image's left half of the box).
+fn eye_centres(eye_boxes: &[FaceBox], face: &FaceBox, side: Side) -> Vec<(PixelPoint, f64)> {
+    let mid = face.x + face.w / 2.0;
+    eye_boxes
+        .iter()
+        .map(|e| (PixelPoint::new(e.x + e.w / 2.0, e.y + e.h / 2.0), e.w))
+        .filter(|(c, _)| (c.x < mid) == (side == Side::Right))
+        .collect()
+}
+
+/// What a pupil at `p` loses for its distance from the nearest of its side's eye boxes
+/// (`centres` from [`eye_centres`]): [`FrontConfig::eye_box_cost`] per box width beyond
+/// [`FrontConfig::eye_box_free`], counted up to [`FrontConfig::eye_box_cap`]; nothing when
+/// the cascade found no eye on that side.
+fn eye_box_cost(p: PixelPoint, centres: &[(PixelPoint, f64)], cfg: &FrontConfig) -> f64 {
+    centres
+        .iter()
+        .map(|(c, w)| p.distance(*c) / w.max(f64::MIN_POSITIVE) - cfg.eye_box_free)
+        .reduce(f64::min)
+        .map_or(0.0, |d| d.clamp(0.0, cfg.eye_box_cap) * cfg.eye_box_cost)
+}
+
 /// The pupils, subject's right (image left) first, with confidences; `None` when the face
 /// box holds no pair of dark blobs.
 pub fn pupils(
@@ -251,6 +274,10 @@ pub fn pupils(
             cfg.mirror_shading * face.w,
         )
     });
+    let (right_boxes, left_boxes) = (
+        eye_centres(eye_boxes, face, Side::Right),
+        eye_centres(eye_boxes, face, Side::Left),
+    );
     let mut best: Option<(f64, Blob, Blob)> = None;
     for r in &right {
         for l in &left {
@@ -273,7 +300,9 @@ pub fn pupils(
             });
             let penalty = (cfg.tilt_cost * dy + cfg.centre_cost * centre) / face.w
                 + cfg.gap_cost * gap
-                + mirror;
+                + mirror
+                + eye_box_cost(r.at, &right_boxes, cfg)
+                + eye_box_cost(l.at, &left_boxes, cfg);
             let score = (r.response + l.response) * (1.0 - penalty).max(0.0);
             if best.is_none_or(|(b, _, _)| score > b) {
                 best = Some((score, *r, *l));
@@ -453,6 +482,90 @@ mod tests {
         let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN).unwrap();
         assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
         assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
+    }
+
+    #[test]
+    fn a_stronger_blob_beyond_the_eye_box_loses_to_the_faint_iris_at_its_centre() {
+        // A faint left iris (a shaded eye) and a black shadow just beyond its eye box:
+        // without the box's distance cost the shadow wins even though the iris is in the
+        // box (and gets its bonus); with it, the iris at the box's centre wins. The pair's
+        // other costs are off, so only the eye boxes tell the two apart.
+        let (w, h) = (200usize, 200usize);
+        let (right, left, shadow) = ((66.0, 80.0), (134.0, 80.0), (155.0, 80.0));
+        let gray = discs(
+            w,
+            h,
+            &[
+                (right.0, right.1, 30.0),
+                (left.0, left.1, 180.0),
+                (shadow.0, shadow.1, 0.0),
+            ],
+        );
+        let face = test_face();
+        let eye_box = |(x, y): (f64, f64)| FaceBox {
+            x: x - 18.0,
+            y: y - 18.0,
+            w: 36.0,
+            h: 36.0,
+        };
+        let boxes = [eye_box(right), eye_box(left)];
+        let cfg = FrontConfig {
+            mirror_cost: 0.0,
+            gap_cost: 0.0,
+            centre_cost: 0.0,
+            ..FrontConfig::default()
+        };
+        let no_cost = FrontConfig {
+            eye_box_cost: 0.0,
+            ..cfg.clone()
+        };
+        let at = |c: &FrontConfig| pupils(&gray, &face, c, [None, None], &boxes, SKIN).unwrap();
+        let [_, l] = at(&no_cost);
+        assert!(
+            l.0.distance(PixelPoint::new(shadow.0, shadow.1)) < 2.0,
+            "{l:?}"
+        );
+        let [r, l] = at(&cfg);
+        assert!(
+            r.0.distance(PixelPoint::new(right.0, right.1)) < 2.0,
+            "{r:?}"
+        );
+        assert!(l.0.distance(PixelPoint::new(left.0, left.1)) < 2.0, "{l:?}");
+    }
+
+    #[test]
+    fn a_side_without_an_eye_box_costs_nothing_and_the_nearest_box_counts() {
+        let cfg = FrontConfig::default();
+        let p = PixelPoint::new(100.0, 50.0);
+        assert_eq!(eye_box_cost(p, &[], &cfg), 0.0);
+        let near = (PixelPoint::new(100.0, 52.0), 40.0);
+        let far = (PixelPoint::new(160.0, 50.0), 40.0);
+        assert_eq!(eye_box_cost(p, &[far, near], &cfg), 0.0);
+        // 1.5 box widths away, counted only up to the cap.
+        let capped = eye_box_cost(p, &[far], &cfg);
+        assert!(
+            (capped - cfg.eye_box_cap * cfg.eye_box_cost).abs() < 1e-12,
+            "{capped}"
+        );
+        let face = test_face();
+        let boxes = [
+            FaceBox {
+                x: 40.0,
+                y: 60.0,
+                w: 40.0,
+                h: 40.0,
+            },
+            FaceBox {
+                x: 120.0,
+                y: 60.0,
+                w: 40.0,
+                h: 40.0,
+            },
+        ];
+        let right = eye_centres(&boxes, &face, Side::Right);
+        let left = eye_centres(&boxes, &face, Side::Left);
+        assert_eq!(right, vec![(PixelPoint::new(60.0, 80.0), 40.0)]);
+        assert_eq!(left, vec![(PixelPoint::new(140.0, 80.0), 40.0)]);
     }
 
     /// A grey plane with an eye at each of `irises`: a white opening 2 x 20 by 2 x 8 px

@@ -429,6 +429,8 @@ fn refine(
 
 /// Eye boxes inside the upper part of `face` found by OpenCV's eye cascade (the variant
 /// trained to work with and without glasses); empty when the cascade is not installed.
+/// When the whole face gives boxes in one half only, the other half is searched again on
+/// its own (see [`eyes_between`]): a face lit from one side keeps its shaded eye.
 ///
 /// # Errors
 /// [`Error::OpenCv`] when OpenCV fails.
@@ -436,27 +438,62 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
     let Some(path) = find_cascade(cfg, &cfg.eye_cascade) else {
         return Ok(Vec::new());
     };
+    let mut boxes = eyes_between(gray, face, cfg, &path, (face.x, face.x + face.w))?;
+    if boxes.is_empty() {
+        return Ok(boxes);
+    }
+    // A face lit from one side: one histogram for the whole face leaves the shaded eye too
+    // dark for the cascade. A half of the face without an eye box is searched again with
+    // its own histogram, only once the face has one eye, so no new face is confirmed by
+    // it. On synth hard seeds 1 and 7 the faces with one eye box fell from 90 to 67 of
+    // 300, and hard seed 5 s0189 kept its shaded eye (front NME 0.19 -> 0.03).
+    let mid = face.x + face.w / 2.0;
+    for image_left in [true, false] {
+        let in_half = |b: &FaceBox| (b.x + b.w / 2.0 < mid) == image_left;
+        if boxes.iter().any(in_half) {
+            continue;
+        }
+        let span = if image_left {
+            (face.x, mid + HALF_OVERLAP * face.w)
+        } else {
+            (mid - HALF_OVERLAP * face.w, face.x + face.w)
+        };
+        let found = eyes_between(gray, face, cfg, &path, span)?;
+        boxes.extend(found.into_iter().filter(|b| in_half(b)));
+    }
+    Ok(boxes)
+}
+
+/// The eye cascade's boxes in the columns `span` (x0, x1) of the upper part of `face`,
+/// that part's histogram equalised on its own.
+///
+/// # Errors
+/// [`Error::OpenCv`] when OpenCV fails.
+fn eyes_between(
+    gray: &Plane,
+    face: &FaceBox,
+    cfg: &FaceConfig,
+    path: &Path,
+    span: (f64, f64),
+) -> Result<Vec<FaceBox>> {
     // Only the upper part of the face, scaled so the face is `eye_face_width` wide: the
     // cascade's cost grows with the area and the number of scales searched.
     let (win, off) = gray.window(
-        face.x,
+        span.0,
         face.y + face.h * EYE_ROWS.0,
-        face.x + face.w,
+        span.1,
         face.y + face.h * EYE_ROWS.1,
     );
     let shrink = (face.w / cfg.eye_face_width).max(1.0);
     let mat = equalised(&reduced(&to_mat8(&win)?, shrink)?)?;
     let width = face.w / shrink;
-    cascade_boxes(
-        &path,
-        &mat,
-        cfg,
-        cfg.scale_factor,
-        (width * cfg.min_eye_fraction, width * MAX_EYE_FRACTION),
-        shrink,
-        off,
-    )
+    let sizes = (width * cfg.min_eye_fraction, width * MAX_EYE_FRACTION);
+    cascade_boxes(path, &mat, cfg, cfg.scale_factor, sizes, shrink, off)
 }
+
+/// How far past the face box's middle a half searched on its own reaches, box widths: an
+/// eye box is ~0.25 wide, so an inner eye corner near the middle still fits.
+const HALF_OVERLAP: f64 = 0.1;
 
 /// Largest eye box searched, as a fraction of the face box width: an eye cascade box is
 /// ~0.25 of it; half the face is a brow-and-eye patch or a nose, never one eye.
@@ -611,6 +648,45 @@ impl SkinModel {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_eye_the_whole_face_search_misses_is_found_by_searching_its_half_alone() {
+        // The sample's front with the image's right half in shade: equalised together, the
+        // cascade finds the eye of one half only (here the shaded one); searched on its
+        // own, the other half gives its eye back.
+        let img = image::open(crate::sample::sample_dir().join("front.png"))
+            .unwrap()
+            .to_rgb8();
+        let mut gray = Plane::luma(&img);
+        let cfg = FaceConfig::default();
+        let faces = find_faces(&gray, Path::new("front.png"), &cfg).unwrap();
+        let face = faces.boxes[0];
+        let mid = face.x + face.w / 2.0;
+        for y in 0..gray.height {
+            for x in 0..gray.width {
+                if x as f64 > mid {
+                    let v = gray.at(x as i64, y as i64);
+                    gray.set(x, y, v * SHADE);
+                }
+            }
+        }
+        let path = find_cascade(&cfg, &cfg.eye_cascade).unwrap();
+        let halves = |boxes: &[FaceBox]| {
+            let right = boxes.iter().filter(|b| b.x + b.w / 2.0 > mid).count();
+            (boxes.len() - right, right)
+        };
+        let whole = eyes_between(&gray, &face, &cfg, &path, (face.x, face.x + face.w)).unwrap();
+        let (l, r) = halves(&whole);
+        assert!((l == 0) != (r == 0), "one half without an eye: {whole:?}");
+        let eyes = find_eyes(&gray, &face, &cfg).unwrap();
+        let (l, r) = halves(&eyes);
+        assert!(l > 0 && r > 0, "{eyes:?}");
+    }
+
+    /// The shaded half's share of the light in the test above: at 0.4 the sample's whole
+    /// upper face, equalised as one, gives the cascade one eye only (at 0.25 and 0.15 it
+    /// gave both, so the half search would not be exercised).
+    const SHADE: f32 = 0.4;
 
     #[test]
     fn a_plain_wall_has_no_face() {

@@ -73,6 +73,23 @@ pub struct FrontConfig {
     pub brow_penalty: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
+    /// Score lost per eye-box width a pupil lies beyond [`FrontConfig::eye_box_free`] from
+    /// the centre of the nearest eye-cascade box on its side of the face (none there: no
+    /// cost), counted up to [`FrontConfig::eye_box_cap`]. The eye cascade centres its box
+    /// on the eye: on synth hard tuning seeds 1, 3, 5, 7, 42 and 20261221 (1200 subjects) a
+    /// true pupil lay a median 0.05 box widths from its side's box centre, 0.15 at the 99th
+    /// percentile, while the shadow beside the nose that a shaded eye lost to lay at the
+    /// box's edge (~0.5). Failures at 0.08 there 16 -> 10 (with the whole pupil change of
+    /// this field, the half-face eye search and [`FrontConfig::mirror_cost`] 0.5: 16 -> 7);
+    /// 2.0 with a free 0.15 and cap 0.5 gave the same; clean sets and the real photos
+    /// unchanged.
+    pub eye_box_cost: f64,
+    /// Distance from an eye box's centre that costs nothing, box widths: ~the 90th
+    /// percentile of the true pupils' distance (0.11) above.
+    pub eye_box_free: f64,
+    /// Most distance counted, box widths: a box further off is on something else (a brow,
+    /// a nostril), so a pupil away from it loses at most `eye_box_cost` x 0.6.
+    pub eye_box_cap: f64,
     /// Response gained by a candidate with whites on both sides: at most 1 + this, half
     /// of it when the whites are `gray_half` grey levels brighter than the skin's mean.
     /// Synth tuning seeds 1 and 5 (clean, 200 each): failures at 0.08 1.5% -> 0.5% both
@@ -110,7 +127,10 @@ pub struct FrontConfig {
     /// the other eye's outer corner, has a plausible geometry and stronger blobs. Synth hard
     /// tuning seeds 1, 3, 5, 7, 42 (800 subjects, with [`FrontConfig::mirror_shading`] and
     /// 8 candidates): failures at 0.08 16 -> 9; 0.5 gave 11 (5 or 8 candidates), 1.0 gave
-    /// 12 (5 candidates). Clean seeds 1 and 5: 1 -> 0 failures of 200 each.
+    /// 12 (5 candidates). Clean seeds 1 and 5: 1 -> 0 failures of 200 each. 0.75 until
+    /// [`FrontConfig::eye_box_cost`] came: with it, 0.75 / 0.5 / 0.35 gave 9 / 7 / 8
+    /// failures on its 1200 hard tuning subjects (in the remaining ones the true, one-side
+    /// shaded pair correlated below 0.1).
     pub mirror_cost: f64,
     /// Half-width and half-height (box widths) of the patches compared for mirror
     /// symmetry: ~18 x 9 mm around each pupil, the eye opening with its corners and lids
@@ -248,6 +268,9 @@ impl Default for FrontConfig {
             stack_dy: (0.04, 0.16),
             brow_penalty: 0.4,
             eye_box_bonus: 1.5,
+            eye_box_cost: 1.0,
+            eye_box_free: 0.1,
+            eye_box_cap: 0.7,
             sclera_bonus: 2.0,
             sclera_reach: (0.05, 0.09),
             min_pupil_gap: 0.3,
@@ -255,7 +278,7 @@ impl Default for FrontConfig {
             gap_cost: 3.0,
             tilt_cost: 2.0,
             centre_cost: 2.0,
-            mirror_cost: 0.75,
+            mirror_cost: 0.5,
             mirror_patch: (0.12, 0.06),
             mirror_shading: 0.1,
             edge_half: 0.03,
