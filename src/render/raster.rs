@@ -15,7 +15,11 @@
 //! weights recomputed from the triangle's set-up (the depth pass steps them along each row
 //! span from an exact value at its start). The per-triangle set-up (vertices, inverse area,
 //! per-sample weight steps, edge slopes, culling) is made once per render, and a finished
-//! frame's buffers can be rendered into again ([`render_reusing`]).
+//! frame's buffers can be rendered into again ([`render_reusing`]). At one sample a pixel
+//! the depth pass writes the frame's depths in place, and each row is shaded in runs of
+//! samples of one triangle (or of the background), gathering the triangle's vertex data
+//! once per run; the per-sample arithmetic is the general path's, so the bytes are too (a
+//! test renders both ways).
 
 use super::camera::{Camera, NEAR_MM};
 use crate::error::{Error, Result};
@@ -452,9 +456,10 @@ fn lerp4(raw: &[u8], rows: [usize; 2], cols: [usize; 2], ax: f32, ay: f32) -> [f
 }
 
 /// `x.floor()` without the libm call (x86-64's baseline has no rounding instruction):
-/// exact for |x| < 2^52, which sample coordinates are; NaN gives 0.
+/// exact for |x| < 2^52, which sample coordinates (and the painters' noise lattice
+/// coordinates) are; NaN gives 0.
 #[inline(always)]
-fn floor_fast(x: f64) -> f64 {
+pub(crate) fn floor_fast(x: f64) -> f64 {
     let t = x as i64 as f64;
     if t > x {
         t - 1.0
@@ -507,6 +512,18 @@ pub fn render_reusing(
     camera: &Camera,
     settings: &RenderSettings,
     reuse: Frame,
+) -> Result<Frame> {
+    render_with(meshes, camera, settings, reuse, true)
+}
+
+/// [`render_reusing`], shading one-sample-a-pixel rows in runs of one triangle when
+/// `by_runs` (the fast path) or sample by sample (the general path, for tests).
+fn render_with(
+    meshes: &[Mesh],
+    camera: &Camera,
+    settings: &RenderSettings,
+    reuse: Frame,
+    by_runs: bool,
 ) -> Result<Frame> {
     camera.validate()?;
     validate_settings(settings)?;
@@ -660,6 +677,7 @@ pub fn render_reusing(
                     lights: &lights,
                     prepared: &prepared,
                     background_columns: &background_columns,
+                    by_runs,
                 };
                 job.run(bin, color_out, depth_out, buffers);
             },
@@ -681,6 +699,9 @@ struct Band<'a> {
     prepared: &'a [Prepared<'a>],
     /// Per sample column, an image background's two byte offsets and weight.
     background_columns: &'a [(usize, usize, f32)],
+    /// Shade one-sample-a-pixel rows in runs of samples of one triangle ([`Band::shade_run`]);
+    /// `false` takes the general path sample by sample (tests check both agree).
+    by_runs: bool,
 }
 
 /// The (mesh, triangle) a sample shows after the depth test, meaningful only where the
@@ -688,6 +709,26 @@ struct Band<'a> {
 /// recomputed from the triangle's [`Setup`] when the sample is shaded, which is cheaper
 /// than storing them for every sample overdrawn.
 type HitId = [u32; 2];
+
+/// A triangle's surface as its shading needs it, gathered from its mesh once for a run of
+/// samples that show it ([`Band::triangle_shading`]).
+struct TriangleShading<'a> {
+    setup: &'a Setup,
+    base: BaseColour<'a>,
+    /// The three vertices' normals; `None` for an unlit mesh.
+    normals: Option<[Vector3<f64>; 3]>,
+}
+
+/// A triangle's material at its three vertices.
+#[derive(Clone, Copy)]
+enum BaseColour<'a> {
+    Flat([f32; 3]),
+    Vertex([[u8; 3]; 3]),
+    Textured {
+        texture: &'a RgbImage,
+        uvs: [[f64; 2]; 3],
+    },
+}
 
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
 #[inline(always)]
@@ -770,14 +811,24 @@ impl Band<'_> {
         let sh = self.rows as usize * ss;
         let y0 = self.first_row as usize * ss;
         let SampleBuffers { zbuf, ids } = buffers;
-        zbuf.clear();
-        zbuf.resize(sw * sh, f64::INFINITY);
         // Only the depths are reset: a sample's id is read only where a triangle won its
         // depth test in this band (a finite depth), so stale ids from the job's previous
         // band are never seen, and a band's reset costs half the memory traffic.
         if ids.len() < sw * sh {
             ids.resize(sw * sh, [0, 0]);
         }
+        if ss == 1 && self.by_runs {
+            // One sample a pixel (the synthetic photos): the samples' depths are the
+            // frame's, so the depth pass writes them in place (no band buffer to copy).
+            depth_out.fill(f64::INFINITY);
+            for &(mi, ti) in bin {
+                self.raster_triangle(mi, ti, ids, depth_out, sw, sh, y0);
+            }
+            self.resolve_by_runs(depth_out, ids, color_out);
+            return;
+        }
+        zbuf.clear();
+        zbuf.resize(sw * sh, f64::INFINITY);
         for &(mi, ti) in bin {
             self.raster_triangle(mi, ti, ids, zbuf, sw, sh, y0);
         }
@@ -786,39 +837,8 @@ impl Band<'_> {
         // then the box average of each pixel's samples.
         let n = (ss * ss) as f32;
         let width = self.width as usize;
-        let mut background_rows = [(0usize, 0usize, 0f32); MAX_SUPERSAMPLE as usize];
         for row in 0..self.rows as usize {
-            if let Background::Image(img) = &self.settings.background {
-                let ky = f64::from(img.height()) / f64::from(self.height);
-                let stride = img.width() as usize * 3;
-                for (sy, taps) in background_rows.iter_mut().take(ss).enumerate() {
-                    let y = ((y0 + row * ss + sy) as f64 + 0.5) / f64::from(self.ss) * ky;
-                    let (a, b, t) = lerp_taps(y, i64::from(img.height()));
-                    *taps = (a * stride, b * stride, t);
-                }
-            }
-            if ss == 1 {
-                // One sample a pixel (the synthetic photos): no averaging to do.
-                let (zrow, idrow) = (&zbuf[row * sw..][..sw], &ids[row * sw..][..sw]);
-                let py = (y0 + row) as f64 + 0.5;
-                let out = &mut color_out[row * width * 3..][..width * 3];
-                for (col, (px_out, (&z, &[mi, ti]))) in out
-                    .chunks_exact_mut(3)
-                    .zip(zrow.iter().zip(idrow))
-                    .enumerate()
-                {
-                    let c = if z == f64::INFINITY {
-                        self.background(col, background_rows[0])
-                    } else {
-                        self.shade_sample(mi, ti, col as f64 + 0.5, py)
-                    };
-                    for (o, c) in px_out.iter_mut().zip(c) {
-                        *o = to_byte(c);
-                    }
-                }
-                depth_out[row * width..][..width].copy_from_slice(zrow);
-                continue;
-            }
+            let background_rows = self.background_rows(row);
             for col in 0..width {
                 let mut sum = [0f32; 3];
                 let mut near = f64::INFINITY;
@@ -850,6 +870,55 @@ impl Band<'_> {
         }
     }
 
+    /// An image background's vertical taps (top and bottom byte offsets, weight) for each
+    /// sample row of the band's output row `row`.
+    fn background_rows(&self, row: usize) -> [(usize, usize, f32); MAX_SUPERSAMPLE as usize] {
+        let mut taps = [(0usize, 0usize, 0f32); MAX_SUPERSAMPLE as usize];
+        if let Background::Image(img) = &self.settings.background {
+            let ss = self.ss as usize;
+            let y0 = self.first_row as usize * ss;
+            let ky = f64::from(img.height()) / f64::from(self.height);
+            let stride = img.width() as usize * 3;
+            for (sy, t) in taps.iter_mut().take(ss).enumerate() {
+                let y = ((y0 + row * ss + sy) as f64 + 0.5) / f64::from(self.ss) * ky;
+                let (a, b, w) = lerp_taps(y, i64::from(img.height()));
+                *t = (a * stride, b * stride, w);
+            }
+        }
+        taps
+    }
+
+    /// The deferred shading of a one-sample-a-pixel band whose depth pass left `zbuf`
+    /// (the frame's depths) and `ids`: no averaging to do. Each row is walked in runs of
+    /// samples showing the same triangle (or the background), so what a triangle's
+    /// shading needs is gathered once per run rather than once per sample; the arithmetic
+    /// per sample is the general path's.
+    fn resolve_by_runs(&self, zbuf: &[f64], ids: &[HitId], color_out: &mut [u8]) {
+        let sw = self.width as usize;
+        for row in 0..self.rows as usize {
+            let (zrow, idrow) = (&zbuf[row * sw..][..sw], &ids[row * sw..][..sw]);
+            let py = (self.first_row as usize + row) as f64 + 0.5;
+            let out = &mut color_out[row * sw * 3..][..sw * 3];
+            let taps = self.background_rows(row)[0];
+            let mut col = 0;
+            while col < sw {
+                let start = col;
+                if zrow[col] == f64::INFINITY {
+                    while col < sw && zrow[col] == f64::INFINITY {
+                        col += 1;
+                    }
+                    self.background_run(start, taps, &mut out[start * 3..col * 3]);
+                } else {
+                    let id = idrow[col];
+                    while col < sw && zrow[col] != f64::INFINITY && idrow[col] == id {
+                        col += 1;
+                    }
+                    self.shade_run(id, start, py, &mut out[start * 3..col * 3]);
+                }
+            }
+        }
+    }
+
     /// The background's colour at sample column `scol` of a sample row with image taps
     /// `(top, bottom, weight)`.
     #[inline]
@@ -863,16 +932,75 @@ impl Band<'_> {
         }
     }
 
+    /// The background of the samples of one row from sample column `first` on, written
+    /// as bytes into `out` (three per sample), as [`Band::background`] colours them.
+    fn background_run(&self, first: usize, taps: (usize, usize, f32), out: &mut [u8]) {
+        match &self.settings.background {
+            Background::Colour(c) => {
+                let c = c.map(|x| to_byte(f32::from(x)));
+                for px in out.chunks_exact_mut(3) {
+                    px.copy_from_slice(&c);
+                }
+            }
+            Background::Image(_) => {
+                for (k, px) in out.chunks_exact_mut(3).enumerate() {
+                    let c = self.background(first + k, taps);
+                    for (o, c) in px.iter_mut().zip(c) {
+                        *o = to_byte(c);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The samples of one row from sample column `first` on that all show triangle `id`
+    /// (sample row centre `py`), shaded and written as bytes into `out`.
+    fn shade_run(&self, [mi, ti]: HitId, first: usize, py: f64, out: &mut [u8]) {
+        let Some(t) = self.triangle_shading(mi, ti) else {
+            out.fill(0);
+            return;
+        };
+        for (k, px) in out.chunks_exact_mut(3).enumerate() {
+            let c = self.shade(&t, (first + k) as f64 + 0.5, py);
+            for (o, c) in px.iter_mut().zip(c) {
+                *o = to_byte(c);
+            }
+        }
+    }
+
     /// The shaded colour of triangle `ti` of mesh `mi` at sample (px, py).
     #[inline]
     fn shade_sample(&self, mi: u32, ti: u32, px: f64, py: f64) -> [f32; 3] {
-        let p = &self.prepared[mi as usize];
-        let Some(Some(s)) = p.setups.get(ti as usize) else {
-            return [0.0; 3];
+        match self.triangle_shading(mi, ti) {
+            Some(t) => self.shade(&t, px, py),
+            None => [0.0; 3],
+        }
+    }
+
+    /// What shading triangle `ti` of mesh `mi` needs, gathered from its mesh; `None` for a
+    /// triangle that was not drawn.
+    #[inline(always)]
+    fn triangle_shading(&self, mi: u32, ti: u32) -> Option<TriangleShading<'_>> {
+        let p = self.prepared.get(mi as usize)?;
+        let s = p.setups.get(ti as usize)?.as_ref()?;
+        let idx = p.mesh.triangles.get(ti as usize)?.map(|i| i as usize);
+        let base = match p.mesh.material {
+            Material::Flat(c) => BaseColour::Flat(c.map(f32::from)),
+            Material::VertexColours(cs) => BaseColour::Vertex(idx.map(|i| cs[i])),
+            Material::Textured { texture, uvs } => BaseColour::Textured {
+                texture,
+                uvs: idx.map(|i| uvs[i]),
+            },
         };
-        let l = s.perspective(s.barycentrics(px, py));
-        let idx = p.mesh.triangles[ti as usize].map(|i| i as usize);
-        self.shade(p, idx, l, s.front_facing)
+        let normals = match p.mesh.shading {
+            Shading::Lit => Some(idx.map(|i| p.normals[i])),
+            Shading::Unlit => None,
+        };
+        Some(TriangleShading {
+            setup: s,
+            base,
+            normals,
+        })
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -943,21 +1071,25 @@ impl Band<'_> {
         }
     }
 
-    fn shade(&self, p: &Prepared, idx: [usize; 3], l: [f64; 3], front_facing: bool) -> [f32; 3] {
-        let base: [f32; 3] = match p.mesh.material {
-            Material::Flat(c) => c.map(f32::from),
-            Material::VertexColours(cs) => {
+    /// The shaded colour of triangle `t` at sample (px, py).
+    #[inline(always)]
+    fn shade(&self, t: &TriangleShading, px: f64, py: f64) -> [f32; 3] {
+        let s = t.setup;
+        let l = s.perspective(s.barycentrics(px, py));
+        let base: [f32; 3] = match t.base {
+            BaseColour::Flat(c) => c,
+            BaseColour::Vertex(cs) => {
                 let mut out = [0f32; 3];
                 for (k, o) in out.iter_mut().enumerate() {
                     *o = (0..3)
-                        .map(|j| l[j] as f32 * f32::from(cs[idx[j]][k]))
+                        .map(|j| l[j] as f32 * f32::from(cs[j][k]))
                         .sum::<f32>();
                 }
                 out
             }
-            Material::Textured { texture, uvs } => {
-                let u: f64 = (0..3).map(|j| l[j] * uvs[idx[j]][0]).sum();
-                let v: f64 = (0..3).map(|j| l[j] * uvs[idx[j]][1]).sum();
+            BaseColour::Textured { texture, uvs } => {
+                let u: f64 = (0..3).map(|j| l[j] * uvs[j][0]).sum();
+                let v: f64 = (0..3).map(|j| l[j] * uvs[j][1]).sum();
                 bilinear(
                     texture,
                     u * f64::from(texture.width()),
@@ -965,11 +1097,11 @@ impl Band<'_> {
                 )
             }
         };
-        if p.mesh.shading == Shading::Unlit {
+        let Some(ns) = &t.normals else {
             return base;
-        }
-        let ns = &p.normals;
-        let mut n: Vector3<f64> = ns[idx[0]] * l[0] + ns[idx[1]] * l[1] + ns[idx[2]] * l[2];
+        };
+        let front_facing = s.front_facing;
+        let mut n: Vector3<f64> = ns[0] * l[0] + ns[1] * l[1] + ns[2] * l[2];
         let len = n.norm();
         if len > 0.0 {
             n /= len;
@@ -1443,6 +1575,80 @@ mod tests {
                 .iter()
                 .zip(&base.depth)
                 .all(|(a, b)| a.to_bits() == b.to_bits()));
+        }
+    }
+
+    #[test]
+    fn shading_in_runs_gives_the_general_paths_bytes() {
+        // Every material and shading, overlapping meshes, both backgrounds, an
+        // orthographic and a perspective camera, one sample a pixel: the fast path (rows in
+        // runs of one triangle, depths written in place) must match the general one.
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 20, 32);
+        let small = uv_sphere(Vector3::new(12.0, 8.0, 25.0), 9.0, 10, 16);
+        let sheet = plane([-40.0, 10.0], [-35.0, 5.0], 20.0, 6, 5);
+        let tex = RgbImage::from_fn(64, 32, |x, y| {
+            image::Rgb([(x * 4) as u8, (y * 8) as u8, ((x ^ y) * 5) as u8])
+        });
+        let colours: Vec<[u8; 3]> = (0..small.positions.len())
+            .map(|i| [(i * 7 % 256) as u8, (i * 13 % 256) as u8, 90])
+            .collect();
+        let meshes = [
+            Mesh {
+                positions: &ball.positions,
+                triangles: &ball.triangles,
+                material: Material::Textured {
+                    texture: &tex,
+                    uvs: &ball.uvs,
+                },
+                shading: Shading::Lit,
+            },
+            Mesh {
+                positions: &small.positions,
+                triangles: &small.triangles,
+                material: Material::VertexColours(&colours),
+                shading: Shading::Lit,
+            },
+            Mesh {
+                positions: &sheet.positions,
+                triangles: &sheet.triangles,
+                material: Material::Flat(RED),
+                shading: Shading::Unlit,
+            },
+        ];
+        let backdrop =
+            RgbImage::from_fn(7, 5, |x, y| image::Rgb([(x * 30) as u8, (y * 50) as u8, 7]));
+        for cam in oblique_cameras() {
+            for background in [
+                Background::Colour([9, 200, 31]),
+                Background::Image(backdrop.clone()),
+            ] {
+                let settings = RenderSettings {
+                    supersample: 1,
+                    background,
+                    lighting: Lighting {
+                        sky: 0.4,
+                        ..Lighting::default()
+                    },
+                    band_rows: 9,
+                    ..RenderSettings::default()
+                };
+                let fast = render_with(&meshes, &cam, &settings, Frame::empty(), true).unwrap();
+                let general = render_with(&meshes, &cam, &settings, Frame::empty(), false).unwrap();
+                assert_eq!(fast.color.as_raw(), general.color.as_raw());
+                assert!(fast
+                    .depth
+                    .iter()
+                    .zip(&general.depth)
+                    .all(|(a, b)| a.to_bits() == b.to_bits()));
+                // Something of each mesh and of the background shows.
+                let pixels: std::collections::HashSet<[u8; 3]> =
+                    fast.color.pixels().map(|p| p.0).collect();
+                assert!(
+                    pixels.contains(&RED) && pixels.len() > 50,
+                    "{}",
+                    pixels.len()
+                );
+            }
         }
     }
 

@@ -20,6 +20,7 @@ use super::rng::Rng;
 use crate::geometry::Side;
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::FaceModel;
+use crate::render::raster::floor_fast;
 use image::{Rgb, RgbImage};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -529,7 +530,9 @@ impl CachedNoise {
 
     /// The noise at (x, y) in lattice cells.
     fn at(&mut self, x: f64, y: f64) -> f64 {
-        let (x0, y0) = (x.floor(), y.floor());
+        // Without the libm call (a sixth of the noise's cost); the same value for these
+        // coordinates, which are far below 2^52 cells.
+        let (x0, y0) = (floor_fast(x), floor_fast(y));
         let (fx, fy) = (x - x0, y - y0);
         let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
         let (i, j) = (x0 as i64, y0 as i64);
@@ -760,6 +763,9 @@ struct Texel {
 pub struct TexturePlan {
     size: u32,
     texels: Vec<Texel>,
+    /// Per texel row, the columns `lo..hi` that a render or the skirt can read
+    /// ([`painted_spans`]); the rest of the row is never looked at and left plain skin.
+    spans: Vec<(usize, usize)>,
     /// The brow peak's height in the domain, mm (the fringe is placed above it).
     brow_peak_y: f64,
     domain: Domain,
@@ -890,6 +896,7 @@ impl TexturePlan {
         TexturePlan {
             size,
             texels,
+            spans: painted_spans(&generic.uvs, &generic.triangles, size),
             brow_peak_y: brow_pts[1][1],
             domain: d,
         }
@@ -959,10 +966,17 @@ impl TexturePlan {
         let mut buf = vec![0u8; n * n * 3];
         buf.par_chunks_mut(n * 3)
             .zip(self.texels.par_chunks(n))
-            .for_each(|(out, texels)| {
+            .zip(self.spans.par_iter())
+            .for_each(|((out, texels), &(lo, hi))| {
+                // Texels no render reads (outside the uv chart): plain skin, not painted.
+                for px in out.chunks_exact_mut(3) {
+                    px.copy_from_slice(&look.skin);
+                }
+                let (out, texels) = (&mut out[lo * 3..hi * 3], &texels[lo..hi]);
                 let mut noise = [0, 7, 13, 17, 11].map(|k| CachedNoise::new(seed ^ k));
                 let [blotches, streaks, rag_coarse, rag_fine, strand] = &mut noise;
-                for (col, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
+                for (k, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
+                    let col = lo + k;
                     let (s_signed, y) = (f64::from(t.s_signed), f64::from(t.y));
                     let blotch = 1.0
                         + SKIN_NOISE.1
@@ -1027,6 +1041,52 @@ impl TexturePlan {
     }
 }
 
+/// How far outside the uv chart's triangles a texel can still be read, texels: bilinear
+/// filtering reads the texels either side of a sample's uv (1), and the skin skirt takes
+/// the mask's edge colour as the mean of a box of [`super::head::EDGE_COLOUR_RADIUS`]
+/// texels around the floored uv of a border vertex; one more for rounding.
+const READ_MARGIN_TEXELS: f64 = super::head::EDGE_COLOUR_RADIUS as f64 + 2.0;
+
+/// Per row of a `size` x `size` atlas, the column range `lo..hi` holding every texel a
+/// render of `triangles` (at `uvs`) or the skirt can read: each triangle's uv bounding
+/// box grown by [`READ_MARGIN_TEXELS`]. About 45% of the bundled model's atlas lies
+/// outside, and painting only the rest (exactly the texels that are ever read, so the
+/// renders are the same) saves that share of the painter's time. A row no box touches is
+/// `(0, 0)`.
+fn painted_spans(uvs: &[[f64; 2]], triangles: &[[u32; 3]], size: u32) -> Vec<(usize, usize)> {
+    let n = size as usize;
+    let side = f64::from(size);
+    let mut spans: Vec<Option<(usize, usize)>> = vec![None; n];
+    // Clamped to the atlas, as the samplers clamp their taps.
+    let texel = |x: f64| (x.max(0.0) as usize).min(n - 1);
+    for t in triangles {
+        let corners = t.map(|i| uvs.get(i as usize).copied().unwrap_or([0.0, 0.0]));
+        let lo = |k: usize| {
+            corners
+                .iter()
+                .map(|c| c[k] * side)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let hi = |k: usize| {
+            corners
+                .iter()
+                .map(|c| c[k] * side)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let (x0, x1) = (lo(0) - READ_MARGIN_TEXELS, hi(0) + READ_MARGIN_TEXELS);
+        let (y0, y1) = (lo(1) - READ_MARGIN_TEXELS, hi(1) + READ_MARGIN_TEXELS);
+        if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
+            // A uv that is not a number: paint every row in full.
+            return vec![(0, n); n];
+        }
+        let (c0, c1) = (texel(x0), texel(x1) + 1);
+        for span in &mut spans[texel(y0)..=texel(y1)] {
+            *span = Some(span.map_or((c0, c1), |(a, b)| (a.min(c0), b.max(c1))));
+        }
+    }
+    spans.into_iter().map(|s| s.unwrap_or((0, 0))).collect()
+}
+
 /// Fringe coverage from which a point under it counts as hidden: the hair is painted more
 /// than half over it.
 pub const HIDDEN_UNDER_HAIR: f64 = 0.5;
@@ -1055,6 +1115,58 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
 mod tests {
     use super::*;
     use crate::model::generic::bundled_generic;
+
+    #[test]
+    fn the_painted_spans_hold_every_texel_a_render_or_the_skirt_reads() {
+        let generic = bundled_generic().unwrap();
+        for size in [64, 512] {
+            let plan = TexturePlan::new(&generic, size);
+            let n = size as i64;
+            let inside = |x: i64, y: i64| {
+                let (lo, hi) = plan.spans[y.clamp(0, n - 1) as usize];
+                (lo as i64..hi as i64).contains(&x.clamp(0, n - 1))
+            };
+            let mut checked = 0;
+            for t in &generic.triangles {
+                let c = t.map(|i| generic.uvs[i as usize]);
+                // Points over the triangle (corners, edges, inside) and the bilinear taps
+                // either side of each, and the skirt's colour box round each corner.
+                for (a, b) in [
+                    (0.0, 0.0),
+                    (1.0, 0.0),
+                    (0.0, 1.0),
+                    (0.5, 0.5),
+                    (0.2, 0.3),
+                    (0.5, 0.0),
+                ] {
+                    let uv =
+                        [0, 1].map(|k| c[0][k] + a * (c[1][k] - c[0][k]) + b * (c[2][k] - c[0][k]));
+                    let (x, y) = (uv[0] * n as f64 - 0.5, uv[1] * n as f64 - 0.5);
+                    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        assert!(inside(x0 + dx, y0 + dy), "size {size} uv {uv:?}");
+                        checked += 1;
+                    }
+                }
+                for corner in c {
+                    let (cx, cy) = (
+                        (corner[0] * n as f64).floor() as i64,
+                        (corner[1] * n as f64).floor() as i64,
+                    );
+                    let r = super::super::head::EDGE_COLOUR_RADIUS;
+                    for y in cy - r..=cy + r {
+                        for x in cx - r..=cx + r {
+                            assert!(inside(x, y), "size {size} box at {corner:?}");
+                        }
+                    }
+                }
+            }
+            assert!(checked > 1000);
+            // And it is worth having: a good part of the atlas is never painted.
+            let painted: usize = plan.spans.iter().map(|(lo, hi)| hi - lo).sum();
+            assert!(painted < (size * size) as usize * 3 / 4, "{painted}");
+        }
+    }
 
     #[test]
     fn lab_white_and_black_convert_to_srgb_white_and_black() {

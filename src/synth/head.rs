@@ -561,7 +561,7 @@ fn ring_parameter(k: usize) -> f64 {
 /// Half-width of the box over which the mask's edge colour is averaged, texels: wider than
 /// the skin's pores and the hair's strands, so one texel's detail does not set the skirt's
 /// colour.
-const EDGE_COLOUR_RADIUS: i64 = 3;
+pub(crate) const EDGE_COLOUR_RADIUS: i64 = 3;
 
 /// The texture's mean colour over a small box at `uv`.
 fn edge_colour(texture: &RgbImage, uv: [f64; 2]) -> [u8; 3] {
