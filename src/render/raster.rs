@@ -560,13 +560,21 @@ fn render_with(
                     if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
                         return None;
                     }
-                    let s = Setup::new(v)?;
-                    match settings.culling {
-                        _ if closed && !s.front_facing => None,
-                        Culling::BackFaces if !s.front_facing => None,
-                        Culling::FrontFaces if s.front_facing => None,
-                        _ => Some(s),
+                    // Culled before the rest of the set-up is made (half of a closed
+                    // mesh's triangles): the orientation is the sign of the area
+                    // `Setup::new` computes, and a degenerate triangle, culled or not,
+                    // has no set-up either way.
+                    let front_facing = edge(&v[0], &v[1], v[2][0], v[2][1]) < 0.0;
+                    let culled = match settings.culling {
+                        _ if closed && !front_facing => true,
+                        Culling::BackFaces => !front_facing,
+                        Culling::FrontFaces => front_facing,
+                        _ => false,
+                    };
+                    if culled {
+                        return None;
                     }
+                    Setup::new(v)
                 })
                 .collect();
             Prepared {

@@ -555,11 +555,25 @@ impl CachedNoise {
 
 /// The background image of `backdrop` at `width` x `height`.
 pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage {
+    backdrop_image_into(backdrop, width, height, Vec::new())
+}
+
+/// [`backdrop_image`] painted into the memory of `reuse` (any length; every byte is
+/// overwritten), which saves a fresh buffer's page faults when photos are made in a row.
+pub fn backdrop_image_into(
+    backdrop: &Backdrop,
+    width: u32,
+    height: u32,
+    reuse: Vec<u8>,
+) -> RgbImage {
+    let mut buf = reuse;
+    buf.resize(width as usize * height as usize * 3, 0);
+    let row = width as usize * 3;
     let mix = |a: [u8; 3], b: [u8; 3], t: f64| {
         Rgb([0, 1, 2].map(|k| to_byte(f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))))
     };
     match *backdrop {
-        Backdrop::Plain { colour } => RgbImage::from_pixel(width, height, Rgb(colour)),
+        Backdrop::Plain { colour } => fill_pixels(&mut buf, row, |_, _| Rgb(colour)),
         Backdrop::Gradient {
             from,
             to,
@@ -571,10 +585,10 @@ pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage 
             let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].map(|(x, y)| x * c + y * s);
             let lo = corners.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            RgbImage::from_fn(width, height, |x, y| {
+            fill_pixels(&mut buf, row, |x, y| {
                 let t = ((f64::from(x) + 0.5) * c + (f64::from(y) + 0.5) * s - lo) / (hi - lo);
                 mix(from, to, t)
-            })
+            });
         }
         Backdrop::Noise {
             from,
@@ -583,12 +597,24 @@ pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage 
             seed,
         } => {
             let (mut coarse, mut fine) = (CachedNoise::new(seed), CachedNoise::new(seed ^ 1));
-            RgbImage::from_fn(width, height, |x, y| {
+            fill_pixels(&mut buf, row, |x, y| {
                 let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
                 // Two octaves: blotches and a finer grain at a third of their weight.
                 let t = 0.75 * coarse.at(u, v) + 0.25 * fine.at(4.0 * u, 4.0 * v);
                 mix(from, to, t)
-            })
+            });
+        }
+    }
+    // `buf` was sized for the image, so this cannot fail; fall back to black.
+    RgbImage::from_raw(width, height, buf).unwrap_or_else(|| RgbImage::new(width, height))
+}
+
+/// Sets every RGB pixel of `buf` (rows of `row` bytes) to `at(x, y)`, row by row as
+/// `RgbImage::from_fn` goes (the noise's cached cell only saves time, in any order).
+fn fill_pixels(buf: &mut [u8], row: usize, mut at: impl FnMut(u32, u32) -> Rgb<u8>) {
+    for (y, pixels) in buf.chunks_exact_mut(row.max(1)).enumerate() {
+        for (x, px) in pixels.chunks_exact_mut(3).enumerate() {
+            px.copy_from_slice(&at(x as u32, y as u32).0);
         }
     }
 }
@@ -939,6 +965,13 @@ impl TexturePlan {
 
     /// Paints `look`'s face texture.
     pub fn paint(&self, look: &Appearance) -> RgbImage {
+        self.paint_into(look, Vec::new())
+    }
+
+    /// [`TexturePlan::paint`] into the memory of `reuse` (any length; every byte is
+    /// overwritten), which saves a fresh buffer's page faults when subjects are made in a
+    /// row.
+    pub fn paint_into(&self, look: &Appearance, reuse: Vec<u8>) -> RgbImage {
         let skin = as_f64(look.skin);
         let lips = as_f64(look.lips);
         let hair = as_f64(look.hair);
@@ -963,7 +996,8 @@ impl TexturePlan {
             .iter()
             .map(|t| self.fringe_edge(look, f64::from(t.s_signed)))
             .collect();
-        let mut buf = vec![0u8; n * n * 3];
+        let mut buf = reuse;
+        buf.resize(n * n * 3, 0);
         buf.par_chunks_mut(n * 3)
             .zip(self.texels.par_chunks(n))
             .zip(self.spans.par_iter())
@@ -1317,6 +1351,52 @@ mod tests {
             seed: 3,
         };
         assert_eq!(backdrop_image(&n, 50, 50), backdrop_image(&n, 50, 50));
+    }
+
+    #[test]
+    fn painting_into_used_memory_gives_what_fresh_memory_gives() {
+        let generic = bundled_generic().unwrap();
+        let plan = TexturePlan::new(&generic, 64);
+        let mut rng = Rng::from_seed(4);
+        let look = Appearance::sample(&mut rng, &AppearanceRanges::hard());
+        // Too long, too short and of the right length, all full of another picture.
+        for len in [64 * 64 * 3 + 99, 10, 64 * 64 * 3] {
+            assert_eq!(plan.paint_into(&look, vec![77; len]), plan.paint(&look));
+        }
+        let backdrops = [
+            Backdrop::Plain { colour: [1, 2, 3] },
+            Backdrop::Gradient {
+                from: [0, 0, 0],
+                to: [200, 100, 50],
+                angle_deg: 30.0,
+            },
+            Backdrop::Noise {
+                from: [0, 9, 0],
+                to: [255, 255, 255],
+                cell_px: 7.0,
+                seed: 5,
+            },
+        ];
+        for b in &backdrops {
+            for len in [0, 5, 31 * 17 * 3, 5000] {
+                let fresh = backdrop_image(b, 31, 17);
+                assert_eq!(backdrop_image_into(b, 31, 17, vec![200; len]), fresh);
+            }
+        }
+        // The row-by-row fill matches a pixel-by-pixel construction.
+        let n = backdrops[2];
+        let by_pixel = RgbImage::from_fn(31, 17, |x, y| {
+            let Backdrop::Noise { cell_px, seed, .. } = n else {
+                unreachable!()
+            };
+            let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
+            let t = 0.75 * value_noise(seed, u, v) + 0.25 * value_noise(seed ^ 1, 4.0 * u, 4.0 * v);
+            Rgb([0, 1, 2].map(|k| {
+                let (a, b) = (f64::from([0u8, 9, 0][k]), 255.0);
+                to_byte(a + t * (b - a))
+            }))
+        });
+        assert_eq!(backdrop_image(&n, 31, 17), by_pixel);
     }
 
     /// The HSL lightness of every colour in `b`.

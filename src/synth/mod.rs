@@ -43,7 +43,7 @@ use crate::render::raster::{
     render_reusing, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
     RenderSettings, Shading,
 };
-use appearance::{backdrop_image, Appearance, AppearanceRanges, TexturePlan};
+use appearance::{backdrop_image_into, Appearance, AppearanceRanges, TexturePlan};
 use identity::{place_pupils, Identity};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -435,6 +435,9 @@ struct Spares {
     images: Mutex<Vec<Vec<u8>>>,
     /// Encoded photos' buffers.
     bytes: Mutex<Vec<Vec<u8>>>,
+    /// Face textures' and backdrops' pixels.
+    textures: Mutex<Vec<Vec<u8>>>,
+    backdrops: Mutex<Vec<Vec<u8>>>,
 }
 
 /// Most spare frames (and photo buffers) kept: two views for each of up to eight
@@ -453,7 +456,12 @@ impl Spares {
     }
 
     fn bytes(&self) -> Vec<u8> {
-        let spare = self.bytes.lock().ok().and_then(|mut f| f.pop());
+        Spares::take(&self.bytes)
+    }
+
+    /// A buffer from `pool`, or a new empty one.
+    fn take(pool: &Mutex<Vec<Vec<u8>>>) -> Vec<u8> {
+        let spare = pool.lock().ok().and_then(|mut f| f.pop());
         spare.unwrap_or_default()
     }
 
@@ -528,7 +536,9 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
 
     let mut look_rng = Rng::for_subject(seed, index, Stream::Appearance);
     let look = Appearance::sample(&mut look_rng, &config.appearance);
-    let texture = maker.plan.paint(&look);
+    let texture = maker
+        .plan
+        .paint_into(&look, Spares::take(&maker.spares.textures));
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
     let warp = identity.head_warp(generic);
@@ -662,10 +672,11 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             lighting: lighting.clone(),
             // Drawn at a reduced size and stretched by the renderer: backdrops are smooth,
             // and painting them at full size cost as much as a third of a render.
-            background: Background::Image(backdrop_image(
+            background: Background::Image(backdrop_image_into(
                 &look.backdrops[k].scaled(1.0 / f64::from(BACKDROP_REDUCTION)),
                 config.width.div_ceil(BACKDROP_REDUCTION),
                 config.height.div_ceil(BACKDROP_REDUCTION),
+                Spares::take(&maker.spares.backdrops),
             )),
             closed_meshes: (first_ellipsoid..first_ellipsoid + head.len()).collect(),
             ..RenderSettings::default()
@@ -678,6 +689,9 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             fill_light.direction = fill;
         }
         let frame = render_reusing(&meshes, &camera, &settings, maker.spares.frame())?;
+        if let Background::Image(backdrop) = settings.background {
+            Spares::keep(&maker.spares.backdrops, backdrop.into_raw());
+        }
         let flawed = match config.low_pass {
             LowPass::Off => effects.apply(frame.color.clone()),
             LowPass::Binomial => {
@@ -739,6 +753,9 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
             "views": views,
         }),
     )?;
+    // The texture's memory goes to the next subject once nothing draws with it.
+    drop(meshes);
+    Spares::keep(&maker.spares.textures, texture.into_raw());
     let [front, side] = match <[SynthPhoto; 2]>::try_from(photos) {
         Ok(p) => p,
         Err(_) => return Err(Error::Setting("synth: expected two photos".into())),
