@@ -434,25 +434,36 @@ fn lerp_taps(x: f64, len: i64) -> (usize, usize, f32) {
     (clamp(x0), clamp(x0 + 1), a)
 }
 
-/// Bilinear mix of the four RGB texels at byte offsets `rows[i] + cols[j]` of `raw`.
+/// Bilinear mix of the four RGB texels at byte offsets `rows[i] + cols[j]` of `raw`: the
+/// two rows' [`lerp2`] mixed by `ay`.
 #[inline(always)]
 fn lerp4(raw: &[u8], rows: [usize; 2], cols: [usize; 2], ax: f32, ay: f32) -> [f32; 3] {
-    let p = |r: usize, c: usize| {
-        let i = r + c;
+    mix_rows(
+        lerp2(raw, rows[0], cols, ax),
+        lerp2(raw, rows[1], cols, ax),
+        ay,
+    )
+}
+
+/// Linear mix by `ax` of the RGB texels at byte offsets `row + cols[j]` of `raw` (0 for an
+/// offset outside it).
+#[inline(always)]
+fn lerp2(raw: &[u8], row: usize, cols: [usize; 2], ax: f32) -> [f32; 3] {
+    let p = |c: usize| {
+        let i = row + c;
         match raw.get(i..i + 3) {
             Some(t) => [f32::from(t[0]), f32::from(t[1]), f32::from(t[2])],
             None => [0.0; 3],
         }
     };
-    let (p00, p10) = (p(rows[0], cols[0]), p(rows[0], cols[1]));
-    let (p01, p11) = (p(rows[1], cols[0]), p(rows[1], cols[1]));
-    let mut out = [0.0; 3];
-    for (k, o) in out.iter_mut().enumerate() {
-        let top = p00[k] + (p10[k] - p00[k]) * ax;
-        let bottom = p01[k] + (p11[k] - p01[k]) * ax;
-        *o = top + (bottom - top) * ay;
-    }
-    out
+    let (p0, p1) = (p(cols[0]), p(cols[1]));
+    [0, 1, 2].map(|k| p0[k] + (p1[k] - p0[k]) * ax)
+}
+
+/// `top` and `bottom` mixed by `ay`, per channel.
+#[inline(always)]
+fn mix_rows(top: [f32; 3], bottom: [f32; 3], ay: f32) -> [f32; 3] {
+    [0, 1, 2].map(|k| top[k] + (bottom[k] - top[k]) * ay)
 }
 
 /// `x.floor()` without the libm call (x86-64's baseline has no rounding instruction):
@@ -804,6 +815,48 @@ fn row_span(bounds: &[EdgeBound; 3], py: f64) -> Option<(f64, f64)> {
 struct SampleBuffers {
     zbuf: Vec<f64>,
     ids: Vec<HitId>,
+    /// The image background's rows last stretched across the frame.
+    across: AcrossRows,
+}
+
+/// An image background's source rows interpolated across the frame's sample columns
+/// ([`lerp2`] at each column's taps), the two most recently used, keyed by the row's byte
+/// offset. Bilinear filtering mixes two such rows, and with the backdrop at a fraction of
+/// the frame's size consecutive sample rows share their source rows: each row is
+/// stretched once for all of them, not twice per sample, with the same values.
+#[derive(Default)]
+struct AcrossRows {
+    rows: [(Option<usize>, Vec<[f32; 3]>); 2],
+}
+
+impl AcrossRows {
+    /// The stretched source rows at byte offsets `a` and `b` of `raw` (for the sample
+    /// columns' taps `columns`), made if not held.
+    fn get(
+        &mut self,
+        raw: &[u8],
+        columns: &[(usize, usize, f32)],
+        a: usize,
+        b: usize,
+    ) -> (&[[f32; 3]], &[[f32; 3]]) {
+        for (want, other) in [(a, b), (b, a)] {
+            if self.rows.iter().any(|(held, _)| *held == Some(want)) {
+                continue;
+            }
+            // Into the slot that does not hold the other row wanted.
+            let slot = usize::from(self.rows[0].0 == Some(other));
+            let (held, across) = &mut self.rows[slot];
+            across.clear();
+            across.extend(
+                columns
+                    .iter()
+                    .map(|&(left, right, ax)| lerp2(raw, want, [left, right], ax)),
+            );
+            *held = Some(want);
+        }
+        let slot = |want: usize| usize::from(self.rows[0].0 != Some(want));
+        (&self.rows[slot(a)].1, &self.rows[slot(b)].1)
+    }
 }
 
 impl Band<'_> {
@@ -818,7 +871,7 @@ impl Band<'_> {
         let sw = self.width as usize * ss;
         let sh = self.rows as usize * ss;
         let y0 = self.first_row as usize * ss;
-        let SampleBuffers { zbuf, ids } = buffers;
+        let SampleBuffers { zbuf, ids, across } = buffers;
         // Only the depths are reset: a sample's id is read only where a triangle won its
         // depth test in this band (a finite depth), so stale ids from the job's previous
         // band are never seen, and a band's reset costs half the memory traffic.
@@ -832,7 +885,7 @@ impl Band<'_> {
             for &(mi, ti) in bin {
                 self.raster_triangle(mi, ti, ids, depth_out, sw, sh, y0);
             }
-            self.resolve_by_runs(depth_out, ids, color_out);
+            self.resolve_by_runs(depth_out, ids, across, color_out);
             return;
         }
         zbuf.clear();
@@ -901,7 +954,13 @@ impl Band<'_> {
     /// samples showing the same triangle (or the background), so what a triangle's
     /// shading needs is gathered once per run rather than once per sample; the arithmetic
     /// per sample is the general path's.
-    fn resolve_by_runs(&self, zbuf: &[f64], ids: &[HitId], color_out: &mut [u8]) {
+    fn resolve_by_runs(
+        &self,
+        zbuf: &[f64],
+        ids: &[HitId],
+        across: &mut AcrossRows,
+        color_out: &mut [u8],
+    ) {
         let sw = self.width as usize;
         for row in 0..self.rows as usize {
             let (zrow, idrow) = (&zbuf[row * sw..][..sw], &ids[row * sw..][..sw]);
@@ -915,7 +974,7 @@ impl Band<'_> {
                     while col < sw && zrow[col] == f64::INFINITY {
                         col += 1;
                     }
-                    self.background_run(start, taps, &mut out[start * 3..col * 3]);
+                    self.background_run(start, taps, across, &mut out[start * 3..col * 3]);
                 } else {
                     let id = idrow[col];
                     while col < sw && zrow[col] != f64::INFINITY && idrow[col] == id {
@@ -942,7 +1001,14 @@ impl Band<'_> {
 
     /// The background of the samples of one row from sample column `first` on, written
     /// as bytes into `out` (three per sample), as [`Band::background`] colours them.
-    fn background_run(&self, first: usize, taps: (usize, usize, f32), out: &mut [u8]) {
+    /// An image background's rows come stretched from `across` ([`AcrossRows`]).
+    fn background_run(
+        &self,
+        first: usize,
+        (top, bottom, ay): (usize, usize, f32),
+        across: &mut AcrossRows,
+        out: &mut [u8],
+    ) {
         match &self.settings.background {
             Background::Colour(c) => {
                 let c = c.map(|x| to_byte(f32::from(x)));
@@ -950,10 +1016,11 @@ impl Band<'_> {
                     px.copy_from_slice(&c);
                 }
             }
-            Background::Image(_) => {
-                for (k, px) in out.chunks_exact_mut(3).enumerate() {
-                    let c = self.background(first + k, taps);
-                    for (o, c) in px.iter_mut().zip(c) {
+            Background::Image(img) => {
+                let (top, bottom) = across.get(img.as_raw(), self.background_columns, top, bottom);
+                let rows = top[first..].iter().zip(&bottom[first..]);
+                for (px, (&t, &b)) in out.chunks_exact_mut(3).zip(rows) {
+                    for (o, c) in px.iter_mut().zip(mix_rows(t, b, ay)) {
                         *o = to_byte(c);
                     }
                 }
