@@ -9,7 +9,9 @@
 //! upper edge passes through the three brow landmarks, lips between the vermilion
 //! landmarks, lashes along the lid margins, nostrils beside the subnasale, shading in the
 //! eye sockets and under the nose). The uvs are the same for every identity, so the paint
-//! follows the deformed mesh exactly.
+//! follows the deformed mesh exactly. Only the texels a render or the skin skirt can read
+//! (around the uv chart's triangles) are painted; the rest of the atlas, never looked at,
+//! is left plain skin.
 //!
 //! Skin tones are sampled along a Fitzpatrick-like ramp in CIELAB through published means
 //! of measured skin colour (L* from about 72 for the lightest to 32 for the darkest, a* 9 to
