@@ -9,7 +9,9 @@
 //! upper edge passes through the three brow landmarks, lips between the vermilion
 //! landmarks, lashes along the lid margins, nostrils beside the subnasale, shading in the
 //! eye sockets and under the nose). The uvs are the same for every identity, so the paint
-//! follows the deformed mesh exactly.
+//! follows the deformed mesh exactly. Only the texels a render or the skin skirt can read
+//! (around the uv chart's triangles) are painted; the rest of the atlas, never looked at,
+//! is left plain skin.
 //!
 //! Skin tones are sampled along a Fitzpatrick-like ramp in CIELAB through published means
 //! of measured skin colour (L* from about 72 for the lightest to 32 for the darkest, a* 9 to
@@ -20,6 +22,7 @@ use super::rng::Rng;
 use crate::geometry::Side;
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::FaceModel;
+use crate::render::raster::floor_fast;
 use image::{Rgb, RgbImage};
 use rayon::prelude::*;
 use serde::Serialize;
@@ -529,7 +532,9 @@ impl CachedNoise {
 
     /// The noise at (x, y) in lattice cells.
     fn at(&mut self, x: f64, y: f64) -> f64 {
-        let (x0, y0) = (x.floor(), y.floor());
+        // Without the libm call (a sixth of the noise's cost); the same value for these
+        // coordinates, which are far below 2^52 cells.
+        let (x0, y0) = (floor_fast(x), floor_fast(y));
         let (fx, fy) = (x - x0, y - y0);
         let (sx, sy) = (fx * fx * (3.0 - 2.0 * fx), fy * fy * (3.0 - 2.0 * fy));
         let (i, j) = (x0 as i64, y0 as i64);
@@ -552,11 +557,25 @@ impl CachedNoise {
 
 /// The background image of `backdrop` at `width` x `height`.
 pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage {
+    backdrop_image_into(backdrop, width, height, Vec::new())
+}
+
+/// [`backdrop_image`] painted into the memory of `reuse` (any length; every byte is
+/// overwritten), which saves a fresh buffer's page faults when photos are made in a row.
+pub fn backdrop_image_into(
+    backdrop: &Backdrop,
+    width: u32,
+    height: u32,
+    reuse: Vec<u8>,
+) -> RgbImage {
+    let mut buf = reuse;
+    buf.resize(width as usize * height as usize * 3, 0);
+    let row = width as usize * 3;
     let mix = |a: [u8; 3], b: [u8; 3], t: f64| {
         Rgb([0, 1, 2].map(|k| to_byte(f64::from(a[k]) + t * (f64::from(b[k]) - f64::from(a[k])))))
     };
     match *backdrop {
-        Backdrop::Plain { colour } => RgbImage::from_pixel(width, height, Rgb(colour)),
+        Backdrop::Plain { colour } => fill_pixels(&mut buf, row, |_, _| Rgb(colour)),
         Backdrop::Gradient {
             from,
             to,
@@ -568,10 +587,10 @@ pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage 
             let corners = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)].map(|(x, y)| x * c + y * s);
             let lo = corners.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = corners.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            RgbImage::from_fn(width, height, |x, y| {
+            fill_pixels(&mut buf, row, |x, y| {
                 let t = ((f64::from(x) + 0.5) * c + (f64::from(y) + 0.5) * s - lo) / (hi - lo);
                 mix(from, to, t)
-            })
+            });
         }
         Backdrop::Noise {
             from,
@@ -580,12 +599,24 @@ pub fn backdrop_image(backdrop: &Backdrop, width: u32, height: u32) -> RgbImage 
             seed,
         } => {
             let (mut coarse, mut fine) = (CachedNoise::new(seed), CachedNoise::new(seed ^ 1));
-            RgbImage::from_fn(width, height, |x, y| {
+            fill_pixels(&mut buf, row, |x, y| {
                 let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
                 // Two octaves: blotches and a finer grain at a third of their weight.
                 let t = 0.75 * coarse.at(u, v) + 0.25 * fine.at(4.0 * u, 4.0 * v);
                 mix(from, to, t)
-            })
+            });
+        }
+    }
+    // `buf` was sized for the image, so this cannot fail; fall back to black.
+    RgbImage::from_raw(width, height, buf).unwrap_or_else(|| RgbImage::new(width, height))
+}
+
+/// Sets every RGB pixel of `buf` (rows of `row` bytes) to `at(x, y)`, row by row as
+/// `RgbImage::from_fn` goes (the noise's cached cell only saves time, in any order).
+fn fill_pixels(buf: &mut [u8], row: usize, mut at: impl FnMut(u32, u32) -> Rgb<u8>) {
+    for (y, pixels) in buf.chunks_exact_mut(row.max(1)).enumerate() {
+        for (x, px) in pixels.chunks_exact_mut(3).enumerate() {
+            px.copy_from_slice(&at(x as u32, y as u32).0);
         }
     }
 }
@@ -760,6 +791,9 @@ struct Texel {
 pub struct TexturePlan {
     size: u32,
     texels: Vec<Texel>,
+    /// Per texel row, the columns `lo..hi` that a render or the skirt can read
+    /// ([`painted_spans`]); the rest of the row is never looked at and left plain skin.
+    spans: Vec<(usize, usize)>,
     /// The brow peak's height in the domain, mm (the fringe is placed above it).
     brow_peak_y: f64,
     domain: Domain,
@@ -890,6 +924,7 @@ impl TexturePlan {
         TexturePlan {
             size,
             texels,
+            spans: painted_spans(&generic.uvs, &generic.triangles, size),
             brow_peak_y: brow_pts[1][1],
             domain: d,
         }
@@ -932,6 +967,13 @@ impl TexturePlan {
 
     /// Paints `look`'s face texture.
     pub fn paint(&self, look: &Appearance) -> RgbImage {
+        self.paint_into(look, Vec::new())
+    }
+
+    /// [`TexturePlan::paint`] into the memory of `reuse` (any length; every byte is
+    /// overwritten), which saves a fresh buffer's page faults when subjects are made in a
+    /// row.
+    pub fn paint_into(&self, look: &Appearance, reuse: Vec<u8>) -> RgbImage {
         let skin = as_f64(look.skin);
         let lips = as_f64(look.lips);
         let hair = as_f64(look.hair);
@@ -956,13 +998,21 @@ impl TexturePlan {
             .iter()
             .map(|t| self.fringe_edge(look, f64::from(t.s_signed)))
             .collect();
-        let mut buf = vec![0u8; n * n * 3];
+        let mut buf = reuse;
+        buf.resize(n * n * 3, 0);
         buf.par_chunks_mut(n * 3)
             .zip(self.texels.par_chunks(n))
-            .for_each(|(out, texels)| {
+            .zip(self.spans.par_iter())
+            .for_each(|((out, texels), &(lo, hi))| {
+                // Texels no render reads (outside the uv chart): plain skin, not painted.
+                for px in out.chunks_exact_mut(3) {
+                    px.copy_from_slice(&look.skin);
+                }
+                let (out, texels) = (&mut out[lo * 3..hi * 3], &texels[lo..hi]);
                 let mut noise = [0, 7, 13, 17, 11].map(|k| CachedNoise::new(seed ^ k));
                 let [blotches, streaks, rag_coarse, rag_fine, strand] = &mut noise;
-                for (col, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
+                for (k, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
+                    let col = lo + k;
                     let (s_signed, y) = (f64::from(t.s_signed), f64::from(t.y));
                     let blotch = 1.0
                         + SKIN_NOISE.1
@@ -1027,6 +1077,52 @@ impl TexturePlan {
     }
 }
 
+/// How far outside the uv chart's triangles a texel can still be read, texels: bilinear
+/// filtering reads the texels either side of a sample's uv (1), and the skin skirt takes
+/// the mask's edge colour as the mean of a box of [`super::head::EDGE_COLOUR_RADIUS`]
+/// texels around the floored uv of a border vertex; one more for rounding.
+const READ_MARGIN_TEXELS: f64 = super::head::EDGE_COLOUR_RADIUS as f64 + 2.0;
+
+/// Per row of a `size` x `size` atlas, the column range `lo..hi` holding every texel a
+/// render of `triangles` (at `uvs`) or the skirt can read: each triangle's uv bounding
+/// box grown by [`READ_MARGIN_TEXELS`]. About 45% of the bundled model's atlas lies
+/// outside, and painting only the rest (exactly the texels that are ever read, so the
+/// renders are the same) saves that share of the painter's time. A row no box touches is
+/// `(0, 0)`.
+fn painted_spans(uvs: &[[f64; 2]], triangles: &[[u32; 3]], size: u32) -> Vec<(usize, usize)> {
+    let n = size as usize;
+    let side = f64::from(size);
+    let mut spans: Vec<Option<(usize, usize)>> = vec![None; n];
+    // Clamped to the atlas, as the samplers clamp their taps.
+    let texel = |x: f64| (x.max(0.0) as usize).min(n - 1);
+    for t in triangles {
+        let corners = t.map(|i| uvs.get(i as usize).copied().unwrap_or([0.0, 0.0]));
+        let lo = |k: usize| {
+            corners
+                .iter()
+                .map(|c| c[k] * side)
+                .fold(f64::INFINITY, f64::min)
+        };
+        let hi = |k: usize| {
+            corners
+                .iter()
+                .map(|c| c[k] * side)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let (x0, x1) = (lo(0) - READ_MARGIN_TEXELS, hi(0) + READ_MARGIN_TEXELS);
+        let (y0, y1) = (lo(1) - READ_MARGIN_TEXELS, hi(1) + READ_MARGIN_TEXELS);
+        if !(x0.is_finite() && x1.is_finite() && y0.is_finite() && y1.is_finite()) {
+            // A uv that is not a number: paint every row in full.
+            return vec![(0, n); n];
+        }
+        let (c0, c1) = (texel(x0), texel(x1) + 1);
+        for span in &mut spans[texel(y0)..=texel(y1)] {
+            *span = Some(span.map_or((c0, c1), |(a, b)| (a.min(c0), b.max(c1))));
+        }
+    }
+    spans.into_iter().map(|s| s.unwrap_or((0, 0))).collect()
+}
+
 /// Fringe coverage from which a point under it counts as hidden: the hair is painted more
 /// than half over it.
 pub const HIDDEN_UNDER_HAIR: f64 = 0.5;
@@ -1055,6 +1151,58 @@ pub fn face_texture(generic: &FaceModel, look: &Appearance, size: u32) -> RgbIma
 mod tests {
     use super::*;
     use crate::model::generic::bundled_generic;
+
+    #[test]
+    fn the_painted_spans_hold_every_texel_a_render_or_the_skirt_reads() {
+        let generic = bundled_generic().unwrap();
+        for size in [64, 512] {
+            let plan = TexturePlan::new(&generic, size);
+            let n = size as i64;
+            let inside = |x: i64, y: i64| {
+                let (lo, hi) = plan.spans[y.clamp(0, n - 1) as usize];
+                (lo as i64..hi as i64).contains(&x.clamp(0, n - 1))
+            };
+            let mut checked = 0;
+            for t in &generic.triangles {
+                let c = t.map(|i| generic.uvs[i as usize]);
+                // Points over the triangle (corners, edges, inside) and the bilinear taps
+                // either side of each, and the skirt's colour box round each corner.
+                for (a, b) in [
+                    (0.0, 0.0),
+                    (1.0, 0.0),
+                    (0.0, 1.0),
+                    (0.5, 0.5),
+                    (0.2, 0.3),
+                    (0.5, 0.0),
+                ] {
+                    let uv =
+                        [0, 1].map(|k| c[0][k] + a * (c[1][k] - c[0][k]) + b * (c[2][k] - c[0][k]));
+                    let (x, y) = (uv[0] * n as f64 - 0.5, uv[1] * n as f64 - 0.5);
+                    let (x0, y0) = (x.floor() as i64, y.floor() as i64);
+                    for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+                        assert!(inside(x0 + dx, y0 + dy), "size {size} uv {uv:?}");
+                        checked += 1;
+                    }
+                }
+                for corner in c {
+                    let (cx, cy) = (
+                        (corner[0] * n as f64).floor() as i64,
+                        (corner[1] * n as f64).floor() as i64,
+                    );
+                    let r = super::super::head::EDGE_COLOUR_RADIUS;
+                    for y in cy - r..=cy + r {
+                        for x in cx - r..=cx + r {
+                            assert!(inside(x, y), "size {size} box at {corner:?}");
+                        }
+                    }
+                }
+            }
+            assert!(checked > 1000);
+            // And it is worth having: a good part of the atlas is never painted.
+            let painted: usize = plan.spans.iter().map(|(lo, hi)| hi - lo).sum();
+            assert!(painted < (size * size) as usize * 3 / 4, "{painted}");
+        }
+    }
 
     #[test]
     fn lab_white_and_black_convert_to_srgb_white_and_black() {
@@ -1205,6 +1353,52 @@ mod tests {
             seed: 3,
         };
         assert_eq!(backdrop_image(&n, 50, 50), backdrop_image(&n, 50, 50));
+    }
+
+    #[test]
+    fn painting_into_used_memory_gives_what_fresh_memory_gives() {
+        let generic = bundled_generic().unwrap();
+        let plan = TexturePlan::new(&generic, 64);
+        let mut rng = Rng::from_seed(4);
+        let look = Appearance::sample(&mut rng, &AppearanceRanges::hard());
+        // Too long, too short and of the right length, all full of another picture.
+        for len in [64 * 64 * 3 + 99, 10, 64 * 64 * 3] {
+            assert_eq!(plan.paint_into(&look, vec![77; len]), plan.paint(&look));
+        }
+        let backdrops = [
+            Backdrop::Plain { colour: [1, 2, 3] },
+            Backdrop::Gradient {
+                from: [0, 0, 0],
+                to: [200, 100, 50],
+                angle_deg: 30.0,
+            },
+            Backdrop::Noise {
+                from: [0, 9, 0],
+                to: [255, 255, 255],
+                cell_px: 7.0,
+                seed: 5,
+            },
+        ];
+        for b in &backdrops {
+            for len in [0, 5, 31 * 17 * 3, 5000] {
+                let fresh = backdrop_image(b, 31, 17);
+                assert_eq!(backdrop_image_into(b, 31, 17, vec![200; len]), fresh);
+            }
+        }
+        // The row-by-row fill matches a pixel-by-pixel construction.
+        let n = backdrops[2];
+        let by_pixel = RgbImage::from_fn(31, 17, |x, y| {
+            let Backdrop::Noise { cell_px, seed, .. } = n else {
+                unreachable!()
+            };
+            let (u, v) = (f64::from(x) / cell_px, f64::from(y) / cell_px);
+            let t = 0.75 * value_noise(seed, u, v) + 0.25 * value_noise(seed ^ 1, 4.0 * u, 4.0 * v);
+            Rgb([0, 1, 2].map(|k| {
+                let (a, b) = (f64::from([0u8, 9, 0][k]), 255.0);
+                to_byte(a + t * (b - a))
+            }))
+        });
+        assert_eq!(backdrop_image(&n, 31, 17), by_pixel);
     }
 
     /// The HSL lightness of every colour in `b`.
