@@ -524,17 +524,28 @@ pub fn render_reusing(
     settings: &RenderSettings,
     reuse: Frame,
 ) -> Result<Frame> {
-    render_with(meshes, camera, settings, reuse, true)
+    render_with(meshes, camera, settings, reuse, Resolve::ByRuns)
 }
 
-/// [`render_reusing`], shading one-sample-a-pixel rows in runs of one triangle when
-/// `by_runs` (the fast path) or sample by sample (the general path, for tests).
+/// How a band's visible samples are shaded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Resolve {
+    /// One-sample-a-pixel rows in runs of samples of one triangle ([`Band::shade_run`]),
+    /// the depths written straight into the frame: the fast path.
+    ByRuns,
+    /// Sample by sample: the general path, which tests check the fast one against (at more
+    /// than one sample a pixel every render takes it, whatever is asked).
+    #[cfg_attr(not(test), allow(dead_code))]
+    BySample,
+}
+
+/// [`render_reusing`], its visible samples shaded as `resolve` says.
 fn render_with(
     meshes: &[Mesh],
     camera: &Camera,
     settings: &RenderSettings,
     reuse: Frame,
-    by_runs: bool,
+    resolve: Resolve,
 ) -> Result<Frame> {
     camera.validate()?;
     validate_settings(settings)?;
@@ -696,7 +707,7 @@ fn render_with(
                     lights: &lights,
                     prepared: &prepared,
                     background_columns: &background_columns,
-                    by_runs,
+                    resolve,
                 };
                 job.run(bin, color_out, depth_out, buffers);
             },
@@ -718,9 +729,8 @@ struct Band<'a> {
     prepared: &'a [Prepared<'a>],
     /// Per sample column, an image background's two byte offsets and weight.
     background_columns: &'a [(usize, usize, f32)],
-    /// Shade one-sample-a-pixel rows in runs of samples of one triangle ([`Band::shade_run`]);
-    /// `false` takes the general path sample by sample (tests check both agree).
-    by_runs: bool,
+    /// How the visible samples are shaded (runs apply only at one sample a pixel).
+    resolve: Resolve,
 }
 
 /// The (mesh, triangle) a sample shows after the depth test, meaningful only where the
@@ -878,7 +888,7 @@ impl Band<'_> {
         if ids.len() < sw * sh {
             ids.resize(sw * sh, [0, 0]);
         }
-        if ss == 1 && self.by_runs {
+        if ss == 1 && self.resolve == Resolve::ByRuns {
             // One sample a pixel (the synthetic photos): the samples' depths are the
             // frame's, so the depth pass writes them in place (no band buffer to copy).
             depth_out.fill(f64::INFINITY);
@@ -1707,8 +1717,11 @@ mod tests {
                     band_rows: 9,
                     ..RenderSettings::default()
                 };
-                let fast = render_with(&meshes, &cam, &settings, Frame::empty(), true).unwrap();
-                let general = render_with(&meshes, &cam, &settings, Frame::empty(), false).unwrap();
+                let fast =
+                    render_with(&meshes, &cam, &settings, Frame::empty(), Resolve::ByRuns).unwrap();
+                let general =
+                    render_with(&meshes, &cam, &settings, Frame::empty(), Resolve::BySample)
+                        .unwrap();
                 assert_eq!(fast.color.as_raw(), general.color.as_raw());
                 assert!(fast
                     .depth
