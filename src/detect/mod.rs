@@ -546,6 +546,48 @@ mod tests {
     }
 
     #[test]
+    fn a_profile_reading_whose_face_leaves_the_photo_loses_to_the_whole_face() {
+        // Synth hard seed 20261223, subject 119: a profile against a grey-to-dark-red
+        // gradient. The reading facing the wrong way took the shoulder for the nose and put
+        // the chin below the frame (side NME 1.23); counting only the part of the face that
+        // is inside the photo, the true reading wins.
+        use crate::synth::{Preset, SynthConfig, Synthesiser};
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let library = crate::expression::ExpressionSet::bundled().unwrap();
+        let maker =
+            Synthesiser::new(&generic, &library, &SynthConfig::preset(Preset::Hard)).unwrap();
+        let subject = maker.subject(20261223, 119).unwrap();
+        let img = image::load_from_memory(&subject.photos[1].bytes)
+            .unwrap()
+            .to_rgb8();
+        let d = detect_side_photo(
+            &img,
+            Path::new("side.png"),
+            &BTreeMap::new(),
+            &generic,
+            &DetectConfig::default(),
+        )
+        .unwrap();
+        let id = LandmarkId::Midline(crate::landmarks::scheme::Midline::Pronasale);
+        let truth = match subject.truth.points[&id].get(View::Side) {
+            Some(crate::landmarks::file::Observation::Seen(s)) => s.position,
+            other => panic!("{other:?}"),
+        };
+        let found = match d.points[&id] {
+            Finding::Seen { position, .. } => position,
+            ref other => panic!("{other:?}"),
+        };
+        assert!(
+            found.distance(truth) < TIP_TOLERANCE_PX,
+            "{found:?} {truth:?}"
+        );
+    }
+
+    /// How near the truth the nose tip must be found above, full-size pixels: the profile's
+    /// usual error is a few pixels, the wrong reading's was hundreds.
+    const TIP_TOLERANCE_PX: f64 = 15.0;
+
+    #[test]
     fn a_face_the_small_copy_cannot_confirm_is_searched_again_at_the_working_size() {
         // At 100 px the sample's eyes are a few pixels, too few for the eye cascade, so
         // the face found there is not confirmed; at 800 px it is.

@@ -1501,7 +1501,19 @@ fn hypothesis(
             0.0
         }
     };
-    let plausibility = (-0.5 * (rms_mm / cfg.shape_tolerance_mm).powi(2)).exp();
+    // A profile photo shows the whole face: a reading that puts part of the generic
+    // profile outside the photo (a "nose" on the shoulder, the chin below the frame) is
+    // believed only as far as its face lies inside.
+    let (w, h) = (fg.dist.width as f64, fg.dist.height as f64);
+    let inside = Midline::ALL
+        .iter()
+        .filter(|m| {
+            let q = sim.apply(prior.get(LandmarkId::Midline(**m)));
+            q.x >= 0.0 && q.y >= 0.0 && q.x < w && q.y < h
+        })
+        .count() as f64
+        / Midline::ALL.len() as f64;
+    let plausibility = (-0.5 * (rms_mm / cfg.shape_tolerance_mm).powi(2)).exp() * inside;
     Some(Hypothesis {
         facing,
         prn_y,
