@@ -1004,11 +1004,14 @@ impl TexturePlan {
             .zip(self.texels.par_chunks(n))
             .zip(self.spans.par_iter())
             .for_each(|((out, texels), &(lo, hi))| {
-                // Texels no render reads (outside the uv chart): plain skin, not painted.
-                for px in out.chunks_exact_mut(3) {
+                // Texels no render reads (outside the uv chart): plain skin, not painted;
+                // every texel of the span is written below, so only the rest is filled.
+                let (before, rest) = out.split_at_mut(lo * 3);
+                let (out, after) = rest.split_at_mut((hi - lo) * 3);
+                for px in before.chunks_exact_mut(3).chain(after.chunks_exact_mut(3)) {
                     px.copy_from_slice(&look.skin);
                 }
-                let (out, texels) = (&mut out[lo * 3..hi * 3], &texels[lo..hi]);
+                let texels = &texels[lo..hi];
                 let mut noise = [0, 7, 13, 17, 11].map(|k| CachedNoise::new(seed ^ k));
                 let [blotches, streaks, rag_coarse, rag_fine, strand] = &mut noise;
                 for (k, (px, t)) in out.chunks_exact_mut(3).zip(texels).enumerate() {
