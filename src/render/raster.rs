@@ -18,8 +18,9 @@
 //! frame's buffers can be rendered into again ([`render_reusing`]). At one sample a pixel
 //! the depth pass writes the frame's depths in place, and each row is shaded in runs of
 //! samples of one triangle (or of the background), gathering the triangle's vertex data
-//! once per run; the per-sample arithmetic is the general path's, so the bytes are too (a
-//! test renders both ways).
+//! and matching its material once per run and stepping the weights along it; the shading
+//! after the weights is the general path's, so the two paths agree to a level (a test
+//! renders both ways). The shading is single precision (a byte needs 1 part in 256).
 
 use super::camera::{Camera, NEAR_MM};
 use crate::error::{Error, Result};
@@ -320,7 +321,8 @@ const MAX_INTEGER_SHININESS: f64 = 256.0;
 
 impl ResolvedLights {
     /// The Blinn-Phong lobe for the cosine `ndh` between the normal and the half vector.
-    fn highlight(&self, ndh: f64) -> f64 {
+    #[inline(always)]
+    fn highlight(&self, ndh: f32) -> f32 {
         if ndh <= 0.0 {
             return 0.0;
         }
@@ -335,7 +337,7 @@ impl ResolvedLights {
 /// only at run time is a call into the compiler's runtime (`__powidf2`), a fiftieth of a
 /// photo's time; this is five or six multiplications for the default exponent.
 #[inline(always)]
-fn power_by_squaring(mut x: f64, mut n: u32) -> f64 {
+fn power_by_squaring(mut x: f32, mut n: u32) -> f32 {
     let mut out = 1.0;
     while n > 0 {
         if n & 1 == 1 {
@@ -347,16 +349,18 @@ fn power_by_squaring(mut x: f64, mut n: u32) -> f64 {
     out
 }
 
-/// Lights resolved into model space.
+/// Lights resolved into model space, in single precision: the shading's arithmetic is
+/// f32 throughout (a byte of output needs 1 part in 256, f32 carries 1 in 16 million),
+/// which halves the width of every operation of the per-sample lighting.
 struct ResolvedLights {
-    ambient: f64,
-    sky: f64,
+    ambient: f32,
+    sky: f32,
     /// Direction towards each light (unit), its intensity, and the Blinn-Phong half vector
     /// between it and the direction to the camera (the same for every sample: exact for
     /// orthographic, the long-lens approximation for perspective).
-    lights: Vec<(Vector3<f64>, f64, Vector3<f64>)>,
-    specular: f64,
-    shininess: f64,
+    lights: Vec<([f32; 3], f32, [f32; 3])>,
+    specular: f32,
+    shininess: f32,
     /// `shininess` as a whole number when it is one (up to [`MAX_INTEGER_SHININESS`]),
     /// decided once per render rather than per sample.
     whole_shininess: Option<u32>,
@@ -409,15 +413,28 @@ fn validate_settings(settings: &RenderSettings) -> Result<()> {
 }
 
 /// Bilinear sample of `img` at continuous pixel position (x, y) (centres at +0.5), clamped
-/// to the edge.
-#[inline]
-fn bilinear(img: &RgbImage, x: f64, y: f64) -> [f32; 3] {
-    let (w, h) = (img.width() as i64, img.height() as i64);
-    let (xa, xb, ax) = lerp_taps(x, w);
-    let (ya, yb, ay) = lerp_taps(y, h);
+/// to the edge. Single precision: a texture of up to 4096 texels is addressed to a
+/// thousandth of a texel.
+#[inline(always)]
+fn bilinear(img: &RgbImage, x: f32, y: f32) -> [f32; 3] {
+    let (w, h) = (img.width() as i32, img.height() as i32);
+    let (xa, xb, ax) = lerp_taps_f32(x, w);
+    let (ya, yb, ay) = lerp_taps_f32(y, h);
     let raw = img.as_raw();
     let stride = img.width() as usize * 3;
     lerp4(raw, [ya * stride, yb * stride], [xa * 3, xb * 3], ax, ay)
+}
+
+/// [`lerp_taps`] in single precision, for the texture lookups of the shading.
+#[inline(always)]
+fn lerp_taps_f32(x: f32, len: i32) -> (usize, usize, f32) {
+    let f = x - 0.5;
+    // floor without the libm call, as `lerp_taps` (`as` saturates; NaN goes to 0).
+    let t = f as i32;
+    let x0 = if (t as f32) > f { t - 1 } else { t };
+    let a = f - x0 as f32;
+    let clamp = |v: i32| v.clamp(0, len - 1) as usize;
+    (clamp(x0), clamp(x0.saturating_add(1)), a)
 }
 
 /// The two texel indices (clamped to `0..len`) and the weight of the second for linear
@@ -614,9 +631,10 @@ fn render_with(
         LightFrame::Camera => camera.camera_to_world_direction(d),
         LightFrame::Model => *d,
     };
+    let single = |v: Vector3<f64>| [v.x as f32, v.y as f32, v.z as f32];
     let lights = ResolvedLights {
-        ambient: lighting.ambient,
-        sky: lighting.sky.clamp(0.0, 1.0),
+        ambient: lighting.ambient as f32,
+        sky: lighting.sky.clamp(0.0, 1.0) as f32,
         lights: lighting
             .lights
             .iter()
@@ -624,11 +642,11 @@ fn render_with(
             .map(|l| {
                 let dir = to_world(&l.direction).normalize();
                 let half = (dir - camera.view_direction()).normalize();
-                (dir, l.intensity, half)
+                (single(dir), l.intensity as f32, single(half))
             })
             .collect(),
-        specular: lighting.specular,
-        shininess: lighting.shininess,
+        specular: lighting.specular as f32,
+        shininess: lighting.shininess as f32,
         whole_shininess: (lighting.shininess.fract() == 0.0
             && (0.0..=MAX_INTEGER_SHININESS).contains(&lighting.shininess))
         .then_some(lighting.shininess as u32),
@@ -740,23 +758,53 @@ struct Band<'a> {
 type HitId = [u32; 2];
 
 /// A triangle's surface as its shading needs it, gathered from its mesh once for a run of
-/// samples that show it ([`Band::triangle_shading`]).
+/// samples that show it ([`Band::triangle_shading`]), in single precision as the shading
+/// is.
 struct TriangleShading<'a> {
     setup: &'a Setup,
     base: BaseColour<'a>,
     /// The three vertices' normals; `None` for an unlit mesh.
-    normals: Option<[Vector3<f64>; 3]>,
+    normals: Option<[[f32; 3]; 3]>,
 }
 
 /// A triangle's material at its three vertices.
 #[derive(Clone, Copy)]
 enum BaseColour<'a> {
     Flat([f32; 3]),
-    Vertex([[u8; 3]; 3]),
+    Vertex([[f32; 3]; 3]),
     Textured {
         texture: &'a RgbImage,
-        uvs: [[f64; 2]; 3],
+        /// The vertices' uvs in texels (u times the texture's width, v its height), so
+        /// that a sample's texel position is the weighted sum, no scaling per sample.
+        texels: [[f32; 2]; 3],
     },
+}
+
+impl BaseColour<'_> {
+    /// The material's colour at perspective-correct weights `l`.
+    #[inline(always)]
+    fn at(&self, l: [f32; 3]) -> [f32; 3] {
+        match *self {
+            BaseColour::Flat(c) => c,
+            BaseColour::Vertex(cs) => vertex_colour(&cs, l),
+            BaseColour::Textured { texture, texels } => texture_colour(texture, &texels, l),
+        }
+    }
+}
+
+/// The vertex colours `cs` mixed by weights `l`.
+#[inline(always)]
+fn vertex_colour(cs: &[[f32; 3]; 3], l: [f32; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|k| l[0] * cs[0][k] + l[1] * cs[1][k] + l[2] * cs[2][k])
+}
+
+/// `texture` sampled bilinearly at the texel position the weights `l` give the vertices'
+/// texel positions `texels`.
+#[inline(always)]
+fn texture_colour(texture: &RgbImage, texels: &[[f32; 2]; 3], l: [f32; 3]) -> [f32; 3] {
+    let x = l[0] * texels[0][0] + l[1] * texels[1][0] + l[2] * texels[2][0];
+    let y = l[0] * texels[0][1] + l[1] * texels[1][1] + l[2] * texels[2][1];
+    bilinear(texture, x, y)
 }
 
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
@@ -1045,8 +1093,37 @@ impl Band<'_> {
             out.fill(0);
             return;
         };
-        for (k, px) in out.chunks_exact_mut(3).enumerate() {
-            let c = self.shade(&t, (first + k) as f64 + 0.5, py);
+        // The material is matched once per run, not per sample: each arm is its own loop.
+        match t.base {
+            BaseColour::Flat(c) => self.shade_run_with(&t, first, py, out, |_| c),
+            BaseColour::Vertex(cs) => {
+                self.shade_run_with(&t, first, py, out, |l| vertex_colour(&cs, l))
+            }
+            BaseColour::Textured { texture, texels } => {
+                self.shade_run_with(&t, first, py, out, |l| texture_colour(texture, &texels, l))
+            }
+        }
+    }
+
+    /// [`Band::shade_run`] with the material's colour at weights `l` given by `base`: the
+    /// screen weights are exact at the run's first sample and stepped along it (three
+    /// additions a sample instead of three edge functions, drifting by ~1e-13 of a weight
+    /// over a row, far below what the f32 shading resolves).
+    #[inline(always)]
+    fn shade_run_with(
+        &self,
+        t: &TriangleShading,
+        first: usize,
+        py: f64,
+        out: &mut [u8],
+        base: impl Fn([f32; 3]) -> [f32; 3],
+    ) {
+        let s = t.setup;
+        let mut b = s.barycentrics(first as f64 + 0.5, py);
+        for px in out.chunks_exact_mut(3) {
+            let l = s.perspective(b).map(|w| w as f32);
+            b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
+            let c = self.lit(t, l, base(l));
             for (o, c) in px.iter_mut().zip(c) {
                 *o = to_byte(c);
             }
@@ -1071,14 +1148,20 @@ impl Band<'_> {
         let idx = p.mesh.triangles.get(ti as usize)?.map(|i| i as usize);
         let base = match p.mesh.material {
             Material::Flat(c) => BaseColour::Flat(c.map(f32::from)),
-            Material::VertexColours(cs) => BaseColour::Vertex(idx.map(|i| cs[i])),
-            Material::Textured { texture, uvs } => BaseColour::Textured {
-                texture,
-                uvs: idx.map(|i| uvs[i]),
-            },
+            Material::VertexColours(cs) => BaseColour::Vertex(idx.map(|i| cs[i].map(f32::from))),
+            Material::Textured { texture, uvs } => {
+                let (w, h) = (f64::from(texture.width()), f64::from(texture.height()));
+                BaseColour::Textured {
+                    texture,
+                    texels: idx.map(|i| [(uvs[i][0] * w) as f32, (uvs[i][1] * h) as f32]),
+                }
+            }
         };
         let normals = match p.mesh.shading {
-            Shading::Lit => Some(idx.map(|i| p.normals[i])),
+            Shading::Lit => Some(idx.map(|i| {
+                let n = &p.normals[i];
+                [n.x as f32, n.y as f32, n.z as f32]
+            })),
             Shading::Unlit => None,
         };
         Some(TriangleShading {
@@ -1160,58 +1243,43 @@ impl Band<'_> {
     #[inline(always)]
     fn shade(&self, t: &TriangleShading, px: f64, py: f64) -> [f32; 3] {
         let s = t.setup;
-        let l = s.perspective(s.barycentrics(px, py));
-        let base: [f32; 3] = match t.base {
-            BaseColour::Flat(c) => c,
-            BaseColour::Vertex(cs) => {
-                let mut out = [0f32; 3];
-                for (k, o) in out.iter_mut().enumerate() {
-                    *o = (0..3)
-                        .map(|j| l[j] as f32 * f32::from(cs[j][k]))
-                        .sum::<f32>();
-                }
-                out
-            }
-            BaseColour::Textured { texture, uvs } => {
-                let u: f64 = (0..3).map(|j| l[j] * uvs[j][0]).sum();
-                let v: f64 = (0..3).map(|j| l[j] * uvs[j][1]).sum();
-                bilinear(
-                    texture,
-                    u * f64::from(texture.width()),
-                    v * f64::from(texture.height()),
-                )
-            }
-        };
+        let l = s.perspective(s.barycentrics(px, py)).map(|w| w as f32);
+        self.lit(t, l, t.base.at(l))
+    }
+
+    /// Colour `base` of triangle `t` at weights `l`, lit if its mesh is.
+    #[inline(always)]
+    fn lit(&self, t: &TriangleShading, l: [f32; 3], base: [f32; 3]) -> [f32; 3] {
         let Some(ns) = &t.normals else {
             return base;
         };
-        let front_facing = s.front_facing;
-        let mut n: Vector3<f64> = ns[0] * l[0] + ns[1] * l[1] + ns[2] * l[2];
-        let len = n.norm();
-        if len > 0.0 {
-            n /= len;
-        }
-        // Two-sided lighting: the inside of the open mask is lit as seen.
-        if !front_facing {
-            n = -n;
+        let mut n = [0, 1, 2].map(|k| ns[0][k] * l[0] + ns[1][k] * l[1] + ns[2][k] * l[2]);
+        let len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
+        // Two-sided lighting: the inside of the open mask is lit as seen. One division
+        // per sample, folded with the flip.
+        let flip = if t.setup.front_facing { 1.0 } else { -1.0 };
+        if len2 > 0.0 {
+            let k = flip / len2.sqrt();
+            n = n.map(|c| c * k);
         }
         let lights = self.lights;
+        let dot = |a: &[f32; 3]| n[0] * a[0] + n[1] * a[1] + n[2] * a[2];
         // The sky term: the normal's up component takes the ambient from (1 - sky) facing
         // down to 1 facing up.
-        let mut diffuse = lights.ambient * (1.0 - lights.sky * 0.5 * (1.0 - n.y));
+        let mut diffuse = lights.ambient * (1.0 - lights.sky * 0.5 * (1.0 - n[1]));
         let mut highlight = 0.0;
         for (dir, intensity, half) in &lights.lights {
-            let ndl = n.dot(dir);
+            let ndl = dot(dir);
             if ndl <= 0.0 {
                 continue;
             }
             diffuse += intensity * ndl;
             if lights.specular > 0.0 {
-                highlight += lights.specular * intensity * lights.highlight(n.dot(half));
+                highlight += lights.specular * intensity * lights.highlight(dot(half));
             }
         }
         let white = f32::from(u8::MAX);
-        base.map(|c| (f64::from(c) * diffuse + f64::from(white) * highlight) as f32)
+        base.map(|c| c * diffuse + white * highlight)
     }
 }
 
@@ -1664,10 +1732,11 @@ mod tests {
     }
 
     #[test]
-    fn shading_in_runs_gives_the_general_paths_bytes() {
+    fn shading_in_runs_agrees_with_the_general_path_to_a_level() {
         // Every material and shading, overlapping meshes, both backgrounds, an
         // orthographic and a perspective camera, one sample a pixel: the fast path (rows in
-        // runs of one triangle, depths written in place) must match the general one.
+        // runs of one triangle, depths written in place) must match the general one (the
+        // depths exactly, the colours to a level).
         let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 30.0, 20, 32);
         let small = uv_sphere(Vector3::new(12.0, 8.0, 25.0), 9.0, 10, 16);
         let sheet = plane([-40.0, 10.0], [-35.0, 5.0], 20.0, 6, 5);
@@ -1722,7 +1791,12 @@ mod tests {
                 let general =
                     render_with(&meshes, &cam, &settings, Frame::empty(), Resolve::BySample)
                         .unwrap();
-                assert_eq!(fast.color.as_raw(), general.color.as_raw());
+                // The runs step the weights where the general path evaluates them: the
+                // last bits may differ, so a channel may round the other way, by one level.
+                let (a, b) = (fast.color.as_raw(), general.color.as_raw());
+                let off = a.iter().zip(b).filter(|(x, y)| x != y).count();
+                assert!(a.iter().zip(b).all(|(x, y)| x.abs_diff(*y) <= 1));
+                assert!(off * 1000 <= a.len(), "{off} of {} values differ", a.len());
                 assert!(fast
                     .depth
                     .iter()
@@ -1784,11 +1858,12 @@ mod tests {
 
     #[test]
     fn the_inlined_whole_power_agrees_with_powf() {
-        for x in [0.0, 0.3, 0.77, 0.999, 1.0, 1.5] {
+        for x in [0.0f32, 0.3, 0.77, 0.999, 1.0, 1.5] {
             for n in [0u32, 1, 2, 7, 24, 255, 256] {
-                let (got, want) = (power_by_squaring(x, n), x.powf(f64::from(n)));
+                let (got, want) = (power_by_squaring(x, n), x.powf(n as f32));
+                // Single precision: 1.5^255 overflows to infinity both ways.
                 assert!(
-                    (got - want).abs() <= 1e-12 * want.abs(),
+                    got == want || (got - want).abs() <= 1e-4 * want.abs(),
                     "{x}^{n}: {got} {want}"
                 );
             }
