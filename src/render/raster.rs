@@ -256,6 +256,9 @@ struct Setup {
     /// depth pass steps the weights across a span instead of evaluating three edge
     /// functions per sample.
     step: [f64; 3],
+    /// How much the depth changes from one sample to the next along a row, for an
+    /// orthographic (`affine`) triangle.
+    depth_step: f64,
     /// Where each edge cuts a row ([`row_span`]).
     bounds: [EdgeBound; 3],
 }
@@ -268,6 +271,8 @@ impl Setup {
             return None;
         }
         let inv_area = 1.0 / area;
+        // d edge(a, b, px, py) / d px = -(b.y - a.y), per edge of `barycentrics`.
+        let step = [(1, 2), (2, 0), (0, 1)].map(|(a, b)| -(v[b][1] - v[a][1]) * inv_area);
         Some(Setup {
             v,
             inv_area,
@@ -275,8 +280,8 @@ impl Setup {
             affine: v.iter().all(|s| s[3] == 1.0),
             // Counter-clockwise in model terms is clockwise with y down: negative area.
             front_facing: area < 0.0,
-            // d edge(a, b, px, py) / d px = -(b.y - a.y), per edge of `barycentrics`.
-            step: [(1, 2), (2, 0), (0, 1)].map(|(a, b)| -(v[b][1] - v[a][1]) * inv_area),
+            step,
+            depth_step: step[0] * v[0][2] + step[1] * v[1][2] + step[2] * v[2][2],
             bounds: edge_bounds(&v, inv_area),
         })
     }
@@ -884,7 +889,10 @@ struct SampleBuffers {
 /// stretched once for all of them, not twice per sample, with the same values.
 #[derive(Default)]
 struct AcrossRows {
-    rows: [(Option<usize>, Vec<[f32; 3]>); 2],
+    /// The channels of each stretched row one after another (r, g, b of the first column,
+    /// then the second's...), flat so that mixing two rows is one loop over plain floats,
+    /// which the compiler vectorises.
+    rows: [(Option<usize>, Vec<f32>); 2],
 }
 
 impl AcrossRows {
@@ -896,7 +904,7 @@ impl AcrossRows {
         columns: &[(usize, usize, f32)],
         a: usize,
         b: usize,
-    ) -> (&[[f32; 3]], &[[f32; 3]]) {
+    ) -> (&[f32], &[f32]) {
         for (want, other) in [(a, b), (b, a)] {
             if self.rows.iter().any(|(held, _)| *held == Some(want)) {
                 continue;
@@ -908,7 +916,7 @@ impl AcrossRows {
             across.extend(
                 columns
                     .iter()
-                    .map(|&(left, right, ax)| lerp2(raw, want, [left, right], ax)),
+                    .flat_map(|&(left, right, ax)| lerp2(raw, want, [left, right], ax)),
             );
             *held = Some(want);
         }
@@ -1076,11 +1084,10 @@ impl Band<'_> {
             }
             Background::Image(img) => {
                 let (top, bottom) = across.get(img.as_raw(), self.background_columns, top, bottom);
-                let rows = top[first..].iter().zip(&bottom[first..]);
-                for (px, (&t, &b)) in out.chunks_exact_mut(3).zip(rows) {
-                    for (o, c) in px.iter_mut().zip(mix_rows(t, b, ay)) {
-                        *o = to_byte(c);
-                    }
+                // Channel by channel, what `mix_rows` does per pixel (the same bytes).
+                let rows = top[first * 3..].iter().zip(&bottom[first * 3..]);
+                for (o, (&t, &b)) in out.iter_mut().zip(rows) {
+                    *o = to_byte(t + (b - t) * ay);
                 }
             }
         }
@@ -1222,13 +1229,22 @@ impl Band<'_> {
             // most a few thousand samples the steps drift by ~1e-12 of a weight, far below
             // the 1e-6 px at which a sample's side of an edge is ever tested.
             let mut b = s.barycentrics(lo as f64 + 0.5, py);
+            // An orthographic triangle's depth is affine in x too: stepped along with the
+            // weights (one addition a sample instead of three multiply-adds), from the
+            // exact value at the span's start.
+            let mut z_affine = s.depth(b);
             for (z_here, id) in zrow.iter_mut().zip(idrow.iter_mut()) {
-                let here = b;
+                let (here, z_step) = (b, z_affine);
                 b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
+                z_affine += s.depth_step;
                 if here[0] < 0.0 || here[1] < 0.0 || here[2] < 0.0 {
                     continue;
                 }
-                let z = s.depth(s.perspective(here));
+                let z = if s.affine {
+                    z_step
+                } else {
+                    s.depth(s.perspective(here))
+                };
                 // NaN depth (degenerate input) never wins.
                 if z.is_nan() || z >= *z_here {
                     continue;
