@@ -43,7 +43,7 @@ use crate::render::raster::{
     render_reusing, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,
     RenderSettings, Shading,
 };
-use appearance::{backdrop_image_into, Appearance, AppearanceRanges, TexturePlan};
+use appearance::{backdrop_image_into, Appearance, AppearanceRanges, Backdrop, TexturePlan};
 use identity::{place_pupils, Identity};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -391,8 +391,34 @@ pub(crate) fn mix_colour(a: [u8; 3], b: [u8; 3], t: f64) -> [u8; 3] {
     })
 }
 
-/// Backdrops are painted at 1 / this of the photo's size.
+/// Noise backdrops are painted at 1 / this of the photo's size and stretched by the
+/// renderer: they are smooth, and painting them at full size cost as much as a third of a
+/// render.
 const BACKDROP_REDUCTION: u32 = 2;
+
+/// Gradient backdrops are painted at 1 / this of the photo's size: a linear ramp
+/// stretched bilinearly is the ramp again, up to the half level each painted texel was
+/// rounded by (and a ramp of ~100 levels over the frame flattening by a fraction of a
+/// level in the outermost 4 pixels, where the stretch clamps to the edge texel).
+const GRADIENT_REDUCTION: u32 = 8;
+
+/// The renderer's background for `backdrop` behind a `width` x `height` photo, painted
+/// into `reuse`'s memory where it is an image. A plain backdrop is the renderer's one
+/// colour: a plain image stretched is that colour exactly, so the bytes are the same
+/// without painting or stretching anything.
+fn background_for(backdrop: &Backdrop, width: u32, height: u32, reuse: Vec<u8>) -> Background {
+    let reduction = match backdrop {
+        Backdrop::Plain { colour } => return Background::Colour(*colour),
+        Backdrop::Gradient { .. } => GRADIENT_REDUCTION,
+        Backdrop::Noise { .. } => BACKDROP_REDUCTION,
+    };
+    Background::Image(backdrop_image_into(
+        &backdrop.scaled(1.0 / f64::from(reduction)),
+        width.div_ceil(reduction),
+        height.div_ceil(reduction),
+        reuse,
+    ))
+}
 
 /// Blinn-Phong highlight of skin: faint and broad (the renderer's default).
 const SKIN_SPECULAR: f64 = 0.08;
@@ -670,14 +696,12 @@ fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<SynthSubject> {
         let settings = RenderSettings {
             supersample: config.supersample,
             lighting: lighting.clone(),
-            // Drawn at a reduced size and stretched by the renderer: backdrops are smooth,
-            // and painting them at full size cost as much as a third of a render.
-            background: Background::Image(backdrop_image_into(
-                &look.backdrops[k].scaled(1.0 / f64::from(BACKDROP_REDUCTION)),
-                config.width.div_ceil(BACKDROP_REDUCTION),
-                config.height.div_ceil(BACKDROP_REDUCTION),
+            background: background_for(
+                &look.backdrops[k],
+                config.width,
+                config.height,
                 Spares::take(&maker.spares.backdrops),
-            )),
+            ),
             closed_meshes: (first_ellipsoid..first_ellipsoid + head.len()).collect(),
             ..RenderSettings::default()
         };
