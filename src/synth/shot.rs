@@ -242,16 +242,18 @@ impl Effects {
     /// no noise) passes through without a copy.
     pub fn apply(&self, image: RgbImage) -> RgbImage {
         let mut out = match self.blur_sigma {
-            Some(sigma) if sigma > 0.0 => {
-                imageproc::filter::gaussian_blur_f32(&image, sigma as f32)
-            }
+            Some(sigma) if sigma > 0.0 => gaussian_blur(&image, sigma as f32),
             _ => image,
         };
         if self.noise_sd > 0.0 {
-            let mut rng = Rng::from_seed(self.noise_seed);
+            let key = noise_key(self.noise_seed);
             let sd = self.noise_sd as f32;
-            for c in out.iter_mut() {
-                let v = f32::from(*c) + sd * sensor_normal(&mut rng);
+            // Each channel value's deviate is a hash of its index, not the next draw of a
+            // sequential generator: the loop carries no state from one value to the next,
+            // so it vectorises (the sequential generator made noise a tenth of a hard
+            // photo's time).
+            for (i, c) in out.iter_mut().enumerate() {
+                let v = f32::from(*c) + sd * sensor_normal(key, i as u32);
                 // Rounded and clamped: `as` saturates (and takes NaN to 0).
                 *c = (v + 0.5).max(0.0) as u8;
             }
@@ -260,24 +262,106 @@ impl Effects {
     }
 }
 
-/// Uniform 16-bit draws summed per sensor-noise deviate (Irwin-Hall with n = 4).
-const NOISE_TERMS: u32 = 4;
-/// The sum's mean, `NOISE_TERMS` x 65535 / 2, and the inverse of its standard deviation,
-/// 65536 x sqrt(NOISE_TERMS / 12).
-const NOISE_MEAN: f32 = 2.0 * 65_535.0;
-const NOISE_INV_SD: f32 = 1.0 / (65_536.0 * 0.577_350_3);
+/// The sum of four uniform bytes' mean, 4 x 255 / 2, and the inverse of its standard
+/// deviation, sqrt(4 x (256^2 - 1) / 12) (Irwin-Hall with n = 4, discrete).
+const NOISE_MEAN: f32 = 510.0;
+const NOISE_INV_SD: f32 = 1.0 / 147.801_9;
 
-/// An approximately standard normal deviate for sensor noise from one 64-bit draw: the
-/// sum of four uniform 16-bit parts, centred and scaled (Irwin-Hall; its tails stop at
-/// sqrt(12) = 3.46 sd, which 8-bit pixel noise cannot tell from a Gaussian).
-/// Box-Muller's logarithm, root and cosine per channel made noise most of a hard photo's
-/// time.
-fn sensor_normal(rng: &mut Rng) -> f32 {
-    let bits = rng.next_u64();
-    let sum: u32 = (0..NOISE_TERMS)
-        .map(|k| ((bits >> (16 * k)) & 0xffff) as u32)
-        .sum();
+/// The 32-bit key of a photo's noise field, from its 64-bit seed (both halves count).
+fn noise_key(seed: u64) -> [u32; 2] {
+    [seed as u32, (seed >> 32) as u32]
+}
+
+/// Chris Wellons' `lowbias32` integer hash: a bijection of u32 whose output bits each
+/// flip with probability ~1/2 when any input bit flips (bias 0.17 of a perfect mixer's
+/// worst case), with two 32-bit multiplications, which vectorise.
+#[inline(always)]
+fn mix32(mut x: u32) -> u32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    x
+}
+
+/// An approximately standard normal deviate for channel value `index` of the photo whose
+/// noise key is `key`: the sum of the four bytes of a hash of the index and key, centred
+/// and scaled (Irwin-Hall; its tails stop at sqrt(12) = 3.46 sd, which 8-bit pixel noise
+/// cannot tell from a Gaussian, and its 1021 steps are 1/148 of a deviate, finer than
+/// the 1 to 6 levels of noise need). Box-Muller's logarithm, root and cosine per channel
+/// made noise most of a hard photo's time.
+#[inline(always)]
+fn sensor_normal(key: [u32; 2], index: u32) -> f32 {
+    let h = mix32(mix32(index ^ key[0]).wrapping_add(key[1]));
+    let sum = (h & 0xff) + ((h >> 8) & 0xff) + ((h >> 16) & 0xff) + (h >> 24);
     (sum as f32 - NOISE_MEAN) * NOISE_INV_SD
+}
+
+/// Gaussian defocus blur of standard deviation `sigma` pixels: the kernel of
+/// `imageproc::filter::gaussian_blur_f32` (radius ceil(2 sigma), normalised), edges
+/// clamped, rows then columns, but the horizontal pass kept in f32 (imageproc rounds it to
+/// bytes between the passes, so this is within a level of it and slightly more exact),
+/// each pass's inner loop over plain floats so that it vectorises, and rows in parallel.
+pub fn gaussian_blur(image: &RgbImage, sigma: f32) -> RgbImage {
+    use rayon::prelude::*;
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    if w == 0 || h == 0 || sigma.is_nan() || sigma <= 0.0 {
+        return image.clone();
+    }
+    let radius = (2.0 * sigma).ceil() as usize;
+    let mut kernel: Vec<f32> = (0..=2 * radius)
+        .map(|i| {
+            let d = i as f32 - radius as f32;
+            (-d * d / (2.0 * sigma * sigma)).exp()
+        })
+        .collect();
+    let sum: f32 = kernel.iter().sum();
+    kernel.iter_mut().for_each(|k| *k /= sum);
+    let row = w * 3;
+    let src = image.as_raw();
+    // Horizontal: each row padded by `radius` clamped pixels either side, then a plain
+    // weighted sum of shifted slices.
+    let mut across = vec![0f32; row * h];
+    across
+        .par_chunks_mut(row)
+        .zip(src.par_chunks(row))
+        .for_each_init(Vec::new, |padded: &mut Vec<f32>, (out, line)| {
+            padded.clear();
+            let (first, last) = (&line[..3], &line[row - 3..]);
+            for _ in 0..radius {
+                padded.extend(first.iter().map(|&c| f32::from(c)));
+            }
+            padded.extend(line.iter().map(|&c| f32::from(c)));
+            for _ in 0..radius {
+                padded.extend(last.iter().map(|&c| f32::from(c)));
+            }
+            out.fill(0.0);
+            for (j, &k) in kernel.iter().enumerate() {
+                for (o, &p) in out.iter_mut().zip(&padded[j * 3..j * 3 + row]) {
+                    *o += k * p;
+                }
+            }
+        });
+    // Vertical: each output row the weighted sum of the clamped rows around it.
+    let mut out = vec![0u8; row * h];
+    out.par_chunks_mut(row)
+        .enumerate()
+        .for_each_init(Vec::new, |acc: &mut Vec<f32>, (y, line)| {
+            acc.clear();
+            acc.resize(row, 0.0);
+            for (j, &k) in kernel.iter().enumerate() {
+                let sy = (y + j).saturating_sub(radius).min(h - 1);
+                for (a, &p) in acc.iter_mut().zip(&across[sy * row..(sy + 1) * row]) {
+                    *a += k * p;
+                }
+            }
+            for (o, &a) in line.iter_mut().zip(acc.iter()) {
+                // Rounded and clamped as imageproc does (`as` saturates).
+                *o = (a + 0.5) as u8;
+            }
+        });
+    RgbImage::from_raw(image.width(), image.height(), out).unwrap_or_else(|| image.clone())
 }
 
 /// A camera's optical low-pass filter: the [1, 2, 1] / 4 binomial kernel along each axis
@@ -485,9 +569,9 @@ mod tests {
 
     #[test]
     fn sensor_noise_deviates_have_zero_mean_unit_variance_and_bounded_tails() {
-        let mut rng = Rng::from_seed(9);
+        let key = noise_key(9);
         let n = 100_000;
-        let draws: Vec<f64> = (0..n).map(|_| f64::from(sensor_normal(&mut rng))).collect();
+        let draws: Vec<f64> = (0..n).map(|i| f64::from(sensor_normal(key, i))).collect();
         let mean = draws.iter().sum::<f64>() / f64::from(n);
         let var = draws.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / f64::from(n);
         assert!(mean.abs() < 0.02, "{mean}");
@@ -499,6 +583,30 @@ mod tests {
             draws.iter().all(|d| d.abs() <= 3.47),
             "tails stop at sqrt(12)"
         );
+    }
+
+    #[test]
+    fn the_blur_is_within_a_level_of_imageprocs() {
+        // A busy image (edges, a ramp, texture) and the hard preset's range of sigmas; the
+        // difference is imageproc rounding its horizontal pass to bytes.
+        let img = RgbImage::from_fn(61, 47, |x, y| {
+            image::Rgb([
+                ((x * 37 + y * 11) % 256) as u8,
+                if (x / 7 + y / 5) % 2 == 0 { 20 } else { 230 },
+                (x * 4) as u8,
+            ])
+        });
+        for sigma in [0.5f32, 0.8, 1.0, 1.5] {
+            let ours = gaussian_blur(&img, sigma);
+            let theirs = imageproc::filter::gaussian_blur_f32(&img, sigma);
+            let worst = ours
+                .as_raw()
+                .iter()
+                .zip(theirs.as_raw())
+                .map(|(a, b)| a.abs_diff(*b))
+                .max();
+            assert!(worst <= Some(1), "sigma {sigma}: {worst:?}");
+        }
     }
 
     #[test]
