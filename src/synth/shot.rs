@@ -300,8 +300,9 @@ fn sensor_normal(key: [u32; 2], index: u32) -> f32 {
 
 /// Gaussian defocus blur of standard deviation `sigma` pixels: the kernel of
 /// `imageproc::filter::gaussian_blur_f32` (radius ceil(2 sigma), normalised), edges
-/// clamped, rows then columns, but the horizontal pass kept in f32 (imageproc rounds it to
-/// bytes between the passes, so this is within a level of it and slightly more exact),
+/// clamped, rows then columns, but the horizontal pass kept in f32 (imageproc turns it into
+/// bytes between the passes, losing about half a level on average; this is within a
+/// level of the exact Gaussian and within two of imageproc's),
 /// each pass's inner loop over plain floats so that it vectorises, and rows in parallel.
 pub fn gaussian_blur(image: &RgbImage, sigma: f32) -> RgbImage {
     use rayon::prelude::*;
@@ -586,9 +587,8 @@ mod tests {
     }
 
     #[test]
-    fn the_blur_is_within_a_level_of_imageprocs() {
-        // A busy image (edges, a ramp, texture) and the hard preset's range of sigmas; the
-        // difference is imageproc rounding its horizontal pass to bytes.
+    fn the_blur_is_the_exact_gaussian_to_a_level_and_near_imageprocs() {
+        // A busy image (edges, a ramp, texture) and the hard preset's range of sigmas.
         let img = RgbImage::from_fn(61, 47, |x, y| {
             image::Rgb([
                 ((x * 37 + y * 11) % 256) as u8,
@@ -596,16 +596,45 @@ mod tests {
                 (x * 4) as u8,
             ])
         });
+        let (w, h) = (61i64, 47i64);
         for sigma in [0.5f32, 0.8, 1.0, 1.5] {
             let ours = gaussian_blur(&img, sigma);
+            // The same kernel in f64, pixel by pixel over the clamped neighbourhood.
+            let r = (2.0 * sigma).ceil() as i64;
+            let k: Vec<f64> = (-r..=r)
+                .map(|d| (-(d * d) as f64 / (2.0 * f64::from(sigma).powi(2))).exp())
+                .collect();
+            let total: f64 = k.iter().sum();
+            for (x, y, p) in ours.enumerate_pixels() {
+                for c in 0..3 {
+                    let mut v = 0.0;
+                    for (j, kj) in k.iter().enumerate() {
+                        for (i, ki) in k.iter().enumerate() {
+                            let sx = (i64::from(x) + i as i64 - r).clamp(0, w - 1) as u32;
+                            let sy = (i64::from(y) + j as i64 - r).clamp(0, h - 1) as u32;
+                            v += ki * kj * f64::from(img.get_pixel(sx, sy).0[c]);
+                        }
+                    }
+                    let exact = v / (total * total);
+                    assert!(
+                        (f64::from(p.0[c]) - exact).abs() <= 1.0,
+                        "sigma {sigma} at ({x}, {y}): {} vs {exact}",
+                        p.0[c]
+                    );
+                }
+            }
+            // imageproc's blur, which this replaced, rounds its horizontal pass to bytes
+            // (losing about half a level on average at the larger sigmas).
             let theirs = imageproc::filter::gaussian_blur_f32(&img, sigma);
-            let worst = ours
+            let diffs: Vec<u8> = ours
                 .as_raw()
                 .iter()
                 .zip(theirs.as_raw())
                 .map(|(a, b)| a.abs_diff(*b))
-                .max();
-            assert!(worst <= Some(1), "sigma {sigma}: {worst:?}");
+                .collect();
+            let mean = diffs.iter().map(|&d| f64::from(d)).sum::<f64>() / diffs.len() as f64;
+            assert!(diffs.iter().all(|&d| d <= 2), "sigma {sigma}");
+            assert!(mean < 1.0, "sigma {sigma}: mean {mean}");
         }
     }
 
