@@ -583,54 +583,6 @@ mod tests {
         );
     }
 
-    /// Synthesises `seed`'s subject `index` of `preset` and detects its front photo;
-    /// returns the error of `id` in units of the truth's exocanthion distance.
-    fn front_error(preset: crate::synth::Preset, seed: u64, index: u64, id: LandmarkId) -> f64 {
-        use crate::geometry::Side;
-        use crate::landmarks::file::Observation;
-        use crate::landmarks::scheme::Lateral;
-        use crate::synth::{SynthConfig, Synthesiser};
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let library = crate::expression::ExpressionSet::bundled().unwrap();
-        let maker = Synthesiser::new(&generic, &library, &SynthConfig::preset(preset)).unwrap();
-        let subject = maker.subject(seed, index).unwrap();
-        let img = image::load_from_memory(&subject.photos[0].bytes)
-            .unwrap()
-            .to_rgb8();
-        let d = detect_front_photo(
-            &img,
-            Path::new("front.png"),
-            &BTreeMap::new(),
-            &generic,
-            &DetectConfig::default(),
-        )
-        .unwrap();
-        let truth = |id: LandmarkId| match subject.truth.points[&id].get(View::Front) {
-            Some(Observation::Seen(s)) => s.position,
-            other => panic!("{other:?}"),
-        };
-        let exo = |side| truth(LandmarkId::Lateral(side, Lateral::Exocanthion));
-        let iod = exo(Side::Left).distance(exo(Side::Right));
-        match d.points[&id] {
-            Finding::Seen { position, .. } => position.distance(truth(id)) / iod,
-            ref other => panic!("{other:?}"),
-        }
-    }
-
-    #[test]
-    fn level_nostrils_keep_the_mouth_on_its_line() {
-        // Synth hard seed 7, subject 178: each side's darkest blob on its own gave nostrils
-        // on different rows, the subnasale 0.14 iod off, and the mouth searched below it took
-        // a line 0.26 iod from the stomion (front NME 0.14). Paired at one level, the
-        // nostrils put the mouth's search where the lips meet.
-        let id = LandmarkId::Midline(crate::landmarks::scheme::Midline::Stomion);
-        let e = front_error(crate::synth::Preset::Hard, 7, 178, id);
-        assert!(e < STOMION_TOLERANCE, "{e}");
-    }
-
-    /// How near the truth the stomion must be found above (iod): its usual error is 0.02.
-    const STOMION_TOLERANCE: f64 = 0.05;
-
     /// How near the truth the nose tip must be found above, full-size pixels: the profile's
     /// usual error is a few pixels, the wrong reading's was hundreds.
     const TIP_TOLERANCE_PX: f64 = 15.0;

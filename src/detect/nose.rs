@@ -1,7 +1,5 @@
 //! The nose in the front photo: the nostrils are the two dark blobs (difference of Gaussians
-//! at the nostril's scale) either side of the midline below the nose tip, taken as a level
-//! pair (the darkest pair by its weaker blob, so that one side's darker spot, the end of the
-//! lip line or a shadow, cannot pull the subnasale off the nostrils' row); the subnasale lies
+//! at the nostril's scale) either side of the midline below the nose tip; the subnasale lies
 //! between them on the midline, each alare is the nose wing's outer edge (the strongest
 //! brightening going outwards from the nostril, where the shadowed wing meets the cheek),
 //! then refined by template matching ([`super::template`]), and the pronasale is placed
@@ -12,19 +10,6 @@ use super::front::{Found, FrontCtx};
 use super::scan::{confidence, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
-
-/// Grid rows by which the two nostrils may differ: ~0.04 iod (~4 mm) at the default grid
-/// and window, for a head rolled a little beyond the fitted eye axis and an asymmetric
-/// nose.
-const NOSTRIL_ROW_SLACK: usize = 2;
-
-/// One grid point of a nostril search: where, and its dark-blob response pulled towards
-/// the prior's row.
-#[derive(Clone, Copy, Debug)]
-struct Spot {
-    at: PixelPoint,
-    score: f64,
-}
 
 /// Nostrils, subnasale, alare and pronasale.
 pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
@@ -43,63 +28,46 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
             sn_prior.y + reach,
         ),
     );
-    // Per side and grid row, the darkest pulled blob of the half-window beside the
-    // expected subnasale.
-    let steps = cfg.grid;
-    // Subject's left first, as [`Side::ALL`].
-    let mut rows: [Vec<Option<Spot>>; 2] = [vec![None; steps + 1], vec![None; steps + 1]];
-    for (side_rows, side) in rows.iter_mut().zip(Side::ALL) {
+    // The darkest blob in each half-window beside the expected subnasale.
+    let mut nostrils = Vec::new();
+    for side in Side::ALL {
         let s = side.x_sign();
-        for (j, row) in side_rows.iter_mut().enumerate() {
-            let v = reach
-                * (cfg.nostril_vertical.0
-                    + (cfg.nostril_vertical.1 - cfg.nostril_vertical.0) * j as f64 / steps as f64);
-            // Pulled towards the prior's row, firmly from below: the mouth's corners
-            // and lip line are darker blobs than most nostrils.
-            let width = if v < 0.0 {
-                cfg.nostril_pull.above
-            } else {
-                cfg.nostril_pull.below
-            };
-            let pull = (-0.5 * (v / (reach * width)).powi(2)).exp();
-            for i in 0..=steps {
+        let mut best: Option<(f64, PixelPoint)> = None;
+        let steps = cfg.grid;
+        for i in 0..=steps {
+            for j in 0..=steps {
                 let u = s * reach * (0.1 + 0.9 * i as f64 / steps as f64);
+                let v = reach
+                    * (cfg.nostril_vertical.0
+                        + (cfg.nostril_vertical.1 - cfg.nostril_vertical.0) * j as f64
+                            / steps as f64);
                 let p = PixelPoint::new(
                     sn_prior.x + u * ctx.axis.0 + v * ctx.down.0,
                     sn_prior.y + u * ctx.axis.1 + v * ctx.down.1,
                 );
-                let spot = Spot {
-                    at: p,
-                    score: f64::from(resp.sample(p.x, p.y)) * pull,
+                // Pulled towards the prior's row, firmly from below: the mouth's corners
+                // and lip line are darker blobs than most nostrils.
+                let width = if v < 0.0 {
+                    cfg.nostril_pull.above
+                } else {
+                    cfg.nostril_pull.below
                 };
-                if row.is_none_or(|b| spot.score > b.score) {
-                    *row = Some(spot);
+                let pull = (-0.5 * (v / (reach * width)).powi(2)).exp();
+                let r = f64::from(resp.sample(p.x, p.y));
+                if best.is_none_or(|(b, _)| r * pull > b) {
+                    best = Some((r * pull, p));
                 }
             }
         }
+        nostrils.push(best);
     }
-    // The pair, as dark as its weaker nostril: the two lie level, within a couple of grid
-    // rows, while each side alone may take a different dark spot (the lip line's end on
-    // one side, a nostril on the other).
-    let mut best: Option<(f64, Spot, Spot)> = None;
-    let [left_rows, right_rows] = &rows;
-    for (jl, l) in left_rows.iter().enumerate() {
-        for (jr, r) in right_rows.iter().enumerate() {
-            let (Some(l), Some(r)) = (l, r) else { continue };
-            if jl.abs_diff(jr) > NOSTRIL_ROW_SLACK {
-                continue;
-            }
-            let score = l.score.min(r.score);
-            if best.is_none_or(|(b, _, _)| score > b) {
-                best = Some((score, *l, *r));
-            }
-        }
-    }
-    let Some((weaker, left, right)) = best else {
+    // Subject's left first, as [`Side::ALL`].
+    let (Some(Some((r0, left))), Some(Some((r1, right)))) =
+        (nostrils.first().copied(), nostrils.get(1).copied())
+    else {
         return;
     };
-    let (left, right) = (left.at, right.at);
-    let nostril_conf = confidence(weaker, cfg.blob_half, 0.0, 0.0);
+    let nostril_conf = confidence(r0.min(r1), cfg.blob_half, 0.0, 0.0);
     let mid = PixelPoint::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
     let below = cfg.nostril_to_subnasale * ctx.iod;
     let sn = ctx.fixed(sn_id).unwrap_or(PixelPoint::new(
