@@ -171,19 +171,42 @@ fn confirmed(f: &face::Faces) -> bool {
 }
 
 /// The faces of `img` found on a [`DetectConfig::cascade_long_side`] copy, searched again
-/// on a [`DetectConfig::confirm_long_side`] copy when none was confirmed there; with the
-/// factor from that copy's pixels to `img`'s.
+/// on a [`DetectConfig::confirm_long_side`] copy when none was confirmed there, and when
+/// neither copy confirmed one, the first box moved to where its eyes are
+/// ([`face::recentre`]); with the factor from that copy's pixels to `img`'s.
 ///
 /// # Errors
 /// OpenCV failures, or no face cascade installed.
 fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::Faces, f64)> {
     let (small, factor) = working_copy(img, cfg.cascade_long_side);
     let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
-    if !confirmed(&faces) && factor > 1.0 && cfg.confirm_long_side > cfg.cascade_long_side {
+    if confirmed(&faces) {
+        return Ok((faces, factor));
+    }
+    let mut copies = Vec::new();
+    if factor > 1.0 && cfg.confirm_long_side > cfg.cascade_long_side {
         let (larger, larger_factor) = working_copy(img, cfg.confirm_long_side);
-        let again = face::find_faces(&plane::Plane::luma(&larger), photo, &cfg.front.face)?;
+        let gray = plane::Plane::luma(&larger);
+        let again = face::find_faces(&gray, photo, &cfg.front.face)?;
         if confirmed(&again) {
             return Ok((again, larger_factor));
+        }
+        copies.push((gray, again, larger_factor));
+    }
+    // Still unconfirmed: the eyes may lie just beside a cascade's box. Each copy's first
+    // box is tried on that copy, the larger (more detail) first.
+    copies.push((plane::Plane::luma(&small), faces.clone(), factor));
+    for (gray, found, f) in &copies {
+        let Some(first) = found.boxes.first() else {
+            continue;
+        };
+        if let Some((b, eyes)) = face::recentre(gray, first, &cfg.front.face)? {
+            let faces = face::Faces {
+                boxes: vec![b],
+                eyes: vec![eyes],
+                cascade: found.cascade.clone(),
+            };
+            return Ok((faces, *f));
         }
     }
     Ok((faces, factor))
@@ -582,6 +605,57 @@ mod tests {
             "{found:?} {truth:?}"
         );
     }
+
+    /// Synthesises `seed`'s subject `index` of `preset` and detects its front photo alone;
+    /// returns the error of `id` in units of the truth's exocanthion distance.
+    fn front_error(preset: crate::synth::Preset, seed: u64, index: u64, id: LandmarkId) -> f64 {
+        use crate::geometry::Side;
+        use crate::landmarks::file::Observation;
+        use crate::landmarks::scheme::Lateral;
+        use crate::synth::{SynthConfig, Synthesiser};
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let library = crate::expression::ExpressionSet::bundled().unwrap();
+        let maker = Synthesiser::new(&generic, &library, &SynthConfig::preset(preset)).unwrap();
+        let subject = maker.subject(seed, index).unwrap();
+        let img = image::load_from_memory(&subject.photos[0].bytes)
+            .unwrap()
+            .to_rgb8();
+        let d = detect_front_photo(
+            &img,
+            Path::new("front.png"),
+            &BTreeMap::new(),
+            &generic,
+            &DetectConfig::default(),
+        )
+        .unwrap();
+        let truth = |id: LandmarkId| match subject.truth.points[&id].get(View::Front) {
+            Some(Observation::Seen(s)) => s.position,
+            other => panic!("{other:?}"),
+        };
+        let exo = |side| truth(LandmarkId::Lateral(side, Lateral::Exocanthion));
+        let iod = exo(Side::Left).distance(exo(Side::Right));
+        match d.points[&id] {
+            Finding::Seen { position, .. } => position.distance(truth(id)) / iod,
+            ref other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_face_box_beside_its_eyes_is_moved_onto_them() {
+        // Synth hard seed 20261220, subject 192 (dark skin, side light): only the LBP
+        // cascade found the face, its box a quarter of a face off, and no eye confirmed
+        // it; the pupils were sought in that box and the whole face followed them (front
+        // NME 0.22). A box shifted onto the face holds an eye in each half.
+        use crate::landmarks::scheme::Lateral;
+        for side in [crate::geometry::Side::Left, crate::geometry::Side::Right] {
+            let id = LandmarkId::Lateral(side, Lateral::Pupil);
+            let e = front_error(crate::synth::Preset::Hard, 20261220, 192, id);
+            assert!(e < PUPIL_TOLERANCE, "{side:?} {e}");
+        }
+    }
+
+    /// How near the truth a pupil must be found above (iod): its usual error is 0.01.
+    const PUPIL_TOLERANCE: f64 = 0.05;
 
     /// How near the truth the nose tip must be found above, full-size pixels: the profile's
     /// usual error is a few pixels, the wrong reading's was hundreds.
