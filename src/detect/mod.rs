@@ -574,15 +574,8 @@ mod tests {
         // gradient. The reading facing the wrong way took the shoulder for the nose and put
         // the chin below the frame (side NME 1.23); counting only the part of the face that
         // is inside the photo, the true reading wins.
-        use crate::synth::{Preset, SynthConfig, Synthesiser};
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let library = crate::expression::ExpressionSet::bundled().unwrap();
-        let maker =
-            Synthesiser::new(&generic, &library, &SynthConfig::preset(Preset::Hard)).unwrap();
-        let subject = maker.subject(20261223, 119).unwrap();
-        let img = image::load_from_memory(&subject.photos[1].bytes)
-            .unwrap()
-            .to_rgb8();
+        let (generic, subject, img) =
+            synth_photo(crate::synth::Preset::Hard, 20261223, 119, View::Side);
         let d = detect_side_photo(
             &img,
             Path::new("side.png"),
@@ -606,20 +599,36 @@ mod tests {
         );
     }
 
+    /// The bundled generic model, `seed`'s subject `index` of `preset` rendered in memory,
+    /// and its photo of `view`.
+    fn synth_photo(
+        preset: crate::synth::Preset,
+        seed: u64,
+        index: u64,
+        view: View,
+    ) -> (FaceModel, crate::synth::SynthSubject, RgbImage) {
+        use crate::synth::{SynthConfig, Synthesiser};
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let library = crate::expression::ExpressionSet::bundled().unwrap();
+        let maker = Synthesiser::new(&generic, &library, &SynthConfig::preset(preset)).unwrap();
+        let subject = maker.subject(seed, index).unwrap();
+        let k = match view {
+            View::Front => 0,
+            View::Side => 1,
+        };
+        let img = image::load_from_memory(&subject.photos[k].bytes)
+            .unwrap()
+            .to_rgb8();
+        (generic, subject, img)
+    }
+
     /// Synthesises `seed`'s subject `index` of `preset` and detects its front photo alone;
     /// returns the error of `id` in units of the truth's exocanthion distance.
     fn front_error(preset: crate::synth::Preset, seed: u64, index: u64, id: LandmarkId) -> f64 {
         use crate::geometry::Side;
         use crate::landmarks::file::Observation;
         use crate::landmarks::scheme::Lateral;
-        use crate::synth::{SynthConfig, Synthesiser};
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let library = crate::expression::ExpressionSet::bundled().unwrap();
-        let maker = Synthesiser::new(&generic, &library, &SynthConfig::preset(preset)).unwrap();
-        let subject = maker.subject(seed, index).unwrap();
-        let img = image::load_from_memory(&subject.photos[0].bytes)
-            .unwrap()
-            .to_rgb8();
+        let (generic, subject, img) = synth_photo(preset, seed, index, View::Front);
         let d = detect_front_photo(
             &img,
             Path::new("front.png"),
