@@ -465,8 +465,10 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
 }
 
 /// Shifts tried around a face no eye confirmed, in box sizes, each way: a cascade's box on
-/// a blurred or side-lit face can sit a quarter of a face off (synth hard seed 20261226
-/// s0113: the LBP cascade's only box held one eye and the cheek below it).
+/// a blurred or side-lit face can sit well off the face (synth hard seed 20261220 s0192:
+/// the LBP cascade's only box, unconfirmed, put the pupils and the whole face beside the
+/// real ones, front NME 0.22). A false face further away (hard 20261226 s0113, a box on
+/// the neck) is beyond these shifts.
 const RECENTRE_SHIFTS: [f64; 3] = [-0.25, 0.0, 0.25];
 /// Sizes tried there, in box sizes: such a box is often smaller than the face too.
 const RECENTRE_SIZES: [f64; 2] = [1.0, 1.4];

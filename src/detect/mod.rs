@@ -652,7 +652,7 @@ mod tests {
     #[test]
     fn a_face_box_beside_its_eyes_is_moved_onto_them() {
         // Synth hard seed 20261220, subject 192 (dark skin, side light): only the LBP
-        // cascade found the face, its box a quarter of a face off, and no eye confirmed
+        // cascade found the face, its box off the face, and no eye confirmed
         // it; the pupils were sought in that box and the whole face followed them (front
         // NME 0.22). A box shifted onto the face holds an eye in each half.
         use crate::landmarks::scheme::Lateral;
