@@ -574,8 +574,24 @@ mod tests {
         // gradient. The reading facing the wrong way took the shoulder for the nose and put
         // the chin below the frame (side NME 1.23); counting only the part of the face that
         // is inside the photo, the true reading wins.
-        let (generic, subject, img) =
-            synth_photo(crate::synth::Preset::Hard, 20261223, 119, View::Side);
+        let e = side_tip_error(crate::synth::Preset::Hard, 20261223, 119);
+        assert!(e < TIP_TOLERANCE_PX, "{e}");
+    }
+
+    #[test]
+    fn a_head_touching_the_photos_edge_does_not_flood_the_face_as_backdrop() {
+        // Synth hard seed 20261227, subject 25: the hair and the neck touch the photo's
+        // back edge over a seventh of its border, which raised the backdrop's spread tenfold
+        // (threshold 86 levels); the face was flooded as backdrop and the profile read
+        // from the back of the head (side NME 1.04).
+        let e = side_tip_error(crate::synth::Preset::Hard, 20261227, 25);
+        assert!(e < TIP_TOLERANCE_PX, "{e}");
+    }
+
+    /// Synthesises `seed`'s subject `index` of `preset` and detects its side photo alone;
+    /// returns the nose tip's error, full-size pixels.
+    fn side_tip_error(preset: crate::synth::Preset, seed: u64, index: u64) -> f64 {
+        let (generic, subject, img) = synth_photo(preset, seed, index, View::Side);
         let d = detect_side_photo(
             &img,
             Path::new("side.png"),
@@ -589,14 +605,10 @@ mod tests {
             Some(crate::landmarks::file::Observation::Seen(s)) => s.position,
             other => panic!("{other:?}"),
         };
-        let found = match d.points[&id] {
-            Finding::Seen { position, .. } => position,
+        match d.points[&id] {
+            Finding::Seen { position, .. } => position.distance(truth),
             ref other => panic!("{other:?}"),
-        };
-        assert!(
-            found.distance(truth) < TIP_TOLERANCE_PX,
-            "{found:?} {truth:?}"
-        );
+        }
     }
 
     /// The bundled generic model, `seed`'s subject `index` of `preset` rendered in memory,

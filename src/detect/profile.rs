@@ -153,7 +153,7 @@ pub struct ProfileConfig {
     /// per channel, just above 8-bit quantisation.
     pub retry_contrast: f64,
     /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
-    /// distances): three, well clear of the backdrop's own variation and still far below a
+    /// distances, head pixels touching the border left out: [`backdrop_spread`]): three, well clear of the backdrop's own variation and still far below a
     /// face's contrast on any backdrop that shows it.
     pub border_margin: f64,
     /// The threshold in backdrop spreads of the retry (see [`Self::retry_below`]): two, for
@@ -271,8 +271,34 @@ const BG_SPAN_QUANTILE: f64 = 0.01;
 /// far less than they vary from pixel to pixel (a mottle), not a gradient both explain.
 const MOTTLE_RATIO: f64 = 2.0;
 /// Quantile of the (smoothed) border distances taken as the backdrop's spread: 90%, so
-/// hair or a shoulder reaching a tenth of the border does not raise it.
+/// the few backdrop pixels of a mottle's or a gradient's far end do not set it.
 const BORDER_QUANTILE: f64 = 0.9;
+/// Border distances beyond this many medians (or floors, see [`backdrop_spread`]) are not
+/// backdrop and are left out before the quantile is taken: hair and a neck touching the
+/// border lie tens of levels off, the backdrop's own grain close to the median (on the
+/// 400 sides of synth seed 20261226, clean and hard, the 95% quantile of a border without
+/// head was at most 3.3 medians, the median floored as below). Without it a head filling a
+/// seventh of the border raised the spread tenfold and the face was flooded as backdrop
+/// (synth hard 20261227 s0025: median 2.7, 85% quantile 4.5, 90% quantile 28.8).
+const BORDER_INLIER_FACTOR: f64 = 6.0;
+
+/// The backdrop's spread from the border's distances to the backdrop model (sorted in
+/// place): the [`BORDER_QUANTILE`] of those within [`BORDER_INLIER_FACTOR`] times the
+/// median, or times `floor` when that is larger (a plain backdrop's median is about zero,
+/// and a spread below `floor` leaves the threshold at its floor anyway). A head covering
+/// over half the border makes the median itself head; that is not helped.
+fn backdrop_spread(border: &mut [f64], floor: f64) -> f64 {
+    border.sort_by(f64::total_cmp);
+    let Some(&median) = border.get(border.len() / 2) else {
+        return 0.0;
+    };
+    let cap = BORDER_INLIER_FACTOR * median.max(floor);
+    let inliers = &border[..border.partition_point(|d| *d <= cap)];
+    inliers
+        .get(((inliers.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
+        .copied()
+        .unwrap_or(median)
+}
 
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
@@ -500,11 +526,7 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
             ]
         }))
         .collect();
-    border.sort_by(f64::total_cmp);
-    let spread = border
-        .get(((border.len().saturating_sub(1)) as f64 * BORDER_QUANTILE).round() as usize)
-        .copied()
-        .unwrap_or(0.0);
+    let spread = backdrop_spread(&mut border, cfg.min_contrast / cfg.border_margin);
     let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
@@ -2217,6 +2239,33 @@ mod tests {
         let rising: Vec<Option<f64>> = (0..50).map(|y| Some(f64::from(y))).collect();
         assert_eq!(deepest_between(&rising, 10, 40), None);
     }
+
+    #[test]
+    fn hair_on_a_seventh_of_the_border_does_not_raise_the_backdrops_spread() {
+        // 860 backdrop pixels spread evenly over 0..5 levels, 140 of hair 100 levels off:
+        // the plain 90% quantile is hair.
+        let mut border: Vec<f64> = (0..860).map(|i| f64::from(i) * 5.0 / 860.0).collect();
+        border.extend(std::iter::repeat_n(100.0, 140));
+        let spread = backdrop_spread(&mut border, 2.0);
+        assert!((spread - 4.5).abs() < 0.1, "{spread}");
+    }
+
+    #[test]
+    fn a_flat_backdrops_spread_stays_zero_with_a_head_on_its_border() {
+        let mut border = vec![0.0; 900];
+        border.extend(std::iter::repeat_n(80.0, 100));
+        assert_eq!(backdrop_spread(&mut border, 2.0), 0.0);
+    }
+
+    #[test]
+    fn a_grainy_backdrop_keeps_its_whole_spread() {
+        // Every pixel backdrop (0..12 levels, median 6): nothing is left out, so the
+        // spread is the plain 90% quantile.
+        let mut border: Vec<f64> = (0..1000).map(|i| f64::from(i) * 12.0 / 1000.0).collect();
+        let spread = backdrop_spread(&mut border, 2.0);
+        assert!((spread - 10.8).abs() < 0.05, "{spread}");
+    }
+
     #[test]
     fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_floor() {
         // The bundled sample's side photo at working size (800 px long side), segmented
