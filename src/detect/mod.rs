@@ -28,6 +28,7 @@ pub mod overlay;
 pub mod plane;
 pub mod prior;
 pub mod profile;
+pub mod roll;
 pub mod scan;
 pub mod template;
 pub mod template_make;
@@ -121,6 +122,8 @@ pub struct DetectConfig {
     pub side: profile::ProfileConfig,
     /// Cross-view check.
     pub agree: agree::AgreeConfig,
+    /// When a rolled or weak front reading is tried again on turned copies.
+    pub roll: roll::RollConfig,
 }
 
 impl Default for DetectConfig {
@@ -134,6 +137,7 @@ impl Default for DetectConfig {
             front: front::FrontConfig::default(),
             side: profile::ProfileConfig::default(),
             agree: agree::AgreeConfig::default(),
+            roll: roll::RollConfig::default(),
         }
     }
 }
@@ -212,14 +216,58 @@ fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::F
     Ok((faces, factor))
 }
 
-/// Detects the front points of a full-size photo; positions in its pixels. The face is
-/// found on the working copy, then the features are measured on a crop around it taken from
+/// Detects the front points of a full-size photo; positions in its pixels. Read upright
+/// first, then, when that reading looks rolled or weak, on copies turned about the photo's
+/// centre, keeping the most confident reading ([`roll`]); each reading as
+/// [`detect_front_upright`].
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when no reading finds a face; OpenCV failures.
+pub fn detect_front_photo(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &DetectConfig,
+) -> Result<ViewDetection> {
+    let first = match detect_front_upright(img, photo, manual, generic, cfg) {
+        Ok(d) => Some(d),
+        Err(Error::NoFace(_)) => None,
+        Err(e) => return Err(e),
+    };
+    let turns = roll::turns_to_try(first.as_ref(), &cfg.roll);
+    let mut best: Option<(f64, ViewDetection)> = first.map(|d| (roll::mean_confidence(&d), d));
+    for degrees in turns {
+        let turn = roll::Turn::about_centre(img.width(), img.height(), degrees);
+        let turned = turn.apply(img)?;
+        let manual_turned = roll::manual_forward(manual, &turn);
+        let d = match detect_front_upright(&turned, photo, &manual_turned, generic, cfg) {
+            Ok(d) => roll::back(d, &turn),
+            Err(Error::NoFace(_)) => continue,
+            Err(e) => return Err(e),
+        };
+        let score = roll::mean_confidence(&d);
+        if best.as_ref().is_none_or(|(b, _)| score > *b) {
+            let mut d = d;
+            d.warnings.push(format!(
+                "{}: the upright reading was rolled or weak; points read on a copy turned by {degrees:.0} degrees",
+                photo.display()
+            ));
+            best = Some((score, d));
+        }
+    }
+    best.map(|(_, d)| d)
+        .ok_or_else(|| Error::NoFace(photo.to_path_buf()))
+}
+
+/// Detects the front points of a full-size photo as it stands; positions in its pixels.
+/// The face is found on the working copy, then the features are measured on a crop around it taken from
 /// the full-size photo and scaled so the face box is [`DetectConfig::face_width`] pixels
 /// wide (never enlarged): a face that fills a tenth of a large photo keeps its detail.
 ///
 /// # Errors
 /// [`Error::NoFace`] naming `photo` when there is no face; OpenCV failures.
-pub fn detect_front_photo(
+pub fn detect_front_upright(
     img: &RgbImage,
     photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
@@ -610,6 +658,54 @@ mod tests {
             ref other => panic!("{other:?}"),
         }
     }
+
+    #[test]
+    fn a_face_rolled_thirty_degrees_is_read_on_a_turned_copy() {
+        // The sample's front turned 30 degrees anticlockwise: upright, no cascade finds the
+        // face; turned back by 15 degrees it is read, and its points are the upright
+        // photo's turned with it.
+        let photo = crate::sample::sample_dir().join("front.png");
+        let img = crate::photo::load_photo(&photo).unwrap();
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let none = BTreeMap::new();
+        let cfg = DetectConfig::default();
+        let upright = detect_front_photo(&img, &photo, &none, &generic, &cfg).unwrap();
+        let turn = roll::Turn::about_centre(img.width(), img.height(), -30.0);
+        let rolled = turn.apply(&img).unwrap();
+        let plain = DetectConfig {
+            roll: roll::RollConfig::off(),
+            ..DetectConfig::default()
+        };
+        assert!(matches!(
+            detect_front_photo(&rolled, &photo, &none, &generic, &plain),
+            Err(Error::NoFace(_))
+        ));
+        let d = detect_front_photo(&rolled, &photo, &none, &generic, &cfg).unwrap();
+        let seen = |d: &ViewDetection, id| match d.points.get(&id) {
+            Some(Finding::Seen { position, .. }) => *position,
+            other => panic!("{id:?} {other:?}"),
+        };
+        let exo = |side| LandmarkId::Lateral(side, crate::landmarks::scheme::Lateral::Exocanthion);
+        let iod = seen(&upright, exo(crate::geometry::Side::Left))
+            .distance(seen(&upright, exo(crate::geometry::Side::Right)));
+        let errors: Vec<f64> = upright
+            .seen()
+            .map(|(id, p, _)| turn.forward(p).distance(seen(&d, id)) / iod)
+            .collect();
+        let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+        assert!(mean < ROLLED_MEAN_TOLERANCE, "{mean} {errors:?}");
+        assert!(
+            d.warnings
+                .iter()
+                .any(|w| w.contains("turned by 15 degrees")),
+            "{:?}",
+            d.warnings
+        );
+    }
+
+    /// How near the upright reading's points a rolled copy's must be on average (iod): the
+    /// two are different resamplings of the photo (0.003 measured).
+    const ROLLED_MEAN_TOLERANCE: f64 = 0.02;
 
     /// The bundled generic model, `seed`'s subject `index` of `preset` rendered in memory,
     /// and its photo of `view`.
