@@ -251,6 +251,8 @@ pub struct FrontConfig {
     pub mask_margin: f64,
     /// Template refinement of the canthi, alare and cheilia.
     pub templates: super::template::TemplateConfig,
+    /// How a mouth open over the teeth is recognised.
+    pub open_mouth: super::mouth::OpenMouthConfig,
 }
 
 impl Default for FrontConfig {
@@ -324,6 +326,7 @@ impl Default for FrontConfig {
             skin_sigma: 0.02,
             mask_margin: 0.3,
             templates: super::template::TemplateConfig::default(),
+            open_mouth: super::mouth::OpenMouthConfig::default(),
         }
     }
 }

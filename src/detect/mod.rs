@@ -707,6 +707,69 @@ mod tests {
     /// two are different resamplings of the photo (0.003 measured).
     const ROLLED_MEAN_TOLERANCE: f64 = 0.02;
 
+    #[test]
+    fn a_mouth_open_over_the_teeth_has_its_stomion_between_the_lips() {
+        // The sample's closed mouth opened by a tenth of its eye-corner distance: between
+        // the mouth corners everything below the lip line moved down, the gap filled with
+        // teeth whose lower edge is in the lower lip's shadow.
+        use crate::landmarks::scheme::Midline;
+        let dir = crate::sample::sample_dir();
+        let photo = dir.join("front.png");
+        let mut img = crate::photo::load_photo(&photo).unwrap();
+        let truth: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap())
+                .unwrap();
+        let at = |name: &str| {
+            let p = &truth["points"][name]["front"];
+            PixelPoint::new(p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap())
+        };
+        let iod = at("left.exocanthion").distance(at("right.exocanthion"));
+        let (st, li) = (at("stomion"), at("labrale_inferius"));
+        let gap = (0.1 * iod).round() as u32;
+        let (x0, x1) = (
+            at("right.cheilion").x as u32 + 10,
+            at("left.cheilion").x as u32 - 10,
+        );
+        let top = st.y as u32 + 2;
+        for x in x0..x1 {
+            for y in (top + gap..img.height()).rev() {
+                let p = *img.get_pixel(x, y - gap);
+                img.put_pixel(x, y, p);
+            }
+            for y in top..top + gap {
+                let shade = if y + 3 >= top + gap {
+                    [70, 45, 45]
+                } else {
+                    [232, 228, 220]
+                };
+                img.put_pixel(x, y, image::Rgb(shade));
+            }
+        }
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let d = detect_front_photo(
+            &img,
+            &photo,
+            &BTreeMap::new(),
+            &generic,
+            &DetectConfig::default(),
+        )
+        .unwrap();
+        let seen = |m| match d.points[&LandmarkId::Midline(m)] {
+            Finding::Seen { position, .. } => position,
+            ref other => panic!("{other:?}"),
+        };
+        let open_st = PixelPoint::new(st.x, f64::from(top) + f64::from(gap) / 2.0);
+        let open_li = PixelPoint::new(li.x, li.y + f64::from(gap));
+        let e_st = seen(Midline::Stomion).distance(open_st) / iod;
+        let e_li = seen(Midline::LabraleInferius).distance(open_li) / iod;
+        assert!(e_st < OPEN_MOUTH_TOLERANCE, "stomion {e_st}");
+        assert!(e_li < OPEN_MOUTH_TOLERANCE, "labrale inferius {e_li}");
+    }
+
+    /// How near the opened mouth's stomion and lower lip must be found (iod): the closed
+    /// sample's are within 0.02; the lip line alone is half the opening, 0.05, off.
+    const OPEN_MOUTH_TOLERANCE: f64 = 0.03;
+
     /// The bundled generic model, `seed`'s subject `index` of `preset` rendered in memory,
     /// and its photo of `view`.
     fn synth_photo(

@@ -5,11 +5,114 @@
 //! labrale superius and inferius are the vermilion borders above and below, the strongest
 //! change from lip to skin in a "lip" measure that combines redness (Cr above the face's
 //! own skin) with darkness, so it still works on grey photos.
+//!
+//! A mouth open over the teeth has two dark lines, the lips' inner edges against the teeth,
+//! with a bright, colourless band between them; the lip-line search takes one of them.
+//! When such a band lies just beyond the line found ([`open_mouth`]), the stomion is put
+//! midway between the two inner edges (the spec's midpoint of the inner lip points) and
+//! each labrale is sought outwards from its own lip's inner edge: on Obama's smile the
+//! labrale inferius was otherwise found on the teeth (0.2 eye-corner distances high).
 
 use super::front::{Found, FrontCtx};
 use super::scan::{confidence, lowest, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+
+/// When the band beyond the lip line found is teeth: an open mouth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OpenMouthConfig {
+    /// How much brighter than the face's mean skin a tooth pixel is, 8-bit levels: 25.
+    /// Teeth under the lips are lit like the face and white: on Obama's smile the teeth's
+    /// midline reads 190 to 220 levels, his cheeks and chin 130 to 165, his lips 145 to 160.
+    pub luma_margin: f64,
+    /// How much less red (Cr) than the skin a tooth pixel is, levels: 8 (Obama's teeth
+    /// 128 to 135, his skin 152 to 158, his lips 160 to 167). Not asked of a grey photo.
+    pub cr_margin: f64,
+    /// How far beyond the lip line the band may start, iod: 0.05, the dark line's own
+    /// width and the gum's.
+    pub start: f64,
+    /// Least height of the band, iod: 0.04 (about 2.5 mm of teeth), so a glint on a lip
+    /// is not a mouth open.
+    pub min_height: f64,
+    /// Longest band followed, iod: 0.35, a mouth open wide.
+    pub reach: f64,
+    /// How far past the band the other lip's inner edge (the darkest row) is sought, iod.
+    pub edge_reach: f64,
+}
+
+impl Default for OpenMouthConfig {
+    fn default() -> Self {
+        Self {
+            luma_margin: 25.0,
+            cr_margin: 8.0,
+            start: 0.05,
+            min_height: 0.04,
+            reach: 0.35,
+            edge_reach: 0.05,
+        }
+    }
+}
+
+/// A photo whose skin's mean Cr lies this close to neutral (128) is taken as grey, and
+/// teeth are told by brightness alone.
+const GREY_CR: f64 = 2.0;
+/// Neutral chroma in 8-bit YCrCb.
+const NEUTRAL_CR: f64 = 128.0;
+
+/// The other inner lip edge of a mouth open over the teeth, when the band beyond the lip
+/// line at `line` (going `sign` = +1 down the face, -1 up) is teeth; `None` for a closed
+/// mouth.
+pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<PixelPoint> {
+    let cfg = &ctx.cfg.open_mouth;
+    let (dx, dy) = (sign * ctx.down.0, sign * ctx.down.1);
+    let at = |t: f64| PixelPoint::new(line.x + t * dx, line.y + t * dy);
+    let (skin_y, skin_cr) = (ctx.skin.mean_luma(), ctx.skin.mean_cr());
+    let grey = (skin_cr - NEUTRAL_CR).abs() < GREY_CR;
+    let tooth_pixel = |p: PixelPoint| {
+        let (w, h) = (ctx.rgb.width(), ctx.rgb.height());
+        if p.x < 0.0 || p.y < 0.0 || p.x >= f64::from(w) || p.y >= f64::from(h) {
+            return false;
+        }
+        let [y, cr, _] = super::plane::ycrcb(ctx.rgb.get_pixel(p.x as u32, p.y as u32).0);
+        f64::from(y) > skin_y + cfg.luma_margin && (grey || f64::from(cr) < skin_cr - cfg.cr_margin)
+    };
+    // A row of teeth: two of three samples across it (the midline itself often falls in
+    // the dark gap between the front teeth).
+    let band = ctx.cfg.lip_band * ctx.iod;
+    let (ax, ay) = ctx.axis;
+    let tooth = |p: PixelPoint| {
+        [-1.0, 0.0, 1.0]
+            .iter()
+            .filter(|k| tooth_pixel(PixelPoint::new(p.x + *k * band * ax, p.y + *k * band * ay)))
+            .count()
+            >= 2
+    };
+    // One-pixel steps along the midline: the band's first and last tooth rows.
+    let (start, reach) = (cfg.start * ctx.iod, cfg.reach * ctx.iod);
+    let mut t = 0.0;
+    while t <= start && !tooth(at(t)) {
+        t += 1.0;
+    }
+    if t > start {
+        return None;
+    }
+    let first = t;
+    while t <= reach && tooth(at(t)) {
+        t += 1.0;
+    }
+    if t - first < cfg.min_height * ctx.iod || t > reach {
+        return None;
+    }
+    // The other lip's inner edge: the darkest row just past the band.
+    let edge = (0..=(cfg.edge_reach * ctx.iod).ceil() as i64)
+        .map(|k| at(t + k as f64))
+        .min_by(|a, b| {
+            ctx.gray
+                .sample(a.x, a.y)
+                .total_cmp(&ctx.gray.sample(b.x, b.y))
+        })?;
+    Some(edge)
+}
 
 /// Stomion, cheilia and labrales.
 pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
@@ -126,6 +229,22 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
         }
     }
     super::template::refine(ctx, found, &[Lateral::Cheilion]);
+    // A mouth open over the teeth: the line found is one lip's inner edge; the stomion
+    // goes midway to the other's, and each labrale is sought from its own lip's edge.
+    // An operator's stomion is kept as it is, and the lips are sought from it.
+    let (upper_edge, lower_edge) = match ctx.fixed(st_id) {
+        Some(_) => (stp, stp),
+        None => match (open_mouth(ctx, stp, 1.0), open_mouth(ctx, stp, -1.0)) {
+            (Some(below), _) => (stp, below),
+            (None, Some(above)) => (above, stp),
+            (None, None) => (stp, stp),
+        },
+    };
+    let stp = PixelPoint::new(
+        (upper_edge.x + lower_edge.x) / 2.0,
+        (upper_edge.y + lower_edge.y) / 2.0,
+    );
+    found.insert(st_id, (stp, stc));
     // Vermilion borders: the lip measure falls from lip to skin going away from the stomion.
     let skin_cr = ctx.skin.mean_cr();
     let skin_y = ctx.skin.mean_luma();
@@ -144,15 +263,17 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             found.insert(id, (p, 1.0));
             continue;
         }
-        let target = ctx.expect_from(id, st_id, stp);
-        let t_prior = stp.distance(target).max(1.0);
+        // From this lip's inner edge, which is the stomion when the mouth is closed.
+        let edge = if sign < 0.0 { upper_edge } else { lower_edge };
+        let target = ctx.expect_from(id, st_id, edge);
+        let t_prior = edge.distance(target).max(1.0);
         let r = Range {
             t_min: t_prior * cfg.lid_range.0,
             t_max: t_prior * cfg.lid_range.1,
             t_prior,
             spread: t_prior * cfg.corner_spread,
         };
-        let ray = Ray::new(stp, sign * dx, sign * dy);
+        let ray = Ray::new(edge, sign * dx, sign * dy);
         match strongest_fall(&ray, &r, cfg.edge_half * ctx.iod, lip) {
             Some(h) => {
                 let conf = stc
