@@ -28,9 +28,9 @@ use std::collections::BTreeMap;
 #[derive(Clone, Debug, PartialEq)]
 pub struct RollConfig {
     /// Tilt of the pupils' line above which the photo is read again turned level, degrees:
-    /// eight, above the synthetic hard preset's camera roll (at most 5.5 degrees of pupil
-    /// tilt seen on 800 of its front photos, so none of them pays) and below the roll where
-    /// the real photos' features began to go wrong (12 to 15 degrees).
+    /// eight, above the synthetic presets' camera roll (at most 5.5 degrees of pupil tilt
+    /// on 800 front photos, 600 of them hard, so none of them pays) and below the roll
+    /// where the real photos' features began to go wrong (12 to 15 degrees).
     pub retry_tilt_deg: f64,
     /// Mean point confidence below which the photo is read again turned both ways by
     /// [`Self::turn_deg`]: 0.45, the lowest 2% of 800 synthetic front readings (clean and
