@@ -2,9 +2,10 @@
 //!
 //! The front detectors search around where an upright generic face puts each feature, and
 //! OpenCV's frontal-face cascades were trained on upright faces; both tolerate a few
-//! degrees of roll, not fifteen. On the public-domain real photos turned by 15 to 20
-//! degrees the points moved by 0.2 to 0.5 eye-corner distances on average (against under
-//! 0.02 at 8 degrees), and one turned by 12 degrees had no face at all. A real photo's head
+//! degrees of roll, not fifteen. On copies of the public-domain real photos whose heads
+//! were then rolled 15 to 20 degrees in all (Biden's already leans about 11) the points
+//! moved by 0.2 to 0.5 eye-corner distances on average (under 0.02 up to about 12
+//! degrees), and Biden's turned 12 degrees further had no face at all. A real photo's head
 //! can lean that far, so the front photo is detected upright first and, when that reading
 //! looks rolled or weak, again on copies turned about the photo's centre:
 //! - by the tilt of the pupils' line when it exceeds [`RollConfig::retry_tilt_deg`] (the
