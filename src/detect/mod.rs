@@ -82,13 +82,26 @@ impl ViewDetection {
         })
     }
 
-    fn scaled(mut self, factor: f64) -> Self {
+    /// Where `id` was seen; `None` when hidden or not proposed.
+    pub fn position(&self, id: LandmarkId) -> Option<PixelPoint> {
+        match self.points.get(&id) {
+            Some(Finding::Seen { position, .. }) => Some(*position),
+            _ => None,
+        }
+    }
+
+    /// The same reading with every seen point moved by `to` (into another image's pixels).
+    pub fn moved(mut self, to: impl Fn(PixelPoint) -> PixelPoint) -> Self {
         for f in self.points.values_mut() {
             if let Finding::Seen { position, .. } = f {
-                *position = PixelPoint::new(position.x * factor, position.y * factor);
+                *position = to(*position);
             }
         }
         self
+    }
+
+    fn scaled(self, factor: f64) -> Self {
+        self.moved(|p| PixelPoint::new(p.x * factor, p.y * factor))
     }
 }
 
@@ -242,7 +255,7 @@ pub fn detect_front_photo(
         let turned = turn.apply(img)?;
         let manual_turned = roll::manual_forward(manual, &turn);
         let d = match detect_front_upright(&turned, photo, &manual_turned, generic, cfg) {
-            Ok(d) => roll::back(d, &turn),
+            Ok(d) => d.moved(|p| turn.back(p)),
             Err(Error::NoFace(_)) => continue,
             Err(e) => return Err(e),
         };
@@ -335,12 +348,7 @@ pub fn detect_front_upright(
             faces.boxes.len()
         ));
     }
-    for f in d.points.values_mut() {
-        if let Finding::Seen { position, .. } = f {
-            *position = PixelPoint::new(x0 + position.x * sx, y0 + position.y * sy);
-        }
-    }
-    Ok(d)
+    Ok(d.moved(|p| PixelPoint::new(x0 + p.x * sx, y0 + p.y * sy)))
 }
 
 /// Detects the side points of a full-size photo; positions in its pixels.
@@ -681,10 +689,7 @@ mod tests {
             Err(Error::NoFace(_))
         ));
         let d = detect_front_photo(&rolled, &photo, &none, &generic, &cfg).unwrap();
-        let seen = |d: &ViewDetection, id| match d.points.get(&id) {
-            Some(Finding::Seen { position, .. }) => *position,
-            other => panic!("{id:?} {other:?}"),
-        };
+        let seen = |d: &ViewDetection, id| d.position(id).unwrap();
         let exo = |side| LandmarkId::Lateral(side, crate::landmarks::scheme::Lateral::Exocanthion);
         let iod = seen(&upright, exo(crate::geometry::Side::Left))
             .distance(seen(&upright, exo(crate::geometry::Side::Right)));
@@ -754,10 +759,7 @@ mod tests {
             &DetectConfig::default(),
         )
         .unwrap();
-        let seen = |m| match d.points[&LandmarkId::Midline(m)] {
-            Finding::Seen { position, .. } => position,
-            ref other => panic!("{other:?}"),
-        };
+        let seen = |m| d.position(LandmarkId::Midline(m)).unwrap();
         let open_st = PixelPoint::new(st.x, f64::from(top) + f64::from(gap) / 2.0);
         let open_li = PixelPoint::new(li.x, li.y + f64::from(gap));
         let e_st = seen(Midline::Stomion).distance(open_st) / iod;

@@ -18,7 +18,7 @@
 //! the photo's pixels. Photos whose first reading is level and confident, nearly all of
 //! them, cost nothing more.
 
-use super::{Finding, ViewDetection};
+use super::ViewDetection;
 use crate::error::{Error, Result};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
@@ -145,10 +145,7 @@ impl Turn {
 /// The tilt of the line from the subject's right pupil to the left, degrees (positive: the
 /// left pupil, on the image's right, lower); `None` without both pupils.
 pub fn pupil_tilt_deg(d: &ViewDetection) -> Option<f64> {
-    let at = |side| match d.points.get(&LandmarkId::Lateral(side, Lateral::Pupil)) {
-        Some(Finding::Seen { position, .. }) => Some(*position),
-        _ => None,
-    };
+    let at = |side| d.position(LandmarkId::Lateral(side, Lateral::Pupil));
     let (r, l) = (at(Side::Right)?, at(Side::Left)?);
     Some((l.y - r.y).atan2(l.x - r.x).to_degrees())
 }
@@ -190,35 +187,10 @@ pub fn manual_forward(
         .collect()
 }
 
-/// A reading of the turned copy, its points back in the photo's pixels.
-pub fn back(d: ViewDetection, turn: &Turn) -> ViewDetection {
-    let points = d
-        .points
-        .into_iter()
-        .map(|(id, f)| {
-            let f = match f {
-                Finding::Seen {
-                    position,
-                    confidence,
-                } => Finding::Seen {
-                    position: turn.back(position),
-                    confidence,
-                },
-                Finding::Hidden => Finding::Hidden,
-            };
-            (id, f)
-        })
-        .collect();
-    ViewDetection {
-        points,
-        facing: d.facing,
-        warnings: d.warnings,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::detect::Finding;
 
     #[test]
     fn a_point_turned_and_back_is_where_it_was() {
@@ -275,7 +247,7 @@ mod tests {
         // Tilted by 20 degrees: turned back by 20.
         let mut tilted = level.clone();
         let turn = Turn::about_centre(300, 300, 20.0);
-        tilted = back(tilted, &turn);
+        tilted = tilted.moved(|p| turn.back(p));
         let turns = turns_to_try(Some(&tilted), &cfg);
         let expected = -(-20.0 + 4f64.atan2(100.0).to_degrees());
         assert_eq!(turns.len(), 1, "{turns:?}");
