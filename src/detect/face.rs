@@ -66,6 +66,16 @@ pub struct FaceConfig {
     /// found is the search repeated down to [`FaceConfig::min_face_fraction`]; so beside a
     /// face this large, smaller ones are not counted.
     pub portrait_face_fraction: f64,
+    /// When the portrait-sized search found no confirmed face but at least this many of
+    /// its cascades put their first box on the same face, that face is taken without
+    /// searching for smaller ones (0: always search them). Independent detectors agreeing
+    /// on one portrait-sized face is as much as the smaller-face passes could add; they
+    /// exist for a false box on the backdrop beside a smaller real face. On real photos
+    /// the eye cascade confirms few faces (neither of `shared/photos`' two), and those
+    /// passes were two thirds of their detection time (1.0 -> 0.33 s and 1.8 -> 0.6 s,
+    /// same points). On the 3 600 synthetic tuning fronts, 77 were unconfirmed at portrait
+    /// size and changed, by +0.0003 NME on average (three worse, one better by > 0.005).
+    pub agreeing_cascades: usize,
     /// The eye cascade (OpenCV's, trained with and without glasses).
     pub eye_cascade: String,
     /// Smallest eye box, as a fraction of the face box width: the cascade's box around an
@@ -109,6 +119,7 @@ impl Default for FaceConfig {
                 "haarcascade_frontalface_default.xml".into(),
                 "lbpcascade_frontalface_improved.xml".into(),
             ],
+            agreeing_cascades: 2,
             eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
             min_eye_fraction: 0.2,
             eye_face_width: 100.0,
@@ -135,6 +146,9 @@ pub struct Faces {
     pub eyes: Vec<Vec<FaceBox>>,
     /// The cascade that found them.
     pub cascade: String,
+    /// How many cascade searches of the photo were run to find them (each cascade at each
+    /// size setting is one), for diagnostics: 1 for a face the first cascade confirmed.
+    pub searches: usize,
 }
 
 thread_local! {
@@ -261,7 +275,9 @@ fn window_width(path: &Path) -> Result<f64> {
 /// turned face can be missed by one cascade while it fires on a patch of backdrop or
 /// clothing, and the next cascade may find the real one. When no cascade's box is
 /// confirmed (the eye cascade is not installed, or misses small or grey faces), the first
-/// cascade's boxes are returned as before.
+/// cascade's boxes are returned as before; when the portrait-sized pass's cascades agree
+/// on that unconfirmed face ([`FaceConfig::agreeing_cascades`]), without searching for
+/// smaller faces.
 ///
 /// Each cascade searches a copy reduced so the smallest face accepted is
 /// [`FaceConfig::min_face_windows`] of its training windows wide: the search costs in
@@ -286,15 +302,31 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         (cfg.min_face_fraction, cfg.coarse_scale_factor),
         (cfg.min_face_fraction, cfg.scale_factor),
     ];
-    for ((fraction, step), name) in passes
+    // The first box of each cascade in the portrait-sized pass, to tell when they agree.
+    let mut portrait_boxes: Vec<FaceBox> = Vec::new();
+    let mut searches = 0;
+    for (index, ((fraction, step), name)) in passes
         .iter()
         .flat_map(|p| cfg.cascades.iter().map(move |n| (*p, n)))
+        .enumerate()
     {
+        if index == cfg.cascades.len() {
+            if let Some(f) = fallback
+                .as_ref()
+                .filter(|f| agreed(f, &portrait_boxes, cfg))
+            {
+                return Ok(Faces {
+                    searches,
+                    ..f.clone()
+                });
+            }
+        }
         let min = (short * fraction).max(1.0);
         let Some(path) = find_cascade(cfg, name) else {
             continue;
         };
         any_cascade = true;
+        searches += 1;
         let window = window_width(&path)?;
         let shrink = (min / (window * cfg.min_face_windows)).max(1.0);
         let mat = equalised(&reduced(&full, shrink)?)?;
@@ -327,6 +359,9 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         if distinct.is_empty() {
             continue;
         }
+        if index < cfg.cascades.len() {
+            portrait_boxes.push(distinct[0]);
+        }
         let mut confirmed = Vec::new();
         let mut eyes = Vec::new();
         for b in &distinct {
@@ -341,6 +376,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
                 boxes: confirmed,
                 eyes,
                 cascade: name.clone(),
+                searches,
             });
         }
         if fallback.is_none() {
@@ -348,11 +384,12 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
                 eyes: vec![Vec::new(); distinct.len()],
                 boxes: distinct,
                 cascade: name.clone(),
+                searches,
             });
         }
     }
     if let Some(f) = fallback {
-        return Ok(f);
+        return Ok(Faces { searches, ..f });
     }
     if !any_cascade {
         return Err(Error::invalid(
@@ -372,7 +409,41 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         boxes: Vec::new(),
         eyes: Vec::new(),
         cascade: String::new(),
+        searches,
     })
+}
+
+/// Whether at least [`FaceConfig::agreeing_cascades`] of the portrait-sized pass's
+/// cascades put their first box on the unconfirmed `fallback`'s first face (see
+/// [`same_face`]).
+fn agreed(fallback: &Faces, portrait_boxes: &[FaceBox], cfg: &FaceConfig) -> bool {
+    let Some(first) = fallback.boxes.first() else {
+        return false;
+    };
+    cfg.agreeing_cascades > 0
+        && portrait_boxes
+            .iter()
+            .filter(|b| same_face(b, first))
+            .count()
+            >= cfg.agreeing_cascades
+}
+
+/// How far apart two boxes' centres may be to frame one face, in the larger box's widths:
+/// the three cascades frame a face differently (LBP's box is tighter and lower, about a
+/// tenth of the face off alt2's centre on real photos), a neighbouring face is a whole
+/// face width away.
+const SAME_FACE_SHIFT: f64 = 0.25;
+/// How many times wider one box may be than the other to frame one face: LBP's box is
+/// about 0.7 of the Haar cascades' on the same face.
+const SAME_FACE_SIZE: f64 = 1.6;
+
+/// Whether boxes `a` and `b` frame the same face: centres close and sizes alike.
+fn same_face(a: &FaceBox, b: &FaceBox) -> bool {
+    let (ax, ay) = a.at(0.5, 0.5);
+    let (bx, by) = b.at(0.5, 0.5);
+    let wide = a.w.max(b.w);
+    let narrow = a.w.min(b.w).max(f64::MIN_POSITIVE);
+    (ax - bx).hypot(ay - by) <= SAME_FACE_SHIFT * wide && wide / narrow <= SAME_FACE_SIZE
 }
 
 /// How far around a coarse box the refining search looks, in box sizes each way: the
@@ -819,6 +890,78 @@ mod tests {
         assert!(fast.sample(15.0, 10.0) < 0.05);
         let edge = fast.sample(190.5, 100.5);
         assert!((edge - 0.5).abs() < 0.15, "{edge}");
+    }
+
+    #[test]
+    fn one_face_framed_by_the_three_cascades_is_the_same_face() {
+        // The first boxes of alt2, default and LBP on Obama's photo (480 px copy).
+        let alt2 = FaceBox {
+            x: 147.0,
+            y: 42.0,
+            w: 122.0,
+            h: 122.0,
+        };
+        let default = FaceBox {
+            x: 144.0,
+            y: 36.0,
+            w: 131.0,
+            h: 131.0,
+        };
+        let lbp = FaceBox {
+            x: 165.0,
+            y: 69.0,
+            w: 88.0,
+            h: 88.0,
+        };
+        assert!(same_face(&alt2, &default) && same_face(&alt2, &lbp));
+        assert!(same_face(&lbp, &default) && same_face(&default, &lbp));
+    }
+
+    #[test]
+    fn a_neighbouring_face_or_a_face_sized_part_of_one_is_not_the_same_face() {
+        let face = FaceBox {
+            x: 100.0,
+            y: 100.0,
+            w: 100.0,
+            h: 100.0,
+        };
+        let neighbour = FaceBox {
+            x: 190.0,
+            y: 110.0,
+            w: 90.0,
+            h: 90.0,
+        };
+        let eye = FaceBox {
+            x: 110.0,
+            y: 120.0,
+            w: 40.0,
+            h: 40.0,
+        };
+        assert!(!same_face(&face, &neighbour));
+        assert!(!same_face(&face, &eye));
+    }
+
+    #[test]
+    fn cascades_agreeing_on_an_unconfirmed_face_end_the_search_with_the_same_box() {
+        // At 100 px the sample's eyes are too small for the eye cascade: no face is
+        // confirmed, and every pass finds the one face.
+        let img = crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let (small, _) = super::super::working_copy(&img, 100);
+        let gray = Plane::luma(&small);
+        let search = |agreeing| {
+            let cfg = FaceConfig {
+                agreeing_cascades: agreeing,
+                ..FaceConfig::default()
+            };
+            find_faces(&gray, Path::new("front.png"), &cfg).unwrap()
+        };
+        let (all, agreed) = (search(0), search(2));
+        assert!(all.eyes.iter().all(Vec::is_empty), "{all:?}");
+        assert_eq!(all.boxes.first(), agreed.boxes.first());
+        assert_eq!(agreed.cascade, all.cascade);
+        let cascades = FaceConfig::default().cascades.len();
+        assert_eq!(all.searches, 3 * cascades);
+        assert_eq!(agreed.searches, cascades);
     }
 
     #[test]

@@ -222,6 +222,7 @@ fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::F
                 boxes: vec![b],
                 eyes: vec![eyes],
                 cascade: found.cascade.clone(),
+                searches: found.searches,
             };
             return Ok((faces, *f));
         }
