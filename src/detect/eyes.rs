@@ -23,6 +23,24 @@ struct Blob {
     response: f64,
 }
 
+/// How elongated the response's peak at `at` is: tr(H)^2 / det(H) of the response's
+/// Hessian from differences `h` pixels apart, Lowe's edge test (SIFT): 4 for a round blob,
+/// (r + 1)^2 / r for one r times longer than wide, without bound for a bar; infinite where
+/// the peak is no maximum in every direction. An iris (round, even under a lid and lashes)
+/// measures 4 to 6; a glasses frame's rim or bar, a brow, a lid crease 12 to 250.
+fn elongation(resp: &Window, at: PixelPoint, h: f64) -> f64 {
+    let r = |dx: f64, dy: f64| f64::from(resp.sample(at.x + dx * h, at.y + dy * h));
+    let c = r(0.0, 0.0);
+    let dxx = r(1.0, 0.0) + r(-1.0, 0.0) - 2.0 * c;
+    let dyy = r(0.0, 1.0) + r(0.0, -1.0) - 2.0 * c;
+    let dxy = (r(1.0, 1.0) - r(1.0, -1.0) - r(-1.0, 1.0) + r(-1.0, -1.0)) / 4.0;
+    let det = dxx * dyy - dxy * dxy;
+    if det <= 0.0 || dxx + dyy >= 0.0 {
+        return f64::INFINITY;
+    }
+    (dxx + dyy).powi(2) / det
+}
+
 /// Local maxima of `resp` inside the box fractions, strongest first.
 fn blobs(resp: &Window, face: &FaceBox, fx: (f64, f64), fy: (f64, f64), keep: usize) -> Vec<Blob> {
     let (x0, y0) = face.at(fx.0, fy.0);
@@ -178,15 +196,25 @@ fn rank(
     face: &FaceBox,
     eye_boxes: &[FaceBox],
     cfg: &FrontConfig,
-    gray: &Plane,
+    (gray, resp): (&Plane, &Window),
     skin_luma: f64,
 ) -> Vec<Blob> {
+    // A bar (a glasses rim, a brow, a crease) is neither a pupil nor an eye that makes
+    // the candidate above it a brow. The Hessian is taken at half the blob's sigma: fine
+    // enough to see a bar's length, coarse enough to ignore pixel noise.
+    let step = cfg.iris_sigma * face.w / 2.0;
+    let bar: Vec<bool> = c
+        .iter()
+        .map(|b| elongation(resp, b.at, step) > cfg.bar_elongation)
+        .collect();
     c.iter()
-        .map(|b| {
-            let below = c.iter().any(|o| {
+        .zip(&bar)
+        .map(|(b, is_bar)| {
+            let below = c.iter().zip(&bar).any(|(o, o_bar)| {
                 let dy = (o.at.y - b.at.y) / face.w;
                 let dx = (o.at.x - b.at.x).abs() / face.w;
-                o.response >= cfg.stack_ratio * b.response
+                !o_bar
+                    && o.response >= cfg.stack_ratio * b.response
                     && dx < cfg.stack_dx
                     && dy > cfg.stack_dy.0
                     && dy < cfg.stack_dy.1
@@ -201,6 +229,9 @@ fn rank(
             }
             if below {
                 response *= cfg.brow_penalty;
+            }
+            if *is_bar {
+                response *= cfg.bar_penalty;
             }
             if in_eye {
                 response *= cfg.eye_box_bonus;
@@ -261,8 +292,8 @@ pub fn pupils(
     };
     let (right, left) = (pick(fixed[0], &right), pick(fixed[1], &left));
     let (right, left) = (
-        rank(&right, face, eye_boxes, cfg, gray, skin_luma),
-        rank(&left, face, eye_boxes, cfg, gray, skin_luma),
+        rank(&right, face, eye_boxes, cfg, (gray, &resp), skin_luma),
+        rank(&left, face, eye_boxes, cfg, (gray, &resp), skin_luma),
     );
     // The shading-free pattern the mirror cost compares; not made when that cost is off.
     let reach = cfg.mirror_patch.0.max(cfg.mirror_patch.1) * face.w;
@@ -693,15 +724,114 @@ mod tests {
             at: PixelPoint::new(120.0, 100.0),
             response: 10.0,
         };
-        let cfg = FrontConfig::default();
-        let ranked = rank(&[iris, corner], &face, &[], &cfg, &gray, 90.0);
+        // Both blobs equally round, so only the whites tell them apart.
+        let cfg = FrontConfig {
+            bar_penalty: 1.0,
+            ..FrontConfig::default()
+        };
+        let resp = Window {
+            plane: gray.clone(),
+            off: (0.0, 0.0),
+        };
+        let ranked = rank(&[iris, corner], &face, &[], &cfg, (&gray, &resp), 90.0);
         assert!(ranked[0].response > 2.0 * ranked[1].response, "{ranked:?}");
         assert!((ranked[1].response - 10.0).abs() < 1e-9, "{ranked:?}");
         let plain = FrontConfig {
             sclera_bonus: 0.0,
             ..cfg
         };
-        let same = rank(&[iris, corner], &face, &[], &plain, &gray, 90.0);
+        let same = rank(&[iris, corner], &face, &[], &plain, (&gray, &resp), 90.0);
         assert_eq!(same[0].response, same[1].response);
+    }
+
+    /// A dark disc (an iris) and a dark bar as thick (a glasses rim) on skin, and the
+    /// blob response of the pupil search at the disc's scale.
+    fn disc_and_bar() -> (Window, PixelPoint, PixelPoint, f64) {
+        let mut gray = Plane::filled(200, 200, 150.0);
+        for y in 0..200 {
+            for x in 0..200 {
+                let (dx, dy) = (x as f64 - 60.0, y as f64 - 100.0);
+                if dx.hypot(dy) < 8.0 || ((130..146).contains(&x) && (40..160).contains(&y)) {
+                    gray.set(x, y, 40.0);
+                }
+            }
+        }
+        let sigma = 5.0;
+        let resp = gray.dark_blobs(sigma, 3.0, (0.0, 0.0, 200.0, 200.0));
+        (
+            resp,
+            PixelPoint::new(60.5, 100.5),
+            PixelPoint::new(138.5, 100.5),
+            sigma,
+        )
+    }
+
+    #[test]
+    fn an_iris_is_round_and_a_glasses_rim_is_a_bar() {
+        let (resp, disc, bar, sigma) = disc_and_bar();
+        let round = elongation(&resp, disc, sigma / 2.0);
+        let long = elongation(&resp, bar, sigma / 2.0);
+        assert!((round - 4.0).abs() < 0.5, "{round}");
+        assert!(long > 3.0 * FrontConfig::default().bar_elongation, "{long}");
+    }
+
+    #[test]
+    fn a_bar_is_ranked_below_a_disc_of_equal_response_and_makes_no_brow_of_it() {
+        let (resp, disc, bar, _) = disc_and_bar();
+        let gray = Plane::filled(200, 200, 150.0);
+        let face = test_face();
+        let cfg = FrontConfig::default();
+        let ranked = rank(
+            &[
+                Blob {
+                    at: disc,
+                    response: 10.0,
+                },
+                Blob {
+                    at: bar,
+                    response: 10.0,
+                },
+            ],
+            &face,
+            &[],
+            &cfg,
+            (&gray, &resp),
+            150.0,
+        );
+        assert!((ranked[0].response - 10.0).abs() < 1e-9, "{ranked:?}");
+        assert!(
+            (ranked[1].response - 10.0 * cfg.bar_penalty).abs() < 1e-9,
+            "{ranked:?}"
+        );
+        // A strong bar just below a blob (a rim's lower edge under an eye) does not make
+        // that blob a brow.
+        let below = PixelPoint::new(disc.x, disc.y + 0.1 * face.w);
+        let stacked = rank(
+            &[
+                Blob {
+                    at: disc,
+                    response: 10.0,
+                },
+                Blob {
+                    at: below,
+                    response: 10.0,
+                },
+            ],
+            &face,
+            &[],
+            &cfg,
+            (
+                &gray,
+                &Window {
+                    plane: Plane::filled(200, 200, 0.0),
+                    off: (0.0, 0.0),
+                },
+            ),
+            150.0,
+        );
+        assert!(
+            (stacked[0].response - 10.0 * cfg.bar_penalty).abs() < 1e-9,
+            "{stacked:?}"
+        );
     }
 }

@@ -59,7 +59,10 @@ pub struct FrontConfig {
     /// mirror symmetry ([`FrontConfig::mirror_cost`]) rejects most wrong pairs: on harshly
     /// lit faces a light iris in a shaded socket was not among the five strongest blobs
     /// (synth hard seed 1 s0190). Tuning seeds: hard failures 10 -> 9 of 800, clean seed 5
-    /// 1 -> 0 of 200 (with the mirror cost); alone, without it, 16 -> 18.
+    /// 1 -> 0 of 200 (with the mirror cost); alone, without it, 16 -> 18. 16 rather
+    /// than 8 since thick glasses add up to eight maxima a side along their rims (taken
+    /// for bars, [`FrontConfig::bar_elongation`]), which pushed the irises out of the
+    /// eight strongest.
     pub candidates: usize,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
@@ -71,6 +74,16 @@ pub struct FrontConfig {
     pub stack_dy: (f64, f64),
     /// ...is taken for a brow: its response is multiplied by this.
     pub brow_penalty: f64,
+    /// A candidate whose response peak is more elongated than this (Lowe's tr^2 / det of
+    /// its Hessian; 4 is round, 12.1 is ten times longer than wide, SIFT's limit) is taken
+    /// for a bar: a glasses rim, a brow or a crease. Irises measured 4 to 7, glasses'
+    /// rims, brows and creases 11 to 250 (the two real photos, bare and with frames
+    /// painted on). On the 3 600 synthetic tuning fronts (no glasses) 105 readings changed,
+    /// -0.002 NME on average; one failure mended (hard 20261224 s0105, 0.19 -> 0.045).
+    pub bar_elongation: f64,
+    /// A bar's response is multiplied by this (as a brow's), and it does not make the
+    /// candidate above it a brow.
+    pub bar_penalty: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
     /// Score lost per eye-box width a pupil lies beyond [`FrontConfig::eye_box_free`] from
@@ -263,12 +276,14 @@ impl Default for FrontConfig {
             surround_ratio: 3.0,
             eye_rows: (0.2, 0.55),
             eye_cols: (0.1, 0.9),
-            candidates: 8,
+            candidates: 16,
             blob_half: 8.0,
             stack_ratio: 0.3,
             stack_dx: 0.15,
             stack_dy: (0.04, 0.16),
             brow_penalty: 0.4,
+            bar_elongation: 10.0,
+            bar_penalty: 0.4,
             eye_box_bonus: 1.5,
             eye_box_cost: 1.0,
             eye_box_free: 0.1,

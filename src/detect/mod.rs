@@ -769,6 +769,84 @@ mod tests {
         assert!(e_li < OPEN_MOUTH_TOLERANCE, "labrale inferius {e_li}");
     }
 
+    /// The sample's front photo with thick dark glasses painted on (rims 0.045 of the
+    /// eye-corner distance thick, about 4 mm: acetate frames), the truth's pupils and iod.
+    fn sample_in_glasses() -> (RgbImage, [PixelPoint; 2], f64) {
+        let dir = crate::sample::sample_dir();
+        let mut img = crate::photo::load_photo(&dir.join("front.png")).unwrap();
+        let truth: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap())
+                .unwrap();
+        let at = |name: &str| {
+            let p = &truth["points"][name]["front"];
+            PixelPoint::new(p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap())
+        };
+        let iod = at("left.exocanthion").distance(at("right.exocanthion"));
+        let rim = (0.045 * iod).round() as i64;
+        let mut paint = |x0: f64, y0: f64, x1: f64, y1: f64| {
+            for y in y0.round() as i64..y1.round() as i64 {
+                for x in x0.round() as i64..x1.round() as i64 {
+                    if x >= 0 && y >= 0 && x < i64::from(img.width()) && y < i64::from(img.height())
+                    {
+                        img.put_pixel(x as u32, y as u32, image::Rgb([20, 15, 10]));
+                    }
+                }
+            }
+        };
+        let mut lenses = Vec::new();
+        for side in ["left", "right"] {
+            let (ex, en) = (
+                at(&format!("{side}.exocanthion")),
+                at(&format!("{side}.endocanthion")),
+            );
+            let (cx, cy) = ((ex.x + en.x) / 2.0, (ex.y + en.y) / 2.0);
+            let w = (ex.x - en.x).abs() * 1.7;
+            let h = 0.75 * w;
+            let (x0, y0, x1, y1) = (cx - w / 2.0, cy - 0.45 * h, cx + w / 2.0, cy + 0.55 * h);
+            let t = rim as f64;
+            paint(x0, y0, x1, y0 + t);
+            paint(x0, y1 - t, x1, y1);
+            paint(x0, y0, x0 + t, y1);
+            paint(x1 - t, y0, x1, y1);
+            lenses.push((x0, y0, x1));
+        }
+        lenses.sort_by(|a, b| a.0.total_cmp(&b.0));
+        let (l, r) = (lenses[0], lenses[1]);
+        paint(l.2, l.1 + rim as f64, r.0, l.1 + 2.0 * rim as f64);
+        (img, [at("right.pupil"), at("left.pupil")], iod)
+    }
+
+    #[test]
+    fn the_rims_of_thick_glasses_are_not_taken_for_pupils() {
+        let (img, truth, iod) = sample_in_glasses();
+        let photo = crate::sample::sample_dir().join("front.png");
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let worst_pupil = |cfg: &DetectConfig| {
+            let d = detect_front_photo(&img, &photo, &BTreeMap::new(), &generic, cfg).unwrap();
+            [crate::geometry::Side::Right, crate::geometry::Side::Left]
+                .into_iter()
+                .zip(truth)
+                .map(|(side, t)| {
+                    let id = LandmarkId::Lateral(side, crate::landmarks::scheme::Lateral::Pupil);
+                    d.position(id).unwrap().distance(t) / iod
+                })
+                .fold(0.0, f64::max)
+        };
+        let with = worst_pupil(&DetectConfig::default());
+        assert!(with < GLASSES_TOLERANCE, "pupil {with}");
+        let mut without = DetectConfig::default();
+        without.front.bar_penalty = 1.0;
+        let off = worst_pupil(&without);
+        assert!(
+            off > GLASSES_TOLERANCE,
+            "without the bar test the rims win, {off}"
+        );
+    }
+
+    /// How near the pupils behind painted glasses must be found (iod): the bare sample's
+    /// are within 0.01; a rim is at least 0.15 from them.
+    const GLASSES_TOLERANCE: f64 = 0.05;
+
     /// How near the opened mouth's stomion and lower lip must be found (iod): the closed
     /// sample's are within 0.02; the lip line alone is half the opening, 0.05, off.
     const OPEN_MOUTH_TOLERANCE: f64 = 0.03;
