@@ -14,7 +14,7 @@
 use super::rng::Rng;
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
-use crate::model::FaceModel;
+use crate::model::{Eye, FaceModel};
 use crate::subject::KnownDeformation;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -182,8 +182,12 @@ impl Identity {
     }
 
     /// The generic model turned into this person: facemask, muscle ends (their falloff
-    /// radii scaled with the head) and eyes. Each pupil vertex is put back on its moved
-    /// eyeball's front pole, where the generic model keeps it.
+    /// radii scaled with the head) and eyes. Each eyeball is moved with the face and
+    /// scaled with the head, and shrunk about its front pole when the eye (endocanthion to
+    /// exocanthion) is narrower than the head's scale makes it: a ball kept at the head's
+    /// scale in an eye 2 SD narrower stood out past the lids' corners as a block of white
+    /// and hid the exocanthia from the truth (2 of 4 800 subjects; one of seed 20261229's
+    /// fronts went unscored).
     pub fn apply(&self, generic: &FaceModel) -> FaceModel {
         let known = self.known();
         let first = known.field(generic);
@@ -200,10 +204,32 @@ impl Identity {
             m.fs *= scale;
             m.fe *= scale;
         }
-        for e in out.eyes.values_mut() {
-            e.centre = ModelPoint(f(&e.centre.0));
-            e.radius *= scale;
-        }
+        out.sync_landmark_positions();
+        let eyes: Vec<_> = generic
+            .eyes
+            .iter()
+            .map(|(side, eye)| {
+                let l = |p| LandmarkId::Lateral(*side, p);
+                let width = |m: &FaceModel| {
+                    m.landmark_position(l(Lateral::Exocanthion))
+                        .distance(m.landmark_position(l(Lateral::Endocanthion)))
+                };
+                // The ball at the head's scale, unless the eye is narrower than that
+                // scale makes it: a wide eye shows more of the same ball (irises vary
+                // little between adults), a narrow one needs a smaller ball to hold its
+                // corners. A smaller ball shrinks behind its front pole, so the pupil
+                // stays where the face put it.
+                let ratio = (width(&out) / width(generic).max(f64::EPSILON)).min(scale);
+                let pole = f(&eye.centre.0) + Vector3::new(0.0, 0.0, eye.radius * scale);
+                let radius = eye.radius * ratio;
+                let ball = Eye {
+                    centre: ModelPoint(pole - Vector3::new(0.0, 0.0, radius)),
+                    radius,
+                };
+                (*side, ball)
+            })
+            .collect();
+        out.eyes.extend(eyes);
         place_pupils(&mut out);
         out.sync_landmark_positions();
         out
@@ -350,6 +376,42 @@ mod tests {
             .iter()
             .filter(|t| n(a, t).dot(&n(b, t)) <= 0.0)
             .count()
+    }
+
+    #[test]
+    fn a_narrow_eyes_ball_stays_behind_its_corners_and_a_wide_eye_keeps_the_heads_ball() {
+        let g = bundled_generic().unwrap();
+        // The canthi's distance in front of the generic ball's surface, mm.
+        let clearance = |m: &FaceModel, side: Side, point: Lateral| {
+            let eye = m.eyes[&side];
+            m.landmark_position(LandmarkId::Lateral(side, point))
+                .distance(eye.centre)
+                - eye.radius
+        };
+        let narrow = Identity {
+            face_width: -Z_LIMIT,
+            eye_width: -Z_LIMIT,
+            ..Identity::average()
+        };
+        let m = narrow.apply(&g);
+        for side in Side::ALL {
+            for point in [Lateral::Exocanthion, Lateral::Endocanthion] {
+                let c = clearance(&m, side, point);
+                assert!(
+                    c >= clearance(&g, side, point).min(0.0),
+                    "{side:?} {point:?} {c}"
+                );
+            }
+            assert!(m.eyes[&side].radius < g.eyes[&side].radius);
+        }
+        let wide = Identity {
+            eye_width: Z_LIMIT,
+            ..Identity::average()
+        };
+        let m = wide.apply(&g);
+        for side in Side::ALL {
+            assert_eq!(m.eyes[&side].radius, g.eyes[&side].radius);
+        }
     }
 
     #[test]

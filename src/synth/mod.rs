@@ -60,7 +60,7 @@ use std::sync::Mutex;
 
 /// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
 /// different people or photos.
-pub const GENERATOR: &str = "facefit-synth/7";
+pub const GENERATOR: &str = "facefit-synth/8";
 
 /// How demanding the photos are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
