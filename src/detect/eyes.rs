@@ -27,7 +27,8 @@ struct Blob {
 /// Hessian from differences `h` pixels apart, Lowe's edge test (SIFT): 4 for a round blob,
 /// (r + 1)^2 / r for one r times longer than wide, without bound for a bar; infinite where
 /// the peak is no maximum in every direction. An iris (round, even under a lid and lashes)
-/// measures 4 to 6; a glasses frame's rim or bar, a brow, a lid crease 12 to 250.
+/// measured 4 to 7 on the two real photos; a glasses frame's rim or bar, a brow, a lid
+/// crease 11 to 250.
 fn elongation(resp: &Window, at: PixelPoint, h: f64) -> f64 {
     let r = |dx: f64, dy: f64| f64::from(resp.sample(at.x + dx * h, at.y + dy * h));
     let c = r(0.0, 0.0);
@@ -804,7 +805,8 @@ mod tests {
             "{ranked:?}"
         );
         // A strong bar just below a blob (a rim's lower edge under an eye) does not make
-        // that blob a brow.
+        // that blob a brow. On a flat response every candidate counts as a bar, so the
+        // upper one loses the bar's share only, not the brow's as well.
         let below = PixelPoint::new(disc.x, disc.y + 0.1 * face.w);
         let stacked = rank(
             &[
