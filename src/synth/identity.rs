@@ -381,7 +381,8 @@ mod tests {
     #[test]
     fn a_narrow_eyes_ball_stays_behind_its_corners_and_a_wide_eye_keeps_the_heads_ball() {
         let g = bundled_generic().unwrap();
-        // The canthi's distance in front of the generic ball's surface, mm.
+        // How far a canthus lies outside its model's ball, mm (negative: inside it, so
+        // the ball shows past the corner).
         let clearance = |m: &FaceModel, side: Side, point: Lateral| {
             let eye = m.eyes[&side];
             m.landmark_position(LandmarkId::Lateral(side, point))
