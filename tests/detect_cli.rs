@@ -256,7 +256,7 @@ fn both_sample_photos_give_every_point_within_the_stated_accuracy() {
     assert_eq!(got["points"]["left.zygion"]["side"]["hidden"], true);
     assert_eq!(got["points"]["right.pupil"]["side"]["hidden"], true);
     for v in ["front", "side"] {
-        let pic = image::open(dir.path().join(format!("review/{v}.png"))).unwrap();
+        let pic = image::open(dir.path().join(format!("review/{v}.overlay.png"))).unwrap();
         assert_eq!((pic.width(), pic.height()), (800, 1000));
     }
 }

@@ -23,7 +23,8 @@ pub struct DetectArgs {
     /// The landmark file to write (merged with it when it exists).
     #[arg(short, long)]
     out: PathBuf,
-    /// Folder for review pictures: each photo with every point drawn and labelled.
+    /// Folder for review pictures: each photo with every point drawn and labelled, named
+    /// after the photo (`front.jpg` -> `front.overlay.png`).
     #[arg(long)]
     overlay: Option<PathBuf>,
     /// Subject id recorded in the file (default: the landmark file's folder name).
@@ -40,6 +41,9 @@ pub struct DetectSettings {
     pub out: PathBuf,
     /// Review-picture folder.
     pub overlay: Option<PathBuf>,
+    /// The review picture of each given photo, in [`DetectSettings::overlay`] (see
+    /// [`overlay_names`]).
+    pub overlay_files: Vec<(View, PathBuf)>,
     /// Subject id.
     pub subject: String,
 }
@@ -48,8 +52,8 @@ impl DetectArgs {
     /// Checks the flags before any work.
     ///
     /// # Errors
-    /// [`Error::Setting`] when no photo is given, the output is a folder or the overlay
-    /// folder is a file.
+    /// [`Error::Setting`] when no photo is given, the output is a folder, the overlay
+    /// folder is a file, or a review picture would overwrite a photo or the landmark file.
     pub fn settings(self) -> Result<DetectSettings> {
         crate::detect::require_a_photo(self.front.is_some() || self.side.is_some())?;
         if self.out.is_dir() {
@@ -60,6 +64,33 @@ impl DetectArgs {
         }
         if let Some(o) = &self.overlay {
             super::fit::check_out_dir(o)?;
+        }
+        let given: Vec<(View, PathBuf)> = [(View::Front, &self.front), (View::Side, &self.side)]
+            .into_iter()
+            .filter_map(|(v, p)| p.clone().map(|p| (v, p)))
+            .collect();
+        let overlay_files = match &self.overlay {
+            Some(dir) => overlay_names(&given)
+                .into_iter()
+                .map(|(v, name)| (v, dir.join(name)))
+                .collect(),
+            None => Vec::new(),
+        };
+        // Never draw over an input: `--overlay .` in a subject's folder used to replace
+        // its front.png with the picture.
+        let inputs: Vec<&PathBuf> = given.iter().map(|(_, p)| p).chain([&self.out]).collect();
+        for (_, pic) in &overlay_files {
+            if let Some(input) = inputs.iter().find(|i| same_file(pic, i)) {
+                return Err(Error::Setting(format!(
+                    "--overlay {}: its review picture {} would overwrite {}; give another folder",
+                    self.overlay
+                        .as_deref()
+                        .unwrap_or(std::path::Path::new("."))
+                        .display(),
+                    pic.display(),
+                    input.display()
+                )));
+            }
         }
         let subject = self.subject.unwrap_or_else(|| {
             std::fs::canonicalize(
@@ -79,8 +110,41 @@ impl DetectArgs {
             },
             out: self.out,
             overlay: self.overlay,
+            overlay_files,
             subject,
         })
+    }
+}
+
+/// The review pictures' file names: each photo's stem with `.overlay.png`, and the view
+/// too when both photos have the same stem (`a/face.jpg`, `b/face.jpg`).
+pub fn overlay_names(photos: &[(View, PathBuf)]) -> Vec<(View, String)> {
+    let stem = |p: &PathBuf| {
+        p.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    };
+    let shared = photos.len() > 1 && photos.iter().all(|(_, p)| stem(p) == stem(&photos[0].1));
+    photos
+        .iter()
+        .map(|(v, p)| {
+            let name = if shared || stem(p).is_empty() {
+                format!("{}.{v}.overlay.png", stem(p))
+            } else {
+                format!("{}.overlay.png", stem(p))
+            };
+            (*v, name)
+        })
+        .collect()
+}
+
+/// Whether `a` and `b` name the same file: both exist and resolve to one path, or
+/// (neither resolving) they are equal as written.
+fn same_file(a: &std::path::Path, b: &std::path::Path) -> bool {
+    match (std::fs::canonicalize(a), std::fs::canonicalize(b)) {
+        (Ok(a), Ok(b)) => a == b,
+        (Err(_), Err(_)) => a == b,
+        _ => false,
     }
 }
 
@@ -115,16 +179,15 @@ pub fn run(s: &DetectSettings) -> Result<()> {
     println!("wrote {}", s.out.display());
     if let Some(dir) = &s.overlay {
         crate::io::create_dir(dir)?;
-        for view in View::ALL {
+        for (view, p) in &s.overlay_files {
             let Some(photo) = photos
-                .get(view)
+                .get(*view)
                 .filter(|p| outcome.no_face.as_ref() != Some(&p.path))
             else {
                 continue;
             };
-            let pic = overlay::draw_overlay(&photo.image, &outcome.file, view)?;
-            let p = dir.join(format!("{view}.png"));
-            crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(pic))?;
+            let pic = overlay::draw_overlay(&photo.image, &outcome.file, *view)?;
+            crate::io::write_png_atomic(p, &DynamicImage::ImageRgb8(pic))?;
             println!("  overlay: {}", p.display());
         }
     }
@@ -165,10 +228,72 @@ mod tests {
         .unwrap();
         run(&settings).unwrap();
         for view in ["front", "side"] {
-            assert!(dir.path().join(format!("review/{view}.png")).is_file());
+            assert!(dir
+                .path()
+                .join(format!("review/{view}.overlay.png"))
+                .is_file());
         }
         for p in &photos {
             assert_eq!((READS.of(p), DECODES.of(p)), (1, 1), "{}", p.display());
         }
+    }
+
+    #[test]
+    fn review_pictures_are_named_after_their_photos_and_apart_when_the_names_clash() {
+        let names = |photos: &[(View, &str)]| {
+            let photos: Vec<_> = photos.iter().map(|(v, p)| (*v, PathBuf::from(p))).collect();
+            overlay_names(&photos)
+                .into_iter()
+                .map(|(_, n)| n)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(
+            names(&[(View::Front, "s/front.jpg"), (View::Side, "s/side.png")]),
+            ["front.overlay.png", "side.overlay.png"]
+        );
+        assert_eq!(
+            names(&[(View::Front, "a/face.jpg"), (View::Side, "b/face.jpg")]),
+            ["face.front.overlay.png", "face.side.overlay.png"]
+        );
+        assert_eq!(names(&[(View::Side, "p.png")]), ["p.overlay.png"]);
+    }
+
+    #[test]
+    fn a_review_picture_that_would_overwrite_an_input_is_refused_before_any_work() {
+        let dir = tempfile::tempdir().unwrap();
+        let photo = dir.path().join("front.png");
+        std::fs::copy(crate::sample::sample_dir().join("front.png"), &photo).unwrap();
+        // The landmark file named as the front photo's review picture will be.
+        let out = dir.path().join("front.overlay.png");
+        std::fs::write(&out, b"an operator's file").unwrap();
+        let err = DetectArgs {
+            front: Some(photo.clone()),
+            side: None,
+            out: out.clone(),
+            overlay: Some(dir.path().to_path_buf()),
+            subject: None,
+        }
+        .settings()
+        .unwrap_err()
+        .to_string();
+        assert!(
+            err.contains("would overwrite") && err.contains("front.overlay.png"),
+            "{err}"
+        );
+        assert_eq!(std::fs::read(&out).unwrap(), b"an operator's file");
+        // Photos and pictures apart, as `--overlay .` in a subject's folder gives.
+        let fine = DetectArgs {
+            front: Some(photo),
+            side: None,
+            out: dir.path().join("landmarks.json"),
+            overlay: Some(dir.path().to_path_buf()),
+            subject: None,
+        }
+        .settings()
+        .unwrap();
+        assert_eq!(
+            fine.overlay_files,
+            [(View::Front, dir.path().join("front.overlay.png"))]
+        );
     }
 }
