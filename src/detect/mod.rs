@@ -719,16 +719,9 @@ mod tests {
         // the mouth corners everything below the lip line moved down, the gap filled with
         // teeth whose lower edge is in the lower lip's shadow.
         use crate::landmarks::scheme::Midline;
-        let dir = crate::sample::sample_dir();
-        let photo = dir.join("front.png");
-        let mut img = crate::photo::load_photo(&photo).unwrap();
-        let truth: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap())
-                .unwrap();
-        let at = |name: &str| {
-            let p = &truth["points"][name]["front"];
-            PixelPoint::new(p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap())
-        };
+        let photo = crate::sample::sample_dir().join("front.png");
+        let (mut img, truth) = sample_front();
+        let at = |name: &str| truth[name];
         let iod = at("left.exocanthion").distance(at("right.exocanthion"));
         let (st, li) = (at("stomion"), at("labrale_inferius"));
         let gap = (0.1 * iod).round() as u32;
@@ -769,18 +762,33 @@ mod tests {
         assert!(e_li < OPEN_MOUTH_TOLERANCE, "labrale inferius {e_li}");
     }
 
-    /// The sample's front photo with thick dark glasses painted on (rims 0.045 of the
-    /// eye-corner distance thick, about 4 mm: acetate frames), the truth's pupils and iod.
-    fn sample_in_glasses() -> (RgbImage, [PixelPoint; 2], f64) {
+    /// The bundled sample's front photo and its truth's seen front points by name.
+    fn sample_front() -> (RgbImage, BTreeMap<String, PixelPoint>) {
         let dir = crate::sample::sample_dir();
-        let mut img = crate::photo::load_photo(&dir.join("front.png")).unwrap();
+        let img = crate::photo::load_photo(&dir.join("front.png")).unwrap();
         let truth: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join("truth.json")).unwrap())
                 .unwrap();
-        let at = |name: &str| {
-            let p = &truth["points"][name]["front"];
-            PixelPoint::new(p["x"].as_f64().unwrap(), p["y"].as_f64().unwrap())
-        };
+        let points = truth["points"]
+            .as_object()
+            .unwrap()
+            .iter()
+            .filter_map(|(name, p)| {
+                let f = &p["front"];
+                Some((
+                    name.clone(),
+                    PixelPoint::new(f["x"].as_f64()?, f["y"].as_f64()?),
+                ))
+            })
+            .collect();
+        (img, points)
+    }
+
+    /// The sample's front photo with thick dark glasses painted on (rims 0.045 of the
+    /// eye-corner distance thick, about 4 mm: acetate frames), the truth's pupils and iod.
+    fn sample_in_glasses() -> (RgbImage, [PixelPoint; 2], f64) {
+        let (mut img, truth) = sample_front();
+        let at = |name: &str| truth[name];
         let iod = at("left.exocanthion").distance(at("right.exocanthion"));
         let rim = (0.045 * iod).round() as i64;
         let mut paint = |x0: f64, y0: f64, x1: f64, y1: f64| {
