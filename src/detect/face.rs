@@ -892,51 +892,31 @@ mod tests {
         assert!((edge - 0.5).abs() < 0.15, "{edge}");
     }
 
+    /// A square box with its top-left corner at (x, y).
+    fn square(x: f64, y: f64, side: f64) -> FaceBox {
+        FaceBox {
+            x,
+            y,
+            w: side,
+            h: side,
+        }
+    }
+
     #[test]
     fn one_face_framed_by_the_three_cascades_is_the_same_face() {
         // The first boxes of alt2, default and LBP on Obama's photo (480 px copy).
-        let alt2 = FaceBox {
-            x: 147.0,
-            y: 42.0,
-            w: 122.0,
-            h: 122.0,
-        };
-        let default = FaceBox {
-            x: 144.0,
-            y: 36.0,
-            w: 131.0,
-            h: 131.0,
-        };
-        let lbp = FaceBox {
-            x: 165.0,
-            y: 69.0,
-            w: 88.0,
-            h: 88.0,
-        };
+        let alt2 = square(147.0, 42.0, 122.0);
+        let default = square(144.0, 36.0, 131.0);
+        let lbp = square(165.0, 69.0, 88.0);
         assert!(same_face(&alt2, &default) && same_face(&alt2, &lbp));
         assert!(same_face(&lbp, &default) && same_face(&default, &lbp));
     }
 
     #[test]
     fn a_neighbouring_face_or_a_face_sized_part_of_one_is_not_the_same_face() {
-        let face = FaceBox {
-            x: 100.0,
-            y: 100.0,
-            w: 100.0,
-            h: 100.0,
-        };
-        let neighbour = FaceBox {
-            x: 190.0,
-            y: 110.0,
-            w: 90.0,
-            h: 90.0,
-        };
-        let eye = FaceBox {
-            x: 110.0,
-            y: 120.0,
-            w: 40.0,
-            h: 40.0,
-        };
+        let face = square(100.0, 100.0, 100.0);
+        let neighbour = square(190.0, 110.0, 90.0);
+        let eye = square(110.0, 120.0, 40.0);
         assert!(!same_face(&face, &neighbour));
         assert!(!same_face(&face, &eye));
     }

@@ -234,11 +234,11 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
     // An operator's stomion is kept as it is, and the lips are sought from it.
     let (upper_edge, lower_edge) = match ctx.fixed(st_id) {
         Some(_) => (stp, stp),
-        None => match (open_mouth(ctx, stp, 1.0), open_mouth(ctx, stp, -1.0)) {
-            (Some(below), _) => (stp, below),
-            (None, Some(above)) => (above, stp),
-            (None, None) => (stp, stp),
-        },
+        // Upwards only when no band lies below: the search is a walk of single pixels.
+        None => open_mouth(ctx, stp, 1.0)
+            .map(|below| (stp, below))
+            .or_else(|| open_mouth(ctx, stp, -1.0).map(|above| (above, stp)))
+            .unwrap_or((stp, stp)),
     };
     let stp = PixelPoint::new(
         (upper_edge.x + lower_edge.x) / 2.0,
