@@ -205,6 +205,42 @@ fn a_broken_landmark_file_is_reported_before_a_broken_photo_and_left_as_it_was()
 }
 
 #[test]
+fn overlays_in_the_photos_folder_leave_the_photos_alone_and_one_over_an_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let front = dir.path().join("front.png");
+    std::fs::copy(sample().join("front.png"), &front).unwrap();
+    let photo = std::fs::read(&front).unwrap();
+    let o = detect(
+        dir.path(),
+        &["--front", "front.png", "-o", "lm.json", "--overlay", "."],
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&front).unwrap(), photo);
+    assert!(dir.path().join("front.overlay.png").is_file());
+    // A landmark file named as the picture would be: refused, one line, nothing written.
+    std::fs::write(dir.path().join("front.overlay.png"), b"keep").unwrap();
+    let o = detect(
+        dir.path(),
+        &[
+            "--front",
+            "front.png",
+            "-o",
+            "front.overlay.png",
+            "--overlay",
+            ".",
+        ],
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("would overwrite"), "{err}");
+    assert_eq!(
+        std::fs::read(dir.path().join("front.overlay.png")).unwrap(),
+        b"keep"
+    );
+}
+
+#[test]
 fn no_photo_at_all_is_a_usage_error() {
     let dir = tempfile::tempdir().unwrap();
     let o = detect(dir.path(), &["-o", "lm.json"]);
