@@ -193,9 +193,24 @@ fn to_mat8(gray: &Plane) -> Result<Mat> {
     )?;
     let bytes = m.data_bytes_mut()?;
     for (b, v) in bytes.iter_mut().zip(&gray.data) {
-        *b = v.round().clamp(0.0, 255.0) as u8;
+        *b = round_to_u8(*v);
     }
     Ok(m)
+}
+
+/// `v` rounded half away from zero and clamped to 0..=255, as `v.round().clamp(0.0,
+/// 255.0) as u8` (NaN gives 0) without the call to the C library's `roundf` that
+/// `round` compiles to on baseline x86-64, which was a tenth of the plane's conversion.
+fn round_to_u8(v: f32) -> u8 {
+    // The saturating cast truncates towards zero and sends NaN to 0; the fraction left,
+    // `v - whole`, is exact for any float in 0..=255.
+    let v = v.clamp(0.0, 255.0);
+    let whole = v as u8;
+    if v - f32::from(whole) >= 0.5 {
+        whole + 1
+    } else {
+        whole
+    }
 }
 
 /// `m` histogram-equalised so the cascades see the same contrast under dim or bright
@@ -899,6 +914,30 @@ mod tests {
             y,
             w: side,
             h: side,
+        }
+    }
+
+    #[test]
+    fn rounding_to_bytes_matches_the_library_round_everywhere() {
+        let mut v = -2.0f32;
+        while v <= 258.0 {
+            assert_eq!(round_to_u8(v), v.round().clamp(0.0, 255.0) as u8, "{v}");
+            // Every float near the halves, where a rounding shortcut would differ.
+            v = if (v.fract().abs() - 0.5).abs() < 1e-3 {
+                v.next_up()
+            } else {
+                v + 1.0 / 1024.0
+            };
+        }
+        for v in [
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            0.5,
+            254.5,
+            0.49999997,
+        ] {
+            assert_eq!(round_to_u8(v), v.round().clamp(0.0, 255.0) as u8, "{v}");
         }
     }
 

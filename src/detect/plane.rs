@@ -54,7 +54,12 @@ impl Plane {
     /// A plane computed pixel by pixel from an RGB image.
     pub fn from_rgb(img: &RgbImage, f: impl Fn([u8; 3]) -> f32) -> Self {
         let (w, h) = (img.width() as usize, img.height() as usize);
-        let data = img.pixels().map(|p| f(p.0)).collect();
+        // Whole pixels of the raw buffer: `pixels()` costs several times more per pixel.
+        let data = img
+            .as_raw()
+            .chunks_exact(3)
+            .map(|p| f([p[0], p[1], p[2]]))
+            .collect();
         Self {
             width: w,
             height: h,
