@@ -82,8 +82,15 @@ pub struct FrontConfig {
     /// -0.002 NME on average; one failure mended (hard 20261224 s0105, 0.19 -> 0.045).
     pub bar_elongation: f64,
     /// A bar's response is multiplied by this (as a brow's), and it does not make the
-    /// candidate above it a brow.
+    /// candidate above it a brow. A candidate where a frame's bars meet counts as a bar.
     pub bar_penalty: f64,
+    /// A candidate counts as a frame's junction, and so as a bar (where a lens rim's
+    /// upright side meets the temple or the bridge, or a rim's corner: the bar test passes
+    /// these, since bars meeting make a round blob), when it is dark straight up or down
+    /// and to one side, at 2.5 and 4 blob sigmas (an iris has sclera to both sides):
+    /// darker than this fraction of the way from its centre to the median of its
+    /// surroundings; 0 turns the test off. See the README's glasses figures.
+    pub junction_dark: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,
     /// Score lost per eye-box width a pupil lies beyond [`FrontConfig::eye_box_free`] from
@@ -284,6 +291,7 @@ impl Default for FrontConfig {
             brow_penalty: 0.4,
             bar_elongation: 10.0,
             bar_penalty: 0.4,
+            junction_dark: 0.35,
             eye_box_bonus: 1.5,
             eye_box_cost: 1.0,
             eye_box_free: 0.1,

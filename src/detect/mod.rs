@@ -784,10 +784,51 @@ mod tests {
         (img, points)
     }
 
-    /// The sample's front photo with thick dark glasses painted on (rims 0.045 of the
-    /// eye-corner distance thick, about 4 mm: acetate frames), the truth's pupils and iod.
-    fn sample_in_glasses() -> (RgbImage, [PixelPoint; 2], f64) {
-        let (mut img, truth) = sample_front();
+    /// What of a glasses frame [`in_glasses`] paints.
+    #[derive(Clone, Copy, PartialEq)]
+    enum Frame {
+        /// The two lens rims and a bridge along their tops.
+        Rims,
+        /// Rims, a bridge and temples leaving the rims' sides a third of the way down
+        /// (where a frame's bars meet, a round dark blob).
+        RimsAndTemples,
+    }
+
+    /// The sample's front photo in glasses, as [`in_glasses`].
+    fn sample_in_glasses(frame: Frame) -> (RgbImage, [PixelPoint; 2], f64) {
+        let (img, truth) = sample_front();
+        in_glasses(img, &truth, frame)
+    }
+
+    /// `seed`'s synthetic subject `index` of `preset` in glasses, as [`in_glasses`].
+    fn synth_in_glasses(
+        preset: crate::synth::Preset,
+        seed: u64,
+        index: u64,
+        frame: Frame,
+    ) -> (RgbImage, [PixelPoint; 2], f64) {
+        use crate::landmarks::file::Observation;
+        let (_, subject, img) = synth_photo(preset, seed, index, View::Front);
+        let truth = subject
+            .truth
+            .points
+            .iter()
+            .filter_map(|(id, o)| match o.get(View::Front) {
+                Some(Observation::Seen(s)) => Some((id.to_string(), s.position)),
+                _ => None,
+            })
+            .collect();
+        in_glasses(img, &truth, frame)
+    }
+
+    /// A front photo with thick dark glasses painted on from its `truth` points (rims
+    /// 0.045 of the eye-corner distance thick, about 4 mm: acetate frames), the truth's
+    /// pupils and iod.
+    fn in_glasses(
+        mut img: RgbImage,
+        truth: &BTreeMap<String, PixelPoint>,
+        frame: Frame,
+    ) -> (RgbImage, [PixelPoint; 2], f64) {
         let at = |name: &str| truth[name];
         let iod = at("left.exocanthion").distance(at("right.exocanthion"));
         let rim = (0.045 * iod).round() as i64;
@@ -820,34 +861,65 @@ mod tests {
         }
         lenses.sort_by(|a, b| a.0.total_cmp(&b.0));
         let (l, r) = (lenses[0], lenses[1]);
-        paint(l.2, l.1 + rim as f64, r.0, l.1 + 2.0 * rim as f64);
+        let t = rim as f64;
+        match frame {
+            Frame::Rims => paint(l.2, l.1 + t, r.0, l.1 + 2.0 * t),
+            Frame::RimsAndTemples => {
+                // A third of the way down the lens, as the real photos' painted frames.
+                let y = l.1 + 0.3 * (0.75 * (l.2 - l.0));
+                paint(l.2, y, r.0, y + t);
+                paint(l.0 - 0.25 * iod, y, l.0, y + t);
+                paint(r.2, y, r.2 + 0.25 * iod, y + t);
+            }
+        }
         (img, [at("right.pupil"), at("left.pupil")], iod)
+    }
+
+    /// The larger of the two pupils' errors (iod) when `img` is read with `cfg`.
+    fn worst_pupil(img: &RgbImage, truth: [PixelPoint; 2], iod: f64, cfg: &DetectConfig) -> f64 {
+        let photo = crate::sample::sample_dir().join("front.png");
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let d = detect_front_photo(img, &photo, &BTreeMap::new(), &generic, cfg).unwrap();
+        [crate::geometry::Side::Right, crate::geometry::Side::Left]
+            .into_iter()
+            .zip(truth)
+            .map(|(side, t)| {
+                let id = LandmarkId::Lateral(side, crate::landmarks::scheme::Lateral::Pupil);
+                d.position(id).unwrap().distance(t) / iod
+            })
+            .fold(0.0, f64::max)
     }
 
     #[test]
     fn the_rims_of_thick_glasses_are_not_taken_for_pupils() {
-        let (img, truth, iod) = sample_in_glasses();
-        let photo = crate::sample::sample_dir().join("front.png");
-        let generic = crate::model::generic::bundled_generic().unwrap();
-        let worst_pupil = |cfg: &DetectConfig| {
-            let d = detect_front_photo(&img, &photo, &BTreeMap::new(), &generic, cfg).unwrap();
-            [crate::geometry::Side::Right, crate::geometry::Side::Left]
-                .into_iter()
-                .zip(truth)
-                .map(|(side, t)| {
-                    let id = LandmarkId::Lateral(side, crate::landmarks::scheme::Lateral::Pupil);
-                    d.position(id).unwrap().distance(t) / iod
-                })
-                .fold(0.0, f64::max)
-        };
-        let with = worst_pupil(&DetectConfig::default());
+        let (img, truth, iod) = sample_in_glasses(Frame::Rims);
+        let with = worst_pupil(&img, truth, iod, &DetectConfig::default());
         assert!(with < GLASSES_TOLERANCE, "pupil {with}");
+        // Both tests off: a junction also counts as a bar.
         let mut without = DetectConfig::default();
         without.front.bar_penalty = 1.0;
-        let off = worst_pupil(&without);
+        without.front.junction_dark = 0.0;
+        let off = worst_pupil(&img, truth, iod, &without);
         assert!(
             off > GLASSES_TOLERANCE,
             "without the bar test the rims win, {off}"
+        );
+    }
+
+    #[test]
+    fn where_the_temples_meet_the_rims_is_not_taken_for_a_pupil() {
+        // Hard seed 1 subject 19 (dim, low-contrast eyes): without the test its right
+        // pupil was put where the temple meets the rim (painted as on the real photos).
+        let (img, truth, iod) =
+            synth_in_glasses(crate::synth::Preset::Hard, 1, 19, Frame::RimsAndTemples);
+        let with = worst_pupil(&img, truth, iod, &DetectConfig::default());
+        assert!(with < GLASSES_TOLERANCE, "pupil {with}");
+        let mut without = DetectConfig::default();
+        without.front.junction_dark = 0.0;
+        let off = worst_pupil(&img, truth, iod, &without);
+        assert!(
+            off > GLASSES_TOLERANCE,
+            "without the junction test a junction wins, {off}"
         );
     }
 
