@@ -188,25 +188,32 @@ fn confirmed(f: &face::Faces) -> bool {
 }
 
 /// The faces of `img` found on a [`DetectConfig::cascade_long_side`] copy, searched again
-/// on a [`DetectConfig::confirm_long_side`] copy when none was confirmed there, and when
-/// neither copy confirmed one, the first box moved to where its eyes are
-/// ([`face::recentre`]); with the factor from that copy's pixels to `img`'s.
+/// on a [`DetectConfig::confirm_long_side`] copy when one was found there but none
+/// confirmed, and when neither copy confirmed one, the first box moved to where its eyes
+/// are ([`face::recentre`]); with the factor from that copy's pixels to `img`'s.
 ///
 /// # Errors
 /// OpenCV failures, or no face cascade installed.
 fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::Faces, f64)> {
     let (small, factor) = working_copy(img, cfg.cascade_long_side);
     let faces = face::find_faces(&plane::Plane::luma(&small), photo, &cfg.front.face)?;
-    if confirmed(&faces) {
+    // No box at all: the larger copy would not find one either, since each cascade pass
+    // searches a copy reduced to the same size from either (its smallest face is a fixed
+    // part of the photo); only its eyes have more pixels, for confirming a box. A photo
+    // without a face was searched twice for nothing, in each of its five readings.
+    if confirmed(&faces) || faces.boxes.is_empty() {
         return Ok((faces, factor));
     }
+    // What is returned counts the searches of both copies.
+    let mut searches = faces.searches;
     let mut copies = Vec::new();
     if factor > 1.0 && cfg.confirm_long_side > cfg.cascade_long_side {
         let (larger, larger_factor) = working_copy(img, cfg.confirm_long_side);
         let gray = plane::Plane::luma(&larger);
         let again = face::find_faces(&gray, photo, &cfg.front.face)?;
+        searches += again.searches;
         if confirmed(&again) {
-            return Ok((again, larger_factor));
+            return Ok((face::Faces { searches, ..again }, larger_factor));
         }
         copies.push((gray, again, larger_factor));
     }
@@ -222,12 +229,12 @@ fn faces_in(img: &RgbImage, photo: &Path, cfg: &DetectConfig) -> Result<(face::F
                 boxes: vec![b],
                 eyes: vec![eyes],
                 cascade: found.cascade.clone(),
-                searches: found.searches,
+                searches,
             };
             return Ok((faces, *f));
         }
     }
-    Ok((faces, factor))
+    Ok((face::Faces { searches, ..faces }, factor))
 }
 
 /// Detects the front points of a full-size photo; positions in its pixels. Read upright
@@ -1001,6 +1008,28 @@ mod tests {
     /// How near the truth the nose tip must be found above, full-size pixels: the profile's
     /// usual error is a few pixels, the wrong reading's was hundreds.
     const TIP_TOLERANCE_PX: f64 = 15.0;
+
+    #[test]
+    fn a_photo_without_a_face_is_searched_once_not_again_on_the_larger_copy() {
+        // Grey noise: no cascade finds a face, at either copy's size.
+        let mut state = 7u32;
+        let img = RgbImage::from_fn(900, 1120, |_, _| {
+            state = state.wrapping_mul(1_664_525).wrapping_add(1_013_904_223);
+            let v = 100 + (state >> 28) as u8;
+            image::Rgb([v, v, v])
+        });
+        let (faces, factor) =
+            faces_in(&img, Path::new("noise.png"), &DetectConfig::default()).unwrap();
+        assert!(faces.boxes.is_empty(), "{faces:?}");
+        // The 480 px copy's factor (its sides are rounded to whole pixels).
+        assert!((factor - 1120.0 / 480.0).abs() < 0.01, "{factor}");
+        // Every pass of one copy, three passes of each cascade: the 800 px copy was not
+        // searched (it counts its own searches too).
+        assert_eq!(
+            faces.searches,
+            3 * face::FaceConfig::default().cascades.len()
+        );
+    }
 
     #[test]
     fn a_face_the_small_copy_cannot_confirm_is_searched_again_at_the_working_size() {
