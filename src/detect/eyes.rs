@@ -45,11 +45,11 @@ fn elongation(resp: &Window, at: PixelPoint, h: f64) -> f64 {
 /// Whether the dark blob at `at` (scale `sigma`) is where bars of a glasses frame meet:
 /// dark straight up or down and to one side, near and far ([`JUNCTION_REACH`]), as a lens
 /// rim's upright side and the temple or the bridge leaving it, or a rim's corner. An iris
-/// has bright sclera to both sides (its lid and brow above, its lid skin below, do not
-/// make it one); "dark" is below
-/// `dark_fraction` of the way from the blob's centre to the median of the eight patches
-/// around it at the near reach. Directions are the image's: the test tolerates the few
-/// degrees of roll a reading is left with ([`JUNCTION_ACROSS`] at the far reach).
+/// has bright sclera to both sides, so its dark lid and brow above do not make it one.
+/// "Dark" is below `dark_fraction` of the way from the blob's centre to the median of the
+/// eight patches around it at the near reach. Directions are the image's: the test
+/// tolerates the few degrees of roll a reading is left with ([`JUNCTION_ACROSS`] at the
+/// far reach).
 fn frame_junction(gray: &Plane, at: PixelPoint, sigma: f64, dark_fraction: f64) -> bool {
     let r = (sigma * JUNCTION_PATCH).max(1.0);
     let p = |dx: f64, dy: f64| {

@@ -200,7 +200,8 @@ fn to_mat8(gray: &Plane) -> Result<Mat> {
 
 /// `v` rounded half away from zero and clamped to 0..=255, as `v.round().clamp(0.0,
 /// 255.0) as u8` (NaN gives 0) without the call to the C library's `roundf` that
-/// `round` compiles to on baseline x86-64, which was a tenth of the plane's conversion.
+/// `round` compiles to on baseline x86-64: three fifths of the conversion's instructions
+/// (callgrind, the bench's 1 MP front).
 fn round_to_u8(v: f32) -> u8 {
     // The saturating cast truncates towards zero and sends NaN to 0; the fraction left,
     // `v - whole`, is exact for any float in 0..=255.

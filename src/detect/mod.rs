@@ -915,8 +915,8 @@ mod tests {
 
     #[test]
     fn where_the_temples_meet_the_rims_is_not_taken_for_a_pupil() {
-        // Hard seed 1 subject 19 (dim, low-contrast eyes): without the test its right
-        // pupil was put where the temple meets the rim (painted as on the real photos).
+        // Hard seed 1 subject 19 with temples painted as on the real photos: without the
+        // test a pupil is put on the frame, where bars meet.
         let (img, truth, iod) =
             synth_in_glasses(crate::synth::Preset::Hard, 1, 19, Frame::RimsAndTemples);
         let with = worst_pupil(&img, truth, iod, &DetectConfig::default());
