@@ -69,27 +69,22 @@ impl DetectArgs {
             .into_iter()
             .filter_map(|(v, p)| p.clone().map(|p| (v, p)))
             .collect();
-        let overlay_files = match &self.overlay {
-            Some(dir) => overlay_names(&given)
-                .into_iter()
-                .map(|(v, name)| (v, dir.join(name)))
-                .collect(),
-            None => Vec::new(),
-        };
-        // Never draw over an input: `--overlay .` in a subject's folder used to replace
-        // its front.png with the picture.
-        let inputs: Vec<&PathBuf> = given.iter().map(|(_, p)| p).chain([&self.out]).collect();
-        for (_, pic) in &overlay_files {
-            if let Some(input) = inputs.iter().find(|i| same_file(pic, i)) {
-                return Err(Error::Setting(format!(
-                    "--overlay {}: its review picture {} would overwrite {}; give another folder",
-                    self.overlay
-                        .as_deref()
-                        .unwrap_or(std::path::Path::new("."))
-                        .display(),
-                    pic.display(),
-                    input.display()
-                )));
+        let mut overlay_files = Vec::new();
+        if let Some(dir) = &self.overlay {
+            // Never draw over an input: `--overlay .` in a subject's folder used to
+            // replace its front.png with the picture.
+            let inputs: Vec<&PathBuf> = given.iter().map(|(_, p)| p).chain([&self.out]).collect();
+            for (view, name) in overlay_names(&given) {
+                let pic = dir.join(name);
+                if let Some(input) = inputs.iter().find(|i| same_file(&pic, i)) {
+                    return Err(Error::Setting(format!(
+                        "--overlay {}: its review picture {} would overwrite {}; give another folder",
+                        dir.display(),
+                        pic.display(),
+                        input.display()
+                    )));
+                }
+                overlay_files.push((view, pic));
             }
         }
         let subject = self.subject.unwrap_or_else(|| {
