@@ -652,6 +652,22 @@ mod tests {
         assert!(e < TIP_TOLERANCE_PX, "{e}");
     }
 
+    #[test]
+    fn a_head_whose_hair_runs_off_the_top_and_back_is_read_from_the_backdrop_ahead_of_it() {
+        // Synth hard seed 20261231, subject 70: a large head, its hair running off the top
+        // and the back edge (over two fifths of the border). Fitted to the whole border the
+        // backdrop took in the hair, its spread rose to 73 levels, and the face was flooded
+        // as backdrop (side NME 1.20); learnt ahead of the face, the profile is whole.
+        // Clean seed 20261231, subject 192, is the same (side NME 1.27 before).
+        for (preset, seed, index) in [
+            (crate::synth::Preset::Hard, 20261231, 70),
+            (crate::synth::Preset::Clean, 20261231, 192),
+        ] {
+            let e = side_tip_error(preset, seed, index);
+            assert!(e < TIP_TOLERANCE_PX, "{seed} {index}: {e}");
+        }
+    }
+
     /// Synthesises `seed`'s subject `index` of `preset` and detects its side photo alone;
     /// returns the nose tip's error, full-size pixels.
     fn side_tip_error(preset: crate::synth::Preset, seed: u64, index: u64) -> f64 {

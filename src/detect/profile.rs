@@ -8,9 +8,13 @@
 //!
 //! Why a silhouette: profile photos are taken against a plain backdrop far more often than
 //! not, and the outline is the one thing a profile shows unambiguously; the background is
-//! learnt from the image border (so any backdrop colour works), the threshold by Otsu's
-//! method on the colour distance (so contrast and exposure do not matter), and the edge is
-//! located to a fraction of a pixel by interpolating where the distance crosses it.
+//! learnt from the image border (so any backdrop colour works), the threshold from the
+//! backdrop's own spread along the border (so contrast and exposure do not matter; Otsu's
+//! method split skin from hair instead), and the edge is located to a fraction of a pixel
+//! by interpolating where the distance crosses it. A reading that keeps a face's
+//! proportions poorly is tried again at a lower threshold, then with the backdrop learnt
+//! only from the border ahead of the face ([`BackdropBorder::Ahead`]), for heads whose hair
+//! covers much of the border.
 
 use super::plane::Plane;
 use super::prior::{Rotation, ShapePrior};
@@ -300,6 +304,46 @@ fn backdrop_spread(border: &mut [f64], floor: f64) -> f64 {
         .unwrap_or(median)
 }
 
+/// Which part of the photo's border the backdrop is learnt from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BackdropBorder {
+    /// The top row and both side columns (a head reaching the border is left out of the
+    /// fit as outliers, as long as it covers well under half of it).
+    Whole,
+    /// The side column the face looks towards and the half of the top row on that side:
+    /// for a large or tightly framed head whose hair and back cover much of the top and
+    /// the other side (over two fifths of the border of hard 20261231 s0070), which drags
+    /// the whole border's fit onto the hair so that the face is taken for backdrop. Ahead
+    /// of a profile there is backdrop in nearly every portrait. The top row's half keeps
+    /// the fit's change across the photo: from the column alone the backdrop is constant
+    /// across, and on the tuning sets six right readings were then replaced by wrong ones.
+    /// Hair reaching far into that half of the top row can still pull the fit off (on a
+    /// drawn head whose hair ran off the top from a quarter of the width it did; on
+    /// s0070's, from a fifth, it did not).
+    Ahead(Facing),
+}
+
+impl BackdropBorder {
+    /// The border pixels `(x, y)` of a `w x h` image this part holds, in a fixed order.
+    fn positions(self, w: usize, h: usize) -> Vec<(usize, usize)> {
+        match self {
+            BackdropBorder::Whole => (0..w)
+                .map(|x| (x, 0))
+                .chain((0..h).flat_map(|y| [(0, y), (w - 1, y)]))
+                .collect(),
+            BackdropBorder::Ahead(facing) => {
+                let (top, column) = match facing {
+                    Facing::Left => (0..w / 2, 0),
+                    Facing::Right => (w / 2..w, w - 1),
+                };
+                top.map(|x| (x, 0))
+                    .chain((0..h).map(|y| (column, y)))
+                    .collect()
+            }
+        }
+    }
+}
+
 /// The backdrop's colour as a smooth function of position, fitted by least squares to the
 /// image's top and side borders (the bottom is left out: a portrait's shoulders reach it).
 struct BackgroundModel {
@@ -321,24 +365,20 @@ impl BackgroundModel {
         [1.0, u, v, u * u, v * v]
     }
 
-    fn fit(img: &RgbImage, cfg: &ProfileConfig) -> Self {
+    fn fit(img: &RgbImage, border: BackdropBorder, cfg: &ProfileConfig) -> Self {
         let (w, h) = (img.width() as usize, img.height() as usize);
-        let mut samples: Vec<([f64; BG_TERMS], [f64; 3])> = Vec::new();
-        let mut push = |x: usize, y: usize| {
-            let p = img.get_pixel(x as u32, y as u32).0;
-            let (u, v) = ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
-            samples.push((
-                Self::terms(u, v),
-                [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])],
-            ));
-        };
-        for x in 0..w {
-            push(x, 0);
-        }
-        for y in 0..h {
-            push(0, y);
-            push(w - 1, y);
-        }
+        let samples: Vec<([f64; BG_TERMS], [f64; 3])> = border
+            .positions(w, h)
+            .into_iter()
+            .map(|(x, y)| {
+                let p = img.get_pixel(x as u32, y as u32).0;
+                let (u, v) = ((x as f64 + 0.5) / w as f64, (y as f64 + 0.5) / h as f64);
+                (
+                    Self::terms(u, v),
+                    [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])],
+                )
+            })
+            .collect();
         let solve = |set: &[&([f64; BG_TERMS], [f64; 3])]| -> [[f64; BG_TERMS]; 3] {
             let mut coef = [[0.0; BG_TERMS]; 3];
             let mut ata = nalgebra::SMatrix::<f64, BG_TERMS, BG_TERMS>::zeros();
@@ -494,9 +534,16 @@ impl BackgroundModel {
 /// The silhouette: pixels not connected to the image's top and side borders through
 /// background-coloured pixels, the background being a smooth colour model fitted to those
 /// borders (a quadratic in position, refitted without outliers).
-pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) {
+///
+/// The backdrop is learnt from the part of the border `border` names (the threshold from
+/// its spread there too); the flood starts from the whole top and side borders either way.
+pub fn silhouette(
+    img: &RgbImage,
+    border: BackdropBorder,
+    cfg: &ProfileConfig,
+) -> (Outline, Plane, f64) {
     let (w, h) = (img.width() as usize, img.height() as usize);
-    let bg = BackgroundModel::fit(img, cfg);
+    let bg = BackgroundModel::fit(img, border, cfg);
     let dist = Plane::from_rgb(img, |_| 0.0);
     let mut dist = dist;
     for y in 0..h {
@@ -517,14 +564,10 @@ pub fn silhouette(img: &RgbImage, cfg: &ProfileConfig) -> (Outline, Plane, f64) 
     // a head is three populations (backdrop, skin, hair), and Otsu's method then splits
     // skin from hair and floods the face as background. A pixel farther from the backdrop
     // than the border's own pixels by a clear margin is not backdrop.
-    let mut border: Vec<f64> = (0..w)
-        .map(|x| f64::from(dist.data[x]))
-        .chain((0..h).flat_map(|y| {
-            [
-                f64::from(dist.data[y * w]),
-                f64::from(dist.data[y * w + w - 1]),
-            ]
-        }))
+    let mut border: Vec<f64> = border
+        .positions(w, h)
+        .into_iter()
+        .map(|(x, y)| f64::from(dist.data[y * w + x]))
         .collect();
     let spread = backdrop_spread(&mut border, cfg.min_contrast / cfg.border_margin);
     let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
@@ -1552,12 +1595,13 @@ fn hypothesis(
 /// `None` when the silhouette is too small to be a head.
 fn readings(
     img: &RgbImage,
+    border: BackdropBorder,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
 ) -> Option<(Outline, Vec<Hypothesis>)> {
     let h = img.height() as f64;
-    let (outline, dist, thr) = silhouette(img, cfg);
+    let (outline, dist, thr) = silhouette(img, border, cfg);
     let fg = Foreground { dist, thr };
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
         return None;
@@ -1566,7 +1610,12 @@ fn readings(
     let up = (cfg.nose_up * h).round() as usize;
     let down = (cfg.nose_down * h).round().max(1.0) as usize;
     let mut candidates = Vec::new();
-    for facing in [Facing::Left, Facing::Right] {
+    // A backdrop learnt ahead of one facing is read only that way round.
+    let facings = match border {
+        BackdropBorder::Whole => vec![Facing::Left, Facing::Right],
+        BackdropBorder::Ahead(facing) => vec![facing],
+    };
+    for facing in facings {
         let o = smooth(&outwardness(&outline, facing), sigma);
         for (y, s) in nose_tips(&o, up, down, NOSE_CANDIDATES) {
             candidates.push((s, facing, y, o.clone()));
@@ -1620,7 +1669,7 @@ pub fn detect_side(
             .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
             .unwrap_or(0.0)
     };
-    let mut reading = readings(img, manual, generic, cfg);
+    let mut reading = readings(img, BackdropBorder::Whole, manual, generic, cfg);
     // A silhouette whose best reading keeps a face's proportions this poorly may have lost
     // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
     // segmented again at the lower floor, the better of the two readings is kept.
@@ -1630,9 +1679,25 @@ pub fn detect_side(
             border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
-        let again = readings(img, manual, generic, &low);
+        let again = readings(img, BackdropBorder::Whole, manual, generic, &low);
         if best_score(&again) > best_score(&reading) {
             reading = again;
+        }
+    }
+    // Still weak: the border itself may be mostly head (hair across the top, the back of
+    // the head against the far side), so the backdrop is learnt again from the side each
+    // facing looks towards alone. Such a reading is taken only when it scores as right
+    // readings do (at least `retry_below`), not merely better than a weak one: from half
+    // the border, a mottled backdrop's patches pass for relief more easily (on hard seed 7
+    // s0199 a one-sided reading scored 0.264 against 0.259 and put the nose tip on the
+    // lip; the three heads it mended scored 0.43 to 0.47).
+    if best_score(&reading) < cfg.retry_below {
+        for facing in [Facing::Left, Facing::Right] {
+            let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
+            let score = best_score(&again);
+            if score >= cfg.retry_below && score > best_score(&reading) {
+                reading = again;
+            }
         }
     }
     let Some((outline, hyps)) = reading else {
@@ -1818,7 +1883,7 @@ mod tests {
     #[test]
     fn a_disc_on_a_mottled_two_colour_backdrop_is_segmented_whole() {
         let img = disc_on_mottled_backdrop();
-        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
         // Row 150 crosses the disc's centre: its edges are at 40 and 160.
         let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
         assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
@@ -1826,6 +1891,52 @@ mod tests {
         assert!(o.left[50].is_none(), "{:?}", o.left[50]);
         let disc = std::f64::consts::PI * 60.0 * 60.0;
         assert!((o.area as f64 - disc).abs() < 0.05 * disc, "{}", o.area);
+    }
+
+    /// A large head facing left on a lilac backdrop that grows greyer upwards: dark hair
+    /// runs off the top behind its middle and off the back edge (over two fifths of the
+    /// border), the light face below it reaches to column 45 on row 150.
+    fn head_running_off_the_top_and_back() -> RgbImage {
+        RgbImage::from_fn(200, 240, |x, y| {
+            let (fx, fy) = (f64::from(x), f64::from(y));
+            let hair = ((fx - 185.0) / 95.0).powi(2) + ((fy - 60.0) / 140.0).powi(2) < 1.0;
+            let face = ((fx - 105.0) / 60.0).powi(2) + ((fy - 150.0) / 70.0).powi(2) < 1.0;
+            let t = fy / 239.0;
+            let mix = |a: f64, b: f64| a + t * (b - a);
+            let colour = if face {
+                [205.0, 170.0, 150.0]
+            } else if hair {
+                [70.0, 50.0, 40.0]
+            } else {
+                [mix(150.0, 150.0), mix(155.0, 125.0), mix(165.0, 175.0)]
+            };
+            // A camera's few grey levels of noise (deterministic).
+            let mut k = 0u32;
+            image::Rgb(colour.map(|v| {
+                k += 1;
+                let n = (x * 7919 + y * 104_729 + k * 15_485_863) % 5;
+                (v + f64::from(n) - 2.0) as u8
+            }))
+        })
+    }
+
+    #[test]
+    fn a_head_covering_much_of_the_border_is_segmented_from_the_backdrop_ahead_of_it() {
+        let img = head_running_off_the_top_and_back();
+        let cfg = ProfileConfig::default();
+        let (o, _, _) = silhouette(&img, BackdropBorder::Ahead(Facing::Left), &cfg);
+        // Row 150: the face's front; row 60: the hair's.
+        let (face, hair) = (o.left[150].unwrap(), o.left[60].unwrap());
+        assert!((face - 45.0).abs() < 2.0, "{face}");
+        assert!((hair - 90.0).abs() < 2.0, "{hair}");
+        // From the whole border, over two fifths of it hair, the hair is taken for
+        // backdrop: nothing of the head's outline is left at the hair's edge.
+        let (whole, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg);
+        assert!(
+            whole.left[60].is_none_or(|x| (x - 90.0).abs() > 10.0),
+            "{:?}",
+            whole.left[60]
+        );
     }
 
     #[test]
@@ -1857,7 +1968,7 @@ mod tests {
                 image::Rgb(noisy(colour(x as f64), x, y))
             }
         });
-        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
         let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
         assert!((l - 25.0).abs() < 2.0 && (r - 115.0).abs() < 2.0, "{l} {r}");
         // Within 10%: the noise widens the smoothing, and the blur a pixel-wide ring.
@@ -2131,7 +2242,7 @@ mod tests {
             image::Rgb(mottle_colour(t).map(|v| v as u8))
         });
         let cfg = ProfileConfig::default();
-        let (o, _, _) = silhouette(&img, &cfg);
+        let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg);
         let l = o.left[150].unwrap();
         assert!((l - 40.0).abs() < 2.0, "{l}");
         // Without the margin the patch is the head's and the outline juts out to it.
@@ -2139,7 +2250,7 @@ mod tests {
             span_margin: 0.0,
             ..cfg
         };
-        let (o, _, _) = silhouette(&img, &tight);
+        let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &tight);
         let l = o.left[150].unwrap();
         assert!(l < 25.0, "{l}");
     }
@@ -2158,7 +2269,7 @@ mod tests {
             let t = f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0;
             image::Rgb(mottle_colour(t).map(|v| v as u8))
         });
-        let (o, _, _) = silhouette(&img, &ProfileConfig::default());
+        let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
         let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
         assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
     }
