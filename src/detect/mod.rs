@@ -668,6 +668,48 @@ mod tests {
         }
     }
 
+    #[test]
+    fn a_profile_cropped_through_the_hair_and_behind_the_ear_is_read_facing_its_nose() {
+        // Clean seed 1, subject 41, its side photo cut 0.8 face heights (nasion to menton)
+        // above the nasion and 1.5 behind the nose tip: hair runs off the top and the back
+        // of the head off the far edge. The whole border's reading took the hairline for a
+        // profile facing the back (score 0.42, NME 0.74); the backdrop learnt ahead of the
+        // face, tried because half the border is head, reads the face.
+        let (generic, subject, img) = synth_photo(crate::synth::Preset::Clean, 1, 41, View::Side);
+        let truth = |m| match subject.truth.points[&LandmarkId::Midline(m)].get(View::Side) {
+            Some(crate::landmarks::file::Observation::Seen(s)) => s.position,
+            other => panic!("{other:?}"),
+        };
+        use crate::landmarks::scheme::Midline;
+        let (n, me, tip) = (
+            truth(Midline::Nasion),
+            truth(Midline::Menton),
+            truth(Midline::Pronasale),
+        );
+        let face = me.y - n.y;
+        let (top, right) = ((n.y - 0.8 * face) as u32, (tip.x + 1.5 * face) as u32);
+        let cropped = image::imageops::crop_imm(&img, 0, top, right, img.height() - top).to_image();
+        let read = |cfg: &DetectConfig| {
+            let d = detect_side_photo(
+                &cropped,
+                Path::new("side.png"),
+                &BTreeMap::new(),
+                &generic,
+                cfg,
+            )
+            .unwrap();
+            let at = d.position(LandmarkId::Midline(Midline::Pronasale)).unwrap();
+            at.distance(PixelPoint::new(tip.x, tip.y - f64::from(top)))
+        };
+        let e = read(&DetectConfig::default());
+        assert!(e < TIP_TOLERANCE_PX, "{e}");
+        // Tried only on a weak reading, as before, the hairline wins.
+        let mut weak_only = DetectConfig::default();
+        weak_only.side.head_on_border = 1.0;
+        let off = read(&weak_only);
+        assert!(off > 10.0 * TIP_TOLERANCE_PX, "{off}");
+    }
+
     /// Synthesises `seed`'s subject `index` of `preset` and detects its side photo alone;
     /// returns the nose tip's error, full-size pixels.
     fn side_tip_error(preset: crate::synth::Preset, seed: u64, index: u64) -> f64 {

@@ -156,6 +156,12 @@ pub struct ProfileConfig {
     /// The threshold floor of the retry (see [`Self::min_contrast`]): three, a level or two
     /// per channel, just above 8-bit quantisation.
     pub retry_contrast: f64,
+    /// Share of the border that the backdrop learnt ahead of a facing does not explain
+    /// above which the photo is also read with that backdrop ([`BackdropBorder::Ahead`]),
+    /// however well the whole border's reading scored: a tenth. On 200 clean profiles of
+    /// seed 1 the share was 0.008 or less in 95% of them (8 from 0.22 to 0.47, none
+    /// between); cropped through the hair and behind the ear, 0.29 to 0.52, median 0.50.
+    pub head_on_border: f64,
     /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
     /// distances, head pixels touching the border left out: [`backdrop_spread`]): three, well clear of the backdrop's own variation and still far below a
     /// face's contrast on any backdrop that shows it.
@@ -213,6 +219,7 @@ impl Default for ProfileConfig {
             span_margin: 0.1,
             retry_below: 0.35,
             retry_contrast: 3.0,
+            head_on_border: 0.1,
             border_margin: 3.0,
             retry_margin: 2.0,
             underside_slope: 1.0,
@@ -529,6 +536,27 @@ impl BackgroundModel {
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
         self.eval(&Self::terms(x / w as f64, y / h as f64))
     }
+}
+
+/// The share of the whole border (top row and both side columns) that the backdrop learnt
+/// from `Ahead(facing)` alone does not explain: farther from it than that part's own
+/// threshold (as [`silhouette`] sets it, on unsmoothed pixels). A head running off the top
+/// or the back shows as a large share; a head clear of the border, as next to none.
+fn head_on_border(img: &RgbImage, facing: Facing, cfg: &ProfileConfig) -> f64 {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let part = BackdropBorder::Ahead(facing);
+    let bg = BackgroundModel::fit(img, part, cfg);
+    let distance = |(x, y): (usize, usize)| {
+        let p = img.get_pixel(x as u32, y as u32).0;
+        let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
+        bg.distance(&m, &[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+    };
+    let mut own: Vec<f64> = part.positions(w, h).into_iter().map(distance).collect();
+    let spread = backdrop_spread(&mut own, cfg.min_contrast / cfg.border_margin);
+    let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
+    let whole = BackdropBorder::Whole.positions(w, h);
+    let far = whole.iter().filter(|&&p| distance(p) >= thr).count();
+    far as f64 / whole.len().max(1) as f64
 }
 
 /// The silhouette: pixels not connected to the image's top and side borders through
@@ -1684,20 +1712,25 @@ pub fn detect_side(
             reading = again;
         }
     }
-    // Still weak: the border itself may be mostly head (hair across the top, the back of
-    // the head against the far side), so the backdrop is learnt again from the side each
-    // facing looks towards alone. Such a reading is taken only when it scores as right
-    // readings do (at least `retry_below`), not merely better than a weak one: from half
-    // the border, a mottled backdrop's patches pass for relief more easily (on hard seed 7
-    // s0199 a one-sided reading scored 0.264 against 0.259 and put the nose tip on the
-    // lip; the three heads it mended scored 0.43 to 0.47).
-    if best_score(&reading) < cfg.retry_below {
-        for facing in [Facing::Left, Facing::Right] {
-            let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
-            let score = best_score(&again);
-            if score >= cfg.retry_below && score > best_score(&reading) {
-                reading = again;
-            }
+    // Still weak, or the head covers much of the border (hair across the top, the back of
+    // the head cut off by the far side): the whole border's backdrop may have taken in the
+    // head, so the backdrop is learnt again from the side each facing looks towards alone.
+    // A tightly framed head can be read wrongly with a good score (its hairline taken for
+    // a profile facing the back), so the border's share of head, not only a weak score,
+    // calls for it. Such a reading is taken only when it scores as right readings do (at
+    // least `retry_below`), not merely better than a weak one: from half the border, a
+    // mottled backdrop's patches pass for relief more easily (on hard seed 7 s0199 a
+    // one-sided reading scored 0.264 against 0.259 and put the nose tip on the lip; the
+    // three heads it mended scored 0.43 to 0.47).
+    let weak = best_score(&reading) < cfg.retry_below;
+    for facing in [Facing::Left, Facing::Right] {
+        if !weak && head_on_border(img, facing, cfg) <= cfg.head_on_border {
+            continue;
+        }
+        let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
+        let score = best_score(&again);
+        if score >= cfg.retry_below && score > best_score(&reading) {
+            reading = again;
         }
     }
     let Some((outline, hyps)) = reading else {
@@ -1937,6 +1970,19 @@ mod tests {
             "{:?}",
             whole.left[60]
         );
+    }
+
+    #[test]
+    fn a_head_running_off_the_border_shows_as_a_large_share_of_it_and_a_clear_one_does_not() {
+        let cfg = ProfileConfig::default();
+        // Hair on over two fifths of the border: the backdrop ahead of the face explains
+        // none of it.
+        let on = head_on_border(&head_running_off_the_top_and_back(), Facing::Left, &cfg);
+        assert!(on > 0.3 && on < 0.6, "{on}");
+        // A disc clear of the border on a mottled backdrop: the backdrop explains it all.
+        let clear = head_on_border(&disc_on_mottled_backdrop(), Facing::Left, &cfg);
+        assert!(clear < 0.02, "{clear}");
+        assert!(on > cfg.head_on_border && clear < cfg.head_on_border);
     }
 
     #[test]
