@@ -23,14 +23,24 @@ from PIL import Image
 def main():
     if len(sys.argv) != 5:
         sys.exit(__doc__)
-    src, dst, top, back = sys.argv[1], sys.argv[2], float(sys.argv[3]), float(sys.argv[4])
+    src, dst = sys.argv[1], sys.argv[2]
+    try:
+        top, back = float(sys.argv[3]), float(sys.argv[4])
+    except ValueError:
+        sys.exit(f"crop_side_set: TOP and BACK must be numbers, got {sys.argv[3]!r} {sys.argv[4]!r}")
+    if not os.path.isdir(src):
+        sys.exit(f"crop_side_set: {src}: not a folder")
     os.makedirs(dst, exist_ok=True)
     for sid in sorted(os.listdir(src)):
         d = os.path.join(src, sid)
         if not os.path.exists(os.path.join(d, "truth.json")):
             continue
-        with open(os.path.join(d, "truth.json")) as f:
-            t = json.load(f)
+        try:
+            with open(os.path.join(d, "truth.json")) as f:
+                t = json.load(f)
+        except (OSError, ValueError) as e:
+            print(f"{d}/truth.json: {e}; skipped")
+            continue
         side = lambda k: t["points"][k]["side"]
         n, m, p = side("nasion"), side("menton"), side("pronasale")
         if not all("x" in q for q in (n, m, p)):

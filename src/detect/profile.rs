@@ -159,8 +159,9 @@ pub struct ProfileConfig {
     /// Share of the border that the backdrop learnt ahead of a facing does not explain
     /// above which the photo is also read with that backdrop ([`BackdropBorder::Ahead`]),
     /// however well the whole border's reading scored: a tenth. On 200 clean profiles of
-    /// seed 1 the share was 0.008 or less in 95% of them (8 from 0.22 to 0.47, none
-    /// between); cropped through the hair and behind the ear, 0.29 to 0.52, median 0.50.
+    /// seed 1 the share was 0.008 or less in 95% of them (two at 0.018 and 0.028, eight
+    /// from 0.22 to 0.47); cropped through the hair and behind the ear, 0.29 to 0.52,
+    /// median 0.50.
     pub head_on_border: f64,
     /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
     /// distances, head pixels touching the border left out: [`backdrop_spread`]): three, well clear of the backdrop's own variation and still far below a
@@ -536,6 +537,22 @@ impl BackgroundModel {
     fn at(&self, x: f64, y: f64, w: usize, h: usize) -> [f64; 3] {
         self.eval(&Self::terms(x / w as f64, y / h as f64))
     }
+
+    /// Colour distance of pixel `(x, y)` of `img` from the backdrop at its centre.
+    fn pixel_distance(&self, img: &RgbImage, x: usize, y: usize) -> f64 {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let p = img.get_pixel(x as u32, y as u32).0;
+        let m = self.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
+        self.distance(&m, &[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
+    }
+}
+
+/// The head-or-backdrop threshold from the distances of the border pixels the backdrop
+/// was learnt from (sorted in place): [`ProfileConfig::border_margin`] backdrop spreads,
+/// and never below [`ProfileConfig::min_contrast`].
+fn border_threshold(border: &mut [f64], cfg: &ProfileConfig) -> f64 {
+    let spread = backdrop_spread(border, cfg.min_contrast / cfg.border_margin);
+    (cfg.border_margin * spread).max(cfg.min_contrast)
 }
 
 /// The share of the whole border (top row and both side columns) that the backdrop learnt
@@ -546,14 +563,9 @@ fn head_on_border(img: &RgbImage, facing: Facing, cfg: &ProfileConfig) -> f64 {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let part = BackdropBorder::Ahead(facing);
     let bg = BackgroundModel::fit(img, part, cfg);
-    let distance = |(x, y): (usize, usize)| {
-        let p = img.get_pixel(x as u32, y as u32).0;
-        let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
-        bg.distance(&m, &[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
-    };
+    let distance = |(x, y): (usize, usize)| bg.pixel_distance(img, x, y);
     let mut own: Vec<f64> = part.positions(w, h).into_iter().map(distance).collect();
-    let spread = backdrop_spread(&mut own, cfg.min_contrast / cfg.border_margin);
-    let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
+    let thr = border_threshold(&mut own, cfg);
     let whole = BackdropBorder::Whole.positions(w, h);
     let far = whole.iter().filter(|&&p| distance(p) >= thr).count();
     far as f64 / whole.len().max(1) as f64
@@ -576,10 +588,7 @@ pub fn silhouette(
     let mut dist = dist;
     for y in 0..h {
         for x in 0..w {
-            let p = img.get_pixel(x as u32, y as u32).0;
-            let m = bg.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
-            let c = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
-            dist.set(x, y, bg.distance(&m, &c) as f32);
+            dist.set(x, y, bg.pixel_distance(img, x, y) as f32);
         }
     }
     // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
@@ -597,8 +606,7 @@ pub fn silhouette(
         .into_iter()
         .map(|(x, y)| f64::from(dist.data[y * w + x]))
         .collect();
-    let spread = backdrop_spread(&mut border, cfg.min_contrast / cfg.border_margin);
-    let thr = (cfg.border_margin * spread).max(cfg.min_contrast);
+    let thr = border_threshold(&mut border, cfg);
     // Flood the background from the top and side borders.
     let mut is_bg = vec![false; w * h];
     let mut queue = VecDeque::new();
