@@ -180,21 +180,41 @@ const BLUR_REACH: f64 = 3.0;
 
 /// `gray` over `area` (x0, y0, x1, y1) smoothed at the scale of `sigma` and divided by its
 /// local mean at `shading` pixels: the pattern of the face's features without the light's
-/// gradients.
-fn shading_free(gray: &Plane, area: (f64, f64, f64, f64), sigma: f64, shading: f64) -> Window {
-    let m = BLUR_REACH * shading;
-    let (win, off) = gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+/// gradients. Values are exact inside `area` grown by `reads` pixels (and one more for a
+/// bilinear read); beyond that the window ends after the fine blur's reach.
+///
+/// The fine blur runs only on `area` grown by its own reach, not on the local mean's
+/// wider window: inside `area` each value is then made from the same pixels with the same
+/// taps in the same order, so it is the wider blur's bit for bit, at a third of its cost
+/// (on the sample's 1 MP front the wider window was 657 x 477 pixels, a twentieth of the
+/// front's time).
+fn shading_free(
+    gray: &Plane,
+    area: (f64, f64, f64, f64),
+    reads: f64,
+    sigma: f64,
+    shading: f64,
+) -> Window {
+    let grown = |m: f64| gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+    let (wide_win, wide_off) = grown(BLUR_REACH * shading);
+    let wide = wide_win.blurred_wide(shading);
+    // The kernel's reach, whole pixels, and one more for a bilinear read at the edge.
+    let (win, off) = grown(reads + (BLUR_REACH * sigma).ceil() + 1.0);
     let fine = win.blurred(sigma);
-    let wide = win.blurred_wide(shading);
+    // Both windows are cut at whole pixels, so the fine one starts a whole number of
+    // pixels into the wide one (none where both were clipped at the photo's edge).
+    let (dx, dy) = ((off.0 - wide_off.0) as i64, (off.1 - wide_off.1) as i64);
+    let mut data = Vec::with_capacity(fine.data.len());
+    for y in 0..fine.height {
+        for x in 0..fine.width {
+            let w = wide.at(x as i64 + dx, y as i64 + dy);
+            data.push(fine.data[y * fine.width + x] / w.max(1.0));
+        }
+    }
     let plane = Plane {
         width: fine.width,
         height: fine.height,
-        data: fine
-            .data
-            .iter()
-            .zip(&wide.data)
-            .map(|(f, w)| f / w.max(1.0))
-            .collect(),
+        data,
     };
     Window { plane, off }
 }
@@ -361,10 +381,13 @@ pub fn pupils(
     );
     // The shading-free pattern the mirror cost compares; not made when that cost is off.
     let reach = cfg.mirror_patch.0.max(cfg.mirror_patch.1) * face.w;
+    // A patch turned with the pair's axis reaches its corners' distance from its centre.
+    let corners = cfg.mirror_patch.0.hypot(cfg.mirror_patch.1) * face.w;
     let pattern = (cfg.mirror_cost > 0.0).then(|| {
         shading_free(
             gray,
             (ax - reach, ay - reach, bx + reach, by + reach),
+            corners - reach,
             sigma / 2.0,
             cfg.mirror_shading * face.w,
         )
@@ -749,6 +772,31 @@ mod tests {
     }
 
     #[test]
+    fn the_shading_free_pattern_is_the_whole_windows_bit_for_bit_where_it_is_read() {
+        // The sample's front: the pattern blurred on the local mean's whole window (as
+        // before the fine blur was confined) against the confined one, inside the area
+        // and the reads' margin; the area reaches the photo's top edge on purpose.
+        let img = crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let gray = Plane::luma(&img);
+        let (area, reads, sigma, shading) = ((150.0, -10.0, 420.0, 260.5), 6.3, 4.0, 40.0);
+        let m = BLUR_REACH * shading;
+        let (win, off) = gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
+        let (fine, wide) = (win.blurred(sigma), win.blurred_wide(shading));
+        let confined = shading_free(&gray, area, reads, sigma, shading);
+        assert!(confined.plane.data.len() < fine.data.len() / 2);
+        let (mut compared, reach) = (0, reads + 1.0);
+        for y in (area.1 - reach).floor().max(0.0) as i64..(area.3 + reach).ceil() as i64 {
+            for x in (area.0 - reach).floor() as i64..(area.2 + reach).ceil() as i64 {
+                let (wx, wy) = (x - off.0 as i64, y - off.1 as i64);
+                let whole = fine.at(wx, wy) / wide.at(wx, wy).max(1.0);
+                assert_eq!(confined.at(x, y).to_bits(), whole.to_bits(), "({x}, {y})");
+                compared += 1;
+            }
+        }
+        assert!(compared > 50_000, "{compared}");
+    }
+
+    #[test]
     fn a_shading_gradient_across_the_face_does_not_break_the_mirror_match() {
         // Light from the image's left: brightness falls from 1.3x to 0.4x across the face.
         let mut gray = eyes_plane(&[(70.0, 80.0), (130.0, 80.0)]);
@@ -762,7 +810,7 @@ mod tests {
         let (face, cfg) = (test_face(), FrontConfig::default());
         let (r, l) = (PixelPoint::new(70.0, 80.0), PixelPoint::new(130.0, 80.0));
         let area = (0.0, 0.0, 200.0, 200.0);
-        let flat = shading_free(&gray, area, 1.0, cfg.mirror_shading * face.w);
+        let flat = shading_free(&gray, area, 0.0, 1.0, cfg.mirror_shading * face.w);
         let pair = mirror_similarity(&flat, &face, r, l, &cfg);
         assert!(pair > 0.9, "{pair}");
     }
