@@ -49,6 +49,16 @@ pub struct FaceConfig {
     /// Cascade files tried in order until one finds a face: Haar `alt2` (the most precise
     /// of OpenCV's frontal cascades), Haar `default` (more tolerant), LBP `improved`.
     pub cascades: Vec<String>,
+    /// A fast cascade whose boxes seed the first cascade's portrait-sized search (`None`:
+    /// that search runs on the whole photo). OpenCV's original LBP frontal cascade frames
+    /// a face as Haar `alt2` does (on the sample's 480 px copy 63 px at (30, 45) against
+    /// alt2's 61 px at (31, 45); the `improved` LBP cascade's box is tighter and lower)
+    /// and searched the sample's copy in 1.1 ms against alt2's 4.6 ms, a sixth of the
+    /// front's time. Each seed is searched again by the first cascade around itself
+    /// ([`FaceConfig::refine_width`]), so the box kept is that cascade's own; only when
+    /// no refined seed is confirmed by the eyes does the first cascade search the whole
+    /// photo, as without a seed.
+    pub seed_cascade: Option<String>,
     /// Scale step of the cascade's image pyramid; OpenCV's documented default 1.1.
     pub scale_factor: f64,
     /// Scale step of the first, whole-photo face search: coarser, since every box it
@@ -119,6 +129,7 @@ impl Default for FaceConfig {
                 "haarcascade_frontalface_default.xml".into(),
                 "lbpcascade_frontalface_improved.xml".into(),
             ],
+            seed_cascade: Some("lbpcascade_frontalface.xml".into()),
             agreeing_cascades: 2,
             eye_cascade: "haarcascade_eye_tree_eyeglasses.xml".into(),
             min_eye_fraction: 0.2,
@@ -342,51 +353,30 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             continue;
         };
         any_cascade = true;
-        searches += 1;
-        let window = window_width(&path)?;
-        let shrink = (min / (window * cfg.min_face_windows)).max(1.0);
-        let mat = equalised(&reduced(&full, shrink)?)?;
-        let coarse = cascade_boxes(
-            &path,
-            &mat,
-            cfg,
-            step,
-            (min / shrink, 0.0),
-            shrink,
-            (0.0, 0.0),
-        )?;
-        let mut boxes = Vec::with_capacity(coarse.len());
-        for b in coarse {
-            boxes.push(refine(&path, &full, &b, window, cfg)?.unwrap_or(b));
-        }
-        // Largest first; ties (equal areas) by position so the order is deterministic.
-        boxes.sort_by(|a, b| {
-            b.area()
-                .total_cmp(&a.area())
-                .then(a.y.total_cmp(&b.y))
-                .then(a.x.total_cmp(&b.x))
-        });
-        let mut distinct: Vec<FaceBox> = Vec::new();
-        for b in boxes {
-            if !distinct.iter().any(|d| d.overlaps(&b)) {
-                distinct.push(b);
+        // The first search: seeded by the fast cascade, kept only when the eyes confirm it.
+        let seed = cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
+        if let (0, Some(seed)) = (index, seed) {
+            searches += 1;
+            let seeds = coarse_boxes(&full, (&seed, &path), (min, step), Unrefined::Drop, cfg)?;
+            let (confirmed, eyes) = confirmed_boxes(gray, &seeds, cfg)?;
+            if !confirmed.is_empty() {
+                return Ok(Faces {
+                    boxes: confirmed,
+                    eyes,
+                    cascade: name.clone(),
+                    searches,
+                });
             }
         }
+        searches += 1;
+        let distinct = coarse_boxes(&full, (&path, &path), (min, step), Unrefined::Keep, cfg)?;
         if distinct.is_empty() {
             continue;
         }
         if index < cfg.cascades.len() {
             portrait_boxes.push(distinct[0]);
         }
-        let mut confirmed = Vec::new();
-        let mut eyes = Vec::new();
-        for b in &distinct {
-            let e = find_eyes(gray, b, cfg)?;
-            if !e.is_empty() {
-                confirmed.push(*b);
-                eyes.push(e);
-            }
-        }
+        let (confirmed, eyes) = confirmed_boxes(gray, &distinct, cfg)?;
         if !confirmed.is_empty() {
             return Ok(Faces {
                 boxes: confirmed,
@@ -427,6 +417,91 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         cascade: String::new(),
         searches,
     })
+}
+
+/// What becomes of a coarse box the refining search does not find again.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Unrefined {
+    /// Kept as it is: the coarse search was the refining cascade's own.
+    Keep,
+    /// Dropped: a seed from another cascade that the refining cascade does not see.
+    Drop,
+}
+
+/// The distinct boxes (largest first, none overlapping a larger one) of one search of
+/// the working copy `full` by the cascade at `paths.0` for faces of at least `min` pixels
+/// in pyramid steps of `step`, each searched again by the cascade at `paths.1` on a crop
+/// around it ([`refine`]).
+///
+/// Each cascade searches a copy reduced so the smallest face accepted is
+/// [`FaceConfig::min_face_windows`] of its training windows wide.
+///
+/// # Errors
+/// [`Error::OpenCv`] when OpenCV fails.
+fn coarse_boxes(
+    full: &Mat,
+    (coarse, fine): (&Path, &Path),
+    (min, step): (f64, f64),
+    unrefined: Unrefined,
+    cfg: &FaceConfig,
+) -> Result<Vec<FaceBox>> {
+    let window = window_width(coarse)?;
+    let shrink = (min / (window * cfg.min_face_windows)).max(1.0);
+    let mat = equalised(&reduced(full, shrink)?)?;
+    let found = cascade_boxes(
+        coarse,
+        &mat,
+        cfg,
+        step,
+        (min / shrink, 0.0),
+        shrink,
+        (0.0, 0.0),
+    )?;
+    let fine_window = window_width(fine)?;
+    let mut boxes = Vec::with_capacity(found.len());
+    for b in found {
+        match (refine(fine, full, &b, fine_window, cfg)?, unrefined) {
+            (Some(r), _) => boxes.push(r),
+            (None, Unrefined::Keep) => boxes.push(b),
+            (None, Unrefined::Drop) => {}
+        }
+    }
+    // Largest first; ties (equal areas) by position so the order is deterministic.
+    boxes.sort_by(|a, b| {
+        b.area()
+            .total_cmp(&a.area())
+            .then(a.y.total_cmp(&b.y))
+            .then(a.x.total_cmp(&b.x))
+    });
+    let mut distinct: Vec<FaceBox> = Vec::new();
+    for b in boxes {
+        if !distinct.iter().any(|d| d.overlaps(&b)) {
+            distinct.push(b);
+        }
+    }
+    Ok(distinct)
+}
+
+/// The boxes of `boxes` in which the eye cascade finds eyes ([`find_eyes`]), with those
+/// eyes.
+///
+/// # Errors
+/// [`Error::OpenCv`] when OpenCV fails.
+fn confirmed_boxes(
+    gray: &Plane,
+    boxes: &[FaceBox],
+    cfg: &FaceConfig,
+) -> Result<(Vec<FaceBox>, Vec<Vec<FaceBox>>)> {
+    let mut confirmed = Vec::new();
+    let mut eyes = Vec::new();
+    for b in boxes {
+        let e = find_eyes(gray, b, cfg)?;
+        if !e.is_empty() {
+            confirmed.push(*b);
+            eyes.push(e);
+        }
+    }
+    Ok((confirmed, eyes))
 }
 
 /// Whether at least [`FaceConfig::agreeing_cascades`] of the portrait-sized pass's
@@ -979,9 +1054,10 @@ mod tests {
         assert!(all.eyes.iter().all(Vec::is_empty), "{all:?}");
         assert_eq!(all.boxes.first(), agreed.boxes.first());
         assert_eq!(agreed.cascade, all.cascade);
+        // Every pass of every cascade, and the seeded search before them.
         let cascades = FaceConfig::default().cascades.len();
-        assert_eq!(all.searches, 3 * cascades);
-        assert_eq!(agreed.searches, cascades);
+        assert_eq!(all.searches, 3 * cascades + 1);
+        assert_eq!(agreed.searches, cascades + 1);
     }
 
     #[test]
@@ -1000,6 +1076,58 @@ mod tests {
             assert!(e.x >= b.x && e.x + e.w <= b.x + b.w + 1.0, "{e:?} in {b:?}");
             assert!(e.y + e.h / 2.0 < b.y + 0.6 * b.h, "{e:?} in {b:?}");
         }
+    }
+
+    #[test]
+    fn the_seeded_search_finds_the_first_cascades_own_box_in_one_search() {
+        // The sample's front on the 480 px working copy: the LBP seed, searched again by
+        // alt2, gives the box alt2's own whole-photo search gives, to a few pixels (the
+        // refining crops around the two coarse boxes differ), with its eyes, in one search.
+        let img = crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let (small, _) = super::super::working_copy(&img, 480);
+        let gray = Plane::luma(&small);
+        let photo = Path::new("front.png");
+        let seeded = find_faces(&gray, photo, &FaceConfig::default()).unwrap();
+        let whole = FaceConfig {
+            seed_cascade: None,
+            ..FaceConfig::default()
+        };
+        let unseeded = find_faces(&gray, photo, &whole).unwrap();
+        assert_eq!((seeded.searches, unseeded.searches), (1, 1));
+        assert_eq!(seeded.cascade, unseeded.cascade);
+        let (a, b) = (seeded.boxes[0], unseeded.boxes[0]);
+        let off = (a.x - b.x)
+            .abs()
+            .max((a.y - b.y).abs())
+            .max((a.w - b.w).abs());
+        assert!(off < 0.03 * b.w, "{a:?} against {b:?}");
+        assert_eq!(seeded.eyes[0].len(), 2, "{seeded:?}");
+    }
+
+    #[test]
+    fn a_seed_the_refining_cascade_does_not_find_again_is_dropped_and_its_own_box_kept() {
+        // alt2's box on the sample, "refined" by the eye cascade, which finds nothing of a
+        // face's size there: as a seed it is dropped, as the refining cascade's own box it
+        // is kept as it was found.
+        let img = crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let (small, _) = super::super::working_copy(&img, 480);
+        let full = to_mat8(&Plane::luma(&small)).unwrap();
+        let cfg = FaceConfig::default();
+        let alt2 = find_cascade(&cfg, &cfg.cascades[0]).unwrap();
+        let eye = find_cascade(&cfg, &cfg.eye_cascade).unwrap();
+        let min = 0.2 * f64::from(full.cols());
+        let sizes = (min, cfg.coarse_scale_factor);
+        let boxes = |fine: &Path, unrefined| {
+            coarse_boxes(&full, (&alt2, fine), sizes, unrefined, &cfg).unwrap()
+        };
+        let refined = boxes(&alt2, Unrefined::Drop);
+        assert_eq!(refined.len(), 1, "{refined:?}");
+        assert!(boxes(&eye, Unrefined::Drop).is_empty());
+        let kept = boxes(&eye, Unrefined::Keep);
+        assert_eq!(kept.len(), 1, "{kept:?}");
+        // The coarse box, on the coarse search's grid: not the refined one.
+        assert_ne!(kept[0], refined[0]);
+        assert!(kept[0].overlaps(&refined[0]));
     }
 
     #[test]

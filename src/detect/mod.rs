@@ -1081,11 +1081,11 @@ mod tests {
         assert!(faces.boxes.is_empty(), "{faces:?}");
         // The 480 px copy's factor (its sides are rounded to whole pixels).
         assert!((factor - 1120.0 / 480.0).abs() < 0.01, "{factor}");
-        // Every pass of one copy, three passes of each cascade: the 800 px copy was not
-        // searched (it counts its own searches too).
+        // Every pass of one copy, three passes of each cascade and the seeded search: the
+        // 800 px copy was not searched (it counts its own searches too).
         assert_eq!(
             faces.searches,
-            3 * face::FaceConfig::default().cascades.len()
+            3 * face::FaceConfig::default().cascades.len() + 1
         );
     }
 
