@@ -367,7 +367,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         let seed = cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
         if let (0, Some(seed)) = (index, seed) {
             searches += 1;
-            let seeds = coarse_boxes(&full, (&seed, &path), (min, step), Unrefined::Drop, cfg)?;
+            let seeds = coarse_boxes(&full, (&seed, &path), (min, step), Coarse::Seed, cfg)?;
             let (confirmed, eyes) = confirmed_boxes(gray, &seeds, cfg)?;
             if !confirmed.is_empty() {
                 return Ok(Faces {
@@ -379,7 +379,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             }
         }
         searches += 1;
-        let distinct = coarse_boxes(&full, (&path, &path), (min, step), Unrefined::Keep, cfg)?;
+        let distinct = coarse_boxes(&full, (&path, &path), (min, step), Coarse::Own, cfg)?;
         if distinct.is_empty() {
             continue;
         }
@@ -429,19 +429,31 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
     })
 }
 
-/// What becomes of a coarse box the refining search does not find again.
+/// Where a search's coarse boxes come from, which sets how the refining search treats
+/// them.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Unrefined {
-    /// Kept as it is: the coarse search was the refining cascade's own.
-    Keep,
-    /// Dropped: a seed from another cascade that the refining cascade does not see.
-    Drop,
+enum Coarse {
+    /// The refining cascade's own search: a box it does not find again is kept as it is,
+    /// and it is searched again within [`OWN_REACH`].
+    Own,
+    /// Another cascade's seeds: one the refining cascade does not find again is dropped,
+    /// and each is searched again within [`SEED_REACH`].
+    Seed,
+}
+
+impl Coarse {
+    fn reach(self) -> RefineReach {
+        match self {
+            Coarse::Own => OWN_REACH,
+            Coarse::Seed => SEED_REACH,
+        }
+    }
 }
 
 /// The distinct boxes (largest first, none overlapping a larger one) of one search of
 /// the working copy `full` by the cascade at `paths.0` for faces of at least `min` pixels
 /// in pyramid steps of `step`, each searched again by the cascade at `paths.1` on a crop
-/// around it ([`refine`]).
+/// around it ([`refine`]), as `coarse` says.
 ///
 /// Each cascade searches a copy reduced so the smallest face accepted is
 /// [`FaceConfig::min_face_windows`] of its training windows wide.
@@ -452,7 +464,7 @@ fn coarse_boxes(
     full: &Mat,
     (coarse, fine): (&Path, &Path),
     (min, step): (f64, f64),
-    unrefined: Unrefined,
+    coarse_kind: Coarse,
     cfg: &FaceConfig,
 ) -> Result<Vec<FaceBox>> {
     let window = window_width(coarse)?;
@@ -470,10 +482,14 @@ fn coarse_boxes(
     let fine_window = window_width(fine)?;
     let mut boxes = Vec::with_capacity(found.len());
     for b in found {
-        match (refine(fine, full, &b, fine_window, cfg)?, unrefined) {
+        let reach = coarse_kind.reach();
+        match (
+            refine(fine, full, &b, fine_window, reach, cfg)?,
+            coarse_kind,
+        ) {
             (Some(r), _) => boxes.push(r),
-            (None, Unrefined::Keep) => boxes.push(b),
-            (None, Unrefined::Drop) => {}
+            (None, Coarse::Own) => boxes.push(b),
+            (None, Coarse::Seed) => {}
         }
     }
     // Largest first; ties (equal areas) by position so the order is deterministic.
@@ -547,28 +563,48 @@ fn same_face(a: &FaceBox, b: &FaceBox) -> bool {
     (ax - bx).hypot(ay - by) <= SAME_FACE_SHIFT * wide && wide / narrow <= SAME_FACE_SIZE
 }
 
-/// How far around a coarse box the refining search looks, in box sizes each way: the
-/// coarse box is off by at most a pyramid step or two (~20%).
-const REFINE_MARGIN: f64 = 0.3;
-/// The sizes the refining search accepts, relative to the coarse box: one pyramid step
-/// of 1.1 or two either way, and the coarse box's own rounding.
-const REFINE_SIZES: (f64, f64) = (0.75, 1.35);
+/// How far around a coarse box the refining search looks ([`refine`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct RefineReach {
+    /// Margin of the crop around the box, in box sizes each way.
+    margin: f64,
+    /// The sizes accepted, relative to the box.
+    sizes: (f64, f64),
+}
 
-/// The box `b` (working-copy pixels) searched again on a crop of `full` around it, scaled
-/// so the box is [`FaceConfig::refine_width`] wide (never enlarged); the detection
-/// nearest in size to `b` that overlaps it, `None` when there is none.
+/// Around a cascade's own coarse box: it is off by at most a pyramid step or two (~20%),
+/// so one step of 1.1 or two either way, and the coarse box's own rounding.
+const OWN_REACH: RefineReach = RefineReach {
+    margin: 0.3,
+    sizes: (0.75, 1.35),
+};
+
+/// Around a seed of [`FaceConfig::seed_cascade`]: alt2's refined boxes of the LBP seeds
+/// on synthetic clean 7 and hard 1 and 7 (684 refined) were 0.90 to 1.19 of the seed's
+/// size (1st to 99th percentile 0.92 to 1.12) with centres within 0.11 of its width
+/// (99th percentile 0.036). The crop and the sizes searched are cut to that with some
+/// room; the search's cost, most of it at the smallest sizes, about halves.
+const SEED_REACH: RefineReach = RefineReach {
+    margin: 0.25,
+    sizes: (0.85, 1.25),
+};
+
+/// The box `b` (working-copy pixels) searched again within `reach` on a crop of `full`
+/// around it, scaled so the box is [`FaceConfig::refine_width`] wide (never enlarged);
+/// the detection nearest in size to `b` that overlaps it, `None` when there is none.
 fn refine(
     path: &Path,
     full: &Mat,
     b: &FaceBox,
     window: f64,
+    RefineReach { margin, sizes }: RefineReach,
     cfg: &FaceConfig,
 ) -> Result<Option<FaceBox>> {
     let (cols, rows) = (f64::from(full.cols()), f64::from(full.rows()));
-    let x0 = (b.x - REFINE_MARGIN * b.w).max(0.0).floor();
-    let y0 = (b.y - REFINE_MARGIN * b.h).max(0.0).floor();
-    let x1 = (b.x + (1.0 + REFINE_MARGIN) * b.w).min(cols).ceil();
-    let y1 = (b.y + (1.0 + REFINE_MARGIN) * b.h).min(rows).ceil();
+    let x0 = (b.x - margin * b.w).max(0.0).floor();
+    let y0 = (b.y - margin * b.h).max(0.0).floor();
+    let x1 = (b.x + (1.0 + margin) * b.w).min(cols).ceil();
+    let y1 = (b.y + (1.0 + margin) * b.h).min(rows).ceil();
     if x1 - x0 < 1.0 || y1 - y0 < 1.0 {
         return Ok(None);
     }
@@ -579,8 +615,8 @@ fn refine(
     .try_clone()?;
     let shrink = (b.w / cfg.refine_width).max(1.0);
     let mat = equalised(&reduced(&roi, shrink)?)?;
-    let lo = (b.w * REFINE_SIZES.0 / shrink).max(window);
-    let hi = b.w * REFINE_SIZES.1 / shrink;
+    let lo = (b.w * sizes.0 / shrink).max(window);
+    let hi = b.w * sizes.1 / shrink;
     if hi < lo {
         return Ok(None);
     }
@@ -916,13 +952,13 @@ mod tests {
         assert!(l > 0 && r > 0, "{eyes:?}");
     }
 
-    /// The shaded half's share of the light in the test above: at 0.3 the sample's whole
-    /// upper face, equalised as one, gives the cascade one eye only. With the eye pyramid's
-    /// step at 1.1 this was 0.4 (at 0.25 and 0.15 the whole face gave both eyes then, so
-    /// the half search would not be exercised); at 1.15, 0.25, 0.3 and 0.5 exercise it and
-    /// the half finds its eye, at 0.4 the half alone misses it, at 0.6 the whole face
-    /// gives both.
-    const SHADE: f32 = 0.3;
+    /// The shaded half's share of the light in the test above: at 0.25 the sample's whole
+    /// upper face, equalised as one, gives the cascade one eye only, and the half searched
+    /// alone gives the other back. The test hangs on the face box and the eye pyramid's
+    /// step: with the whole-photo alt2 box and steps of 1.1 it was 0.4 (0.15 and 0.25 gave
+    /// both eyes at once); with the seeded box and steps of 1.15, 0.3 to 0.4 leave the
+    /// half alone without its eye and 0.45 to 0.5 give no eye at all.
+    const SHADE: f32 = 0.25;
 
     #[test]
     fn a_plain_wall_has_no_face() {
@@ -1130,13 +1166,12 @@ mod tests {
         let eye = find_cascade(&cfg, &cfg.eye_cascade).unwrap();
         let min = 0.2 * f64::from(full.cols());
         let sizes = (min, cfg.coarse_scale_factor);
-        let boxes = |fine: &Path, unrefined| {
-            coarse_boxes(&full, (&alt2, fine), sizes, unrefined, &cfg).unwrap()
-        };
-        let refined = boxes(&alt2, Unrefined::Drop);
+        let boxes =
+            |fine: &Path, coarse| coarse_boxes(&full, (&alt2, fine), sizes, coarse, &cfg).unwrap();
+        let refined = boxes(&alt2, Coarse::Own);
         assert_eq!(refined.len(), 1, "{refined:?}");
-        assert!(boxes(&eye, Unrefined::Drop).is_empty());
-        let kept = boxes(&eye, Unrefined::Keep);
+        assert!(boxes(&eye, Coarse::Seed).is_empty());
+        let kept = boxes(&eye, Coarse::Own);
         assert_eq!(kept.len(), 1, "{kept:?}");
         // The coarse box, on the coarse search's grid: not the refined one.
         assert_ne!(kept[0], refined[0]);
