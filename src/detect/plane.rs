@@ -109,19 +109,19 @@ impl Plane {
     }
 
     fn blurred_cv(&self, sigma: f64) -> opencv::Result<Plane> {
-        use opencv::core::{Mat, MatTraitConstManual, Size, BORDER_REPLICATE};
+        use opencv::core::{Mat, Size, BORDER_REPLICATE};
         let src = Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, &self.data)?;
-        let mut dst = Mat::default();
         let r = (sigma * KERNEL_SIGMAS).ceil() as i32;
-        opencv::imgproc::gaussian_blur(
-            &src,
-            &mut dst,
-            Size::new(2 * r + 1, 2 * r + 1),
-            sigma,
-            sigma,
-            BORDER_REPLICATE,
-        )?;
-        let data = dst.data_typed::<f32>()?.to_vec();
+        let data = written_into((self.width, self.height), |dst| {
+            opencv::imgproc::gaussian_blur(
+                &src,
+                dst,
+                Size::new(2 * r + 1, 2 * r + 1),
+                sigma,
+                sigma,
+                BORDER_REPLICATE,
+            )
+        })?;
         Ok(Plane {
             width: self.width,
             height: self.height,
@@ -195,23 +195,18 @@ impl Plane {
     /// refuses.
     pub fn enlarged(&self, k: usize) -> Plane {
         let cv = || -> opencv::Result<Plane> {
-            use opencv::core::{Mat, MatTraitConstManual, Size};
+            use opencv::core::{Mat, Size};
             let src =
                 Mat::new_rows_cols_with_data(self.height as i32, self.width as i32, &self.data)?;
-            let mut fine = Mat::default();
-            let size = Size::new((self.width * k) as i32, (self.height * k) as i32);
-            opencv::imgproc::resize(
-                &src,
-                &mut fine,
-                size,
-                0.0,
-                0.0,
-                opencv::imgproc::INTER_LINEAR,
-            )?;
+            let (w, h) = (self.width * k, self.height * k);
+            let data = written_into((w, h), |fine| {
+                let size = Size::new(w as i32, h as i32);
+                opencv::imgproc::resize(&src, fine, size, 0.0, 0.0, opencv::imgproc::INTER_LINEAR)
+            })?;
             Ok(Plane {
-                width: self.width * k,
-                height: self.height * k,
-                data: fine.data_typed::<f32>()?.to_vec(),
+                width: w,
+                height: h,
+                data,
             })
         };
         cv().unwrap_or_else(|_| {
@@ -228,7 +223,7 @@ impl Plane {
     }
 
     fn blurred_coarse(&self, sigma: f64, k: usize) -> opencv::Result<Plane> {
-        use opencv::core::{Mat, MatTraitConst, MatTraitConstManual, Rect, Size, BORDER_REPLICATE};
+        use opencv::core::{Mat, Size, BORDER_REPLICATE};
         use opencv::imgproc::{resize, INTER_AREA};
         let (w, h) = (self.width, self.height);
         // Padded (edge pixels repeated) to whole multiples of k, so that the area
@@ -246,24 +241,20 @@ impl Plane {
             BORDER_REPLICATE,
             opencv::core::Scalar::all(0.0),
         )?;
-        let mut coarse = Mat::default();
-        resize(
-            &padded,
-            &mut coarse,
-            Size::new(cw as i32, ch as i32),
-            0.0,
-            0.0,
-            INTER_AREA,
-        )?;
         let coarse = Plane {
             width: cw,
             height: ch,
-            data: coarse.data_typed::<f32>()?.to_vec(),
+            data: written_into((cw, ch), |coarse| {
+                let size = Size::new(cw as i32, ch as i32);
+                resize(&padded, coarse, size, 0.0, 0.0, INTER_AREA)
+            })?,
         };
         let fine = coarse.blurred(coarse_rest(sigma, k)).enlarged(k);
-        let src = Mat::new_rows_cols_with_data(fine.height as i32, fine.width as i32, &fine.data)?;
-        let part = Mat::roi(&src, Rect::new(0, 0, w as i32, h as i32))?.try_clone()?;
-        let data = part.data_typed::<f32>()?.to_vec();
+        // The plane's own part of the padded result, row by row.
+        let mut data = Vec::with_capacity(w * h);
+        for row in fine.data.chunks_exact(fine.width).take(h) {
+            data.extend_from_slice(&row[..w]);
+        }
         Ok(Plane {
             width: w,
             height: h,
@@ -426,6 +417,37 @@ pub fn shrink_part(img: &RgbImage, part: (u32, u32, u32, u32), w: u32, h: u32) -
     })
 }
 
+/// The `w` x `h` single-channel float matrix `op` writes into `dst`, as a buffer. The
+/// matrix handed to `op` is a view of a new buffer, and OpenCV writes into an output of
+/// the right size and type in place, so the result needs no copy out of OpenCV's memory
+/// (such copies were a fifteenth of a front's time). Should OpenCV have made a matrix of
+/// its own all the same, its values are copied.
+///
+/// # Errors
+/// What `op` returns; OpenCV's refusal of the buffer or of a result of another size.
+fn written_into(
+    (w, h): (usize, usize),
+    op: impl FnOnce(&mut opencv::boxed_ref::BoxedRefMut<'_, opencv::core::Mat>) -> opencv::Result<()>,
+) -> opencv::Result<Vec<f32>> {
+    use opencv::core::{Mat, MatTraitConst, MatTraitConstManual};
+    let mut data = vec![0.0f32; w * h];
+    let ours = data.as_ptr().cast::<u8>();
+    let mut dst = Mat::new_rows_cols_with_data_mut(h as i32, w as i32, &mut data)?;
+    op(&mut dst)?;
+    if dst.data() != ours {
+        let theirs = dst.data_typed::<f32>()?;
+        if theirs.len() != w * h {
+            return Err(opencv::Error::new(
+                opencv::core::StsUnmatchedSizes,
+                format!("expected a {w}x{h} result, got {} values", theirs.len()),
+            ));
+        }
+        return Ok(theirs.to_vec());
+    }
+    drop(dst);
+    Ok(data)
+}
+
 /// Rec. 601 luma of an sRGB pixel, 0..255.
 pub fn luma(p: [u8; 3]) -> f32 {
     0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
@@ -442,6 +464,58 @@ pub fn ycrcb(p: [u8; 3]) -> [f32; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_blur_written_into_the_planes_buffer_equals_one_opencv_allocates_itself() {
+        use opencv::core::{Mat, MatTraitConstManual, Size, BORDER_REPLICATE};
+        let p = Plane {
+            width: 173,
+            height: 91,
+            data: (0..173 * 91).map(|i| ((i * 37) % 251) as f32).collect(),
+        };
+        let src = Mat::new_rows_cols_with_data(91, 173, &p.data).unwrap();
+        let mut own = Mat::default();
+        opencv::imgproc::gaussian_blur(
+            &src,
+            &mut own,
+            Size::new(25, 25),
+            4.0,
+            4.0,
+            BORDER_REPLICATE,
+        )
+        .unwrap();
+        let theirs: Vec<u32> = own
+            .data_typed::<f32>()
+            .unwrap()
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
+        let ours: Vec<u32> = p.blurred(4.0).data.iter().map(|v| v.to_bits()).collect();
+        assert_eq!(ours, theirs);
+    }
+
+    #[test]
+    fn a_result_of_another_size_than_asked_is_refused_not_cut() {
+        use opencv::core::{Mat, Size};
+        let data = vec![1.0f32; 40 * 30];
+        let src = Mat::new_rows_cols_with_data(30, 40, &data).unwrap();
+        let err = written_into((40, 30), |dst| {
+            opencv::imgproc::resize(
+                &src,
+                dst,
+                Size::new(20, 15),
+                0.0,
+                0.0,
+                opencv::imgproc::INTER_AREA,
+            )
+        })
+        .unwrap_err();
+        assert!(
+            err.message
+                .contains("expected a 40x30 result, got 300 values"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn shrinking_a_part_matches_shrinking_a_copy_of_it() {
