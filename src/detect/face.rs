@@ -321,7 +321,10 @@ fn window_width(path: &Path) -> Result<f64> {
 /// proportion to the positions tried at the smallest scales, and a larger face gains
 /// nothing from more pixels than the cascade was trained on. That search steps coarsely
 /// through sizes; each box it finds is searched again on a crop of the working copy around
-/// it at [`FaceConfig::refine_width`], finely, for a precise box.
+/// it at [`FaceConfig::refine_width`], finely, for a precise box. Before the first
+/// cascade's portrait-sized search, the boxes of [`FaceConfig::seed_cascade`] are searched
+/// again that way by the first cascade; their confirmed boxes, when there are any, end the
+/// search.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming `photo` when no cascade file is installed; [`Error::OpenCv`]
@@ -451,9 +454,9 @@ impl Coarse {
 }
 
 /// The distinct boxes (largest first, none overlapping a larger one) of one search of
-/// the working copy `full` by the cascade at `paths.0` for faces of at least `min` pixels
-/// in pyramid steps of `step`, each searched again by the cascade at `paths.1` on a crop
-/// around it ([`refine`]), as `coarse` says.
+/// the working copy `full` by the cascade at `coarse` for faces of at least `min` pixels
+/// in pyramid steps of `step`, each searched again by the cascade at `fine` on a crop
+/// around it ([`refine`]), as `coarse_kind` says.
 ///
 /// Each cascade searches a copy reduced so the smallest face accepted is
 /// [`FaceConfig::min_face_windows`] of its training windows wide.
@@ -480,9 +483,9 @@ fn coarse_boxes(
         (0.0, 0.0),
     )?;
     let fine_window = window_width(fine)?;
+    let reach = coarse_kind.reach();
     let mut boxes = Vec::with_capacity(found.len());
     for b in found {
-        let reach = coarse_kind.reach();
         match (
             refine(fine, full, &b, fine_window, reach, cfg)?,
             coarse_kind,
