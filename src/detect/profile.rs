@@ -545,6 +545,39 @@ impl BackgroundModel {
         let m = self.at(x as f64 + 0.5, y as f64 + 0.5, w, h);
         self.distance(&m, &[f64::from(p[0]), f64::from(p[1]), f64::from(p[2])])
     }
+
+    /// Every pixel's [`BackgroundModel::pixel_distance`], row by row, bit for bit, made
+    /// without evaluating the whole model at every pixel: its colour is a sum of terms of
+    /// the column alone (1 and u, u^2) and of the row alone (v, v^2), added in
+    /// [`BackgroundModel::eval`]'s order, so each term is made once per column or row and
+    /// a pixel costs three additions a channel. Per pixel, the model was two fifths of a
+    /// side photo's detection time.
+    fn distances(&self, img: &RgbImage) -> Vec<f32> {
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let centre = |i: usize, n: usize| (i as f64 + 0.5) / n as f64;
+        // Per channel: the running sum through the column's first two terms, and its
+        // square term; per row, its two terms (`terms` order: 1, u, v, u^2, v^2).
+        let columns: Vec<[[f64; 2]; 3]> = (0..w)
+            .map(|x| {
+                let t = Self::terms(centre(x, w), 0.0);
+                self.coef
+                    .map(|c| [[c[0] * t[0], c[1] * t[1]].iter().sum(), c[3] * t[3]])
+            })
+            .collect();
+        let mut out = Vec::with_capacity(w * h);
+        let rgb = img.as_raw();
+        for y in 0..h {
+            let t = Self::terms(0.0, centre(y, h));
+            let row = self.coef.map(|c| [c[2] * t[2], c[4] * t[4]]);
+            for (x, col) in columns.iter().enumerate() {
+                let m = [0, 1, 2].map(|k| ((col[k][0] + row[k][0]) + col[k][1]) + row[k][1]);
+                let p = &rgb[(y * w + x) * 3..][..3];
+                let c = [f64::from(p[0]), f64::from(p[1]), f64::from(p[2])];
+                out.push(self.distance(&m, &c) as f32);
+            }
+        }
+        out
+    }
 }
 
 /// The head-or-backdrop threshold from the distances of the border pixels the backdrop
@@ -584,13 +617,11 @@ pub fn silhouette(
 ) -> (Outline, Plane, f64) {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let bg = BackgroundModel::fit(img, border, cfg);
-    let dist = Plane::from_rgb(img, |_| 0.0);
-    let mut dist = dist;
-    for y in 0..h {
-        for x in 0..w {
-            dist.set(x, y, bg.pixel_distance(img, x, y) as f32);
-        }
-    }
+    let dist = Plane {
+        width: w,
+        height: h,
+        data: bg.distances(img),
+    };
     // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
@@ -1919,6 +1950,37 @@ mod tests {
             let mix = |a: f64, b: f64| (a + t * (b - a)) as u8;
             image::Rgb([mix(60.0, 190.0), mix(90.0, 195.0), mix(60.0, 185.0)])
         })
+    }
+
+    #[test]
+    fn the_backdrop_distances_made_by_rows_and_columns_are_the_pixels_own_bit_for_bit() {
+        // The sample's profile and the mottled disc, each with the backdrop's segment
+        // model on and off: every pixel as `pixel_distance` gives it alone.
+        let side = crate::photo::load_photo(&crate::sample::sample_dir().join("side.png")).unwrap();
+        let cfg = ProfileConfig::default();
+        for img in [side, disc_on_mottled_backdrop()] {
+            let fitted = BackgroundModel::fit(&img, BackdropBorder::Whole, &cfg);
+            let segment = BackgroundModel {
+                span: (-40.0, 55.0),
+                axis: [0.6, 0.0, 0.8],
+                ..fitted
+            };
+            let smooth = BackgroundModel {
+                span: (f64::INFINITY, f64::INFINITY),
+                ..fitted
+            };
+            for bg in [segment, smooth] {
+                let all = bg.distances(&img);
+                let (w, h) = (img.width() as usize, img.height() as usize);
+                assert_eq!(all.len(), w * h);
+                for y in 0..h {
+                    for x in 0..w {
+                        let one = bg.pixel_distance(&img, x, y) as f32;
+                        assert_eq!(all[y * w + x].to_bits(), one.to_bits(), "({x}, {y})");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
