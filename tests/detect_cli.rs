@@ -430,13 +430,14 @@ fn a_grey_photo_and_a_small_photo_still_work() {
 fn two_faces_give_the_larger_ones_points_with_a_warning() {
     let dir = tempfile::tempdir().unwrap();
     let face = image::open(sample().join("front.png")).unwrap().to_rgb8();
-    // The second face is 0.6 of the first: big enough for the frontal cascade to find it
-    // (at 0.5 the facefit-synth/5 sample's copy is no longer found, so the test would not
-    // see two faces), small enough that "the largest" is unambiguous.
-    let small = image::imageops::resize(&face, 480, 600, image::imageops::FilterType::Triangle);
-    let mut both = RgbImage::from_pixel(1400, 1000, image::Rgb([214, 219, 224]));
+    // The second face is 0.7 of the first: big enough for both the fast seeding cascade
+    // and alt2 to find it, small enough that "the largest" is unambiguous. (At 0.6, on
+    // this canvas, alt2 still found it but the LBP seed cascade did not, so the seeded
+    // search took the large face alone and no warning was given; at 0.5 neither finds it.)
+    let small = image::imageops::resize(&face, 560, 700, image::imageops::FilterType::Triangle);
+    let mut both = RgbImage::from_pixel(1460, 1000, image::Rgb([214, 219, 224]));
     image::imageops::replace(&mut both, &face, 0, 0);
-    image::imageops::replace(&mut both, &small, 870, 200);
+    image::imageops::replace(&mut both, &small, 880, 150);
     both.save(dir.path().join("two.png")).unwrap();
     let o = detect(dir.path(), &["--front", "two.png", "-o", "lm.json"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

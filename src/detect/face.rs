@@ -55,9 +55,9 @@ pub struct FaceConfig {
     /// alt2's 61 px at (31, 45); the `improved` LBP cascade's box is tighter and lower)
     /// and searched the sample's copy in 1.1 ms against alt2's 4.6 ms, a sixth of the
     /// front's time. Each seed is searched again by the first cascade around itself
-    /// ([`FaceConfig::refine_width`]), so the box kept is that cascade's own; only when
-    /// no refined seed is confirmed by the eyes does the first cascade search the whole
-    /// photo, as without a seed.
+    /// ([`FaceConfig::refine_width`]), so the box kept is that cascade's own; unless
+    /// exactly one refined seed is left and the eyes confirm it, the first cascade
+    /// searches the whole photo, as without a seed.
     pub seed_cascade: Option<String>,
     /// Scale step of the cascade's image pyramid; OpenCV's documented default 1.1.
     pub scale_factor: f64,
@@ -323,8 +323,8 @@ fn window_width(path: &Path) -> Result<f64> {
 /// through sizes; each box it finds is searched again on a crop of the working copy around
 /// it at [`FaceConfig::refine_width`], finely, for a precise box. Before the first
 /// cascade's portrait-sized search, the boxes of [`FaceConfig::seed_cascade`] are searched
-/// again that way by the first cascade; their confirmed boxes, when there are any, end the
-/// search.
+/// again that way by the first cascade; when that leaves one box and the eyes confirm
+/// it, it ends the search.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming `photo` when no cascade file is installed; [`Error::OpenCv`]
@@ -366,12 +366,19 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
             continue;
         };
         any_cascade = true;
-        // The first search: seeded by the fast cascade, kept only when the eyes confirm it.
+        // The first search: seeded by the fast cascade, kept only when it saw one face,
+        // the first cascade found it again and the eyes confirm it. Beside a second face
+        // the whole photo is searched as before, and both faces are reported; a smaller
+        // second face the seed cascade misses altogether is missed (the sample beside a
+        // copy at 0.6 of its size on a 1400 x 1000 canvas, which alt2's own search finds).
         let seed = cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
         if let (0, Some(seed)) = (index, seed) {
             searches += 1;
             let seeds = coarse_boxes(&full, (&seed, &path), (min, step), Coarse::Seed, cfg)?;
-            let (confirmed, eyes) = confirmed_boxes(gray, &seeds, cfg)?;
+            let (confirmed, eyes) = match seeds.as_slice() {
+                [_] => confirmed_boxes(gray, &seeds, cfg)?,
+                _ => (Vec::new(), Vec::new()),
+            };
             if !confirmed.is_empty() {
                 return Ok(Faces {
                     boxes: confirmed,
@@ -439,8 +446,10 @@ enum Coarse {
     /// The refining cascade's own search: a box it does not find again is kept as it is,
     /// and it is searched again within [`OWN_REACH`].
     Own,
-    /// Another cascade's seeds: one the refining cascade does not find again is dropped,
-    /// and each is searched again within [`SEED_REACH`].
+    /// Another cascade's seeds, each searched again within [`SEED_REACH`]: when the
+    /// refining cascade does not find one of them again, none is kept (the caller then
+    /// searches the whole photo), since a face the two cascades do not agree on may be
+    /// one the refining cascade's own search confirms differently.
     Seed,
 }
 
@@ -492,7 +501,7 @@ fn coarse_boxes(
         ) {
             (Some(r), _) => boxes.push(r),
             (None, Coarse::Own) => boxes.push(b),
-            (None, Coarse::Seed) => {}
+            (None, Coarse::Seed) => return Ok(Vec::new()),
         }
     }
     // Largest first; ties (equal areas) by position so the order is deterministic.
@@ -1179,6 +1188,32 @@ mod tests {
         // The coarse box, on the coarse search's grid: not the refined one.
         assert_ne!(kept[0], refined[0]);
         assert!(kept[0].overlaps(&refined[0]));
+    }
+
+    #[test]
+    fn beside_a_second_face_the_whole_photo_is_searched_and_both_faces_are_found() {
+        // The sample's face and a copy at 0.7 of its size beside it (as the CLI's two-face
+        // test): the seeds do not stand for one face alone, so alt2 searches the whole
+        // photo after them and both faces come out as without a seed, largest first.
+        let face =
+            crate::photo::load_photo(&crate::sample::sample_dir().join("front.png")).unwrap();
+        let small = image::imageops::resize(&face, 560, 700, image::imageops::FilterType::Triangle);
+        let mut both = RgbImage::from_pixel(1460, 1000, image::Rgb([214, 219, 224]));
+        image::imageops::replace(&mut both, &face, 0, 0);
+        image::imageops::replace(&mut both, &small, 880, 150);
+        let (copy, _) = super::super::working_copy(&both, 480);
+        let gray = Plane::luma(&copy);
+        let photo = Path::new("two.png");
+        let seeded = find_faces(&gray, photo, &FaceConfig::default()).unwrap();
+        let whole = FaceConfig {
+            seed_cascade: None,
+            ..FaceConfig::default()
+        };
+        let unseeded = find_faces(&gray, photo, &whole).unwrap();
+        assert_eq!((seeded.searches, unseeded.searches), (2, 1));
+        assert_eq!(seeded.boxes.len(), 2, "{seeded:?}");
+        assert_eq!(seeded.boxes, unseeded.boxes);
+        assert!(seeded.boxes[0].w > seeded.boxes[1].w);
     }
 
     #[test]
