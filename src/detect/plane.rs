@@ -67,9 +67,30 @@ impl Plane {
         }
     }
 
-    /// Luma (Rec. 601), 0..255.
+    /// Luma (Rec. 601), 0..255: [`luma`] of each pixel, [`LUMA_BLOCK`] pixels at a time
+    /// through fixed-size arrays, which the compiler keeps in vector registers (the
+    /// per-pixel expression, and so every value, is [`luma`]'s own): 0.93 -> 0.70 ms on
+    /// a front's 788 x 801 crop, where the pixel-by-pixel loop was a twentieth of the
+    /// front's time.
     pub fn luma(img: &RgbImage) -> Self {
-        Self::from_rgb(img, luma)
+        let raw = img.as_raw();
+        let mut data = Vec::with_capacity(raw.len() / 3);
+        let mut blocks = raw.chunks_exact(3 * LUMA_BLOCK);
+        for b in &mut blocks {
+            let mut out = [0f32; LUMA_BLOCK];
+            for (i, o) in out.iter_mut().enumerate() {
+                *o = luma([b[3 * i], b[3 * i + 1], b[3 * i + 2]]);
+            }
+            data.extend_from_slice(&out);
+        }
+        for p in blocks.remainder().chunks_exact(3) {
+            data.push(luma([p[0], p[1], p[2]]));
+        }
+        Self {
+            width: img.width() as usize,
+            height: img.height() as usize,
+            data,
+        }
     }
 
     /// The value at integer pixel (x, y), clamped to the border.
@@ -448,6 +469,10 @@ fn written_into(
     Ok(data)
 }
 
+/// Pixels converted together by [`Plane::luma`]: eight single-precision lanes, one
+/// AVX register (two SSE ones).
+const LUMA_BLOCK: usize = 8;
+
 /// Rec. 601 luma of an sRGB pixel, 0..255.
 pub fn luma(p: [u8; 3]) -> f32 {
     0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])
@@ -492,6 +517,23 @@ mod tests {
             .collect();
         let ours: Vec<u32> = p.blurred(4.0).data.iter().map(|v| v.to_bits()).collect();
         assert_eq!(ours, theirs);
+    }
+
+    #[test]
+    fn the_blocked_luma_is_each_pixels_own_bit_for_bit() {
+        // 37 x 11 pixels: not a whole number of blocks, so the remainder is covered too.
+        let img = RgbImage::from_fn(37, 11, |x, y| {
+            image::Rgb([
+                (x * 7 % 256) as u8,
+                (y * 23 % 256) as u8,
+                ((x * y + 5) % 256) as u8,
+            ])
+        });
+        let blocked = Plane::luma(&img);
+        let single = Plane::from_rgb(&img, luma);
+        assert_eq!((blocked.width, blocked.height), (37, 11));
+        let bits = |p: &Plane| p.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&blocked), bits(&single));
     }
 
     #[test]
