@@ -371,8 +371,8 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         // the whole photo is searched as before, and both faces are reported; a smaller
         // second face the seed cascade misses altogether is missed (the sample beside a
         // copy at 0.6 of its size on a 1400 x 1000 canvas, which alt2's own search finds).
-        let seed = cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
-        if let (0, Some(seed)) = (index, seed) {
+        let seed = || cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
+        if let Some(seed) = (index == 0).then(seed).flatten() {
             searches += 1;
             let seeds = coarse_boxes(&full, (&seed, &path), (min, step), Coarse::Seed, cfg)?;
             let (confirmed, eyes) = match seeds.as_slice() {
@@ -595,7 +595,7 @@ const OWN_REACH: RefineReach = RefineReach {
 /// on synthetic clean 7 and hard 1 and 7 (684 refined) were 0.90 to 1.19 of the seed's
 /// size (1st to 99th percentile 0.92 to 1.12) with centres within 0.11 of its width
 /// (99th percentile 0.036). The crop and the sizes searched are cut to that with some
-/// room; the search's cost, most of it at the smallest sizes, about halves.
+/// room: the bench photo's front detection went from 22.4 to 21.0 ms.
 const SEED_REACH: RefineReach = RefineReach {
     margin: 0.25,
     sizes: (0.85, 1.25),
@@ -1139,6 +1139,18 @@ mod tests {
         }
     }
 
+    /// The faces of `gray` found with the default seeded search and without a seed.
+    fn seeded_and_whole(gray: &Plane, photo: &Path) -> (Faces, Faces) {
+        let whole = FaceConfig {
+            seed_cascade: None,
+            ..FaceConfig::default()
+        };
+        (
+            find_faces(gray, photo, &FaceConfig::default()).unwrap(),
+            find_faces(gray, photo, &whole).unwrap(),
+        )
+    }
+
     #[test]
     fn the_seeded_search_finds_the_first_cascades_own_box_in_one_search() {
         // The sample's front on the 480 px working copy: the LBP seed, searched again by
@@ -1148,12 +1160,7 @@ mod tests {
         let (small, _) = super::super::working_copy(&img, 480);
         let gray = Plane::luma(&small);
         let photo = Path::new("front.png");
-        let seeded = find_faces(&gray, photo, &FaceConfig::default()).unwrap();
-        let whole = FaceConfig {
-            seed_cascade: None,
-            ..FaceConfig::default()
-        };
-        let unseeded = find_faces(&gray, photo, &whole).unwrap();
+        let (seeded, unseeded) = seeded_and_whole(&gray, photo);
         assert_eq!((seeded.searches, unseeded.searches), (1, 1));
         assert_eq!(seeded.cascade, unseeded.cascade);
         let (a, b) = (seeded.boxes[0], unseeded.boxes[0]);
@@ -1204,12 +1211,7 @@ mod tests {
         let (copy, _) = super::super::working_copy(&both, 480);
         let gray = Plane::luma(&copy);
         let photo = Path::new("two.png");
-        let seeded = find_faces(&gray, photo, &FaceConfig::default()).unwrap();
-        let whole = FaceConfig {
-            seed_cascade: None,
-            ..FaceConfig::default()
-        };
-        let unseeded = find_faces(&gray, photo, &whole).unwrap();
+        let (seeded, unseeded) = seeded_and_whole(&gray, photo);
         assert_eq!((seeded.searches, unseeded.searches), (2, 1));
         assert_eq!(seeded.boxes.len(), 2, "{seeded:?}");
         assert_eq!(seeded.boxes, unseeded.boxes);
