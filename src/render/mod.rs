@@ -11,6 +11,7 @@
 pub mod camera;
 pub mod draw;
 pub mod golden;
+mod lighting;
 pub mod raster;
 pub mod shapes;
 

@@ -23,6 +23,7 @@
 //! renders both ways). The shading is single precision (a byte needs 1 part in 256).
 
 use super::camera::{Camera, NEAR_MM};
+use super::lighting::{light_sample, LitSamples, ResolvedLights};
 use crate::error::{Error, Result};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -324,53 +325,6 @@ impl Setup {
 /// powf: powf dominated the frame time (a fifth of it) at the default exponent.
 const MAX_INTEGER_SHININESS: f64 = 256.0;
 
-impl ResolvedLights {
-    /// The Blinn-Phong lobe for the cosine `ndh` between the normal and the half vector.
-    #[inline(always)]
-    fn highlight(&self, ndh: f32) -> f32 {
-        if ndh <= 0.0 {
-            return 0.0;
-        }
-        match self.whole_shininess {
-            Some(n) => power_by_squaring(ndh, n),
-            None => ndh.powf(self.shininess),
-        }
-    }
-}
-
-/// `x` to the whole power `n` by repeated squaring, inlined: `powi` with an exponent known
-/// only at run time is a call into the compiler's runtime (`__powidf2`), a fiftieth of a
-/// photo's time; this is five or six multiplications for the default exponent.
-#[inline(always)]
-fn power_by_squaring(mut x: f32, mut n: u32) -> f32 {
-    let mut out = 1.0;
-    while n > 0 {
-        if n & 1 == 1 {
-            out *= x;
-        }
-        x *= x;
-        n >>= 1;
-    }
-    out
-}
-
-/// Lights resolved into model space, in single precision: the shading's arithmetic is
-/// f32 throughout (a byte of output needs 1 part in 256, f32 carries 1 in 16 million),
-/// which halves the width of every operation of the per-sample lighting.
-struct ResolvedLights {
-    ambient: f32,
-    sky: f32,
-    /// Direction towards each light (unit), its intensity, and the Blinn-Phong half vector
-    /// between it and the direction to the camera (the same for every sample: exact for
-    /// orthographic, the long-lens approximation for perspective).
-    lights: Vec<([f32; 3], f32, [f32; 3])>,
-    specular: f32,
-    shininess: f32,
-    /// `shininess` as a whole number when it is one (up to [`MAX_INTEGER_SHININESS`]),
-    /// decided once per render rather than per sample.
-    whole_shininess: Option<u32>,
-}
-
 fn validate_mesh(index: usize, mesh: &Mesh) -> Result<()> {
     let n = mesh.positions.len();
     let bad = |m: String| Err(Error::Setting(format!("render: mesh {index}: {m}")));
@@ -510,7 +464,7 @@ fn ceil_fast(x: f64) -> f64 {
 /// A colour channel to a byte, rounded and clamped (`as` saturates, NaN becomes 0),
 /// without the libm `roundf` call that was a twentieth of a frame's time.
 #[inline(always)]
-fn to_byte(c: f32) -> u8 {
+pub(super) fn to_byte(c: f32) -> u8 {
     (c + 0.5) as u8
 }
 
@@ -552,7 +506,7 @@ pub fn render_reusing(
 /// How a band's visible samples are shaded.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Resolve {
-    /// One-sample-a-pixel rows in runs of samples of one triangle ([`Band::shade_run`]),
+    /// One-sample-a-pixel rows in runs of samples of one triangle ([`Band::gather_run`]),
     /// the depths written straight into the frame: the fast path.
     ByRuns,
     /// Sample by sample: the general path, which tests check the fast one against (at more
@@ -812,6 +766,12 @@ fn texture_colour(texture: &RgbImage, texels: &[[f32; 2]; 3], l: [f32; 3]) -> [f
     bilinear(texture, x, y)
 }
 
+/// The vertex normals `ns` mixed by weights `l` (not normalised).
+#[inline(always)]
+fn interpolate_normal(ns: &[[f32; 3]; 3], l: [f32; 3]) -> [f32; 3] {
+    [0, 1, 2].map(|k| ns[0][k] * l[0] + ns[1][k] * l[1] + ns[2][k] * l[2])
+}
+
 /// Signed doubled area of (a, b, p) in sample coordinates (y down).
 #[inline(always)]
 fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
@@ -880,6 +840,8 @@ struct SampleBuffers {
     ids: Vec<HitId>,
     /// The image background's rows last stretched across the frame.
     across: AcrossRows,
+    /// The lit samples of the row being shaded (one sample a pixel).
+    lit: LitSamples,
 }
 
 /// An image background's source rows interpolated across the frame's sample columns
@@ -937,7 +899,12 @@ impl Band<'_> {
         let sw = self.width as usize * ss;
         let sh = self.rows as usize * ss;
         let y0 = self.first_row as usize * ss;
-        let SampleBuffers { zbuf, ids, across } = buffers;
+        let SampleBuffers {
+            zbuf,
+            ids,
+            across,
+            lit,
+        } = buffers;
         // Only the depths are reset: a sample's id is read only where a triangle won its
         // depth test in this band (a finite depth), so stale ids from the job's previous
         // band are never seen, and a band's reset costs half the memory traffic.
@@ -951,7 +918,7 @@ impl Band<'_> {
             for &(mi, ti) in bin {
                 self.raster_triangle(mi, ti, ids, depth_out, sw, sh, y0);
             }
-            self.resolve_by_runs(depth_out, ids, across, color_out);
+            self.resolve_by_runs(depth_out, ids, across, lit, color_out);
             return;
         }
         zbuf.clear();
@@ -1018,13 +985,15 @@ impl Band<'_> {
     /// The deferred shading of a one-sample-a-pixel band whose depth pass left `zbuf`
     /// (the frame's depths) and `ids`: no averaging to do. Each row is walked in runs of
     /// samples showing the same triangle (or the background), so what a triangle's
-    /// shading needs is gathered once per run rather than once per sample; the arithmetic
-    /// per sample is the general path's.
+    /// shading needs is gathered once per run rather than once per sample; the lit
+    /// samples are then lit together ([`LitSamples`]). The arithmetic per sample is the
+    /// general path's.
     fn resolve_by_runs(
         &self,
         zbuf: &[f64],
         ids: &[HitId],
         across: &mut AcrossRows,
+        lit: &mut LitSamples,
         color_out: &mut [u8],
     ) {
         let sw = self.width as usize;
@@ -1033,6 +1002,7 @@ impl Band<'_> {
             let py = (self.first_row as usize + row) as f64 + 0.5;
             let out = &mut color_out[row * sw * 3..][..sw * 3];
             let taps = self.background_rows(row)[0];
+            lit.start_row(sw);
             let mut col = 0;
             while col < sw {
                 let start = col;
@@ -1046,9 +1016,10 @@ impl Band<'_> {
                     while col < sw && zrow[col] != f64::INFINITY && idrow[col] == id {
                         col += 1;
                     }
-                    self.shade_run(id, start, py, &mut out[start * 3..col * 3]);
+                    self.gather_run(id, start, col, py, out, lit);
                 }
             }
+            lit.light_into(self.lights, out);
         }
     }
 
@@ -1093,46 +1064,66 @@ impl Band<'_> {
         }
     }
 
-    /// The samples of one row from sample column `first` on that all show triangle `id`
-    /// (sample row centre `py`), shaded and written as bytes into `out`.
-    fn shade_run(&self, [mi, ti]: HitId, first: usize, py: f64, out: &mut [u8]) {
+    /// The samples of one row from sample column `first` to `end` (exclusive) that all
+    /// show triangle `id` (sample row centre `py`): a lit triangle's go into `lit` with
+    /// their normal and colour, an unlit one's are written as bytes into the row's `out`.
+    fn gather_run(
+        &self,
+        [mi, ti]: HitId,
+        first: usize,
+        end: usize,
+        py: f64,
+        out: &mut [u8],
+        lit: &mut LitSamples,
+    ) {
         let Some(t) = self.triangle_shading(mi, ti) else {
-            out.fill(0);
+            out[first * 3..end * 3].fill(0);
             return;
         };
         // The material is matched once per run, not per sample: each arm is its own loop.
         match t.base {
-            BaseColour::Flat(c) => self.shade_run_with(&t, first, py, out, |_| c),
+            BaseColour::Flat(c) => self.gather_run_with(&t, first, end, py, out, lit, |_| c),
             BaseColour::Vertex(cs) => {
-                self.shade_run_with(&t, first, py, out, |l| vertex_colour(&cs, l))
+                self.gather_run_with(&t, first, end, py, out, lit, |l| vertex_colour(&cs, l))
             }
             BaseColour::Textured { texture, texels } => {
-                self.shade_run_with(&t, first, py, out, |l| texture_colour(texture, &texels, l))
+                self.gather_run_with(&t, first, end, py, out, lit, |l| {
+                    texture_colour(texture, &texels, l)
+                })
             }
         }
     }
 
-    /// [`Band::shade_run`] with the material's colour at weights `l` given by `base`: the
+    /// [`Band::gather_run`] with the material's colour at weights `l` given by `base`: the
     /// screen weights are exact at the run's first sample and stepped along it (three
     /// additions a sample instead of three edge functions, drifting by ~1e-13 of a weight
     /// over a row, far below what the f32 shading resolves).
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn shade_run_with(
+    fn gather_run_with(
         &self,
         t: &TriangleShading,
         first: usize,
+        end: usize,
         py: f64,
         out: &mut [u8],
+        lit: &mut LitSamples,
         base: impl Fn([f32; 3]) -> [f32; 3],
     ) {
         let s = t.setup;
         let mut b = s.barycentrics(first as f64 + 0.5, py);
-        for px in out.chunks_exact_mut(3) {
+        let flip = if s.front_facing { 1.0 } else { -1.0 };
+        for col in first..end {
             let l = s.perspective(b).map(|w| w as f32);
             b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
-            let c = self.lit(t, l, base(l));
-            for (o, c) in px.iter_mut().zip(c) {
-                *o = to_byte(c);
+            let c = base(l);
+            match &t.normals {
+                Some(ns) => lit.push(col * 3, interpolate_normal(ns, l), c, flip),
+                None => {
+                    for (o, c) in out[col * 3..col * 3 + 3].iter_mut().zip(c) {
+                        *o = to_byte(c);
+                    }
+                }
             }
         }
     }
@@ -1269,33 +1260,9 @@ impl Band<'_> {
         let Some(ns) = &t.normals else {
             return base;
         };
-        let mut n = [0, 1, 2].map(|k| ns[0][k] * l[0] + ns[1][k] * l[1] + ns[2][k] * l[2]);
-        let len2 = n[0] * n[0] + n[1] * n[1] + n[2] * n[2];
-        // Two-sided lighting: the inside of the open mask is lit as seen. One division
-        // per sample, folded with the flip.
+        // Two-sided lighting: the inside of the open mask is lit as seen.
         let flip = if t.setup.front_facing { 1.0 } else { -1.0 };
-        if len2 > 0.0 {
-            let k = flip / len2.sqrt();
-            n = n.map(|c| c * k);
-        }
-        let lights = self.lights;
-        let dot = |a: &[f32; 3]| n[0] * a[0] + n[1] * a[1] + n[2] * a[2];
-        // The sky term: the normal's up component takes the ambient from (1 - sky) facing
-        // down to 1 facing up.
-        let mut diffuse = lights.ambient * (1.0 - lights.sky * 0.5 * (1.0 - n[1]));
-        let mut highlight = 0.0;
-        for (dir, intensity, half) in &lights.lights {
-            let ndl = dot(dir);
-            if ndl <= 0.0 {
-                continue;
-            }
-            diffuse += intensity * ndl;
-            if lights.specular > 0.0 {
-                highlight += lights.specular * intensity * lights.highlight(dot(half));
-            }
-        }
-        let white = f32::from(u8::MAX);
-        base.map(|c| c * diffuse + white * highlight)
+        light_sample(self.lights, interpolate_normal(ns, l), flip, base)
     }
 }
 
@@ -1870,20 +1837,6 @@ mod tests {
         let ambient = (0.1 * 255.0_f64).round() as u8;
         assert!(at(40).abs_diff(ambient) <= 3, "{}", at(40));
         assert!(at(12).abs_diff(ambient) <= 1, "{}", at(12));
-    }
-
-    #[test]
-    fn the_inlined_whole_power_agrees_with_powf() {
-        for x in [0.0f32, 0.3, 0.77, 0.999, 1.0, 1.5] {
-            for n in [0u32, 1, 2, 7, 24, 255, 256] {
-                let (got, want) = (power_by_squaring(x, n), x.powf(n as f32));
-                // Single precision: 1.5^255 overflows to infinity both ways.
-                assert!(
-                    got == want || (got - want).abs() <= 1e-4 * want.abs(),
-                    "{x}^{n}: {got} {want}"
-                );
-            }
-        }
     }
 
     #[test]
