@@ -16,6 +16,7 @@
 //! fuse a multiply and an add), and a select keeps exactly the value the branch kept. The
 //! tests light the same samples both ways and compare the bytes.
 
+use super::raster::to_byte;
 use wide::{f32x8, CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// Lights resolved into model space, in single precision: the shading's arithmetic is
@@ -156,14 +157,17 @@ impl LitSamples {
     /// Lights every sample with `lights` and writes its colour as three bytes at its
     /// offset in `out`.
     pub(super) fn light_into(&self, lights: &ResolvedLights, out: &mut [u8]) {
-        for first in (0..self.len).step_by(LANES) {
-            let bytes = self.lanes_lit(lights, first).map(bytes);
+        let mut first = 0;
+        while first < self.len {
+            let [r, g, b] = self.lanes_lit(lights, first);
+            let (r, g, b) = (bytes(r), bytes(g), bytes(b));
             let count = LANES.min(self.len - first);
             for (j, &at) in self.at[first..first + count].iter().enumerate() {
                 if let Some(px) = out.get_mut(at..at + 3) {
-                    px.copy_from_slice(&[bytes[0][j], bytes[1][j], bytes[2][j]]);
+                    px.copy_from_slice(&[r[j], g[j], b[j]]);
                 }
             }
+            first += LANES;
         }
     }
 
@@ -174,12 +178,18 @@ impl LitSamples {
         let zero = f32x8::splat(0.0);
         let one = f32x8::splat(1.0);
         let lane = |v: &[f32]| load(&v[first..first + LANES]);
-        let [x, y, z] = self.normal.each_ref().map(|v| lane(v));
+        // (No array `map`s here: their closures were not inlined.)
+        let [nx, ny, nz] = &self.normal;
+        let (x, y, z) = (lane(nx), lane(ny), lane(nz));
         // Normalised and flipped towards the camera; a zero normal stays as it is.
         let len2 = x * x + y * y + z * z;
         let k = lane(&self.flip) / len2.sqrt();
         let scale = len2.cmp_gt(zero);
-        let [x, y, z] = [x, y, z].map(|c| scale.blend(c * k, c));
+        let (x, y, z) = (
+            scale.blend(x * k, x),
+            scale.blend(y * k, y),
+            scale.blend(z * k, z),
+        );
         // The sky term: the normal's up component takes the ambient from (1 - sky) facing
         // down to 1 facing up.
         let sky_half = f32x8::splat(lights.sky * 0.5);
@@ -201,9 +211,37 @@ impl LitSamples {
             }
         }
         let white = f32x8::splat(f32::from(u8::MAX));
-        self.base
-            .each_ref()
-            .map(|c| lane(c) * diffuse + white * highlight)
+        let shine = white * highlight;
+        let [r, g, b] = &self.base;
+        [
+            lane(r) * diffuse + shine,
+            lane(g) * diffuse + shine,
+            lane(b) * diffuse + shine,
+        ]
+    }
+}
+
+/// `out[i] = to_byte(top[i] + (bottom[i] - top[i]) * t)` for every byte of `out` (`top`
+/// and `bottom` at least as long), eight at a time: an image background's two stretched
+/// rows mixed down the frame, the same bytes as one by one.
+pub(super) fn mix_into_bytes(top: &[f32], bottom: &[f32], t: f32, out: &mut [u8]) {
+    let n = out.len().min(top.len()).min(bottom.len());
+    let whole = n - n % LANES;
+    let weight = f32x8::splat(t);
+    for ((o, a), b) in out[..whole]
+        .chunks_exact_mut(LANES)
+        .zip(top.chunks_exact(LANES))
+        .zip(bottom.chunks_exact(LANES))
+    {
+        let (a, b) = (load(a), load(b));
+        o.copy_from_slice(&bytes(a + (b - a) * weight));
+    }
+    for ((o, &a), &b) in out[whole..n]
+        .iter_mut()
+        .zip(&top[whole..])
+        .zip(&bottom[whole..])
+    {
+        *o = to_byte(a + (b - a) * t);
     }
 }
 
@@ -245,14 +283,19 @@ fn bytes(c: f32x8) -> [u8; LANES] {
     let v = v.cmp_ge(f32x8::splat(0.0)).blend(v, f32x8::splat(0.0));
     let top = f32x8::splat(f32::from(u8::MAX));
     let v = v.cmp_lt(top).blend(v, top);
-    // Each lane is in 0..=255 here, so the narrowing keeps it.
-    v.trunc_int().to_array().map(|t| t as u8)
+    // Each lane is a finite number in 0..=255 here: the plain truncation (no NaN or
+    // range fix-ups) is exact, and the narrowing keeps it.
+    let whole = v.fast_trunc_int().to_array();
+    let mut out = [0u8; LANES];
+    for (o, t) in out.iter_mut().zip(whole) {
+        *o = t as u8;
+    }
+    out
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::render::raster::to_byte;
 
     /// A small deterministic generator of test values in [0, 1).
     struct Values(u64);
@@ -395,5 +438,23 @@ mod tests {
         let mut untouched = [9u8; 6];
         row.light_into(&lights, &mut untouched);
         assert_eq!(untouched, [9; 6]);
+    }
+
+    #[test]
+    fn background_rows_mix_to_the_bytes_one_by_one_gives() {
+        let mut v = Values(11);
+        for len in [1, 7, 8, 9, 16, 61] {
+            let top: Vec<f32> = (0..len).map(|_| v.next() * 300.0 - 20.0).collect();
+            let bottom: Vec<f32> = (0..len).map(|_| v.next() * 255.0).collect();
+            let t = v.next();
+            let mut out = vec![0u8; len];
+            mix_into_bytes(&top, &bottom, t, &mut out);
+            let one_by_one: Vec<u8> = top
+                .iter()
+                .zip(&bottom)
+                .map(|(&a, &b)| to_byte(a + (b - a) * t))
+                .collect();
+            assert_eq!(out, one_by_one, "{len}");
+        }
     }
 }

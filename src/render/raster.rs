@@ -23,7 +23,7 @@
 //! renders both ways). The shading is single precision (a byte needs 1 part in 256).
 
 use super::camera::{Camera, NEAR_MM};
-use super::lighting::{light_sample, LitSamples, ResolvedLights};
+use super::lighting::{light_sample, mix_into_bytes, LitSamples, ResolvedLights};
 use crate::error::{Error, Result};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -261,7 +261,7 @@ struct Setup {
     /// orthographic (`affine`) triangle.
     depth_step: f64,
     /// Where each edge cuts a row ([`row_span`]).
-    bounds: [EdgeBound; 3],
+    bounds: RowBounds,
 }
 
 impl Setup {
@@ -283,7 +283,7 @@ impl Setup {
             front_facing: area < 0.0,
             step,
             depth_step: step[0] * v[0][2] + step[1] * v[1][2] + step[2] * v[2][2],
-            bounds: edge_bounds(&v, inv_area),
+            bounds: RowBounds::new(edge_bounds(&v, inv_area)),
         })
     }
 
@@ -453,6 +453,24 @@ pub(crate) fn floor_fast(x: f64) -> f64 {
     } else {
         t
     }
+}
+
+/// `x.floor()` as a whole number, saturating at the ends of `i64` (NaN gives 0): the
+/// integer [`floor_fast`] gives, where that is exact.
+#[inline(always)]
+fn floor_to_int(x: f64) -> i64 {
+    let t = x as i64;
+    if t as f64 > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
+/// `x.ceil()` as [`floor_to_int`] does floor.
+#[inline(always)]
+fn ceil_to_int(x: f64) -> i64 {
+    floor_to_int(-x).saturating_neg()
 }
 
 /// `x.ceil()` as [`floor_fast`] does floor.
@@ -781,6 +799,8 @@ fn edge(a: &[f64; 4], b: &[f64; 4], px: f64, py: f64) -> f64 {
 /// Samples tested beyond each end of a row's computed span: the span comes from the
 /// edges' slopes, the exact test from the edge functions, and they may round apart.
 const SPAN_MARGIN: f64 = 1.0;
+/// [`SPAN_MARGIN`] in whole samples.
+const SPAN_MARGIN_SAMPLES: i64 = SPAN_MARGIN as i64;
 /// Height of an edge (samples) below which its crossing with a row is not used to cut
 /// the row's span.
 const NEAR_HORIZONTAL: f64 = 1e-6;
@@ -818,18 +838,47 @@ fn edge_bounds(v: &[[f64; 4]; 3], inv_area: f64) -> [EdgeBound; 3] {
     })
 }
 
+/// A triangle's [`EdgeBound`]s as the lines `x = x0 + slope * (py - y0)` that start a
+/// row's span and those that end it, each set padded to three with a line at minus
+/// (start) or plus (end) infinity: finding a row's span is then the same six multiply-adds
+/// and six comparisons for every triangle, with no branch on the kind of each edge (those
+/// branches were mispredicted from one small triangle to the next). The span is the
+/// per-edge one exactly: a padding line's crossing is the infinity the per-edge loop
+/// starts from, and the maximum and minimum of finite crossings do not depend on order.
+#[derive(Clone, Copy)]
+struct RowBounds {
+    /// Per end (start, end) and edge: x0, y0, slope.
+    lines: [[[f64; 3]; 3]; 2],
+}
+
+impl RowBounds {
+    fn new(bounds: [EdgeBound; 3]) -> RowBounds {
+        let pad = |x0: f64| [x0, 0.0, 0.0];
+        let mut lines = [[pad(f64::NEG_INFINITY); 3], [pad(f64::INFINITY); 3]];
+        for (k, bound) in bounds.into_iter().enumerate() {
+            match bound {
+                EdgeBound::None => {}
+                EdgeBound::Left { x0, y0, slope } => lines[0][k] = [x0, y0, slope],
+                EdgeBound::Right { x0, y0, slope } => lines[1][k] = [x0, y0, slope],
+            }
+        }
+        RowBounds { lines }
+    }
+}
+
 /// The x range (sample coordinates) of row `py` where all three barycentric weights of a
 /// triangle with edge bounds `bounds` are non-negative, or `None` when the row misses it.
 #[inline(always)]
-fn row_span(bounds: &[EdgeBound; 3], py: f64) -> Option<(f64, f64)> {
-    let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
-    for bound in bounds {
-        match *bound {
-            EdgeBound::None => {}
-            EdgeBound::Left { x0, y0, slope } => lo = lo.max(x0 + slope * (py - y0)),
-            EdgeBound::Right { x0, y0, slope } => hi = hi.min(x0 + slope * (py - y0)),
-        }
-    }
+fn row_span(bounds: &RowBounds, py: f64) -> Option<(f64, f64)> {
+    let cross = |[x0, y0, slope]: [f64; 3]| x0 + slope * (py - y0);
+    // Plain comparisons rather than `f64::max` and `min`, whose NaN handling costs
+    // instructions: a crossing is never NaN (a set-up's vertices are finite, a bound's
+    // slope is finite, a padding line's crossing is an infinity).
+    let larger = |a: f64, b: f64| if a > b { a } else { b };
+    let smaller = |a: f64, b: f64| if a < b { a } else { b };
+    let [starts, ends] = bounds.lines;
+    let lo = larger(larger(cross(starts[0]), cross(starts[1])), cross(starts[2]));
+    let hi = smaller(smaller(cross(ends[0]), cross(ends[1])), cross(ends[2]));
     (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
 }
 
@@ -1056,10 +1105,7 @@ impl Band<'_> {
             Background::Image(img) => {
                 let (top, bottom) = across.get(img.as_raw(), self.background_columns, top, bottom);
                 // Channel by channel, what `mix_rows` does per pixel (the same bytes).
-                let rows = top[first * 3..].iter().zip(&bottom[first * 3..]);
-                for (o, (&t, &b)) in out.iter_mut().zip(rows) {
-                    *o = to_byte(t + (b - t) * ay);
-                }
+                mix_into_bytes(&top[first * 3..], &bottom[first * 3..], ay, out);
             }
         }
     }
@@ -1206,12 +1252,19 @@ impl Band<'_> {
             let Some((lo, hi)) = row_span(&s.bounds, py) else {
                 continue;
             };
-            // (An unbounded end, +-infinity, saturates in the casts and is then clipped.)
-            let lo = (ceil_fast(lo - 0.5) - SPAN_MARGIN).max(c0 as f64);
-            let hi = (floor_fast(hi - 0.5) + SPAN_MARGIN).min(c1 as f64);
+            // In whole samples (an unbounded end, +-infinity, saturates and is then
+            // clipped): the same columns as rounding and clipping in floating point, at a
+            // fraction of the instructions.
+            let lo = ceil_to_int(lo - 0.5)
+                .saturating_sub(SPAN_MARGIN_SAMPLES)
+                .max(c0 as i64);
+            let hi = floor_to_int(hi - 0.5)
+                .saturating_add(SPAN_MARGIN_SAMPLES)
+                .min(c1 as i64);
             if lo > hi {
                 continue;
             }
+            // Both within 0..sw here (c0 >= 0, c1 < sw).
             let (lo, hi) = (lo as usize, hi as usize);
             let zrow = &mut zbuf[row * sw + lo..=row * sw + hi];
             let idrow = &mut ids[row * sw + lo..=row * sw + hi];
@@ -1945,5 +1998,74 @@ mod tests {
             ..exact(1)
         };
         assert!(render(&[], &cam, &bad).is_err());
+    }
+
+    #[test]
+    fn the_whole_number_floor_and_ceiling_are_the_float_ones_and_saturate() {
+        for x in [
+            -3.5,
+            -3.0,
+            -0.0,
+            0.0,
+            0.2,
+            2.0,
+            2.5,
+            1e15 + 0.5,
+            -7e14 - 0.25,
+        ] {
+            assert_eq!(floor_to_int(x) as f64, floor_fast(x), "floor {x}");
+            assert_eq!(ceil_to_int(x) as f64, ceil_fast(x), "ceil {x}");
+        }
+        assert_eq!(floor_to_int(f64::INFINITY), i64::MAX);
+        assert_eq!(floor_to_int(f64::NEG_INFINITY), i64::MIN);
+        assert_eq!(ceil_to_int(f64::NEG_INFINITY), i64::MIN + 1);
+        assert_eq!(ceil_to_int(f64::INFINITY), i64::MAX);
+        assert_eq!(floor_to_int(f64::NAN), 0);
+    }
+
+    #[test]
+    fn a_row_span_from_the_padded_lines_is_the_per_edge_one() {
+        // The span as the edges give it one by one, each bounding the start or the end.
+        let per_edge = |bounds: &[EdgeBound; 3], py: f64| {
+            let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+            for bound in bounds {
+                match *bound {
+                    EdgeBound::None => {}
+                    EdgeBound::Left { x0, y0, slope } => lo = lo.max(x0 + slope * (py - y0)),
+                    EdgeBound::Right { x0, y0, slope } => hi = hi.min(x0 + slope * (py - y0)),
+                }
+            }
+            (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
+        };
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1);
+            (state >> 11) as f64 / (1u64 << 53) as f64 * 40.0 - 20.0
+        };
+        let mut spans = 0;
+        for t in 0..500 {
+            let mut v = [0.0; 3].map(|_| [next(), next(), 1.0, 1.0]);
+            // Some triangles with a horizontal edge (a bound left to the exact test).
+            if t % 5 == 0 {
+                v[1][1] = v[0][1];
+            }
+            let Some(setup) = Setup::new(v) else {
+                continue;
+            };
+            let bounds = edge_bounds(&v, setup.inv_area);
+            for row in -25..25 {
+                let py = f64::from(row) + 0.5;
+                let (got, want) = (row_span(&setup.bounds, py), per_edge(&bounds, py));
+                assert_eq!(
+                    got.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                    want.map(|(a, b)| (a.to_bits(), b.to_bits())),
+                    "triangle {t} row {row}"
+                );
+                spans += usize::from(got.is_some());
+            }
+        }
+        assert!(spans > 1000, "{spans}");
     }
 }
