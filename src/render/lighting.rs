@@ -31,8 +31,8 @@ pub(super) struct ResolvedLights {
     pub(super) lights: Vec<([f32; 3], f32, [f32; 3])>,
     pub(super) specular: f32,
     pub(super) shininess: f32,
-    /// `shininess` as a whole number when it is one (up to [`super::raster`]'s `MAX_INTEGER_SHININESS`),
-    /// decided once per render rather than per sample.
+    /// `shininess` as a whole number when it is one (up to [`super::raster`]'s
+    /// `MAX_INTEGER_SHININESS`), decided once per render rather than per sample.
     pub(super) whole_shininess: Option<u32>,
 }
 
@@ -102,7 +102,7 @@ pub(super) fn light_sample(
 }
 
 /// Samples per SIMD step.
-const LANES: usize = 8;
+pub(super) const LANES: usize = 8;
 
 /// The lit samples of one row, gathered for [`LitSamples::light_into`]. Its lanes are
 /// kept from row to row at a row's length (written by index, not grown sample by sample).
@@ -136,22 +136,33 @@ impl LitSamples {
         }
     }
 
-    /// Adds a sample at byte offset `at` of the row with interpolated normal `normal`,
-    /// material colour `base` and facing `flip` (1 or -1). A sample beyond the row's
-    /// `width` (which the caller never has) is dropped.
+    /// Adds the first `count` (at most [`LANES`]) lanes as neighbouring samples from byte
+    /// offset `at` of the row on, with interpolated normals `normal`, material colours
+    /// `base` and facing `flip` (1 or -1). All eight lanes are stored, the ones past
+    /// `count` to be overwritten by the next push (or left past the row's end). Lanes
+    /// beyond the row's `width` (which the caller never has) are dropped.
     #[inline(always)]
-    pub(super) fn push(&mut self, at: usize, normal: [f32; 3], base: [f32; 3], flip: f32) {
+    pub(super) fn push_lanes(
+        &mut self,
+        at: usize,
+        count: usize,
+        normal: [f32x8; 3],
+        base: [f32x8; 3],
+        flip: f32,
+    ) {
         let i = self.len;
-        if i + LANES >= self.at.len() {
+        if count > LANES || i + LANES > self.at.len() {
             return;
         }
-        self.at[i] = at;
         for k in 0..3 {
-            self.normal[k][i] = normal[k];
-            self.base[k][i] = base[k];
+            self.normal[k][i..i + LANES].copy_from_slice(normal[k].as_array_ref());
+            self.base[k][i..i + LANES].copy_from_slice(base[k].as_array_ref());
         }
-        self.flip[i] = flip;
-        self.len += 1;
+        self.flip[i..i + LANES].fill(flip);
+        for (j, a) in self.at[i..i + count].iter_mut().enumerate() {
+            *a = at + 3 * j;
+        }
+        self.len += count;
     }
 
     /// Lights every sample with `lights` and writes its colour as three bytes at its
@@ -274,11 +285,11 @@ fn power(lights: &ResolvedLights, ndh: f32x8) -> f32x8 {
     }
 }
 
-/// `to_byte` (in [`super::raster`]) of each lane: the clamps give the saturating cast's 0 (below zero and for
+/// [`to_byte`] of each lane: the clamps give the saturating cast's 0 (below zero and for
 /// NaN, where `cmp_ge` is false) and 255, and the truncation of a value in [0, 255] is the
 /// cast's.
 #[inline(always)]
-fn bytes(c: f32x8) -> [u8; LANES] {
+pub(super) fn bytes(c: f32x8) -> [u8; LANES] {
     let v = c + f32x8::splat(0.5);
     let v = v.cmp_ge(f32x8::splat(0.0)).blend(v, f32x8::splat(0.0));
     let top = f32x8::splat(f32::from(u8::MAX));
@@ -296,6 +307,12 @@ fn bytes(c: f32x8) -> [u8; LANES] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Pushes one sample (the first lane of a push).
+    fn push_one(row: &mut LitSamples, at: usize, n: [f32; 3], base: [f32; 3], flip: f32) {
+        let lanes = |v: [f32; 3]| v.map(|c| f32x8::new([c, -7.0, 0.0, 1e30, 3.0, -1.0, 0.5, 2.0]));
+        row.push_lanes(at, 1, lanes(n), lanes(base), flip);
+    }
 
     /// A small deterministic generator of test values in [0, 1).
     struct Values(u64);
@@ -353,7 +370,7 @@ mod tests {
             }
             let flip = if v.next() < 0.3 { -1.0 } else { 1.0 };
             let base = [v.next(), v.next(), v.next()].map(|c| c * 255.0);
-            row.push(i * 3, n, base, flip);
+            push_one(&mut row, i * 3, n, base, flip);
             normals.push(n);
             flips.push(flip);
             bases.push(base);
@@ -415,9 +432,9 @@ mod tests {
         lights.ambient = 3.0;
         let mut row = LitSamples::default();
         row.start_row(3);
-        row.push(0, [0.0, 0.0, 1.0], [200.0; 3], 1.0);
-        row.push(3, [0.0, 0.0, 1.0], [f32::NAN; 3], 1.0);
-        row.push(6, [0.0, 0.0, -1.0], [-500.0; 3], 1.0);
+        push_one(&mut row, 0, [0.0, 0.0, 1.0], [200.0; 3], 1.0);
+        push_one(&mut row, 3, [0.0, 0.0, 1.0], [f32::NAN; 3], 1.0);
+        push_one(&mut row, 6, [0.0, 0.0, -1.0], [-500.0; 3], 1.0);
         let mut out = [7u8; 9];
         row.light_into(&lights, &mut out);
         assert_eq!(out, [255, 255, 255, 0, 0, 0, 0, 0, 0]);
@@ -428,7 +445,7 @@ mod tests {
         let lights = lights(24.0, 0.08, 1);
         let mut row = LitSamples::default();
         row.start_row(2);
-        row.push(0, [0.0, 0.0, 1.0], [100.0; 3], 1.0);
+        push_one(&mut row, 0, [0.0, 0.0, 1.0], [100.0; 3], 1.0);
         let mut out = [9u8; 6];
         row.light_into(&lights, &mut out);
         assert_ne!(out[..3], [9; 3]);
@@ -456,5 +473,35 @@ mod tests {
                 .collect();
             assert_eq!(out, one_by_one, "{len}");
         }
+    }
+
+    #[test]
+    fn a_push_keeps_only_its_first_lanes_and_the_next_push_follows_them() {
+        let lights = lights(24.0, 0.08, 2);
+        let mut v = Values(5);
+        let mut lanes = || [0; 3].map(|_| f32x8::new([0; LANES].map(|_| v.signed() * 200.0)));
+        let (n1, c1, n2, c2) = (lanes(), lanes(), lanes(), lanes());
+        let mut row = LitSamples::default();
+        row.start_row(10);
+        // Three samples from pixel 2 on, then two from pixel 7 on (pixels 5 and 6 stay).
+        row.push_lanes(6, 3, n1, c1, 1.0);
+        row.push_lanes(21, 2, n2, c2, -1.0);
+        let mut out = [1u8; 30];
+        row.light_into(&lights, &mut out);
+        let lane = |v: &[f32x8; 3], j: usize| [0, 1, 2].map(|k| v[k].as_array_ref()[j]);
+        let mut want = [1u8; 30];
+        for (px, n, c, j, flip) in [
+            (2, &n1, &c1, 0, 1.0),
+            (3, &n1, &c1, 1, 1.0),
+            (4, &n1, &c1, 2, 1.0),
+            (7, &n2, &c2, 0, -1.0),
+            (8, &n2, &c2, 1, -1.0),
+        ] {
+            let lit = light_sample(&lights, lane(n, j), flip, lane(c, j));
+            for k in 0..3 {
+                want[px * 3 + k] = to_byte(lit[k]);
+            }
+        }
+        assert_eq!(out, want);
     }
 }

@@ -18,16 +18,20 @@
 //! frame's buffers can be rendered into again ([`render_reusing`]). At one sample a pixel
 //! the depth pass writes the frame's depths in place, and each row is shaded in runs of
 //! samples of one triangle (or of the background), gathering the triangle's vertex data
-//! and matching its material once per run and stepping the weights along it; the shading
-//! after the weights is the general path's, so the two paths agree to a level (a test
-//! renders both ways). The shading is single precision (a byte needs 1 part in 256).
+//! and matching its material once per run and stepping the weights along it; a run's
+//! normals and colours are interpolated eight samples at a time, and the row's lit samples
+//! are then lit together, eight at a time (the private `lighting` module). The shading
+//! after the weights is the general path's operation for operation, so the two paths agree
+//! to a level (a test renders both ways). The shading is single precision (a byte needs 1
+//! part in 256).
 
 use super::camera::{Camera, NEAR_MM};
-use super::lighting::{light_sample, mix_into_bytes, LitSamples, ResolvedLights};
+use super::lighting::{bytes, light_sample, mix_into_bytes, LitSamples, ResolvedLights, LANES};
 use crate::error::{Error, Result};
 use image::RgbImage;
 use nalgebra::Vector3;
 use rayon::prelude::*;
+use wide::f32x8;
 
 /// What colours a mesh's surface.
 #[derive(Clone, Copy, Debug)]
@@ -784,6 +788,54 @@ fn texture_colour(texture: &RgbImage, texels: &[[f32; 2]; 3], l: [f32; 3]) -> [f
     bilinear(texture, x, y)
 }
 
+/// [`interpolate_normal`] of eight samples' weights `l`, lane by lane.
+#[inline(always)]
+fn interpolate_normal_lanes(ns: &[[f32; 3]; 3], l: &[f32x8; 3]) -> [f32x8; 3] {
+    let axis = |k: usize| {
+        f32x8::splat(ns[0][k]) * l[0]
+            + f32x8::splat(ns[1][k]) * l[1]
+            + f32x8::splat(ns[2][k]) * l[2]
+    };
+    [axis(0), axis(1), axis(2)]
+}
+
+/// [`vertex_colour`] of eight samples' weights `l`, lane by lane.
+#[inline(always)]
+fn vertex_colour_lanes(cs: &[[f32; 3]; 3], l: &[f32x8; 3]) -> [f32x8; 3] {
+    let channel = |k: usize| {
+        l[0] * f32x8::splat(cs[0][k])
+            + l[1] * f32x8::splat(cs[1][k])
+            + l[2] * f32x8::splat(cs[2][k])
+    };
+    [channel(0), channel(1), channel(2)]
+}
+
+/// [`texture_colour`] of the first `count` of eight samples' weights `l` (the texel
+/// positions lane by lane, the bilinear lookups one by one; later lanes are black).
+#[inline(always)]
+fn texture_colour_lanes(
+    texture: &RgbImage,
+    texels: &[[f32; 2]; 3],
+    l: &[f32x8; 3],
+    count: usize,
+) -> [f32x8; 3] {
+    let at = |k: usize| {
+        (l[0] * f32x8::splat(texels[0][k])
+            + l[1] * f32x8::splat(texels[1][k])
+            + l[2] * f32x8::splat(texels[2][k]))
+        .to_array()
+    };
+    let (x, y) = (at(0), at(1));
+    let mut c = [[0f32; LANES]; 3];
+    for j in 0..count.min(LANES) {
+        let [r, g, b] = bilinear(texture, x[j], y[j]);
+        c[0][j] = r;
+        c[1][j] = g;
+        c[2][j] = b;
+    }
+    [f32x8::new(c[0]), f32x8::new(c[1]), f32x8::new(c[2])]
+}
+
 /// The vertex normals `ns` mixed by weights `l` (not normalised).
 #[inline(always)]
 fn interpolate_normal(ns: &[[f32; 3]; 3], l: [f32; 3]) -> [f32; 3] {
@@ -1128,22 +1180,27 @@ impl Band<'_> {
         };
         // The material is matched once per run, not per sample: each arm is its own loop.
         match t.base {
-            BaseColour::Flat(c) => self.gather_run_with(&t, first, end, py, out, lit, |_| c),
-            BaseColour::Vertex(cs) => {
-                self.gather_run_with(&t, first, end, py, out, lit, |l| vertex_colour(&cs, l))
+            BaseColour::Flat(c) => {
+                let c = c.map(f32x8::splat);
+                self.gather_run_with(&t, first, end, py, out, lit, |_, _| c)
             }
+            BaseColour::Vertex(cs) => self.gather_run_with(&t, first, end, py, out, lit, |l, _| {
+                vertex_colour_lanes(&cs, l)
+            }),
             BaseColour::Textured { texture, texels } => {
-                self.gather_run_with(&t, first, end, py, out, lit, |l| {
-                    texture_colour(texture, &texels, l)
+                self.gather_run_with(&t, first, end, py, out, lit, |l, count| {
+                    texture_colour_lanes(texture, &texels, l, count)
                 })
             }
         }
     }
 
-    /// [`Band::gather_run`] with the material's colour at weights `l` given by `base`: the
-    /// screen weights are exact at the run's first sample and stepped along it (three
-    /// additions a sample instead of three edge functions, drifting by ~1e-13 of a weight
-    /// over a row, far below what the f32 shading resolves).
+    /// [`Band::gather_run`] with the material's colour at the weights `l` of eight
+    /// samples (the first `count` of them real) given by `base`. The screen weights are
+    /// exact at the run's first sample and stepped along it (three additions a sample
+    /// instead of three edge functions, drifting by ~1e-13 of a weight over a row, far
+    /// below what the f32 shading resolves); the rest is done eight samples at a time, each
+    /// lane going through the per-sample path's operations.
     #[allow(clippy::too_many_arguments)]
     #[inline(always)]
     fn gather_run_with(
@@ -1154,23 +1211,41 @@ impl Band<'_> {
         py: f64,
         out: &mut [u8],
         lit: &mut LitSamples,
-        base: impl Fn([f32; 3]) -> [f32; 3],
+        base: impl Fn(&[f32x8; 3], usize) -> [f32x8; 3],
     ) {
         let s = t.setup;
         let mut b = s.barycentrics(first as f64 + 0.5, py);
         let flip = if s.front_facing { 1.0 } else { -1.0 };
-        for col in first..end {
-            let l = s.perspective(b).map(|w| w as f32);
-            b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
-            let c = base(l);
+        let mut col = first;
+        while col < end {
+            let count = LANES.min(end - col);
+            let mut w = [[0f32; LANES]; 3];
+            // Lane `j` of each of the three weights' arrays.
+            #[allow(clippy::needless_range_loop)]
+            for j in 0..count {
+                let l = s.perspective(b);
+                b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
+                w[0][j] = l[0] as f32;
+                w[1][j] = l[1] as f32;
+                w[2][j] = l[2] as f32;
+            }
+            let l = [f32x8::new(w[0]), f32x8::new(w[1]), f32x8::new(w[2])];
+            let c = base(&l, count);
             match &t.normals {
-                Some(ns) => lit.push(col * 3, interpolate_normal(ns, l), c, flip),
+                Some(ns) => {
+                    lit.push_lanes(col * 3, count, interpolate_normal_lanes(ns, &l), c, flip)
+                }
                 None => {
-                    for (o, c) in out[col * 3..col * 3 + 3].iter_mut().zip(c) {
-                        *o = to_byte(c);
+                    let (r, g, b) = (bytes(c[0]), bytes(c[1]), bytes(c[2]));
+                    for (j, px) in out[col * 3..(col + count) * 3]
+                        .chunks_exact_mut(3)
+                        .enumerate()
+                    {
+                        px.copy_from_slice(&[r[j], g[j], b[j]]);
                     }
                 }
             }
+            col += count;
         }
     }
 
