@@ -17,7 +17,7 @@
 //! tests light the same samples both ways and compare the bytes.
 
 use super::raster::to_byte;
-use wide::{f32x8, CmpGe, CmpGt, CmpLe, CmpLt};
+use wide::{f32x8, i16x8, u8x16, CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// Lights resolved into model space, in single precision: the shading's arithmetic is
 /// f32 throughout (a byte of output needs 1 part in 256, f32 carries 1 in 16 million),
@@ -295,12 +295,12 @@ pub(super) fn bytes(c: f32x8) -> [u8; LANES] {
     let top = f32x8::splat(f32::from(u8::MAX));
     let v = v.cmp_lt(top).blend(v, top);
     // Each lane is a finite number in 0..=255 here: the plain truncation (no NaN or
-    // range fix-ups) is exact, and the narrowing keeps it.
-    let whole = v.fast_trunc_int().to_array();
+    // range fix-ups) is exact.
+    // The narrowings to 16 and then 8 bits saturate, which keeps every such lane.
+    let half = i16x8::from_i32x8_saturate(v.fast_trunc_int());
+    let packed = u8x16::narrow_i16x8(half, half).to_array();
     let mut out = [0u8; LANES];
-    for (o, t) in out.iter_mut().zip(whole) {
-        *o = t as u8;
-    }
+    out.copy_from_slice(&packed[..LANES]);
     out
 }
 
