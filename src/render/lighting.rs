@@ -1,9 +1,9 @@
 //! The shading's lighting: per sample ([`light_sample`]), and for a row's lit samples
 //! eight at a time ([`LitSamples`]).
 //!
-//! The one-sample-a-pixel path of the rasterizer ([`super::raster`]) gathers each lit
-//! sample's interpolated normal, material colour and facing into a [`LitSamples`] row, and
-//! lights the row here. Why this method: per sample the lighting is a normalisation (a
+//! The one-sample-a-pixel path of the rasterizer ([`super::raster`]) pushes its lit
+//! samples' interpolated normals, material colours and facing into a [`LitSamples`] row,
+//! eight lanes at a time, and lights the row here. Why this method: per sample the lighting is a normalisation (a
 //! square root and a division), a dot product and a highlight power per light; done one
 //! sample at a time, with a branch at each step, it was a fifth of a synthetic photo's
 //! time. Here eight samples go through each step together in SIMD lanes (the `wide`
@@ -295,8 +295,8 @@ pub(super) fn bytes(c: f32x8) -> [u8; LANES] {
     let top = f32x8::splat(f32::from(u8::MAX));
     let v = v.cmp_lt(top).blend(v, top);
     // Each lane is a finite number in 0..=255 here: the plain truncation (no NaN or
-    // range fix-ups) is exact.
-    // The narrowings to 16 and then 8 bits saturate, which keeps every such lane.
+    // range fix-ups) is exact, and the saturating narrowings to 16 and then 8 bits keep
+    // it.
     let half = i16x8::from_i32x8_saturate(v.fast_trunc_int());
     let packed = u8x16::narrow_i16x8(half, half).to_array();
     let mut out = [0u8; LANES];
