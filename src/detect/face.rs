@@ -371,6 +371,13 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         // the whole photo is searched as before, and both faces are reported; a smaller
         // second face the seed cascade misses altogether is missed (the sample beside a
         // copy at 0.6 of its size on a 1400 x 1000 canvas, which alt2's own search finds).
+        // The eyes confirmed these faces: the search ends with them.
+        let found = |boxes, eyes, searches| Faces {
+            boxes,
+            eyes,
+            cascade: name.clone(),
+            searches,
+        };
         let seed = || cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
         if let Some(seed) = (index == 0).then(seed).flatten() {
             searches += 1;
@@ -380,12 +387,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
                 _ => (Vec::new(), Vec::new()),
             };
             if !confirmed.is_empty() {
-                return Ok(Faces {
-                    boxes: confirmed,
-                    eyes,
-                    cascade: name.clone(),
-                    searches,
-                });
+                return Ok(found(confirmed, eyes, searches));
             }
         }
         searches += 1;
@@ -398,12 +400,7 @@ pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces>
         }
         let (confirmed, eyes) = confirmed_boxes(gray, &distinct, cfg)?;
         if !confirmed.is_empty() {
-            return Ok(Faces {
-                boxes: confirmed,
-                eyes,
-                cascade: name.clone(),
-                searches,
-            });
+            return Ok(found(confirmed, eyes, searches));
         }
         if fallback.is_none() {
             fallback = Some(Faces {

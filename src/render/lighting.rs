@@ -17,6 +17,7 @@
 //! tests light the same samples both ways and compare the bytes.
 
 use super::raster::to_byte;
+use std::ops::MulAssign;
 use wide::{f32x8, i16x8, u8x16, CmpGe, CmpGt, CmpLe, CmpLt};
 
 /// Lights resolved into model space, in single precision: the shading's arithmetic is
@@ -44,18 +45,20 @@ impl ResolvedLights {
             return 0.0;
         }
         match self.whole_shininess {
-            Some(n) => power_by_squaring(ndh, n),
+            Some(n) => power_by_squaring(ndh, n, 1.0),
             None => ndh.powf(self.shininess),
         }
     }
 }
 
-/// `x` to the whole power `n` by repeated squaring, inlined: `powi` with an exponent known
-/// only at run time is a call into the compiler's runtime (`__powidf2`), a fiftieth of a
-/// photo's time; this is five or six multiplications for the default exponent.
+/// `x` to the whole power `n` by repeated squaring, inlined (`one` is the unit of `T`):
+/// `powi` with an exponent known only at run time is a call into the compiler's runtime
+/// (`__powidf2`), a fiftieth of a photo's time; this is five or six multiplications for
+/// the default exponent. One sample (`f32`) and eight lanes (`f32x8`) go through the same
+/// multiplications.
 #[inline(always)]
-fn power_by_squaring(mut x: f32, mut n: u32) -> f32 {
-    let mut out = 1.0;
+fn power_by_squaring<T: Copy + MulAssign>(mut x: T, mut n: u32, one: T) -> T {
+    let mut out = one;
     while n > 0 {
         if n & 1 == 1 {
             out *= x;
@@ -270,17 +273,7 @@ fn load(v: &[f32]) -> f32x8 {
 #[inline(always)]
 fn power(lights: &ResolvedLights, ndh: f32x8) -> f32x8 {
     match lights.whole_shininess {
-        Some(mut e) => {
-            let (mut out, mut x) = (f32x8::splat(1.0), ndh);
-            while e > 0 {
-                if e & 1 == 1 {
-                    out *= x;
-                }
-                x *= x;
-                e >>= 1;
-            }
-            out
-        }
+        Some(e) => power_by_squaring(ndh, e, f32x8::splat(1.0)),
         None => f32x8::new(ndh.to_array().map(|c| c.powf(lights.shininess))),
     }
 }
@@ -401,7 +394,7 @@ mod tests {
     fn the_inlined_whole_power_agrees_with_powf() {
         for x in [0.0f32, 0.3, 0.77, 0.999, 1.0, 1.5] {
             for n in [0u32, 1, 2, 7, 24, 255, 256] {
-                let (got, want) = (power_by_squaring(x, n), x.powf(n as f32));
+                let (got, want) = (power_by_squaring(x, n, 1.0), x.powf(n as f32));
                 // Single precision: 1.5^255 overflows to infinity both ways.
                 assert!(
                     got == want || (got - want).abs() <= 1e-4 * want.abs(),
