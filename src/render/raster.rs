@@ -264,6 +264,13 @@ struct Setup {
     /// How much the depth changes from one sample to the next along a row, for an
     /// orthographic (`affine`) triangle.
     depth_step: f64,
+    /// Every vertex's w is its depth (a perspective camera's set-up): the depth at screen
+    /// weights `b` is then `1 / sum(b_i / w_i)` (the perspective-correct weights' sum of
+    /// `l_i w_i`), and that inverse depth is affine along a row.
+    w_is_depth: bool,
+    /// How much the inverse depth `sum(b_i / w_i)` changes from one sample to the next
+    /// along a row.
+    inv_depth_step: f64,
     /// Where each edge cuts a row ([`row_span`]).
     bounds: RowBounds,
 }
@@ -278,10 +285,13 @@ impl Setup {
         let inv_area = 1.0 / area;
         // d edge(a, b, px, py) / d px = -(b.y - a.y), per edge of `barycentrics`.
         let step = [(1, 2), (2, 0), (0, 1)].map(|(a, b)| -(v[b][1] - v[a][1]) * inv_area);
+        let inv_w = v.map(|s| 1.0 / s[3]);
         Some(Setup {
             v,
             inv_area,
-            inv_w: v.map(|s| 1.0 / s[3]),
+            inv_w,
+            w_is_depth: v.iter().all(|s| s[3] == s[2]),
+            inv_depth_step: step[0] * inv_w[0] + step[1] * inv_w[1] + step[2] * inv_w[2],
             affine: v.iter().all(|s| s[3] == 1.0),
             // Counter-clockwise in model terms is clockwise with y down: negative area.
             front_facing: area < 0.0,
@@ -935,6 +945,43 @@ fn row_span(bounds: &RowBounds, py: f64) -> Option<(f64, f64)> {
     (lo <= hi + 2.0 * SPAN_MARGIN).then_some((lo, hi))
 }
 
+/// `z` if it is nearer than the `held` depth; a NaN depth (degenerate input) never wins.
+#[inline(always)]
+fn nearer(z: f64, held: f64) -> Option<f64> {
+    (z < held).then_some(z)
+}
+
+/// The depth test of one row span of a triangle: the samples of `zrow` (their hits in
+/// `idrow`), with screen weights `b` at the first sample stepped by `step`, and a value
+/// affine along the row (`value`, stepped by `value_step`: the depth or its inverse).
+/// `wins(value, weights, held)` is the sample's new depth where it beats the `held` one.
+/// Samples outside the triangle (a negative weight) are skipped.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn depth_span(
+    zrow: &mut [f64],
+    idrow: &mut [HitId],
+    id: HitId,
+    mut b: [f64; 3],
+    step: &[f64; 3],
+    mut value: f64,
+    value_step: f64,
+    wins: impl Fn(f64, [f64; 3], f64) -> Option<f64>,
+) {
+    for (z_here, hit) in zrow.iter_mut().zip(idrow.iter_mut()) {
+        let (here, v) = (b, value);
+        b = [b[0] + step[0], b[1] + step[1], b[2] + step[2]];
+        value += value_step;
+        if here[0] < 0.0 || here[1] < 0.0 || here[2] < 0.0 {
+            continue;
+        }
+        if let Some(z) = wins(v, here, *z_here) {
+            *z_here = z;
+            *hit = id;
+        }
+    }
+}
+
 /// A band's depth and hit per sample, kept between the bands one job renders.
 #[derive(Default)]
 struct SampleBuffers {
@@ -1348,29 +1395,42 @@ impl Band<'_> {
             // three additions a sample instead of three edge functions. Over a span of at
             // most a few thousand samples the steps drift by ~1e-12 of a weight, far below
             // the 1e-6 px at which a sample's side of an edge is ever tested.
-            let mut b = s.barycentrics(lo as f64 + 0.5, py);
-            // An orthographic triangle's depth is affine in x too: stepped along with the
-            // weights (one addition a sample instead of three multiply-adds), from the
-            // exact value at the span's start.
-            let mut z_affine = s.depth(b);
-            for (z_here, id) in zrow.iter_mut().zip(idrow.iter_mut()) {
-                let (here, z_step) = (b, z_affine);
-                b = [b[0] + s.step[0], b[1] + s.step[1], b[2] + s.step[2]];
-                z_affine += s.depth_step;
-                if here[0] < 0.0 || here[1] < 0.0 || here[2] < 0.0 {
-                    continue;
-                }
-                let z = if s.affine {
-                    z_step
-                } else {
-                    s.depth(s.perspective(here))
-                };
-                // NaN depth (degenerate input) never wins.
-                if z.is_nan() || z >= *z_here {
-                    continue;
-                }
-                *z_here = z;
-                *id = [mi, ti];
+            let b = s.barycentrics(lo as f64 + 0.5, py);
+            let id = [mi, ti];
+            if s.affine {
+                // An orthographic triangle's depth is affine in x too: stepped along with
+                // the weights (one addition a sample instead of three multiply-adds), from
+                // the exact value at the span's start.
+                depth_span(
+                    zrow,
+                    idrow,
+                    id,
+                    b,
+                    &s.step,
+                    s.depth(b),
+                    s.depth_step,
+                    |z, _, held| nearer(z, held),
+                );
+            } else if s.w_is_depth {
+                // A perspective triangle's inverse depth is affine in x: stepped too, and
+                // tested against the held depth by a multiplication (1 / q < z exactly
+                // when q z > 1, both positive in front of the camera), so that the one
+                // division a sample is only made where the sample wins.
+                let q = b[0] * s.inv_w[0] + b[1] * s.inv_w[1] + b[2] * s.inv_w[2];
+                depth_span(
+                    zrow,
+                    idrow,
+                    id,
+                    b,
+                    &s.step,
+                    q,
+                    s.inv_depth_step,
+                    |q, _, held| (q * held > 1.0).then(|| 1.0 / q),
+                );
+            } else {
+                depth_span(zrow, idrow, id, b, &s.step, 0.0, 0.0, |_, b, held| {
+                    nearer(s.depth(s.perspective(b)), held)
+                });
             }
         }
     }
@@ -1544,6 +1604,86 @@ mod tests {
             assert!(frame.depth_at(15, 30).abs() < 1e-9);
             assert_eq!(frame.depth_at(2, 2), f64::INFINITY);
         }
+    }
+
+    #[test]
+    fn a_perspective_depth_is_the_perspective_correct_depth_of_the_surface() {
+        // A tilted plane under the oblique perspective camera: every filled pixel's depth
+        // (from the stepped inverse depth) is the general path's depth at its centre.
+        let mut shape = plane([-12.0, 12.0], [-10.0, 10.0], 0.0, 3, 2);
+        for p in &mut shape.positions {
+            p.z = 0.6 * p.x - 0.4 * p.y;
+        }
+        let cam = &oblique_cameras()[1];
+        let frame = render(&[flat(&shape, WHITE)], cam, &exact(1)).unwrap();
+        let screen: Vec<[f64; 4]> = shape
+            .positions
+            .iter()
+            .map(|p| {
+                let q = cam.project(p);
+                [q.pixel.x, q.pixel.y, q.depth, q.depth]
+            })
+            .collect();
+        let mut filled = 0;
+        for row in 0..cam.height {
+            for col in 0..cam.width {
+                let got = frame.depth_at(col, row);
+                if got == f64::INFINITY {
+                    continue;
+                }
+                filled += 1;
+                let (px, py) = (f64::from(col) + 0.5, f64::from(row) + 0.5);
+                let want = shape
+                    .triangles
+                    .iter()
+                    .filter_map(|t| Setup::new(t.map(|i| screen[i as usize])))
+                    .map(|s| (s.barycentrics(px, py), s))
+                    .filter(|(b, _)| b.iter().all(|&w| w >= -1e-9))
+                    .map(|(b, s)| s.depth(s.perspective(b)))
+                    .fold(f64::INFINITY, f64::min);
+                assert!(
+                    (got - want).abs() < 1e-9 * want.abs().max(1.0),
+                    "pixel ({col}, {row}): depth {got}, the surface is at {want}"
+                );
+            }
+        }
+        assert!(filled > 300, "only {filled} pixels filled");
+    }
+
+    #[test]
+    fn under_perspective_the_near_surface_hides_the_far_one_whatever_the_order() {
+        // Two tilted planes a millimetre apart, the far one the smaller so that none of it
+        // lies outside the near one's silhouette: the inverse-depth test keeps the near.
+        let cam = &oblique_cameras()[1];
+        // +1 or -1: the side of z = 0 the camera sees the planes from.
+        let toward = -cam.view_direction().z.signum();
+        let tilted = |offset: f64, half: f64| {
+            let mut shape = plane([-half, half], [-half, half], 0.0, 4, 4);
+            for p in &mut shape.positions {
+                p.z = 0.3 * p.x + 0.2 * p.y + toward * offset;
+            }
+            shape
+        };
+        let (front, back) = (tilted(1.0, 12.0), tilted(0.0, 6.0));
+        let mut seen = Vec::new();
+        for order in [
+            [flat(&front, RED), flat(&back, BLUE)],
+            [flat(&back, BLUE), flat(&front, RED)],
+        ] {
+            let frame = render(&order, cam, &exact(1)).unwrap();
+            let mut red = 0;
+            for px in frame.color.pixels() {
+                assert_ne!(px.0, BLUE, "the far plane showed through");
+                red += usize::from(px.0 == RED);
+            }
+            seen.push((red, frame.depth));
+        }
+        assert!(
+            seen[0].0 > 300,
+            "only {} pixels of the near plane",
+            seen[0].0
+        );
+        assert_eq!(seen[0], seen[1]);
     }
 
     /// Width in pixels of the non-black run along row `row`.
