@@ -579,34 +579,31 @@ fn render_with(
                     [q.pixel.x * ssf, q.pixel.y * ssf, q.depth, w]
                 })
                 .collect();
-            let setups = mesh
-                .triangles
-                .iter()
-                .map(|t| {
-                    let v = t.map(|i| screen[i as usize]);
-                    if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
-                        return None;
-                    }
-                    if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
-                        return None;
-                    }
-                    // Culled before the rest of the set-up is made (half of a closed
-                    // mesh's triangles): the orientation is the sign of the area
-                    // `Setup::new` computes, and a degenerate triangle, culled or not,
-                    // has no set-up either way.
-                    let front_facing = edge(&v[0], &v[1], v[2][0], v[2][1]) < 0.0;
-                    let culled = match settings.culling {
-                        _ if closed && !front_facing => true,
-                        Culling::BackFaces => !front_facing,
-                        Culling::FrontFaces => front_facing,
-                        _ => false,
-                    };
-                    if culled {
-                        return None;
-                    }
-                    Setup::new(v)
-                })
-                .collect();
+            let mut setups = setup_buffer();
+            setups.extend(mesh.triangles.iter().map(|t| {
+                let v = t.map(|i| screen[i as usize]);
+                if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
+                    return None;
+                }
+                if perspective && v.iter().any(|s| s[2] < NEAR_MM) {
+                    return None;
+                }
+                // Culled before the rest of the set-up is made (half of a closed
+                // mesh's triangles): the orientation is the sign of the area
+                // `Setup::new` computes, and a degenerate triangle, culled or not,
+                // has no set-up either way.
+                let front_facing = edge(&v[0], &v[1], v[2][0], v[2][1]) < 0.0;
+                let culled = match settings.culling {
+                    _ if closed && !front_facing => true,
+                    Culling::BackFaces => !front_facing,
+                    Culling::FrontFaces => front_facing,
+                    _ => false,
+                };
+                if culled {
+                    return None;
+                }
+                Setup::new(v)
+            }));
             Prepared {
                 mesh,
                 normals: match mesh.shading {
@@ -721,10 +718,51 @@ fn render_with(
                 job.run(bin, color_out, depth_out, buffers);
             },
         );
+    // In reverse, so that the next render's first mesh takes back this one's buffer (the
+    // pool is a stack) and no buffer has to grow to another mesh's size.
+    for p in prepared.into_iter().rev() {
+        keep_setup_buffer(p.setups);
+    }
     let color = RgbImage::from_raw(width, height, color)
         .ok_or_else(|| Error::Setting(format!("render: cannot build a {width}x{height} image")))?;
     Ok(Frame { color, depth })
 }
+
+/// Set-up buffers a render on this thread held, kept for the next render's meshes.
+///
+/// Why: a set-up is about 300 bytes, so a mesh's set-ups run to megabytes; a fresh buffer
+/// per mesh and render is fresh memory from the system each time (malloc maps buffers
+/// this large), and its page faults were three quarters of a synthetic photo pair's (about
+/// 1 400 faults a pair, some 5% of its time). Per thread, so no locking; at most
+/// [`KEPT_SETUP_BUFFERS`] are kept, so the memory held is a render's worth.
+mod setup_pool {
+    use super::Setup;
+    use std::cell::RefCell;
+
+    /// Buffers kept per thread: a render's meshes (the synthetic head has eleven).
+    pub(super) const KEPT_SETUP_BUFFERS: usize = 16;
+
+    thread_local! {
+        static KEPT: RefCell<Vec<Vec<Option<Setup>>>> = const { RefCell::new(Vec::new()) };
+    }
+
+    /// An empty buffer, with the capacity of one an earlier render on this thread used.
+    pub(super) fn take() -> Vec<Option<Setup>> {
+        KEPT.with(|k| k.borrow_mut().pop()).unwrap_or_default()
+    }
+
+    /// Keeps `buffer` (emptied) for a later [`take`].
+    pub(super) fn keep(mut buffer: Vec<Option<Setup>>) {
+        buffer.clear();
+        KEPT.with(|k| {
+            let mut kept = k.borrow_mut();
+            if kept.len() < KEPT_SETUP_BUFFERS {
+                kept.push(buffer);
+            }
+        });
+    }
+}
+use setup_pool::{keep as keep_setup_buffer, take as setup_buffer};
 
 /// One band of output rows and what it needs.
 struct Band<'a> {
@@ -1718,6 +1756,37 @@ mod tests {
                 .zip(&fresh.depth)
                 .all(|(a, b)| a.to_bits() == b.to_bits()));
             assert_eq!(again.depth.len(), fresh.depth.len());
+        }
+    }
+
+    #[test]
+    fn renders_on_one_thread_do_not_see_each_others_set_ups() {
+        // The set-up buffers are kept per thread between renders: scenes of more, fewer and
+        // differently sized meshes in turn still render as they do alone.
+        let ball = uv_sphere(Vector3::new(0.0, 0.0, 0.0), 20.0, 12, 16);
+        let fine = uv_sphere(Vector3::new(4.0, -3.0, 10.0), 9.0, 30, 40);
+        let wall = plane([-30.0, 30.0], [-30.0, 30.0], -5.0, 2, 2);
+        let cam = Camera::front(70, 50, 1.0, PixelPoint::new(35.0, 25.0));
+        let scenes = [
+            vec![flat(&ball, RED), flat(&wall, BLUE)],
+            vec![flat(&fine, WHITE)],
+            vec![flat(&wall, BLUE), flat(&fine, RED), flat(&ball, WHITE)],
+        ];
+        let alone: Vec<Frame> = scenes
+            .iter()
+            .map(|scene| {
+                std::thread::scope(|t| {
+                    t.spawn(|| render(scene, &cam, &exact(1)).unwrap())
+                        .join()
+                        .unwrap()
+                })
+            })
+            .collect();
+        for round in 0..2 {
+            for (scene, want) in scenes.iter().zip(&alone).rev() {
+                let got = render(scene, &cam, &exact(1)).unwrap();
+                assert_eq!(&got, want, "round {round}");
+            }
         }
     }
 
