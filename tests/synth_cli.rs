@@ -62,64 +62,6 @@ fn a_subject_is_the_same_whatever_the_count_and_jpeg_output_works() {
 }
 
 #[test]
-fn both_png_filters_write_the_same_pixels_and_the_truth_records_which() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = |filter: Option<&str>, out: &str| {
-        let mut a = vec!["synth", "--count", "1", "--seed", "4", "--size", SIZE];
-        if let Some(f) = filter {
-            a.extend_from_slice(&["--png-filter", f]);
-        }
-        a.extend_from_slice(&["-o", out]);
-        let o = facefit(&a, dir.path());
-        assert_eq!(o.status.code(), Some(0), "stderr: {}", stderr(&o));
-        dir.path().join(out).join("s0000")
-    };
-    let (default, up, paeth) = (
-        run(None, "d"),
-        run(Some("up"), "u"),
-        run(Some("paeth"), "p"),
-    );
-    for f in ["front.png", "side.png", "truth.json"] {
-        let a = std::fs::read(default.join(f)).unwrap();
-        assert!(
-            a == std::fs::read(up.join(f)).unwrap(),
-            "{f}: up is the default"
-        );
-    }
-    for f in ["front.png", "side.png"] {
-        let (a, b) = (
-            std::fs::read(up.join(f)).unwrap(),
-            std::fs::read(paeth.join(f)).unwrap(),
-        );
-        assert!(a != b, "{f}: the filter changes the file");
-        let decode = |bytes: &[u8]| image::load_from_memory(bytes).unwrap().to_rgb8();
-        assert!(decode(&a) == decode(&b), "{f}: the pixels differ");
-    }
-    for (folder, name) in [(&up, "up"), (&paeth, "paeth")] {
-        let truth = LandmarkFile::load(&folder.join("truth.json")).unwrap();
-        // The truth's photo hashes are of these files.
-        truth.check_images(folder).unwrap();
-        assert_eq!(truth.extra()["synth"]["png_filter"], name);
-    }
-    let o = facefit(
-        &[
-            "synth",
-            "--count",
-            "1",
-            "--seed",
-            "4",
-            "--png-filter",
-            "best",
-            "-o",
-            "x",
-        ],
-        dir.path(),
-    );
-    assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("best"), "{}", stderr(&o));
-}
-
-#[test]
 fn one_index_makes_that_subject_of_the_set_under_the_given_id() {
     let dir = tempfile::tempdir().unwrap();
     let run = |args: &[&str]| {

@@ -3,8 +3,8 @@
 use crate::error::{Error, Result};
 use crate::expression::ExpressionSet;
 use crate::synth::{
-    contact_sheet, thumbnails, write_set, write_subject, PhotoFormat, PngFilter, Preset,
-    SynthConfig, Synthesiser, CONTACT_SHEET_FILE,
+    contact_sheet, thumbnails, write_set, write_subject, PhotoFormat, Preset, SynthConfig,
+    Synthesiser, CONTACT_SHEET_FILE,
 };
 use clap::{ArgGroup, Args, ValueEnum};
 use std::path::PathBuf;
@@ -26,15 +26,6 @@ pub enum FormatArg {
     Png,
     /// JPEG.
     Jpg,
-}
-
-/// The PNG row filters as command-line values.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PngFilterArg {
-    /// The fastest to write (the default).
-    Up,
-    /// About 13% smaller files, written in about 60% more time.
-    Paeth,
 }
 
 /// Flags of `facefit synth`.
@@ -69,9 +60,6 @@ pub struct SynthArgs {
     /// Photo format.
     #[arg(long, value_enum, default_value_t = FormatArg::Png)]
     format: FormatArg,
-    /// PNG row filter: the files' size against the time to write them (the same pixels).
-    #[arg(long, value_enum, default_value_t = PngFilterArg::Up)]
-    png_filter: PngFilterArg,
     /// Also write DIR/contact-sheet.png: every subject's front and side with the truth
     /// points dotted, for checking the set by eye.
     #[arg(long)]
@@ -175,10 +163,6 @@ impl SynthArgs {
             format: match self.format {
                 FormatArg::Png => PhotoFormat::Png,
                 FormatArg::Jpg => PhotoFormat::Jpg,
-            },
-            png_filter: match self.png_filter {
-                PngFilterArg::Up => PngFilter::Up,
-                PngFilterArg::Paeth => PngFilter::Paeth,
             },
             ..SynthConfig::preset(preset)
         };
