@@ -733,7 +733,7 @@ fn render_with(
 /// Why: a set-up is about 300 bytes, so a mesh's set-ups run to megabytes; a fresh buffer
 /// per mesh and render is fresh memory from the system each time (malloc maps buffers
 /// this large), and its page faults were three quarters of a synthetic photo pair's (about
-/// 1 400 faults a pair, some 5% of its time). Per thread, so no locking; at most
+/// 1 500 faults a pair, some 5% of its time). Per thread, so no locking; at most
 /// [`KEPT_SETUP_BUFFERS`] are kept, so the memory held is a render's worth.
 mod setup_pool {
     use super::Setup;
