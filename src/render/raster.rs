@@ -579,7 +579,7 @@ fn render_with(
                     [q.pixel.x * ssf, q.pixel.y * ssf, q.depth, w]
                 })
                 .collect();
-            let mut setups = setup_buffer();
+            let mut setups = setup_pool::take();
             setups.extend(mesh.triangles.iter().map(|t| {
                 let v = t.map(|i| screen[i as usize]);
                 if v.iter().any(|s| !s.iter().all(|c| c.is_finite())) {
@@ -721,7 +721,7 @@ fn render_with(
     // In reverse, so that the next render's first mesh takes back this one's buffer (the
     // pool is a stack) and no buffer has to grow to another mesh's size.
     for p in prepared.into_iter().rev() {
-        keep_setup_buffer(p.setups);
+        setup_pool::keep(p.setups);
     }
     let color = RgbImage::from_raw(width, height, color)
         .ok_or_else(|| Error::Setting(format!("render: cannot build a {width}x{height} image")))?;
@@ -739,7 +739,7 @@ mod setup_pool {
     use super::Setup;
     use std::cell::RefCell;
 
-    /// Buffers kept per thread: a render's meshes (the synthetic head has eleven).
+    /// Buffers kept per thread: a render's meshes (the synthetic head has nine).
     pub(super) const KEPT_SETUP_BUFFERS: usize = 16;
 
     thread_local! {
@@ -762,7 +762,6 @@ mod setup_pool {
         });
     }
 }
-use setup_pool::{keep as keep_setup_buffer, take as setup_buffer};
 
 /// One band of output rows and what it needs.
 struct Band<'a> {
