@@ -5,6 +5,8 @@
 //!
 //! `REGENERATE=1` also writes the README's screenshot, `docs/review.png`.
 
+// The review tests' shared set-up, a module of each test that uses it (not a test of its own).
+#[path = "common/review.rs"]
 mod review_common;
 
 use facefit::geometry::View;

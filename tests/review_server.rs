@@ -2,6 +2,8 @@
 //! Origin, paths), saving (manual, atomic, backup, stale saves refused), the live refit,
 //! the queue's order, and the command's URL and Ctrl-C.
 
+// The review tests' shared set-up, a module of each test that uses it (not a test of its own).
+#[path = "common/review.rs"]
 mod review_common;
 
 use facefit::geometry::{PixelPoint, View};
