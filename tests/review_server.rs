@@ -9,10 +9,12 @@ mod review_common;
 use facefit::geometry::{PixelPoint, View};
 use facefit::landmarks::file::{Observation, Source};
 use facefit::landmarks::scheme::LandmarkId;
+use facefit::review::http::{IDLE_TIMEOUT, QUEUE, WORKERS};
 use facefit::review::store::{backup_path, etag_of};
 use review_common::*;
 use serde_json::json;
-use std::io::BufRead;
+use std::io::{BufRead, Read};
+use std::net::TcpStream;
 use std::time::{Duration, Instant};
 
 fn nasion() -> LandmarkId {
@@ -322,6 +324,68 @@ fn accepting_a_subject_is_saved_in_its_landmark_file() {
     assert_eq!(a.json()["accepted"], true);
     assert_eq!(load(&s.landmarks).extra()["review"]["accepted"], true);
     server.stop();
+}
+
+/// Opens `n` connections that send nothing.
+fn idle_connections(port: u16, n: usize) -> Vec<TcpStream> {
+    (0..n)
+        .map(|_| TcpStream::connect(("127.0.0.1", port)).unwrap())
+        .collect()
+}
+
+/// How many of `conns` have been answered 503 within `within`, reading what each has sent.
+fn refused_within(conns: &[TcpStream], want: usize, within: Duration) -> usize {
+    let mut got: Vec<Vec<u8>> = vec![Vec::new(); conns.len()];
+    let start = Instant::now();
+    loop {
+        for (mut c, bytes) in conns.iter().zip(&mut got) {
+            c.set_read_timeout(Some(Duration::from_millis(5))).unwrap();
+            let mut buf = [0u8; 512];
+            if let Ok(n) = c.read(&mut buf) {
+                bytes.extend_from_slice(&buf[..n]);
+            }
+        }
+        let refused = got
+            .iter()
+            .filter(|b| b.starts_with(b"HTTP/1.1 503 Service Unavailable\r\n"))
+            .count();
+        if refused >= want || start.elapsed() > within {
+            return refused;
+        }
+    }
+}
+
+#[test]
+fn a_flood_of_idle_connections_is_refused_at_once_and_neither_blocks_serving_nor_stopping() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    // The first refit done, so that stopping below waits for no fit.
+    state_after_generation(port, 0, 0);
+    let extra = 4;
+    let flood = idle_connections(port, WORKERS + QUEUE + extra);
+
+    // The workers and the queue hold at most WORKERS + QUEUE; the rest are answered now,
+    // long before an idle connection times out.
+    let refused = refused_within(&flood, extra, IDLE_TIMEOUT / 2);
+    assert!(refused >= extra, "{refused} of {} refused", flood.len());
+
+    // Once the idle clients go, a normal request is served.
+    drop(flood);
+    let page = get(port, "/");
+    assert_eq!(page.status, 200, "{}", page.text());
+
+    // Stopping shuts idle connections down instead of waiting for them to time out.
+    let flood = idle_connections(port, WORKERS + QUEUE + extra);
+    refused_within(&flood, extra, IDLE_TIMEOUT / 2);
+    let start = Instant::now();
+    server.stop();
+    assert!(
+        start.elapsed() < IDLE_TIMEOUT,
+        "stopping took {:?}",
+        start.elapsed()
+    );
+    assert!(TcpStream::connect(("127.0.0.1", port)).is_err());
 }
 
 #[test]

@@ -1,18 +1,18 @@
-//! A minimal HTTP/1.1 server for the review page: one thread per connection, one request
-//! per connection (`Connection: close`), bodies only with `Content-Length`.
+//! A minimal HTTP/1.1 server for the review page: a blocking accept feeds a few worker
+//! threads through a bounded queue, one request per connection (`Connection: close`),
+//! bodies only with `Content-Length`.
 //!
-//! Why not a server crate: tiny_http 0.12 (tried first) hands each connection to a thread
-//! pool whose wake-up can be lost when two connections arrive together; a browser opens
-//! several kept-alive connections at once, and the one left queued was never served, so
-//! renders hung until the browser gave up. The review server needs very little of HTTP,
-//! and serving one request per connection on localhost costs nothing measurable, so a few
-//! lines of std::net do it with no such failure mode. Everything read from the socket is
-//! bounded: header size, body size and the time a client may take.
+//! Why not a server crate: tiny_http 0.12 lost the wake-up of its pool when a browser's
+//! connections arrived together, and renders hung; the page needs very little of HTTP, so
+//! std::net and a std channel (which cannot lose a wake-up) do it. Everything is bounded:
+//! header and body size, the time a client may take, the threads and the queue (a
+//! connection beyond them is answered 503 at once), so no client can exhaust the server.
 
 use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{Ipv4Addr, SocketAddr, TcpListener, TcpStream};
+use std::net::{Ipv4Addr, Shutdown, SocketAddr, TcpListener, TcpStream};
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
+use std::sync::mpsc::{self, Receiver, SyncSender, TrySendError};
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
@@ -21,12 +21,27 @@ const MAX_HEAD_BYTES: usize = 16 * 1024;
 /// Largest request body accepted: an edit is a few hundred bytes; 64 KiB leaves room for
 /// anything legitimate and stops a runaway upload.
 pub const MAX_BODY_BYTES: usize = 64 * 1024;
-/// How long a client may take to send its request or read the answer; a local browser
-/// needs milliseconds, this only frees the thread of a stuck client.
-const CLIENT_TIMEOUT: Duration = Duration::from_secs(15);
-/// How long the accept loop sleeps when no connection is waiting: short enough that a page
-/// load does not feel it, long enough to cost nothing while idle.
-const ACCEPT_POLL: Duration = Duration::from_millis(5);
+/// Connections served at once: a browser opens about six to one host, eight leave room
+/// for a second tab, and a flood of connections cannot start a thread each.
+pub const WORKERS: usize = 8;
+/// Accepted connections waiting for a free worker; a connection beyond the workers and
+/// this queue is answered 503 at once instead of waiting unseen.
+pub const QUEUE: usize = 16;
+/// How long a client may stay silent while sending its request: a local browser needs
+/// milliseconds, this frees the worker held by an idle or stuck connection.
+pub const IDLE_TIMEOUT: Duration = Duration::from_secs(5);
+/// How long a client may take to read the answer (a render is a few hundred KiB).
+const WRITE_TIMEOUT: Duration = Duration::from_secs(15);
+/// How long the accept thread may spend writing a 503: it is under 200 bytes, so it fits
+/// the socket's buffer; the bound only keeps the accept thread from ever stalling on it.
+const REFUSAL_TIMEOUT: Duration = Duration::from_millis(100);
+/// The first pause after a failed accept (e.g. out of file descriptors): it doubles on
+/// every failure in a row up to [`ACCEPT_BACKOFF_MAX`], so a lasting failure costs nothing.
+const ACCEPT_BACKOFF_FIRST: Duration = Duration::from_millis(5);
+/// The longest pause between failed accepts: also the longest a stop waits for them.
+const ACCEPT_BACKOFF_MAX: Duration = Duration::from_millis(500);
+/// How long the stop path waits for its wake-up connection to the listener.
+const WAKE_TIMEOUT: Duration = Duration::from_secs(1);
 
 /// One request as received.
 #[derive(Clone, Debug, Default)]
@@ -77,6 +92,7 @@ fn reason(status: u16) -> &'static str {
         428 => "Precondition Required",
         431 => "Request Header Fields Too Large",
         500 => "Internal Server Error",
+        503 => "Service Unavailable",
         _ => "",
     }
 }
@@ -160,61 +176,177 @@ fn write_response(mut stream: &TcpStream, r: &Response) -> std::io::Result<()> {
     stream.flush()
 }
 
-fn serve_connection(stream: TcpStream, handler: &(dyn Fn(&Request) -> Response + Sync)) {
+fn serve_connection(stream: &TcpStream, handler: &(dyn Fn(&Request) -> Response + Sync)) {
     // A client that cannot be configured or answered has gone; nothing to report to it.
-    let _ = stream.set_nonblocking(false);
-    let _ = stream.set_read_timeout(Some(CLIENT_TIMEOUT));
-    let _ = stream.set_write_timeout(Some(CLIENT_TIMEOUT));
-    let response = match read_request(&stream) {
+    let _ = stream.set_read_timeout(Some(IDLE_TIMEOUT));
+    let _ = stream.set_write_timeout(Some(WRITE_TIMEOUT));
+    let response = match read_request(stream) {
         Ok(request) => handler(&request),
-        Err((status, message)) => Response {
-            status,
-            headers: vec![("Content-Type".into(), "text/plain; charset=utf-8".into())],
-            body: message.into_bytes(),
-        },
+        Err((status, message)) => plain(status, message),
     };
-    let _ = write_response(&stream, &response);
-    let _ = stream.shutdown(std::net::Shutdown::Both);
+    let _ = write_response(stream, &response);
+    let _ = stream.shutdown(Shutdown::Both);
 }
 
-/// A listening socket on 127.0.0.1 and its accept thread.
+/// An answer of the server itself (not of the handler), as plain text.
+fn plain(status: u16, message: String) -> Response {
+    Response {
+        status,
+        headers: vec![("Content-Type".into(), "text/plain; charset=utf-8".into())],
+        body: message.into_bytes(),
+    }
+}
+
+/// Answers a connection that neither a worker nor the queue can take: 503, retry soon.
+fn refuse(stream: &TcpStream) {
+    let mut busy = plain(503, "busy: too many connections; retry".into());
+    busy.headers.push(("Retry-After".into(), "1".into()));
+    // As in `serve_connection`: a client that cannot be answered has gone.
+    let _ = stream.set_write_timeout(Some(REFUSAL_TIMEOUT));
+    let _ = write_response(stream, &busy);
+    let _ = stream.shutdown(Shutdown::Both);
+}
+
+/// Locks a mutex, recovering the data when another thread panicked while holding it (a
+/// queue end or a list of sockets, consistent between statements).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// The connection each worker is serving, so that stopping can shut them down rather than
+/// wait for idle clients to time out.
+struct Serving(Mutex<Vec<Option<TcpStream>>>);
+
+impl Serving {
+    /// Records that worker `slot` serves `stream`; false when the server is stopping (the
+    /// connection is then dropped unserved). Checked after recording, under the same order
+    /// as [`Serving::shut_all`], so a connection is either seen there or not served.
+    fn enter(&self, slot: usize, stream: &TcpStream, stop: &AtomicBool) -> bool {
+        lock(&self.0)[slot] = stream.try_clone().ok();
+        !stop.load(Ordering::SeqCst)
+    }
+
+    /// Worker `slot` is done with its connection.
+    fn leave(&self, slot: usize) {
+        lock(&self.0)[slot] = None;
+    }
+
+    /// Shuts down every connection being served: blocked reads and writes return at once.
+    fn shut_all(&self) {
+        for s in lock(&self.0).iter().flatten() {
+            let _ = s.shutdown(Shutdown::Both);
+        }
+    }
+}
+
+/// One worker: serves queued connections until the queue's sender is gone.
+fn work(
+    slot: usize,
+    queue: &Mutex<Receiver<TcpStream>>,
+    serving: &Serving,
+    stop: &AtomicBool,
+    handler: &(dyn Fn(&Request) -> Response + Sync),
+) {
+    loop {
+        // The lock is released before serving: only the wait for a connection is shared.
+        let next = lock(queue).recv();
+        let Ok(stream) = next else {
+            return;
+        };
+        if serving.enter(slot, &stream, stop) {
+            // A handler that panics loses its connection, not the worker: the pool keeps
+            // its size. The panic has been reported on stderr by the panic hook.
+            let _ = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                serve_connection(&stream, handler)
+            }));
+        }
+        serving.leave(slot);
+    }
+}
+
+/// Accepts connections until `stop` is set, handing each to the workers or refusing it.
+/// A failed accept pauses, doubling the pause while failures last, and is logged once
+/// per run of failures.
+fn accept_loop(listener: &TcpListener, queue: &SyncSender<TcpStream>, stop: &AtomicBool) {
+    let mut backoff: Option<Duration> = None;
+    while !stop.load(Ordering::SeqCst) {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                backoff = None;
+                if stop.load(Ordering::SeqCst) {
+                    break;
+                }
+                match queue.try_send(stream) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full(stream)) => refuse(&stream),
+                    Err(TrySendError::Disconnected(_)) => break,
+                }
+            }
+            Err(e) => {
+                let pause = match backoff {
+                    None => {
+                        eprintln!("facefit review: accept failed: {e} (retrying)");
+                        ACCEPT_BACKOFF_FIRST
+                    }
+                    Some(p) => (p * 2).min(ACCEPT_BACKOFF_MAX),
+                };
+                backoff = Some(pause);
+                std::thread::sleep(pause);
+            }
+        }
+    }
+}
+
+/// A listening socket on 127.0.0.1, its accept thread and its workers.
 pub struct Listener {
     port: u16,
-    thread: JoinHandle<()>,
+    stop: Arc<AtomicBool>,
+    accept: JoinHandle<()>,
+    workers: Vec<JoinHandle<()>>,
+    serving: Arc<Serving>,
 }
 
 impl Listener {
     /// Binds 127.0.0.1:`port` (0: a free port) and answers every request with `handler`
-    /// on a thread of its own, until `stop` is set.
+    /// on one of [`WORKERS`] threads, until `stop` is set and [`Listener::join`] called.
     ///
     /// # Errors
-    /// The system's error when the port cannot be bound.
+    /// The system's error when the port cannot be bound or a thread cannot be started.
     pub fn start<H>(port: u16, stop: Arc<AtomicBool>, handler: H) -> std::io::Result<Listener>
     where
         H: Fn(&Request) -> Response + Send + Sync + 'static,
     {
         let listener = TcpListener::bind(SocketAddr::from((Ipv4Addr::LOCALHOST, port)))?;
-        listener.set_nonblocking(true)?;
         let port = listener.local_addr()?.port();
         let handler = Arc::new(handler);
-        let thread = std::thread::spawn(move || {
-            while !stop.load(Ordering::SeqCst) {
-                match listener.accept() {
-                    Ok((stream, _)) => {
-                        let h = Arc::clone(&handler);
-                        std::thread::spawn(move || serve_connection(stream, &*h));
-                    }
-                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
-                        std::thread::sleep(ACCEPT_POLL)
-                    }
-                    Err(e) => {
-                        eprintln!("facefit review: accept failed: {e}");
-                        std::thread::sleep(ACCEPT_POLL);
-                    }
-                }
-            }
-        });
-        Ok(Listener { port, thread })
+        let (tx, rx) = mpsc::sync_channel::<TcpStream>(QUEUE);
+        let rx = Arc::new(Mutex::new(rx));
+        let serving = Arc::new(Serving(Mutex::new(
+            std::iter::repeat_with(|| None).take(WORKERS).collect(),
+        )));
+        let mut workers = Vec::with_capacity(WORKERS);
+        for slot in 0..WORKERS {
+            let (rx, serving, stop) = (Arc::clone(&rx), Arc::clone(&serving), Arc::clone(&stop));
+            let handler = Arc::clone(&handler);
+            workers.push(
+                std::thread::Builder::new()
+                    .name(format!("review-http-{slot}"))
+                    .spawn(move || work(slot, &rx, &serving, &stop, &*handler))?,
+            );
+        }
+        let accept = {
+            let stop = Arc::clone(&stop);
+            std::thread::Builder::new()
+                .name("review-accept".into())
+                .spawn(move || accept_loop(&listener, &tx, &stop))?
+        };
+        Ok(Listener {
+            port,
+            stop,
+            accept,
+            workers,
+            serving,
+        })
     }
 
     /// The bound port.
@@ -222,10 +354,23 @@ impl Listener {
         self.port
     }
 
-    /// Waits for the accept loop to end (after the stop flag is set).
+    /// Stops serving and waits for the threads: sets the stop flag (if the caller has not),
+    /// wakes the blocking accept with one connection of its own, shuts down the
+    /// connections being served and drops the queued ones unserved.
     pub fn join(self) {
-        // A panicked accept thread has nothing left to clean up.
-        let _ = self.thread.join();
+        self.stop.store(true, Ordering::SeqCst);
+        // When the wake-up cannot connect, the accept loop is failing and sees the flag
+        // after its pause.
+        let _ = TcpStream::connect_timeout(
+            &SocketAddr::from((Ipv4Addr::LOCALHOST, self.port)),
+            WAKE_TIMEOUT,
+        );
+        // A panicked thread has nothing left to clean up.
+        let _ = self.accept.join();
+        self.serving.shut_all();
+        for w in self.workers {
+            let _ = w.join();
+        }
     }
 }
 

@@ -8,10 +8,10 @@
 //! Why a local web page rather than a desktop GUI: the browser already gives zoom, pan,
 //! dragging and keyboard handling on every platform, and the whole user interface is four
 //! plain files in `templates/review/` (HTML, CSS, JS, an SVG icon) compiled into the
-//! binary, with nothing downloaded at run time. The server ([`http`]) is a few lines of std::net, one thread per connection:
-//! an operator is one person and requests are small; saves are serialised by one lock so
-//! each is a simple read-check-write, and the slow part, refitting, runs on its own worker
-//! thread ([`live`]).
+//! binary, with nothing downloaded at run time. The server ([`http`]) is plain std::net
+//! with a few worker threads: an operator is one person and requests are small; saves are
+//! serialised by one lock so each is a simple read-check-write, and the slow part,
+//! refitting, runs on its own worker thread ([`live`]).
 //!
 //! Safety ([`security`]): the socket is bound to 127.0.0.1 only, every request needs the
 //! random token printed in the URL, foreign `Host` and `Origin` headers are refused, and
