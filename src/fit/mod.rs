@@ -1,5 +1,5 @@
 //! The shared fitter: landmarks in two photos to a customized, animation-ready model
-//! (`spec/method.md` steps 1 to 6; the texture is [`crate::texture`]).
+//! (`docs/method.md` steps 1 to 6; the texture is [`crate::texture`]).
 //!
 //! Detection and an operator both produce landmark observations; this one fitter turns
 //! either into the model, so a correction on the review page and a batch run give the same
@@ -11,6 +11,7 @@
 //! from the eye landmarks.
 
 pub mod displacement;
+mod lift;
 pub mod projection;
 pub mod warp;
 
@@ -19,6 +20,7 @@ use crate::geometry::{Facing, ModelPoint, PixelPoint, Side, View};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::{Eye, FaceModel};
 use displacement::{solve_point, Feature, LmConfig, Termination};
+use lift::{lift_features, Lifted};
 use nalgebra::Vector3;
 use projection::ViewProjection;
 use rayon::prelude::*;
@@ -113,10 +115,8 @@ pub struct FitConfig {
     /// What to do with a lateral point no photo shows.
     pub missing_side: MissingSide,
     /// How non-feature vertices and muscle ends are placed. Default:
-    /// [`VertexFit::SmoothField`], which on the known-deformation test is twice as accurate
-    /// as the paper's vector displacement (0.43 vs 0.81 mm vertex RMSE, 0.78 vs 2.24 mm
-    /// worst muscle end; README, results) and meets the core issue's targets; the paper's
-    /// method stays one setting away.
+    /// [`VertexFit::SmoothField`], about twice as accurate as the paper's vector
+    /// displacement on the known-deformation test; the paper's method is one setting away.
     pub vertex_fit: VertexFit,
     /// Accepted range of the ratio between the depth extent the side photo gives the face
     /// (nose tip to jaw) and the generic model's. Faces differ in depth by well under a
@@ -305,60 +305,7 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
     let scaled = scale_model_y(generic, y_scale);
 
     // Step 2: projections.
-    let mut projections = BTreeMap::new();
-    let mut reference_rms = BTreeMap::new();
-    for view in View::ALL {
-        let Some(obs) = input.view(view) else {
-            continue;
-        };
-        let ids = match view {
-            View::Front => &cfg.front_references,
-            View::Side => &cfg.side_references,
-        };
-        let reference = |id: &LandmarkId| {
-            obs.points
-                .get(id)
-                .map(|px| (scaled.landmark_position(*id), *px))
-        };
-        let mut refs: Vec<(ModelPoint, PixelPoint)> = ids.iter().filter_map(reference).collect();
-        if refs.len() < MIN_REFERENCES {
-            // Hair over the forehead can hide the glabella and nasion of a profile: the
-            // other midline points the photo shows stand in for them. They vary more
-            // between faces than the configured references, hence the warning.
-            let missing: Vec<String> = ids
-                .iter()
-                .filter(|id| !obs.points.contains_key(id))
-                .map(|id| id.to_string())
-                .collect();
-            let extra: Vec<LandmarkId> = LandmarkId::all()
-                .filter(|id| id.side().is_none() && !ids.contains(id))
-                .filter(|id| obs.points.contains_key(id))
-                .collect();
-            if refs.len() + extra.len() < MIN_REFERENCES {
-                return Err(Error::Fit(format!(
-                    "{view} photo: missing required reference points {}",
-                    missing.join(", ")
-                )));
-            }
-            refs.extend(extra.iter().filter_map(reference));
-            warnings.push(format!(
-                "{view} photo: reference points {} not seen; the projection also rests on {}",
-                missing.join(", "),
-                extra
-                    .iter()
-                    .map(|id| id.to_string())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ));
-        }
-        let facing = match view {
-            View::Front => Facing::Left,
-            View::Side => obs.facing,
-        };
-        let p = ViewProjection::recover(view, facing, &refs)?;
-        reference_rms.insert(view, p.rms_residual(&refs));
-        projections.insert(view, p);
-    }
+    let (projections, reference_rms) = recover_projections(&scaled, input, cfg, &mut warnings)?;
     timings.insert("projection".to_string(), elapsed_ms(start));
 
     // Step 3: feature points in 3D.
@@ -370,89 +317,24 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
     .max(f64::EPSILON);
     let view_disagreement = check_views_agree(input, &projections, face_height, cfg)?;
     check_depth_proportions(&scaled, input, &lifted, cfg)?;
-    let features: Vec<(LandmarkId, Feature)> = lifted
-        .iter()
-        .filter(|(_, (origin, _))| *origin != FeatureOrigin::Fitted)
-        .map(|(id, (_, p))| {
-            (
-                *id,
-                Feature {
-                    generic: scaled.landmark_position(*id).0,
-                    fitted: *p,
-                },
-            )
-        })
-        .collect();
-    if features.len() < 4 {
-        return Err(Error::Fit(format!(
-            "only {} landmarks could be placed in 3D; at least 4 are needed",
-            features.len()
-        )));
-    }
+    let features = placed_features(&scaled, &lifted)?;
     timings.insert("features".to_string(), elapsed_ms(t));
 
     // Step 4: every other vertex.
     let t = Instant::now();
     let (from, to): (Vec<_>, Vec<_>) = features.iter().map(|(_, f)| (f.generic, f.fitted)).unzip();
     let field = DisplacementField::new(&from, &to)?;
-    let feature_list: Vec<Feature> = features.iter().map(|(_, f)| *f).collect();
-    let mut fixed: BTreeMap<usize, Vector3<f64>> = BTreeMap::new();
-    for (id, f) in &features {
-        fixed.insert(scaled.landmark_vertex(*id), f.fitted);
-    }
     let generic_positions = scaled.positions();
-    let solved: Vec<Option<displacement::Solved>> = generic_positions
-        .par_iter()
-        .enumerate()
-        .map(|(i, p0)| {
-            if fixed.contains_key(&i) {
-                None
-            } else {
-                Some(place_point(p0, &field, &feature_list, cfg))
-            }
-        })
-        .collect();
-    let positions: Vec<Vector3<f64>> = solved
-        .iter()
-        .enumerate()
-        .map(|(i, s)| match s {
-            Some(s) => s.position,
-            None => fixed[&i],
-        })
-        .collect();
-    let vertex_stats = SolveStats::from(&solved.iter().flatten().copied().collect::<Vec<_>>());
+    let (positions, vertex_stats) =
+        fit_vertices(&scaled, &generic_positions, &features, &field, cfg);
     timings.insert("vertices".to_string(), elapsed_ms(t));
 
     // Step 5: muscles against the fitted facemask (eq. 9).
     let t = Instant::now();
-    let mask: Vec<Feature> = generic_positions
-        .iter()
-        .zip(&positions)
-        .map(|(g, f)| Feature {
-            generic: *g,
-            fitted: *f,
-        })
-        .collect();
-    let ends: Vec<Vector3<f64>> = scaled
-        .muscles
-        .iter()
-        .flat_map(|m| [m.head.0, m.tail.0])
-        .collect();
-    let muscle_solved: Vec<displacement::Solved> = ends
-        .par_iter()
-        .map(|p0| place_point(p0, &field, &mask, cfg))
-        .collect();
+    let muscle_solved = fit_muscle_ends(&scaled, &generic_positions, &positions, &field, cfg);
     timings.insert("muscles".to_string(), elapsed_ms(t));
 
-    let mut model = scaled.clone();
-    for (v, p) in model.vertices.iter_mut().zip(&positions) {
-        *v = ModelPoint(*p);
-    }
-    for (m, pair) in model.muscles.iter_mut().zip(muscle_solved.chunks(2)) {
-        m.head = ModelPoint(pair[0].position);
-        m.tail = ModelPoint(pair[1].position);
-    }
-    model.sync_landmark_positions();
+    let mut model = fitted_model(&scaled, &positions, &muscle_solved);
 
     // Step 6: eyes.
     model.eyes = fit_eyes(&scaled, &model);
@@ -473,6 +355,204 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             warnings,
         },
     })
+}
+
+/// Step 2: each photo's projection, recovered from its reference points on the scaled
+/// model, and the reprojection RMS of those points.
+///
+/// # Errors
+/// [`Error::Fit`] when a photo shows too few reference points; errors of the recovery.
+fn recover_projections(
+    scaled: &FaceModel,
+    input: &FitInput,
+    cfg: &FitConfig,
+    warnings: &mut Vec<String>,
+) -> Result<(BTreeMap<View, ViewProjection>, BTreeMap<View, f64>)> {
+    let mut projections = BTreeMap::new();
+    let mut reference_rms = BTreeMap::new();
+    for view in View::ALL {
+        let Some(obs) = input.view(view) else {
+            continue;
+        };
+        let ids = match view {
+            View::Front => &cfg.front_references,
+            View::Side => &cfg.side_references,
+        };
+        let refs = view_references(scaled, view, obs, ids, warnings)?;
+        let facing = match view {
+            View::Front => Facing::Left,
+            View::Side => obs.facing,
+        };
+        let p = ViewProjection::recover(view, facing, &refs)?;
+        reference_rms.insert(view, p.rms_residual(&refs));
+        projections.insert(view, p);
+    }
+    Ok((projections, reference_rms))
+}
+
+/// The reference pairs (scaled model point, pixel) of one photo: its configured
+/// references, or, when it shows fewer than [`MIN_REFERENCES`] of them, those plus every
+/// other midline point it shows (with a warning).
+///
+/// # Errors
+/// [`Error::Fit`] when even the stand-ins do not make [`MIN_REFERENCES`].
+fn view_references(
+    scaled: &FaceModel,
+    view: View,
+    obs: &ViewObservations,
+    ids: &[LandmarkId],
+    warnings: &mut Vec<String>,
+) -> Result<Vec<(ModelPoint, PixelPoint)>> {
+    let reference = |id: &LandmarkId| {
+        obs.points
+            .get(id)
+            .map(|px| (scaled.landmark_position(*id), *px))
+    };
+    let mut refs: Vec<(ModelPoint, PixelPoint)> = ids.iter().filter_map(reference).collect();
+    if refs.len() < MIN_REFERENCES {
+        // Hair over the forehead can hide the glabella and nasion of a profile: the
+        // other midline points the photo shows stand in for them. They vary more
+        // between faces than the configured references, hence the warning.
+        let missing: Vec<String> = ids
+            .iter()
+            .filter(|id| !obs.points.contains_key(id))
+            .map(|id| id.to_string())
+            .collect();
+        let extra: Vec<LandmarkId> = LandmarkId::all()
+            .filter(|id| id.side().is_none() && !ids.contains(id))
+            .filter(|id| obs.points.contains_key(id))
+            .collect();
+        if refs.len() + extra.len() < MIN_REFERENCES {
+            return Err(Error::Fit(format!(
+                "{view} photo: missing required reference points {}",
+                missing.join(", ")
+            )));
+        }
+        refs.extend(extra.iter().filter_map(reference));
+        warnings.push(format!(
+            "{view} photo: reference points {} not seen; the projection also rests on {}",
+            missing.join(", "),
+            extra
+                .iter()
+                .map(|id| id.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    }
+    Ok(refs)
+}
+
+/// Fewest features the displacement field and the solves need.
+const MIN_FEATURES: usize = 4;
+
+/// The lifted landmarks that are features (every one but those left to the fit), each
+/// with its scaled-model position.
+///
+/// # Errors
+/// [`Error::Fit`] when fewer than [`MIN_FEATURES`] are placed.
+fn placed_features(scaled: &FaceModel, lifted: &Lifted) -> Result<Vec<(LandmarkId, Feature)>> {
+    let features: Vec<(LandmarkId, Feature)> = lifted
+        .iter()
+        .filter(|(_, (origin, _))| *origin != FeatureOrigin::Fitted)
+        .map(|(id, (_, p))| {
+            (
+                *id,
+                Feature {
+                    generic: scaled.landmark_position(*id).0,
+                    fitted: *p,
+                },
+            )
+        })
+        .collect();
+    if features.len() < MIN_FEATURES {
+        return Err(Error::Fit(format!(
+            "only {} landmarks could be placed in 3D; at least {MIN_FEATURES} are needed",
+            features.len()
+        )));
+    }
+    Ok(features)
+}
+
+/// Step 4: every vertex's fitted position (features' vertices keep their lifted point;
+/// the rest by [`place_point`], in parallel) and the solves' statistics.
+fn fit_vertices(
+    scaled: &FaceModel,
+    generic_positions: &[Vector3<f64>],
+    features: &[(LandmarkId, Feature)],
+    field: &DisplacementField,
+    cfg: &FitConfig,
+) -> (Vec<Vector3<f64>>, SolveStats) {
+    let feature_list: Vec<Feature> = features.iter().map(|(_, f)| *f).collect();
+    let mut fixed: BTreeMap<usize, Vector3<f64>> = BTreeMap::new();
+    for (id, f) in features {
+        fixed.insert(scaled.landmark_vertex(*id), f.fitted);
+    }
+    let solved: Vec<Option<displacement::Solved>> = generic_positions
+        .par_iter()
+        .enumerate()
+        .map(|(i, p0)| {
+            if fixed.contains_key(&i) {
+                None
+            } else {
+                Some(place_point(p0, field, &feature_list, cfg))
+            }
+        })
+        .collect();
+    let positions: Vec<Vector3<f64>> = solved
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match s {
+            Some(s) => s.position,
+            None => fixed[&i],
+        })
+        .collect();
+    let vertex_stats = SolveStats::from(&solved.iter().flatten().copied().collect::<Vec<_>>());
+    (positions, vertex_stats)
+}
+
+/// Step 5 (eq. 9): every muscle end (head, tail, muscle by muscle) placed against the
+/// whole fitted facemask as features.
+fn fit_muscle_ends(
+    scaled: &FaceModel,
+    generic_positions: &[Vector3<f64>],
+    positions: &[Vector3<f64>],
+    field: &DisplacementField,
+    cfg: &FitConfig,
+) -> Vec<displacement::Solved> {
+    let mask: Vec<Feature> = generic_positions
+        .iter()
+        .zip(positions)
+        .map(|(g, f)| Feature {
+            generic: *g,
+            fitted: *f,
+        })
+        .collect();
+    let ends: Vec<Vector3<f64>> = scaled
+        .muscles
+        .iter()
+        .flat_map(|m| [m.head.0, m.tail.0])
+        .collect();
+    ends.par_iter()
+        .map(|p0| place_point(p0, field, &mask, cfg))
+        .collect()
+}
+
+/// The scaled model with the fitted vertices and muscle ends (eyes not yet fitted).
+fn fitted_model(
+    scaled: &FaceModel,
+    positions: &[Vector3<f64>],
+    muscle_solved: &[displacement::Solved],
+) -> FaceModel {
+    let mut model = scaled.clone();
+    for (v, p) in model.vertices.iter_mut().zip(positions) {
+        *v = ModelPoint(*p);
+    }
+    for (m, pair) in model.muscles.iter_mut().zip(muscle_solved.chunks(2)) {
+        m.head = ModelPoint(pair[0].position);
+        m.tail = ModelPoint(pair[1].position);
+    }
+    model.sync_landmark_positions();
+    model
 }
 
 /// One point by the configured [`VertexFit`].
@@ -570,97 +650,6 @@ fn global_y_scale(
     Ok((h / w) / (gh / gw))
 }
 
-/// Eq. 5 for every landmark, completing one-view points as `FitConfig` says.
-fn lift_features(
-    scaled: &FaceModel,
-    input: &FitInput,
-    projections: &BTreeMap<View, ViewProjection>,
-    cfg: &FitConfig,
-    warnings: &mut Vec<String>,
-) -> BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)> {
-    let obs = |view: View, id: LandmarkId| -> Option<(f64, f64)> {
-        let p = projections.get(&view)?;
-        input.seen(view, id).map(|px| p.unproject(px))
-    };
-    let mut out = BTreeMap::new();
-    // Pass 1: everything a photo shows in both coordinates it needs.
-    for id in LandmarkId::all() {
-        let front = obs(View::Front, id);
-        let side = obs(View::Side, id);
-        if let (Some((x, y1)), Some((z, y2))) = (front, side) {
-            out.insert(
-                id,
-                (
-                    FeatureOrigin::BothViews,
-                    Vector3::new(x, 0.5 * (y1 + y2), z),
-                ),
-            );
-        }
-    }
-    // Pass 2: one-view points, completed from the mirror twin or the generic model.
-    for id in LandmarkId::all() {
-        if out.contains_key(&id) {
-            continue;
-        }
-        let generic = scaled.landmark_position(id).0;
-        let twin = out.get(&id.mirrored()).map(|(_, p)| *p);
-        let lifted = match (obs(View::Front, id), obs(View::Side, id)) {
-            (Some((x, y)), None) => Some(match (twin, id.side()) {
-                (Some(t), Some(_)) => (FeatureOrigin::OneViewMirrored, Vector3::new(x, y, t.z)),
-                _ => (FeatureOrigin::OneViewGeneric, Vector3::new(x, y, generic.z)),
-            }),
-            (None, Some((z, y))) => Some(match (twin, id.side()) {
-                (Some(t), Some(_)) => (FeatureOrigin::OneViewMirrored, Vector3::new(-t.x, y, z)),
-                _ => (FeatureOrigin::OneViewGeneric, Vector3::new(generic.x, y, z)),
-            }),
-            _ => None,
-        };
-        if let Some(l) = lifted {
-            out.insert(id, l);
-        }
-    }
-    // Pass 3: unseen points.
-    let mut mirrored = Vec::new();
-    for id in LandmarkId::all() {
-        if out.contains_key(&id) {
-            continue;
-        }
-        match (cfg.missing_side, out.get(&id.mirrored())) {
-            (MissingSide::Mirror, Some((_, twin))) if id.side().is_some() => {
-                out.insert(
-                    id,
-                    (
-                        FeatureOrigin::Mirrored,
-                        Vector3::new(-twin.x, twin.y, twin.z),
-                    ),
-                );
-                mirrored.push(id.to_string());
-            }
-            _ => {
-                out.insert(id, (FeatureOrigin::Fitted, Vector3::zeros()));
-            }
-        }
-    }
-    if !mirrored.is_empty() {
-        warnings.push(format!(
-            "mirrored from the other side: {}",
-            mirrored.join(", ")
-        ));
-    }
-    let unseen: Vec<String> = out
-        .iter()
-        .filter(|(_, (o, _))| *o == FeatureOrigin::Fitted)
-        .map(|(id, _)| id.to_string())
-        .collect();
-    if !unseen.is_empty() {
-        warnings.push(format!(
-            "not seen in any photo, placed by the fit: {}",
-            unseen.join(", ")
-        ));
-    }
-    out
-}
-
 /// The RMS height disagreement between the two photos over the points both show, as a
 /// fraction of the face height.
 ///
@@ -708,7 +697,7 @@ fn check_views_agree(
 fn check_depth_proportions(
     scaled: &FaceModel,
     input: &FitInput,
-    lifted: &BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)>,
+    lifted: &Lifted,
     cfg: &FitConfig,
 ) -> Result<()> {
     let Some(side) = input.side.as_ref() else {
@@ -772,7 +761,7 @@ fn landmark_reports(
     model: &FaceModel,
     input: &FitInput,
     projections: &BTreeMap<View, ViewProjection>,
-    lifted: &BTreeMap<LandmarkId, (FeatureOrigin, Vector3<f64>)>,
+    lifted: &Lifted,
 ) -> BTreeMap<LandmarkId, LandmarkReport> {
     LandmarkId::all()
         .map(|id| {
