@@ -157,6 +157,9 @@ pub fn jacobian(p0: &Vector3<f64>, p: &Vector3<f64>, features: &[Feature]) -> Ve
         .collect()
 }
 
+/// Damping this large means the step is ~1e-10 of the gradient step: nothing left to gain.
+const MAX_LAMBDA: f64 = 1e12;
+
 /// Finds the new position of the point `p0` from the features by minimising the paper's
 /// summed vector displacement, starting from `initial`.
 pub fn solve_point(
@@ -168,84 +171,103 @@ pub fn solve_point(
     let terms = terms(p0, features, cfg);
     let mut p = *initial;
     if terms.is_empty() {
-        return Solved {
-            position: p,
-            cost: 0.0,
-            iterations: 0,
-            termination: Termination::NoFeatures,
-        };
+        return solved(p, 0.0, 0, Termination::NoFeatures);
     }
     let mut current = cost(&terms, &p);
     let mut lambda = cfg.initial_lambda;
-    // Damping this large means the step is ~1e-10 of the gradient step: nothing left to gain.
-    const MAX_LAMBDA: f64 = 1e12;
     for iteration in 0..cfg.max_iterations {
-        let mut jtj = Matrix3::zeros();
-        let mut jtr = Vector3::zeros();
-        for t in &terms {
-            if let Some((r, j)) = residual_and_jacobian(t, &p) {
-                jtj += j.transpose() * j;
-                jtr += j.transpose() * r;
-            }
-        }
+        let (jtj, jtr) = normal_equations(&terms, &p);
         if jtr.amax() < cfg.gradient_tolerance {
-            return Solved {
-                position: p,
-                cost: current,
-                iterations: iteration,
-                termination: Termination::SmallGradient,
-            };
+            return solved(p, current, iteration, Termination::SmallGradient);
         }
-        loop {
-            let mut damped = jtj;
-            for k in 0..3 {
-                damped[(k, k)] += lambda * jtj[(k, k)].max(f64::EPSILON);
+        match damped_step(&terms, &jtj, &jtr, &mut p, &mut current, &mut lambda) {
+            Search::Moved(norm) if norm < cfg.step_tolerance_mm => {
+                return solved(p, current, iteration + 1, Termination::SmallStep);
             }
-            let step = damped.lu().solve(&(-jtr));
-            let Some(step) = step.filter(|s| s.iter().all(|c| c.is_finite())) else {
-                lambda *= 10.0;
-                if lambda > MAX_LAMBDA {
-                    return Solved {
-                        position: p,
-                        cost: current,
-                        iterations: iteration,
-                        termination: Termination::NoImprovement,
-                    };
-                }
-                continue;
-            };
-            let candidate = p + step;
-            let c = cost(&terms, &candidate);
-            if c < current {
-                p = candidate;
-                current = c;
-                lambda = (lambda * 0.1).max(1e-12);
-                if step.norm() < cfg.step_tolerance_mm {
-                    return Solved {
-                        position: p,
-                        cost: current,
-                        iterations: iteration + 1,
-                        termination: Termination::SmallStep,
-                    };
-                }
-                break;
+            Search::Moved(_) => {}
+            Search::Singular => {
+                return solved(p, current, iteration, Termination::NoImprovement);
             }
-            lambda *= 10.0;
-            if lambda > MAX_LAMBDA {
-                return Solved {
-                    position: p,
-                    cost: current,
-                    iterations: iteration + 1,
-                    termination: Termination::NoImprovement,
-                };
+            Search::Stuck => {
+                return solved(p, current, iteration + 1, Termination::NoImprovement);
             }
         }
     }
+    solved(p, current, cfg.max_iterations, Termination::MaxIterations)
+}
+
+fn solved(
+    position: Vector3<f64>,
+    cost: f64,
+    iterations: usize,
+    termination: Termination,
+) -> Solved {
     Solved {
-        position: p,
-        cost: current,
-        iterations: cfg.max_iterations,
-        termination: Termination::MaxIterations,
+        position,
+        cost,
+        iterations,
+        termination,
+    }
+}
+
+/// Gauss-Newton's JᵀJ and Jᵀr at `p`, summed over the terms in order.
+fn normal_equations(terms: &[Term], p: &Vector3<f64>) -> (Matrix3<f64>, Vector3<f64>) {
+    let mut jtj = Matrix3::zeros();
+    let mut jtr = Vector3::zeros();
+    for t in terms {
+        if let Some((r, j)) = residual_and_jacobian(t, p) {
+            jtj += j.transpose() * j;
+            jtr += j.transpose() * r;
+        }
+    }
+    (jtj, jtr)
+}
+
+/// How one iteration's search for a damping that lowers the cost ended.
+enum Search {
+    /// The point moved by a step of this length (mm).
+    Moved(f64),
+    /// The damped system had no finite solution up to [`MAX_LAMBDA`].
+    Singular,
+    /// No damping up to [`MAX_LAMBDA`] lowered the cost.
+    Stuck,
+}
+
+/// Raises the damping tenfold until a step lowers the cost, then takes it (`p`, `current`)
+/// and lowers the damping tenfold for the next iteration.
+fn damped_step(
+    terms: &[Term],
+    jtj: &Matrix3<f64>,
+    jtr: &Vector3<f64>,
+    p: &mut Vector3<f64>,
+    current: &mut f64,
+    lambda: &mut f64,
+) -> Search {
+    loop {
+        let mut damped = *jtj;
+        for k in 0..3 {
+            damped[(k, k)] += *lambda * jtj[(k, k)].max(f64::EPSILON);
+        }
+        let step = damped.lu().solve(&(-jtr));
+        let Some(step) = step.filter(|s| s.iter().all(|c| c.is_finite())) else {
+            *lambda *= 10.0;
+            if *lambda > MAX_LAMBDA {
+                return Search::Singular;
+            }
+            continue;
+        };
+        let candidate = *p + step;
+        let c = cost(terms, &candidate);
+        if c < *current {
+            *p = candidate;
+            *current = c;
+            *lambda = (*lambda * 0.1).max(1e-12);
+            return Search::Moved(step.norm());
+        }
+        *lambda *= 10.0;
+        if *lambda > MAX_LAMBDA {
+            return Search::Stuck;
+        }
     }
 }
 
