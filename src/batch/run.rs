@@ -106,54 +106,7 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
     let marker_path = dir.join(MARKER_FILE);
     let previous = read_marker(&marker_path);
     let mut timings = StageTimings::default();
-    let outcome = (|| -> Result<Processed> {
-        crate::io::create_dir(&dir)?;
-        remove_stale_temporaries(&dir);
-        // One read of each input serves the hash and, when the subject is redone, the
-        // decoding for detection and the texture.
-        let bytes = read_inputs(subject)?;
-        let inputs = bytes.hash();
-        let landmarks_now = file_hash(&dir.join(LANDMARKS_FILE));
-        let settings = shared.config.fingerprint();
-        if let Some(m) = &previous {
-            // A failure is final for the same inputs (the same photo gives the same
-            // refusal) unless it was an I/O error.
-            let up_to_date = shared.config.redo == super::Redo::Changed
-                && !(m.record.status == Status::Failed && m.retry)
-                && m.input_sha256 == inputs
-                && m.settings == settings
-                && m.landmarks_sha256 == landmarks_now
-                && m.outputs.iter().all(|f| dir.join(f).is_file());
-            if up_to_date {
-                let mut record = m.record.clone();
-                if record.status == Status::Done {
-                    record.status = Status::Skipped;
-                }
-                return Ok(Processed::UpToDate(record));
-            }
-        }
-        // The operator edited the landmark file this batch wrote: it is the existing file.
-        let edited = previous
-            .as_ref()
-            .and_then(|m| m.landmarks_sha256.as_ref())
-            .is_some_and(|h| landmarks_now.as_ref().is_some_and(|now| now != h));
-        let mut written_landmarks = None;
-        let result = fit_one(
-            subject,
-            bytes,
-            &dir,
-            edited,
-            shared,
-            &mut timings,
-            &mut written_landmarks,
-        );
-        Ok(Processed::Ran {
-            result,
-            inputs,
-            settings,
-            written_landmarks,
-        })
-    })();
+    let outcome = skip_or_run(subject, &dir, previous.as_ref(), shared, &mut timings);
     let (record, marker) = match outcome {
         Ok(Processed::UpToDate(record)) => return record,
         Ok(Processed::Ran {
@@ -163,37 +116,15 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
             written_landmarks,
         }) => {
             timings.total = ms(start);
-            let landmarks_sha256 = match &written_landmarks {
-                Some(_) => file_hash(&dir.join(LANDMARKS_FILE)),
-                // Nothing written: keep what the last marker knew, so an operator's edit
-                // of a failed subject's file is still recognised as one next time.
-                None => previous.as_ref().and_then(|m| m.landmarks_sha256.clone()),
-            };
-            let (record, outputs, retry) = match result {
-                Ok((mut record, outputs)) => {
-                    record.timings_ms = timings;
-                    (record, outputs, false)
-                }
-                Err(e) => (
-                    SubjectRecord::failed(&subject.id, e.to_string(), timings),
-                    written_landmarks
-                        .iter()
-                        .map(|_| LANDMARKS_FILE.to_owned())
-                        .collect(),
-                    matches!(e, Error::Io { .. }),
-                ),
-            };
-            let marker = Marker {
-                format: MARKER_FORMAT.into(),
-                version: MARKER_VERSION,
-                facefit_version: env!("CARGO_PKG_VERSION").into(),
+            let ran = Ran {
+                subject,
+                dir: &dir,
+                previous: previous.as_ref(),
+                inputs,
                 settings,
-                input_sha256: inputs,
-                landmarks_sha256,
-                outputs,
-                record: record.clone(),
-                retry,
+                written_landmarks,
             };
+            let (record, marker) = ran.record(result, timings);
             (record, Some(marker))
         }
         Err(e) => {
@@ -213,6 +144,117 @@ pub fn process(subject: &SubjectInputs, out: &Path, shared: &Shared<'_>) -> Subj
         }
     }
     record
+}
+
+/// Skips the subject when its marker says it is up to date, else runs it.
+///
+/// # Errors
+/// Errors of the output folder and of reading the inputs; the run's own errors are in
+/// [`Processed::Ran`].
+fn skip_or_run(
+    subject: &SubjectInputs,
+    dir: &Path,
+    previous: Option<&Marker>,
+    shared: &Shared<'_>,
+    timings: &mut StageTimings,
+) -> Result<Processed> {
+    crate::io::create_dir(dir)?;
+    remove_stale_temporaries(dir);
+    // One read of each input serves the hash and, when the subject is redone, the
+    // decoding for detection and the texture.
+    let bytes = read_inputs(subject)?;
+    let inputs = bytes.hash();
+    let landmarks_now = file_hash(&dir.join(LANDMARKS_FILE));
+    let settings = shared.config.fingerprint();
+    if let Some(m) = previous {
+        // A failure is final for the same inputs (the same photo gives the same
+        // refusal) unless it was an I/O error.
+        let up_to_date = shared.config.redo == super::Redo::Changed
+            && !(m.record.status == Status::Failed && m.retry)
+            && m.input_sha256 == inputs
+            && m.settings == settings
+            && m.landmarks_sha256 == landmarks_now
+            && m.outputs.iter().all(|f| dir.join(f).is_file());
+        if up_to_date {
+            let mut record = m.record.clone();
+            if record.status == Status::Done {
+                record.status = Status::Skipped;
+            }
+            return Ok(Processed::UpToDate(record));
+        }
+    }
+    // The operator edited the landmark file this batch wrote: it is the existing file.
+    let edited = previous
+        .and_then(|m| m.landmarks_sha256.as_ref())
+        .is_some_and(|h| landmarks_now.as_ref().is_some_and(|now| now != h));
+    let mut written_landmarks = None;
+    let result = fit_one(
+        subject,
+        bytes,
+        dir,
+        edited,
+        shared,
+        timings,
+        &mut written_landmarks,
+    );
+    Ok(Processed::Ran {
+        result,
+        inputs,
+        settings,
+        written_landmarks,
+    })
+}
+
+/// A subject that was run, for its record and marker.
+struct Ran<'a> {
+    subject: &'a SubjectInputs,
+    dir: &'a Path,
+    previous: Option<&'a Marker>,
+    inputs: String,
+    settings: String,
+    written_landmarks: Option<PathBuf>,
+}
+
+impl Ran<'_> {
+    /// The summary record of the run's `result` and the marker that records it.
+    fn record(
+        self,
+        result: Result<(SubjectRecord, Vec<String>)>,
+        timings: StageTimings,
+    ) -> (SubjectRecord, Marker) {
+        let landmarks_sha256 = match &self.written_landmarks {
+            Some(_) => file_hash(&self.dir.join(LANDMARKS_FILE)),
+            // Nothing written: keep what the last marker knew, so an operator's edit
+            // of a failed subject's file is still recognised as one next time.
+            None => self.previous.and_then(|m| m.landmarks_sha256.clone()),
+        };
+        let (record, outputs, retry) = match result {
+            Ok((mut record, outputs)) => {
+                record.timings_ms = timings;
+                (record, outputs, false)
+            }
+            Err(e) => (
+                SubjectRecord::failed(&self.subject.id, e.to_string(), timings),
+                self.written_landmarks
+                    .iter()
+                    .map(|_| LANDMARKS_FILE.to_owned())
+                    .collect(),
+                matches!(e, Error::Io { .. }),
+            ),
+        };
+        let marker = Marker {
+            format: MARKER_FORMAT.into(),
+            version: MARKER_VERSION,
+            facefit_version: env!("CARGO_PKG_VERSION").into(),
+            settings: self.settings,
+            input_sha256: self.inputs,
+            landmarks_sha256,
+            outputs,
+            record: record.clone(),
+            retry,
+        };
+        (record, marker)
+    }
 }
 
 enum Processed {
@@ -252,6 +294,11 @@ fn place_photo(src: &Path, dest: &Path) -> Result<()> {
     renamed.map_err(|e| Error::io(dest, e))
 }
 
+/// Detects, fits, textures and exports one subject into `dir`, recording each stage's time
+/// and the landmark file once written; its record (timings not yet filled) and outputs.
+///
+/// # Errors
+/// The subject's problem, and errors of any stage.
 fn fit_one(
     subject: &SubjectInputs,
     mut bytes: InputBytes,
@@ -266,15 +313,7 @@ fn fit_one(
     }
     let cfg = shared.config;
     let out_landmarks = dir.join(LANDMARKS_FILE);
-    // The file whose manual points are kept: the operator's edit of our output, else the
-    // operator's file in the photo set, else none (a name that does not exist).
-    let existing = if edited {
-        out_landmarks.clone()
-    } else if let Some(l) = &subject.landmarks {
-        l.clone()
-    } else {
-        dir.join(".no-existing-landmarks.json")
-    };
+    let existing = existing_landmarks(subject, dir, edited);
     let t = Instant::now();
     // Decoded once, for detection and then the texture (the detect stage's time includes
     // the decoding, as it did when detection read the photos itself).
@@ -290,31 +329,7 @@ fn fit_one(
     };
     let outcome = detect_images(&photos, &existing, &subject.id, shared.generic, &cfg.detect)?;
     let mut file = outcome.file;
-    // The photos go beside the output landmark file, so OUT/<id>/ is self-contained (the
-    // review page serves only photos inside a subject's folder) and the file names them
-    // plainly. A view the existing file declares without a photo now keeps a path to where
-    // that file said it was.
-    let source_dir = existing.parent().unwrap_or(Path::new("."));
-    let mut placed = Vec::new();
-    for (view, photo) in [(View::Front, &subject.front), (View::Side, &subject.side)] {
-        let info = match view {
-            View::Front => file.views.front.as_mut(),
-            View::Side => file.views.side.as_mut(),
-        };
-        let Some(info) = info else { continue };
-        info.image = match photo {
-            Some(p) => {
-                let name = p
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .ok_or_else(|| Error::invalid(p, "not a file name"))?;
-                place_photo(p, &dir.join(&name))?;
-                placed.push(name.clone());
-                name
-            }
-            None => name_from(dir, &source_dir.join(&info.image)),
-        };
-    }
+    let placed = place_photos(&mut file, subject, dir, &existing)?;
     file.save(&out_landmarks)?;
     *written_landmarks = Some(out_landmarks.clone());
     timings.detect = ms(t);
@@ -342,40 +357,104 @@ fn fit_one(
     let mut warnings = outcome.warnings;
     warnings.extend(fitted.fitted.report.warnings.iter().cloned());
     warnings.extend(fitted.warnings.iter().cloned());
-    if subject.side.is_none() {
-        warnings.insert(
-            0,
-            "side photo missing: fitted from the front alone, depth from the generic model".into(),
-        );
-    } else if subject.front.is_none() {
-        warnings.insert(
-            0,
-            "front photo missing: fitted from the side alone, width from the generic model".into(),
-        );
+    if let Some(missing) = missing_photo_warning(subject) {
+        warnings.insert(0, missing.into());
     }
+    let mut outputs = placed;
+    outputs.push(LANDMARKS_FILE.to_owned());
+    outputs.extend(OUTPUT_FILES.iter().map(|f| (*f).to_owned()));
+    Ok((
+        done_record(subject, &file, warnings, cfg.review_below),
+        outputs,
+    ))
+}
+
+/// The file whose manual points are kept: the operator's edit of our output, else the
+/// operator's file in the photo set, else none (a name that does not exist).
+fn existing_landmarks(subject: &SubjectInputs, dir: &Path, edited: bool) -> PathBuf {
+    if edited {
+        dir.join(LANDMARKS_FILE)
+    } else if let Some(l) = &subject.landmarks {
+        l.clone()
+    } else {
+        dir.join(".no-existing-landmarks.json")
+    }
+}
+
+/// Puts the subject's photos beside the output landmark file and names them in `file`;
+/// the names placed.
+///
+/// OUT/<id>/ is then self-contained (the review page serves only photos inside a
+/// subject's folder) and the file names them plainly. A view the `existing` file declares
+/// without a photo keeps a path to where that file said it was.
+///
+/// # Errors
+/// [`Error::Invalid`] for a photo path without a file name; [`Error::Io`] from placing.
+fn place_photos(
+    file: &mut LandmarkFile,
+    subject: &SubjectInputs,
+    dir: &Path,
+    existing: &Path,
+) -> Result<Vec<String>> {
+    let source_dir = existing.parent().unwrap_or(Path::new("."));
+    let mut placed = Vec::new();
+    for (view, photo) in [(View::Front, &subject.front), (View::Side, &subject.side)] {
+        let info = match view {
+            View::Front => file.views.front.as_mut(),
+            View::Side => file.views.side.as_mut(),
+        };
+        let Some(info) = info else { continue };
+        info.image = match photo {
+            Some(p) => {
+                let name = p
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .ok_or_else(|| Error::invalid(p, "not a file name"))?;
+                place_photo(p, &dir.join(&name))?;
+                placed.push(name.clone());
+                name
+            }
+            None => name_from(dir, &source_dir.join(&info.image)),
+        };
+    }
+    Ok(placed)
+}
+
+/// The warning that leads a one-photo subject's record, if it is one.
+fn missing_photo_warning(subject: &SubjectInputs) -> Option<&'static str> {
+    if subject.side.is_none() {
+        Some("side photo missing: fitted from the front alone, depth from the generic model")
+    } else if subject.front.is_none() {
+        Some("front photo missing: fitted from the side alone, width from the generic model")
+    } else {
+        None
+    }
+}
+
+/// A done subject's record: its views, warnings and confidences (timings filled later).
+fn done_record(
+    subject: &SubjectInputs,
+    file: &LandmarkFile,
+    warnings: Vec<String>,
+    review_below: f64,
+) -> SubjectRecord {
     let views = match (file.has_view(View::Front), file.has_view(View::Side)) {
         (true, true) => "front+side",
         (true, false) => "front",
         (false, _) => "side",
     };
-    let (mean, min, review) = confidences(&file, cfg.review_below);
-    let mut outputs = placed;
-    outputs.push(LANDMARKS_FILE.to_owned());
-    outputs.extend(OUTPUT_FILES.iter().map(|f| (*f).to_owned()));
-    Ok((
-        SubjectRecord {
-            subject: subject.id.clone(),
-            status: Status::Done,
-            reason: None,
-            views: Some(views.to_owned()),
-            warnings,
-            timings_ms: StageTimings::default(),
-            confidence_mean: mean,
-            confidence_min: min,
-            review,
-        },
-        outputs,
-    ))
+    let (mean, min, review) = confidences(file, review_below);
+    SubjectRecord {
+        subject: subject.id.clone(),
+        status: Status::Done,
+        reason: None,
+        views: Some(views.to_owned()),
+        warnings,
+        timings_ms: StageTimings::default(),
+        confidence_mean: mean,
+        confidence_min: min,
+        review,
+    }
 }
 
 /// Mean and minimum confidence of the detector's (`auto`) points, and those below
