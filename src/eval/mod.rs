@@ -237,6 +237,95 @@ fn measure(
     }
 }
 
+/// Each photo of the truth read once, its bytes checked against the truth's size and hash
+/// (as `LandmarkFile::check_images` does), to be decoded for detection.
+///
+/// # Errors
+/// An unreadable photo, or one that is not the truth's.
+fn read_checked_photos(
+    truth: &LandmarkFile,
+    dir: &Path,
+) -> Result<BTreeMap<View, (PathBuf, Vec<u8>)>> {
+    let mut read: BTreeMap<View, (PathBuf, Vec<u8>)> = BTreeMap::new();
+    for view in View::ALL {
+        let Some(info) = truth.view(view) else {
+            continue;
+        };
+        let path = dir.join(&info.image);
+        // A missing photo is refused when it is decoded, after the mesh check and the
+        // clearing of an earlier run's file, in the order the checks always ran.
+        if path.is_file() {
+            let bytes = crate::io::read(&path)?;
+            truth.check_image(view, &path, &bytes)?;
+            read.insert(view, (path, bytes));
+        }
+    }
+    Ok(read)
+}
+
+/// Removes an earlier run's detected file: it would be merged into this one, and the
+/// evaluation must depend on the photos only.
+///
+/// # Errors
+/// [`Error::Io`] when it exists and cannot be removed.
+fn remove_earlier(out_file: &Path) -> Result<()> {
+    match std::fs::remove_file(out_file) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
+        Err(e) => Err(Error::io(out_file, e)),
+    }
+}
+
+/// The truth's photos decoded, from the bytes already `read` or, for one that was
+/// missing then, read now (and refused if still missing).
+///
+/// # Errors
+/// An unreadable or undecodable photo.
+fn decode_photos(
+    truth: &LandmarkFile,
+    dir: &Path,
+    mut read: BTreeMap<View, (PathBuf, Vec<u8>)>,
+) -> Result<SubjectPhotos> {
+    let mut decode = |view: View| -> Result<Option<LoadedPhoto>> {
+        let Some(info) = truth.view(view) else {
+            return Ok(None);
+        };
+        let (path, bytes) = match read.remove(&view) {
+            Some(r) => r,
+            None => {
+                let path = dir.join(&info.image);
+                let bytes = crate::io::read(&path)?;
+                (path, bytes)
+            }
+        };
+        LoadedPhoto::decode(&path, bytes).map(Some)
+    };
+    Ok(SubjectPhotos {
+        front: decode(View::Front)?,
+        side: decode(View::Side)?,
+    })
+}
+
+/// Each view's detection score against the truth (refused when it has no NME).
+fn view_records(
+    truth: &LandmarkFile,
+    detected: Option<&LandmarkFile>,
+) -> BTreeMap<View, ViewRecord> {
+    View::ALL
+        .iter()
+        .filter_map(|v| {
+            let score = metrics::score_view(truth, detected, *v)?;
+            Some((
+                *v,
+                ViewRecord {
+                    refused: score.nme.is_none(),
+                    score,
+                },
+            ))
+        })
+        .collect()
+}
+
 /// Evaluates one subject folder, writing its detected landmarks to `out/landmarks.json`.
 ///
 /// # Errors
@@ -255,67 +344,17 @@ pub fn evaluate_subject(
         .unwrap_or_default();
     let truth_path = dir.join(TRUTH_FILE);
     let truth = LandmarkFile::load(&truth_path)?;
-    // Each photo is read once: its bytes are checked against the truth's size and hash (as
-    // `LandmarkFile::check_images` does) and then decoded for detection.
-    let mut read: BTreeMap<View, (PathBuf, Vec<u8>)> = BTreeMap::new();
-    for view in View::ALL {
-        let Some(info) = truth.view(view) else {
-            continue;
-        };
-        let path = dir.join(&info.image);
-        // A missing photo is refused when it is decoded below, after the mesh check and
-        // the clearing of an earlier run's file, in the order the checks always ran.
-        if path.is_file() {
-            let bytes = crate::io::read(&path)?;
-            truth.check_image(view, &path, &bytes)?;
-            read.insert(view, (path, bytes));
-        }
-    }
+    let read = read_checked_photos(&truth, dir)?;
     let mesh = truth_mesh(&truth, &truth_path, generic.vertices.len())?;
     crate::io::create_dir(out)?;
     let out_file = out.join(DETECTED_FILE);
-    // A file from an earlier run would be merged into this one; start afresh so the
-    // evaluation depends on the photos only.
-    match std::fs::remove_file(&out_file) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(Error::io(&out_file, e)),
-    }
-    let mut decode = |view: View| -> Result<Option<LoadedPhoto>> {
-        let Some(info) = truth.view(view) else {
-            return Ok(None);
-        };
-        let (path, bytes) = match read.remove(&view) {
-            Some(r) => r,
-            None => {
-                let path = dir.join(&info.image);
-                let bytes = crate::io::read(&path)?;
-                (path, bytes)
-            }
-        };
-        LoadedPhoto::decode(&path, bytes).map(Some)
-    };
-    let photos = SubjectPhotos {
-        front: decode(View::Front)?,
-        side: decode(View::Side)?,
-    };
+    remove_earlier(&out_file)?;
+    let photos = decode_photos(&truth, dir, read)?;
     let (detected, warnings) = detect_with_refusals(&photos, &out_file, &id, generic, &cfg.detect)?;
     if let Some(d) = &detected {
         d.save(&out_file)?;
     }
-    let views = View::ALL
-        .iter()
-        .filter_map(|v| {
-            let score = metrics::score_view(&truth, detected.as_ref(), *v)?;
-            Some((
-                *v,
-                ViewRecord {
-                    refused: score.nme.is_none(),
-                    score,
-                },
-            ))
-        })
-        .collect();
+    let views = view_records(&truth, detected.as_ref());
     let fit_auto = detected
         .as_ref()
         .map(|d| measure(generic, d, &mesh, &cfg.fit));
