@@ -2,8 +2,8 @@
 
 use crate::error::{Error, Result};
 use crate::eval::{
-    evaluate_all, list_subjects, report, sheet, summarise, EvalConfig, Timings, EVAL_FILE,
-    REPORT_FILE, WORST_FILE,
+    evaluate_all, list_subjects, report, sheet, summarise, EvalConfig, EvalReport, Timings,
+    EVAL_FILE, REPORT_FILE, WORST_FILE,
 };
 use crate::model::generic::bundled_generic;
 use clap::Args;
@@ -21,7 +21,7 @@ const DEFAULT_OUT: &str = "eval";
 /// Flags of `facefit eval`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per spec/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders."
+    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per docs/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders."
 )]
 pub struct EvalArgs {
     /// The set: a folder of subject folders, each with truth.json and its photos.
@@ -106,28 +106,10 @@ impl EvalArgs {
 /// the file. A subject that cannot be evaluated is recorded in eval.json, not an error.
 pub fn run(s: &EvalSettings) -> Result<()> {
     let started = Instant::now();
-    let (mut subjects, skipped) = list_subjects(&s.set, Some(&s.out))?;
-    for d in &skipped {
-        eprintln!("facefit: warning: {}: no truth.json, skipped", d.display());
-    }
-    if subjects.is_empty() {
-        return Err(Error::invalid(
-            &s.set,
-            "no subject folder has a truth.json (expected SET/<id>/truth.json, as facefit synth writes)",
-        ));
-    }
-    if let Some(n) = s.limit {
-        subjects.truncate(n);
-    }
+    let (subjects, skipped) = subjects_to_evaluate(s)?;
     let generic = bundled_generic()?;
     crate::io::create_dir(&s.out)?;
-    let mut builder = rayon::ThreadPoolBuilder::new();
-    if let Some(j) = s.jobs {
-        builder = builder.num_threads(j);
-    }
-    let pool = builder
-        .build()
-        .map_err(|e| Error::Setting(format!("--jobs: cannot start the worker threads: {e}")))?;
+    let pool = worker_pool(s.jobs)?;
     let jobs = pool.current_num_threads();
     let results = pool.install(|| evaluate_all(&subjects, &s.out, &generic, &s.config));
     for r in &results {
@@ -150,19 +132,7 @@ pub fn run(s: &EvalSettings) -> Result<()> {
             subject_ms,
         },
     );
-    let sheet = sheet::worst_sheet(&s.set, &s.out, &report.worst)?;
-    if let Some(img) = &sheet {
-        crate::io::write_png_atomic(
-            &s.out.join(WORST_FILE),
-            &image::DynamicImage::ImageRgb8(img.clone()),
-        )?;
-    }
-    report.timings.total_s = started.elapsed().as_secs_f64();
-    crate::io::write_json_atomic(&s.out.join(EVAL_FILE), &report)?;
-    crate::io::write_atomic(
-        &s.out.join(REPORT_FILE),
-        report::html(&report, sheet.is_some()).as_bytes(),
-    )?;
+    write_reports(s, &mut report, started)?;
     if report.subjects_failed == report.subjects_evaluated {
         let first = report
             .subjects
@@ -177,6 +147,69 @@ pub fn run(s: &EvalSettings) -> Result<()> {
             ),
         ));
     }
+    print_summary(s, &report);
+    Ok(())
+}
+
+/// The subject folders to evaluate (at most `--limit`) and those skipped for want of a
+/// truth file, each of which is warned about.
+///
+/// # Errors
+/// [`Error::Invalid`] when no subject folder has a truth file.
+fn subjects_to_evaluate(s: &EvalSettings) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+    let (mut subjects, skipped) = list_subjects(&s.set, Some(&s.out))?;
+    for d in &skipped {
+        eprintln!("facefit: warning: {}: no truth.json, skipped", d.display());
+    }
+    if subjects.is_empty() {
+        return Err(Error::invalid(
+            &s.set,
+            "no subject folder has a truth.json (expected SET/<id>/truth.json, as facefit synth writes)",
+        ));
+    }
+    if let Some(n) = s.limit {
+        subjects.truncate(n);
+    }
+    Ok((subjects, skipped))
+}
+
+/// The worker threads of `--jobs` (rayon's default, one per core, without it).
+///
+/// # Errors
+/// [`Error::Setting`] when the threads cannot be started.
+fn worker_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+    let mut builder = rayon::ThreadPoolBuilder::new();
+    if let Some(j) = jobs {
+        builder = builder.num_threads(j);
+    }
+    builder
+        .build()
+        .map_err(|e| Error::Setting(format!("--jobs: cannot start the worker threads: {e}")))
+}
+
+/// Writes the worst-cases sheet (when there are any), then eval.json with the total time
+/// since `started`, then the HTML report.
+///
+/// # Errors
+/// A failed write, naming the file.
+fn write_reports(s: &EvalSettings, report: &mut EvalReport, started: Instant) -> Result<()> {
+    let sheet = sheet::worst_sheet(&s.set, &s.out, &report.worst)?;
+    if let Some(img) = &sheet {
+        crate::io::write_png_atomic(
+            &s.out.join(WORST_FILE),
+            &image::DynamicImage::ImageRgb8(img.clone()),
+        )?;
+    }
+    report.timings.total_s = started.elapsed().as_secs_f64();
+    crate::io::write_json_atomic(&s.out.join(EVAL_FILE), &*report)?;
+    crate::io::write_atomic(
+        &s.out.join(REPORT_FILE),
+        report::html(report, sheet.is_some()).as_bytes(),
+    )
+}
+
+/// The detection and fit figures and where the report is, on stdout.
+fn print_summary(s: &EvalSettings, report: &EvalReport) {
     for (v, d) in &report.detection {
         println!(
             "{v}: {} subject-views, {} refused, NME mean {} median {}, failure@{} {:.1}%, AUC {:.3}",
@@ -205,7 +238,6 @@ pub fn run(s: &EvalSettings) -> Result<()> {
         report.timings.total_s,
         s.out.join(REPORT_FILE).display()
     );
-    Ok(())
 }
 
 #[cfg(test)]
