@@ -48,10 +48,8 @@ pub enum Progress {
     Hidden,
 }
 
-/// Detector confidence below which a point is listed for the operator to look at. On 200
-/// clean synthetic subjects (README, Results) points under 0.4 had a mean error of 0.12 to
-/// 0.22 of the normalising distance, beyond the 0.08 that counts as a failure; points
-/// above it, 0.086 and less.
+/// Detector confidence below which a point is listed for the operator to look at: points
+/// under it are typically beyond the 0.08 NME that counts as a failure, points above it not.
 pub const DEFAULT_REVIEW_BELOW: f64 = 0.4;
 
 /// Every tunable of a batch.

@@ -1,5 +1,5 @@
 //! Detection accuracy against truth: the normalised mean error (NME) of one view with the
-//! normalisation of `spec/landmarks.md`, and the set-level summaries built on it (the
+//! normalisation of `docs/landmarks.md`, and the set-level summaries built on it (the
 //! cumulative error distribution, its area up to a threshold, the failure rate, and how the
 //! detector's confidence tracks its error).
 //!

@@ -1,4 +1,4 @@
-//! Projection recovery (paper eq. 4, `spec/method.md` step 2).
+//! Projection recovery (paper eq. 4, `docs/method.md` step 2).
 //!
 //! Each photo is an orthographic projection with one scale and two offsets:
 //! front `u = c1 x + tx1`, `v = -c1 y + ty1`; side (facing left) `u = -c2 z + tz2`,

@@ -1,5 +1,5 @@
 //! A smooth displacement field through the features, used as the initial guess of every
-//! vertex's Levenberg-Marquardt solve (`spec/method.md` step 4 asks for a good start so LM
+//! vertex's Levenberg-Marquardt solve (`docs/method.md` step 4 asks for a good start so LM
 //! converges to the right minimum).
 //!
 //! It is a radial basis function interpolant with the 3D biharmonic kernel phi(r) = r plus an

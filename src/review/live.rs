@@ -30,7 +30,7 @@ pub struct LiveConfig {
 }
 
 /// Texture atlas size of the live refit: 512 texels is plenty for renders a few hundred
-/// pixels high and builds about four times faster than the fit command's 1024.
+/// pixels high, and much faster to build than the fit command's 1024.
 pub const LIVE_TEXTURE_SIZE: u32 = 512;
 
 impl Default for LiveConfig {
