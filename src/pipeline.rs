@@ -1,6 +1,6 @@
 //! One subject from a landmark file to its output folder: validate, fit, texture, export.
 //! Every command that produces a model (`fit`, `demo`, and later `batch` and `review`)
-//! goes through [`fit_landmark_file`], so they all give the same face for the same points.
+//! goes through [`fit_subject`], so they all give the same face for the same points.
 //!
 //! Everything is computed in memory first and only then written, each file atomically, so a
 //! refused input leaves no output files and a crash never leaves a half-written one.
@@ -206,7 +206,7 @@ pub const OUTPUT_FILES: [&str; 7] = [
 /// Writes every output of a fit into `out` (created if missing), each file atomically.
 ///
 /// # Errors
-/// [`Error::Io`] naming the file that could not be written.
+/// [`Error::Io`](crate::error::Error::Io) naming the file that could not be written.
 pub fn write_outputs(
     out: &Path,
     landmarks_path: &Path,

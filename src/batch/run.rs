@@ -49,7 +49,7 @@ pub struct Marker {
     pub facefit_version: String,
     /// Fingerprint of the settings that shape the outputs ([`BatchConfig::fingerprint`]).
     pub settings: String,
-    /// [`input_hash`] of the subject's inputs when it was processed.
+    /// [`input_hash`](super::plan::input_hash) of the subject's inputs when it was processed.
     pub input_sha256: String,
     /// sha256 of the `OUT/<id>/landmarks.json` this run wrote (or found), to notice an
     /// operator's later edit.

@@ -26,10 +26,10 @@ pub const REVIEW_FIELD: &str = "review";
 
 /// Review-ordering score of an observation an operator placed or that is ground truth:
 /// fully trusted.
-const TRUSTED: f64 = 1.0;
+pub const TRUSTED: f64 = 1.0;
 /// Score of an `auto` point without a confidence, and of `inferred` points: nothing vouches
 /// for them, so they come first.
-const UNVOUCHED: f64 = 0.0;
+pub const UNVOUCHED: f64 = 0.0;
 
 /// A landmark file as read from disk, with its ETag.
 #[derive(Clone, Debug)]
