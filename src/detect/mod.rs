@@ -6,7 +6,7 @@
 //! face segments it, and each feature is then measured locally ([`eyes`], [`brows`],
 //! [`nose`], [`mouth`], [`outline`]) around where the generic face's proportions put it
 //! ([`prior`]); the side photo's silhouette against its background gives the profile curve,
-//! whose ordered bumps and hollows are the midline points ([`profile`]); the two views are
+//! whose ordered bumps and hollows are the midline points ([`side`]); the two views are
 //! then cross-checked ([`agree`]). Every photo is processed on a copy whose long side is at
 //! most [`DetectConfig::working_long_side`] pixels and reported in full-size pixels, so a
 //! 300 px and a 6000 px photo cost about the same and behave the same.
@@ -27,9 +27,9 @@ pub mod outline;
 pub mod overlay;
 pub mod plane;
 pub mod prior;
-pub mod profile;
 pub mod roll;
 pub mod scan;
+pub mod side;
 pub mod template;
 pub mod template_make;
 
@@ -132,7 +132,7 @@ pub struct DetectConfig {
     /// Front detectors.
     pub front: front::FrontConfig,
     /// Side detectors.
-    pub side: profile::ProfileConfig,
+    pub side: side::ProfileConfig,
     /// Cross-view check.
     pub agree: agree::AgreeConfig,
     /// When a rolled or weak front reading is tried again on turned copies.
@@ -148,7 +148,7 @@ impl Default for DetectConfig {
             face_width: 400.0,
             crop_margin: 0.5,
             front: front::FrontConfig::default(),
-            side: profile::ProfileConfig::default(),
+            side: side::ProfileConfig::default(),
             agree: agree::AgreeConfig::default(),
             roll: roll::RollConfig::default(),
         }
@@ -371,7 +371,7 @@ pub fn detect_side_photo(
     cfg: &DetectConfig,
 ) -> Result<ViewDetection> {
     let (small, factor) = working_copy(img, cfg.working_long_side);
-    let d = profile::detect_side(
+    let d = side::detect_side(
         &small,
         photo,
         &to_working(manual, factor),

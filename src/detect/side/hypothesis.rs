@@ -1,0 +1,341 @@
+//! Competing readings of one side photo: each facing, each of its few best nose-tip
+//! candidates and each nasion offered for it is read through to a whole midline chain, and
+//! scored by how well the generic profile fitted through the chain keeps a face's
+//! proportions (and lies inside the photo) times the points' mean confidence. A bun of
+//! hair or the back of the head can make a bigger bump than the nose, but not a profile.
+
+use super::backdrop::BackdropBorder;
+use super::chain::{lower_chain, nasion_options};
+use super::config::ProfileConfig;
+use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, RowDepth};
+use super::menton::{menton_by_slope, menton_corner};
+use super::silhouette::{silhouette, Foreground, Outline};
+use crate::detect::prior::{Rotation, ShapePrior, Similarity};
+use crate::geometry::{Facing, PixelPoint, View};
+use crate::landmarks::scheme::{LandmarkId, Midline};
+use crate::model::FaceModel;
+use image::RgbImage;
+use std::collections::BTreeMap;
+
+/// Nose-tip candidates read through per facing: the true tip is nearly always among the
+/// three most prominent bumps (the others being the brow, the lips, the chin or hair).
+pub(super) const NOSE_CANDIDATES: usize = 3;
+
+/// One reading of the side photo: a facing and a nose tip, and the midline chain, the
+/// generic profile's fit and the plausibility that follow from them.
+pub(super) struct Hypothesis {
+    pub(super) facing: Facing,
+    pub(super) prn_y: usize,
+    pub(super) found: BTreeMap<LandmarkId, (f64, f64)>,
+    pub(super) points: BTreeMap<LandmarkId, (PixelPoint, f64)>,
+    pub(super) prior: ShapePrior,
+    pub(super) sim: Similarity,
+    pub(super) plausibility: f64,
+    /// Per lower-chain point, the factor its reported confidence takes for the chain's
+    /// ambiguity (not used as a weight: the fit and the hypotheses' scores keep the
+    /// evidence of each point alone).
+    pub(super) ambiguity: BTreeMap<LandmarkId, f64>,
+}
+
+impl Hypothesis {
+    /// How much the reading is believed: its fit to a face's proportions times the mean
+    /// confidence of the midline points it found.
+    pub(super) fn score(&self) -> f64 {
+        let c: Vec<f64> = self.found.values().map(|(_, c)| *c).collect();
+        self.plausibility * c.iter().sum::<f64>() / c.len().max(1) as f64
+    }
+}
+
+/// What every reading of one segmentation shares: its outline and foreground, the walk's
+/// hysteresis (pixels), the manual points, the generic face and the tunables.
+struct Reader<'a> {
+    outline: &'a Outline,
+    fg: &'a Foreground,
+    hyst: f64,
+    manual: &'a BTreeMap<LandmarkId, PixelPoint>,
+    generic: &'a FaceModel,
+    cfg: &'a ProfileConfig,
+}
+
+/// A midline point's row and confidence, per landmark.
+type Rows = BTreeMap<LandmarkId, (f64, f64)>;
+
+fn mid(m: Midline) -> LandmarkId {
+    LandmarkId::Midline(m)
+}
+
+impl Reader<'_> {
+    /// Confidence of a bump or hollow `d` pixels deep.
+    fn depth_conf(&self, d: f64) -> f64 {
+        d / (d + self.cfg.depth_half * self.hyst)
+    }
+
+    /// The midline chain for the nose tip at `prn_y` (its bump `nose_score` deep) and the
+    /// `nasion` (row, depth, glabella; `None`: no nasion, the nose tip alone) on the curve
+    /// `o` of `facing`; `None` when the generic profile cannot be placed through it.
+    fn hypothesis(
+        &self,
+        o: &[Option<f64>],
+        facing: Facing,
+        prn_y: usize,
+        nose_score: f64,
+        nasion: Option<(usize, f64, Option<RowDepth>)>,
+    ) -> Option<Hypothesis> {
+        let prior = ShapePrior::new(self.generic, View::Side, facing);
+        let mut found: Rows = BTreeMap::new();
+        let mut ambiguity: BTreeMap<LandmarkId, f64> = BTreeMap::new();
+        found.insert(
+            mid(Midline::Pronasale),
+            (prn_y as f64, self.depth_conf(nose_score)),
+        );
+        if let Some(nasion) = nasion {
+            self.midline_below_nasion(o, prn_y, nasion, &prior, &mut found, &mut ambiguity);
+        }
+        let mut points = self.on_outline(&found, facing);
+        self.menton_at_corner(&found, prn_y, facing, &mut points);
+        for (id, p) in self.manual {
+            points.insert(*id, (*p, 1.0));
+        }
+        let anchors: Vec<_> = points.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
+        let sim = prior.align(&anchors, Rotation::Fitted)?;
+        let plausibility = self.plausibility(&anchors, &prior, &sim);
+        Some(Hypothesis {
+            facing,
+            prn_y,
+            found,
+            points,
+            prior,
+            sim,
+            plausibility,
+            ambiguity,
+        })
+    }
+
+    /// The nasion and glabella, the lower chain and the menton's row by the slope rule,
+    /// into `found` (rows and confidences) and `ambiguity` (the chain's).
+    fn midline_below_nasion(
+        &self,
+        o: &[Option<f64>],
+        prn_y: usize,
+        (n_y, d, glabella): (usize, f64, Option<RowDepth>),
+        prior: &ShapePrior,
+        found: &mut Rows,
+        ambiguity: &mut BTreeMap<LandmarkId, f64>,
+    ) {
+        let cfg = self.cfg;
+        found.insert(mid(Midline::Nasion), (n_y as f64, self.depth_conf(d)));
+        if let Some((g_y, d)) = glabella {
+            found.insert(mid(Midline::Glabella), (g_y as f64, self.depth_conf(d)));
+        }
+        let chin = ((prn_y - n_y) as f64 * cfg.chin_reach) as usize;
+        // The lower face's bumps are measured against the face's own axis (nasion to the
+        // chin's front) rather than the image vertical, so a head tipped forwards or back
+        // keeps its lips as bumps and hollows.
+        let o = detrended(o, n_y, prn_y, cfg);
+        let nose = (prn_y - n_y) as f64;
+        let chain = lower_chain(&o, prn_y, nose, self.hyst, prior, cfg);
+        for (m, row, c, a) in &chain {
+            found.insert(mid(*m), (*row as f64, *c));
+            ambiguity.insert(mid(*m), *a);
+        }
+        self.fill_left_hollows(&o, found);
+        if let Some((_, py, pc, _)) = chain
+            .iter()
+            .find(|(m, _, c, _)| *m == Midline::Pogonion && *c > cfg.prior_confidence)
+        {
+            if let Some(my) = menton_by_slope(&o, *py, chin, cfg.menton_slope) {
+                found.insert(mid(Midline::Menton), (my as f64 + 0.5, *pc));
+            }
+        }
+    }
+
+    /// A hollow the chain left to the prior, between two bumps it found: the deepest
+    /// point between them, where the hollow is whatever its row. The prior's row falls
+    /// on the columella's underside when the subnasale lies lower than the generic
+    /// face's, and the outline there runs far ahead of the hollow.
+    fn fill_left_hollows(&self, o: &[Option<f64>], found: &mut Rows) {
+        let cfg = self.cfg;
+        let row_of = |found: &Rows, m| {
+            found
+                .get(&mid(m))
+                .filter(|(_, c)| *c > cfg.prior_confidence)
+                .map(|(r, _)| *r as usize)
+        };
+        for (hollow, above, below) in [
+            (
+                Midline::Subnasale,
+                Midline::Pronasale,
+                Midline::LabraleSuperius,
+            ),
+            (
+                Midline::Stomion,
+                Midline::LabraleSuperius,
+                Midline::LabraleInferius,
+            ),
+        ] {
+            let left = found
+                .get(&mid(hollow))
+                .is_some_and(|(_, c)| *c <= cfg.prior_confidence);
+            if let (true, Some(a), Some(b)) = (left, row_of(found, above), row_of(found, below)) {
+                if let Some((row, depth)) = deepest_between(o, a, b) {
+                    found.insert(mid(hollow), (row as f64, self.depth_conf(depth)));
+                }
+            }
+        }
+    }
+
+    /// Each found row's point on the raw (unsmoothed) outline of `facing`, at the row's
+    /// centre when the row is whole.
+    fn on_outline(&self, found: &Rows, facing: Facing) -> BTreeMap<LandmarkId, (PixelPoint, f64)> {
+        let raw = outwardness(self.outline, facing);
+        let x_at = |row: f64| -> Option<f64> {
+            let r = (row as usize).min(raw.len() - 1);
+            let v = raw[r]?;
+            Some(match facing {
+                Facing::Left => -v,
+                Facing::Right => v,
+            })
+        };
+        let mut points: BTreeMap<LandmarkId, (PixelPoint, f64)> = BTreeMap::new();
+        for (id, (row, c)) in found {
+            if let Some(x) = x_at(*row) {
+                points.insert(
+                    *id,
+                    (
+                        PixelPoint::new(x, row + if *row == row.floor() { 0.5 } else { 0.0 }),
+                        *c,
+                    ),
+                );
+            }
+        }
+        points
+    }
+
+    /// The menton at the corner of the chin's lower contour, when the pogonion was found:
+    /// the row-wise outline cannot follow the chin's underside, which runs nearly level.
+    fn menton_at_corner(
+        &self,
+        found: &Rows,
+        prn_y: usize,
+        facing: Facing,
+        points: &mut BTreeMap<LandmarkId, (PixelPoint, f64)>,
+    ) {
+        let cfg = self.cfg;
+        let (pog_id, men_id) = (mid(Midline::Pogonion), mid(Midline::Menton));
+        if let (Some((pog, _)), Some((_, mc))) = (points.get(&pog_id).copied(), found.get(&men_id))
+        {
+            let nose = found
+                .get(&mid(Midline::Nasion))
+                .map_or(0.0, |(n, _)| prn_y as f64 - n);
+            let reach = (nose * cfg.chin_reach).round() as usize;
+            if let Some((p, depth)) = menton_corner(
+                self.fg,
+                pog,
+                facing,
+                reach,
+                (cfg.underside_slope, cfg.neck_slope),
+            ) {
+                points.insert(men_id, (p, mc * self.depth_conf(depth)));
+            }
+        }
+    }
+
+    /// How well the found midline points keep a face's proportions: the RMS distance, in
+    /// model millimetres, between them and the generic profile fitted through them. A chain
+    /// of bumps taken from hair, a collar or the wrong side fits badly, and every point of
+    /// the view loses confidence with it. A profile photo shows the whole face: a reading
+    /// that puts part of the generic profile outside the photo (a "nose" on the shoulder,
+    /// the chin below the frame) is believed only as far as its face lies inside.
+    fn plausibility(
+        &self,
+        anchors: &[(LandmarkId, PixelPoint, f64)],
+        prior: &ShapePrior,
+        sim: &Similarity,
+    ) -> f64 {
+        let rms_mm = {
+            let (mut sum, mut n) = (0.0, 0.0);
+            for (id, p, c) in anchors {
+                let q = sim.apply(prior.get(*id));
+                sum += c * (q.x - p.x).powi(2) + c * (q.y - p.y).powi(2);
+                n += c;
+            }
+            if n > 0.0 {
+                (sum / n).sqrt() / sim.scale()
+            } else {
+                0.0
+            }
+        };
+        let (w, h) = (self.fg.dist.width as f64, self.fg.dist.height as f64);
+        let inside = Midline::ALL
+            .iter()
+            .filter(|m| {
+                let q = sim.apply(prior.get(LandmarkId::Midline(**m)));
+                q.x >= 0.0 && q.y >= 0.0 && q.x < w && q.y < h
+            })
+            .count() as f64
+            / Midline::ALL.len() as f64;
+        (-0.5 * (rms_mm / self.cfg.shape_tolerance_mm).powi(2)).exp() * inside
+    }
+}
+
+/// The silhouette's outline and every reading of it (facing, nose tip, nasion), best first;
+/// `None` when the silhouette is too small to be a head.
+pub(super) fn readings(
+    img: &RgbImage,
+    border: BackdropBorder,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Option<(Outline, Vec<Hypothesis>)> {
+    let h = img.height() as f64;
+    let (outline, dist, thr) = silhouette(img, border, cfg);
+    let fg = Foreground { dist, thr };
+    if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
+        return None;
+    }
+    let sigma = (cfg.smooth * h).max(1.0);
+    let up = (cfg.nose_up * h).round() as usize;
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let mut candidates = Vec::new();
+    // A backdrop learnt ahead of one facing is read only that way round.
+    let facings = match border {
+        BackdropBorder::Whole => vec![Facing::Left, Facing::Right],
+        BackdropBorder::Ahead(facing) => vec![facing],
+    };
+    for facing in facings {
+        let o = smooth(&outwardness(&outline, facing), sigma);
+        for (y, s) in nose_tips(&o, up, down, NOSE_CANDIDATES) {
+            candidates.push((s, facing, y, o.clone()));
+        }
+    }
+    let hyst = (cfg.hysteresis * h).max(0.75);
+    let reader = Reader {
+        outline: &outline,
+        fg: &fg,
+        hyst,
+        manual,
+        generic,
+        cfg,
+    };
+    // Every facing and each of its few best nose-tip candidates is read through; the
+    // reading whose chain best keeps a face's proportions wins.
+    let mut hyps: Vec<Hypothesis> = candidates
+        .iter()
+        .filter(|(s, ..)| *s >= 2.0 * hyst)
+        .flat_map(|(s, facing, y, o)| {
+            let mut nasia: Vec<Option<_>> = nasion_options(o, *y, hyst, o.len(), cfg)
+                .into_iter()
+                .map(Some)
+                .collect();
+            if nasia.is_empty() {
+                nasia.push(None);
+            }
+            nasia
+                .into_iter()
+                .filter_map(|n| reader.hypothesis(o, *facing, *y, *s, n))
+                .collect::<Vec<_>>()
+        })
+        .collect();
+    hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    Some((outline, hyps))
+}
