@@ -8,7 +8,9 @@ use super::config::ProfileConfig;
 use crate::geometry::Facing;
 use image::RgbImage;
 
-pub(super) fn median(v: &mut [f64]) -> f64 {
+/// The upper median of `v` (sorted in place; 0 when empty). Not the same as
+/// `eval::metrics::median`, which averages the middle two and drops non-finite values.
+fn median(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
@@ -341,8 +343,8 @@ pub(super) fn border_threshold(border: &mut [f64], cfg: &ProfileConfig) -> f64 {
 
 /// The share of the whole border (top row and both side columns) that the backdrop learnt
 /// from `Ahead(facing)` alone does not explain: farther from it than that part's own
-/// threshold (as [`silhouette`] sets it, on unsmoothed pixels). A head running off the top
-/// or the back shows as a large share; a head clear of the border, as next to none.
+/// threshold (as [`silhouette`](super::silhouette) sets it, on unsmoothed pixels). A head
+/// running off the top or the back shows as a large share; one clear of it, next to none.
 pub(super) fn head_on_border(img: &RgbImage, facing: Facing, cfg: &ProfileConfig) -> f64 {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let part = BackdropBorder::Ahead(facing);

@@ -241,8 +241,9 @@ pub(super) fn assign_chain(
 /// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
 /// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
 /// between its neighbours. One weak or missing lip then costs that point, not the chain
-/// (a greedy walk, missing one, slides every point below onto the next feature). The assignment is made at each lower-face scale
-/// of [`ProfileConfig::lower_scale`] (log-normal prior) and the best kept. Returns (point,
+/// (a greedy walk, missing one, slides every point below onto the next feature). The
+/// assignment is made at each lower-face scale of [`ProfileConfig::lower_scale`]
+/// (log-normal prior) and the best kept. Returns (point,
 /// row, confidence, ambiguity), the last the best assignment's posterior against the
 /// runner-up for the points on which they differ (1 elsewhere).
 pub(super) fn lower_chain(

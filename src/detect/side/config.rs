@@ -126,9 +126,10 @@ pub struct ProfileConfig {
     /// per channel, just above 8-bit quantisation.
     pub retry_contrast: f64,
     /// Share of the border that the backdrop learnt ahead of a facing does not explain
-    /// above which the photo is also read with that backdrop ([`BackdropBorder::Ahead`](super::BackdropBorder::Ahead)),
-    /// however well the whole border's reading scored: a tenth, between a head clear of
-    /// the border (next to none) and one running off the top or back (a third and more).
+    /// above which the photo is also read with that backdrop
+    /// ([`Ahead`](super::BackdropBorder::Ahead)), however well the whole border's reading
+    /// scored: a tenth, above a head clear of the border (next to none) and below most
+    /// heads running off the top or the back.
     pub head_on_border: f64,
     /// The threshold in backdrop spreads (the 90% quantile of the border's smoothed
     /// distances, head pixels touching the border left out): three, well clear of the

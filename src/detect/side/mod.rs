@@ -15,6 +15,11 @@
 //! proportions poorly is tried again at a lower threshold, then with the backdrop learnt
 //! only from the border ahead of the face ([`BackdropBorder::Ahead`]), for heads whose hair
 //! covers much of the border.
+//!
+//! One step per file, in pipeline order: `backdrop` (the border's colour model and the
+//! threshold), `silhouette` (the flood and the outline), `curve` (the profile curve and its
+//! extrema), `chain` (nasion, glabella and the lower chain), `menton`, `hypothesis` (the
+//! competing readings and their scores), `pupil`; the tunables are in `config`.
 
 mod backdrop;
 mod chain;
