@@ -343,7 +343,7 @@ pub(super) fn border_threshold(border: &mut [f64], cfg: &ProfileConfig) -> f64 {
 
 /// The share of the whole border (top row and both side columns) that the backdrop learnt
 /// from `Ahead(facing)` alone does not explain: farther from it than that part's own
-/// threshold (as [`silhouette`](super::silhouette) sets it, on unsmoothed pixels). A head
+/// threshold (as [`silhouette`](super::silhouette()) sets it, on unsmoothed pixels). A head
 /// running off the top or the back shows as a large share; one clear of it, next to none.
 pub(super) fn head_on_border(img: &RgbImage, facing: Facing, cfg: &ProfileConfig) -> f64 {
     let (w, h) = (img.width() as usize, img.height() as usize);
