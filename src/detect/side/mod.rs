@@ -1,0 +1,238 @@
+//! The side photo: the head's silhouette against the background, which way it faces, and
+//! the profile curve's ordered bumps and hollows from brow to chin, which are the nine
+//! midline points (glabella bump, nasion hollow, nose tip, subnasale hollow, upper lip,
+//! stomion, lower lip, the chin's bump, and the menton where the outline turns under the
+//! chin). Then the near side's lateral points from the generic face's proportions fitted
+//! through those nine (the pupil too: in profile the iris is a sliver, see [`SidePupil`]); the
+//! endocanthion, the zygion and the far side's points are recorded hidden.
+//!
+//! Why a silhouette: profile photos are taken against a plain backdrop far more often than
+//! not, and the outline is the one thing a profile shows unambiguously; the background is
+//! learnt from the image border (so any backdrop colour works), the threshold from the
+//! backdrop's own spread along the border (so contrast and exposure do not matter; Otsu's
+//! method split skin from hair instead), and the edge is located to a fraction of a pixel
+//! by interpolating where the distance crosses it. A reading that keeps a face's
+//! proportions poorly is tried again at a lower threshold, then with the backdrop learnt
+//! only from the border ahead of the face ([`BackdropBorder::Ahead`]), for heads whose hair
+//! covers much of the border.
+//!
+//! One step per file, in pipeline order: `backdrop` (the border's colour model and the
+//! threshold), `silhouette` (the flood and the outline), `curve` (the profile curve and its
+//! extrema), `chain` (nasion, glabella and the lower chain), `menton`, `hypothesis` (the
+//! competing readings and their scores), `pupil`; the tunables are in `config`.
+
+mod backdrop;
+mod chain;
+mod config;
+mod curve;
+mod hypothesis;
+mod menton;
+mod pupil;
+mod silhouette;
+#[cfg(test)]
+mod tests;
+
+pub use backdrop::BackdropBorder;
+pub use config::{ProfileConfig, SidePupil};
+pub use silhouette::{silhouette, Outline};
+
+use super::{Finding, ViewDetection};
+use crate::error::{Error, Result};
+use crate::geometry::{Facing, PixelPoint, Side};
+use crate::landmarks::scheme::{LandmarkId, Lateral};
+use crate::model::FaceModel;
+use backdrop::head_on_border;
+use curve::outwardness;
+use hypothesis::{readings, Hypothesis};
+use image::RgbImage;
+use pupil::{place_pupil, Pupil};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// A reading of the other facing scoring above this fraction of the best one is reported
+/// as a doubtful facing.
+const FACING_DOUBT: f64 = 0.7;
+
+/// Detects the side view's points on a working-size photo.
+///
+/// # Errors
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+pub fn detect_side(
+    img: &RgbImage,
+    photo: &Path,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Result<ViewDetection> {
+    let h = img.height() as f64;
+    let no_face = || Error::NoFace(photo.to_path_buf());
+    let down = (cfg.nose_down * h).round().max(1.0) as usize;
+    let Some((outline, hyps)) = best_readings(img, manual, generic, cfg) else {
+        return Err(no_face());
+    };
+    let mut warnings = Vec::new();
+    let rival = rival_share(&hyps, down);
+    let mut hyps = hyps.into_iter();
+    let Some(mut best) = hyps.next() else {
+        return Err(no_face());
+    };
+    if let Some(other) = hyps.find(|o| o.facing != best.facing) {
+        if other.score() > FACING_DOUBT * best.score() {
+            warnings.push(format!(
+                "{}: facing uncertain (profile bumps on both sides); took {}",
+                photo.display(),
+                match best.facing {
+                    Facing::Left => "left",
+                    Facing::Right => "right",
+                }
+            ));
+        }
+    }
+    let facing = best.facing;
+    let raw = outwardness(&outline, facing);
+    let near = match facing {
+        Facing::Left => Side::Left,
+        Facing::Right => Side::Right,
+    };
+    let pupil = place_pupil(img, &best, &raw, near, manual, cfg);
+    best.points.insert(pupil.id, (pupil.at, pupil.confidence));
+    Ok(ViewDetection {
+        points: findings(&best, &pupil, near, rival, manual, cfg),
+        facing: Some(facing),
+        warnings,
+    })
+}
+
+/// The outline and readings of the best segmentation, best reading first: the whole
+/// border's backdrop, then (for a weak reading) a lower threshold, then (for a weak
+/// reading or a head covering much of the border) the backdrop ahead of each facing.
+fn best_readings(
+    img: &RgbImage,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    generic: &FaceModel,
+    cfg: &ProfileConfig,
+) -> Option<(Outline, Vec<Hypothesis>)> {
+    let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
+        r.as_ref()
+            .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
+            .unwrap_or(0.0)
+    };
+    let mut reading = readings(img, BackdropBorder::Whole, manual, generic, cfg);
+    // A silhouette whose best reading keeps a face's proportions this poorly may have lost
+    // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
+    // segmented again at the lower floor, the better of the two readings is kept.
+    if best_score(&reading) < cfg.retry_below {
+        let low = ProfileConfig {
+            min_contrast: cfg.retry_contrast,
+            border_margin: cfg.retry_margin,
+            ..cfg.clone()
+        };
+        let again = readings(img, BackdropBorder::Whole, manual, generic, &low);
+        if best_score(&again) > best_score(&reading) {
+            reading = again;
+        }
+    }
+    // Still weak, or the head covers much of the border (hair across the top, the back of
+    // the head cut off by the far side): the whole border's backdrop may have taken in the
+    // head, so the backdrop is learnt again from the side each facing looks towards alone.
+    // A tightly framed head can be read wrongly with a good score (its hairline taken for
+    // a profile facing the back), so the border's share of head, not only a weak score,
+    // calls for it. Such a reading is taken only when it scores as right readings do (at
+    // least `retry_below`), not merely better than a weak one: from half the border, a
+    // mottled backdrop's patches pass for relief more easily.
+    let weak = best_score(&reading) < cfg.retry_below;
+    for facing in [Facing::Left, Facing::Right] {
+        if !weak && head_on_border(img, facing, cfg) <= cfg.head_on_border {
+            continue;
+        }
+        let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
+        let score = best_score(&again);
+        if score >= cfg.retry_below && score > best_score(&reading) {
+            reading = again;
+        }
+    }
+    reading
+}
+
+/// The best reading's share of its own and the best rival's score, a rival being a reading
+/// that puts the nose elsewhere (the other facing, or more than `down` rows off). One that
+/// scores nearly as well makes the whole view a coin toss: every point's confidence takes
+/// this share, 1 when the rival is far behind, 1/2 when level.
+fn rival_share(hyps: &[Hypothesis], down: usize) -> f64 {
+    match hyps.first() {
+        Some(b) => hyps
+            .iter()
+            .skip(1)
+            .find(|o| o.facing != b.facing || o.prn_y.abs_diff(b.prn_y) > down)
+            .map_or(1.0, |o| {
+                let (sb, so) = (b.score(), o.score().max(0.0));
+                if sb > 0.0 {
+                    sb / (sb + so)
+                } else {
+                    1.0
+                }
+            }),
+        None => 1.0,
+    }
+}
+
+/// Every landmark of the side view from the best reading: the near side's points and the
+/// midline seen (manual, found, or the fitted generic face's, the lids and canthi moved
+/// with the pupil), the endocanthion, the zygion and the far side hidden; each confidence
+/// times the reading's plausibility, the rival share and its chain ambiguity.
+fn findings(
+    best: &Hypothesis,
+    pupil: &Pupil,
+    near: Side,
+    rival: f64,
+    manual: &BTreeMap<LandmarkId, PixelPoint>,
+    cfg: &ProfileConfig,
+) -> BTreeMap<LandmarkId, Finding> {
+    let (prior, sim) = (&best.prior, &best.sim);
+    let eye_parts = [
+        Lateral::Exocanthion,
+        Lateral::PalpebraleSuperius,
+        Lateral::PalpebraleInferius,
+    ];
+    let mut out = BTreeMap::new();
+    for id in LandmarkId::all() {
+        let visible = match id {
+            LandmarkId::Midline(_) => true,
+            LandmarkId::Lateral(side, l) => {
+                side == near && !matches!(l, Lateral::Endocanthion | Lateral::Zygion)
+            }
+        };
+        if !visible {
+            out.insert(id, Finding::Hidden);
+            continue;
+        }
+        let (position, confidence) = if let Some(p) = manual.get(&id) {
+            (*p, 1.0)
+        } else if let Some(pc) = best.points.get(&id) {
+            *pc
+        } else if let LandmarkId::Lateral(_, l) = id {
+            if eye_parts.contains(&l) {
+                let (a, b) = (sim.apply(prior.get(id)), pupil.prior);
+                (
+                    PixelPoint::new(a.x - b.x + pupil.at.x, a.y - b.y + pupil.at.y),
+                    pupil.confidence * 0.8,
+                )
+            } else {
+                (sim.apply(prior.get(id)), cfg.prior_confidence)
+            }
+        } else {
+            (sim.apply(prior.get(id)), cfg.prior_confidence)
+        };
+        out.insert(
+            id,
+            Finding::Seen {
+                position,
+                confidence: confidence
+                    * best.plausibility
+                    * rival
+                    * best.ambiguity.get(&id).copied().unwrap_or(1.0),
+            },
+        );
+    }
+    out
+}
