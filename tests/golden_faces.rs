@@ -9,9 +9,20 @@ use facefit::geometry::{Facing, Side};
 use facefit::model::generic::bundled_generic;
 use facefit::muscle::deform;
 use facefit::render::camera::ViewPreset;
-use facefit::render::golden::{assert_matches_golden, GoldenTolerance};
 use facefit::render::raster::RenderSettings;
 use facefit::render::{preset_camera, render_face, FaceStyle};
+use golden::{assert_matches_golden, GoldenTolerance};
+
+/// The golden-image comparison shared with the library's unit tests, which reaches the
+/// library's `error` and `io` as `crate::error` and `crate::io`.
+#[path = "common/golden.rs"]
+mod golden;
+mod error {
+    pub use facefit::error::*;
+}
+mod io {
+    pub use facefit::io::*;
+}
 
 /// Size of the golden pictures: big enough to show the lids and lips, small to store.
 const SIZE: (u32, u32) = (240, 300);

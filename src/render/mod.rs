@@ -1,5 +1,5 @@
 //! The software renderer: exact cameras, a z-buffered supersampling rasterizer, a face
-//! convenience, overlay drawing and golden-image testing.
+//! convenience and overlay drawing.
 //!
 //! A software renderer (rather than a GPU binding) because every consumer needs exact,
 //! reproducible pixels on any machine: `facefit animate` writes frames, the review page
@@ -10,14 +10,19 @@
 
 pub mod camera;
 pub mod draw;
-pub mod golden;
+/// Golden-image comparison for the unit tests; the file lives with the integration tests'
+/// shared code, which include it too, so it is no part of the public library.
+#[cfg(test)]
+#[path = "../../tests/common/golden.rs"]
+pub(crate) mod golden;
 mod lighting;
 pub mod raster;
 pub mod shapes;
 
 pub use camera::{Camera, Orientation, Projected, Projection, ViewPreset};
 pub use draw::{draw_cross, draw_dot, draw_line};
-pub use golden::{assert_matches_golden, GoldenTolerance};
+#[cfg(test)]
+pub(crate) use golden::{assert_matches_golden, GoldenTolerance};
 pub use raster::{
     is_visible, render, smooth_normals, Background, Culling, DirectionalLight, Frame, LightFrame,
     Lighting, Material, Mesh, RenderSettings, Shading,
