@@ -186,8 +186,7 @@ impl Identity {
     /// scaled with the head, and shrunk about its front pole when the eye (endocanthion to
     /// exocanthion) is narrower than the head's scale makes it: a ball kept at the head's
     /// scale in an eye 2 SD narrower stood out past the lids' corners as a block of white
-    /// and hid the exocanthia from the truth (2 of 4 800 subjects; one of seed 20261229's
-    /// fronts went unscored).
+    /// and hid the exocanthia from the truth.
     pub fn apply(&self, generic: &FaceModel) -> FaceModel {
         let known = self.known();
         let first = known.field(generic);

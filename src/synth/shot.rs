@@ -71,10 +71,8 @@ const FRAMED_HEIGHT_MM: f64 = 340.0;
 const AIM: [f64; 3] = [0.0, 12.0, -5.0];
 /// How far [`AIM`] moves towards the nose in the profile, mm: the "nose room" of a profile
 /// portrait, more space in front of the face than behind the head (about 45 px at nominal
-/// scale, the back of the head still inside the frame). Centred, the nose tip sat about 8%
-/// of the width from the edge; OpenCV's profile cascade, whose window reaches about a sixth
-/// of its width ahead of the nose, found 57% of 100 clean profiles of seed 1 with this room
-/// against 47% without.
+/// scale, the back of the head still inside the frame): OpenCV's profile cascade's window
+/// reaches about a sixth of its width ahead of the nose.
 const SIDE_NOSE_ROOM_MM: f64 = 15.0;
 
 /// What was chosen for one view (the camera itself is recorded in full beside it).

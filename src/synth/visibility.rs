@@ -10,7 +10,7 @@
 //! camera, and the rays from the four points [`SILHOUETTE_SLACK_MM`] beside it in the image
 //! plane, all hit a triangle of the scene (farther than [`RAY_START_MM`] along the ray).
 //! The slack is the convention that a midline point lies "on the profile silhouette"
-//! (`spec/landmarks.md`) when the silhouette passes within a millimetre of it: the brow
+//! (`docs/landmarks.md`) when the silhouette passes within a millimetre of it: the brow
 //! ridge stands a fraction of a millimetre ahead of the glabella, the philtral columns
 //! ahead of the labrale superius, yet an annotator marks both on the silhouette. A real
 //! occluder (the nasal bridge before the endocanthion, the nose before the far alare)

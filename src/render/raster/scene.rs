@@ -139,7 +139,7 @@ pub struct RenderSettings {
     pub background: Background,
     /// Output rows per parallel band (does not change the result, only the speed).
     pub band_rows: u32,
-    /// Indices (in the `meshes` given to [`render`]) of closed, outward-facing surfaces
+    /// Indices (in the `meshes` given to [`render`](super::render)) of closed, outward-facing surfaces
     /// seen from outside (the synthetic head's ellipsoids): their back faces are skipped
     /// whatever `culling` says. Along any line of sight a closed surface is entered
     /// through a front face, nearer than every back face, so this changes no pixel; it

@@ -158,10 +158,8 @@ pub(super) fn edge_bounds(v: &[[f64; 4]; 3], inv_area: f64) -> [EdgeBound; 3] {
 /// A triangle's [`EdgeBound`]s as the lines `x = x0 + slope * (py - y0)` that start a
 /// row's span and those that end it, each set padded to three with a line at minus
 /// (start) or plus (end) infinity: finding a row's span is then the same six multiply-adds
-/// and four comparisons for every triangle, with no branch on the kind of each edge (with
-/// the whole-number rounding of the span's ends, 115 -> 101 M instructions for a clean
-/// pair's depth passes, by callgrind). The span is the
-/// per-edge one exactly: a padding line's crossing is the infinity the per-edge loop
+/// and four comparisons for every triangle, with no branch on the kind of each edge. The
+/// span is the per-edge one exactly: a padding line's crossing is the infinity the per-edge loop
 /// starts from, and the maximum and minimum of finite crossings do not depend on order.
 #[derive(Clone, Copy)]
 pub(super) struct RowBounds {

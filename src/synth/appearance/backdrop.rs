@@ -10,9 +10,7 @@ use serde::Serialize;
 /// The clean preset's backdrops: light, from a mid grey to near white, as a studio's
 /// paper, a clinic's wall or the plain light background ID and passport photos ask for.
 /// OpenCV's profile cascade finds a profile mostly when the backdrop in front of the face
-/// is lighter than the face (on 400 clean profiles of seeds 1 and 5 drawn from the hard
-/// range: 78% of the 144 whose backdrop was 40 grey levels or more lighter than the cheek,
-/// 10% to 17% of the 146 whose backdrop was darker), as in the photos it was trained on.
+/// is lighter than the face, as in the photos it was trained on.
 pub(super) const CLEAN_BACKDROP_LIGHTNESS: [f64; 2] = [0.6, 0.95];
 
 /// The hard preset's backdrops: any lightness from dark offices to white walls (darker

@@ -27,7 +27,7 @@ impl Appearance {
         }
     }
 
-    /// The factor on the hair's standing-off ([`super::head::hair_lift`]) at generic point
+    /// The factor on the hair's standing-off ([`crate::synth::head::hair_lift`]) at generic point
     /// `p`: cropped hair lies close; full hair is uneven, fuller in some places than others,
     /// so its outline against the backdrop is not a smooth ellipse.
     pub fn hair_volume_at(&self, p: &nalgebra::Vector3<f64>) -> f64 {

@@ -67,7 +67,7 @@ pub struct AppearanceRanges {
     /// Least sideways component of the profile's key light towards the nose (camera axes,
     /// the toward-camera component being 1); see [`super::light_for`].
     pub profile_key_lead: f64,
-    /// Range of the backdrops' lightness (HSL, 0 black to 1 white); see [`muted_colour`].
+    /// Range of the backdrops' lightness (HSL, 0 black to 1 white); drawn as muted colours.
     pub backdrop_lightness: [f64; 2],
 }
 
@@ -80,10 +80,8 @@ impl Default for AppearanceRanges {
     /// ambient of 0.22 to 0.32 coming 40% to 70% from above (so what faces down, under the
     /// jaw, nose and brows, falls darker). The profile's key light leads by 1.5 (at least
     /// 56 degrees from the camera) towards the nose: the face's front is lit and the back of
-    /// the head falls off, as photographers light a profile. Over the first 48 clean
-    /// profiles of seed 1, OpenCV's profile cascade found 48% with this lead against 46% at
-    /// 0.8 and 35% at 2.5 (and 50% of 48 at 0.3 against 35% with the light on either side,
-    /// before the fill and sky terms). Backdrops are light ([`CLEAN_BACKDROP_LIGHTNESS`]).
+    /// the head falls off, as photographers light a profile. Backdrops are light
+    /// (`CLEAN_BACKDROP_LIGHTNESS`).
     fn default() -> Self {
         Self {
             hair_probability: 0.85,
@@ -105,7 +103,7 @@ impl Default for AppearanceRanges {
 impl AppearanceRanges {
     /// The hard preset: fringes down to the brows, light from far aside or below, dim or
     /// strong, with little or no fill, an ambient from anywhere between mostly even and
-    /// mostly overhead, and backdrops from dark to light ([`HARD_BACKDROP_LIGHTNESS`]).
+    /// mostly overhead, and backdrops from dark to light (`HARD_BACKDROP_LIGHTNESS`).
     pub fn hard() -> Self {
         Self {
             hair_probability: 0.8,
