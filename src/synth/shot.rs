@@ -368,7 +368,7 @@ pub fn gaussian_blur(image: &RgbImage, sigma: f32) -> RgbImage {
 /// pixel and this blur give the soft, unaliased edges of a photo at a quarter of the cost
 /// of 2 x 2 supersampling.
 ///
-/// Done in parallel blocks of [`LOW_PASS_BLOCK_ROWS`] rows, each job keeping the
+/// Done in parallel blocks of `LOW_PASS_BLOCK_ROWS` rows, each job keeping the
 /// horizontal pass of its block (and one row either side) in a small buffer it reuses:
 /// a whole-image intermediate (5 MB for a photo) cost more in fresh pages than the
 /// arithmetic.

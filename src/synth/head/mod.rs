@@ -293,7 +293,7 @@ impl Surface {
 }
 
 /// Where a skirt from generic point `p` lands: the radial projection of `p` onto the
-/// nearest of `surfaces`, sunk [`SKIRT_SINK_MM`] under it, and the surface's outward
+/// nearest of `surfaces`, sunk `SKIRT_SINK_MM` under it, and the surface's outward
 /// direction there.
 pub fn landing(p: &Vector3<f64>, surfaces: &[Surface]) -> (Vector3<f64>, Vector3<f64>) {
     let mut best = (f64::INFINITY, *p, Vector3::zeros());
@@ -443,7 +443,7 @@ pub type Landing<'a> = &'a dyn Fn(&Vector3<f64>) -> (Vector3<f64>, (Vector3<f64>
 /// The mask's blend skirt for one subject.
 ///
 /// For each border vertex the skirt ends where `land` puts a generic-frame point
-/// [`SKIRT_REACH_MM`] out beyond it. `texture` is the subject's face texture (the skirt
+/// `SKIRT_REACH_MM` out beyond it. `texture` is the subject's face texture (the skirt
 /// starts with the mask's edge colour) and `surface` the colour of the head's ellipsoids
 /// at a generic-frame point (the skirt ends with it).
 pub fn skirt(
