@@ -5,8 +5,8 @@
 //! per-point mean errors, the mean error per confidence band and the worst subjects.
 //!
 //! `cargo run --release --example front_eval -- DIR [WORST]` (WORST defaults to 10).
-//! The ignored test in tests/detect_cli.rs measures both views through the binary; this is
-//! the quicker loop for the front alone.
+//! `facefit eval DIR` measures both views through the whole pipeline; this is the quicker
+//! loop for the front alone.
 
 use facefit::detect::{detect_front_photo, DetectConfig, Finding};
 use facefit::geometry::{PixelPoint, View};
@@ -69,7 +69,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             if std::env::var_os("FRONT_EVAL_BOX").is_some() {
                 // Where the cascade box sits relative to the truth pupils (tuning aid).
                 let (small, f) = facefit::detect::working_copy(&img, cfg.cascade_long_side);
-                let faces = facefit::detect::face::find_faces(
+                let faces = facefit::detect::front::face::find_faces(
                     &facefit::detect::plane::Plane::luma(&small),
                     &photo,
                     &cfg.front.face,

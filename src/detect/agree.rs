@@ -171,8 +171,7 @@ pub fn cross_check(
         let refine = factor <= cfg.refine_below && (cf - cs).abs() >= cfg.refine_margin;
         // Only the front is ever moved: a side point lies on the profile's silhouette (the
         // midline) or was placed from it, and a new height alone would take it off the
-        // outline. On seed 1 (100 clean) moving side points put the refined mentons 0.08-0.16
-        // of the face off at confidence ~0.43, the worst band of the side's confidences.
+        // outline.
         for (d, mine, other, new_y, movable) in [
             (&mut f2, cf, cs, (ys - b) / a, true),
             (&mut s2, cs, cf, a * yf + b, false),

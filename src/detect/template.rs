@@ -1,6 +1,6 @@
 //! Template matching of the front photo's corner-like points (canthi, alare, cheilion):
 //! small average-appearance patches, made by this repo's own process
-//! ([`super::template_make`], `cargo run --release --example make_templates`) from
+//! (`examples/make_templates/process.rs`, `cargo run --release --example make_templates`) from
 //! synthetic renders, are compared with the photo by OpenCV's `matchTemplate`
 //! (normalised correlation coefficient, `TM_CCOEFF_NORMED`) in a small window around the
 //! cue-based estimate, at the face's scale and roll.

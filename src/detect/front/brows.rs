@@ -5,8 +5,8 @@
 //! search per column tolerates hair over the forehead and glasses' rims better than a
 //! whole-region threshold would.
 
-use super::front::{Found, FrontCtx};
-use super::scan::{confidence, lowest, strongest_fall, Range, Ray};
+use super::{Found, FrontCtx};
+use crate::detect::scan::{confidence, lowest, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 

@@ -1,7 +1,7 @@
 //! The mouth in the front photo: the stomion is the darkest row of the lips' meeting line
 //! on the midline (the shadow between closed lips is the most reliable mouth feature under
 //! any light); the cheilia are where that dark line ends, followed outwards row by row and
-//! refined by template matching ([`super::template`]); the
+//! refined by template matching ([`crate::detect::template`]); the
 //! labrale superius and inferius are the vermilion borders above and below, the strongest
 //! change from lip to skin in a "lip" measure that combines redness (Cr above the face's
 //! own skin) with darkness, so it still works on grey photos.
@@ -13,8 +13,8 @@
 //! each labrale is sought outwards from its own lip's inner edge: on Obama's smile the
 //! labrale inferius was otherwise found on the teeth (0.2 eye-corner distances high).
 
-use super::front::{Found, FrontCtx};
-use super::scan::{confidence, lowest, strongest_fall, Range, Ray};
+use super::{Found, FrontCtx};
+use crate::detect::scan::{confidence, lowest, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -73,7 +73,7 @@ pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<Pix
         if p.x < 0.0 || p.y < 0.0 || p.x >= f64::from(w) || p.y >= f64::from(h) {
             return false;
         }
-        let [y, cr, _] = super::plane::ycrcb(ctx.rgb.get_pixel(p.x as u32, p.y as u32).0);
+        let [y, cr, _] = crate::detect::plane::ycrcb(ctx.rgb.get_pixel(p.x as u32, p.y as u32).0);
         f64::from(y) > skin_y + cfg.luma_margin && (grey || f64::from(cr) < skin_cr - cfg.cr_margin)
     };
     // A row of teeth: two of three samples across it (the midline itself often falls in
@@ -116,6 +116,24 @@ pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<Pix
 
 /// Stomion, cheilia and labrales.
 pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
+    let st_id = LandmarkId::Midline(Midline::Stomion);
+    let st = stomion(ctx, found);
+    found.insert(st_id, st);
+    let (stp, stc) = st;
+    cheilia(ctx, found, st);
+    crate::detect::template::refine(ctx, found, &[Lateral::Cheilion]);
+    let (upper_edge, lower_edge) = lip_edges(ctx, stp);
+    let stp = PixelPoint::new(
+        (upper_edge.x + lower_edge.x) / 2.0,
+        (upper_edge.y + lower_edge.y) / 2.0,
+    );
+    found.insert(st_id, (stp, stc));
+    labrales(ctx, found, (upper_edge, lower_edge), stc);
+}
+
+/// The stomion with its confidence: the operator's, else the thinnest dark line across
+/// the mouth's ray below the nose.
+fn stomion(ctx: &FrontCtx<'_>, found: &Found) -> (PixelPoint, f64) {
     let cfg = ctx.cfg;
     let st_id = LandmarkId::Midline(Midline::Stomion);
     // The lower face's proportions vary more than the eyes': the mouth is expected
@@ -136,7 +154,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             / 3.0
     };
     let reach = cfg.mouth_reach * ctx.iod;
-    let st = match ctx.fixed(st_id) {
+    match ctx.fixed(st_id) {
         Some(p) => (p, 1.0),
         None => {
             let origin = PixelPoint::new(st_prior.x - reach * dx, st_prior.y - reach * dy);
@@ -168,9 +186,16 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
                 None => (st_prior, cfg.prior_confidence),
             }
         }
-    };
-    found.insert(st_id, st);
-    let (stp, stc) = st;
+    }
+}
+
+/// The cheilia from the stomion `st`: the dark line followed outwards to where it is no
+/// darker than the skin.
+fn cheilia(ctx: &FrontCtx<'_>, found: &mut Found, (stp, stc): (PixelPoint, f64)) {
+    let cfg = ctx.cfg;
+    let st_id = LandmarkId::Midline(Midline::Stomion);
+    let (ax, ay) = ctx.axis;
+    let (dx, dy) = ctx.down;
     // Cheilia: follow the dark line outwards, re-centring on the darkest pixel of a short
     // vertical window at every step; the corner is where it is no darker than the skin.
     for side in Side::ALL {
@@ -228,30 +253,42 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
-    super::template::refine(ctx, found, &[Lateral::Cheilion]);
-    // A mouth open over the teeth: the line found is one lip's inner edge; the stomion
-    // goes midway to the other's, and each labrale is sought from its own lip's edge.
-    // An operator's stomion is kept as it is, and the lips are sought from it.
-    let (upper_edge, lower_edge) = match ctx.fixed(st_id) {
+}
+
+/// The lips' inner edges (upper, lower) about the line found at `stp`. A mouth open over
+/// the teeth: the line found is one lip's inner edge; the stomion goes midway to the
+/// other's, and each labrale is sought from its own lip's edge. An operator's stomion is
+/// kept as it is, and the lips are sought from it.
+fn lip_edges(ctx: &FrontCtx<'_>, stp: PixelPoint) -> (PixelPoint, PixelPoint) {
+    let st_id = LandmarkId::Midline(Midline::Stomion);
+    match ctx.fixed(st_id) {
         Some(_) => (stp, stp),
         // Upwards only when no band lies below: the search is a walk of single pixels.
         None => open_mouth(ctx, stp, 1.0)
             .map(|below| (stp, below))
             .or_else(|| open_mouth(ctx, stp, -1.0).map(|above| (above, stp)))
             .unwrap_or((stp, stp)),
-    };
-    let stp = PixelPoint::new(
-        (upper_edge.x + lower_edge.x) / 2.0,
-        (upper_edge.y + lower_edge.y) / 2.0,
-    );
-    found.insert(st_id, (stp, stc));
+    }
+}
+
+/// The labrales from the lips' inner `edges` (upper, lower), their confidences scaled by
+/// the stomion's `stc`.
+fn labrales(
+    ctx: &FrontCtx<'_>,
+    found: &mut Found,
+    (upper_edge, lower_edge): (PixelPoint, PixelPoint),
+    stc: f64,
+) {
+    let cfg = ctx.cfg;
+    let st_id = LandmarkId::Midline(Midline::Stomion);
+    let (dx, dy) = ctx.down;
     // Vermilion borders: the lip measure falls from lip to skin going away from the stomion.
     let skin_cr = ctx.skin.mean_cr();
     let skin_y = ctx.skin.mean_luma();
     let lip = |p: PixelPoint| {
         let (x, y) = (p.x.max(0.0) as u32, p.y.max(0.0) as u32);
         let (x, y) = (x.min(ctx.rgb.width() - 1), y.min(ctx.rgb.height() - 1));
-        let [yy, cr, _] = super::plane::ycrcb(ctx.rgb.get_pixel(x, y).0);
+        let [yy, cr, _] = crate::detect::plane::ycrcb(ctx.rgb.get_pixel(x, y).0);
         (f64::from(cr) - skin_cr) + cfg.lip_darkness_weight * (skin_y - f64::from(yy))
     };
     for (m, sign) in [

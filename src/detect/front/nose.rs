@@ -2,12 +2,12 @@
 //! at the nostril's scale) either side of the midline below the nose tip; the subnasale lies
 //! between them on the midline, each alare is the nose wing's outer edge (the strongest
 //! brightening going outwards from the nostril, where the shadowed wing meets the cheek),
-//! then refined by template matching ([`super::template`]), and the pronasale is placed
+//! then refined by template matching ([`crate::detect::template`]), and the pronasale is placed
 //! above the subnasale by the shape prior (a frontal photo shows the tip only as a
 //! highlight, too light-dependent to measure).
 
-use super::front::{Found, FrontCtx};
-use super::scan::{confidence, strongest_fall, Range, Ray};
+use super::{Found, FrontCtx};
+use crate::detect::scan::{confidence, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -16,6 +16,52 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
     let cfg = ctx.cfg;
     let sn_id = LandmarkId::Midline(Midline::Subnasale);
     let sn_prior = ctx.expect(sn_id);
+    let nostrils = nostrils(ctx, sn_prior);
+    // Subject's left first, as [`Side::ALL`].
+    let (Some(Some((r0, left))), Some(Some((r1, right)))) =
+        (nostrils.first().copied(), nostrils.get(1).copied())
+    else {
+        return;
+    };
+    let nostril_conf = confidence(r0.min(r1), cfg.blob_half, 0.0, 0.0);
+    let mid = PixelPoint::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
+    let below = cfg.nostril_to_subnasale * ctx.iod;
+    let sn = ctx.fixed(sn_id).unwrap_or(PixelPoint::new(
+        mid.x + below * ctx.down.0,
+        mid.y + below * ctx.down.1,
+    ));
+    let sn_conf =
+        nostril_conf * confidence(1.0, 0.0, sn.distance(sn_prior), cfg.tolerance * ctx.iod);
+    found.insert(
+        sn_id,
+        (
+            sn,
+            if ctx.fixed(sn_id).is_some() {
+                1.0
+            } else {
+                sn_conf
+            },
+        ),
+    );
+    let prn = LandmarkId::Midline(Midline::Pronasale);
+    let prn_at = ctx
+        .fixed(prn)
+        .unwrap_or_else(|| ctx.expect_from(prn, sn_id, sn));
+    found.insert(
+        prn,
+        (
+            prn_at,
+            cfg.prior_confidence.max(sn_conf * cfg.derived_factor),
+        ),
+    );
+    alares(ctx, found, sn, [(Side::Right, right), (Side::Left, left)]);
+    crate::detect::template::refine(ctx, found, &[Lateral::Alare]);
+}
+
+/// Per side (subject's left first, as [`Side::ALL`]), the strongest nostril blob beside
+/// `sn_prior` with its pulled response; `None` when the window held none.
+fn nostrils(ctx: &FrontCtx<'_>, sn_prior: PixelPoint) -> Vec<Option<(f64, PixelPoint)>> {
+    let cfg = ctx.cfg;
     let sigma = cfg.nostril_sigma * ctx.iod;
     let reach = cfg.nostril_reach * ctx.iod;
     let resp = ctx.gray.dark_blobs(
@@ -61,44 +107,20 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
         }
         nostrils.push(best);
     }
-    // Subject's left first, as [`Side::ALL`].
-    let (Some(Some((r0, left))), Some(Some((r1, right)))) =
-        (nostrils.first().copied(), nostrils.get(1).copied())
-    else {
-        return;
-    };
-    let nostril_conf = confidence(r0.min(r1), cfg.blob_half, 0.0, 0.0);
-    let mid = PixelPoint::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
-    let below = cfg.nostril_to_subnasale * ctx.iod;
-    let sn = ctx.fixed(sn_id).unwrap_or(PixelPoint::new(
-        mid.x + below * ctx.down.0,
-        mid.y + below * ctx.down.1,
-    ));
-    let sn_conf =
-        nostril_conf * confidence(1.0, 0.0, sn.distance(sn_prior), cfg.tolerance * ctx.iod);
-    found.insert(
-        sn_id,
-        (
-            sn,
-            if ctx.fixed(sn_id).is_some() {
-                1.0
-            } else {
-                sn_conf
-            },
-        ),
-    );
-    let prn = LandmarkId::Midline(Midline::Pronasale);
-    let prn_at = ctx
-        .fixed(prn)
-        .unwrap_or_else(|| ctx.expect_from(prn, sn_id, sn));
-    found.insert(
-        prn,
-        (
-            prn_at,
-            cfg.prior_confidence.max(sn_conf * cfg.derived_factor),
-        ),
-    );
-    for (side, nostril) in [(Side::Right, right), (Side::Left, left)] {
+    nostrils
+}
+
+/// The alares from each side's `nostril`: the wing's outer edge, the strongest brightening
+/// going outwards, at the prior's row.
+fn alares(
+    ctx: &FrontCtx<'_>,
+    found: &mut Found,
+    sn: PixelPoint,
+    nostrils: [(Side, PixelPoint); 2],
+) {
+    let cfg = ctx.cfg;
+    let sn_id = LandmarkId::Midline(Midline::Subnasale);
+    for (side, nostril) in nostrils {
         let id = LandmarkId::Lateral(side, Lateral::Alare);
         if let Some(p) = ctx.fixed(id) {
             found.insert(id, (p, 1.0));
@@ -131,5 +153,4 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
-    super::template::refine(ctx, found, &[Lateral::Alare]);
 }

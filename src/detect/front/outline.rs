@@ -16,9 +16,9 @@
 //! too), measured at a ~1 mm step so that the occluding contour wins over the gradual
 //! shading of the chin's front.
 
-use super::front::{Found, FrontCtx};
-use super::plane::ycrcb;
-use super::scan::{confidence, strongest_fall, Hit, Range, Ray};
+use super::{Found, FrontCtx};
+use crate::detect::plane::ycrcb;
+use crate::detect::scan::{confidence, strongest_fall, Hit, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -261,7 +261,6 @@ fn pair(
 /// Zygia, gonia, jaw_mid points and the menton.
 pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
     let cfg = ctx.cfg;
-    let mid_x = |p: PixelPoint| ctx.midline_at(p);
     // The jaw is expected relative to the mouth found above it.
     let st_id = LandmarkId::Midline(Midline::Stomion);
     let st = found.get(&st_id).map(|f| f.0);
@@ -284,8 +283,7 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
                 targets.map(|t| PixelPoint::new(t.x + off * ctx.down.0, t.y + off * ctx.down.1));
             // The jaw's lower border between its angle and the chin is seen against the
             // neck: a luminance edge only. The zygion and gonion have the backdrop, hair
-            // or ears beside them, and a luminance fall there is the cheek's shading (on
-            // synth hard seed 7 it cost the gonion 0.011 iod).
+            // or ears beside them, and a luminance fall there is the cheek's shading.
             let luma = if l == Lateral::JawMid {
                 LumaEdges::On
             } else {
@@ -319,6 +317,15 @@ pub fn outline(ctx: &FrontCtx<'_>, found: &mut Found) {
             }
         }
     }
+    menton(ctx, found, st);
+}
+
+/// The menton: the chin's contour down the midline from the stomion `st` (the prior's
+/// when the mouth was not found).
+fn menton(ctx: &FrontCtx<'_>, found: &mut Found, st: Option<PixelPoint>) {
+    let cfg = ctx.cfg;
+    let mid_x = |p: PixelPoint| ctx.midline_at(p);
+    let st_id = LandmarkId::Midline(Midline::Stomion);
     let me = LandmarkId::Midline(Midline::Menton);
     if let Some(p) = ctx.fixed(me) {
         found.insert(me, (p, 1.0));
@@ -457,7 +464,7 @@ mod tests {
         ];
         let [l, r] = pair(&sides, [100.0; 2], 0.05, 0.0);
         assert_eq!(l.unwrap().kind, EdgeKind::Skin, "without the prior's term");
-        let cfg = crate::detect::front::FrontConfig::default();
+        let cfg = super::super::FrontConfig::default();
         let [l, r2] = pair(
             &sides,
             [100.0; 2],

@@ -18,7 +18,7 @@
 //! the photo's pixels. Photos whose first reading is level and confident, nearly all of
 //! them, cost nothing more.
 
-use super::ViewDetection;
+use crate::detect::ViewDetection;
 use crate::error::{Error, Result};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};

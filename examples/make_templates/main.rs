@@ -1,14 +1,16 @@
 //! Remakes the detector's templates (`templates/detect/`) by the documented process in
-//! `facefit::detect::template_make`: renders the synthetic subjects, averages the
+//! [`process`]: renders the synthetic subjects, averages the
 //! normalised patches around their truth landmarks and writes the PNGs and
 //! `templates.json`.
 //!
 //! `cargo run --release --example make_templates [-- DIR]` (DIR defaults to the crate's
 //! `templates/detect`). Rebuild afterwards: the templates are embedded in the binary.
 
-use facefit::detect::template_make::{make_templates, shipped_dir, write_templates, MakeConfig};
+mod process;
+
 use facefit::expression::ExpressionSet;
 use facefit::model::generic::bundled_generic;
+use process::{make_templates, shipped_dir, write_templates, MakeConfig};
 use std::path::PathBuf;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -1,5 +1,5 @@
 //! The process that makes the shipped templates (`templates/detect/`): renders synthetic
-//! subjects with the project's own generator ([`crate::synth`], the clean preset: people of
+//! subjects with the project's own generator (`facefit::synth`, the clean preset: people of
 //! every sampled skin tone, hair and portrait light), cuts from each front photo a patch
 //! around each truth landmark at the face's own scale and roll (a fixed fraction of that
 //! subject's outer-eye-corner distance, rows down the face), left-side patches mirrored so
@@ -16,15 +16,15 @@
 //! `cargo run --release --example make_templates [-- DIR]` writes DIR (default
 //! `templates/detect`).
 
-use super::template::{
+use facefit::detect::template::{
     in_kind, normalised, Grid, TemplateKind, TemplateSpec, SPECS, STORED_SCALE, STORED_ZERO,
 };
-use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
-use crate::geometry::{PixelPoint, Side, View};
-use crate::landmarks::scheme::{LandmarkId, Lateral};
-use crate::model::FaceModel;
-use crate::synth::{Preset, SynthConfig, Synthesiser};
+use facefit::error::{Error, Result};
+use facefit::expression::ExpressionSet;
+use facefit::geometry::{PixelPoint, Side, View};
+use facefit::landmarks::scheme::{LandmarkId, Lateral};
+use facefit::model::FaceModel;
+use facefit::synth::{Preset, SynthConfig, Synthesiser};
 use image::GrayImage;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -142,7 +142,7 @@ fn subject_patches(
         .iter()
         .find(|p| p.view == View::Front)
         .ok_or_else(|| Error::Setting(format!("synthetic subject {index} has no front")))?;
-    let rgb = crate::photo::decode_photo(Path::new(&photo.file_name), &photo.bytes)?;
+    let rgb = facefit::photo::decode_photo(Path::new(&photo.file_name), &photo.bytes)?;
     let at = |side, l| {
         subject
             .truth
@@ -217,7 +217,7 @@ pub fn make_templates(
                 cfg.renders
             )));
         }
-        let mean = super::plane::Plane {
+        let mean = facefit::detect::plane::Plane {
             width: spec.pixels,
             height: spec.pixels,
             data: sum.iter().map(|s| (s / count as f64) as f32).collect(),
@@ -277,12 +277,13 @@ pub fn write_templates(dir: &Path, made: &MadeTemplates) -> Result<()> {
             path: path.clone(),
             message: e.to_string(),
         })?;
-        crate::io::write_atomic(&path, &bytes)?;
+        facefit::io::write_atomic(&path, &bytes)?;
     }
-    crate::io::write_json_atomic(&dir.join(MANIFEST_FILE), &made.manifest)
+    facefit::io::write_json_atomic(&dir.join(MANIFEST_FILE), &made.manifest)
 }
 
 /// How far one made template is from the file in a folder.
+#[cfg(test)]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Drift {
     /// The file name.
@@ -295,6 +296,7 @@ pub struct Drift {
 }
 
 /// Compares `made` with the templates in `dir`.
+#[cfg(test)]
 pub fn drift(dir: &Path, made: &MadeTemplates) -> Vec<Drift> {
     made.images
         .iter()
@@ -328,8 +330,11 @@ pub fn drift(dir: &Path, made: &MadeTemplates) -> Vec<Drift> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::generic::bundled_generic;
+    use facefit::model::generic::bundled_generic;
 
+    /// The variable that asks the test to rewrite the shipped files instead of checking
+    /// them (the golden images' one).
+    const REGENERATE_VAR: &str = "REGENERATE";
     /// Largest grey-level difference allowed per template pixel: the process is
     /// deterministic, so only last-bit differences of another CPU's libm can move a value,
     /// and then by one level after rounding.
@@ -343,7 +348,7 @@ mod tests {
         let library = ExpressionSet::bundled().unwrap();
         let made = make_templates(&generic, &library, &MakeConfig::default()).unwrap();
         let dir = shipped_dir();
-        if std::env::var_os(crate::render::golden::REGENERATE_VAR).is_some() {
+        if std::env::var_os(REGENERATE_VAR).is_some() {
             write_templates(&dir, &made).unwrap();
             return;
         }
@@ -355,12 +360,12 @@ mod tests {
             bad.is_empty(),
             "templates in {} differ from what the process makes now (max {} levels, mean \
              {} allowed): {bad:?}\nregenerate with `{COMMAND}` or `REGENERATE=1 cargo test \
-             --lib template_make`, look at the new PNGs, and re-measure detection",
+             --example make_templates`, look at the new PNGs, and re-measure detection",
             dir.display(),
             MAX_ABS_LEVELS,
             MAX_MEAN_LEVELS
         );
-        let manifest: serde_json::Value = crate::io::read_json(&dir.join(MANIFEST_FILE)).unwrap();
+        let manifest: serde_json::Value = facefit::io::read_json(&dir.join(MANIFEST_FILE)).unwrap();
         assert_eq!(manifest, serde_json::to_value(&made.manifest).unwrap());
     }
 
@@ -370,7 +375,7 @@ mod tests {
         // iris's edge and the lashes, darker than the skin 5-10 mm beyond the corner in
         // any light. A process that mirrored the wrong side, or cut patches at the wrong
         // scale or place, loses that order.
-        let t = super::super::template::shipped()
+        let t = facefit::detect::template::shipped()
             .iter()
             .find(|t| t.spec.point == Lateral::Exocanthion && t.kind == TemplateKind::Intensity)
             .unwrap();
