@@ -124,7 +124,7 @@ fn to_working(
 /// Detects the side points of a full-size photo; positions in its pixels.
 ///
 /// # Errors
-/// [`Error::NoFace`] naming `photo` when no head silhouette is found.
+/// [`crate::error::Error::NoFace`] naming `photo` when no head silhouette is found.
 pub fn detect_side_photo(
     img: &RgbImage,
     photo: &Path,

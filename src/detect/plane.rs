@@ -67,7 +67,7 @@ impl Plane {
         }
     }
 
-    /// Luma (Rec. 601), 0..255: [`luma`] of each pixel, [`LUMA_BLOCK`] pixels at a time
+    /// Luma (Rec. 601), 0..255: [`luma`] of each pixel, `LUMA_BLOCK` pixels at a time
     /// through fixed-size arrays, which the compiler keeps in vector registers (the
     /// per-pixel expression, and so every value, is [`luma`]'s own): 0.93 -> 0.70 ms on
     /// a front's 788 x 801 crop, where the pixel-by-pixel loop was a twentieth of the

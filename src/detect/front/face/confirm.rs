@@ -11,10 +11,10 @@ use std::path::Path;
 /// Eye boxes inside the upper part of `face` found by OpenCV's eye cascade (the variant
 /// trained to work with and without glasses); empty when the cascade is not installed.
 /// When the whole face gives boxes in one half only, the other half is searched again on
-/// its own (see [`eyes_between`]): a face lit from one side keeps its shaded eye.
+/// its own (see `eyes_between`): a face lit from one side keeps its shaded eye.
 ///
 /// # Errors
-/// [`Error::OpenCv`] when OpenCV fails.
+/// [`crate::error::Error::OpenCv`] when OpenCV fails.
 pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<FaceBox>> {
     let Some(path) = find_cascade(cfg, &cfg.eye_cascade) else {
         return Ok(Vec::new());
@@ -48,7 +48,7 @@ pub fn find_eyes(gray: &Plane, face: &FaceBox, cfg: &FaceConfig) -> Result<Vec<F
 /// that part's histogram equalised on its own.
 ///
 /// # Errors
-/// [`Error::OpenCv`] when OpenCV fails.
+/// [`crate::error::Error::OpenCv`] when OpenCV fails.
 pub(super) fn eyes_between(
     gray: &Plane,
     face: &FaceBox,

@@ -23,7 +23,7 @@ pub(super) const EYE_MIDPOINT: (f64, f64) = (0.5, 0.4);
 /// `None` when no nearby box has two eyes either.
 ///
 /// # Errors
-/// [`Error::OpenCv`] when OpenCV fails.
+/// [`crate::error::Error::OpenCv`] when OpenCV fails.
 pub fn recentre(
     gray: &Plane,
     face: &FaceBox,
