@@ -1,21 +1,7 @@
-//! The front photo's 35 points: face box (cascade), pupils (dark blobs), then every other
-//! feature searched locally around where the generic face's proportions put it once the
-//! pupils fix position, scale and roll (`prior`). The pupils come first because they are the
-//! most distinctive feature of a frontal face; everything else is measured along short rays
-//! (`scan`) so one detector's failure cannot drag the others far. Points that a frontal photo
-//! shows too weakly to measure (glabella, nasion, pogonion, the nose tip) are placed by the
-//! prior re-fitted through all measured points, with a low confidence.
+//! Every tunable of the front detectors, in one struct with its defaults, so a caller (the
+//! bench, an evaluation, a test) can switch one detector's behaviour without touching code.
 
-use super::face::{FaceBox, FaceConfig, SkinModel};
-use super::plane::{Plane, Window};
-use super::prior::{Rotation, ShapePrior, Similarity};
-use super::{Finding, ViewDetection};
-use crate::error::{Error, Result};
-use crate::geometry::{PixelPoint, Side};
-use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
-use image::RgbImage;
-use std::collections::BTreeMap;
-use std::path::Path;
+use super::face::FaceConfig;
 
 /// Widths of the nostrils' vertical pull towards the prior's row, above and below it
 /// ([`FrontConfig::nostril_pull`]).
@@ -29,12 +15,8 @@ pub struct NostrilPull {
 
 /// Cost per prior distance off the prior in the outline's left-right pairing
 /// ([`FrontConfig::outline_prior_cost`]): one prior distance off costs as much as one face
-/// half-width of asymmetry. On synth clean seed 1, 0 / 0.5 / 1 / 2 gave gonion errors of
-/// 0.131 / 0.038 / 0.032 / 0.030 iod; the middle of the flat part is taken.
+/// half-width of asymmetry (evidence: docs/tuning/front.md).
 const OUTLINE_PRIOR_COST: f64 = 1.0;
-
-/// Points found so far, in working pixels, with confidences.
-pub type Found = BTreeMap<LandmarkId, (PixelPoint, f64)>;
 
 /// Tunables of the front detectors. Lengths are fractions of the face box width (`*_box`
 /// in the docs) or of the expected outer-eye-corner distance ("iod", about 90 mm on an adult
@@ -55,14 +37,9 @@ pub struct FrontConfig {
     pub eye_rows: (f64, f64),
     /// Columns of the box searched for pupils (fractions of its width).
     pub eye_cols: (f64, f64),
-    /// Pupil candidates kept per side, strongest first. 8 rather than 5 since the pair's
-    /// mirror symmetry ([`FrontConfig::mirror_cost`]) rejects most wrong pairs: on harshly
-    /// lit faces a light iris in a shaded socket was not among the five strongest blobs
-    /// (synth hard seed 1 s0190). Tuning seeds: hard failures 10 -> 9 of 800, clean seed 5
-    /// 1 -> 0 of 200 (with the mirror cost); alone, without it, 16 -> 18. 16 rather
-    /// than 8 since thick glasses add up to eight maxima a side along their rims (taken
-    /// for bars, [`FrontConfig::bar_elongation`]), which pushed the irises out of the
-    /// eight strongest.
+    /// Pupil candidates kept per side, strongest first: a light iris in a shaded socket can
+    /// rank low, and thick glasses add up to eight maxima a side along their rims (taken
+    /// for bars, [`FrontConfig::bar_elongation`]); the mirror cost rejects wrong pairs.
     pub candidates: usize,
     /// Blob response (grey levels) giving confidence 0.5.
     pub blob_half: f64,
@@ -76,10 +53,8 @@ pub struct FrontConfig {
     pub brow_penalty: f64,
     /// A candidate whose response peak is more elongated than this (Lowe's tr^2 / det of
     /// its Hessian; 4 is round, 12.1 is ten times longer than wide, SIFT's limit) is taken
-    /// for a bar: a glasses rim, a brow or a crease. Irises measured 4 to 7, glasses'
-    /// rims, brows and creases 11 to 250 (the two real photos, bare and with frames
-    /// painted on). On the 3 600 synthetic tuning fronts (no glasses) 105 readings changed,
-    /// -0.002 NME on average; one failure mended (hard 20261224 s0105, 0.19 -> 0.045).
+    /// for a bar: a glasses rim, a brow or a crease (irises measure 4 to 7, rims, brows and
+    /// creases 11 to 250).
     pub bar_elongation: f64,
     /// A bar's response is multiplied by this (as a brow's), and it does not make the
     /// candidate above it a brow. A candidate where a frame's bars meet counts as a bar.
@@ -95,14 +70,8 @@ pub struct FrontConfig {
     pub eye_box_bonus: f64,
     /// Score lost per eye-box width a pupil lies beyond [`FrontConfig::eye_box_free`] from
     /// the centre of the nearest eye-cascade box on its side of the face (none there: no
-    /// cost), counted up to [`FrontConfig::eye_box_cap`]. The eye cascade centres its box
-    /// on the eye: on synth hard tuning seeds 1, 3, 5, 7, 42 and 20261221 (1200 subjects) a
-    /// true pupil lay a median 0.05 box widths from its side's box centre, 0.15 at the 99th
-    /// percentile, while the shadow beside the nose that a shaded eye lost to lay at the
-    /// box's edge (~0.5). Failures at 0.08 there 16 -> 10 (with the whole pupil change of
-    /// this field, the half-face eye search and [`FrontConfig::mirror_cost`] 0.5: 16 -> 7);
-    /// 2.0 with a free 0.15 and cap 0.5 gave the same; clean sets and the real photos
-    /// unchanged.
+    /// cost), counted up to [`FrontConfig::eye_box_cap`]: the eye cascade centres its box
+    /// on the eye, while a shadow beside the nose lies at the box's edge.
     pub eye_box_cost: f64,
     /// Distance from an eye box's centre that costs nothing, box widths: ~the 90th
     /// percentile of the true pupils' distance (0.11) above.
@@ -111,9 +80,8 @@ pub struct FrontConfig {
     /// a nostril), so a pupil away from it loses at most `eye_box_cost` x 0.6.
     pub eye_box_cap: f64,
     /// Response gained by a candidate with whites on both sides: at most 1 + this, half
-    /// of it when the whites are `gray_half` grey levels brighter than the skin's mean.
-    /// Synth tuning seeds 1 and 5 (clean, 200 each): failures at 0.08 1.5% -> 0.5% both
-    /// (grey irises in dark faces); 4 took brows on hard seed 7.
+    /// of it when the whites are `gray_half` grey levels brighter than the skin's mean:
+    /// it rescues grey irises in dark faces; much more and brows win.
     pub sclera_bonus: f64,
     /// Where the whites are sought beside an iris centre, box widths: from ~1.25 to ~2.25
     /// iris radii (an iris radius is ~6 mm, 0.04 box widths; the canthi lie ~15 mm, 0.1
@@ -133,9 +101,7 @@ pub struct FrontConfig {
     /// rolled by 10 degrees (0.07 box widths at the usual spacing) keeps 85% of its score,
     /// while an eye paired with a shadow on the cheek below the other (0.1 to 0.2) loses a
     /// fifth to two fifths; OpenCV's upright frontal cascades rarely find faces rolled
-    /// beyond ~15 degrees. At 1, synth hard seed 42's s0032 paired such a shadow (front
-    /// NME 0.33); 2 and 3 changed nothing else on the tuning sets (seeds 1, 3, 5, 7, 42)
-    /// nor on the two real photos.
+    /// beyond ~15 degrees.
     pub tilt_cost: f64,
     /// Score lost per box width the pupils' midpoint is off the box centre.
     pub centre_cost: f64,
@@ -144,13 +110,7 @@ pub struct FrontConfig {
     /// of an iris and the other eye's corner (correlation below 0) more. A face is nearly
     /// mirror-symmetric; the pair's other costs only weigh its geometry, and on harshly lit
     /// faces an eye's inner corner with a socket shadow beside the nose, or an iris with
-    /// the other eye's outer corner, has a plausible geometry and stronger blobs. Synth hard
-    /// tuning seeds 1, 3, 5, 7, 42 (800 subjects, with [`FrontConfig::mirror_shading`] and
-    /// 8 candidates): failures at 0.08 16 -> 9; 0.5 gave 11 (5 or 8 candidates), 1.0 gave
-    /// 12 (5 candidates). Clean seeds 1 and 5: 1 -> 0 failures of 200 each. 0.75 until
-    /// [`FrontConfig::eye_box_cost`] came: with it, 0.75 / 0.5 / 0.35 gave 9 / 7 / 8
-    /// failures on its 1200 hard tuning subjects (in the remaining ones the true, one-side
-    /// shaded pair correlated below 0.1).
+    /// the other eye's outer corner, has a plausible geometry and stronger blobs.
     pub mirror_cost: f64,
     /// Half-width and half-height (box widths) of the patches compared for mirror
     /// symmetry: ~18 x 9 mm around each pupil, the eye opening with its corners and lids
@@ -159,8 +119,7 @@ pub struct FrontConfig {
     /// Scale (box widths, ~15 mm) of the local mean the patches are divided by before they
     /// are compared: light falls on a face multiplicatively, so a shading gradient across a
     /// patch, which mirroring turns into the opposite gradient, is removed while the eye's
-    /// own pattern (dark iris between bright whites, dark lid margins) is kept. Without it,
-    /// the side-lit eyes of synth hard seed 1 s0071 correlated at -0.35.
+    /// own pattern (dark iris between bright whites, dark lid margins) is kept.
     pub mirror_shading: f64,
     /// Half-step of edge measurements (iod): ~3 mm, the blur of an eyelid margin.
     pub edge_half: f64,
@@ -197,9 +156,8 @@ pub struct FrontConfig {
     /// -2 SD, ~9 mm) on a face with high-set eyes puts the nostrils that far up.
     pub nostril_vertical: (f64, f64),
     /// Widths of the prior's vertical pull on the nostrils above and below the prior's row,
-    /// relative to the window's half-width: gentle above, firm below towards the mouth. A
-    /// symmetric 0.3 took the lip line for the nostrils on short noses (synth clean seed 5:
-    /// failures 3.5% -> 1.5% with the window and pull widened upwards; hard seed 3: 5% -> 3%).
+    /// relative to the window's half-width: gentle above, firm below towards the mouth,
+    /// whose lip line is a darker blob than most nostrils.
     pub nostril_pull: NostrilPull,
     /// The columella base (subnasale) below the nostril centres (iod): ~3 mm.
     pub nostril_to_subnasale: f64,
@@ -270,7 +228,7 @@ pub struct FrontConfig {
     /// up to a quarter box outside the cascade's box.
     pub mask_margin: f64,
     /// Template refinement of the canthi, alare and cheilia.
-    pub templates: super::template::TemplateConfig,
+    pub templates: crate::detect::template::TemplateConfig,
     /// How a mouth open over the teeth is recognised.
     pub open_mouth: super::mouth::OpenMouthConfig,
 }
@@ -348,235 +306,8 @@ impl Default for FrontConfig {
             outline_spread: 0.25,
             skin_sigma: 0.02,
             mask_margin: 0.3,
-            templates: super::template::TemplateConfig::default(),
+            templates: crate::detect::template::TemplateConfig::default(),
             open_mouth: super::mouth::OpenMouthConfig::default(),
         }
     }
-}
-
-/// What the front detectors share: the working image, its measurements and the prior.
-pub struct FrontCtx<'a> {
-    /// Tunables.
-    pub cfg: &'a FrontConfig,
-    /// The working (downscaled) photo.
-    pub rgb: &'a RgbImage,
-    /// Its luma.
-    pub gray: Plane,
-    /// The face's skin colours.
-    pub skin: SkinModel,
-    /// Smoothed skin mask (1 skin, 0 not) around the face.
-    pub skin_mask: Window,
-    /// The generic face's front view.
-    pub prior: &'a ShapePrior,
-    /// Generic (mm) to working pixels.
-    pub sim: Similarity,
-    /// Expected outer-eye-corner distance in working pixels.
-    pub iod: f64,
-    /// Unit vector towards the subject's left (image +x when upright).
-    pub axis: (f64, f64),
-    /// Unit vector down the face.
-    pub down: (f64, f64),
-    /// Operator-placed points of this view, in working pixels.
-    pub manual: &'a BTreeMap<LandmarkId, PixelPoint>,
-    /// The face's vertical proportion relative to the generic one (paper eq. 3's h/w
-    /// ratio), measured as eyes-to-nose height once the nose is found; 1 before.
-    pub vertical: f64,
-}
-
-impl FrontCtx<'_> {
-    /// Where the prior puts `id`.
-    pub fn expect(&self, id: LandmarkId) -> PixelPoint {
-        self.sim.apply(self.prior.get(id))
-    }
-
-    /// Where the prior puts `id` relative to `anchor` found at `at`.
-    pub fn expect_from(&self, id: LandmarkId, anchor: LandmarkId, at: PixelPoint) -> PixelPoint {
-        let (a, b) = (self.expect(id), self.expect(anchor));
-        let (ox, oy) = (a.x - b.x, a.y - b.y);
-        // The offset's component down the face is scaled by the measured proportion.
-        let along = ox * self.down.0 + oy * self.down.1;
-        let extra = (self.vertical - 1.0) * along;
-        PixelPoint::new(
-            at.x + ox + extra * self.down.0,
-            at.y + oy + extra * self.down.1,
-        )
-    }
-
-    /// An operator's placement of `id`, if any.
-    pub fn fixed(&self, id: LandmarkId) -> Option<PixelPoint> {
-        self.manual.get(&id).copied()
-    }
-
-    /// The midline point level with `p` (its projection on the prior's symmetry axis).
-    pub fn midline_at(&self, p: PixelPoint) -> PixelPoint {
-        let o = self.sim.apply((0.0, 0.0));
-        let t = (p.x - o.x) * self.down.0 + (p.y - o.y) * self.down.1;
-        PixelPoint::new(o.x + t * self.down.0, o.y + t * self.down.1)
-    }
-}
-
-/// Bounds of the measured vertical proportion: adult faces' eye-to-nose height varies by
-/// about +-20% at a given eye spacing; beyond +-35% the measurement is the error.
-const VERTICAL_BOUNDS: (f64, f64) = (0.65, 1.35);
-
-/// Eyes-to-subnasale height found over the prior's (1 when either is missing).
-fn vertical_proportion(ctx: &FrontCtx<'_>, found: &Found) -> f64 {
-    let sn = LandmarkId::Midline(Midline::Subnasale);
-    let (Some(a), Some(b), Some(s)) = (
-        found.get(&pupil_id(Side::Right)),
-        found.get(&pupil_id(Side::Left)),
-        found.get(&sn),
-    ) else {
-        return 1.0;
-    };
-    let eye_mid = PixelPoint::new((a.0.x + b.0.x) / 2.0, (a.0.y + b.0.y) / 2.0);
-    let measured = (s.0.x - eye_mid.x) * ctx.down.0 + (s.0.y - eye_mid.y) * ctx.down.1;
-    let (pa, pb, ps) = (
-        ctx.expect(pupil_id(Side::Right)),
-        ctx.expect(pupil_id(Side::Left)),
-        ctx.expect(sn),
-    );
-    let prior =
-        (ps.x - (pa.x + pb.x) / 2.0) * ctx.down.0 + (ps.y - (pa.y + pb.y) / 2.0) * ctx.down.1;
-    if prior <= 0.0 {
-        return 1.0;
-    }
-    (measured / prior).clamp(VERTICAL_BOUNDS.0, VERTICAL_BOUNDS.1)
-}
-
-fn pupil_id(side: Side) -> LandmarkId {
-    LandmarkId::Lateral(side, Lateral::Pupil)
-}
-
-/// The face the cascades found, in a crop's pixels.
-#[derive(Clone, Copy, Debug)]
-pub struct FaceFound<'a> {
-    /// The face box.
-    pub face: FaceBox,
-    /// The eye cascade's boxes that confirmed it; empty to search for them in the crop.
-    pub eyes: &'a [FaceBox],
-}
-
-/// Detects the 35 front points on a photo crop in which `found.face` is the face box.
-/// Positions are in the crop's pixels.
-///
-/// # Errors
-/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box.
-pub fn detect_front(
-    rgb: &RgbImage,
-    found_face: &FaceFound<'_>,
-    photo: &Path,
-    manual: &BTreeMap<LandmarkId, PixelPoint>,
-    prior: &ShapePrior,
-    cfg: &FrontConfig,
-) -> Result<ViewDetection> {
-    let gray = Plane::luma(rgb);
-    let warnings = Vec::new();
-    let fixed = [
-        manual.get(&pupil_id(Side::Right)).copied(),
-        manual.get(&pupil_id(Side::Left)).copied(),
-    ];
-    let face = found_face.face;
-    let eye_boxes = if found_face.eyes.is_empty() {
-        super::face::find_eyes(&gray, &face, &cfg.face)?
-    } else {
-        found_face.eyes.to_vec()
-    };
-    // The skin model comes first: the pupils' whites are judged against the skin.
-    let skin = SkinModel::learn(rgb, &face, &cfg.face);
-    let Some(eyes) = super::eyes::pupils(&gray, &face, cfg, fixed, &eye_boxes, skin.mean_luma())
-    else {
-        return Err(Error::NoFace(photo.to_path_buf()));
-    };
-    let mut found = Found::new();
-    for (side, (p, c)) in [Side::Right, Side::Left].into_iter().zip(eyes) {
-        let c = if manual.contains_key(&pupil_id(side)) {
-            1.0
-        } else {
-            c
-        };
-        found.insert(pupil_id(side), (p, c));
-    }
-    let anchors: Vec<_> = found
-        .iter()
-        .map(|(id, (p, _))| (*id, *p, 1.0))
-        .chain(manual.iter().map(|(id, p)| (*id, *p, 1.0)))
-        .collect();
-    let sim = prior
-        .align(&anchors, Rotation::Fitted)
-        .ok_or_else(|| Error::NoFace(photo.to_path_buf()))?;
-    let exo = |s| prior.get(LandmarkId::Lateral(s, Lateral::Exocanthion));
-    let (a, b) = (exo(Side::Left), exo(Side::Right));
-    let iod = sim.scale() * (a.0 - b.0).hypot(a.1 - b.1);
-    let angle = sim.angle();
-    let ctx = FrontCtx {
-        cfg,
-        rgb,
-        skin,
-        skin_mask: skin.mask(
-            rgb,
-            cfg.skin_sigma * iod,
-            (
-                face.x - cfg.mask_margin * face.w,
-                face.y - cfg.mask_margin * face.h,
-                face.x + (1.0 + cfg.mask_margin) * face.w,
-                face.y + (1.0 + cfg.mask_margin) * face.h,
-            ),
-        ),
-        gray: gray.blurred(cfg.edge_half * iod / 4.0),
-        prior,
-        sim,
-        iod,
-        axis: (angle.cos(), angle.sin()),
-        down: (-angle.sin(), angle.cos()),
-        manual,
-        vertical: 1.0,
-    };
-    let mut ctx = ctx;
-    super::eyes::eye_corners_and_lids(&ctx, &mut found);
-    super::brows::brows(&ctx, &mut found);
-    super::nose::nose(&ctx, &mut found);
-    ctx.vertical = vertical_proportion(&ctx, &found);
-    super::mouth::mouth(&ctx, &mut found);
-    super::outline::outline(&ctx, &mut found);
-    // The prior re-fitted through everything measured, for the points left.
-    let measured: Vec<_> = found.iter().map(|(id, (p, c))| (*id, *p, *c)).collect();
-    let sim2 = prior.align(&measured, Rotation::Fitted).unwrap_or(sim);
-    let ctx2 = FrontCtx { sim: sim2, ..ctx };
-    let fit_conf = cfg.prior_confidence;
-    for m in [Midline::Glabella, Midline::Nasion, Midline::Pogonion] {
-        let id = LandmarkId::Midline(m);
-        let p = ctx2.fixed(id).unwrap_or_else(|| ctx2.expect(id));
-        found.insert(
-            id,
-            (
-                p,
-                if ctx2.fixed(id).is_some() {
-                    1.0
-                } else {
-                    fit_conf
-                },
-            ),
-        );
-    }
-    let points = LandmarkId::all()
-        .map(|id| {
-            let (p, c) = found
-                .get(&id)
-                .copied()
-                .unwrap_or((ctx2.expect(id), fit_conf));
-            (
-                id,
-                Finding::Seen {
-                    position: p,
-                    confidence: c,
-                },
-            )
-        })
-        .collect();
-    Ok(ViewDetection {
-        points,
-        facing: None,
-        warnings,
-    })
 }
