@@ -165,58 +165,114 @@ fn decode_key(raw: &str) -> String {
     serde_json::from_str::<String>(&format!("\"{raw}\"")).unwrap_or_else(|_| raw.to_owned())
 }
 
+/// The pre-pass's state while it walks the text.
+struct Scanner<'t> {
+    text: &'t str,
+    /// The rewritten text so far, up to `copied` of the original.
+    out: String,
+    shifts: Vec<(usize, usize)>,
+    duplicate: Option<Duplicate>,
+    stack: Vec<Frame>,
+    line: usize,
+    /// How much of the original text `out` covers.
+    copied: usize,
+}
+
+impl Scanner<'_> {
+    /// A string starting at the quote at `i`: a key when an object expects one. Returns the
+    /// offset after its closing quote.
+    fn string(&mut self, i: usize) -> usize {
+        let bytes = self.text.as_bytes();
+        let start = i + 1;
+        let mut j = start;
+        while j < bytes.len() && bytes[j] != b'"' {
+            j += if bytes[j] == b'\\' { 2 } else { 1 };
+        }
+        let end = j.min(bytes.len());
+        // An escape before a multi-byte character (invalid JSON) can leave `end`
+        // inside a character; such a string is treated as empty here and
+        // serde_json reports the real problem.
+        let content = self.text.get(start..end).unwrap_or("");
+        let mut repeated = false;
+        if let Some(Frame::Object {
+            keys,
+            current,
+            expect_key,
+        }) = self.stack.last_mut()
+        {
+            if *expect_key {
+                let key = decode_key(content);
+                *expect_key = false;
+                repeated = !keys.insert(key.clone());
+                *current = Some(key);
+            }
+        }
+        if repeated && self.duplicate.is_none() {
+            self.duplicate = Some(Duplicate {
+                path: path_of(&self.stack),
+                line: self.line,
+            });
+        }
+        self.line += content.matches('\n').count();
+        end + 1
+    }
+
+    /// A comma: the next key of an object, or the next element of an array.
+    fn comma(&mut self) {
+        match self.stack.last_mut() {
+            Some(Frame::Object {
+                current,
+                expect_key,
+                ..
+            }) => {
+                *expect_key = true;
+                *current = None;
+            }
+            Some(Frame::Array { index }) => *index += 1,
+            None => {}
+        }
+    }
+
+    /// A bare token (number, literal) starting at `i`, rewritten to a sentinel when it is
+    /// non-finite. Returns the offset after it.
+    fn bare_token(&mut self, mut i: usize) -> usize {
+        let bytes = self.text.as_bytes();
+        let start = i;
+        while i < bytes.len() && is_bare_token_char(bytes[i]) {
+            i += 1;
+        }
+        if let Some(kind) = NonFinite::classify(&self.text[start..i]) {
+            self.out.push_str(&self.text[self.copied..start]);
+            self.out.push_str(&kind.sentinel_literal());
+            self.copied = i;
+            self.shifts.push((self.out.len(), i));
+        }
+        i
+    }
+}
+
 fn scan(text: &str, stop: usize) -> Scan {
     let bytes = text.as_bytes();
-    let mut out = String::with_capacity(text.len());
-    let mut shifts = Vec::new();
-    let mut duplicate = None;
-    let mut stack: Vec<Frame> = Vec::new();
-    let mut line = 1;
+    let mut sc = Scanner {
+        text,
+        out: String::with_capacity(text.len()),
+        shifts: Vec::new(),
+        duplicate: None,
+        stack: Vec::new(),
+        line: 1,
+        copied: 0,
+    };
     let mut i = 0;
-    let mut copied = 0;
     while i < bytes.len() && i < stop {
         let c = bytes[i];
         match c {
             b'\n' => {
-                line += 1;
+                sc.line += 1;
                 i += 1;
             }
-            b'"' => {
-                let start = i + 1;
-                let mut j = start;
-                while j < bytes.len() && bytes[j] != b'"' {
-                    j += if bytes[j] == b'\\' { 2 } else { 1 };
-                }
-                let end = j.min(bytes.len());
-                // An escape before a multi-byte character (invalid JSON) can leave `end`
-                // inside a character; such a string is treated as empty here and
-                // serde_json reports the real problem.
-                let content = text.get(start..end).unwrap_or("");
-                let mut repeated = false;
-                if let Some(Frame::Object {
-                    keys,
-                    current,
-                    expect_key,
-                }) = stack.last_mut()
-                {
-                    if *expect_key {
-                        let key = decode_key(content);
-                        *expect_key = false;
-                        repeated = !keys.insert(key.clone());
-                        *current = Some(key);
-                    }
-                }
-                if repeated && duplicate.is_none() {
-                    duplicate = Some(Duplicate {
-                        path: path_of(&stack),
-                        line,
-                    });
-                }
-                line += content.matches('\n').count();
-                i = end + 1;
-            }
+            b'"' => i = sc.string(i),
             b'{' => {
-                stack.push(Frame::Object {
+                sc.stack.push(Frame::Object {
                     keys: HashSet::new(),
                     current: None,
                     expect_key: true,
@@ -224,50 +280,28 @@ fn scan(text: &str, stop: usize) -> Scan {
                 i += 1;
             }
             b'[' => {
-                stack.push(Frame::Array { index: 0 });
+                sc.stack.push(Frame::Array { index: 0 });
                 i += 1;
             }
             b'}' | b']' => {
-                stack.pop();
+                sc.stack.pop();
                 i += 1;
             }
             b',' => {
-                match stack.last_mut() {
-                    Some(Frame::Object {
-                        current,
-                        expect_key,
-                        ..
-                    }) => {
-                        *expect_key = true;
-                        *current = None;
-                    }
-                    Some(Frame::Array { index }) => *index += 1,
-                    None => {}
-                }
+                sc.comma();
                 i += 1;
             }
-            c if is_bare_token_char(c) => {
-                let start = i;
-                while i < bytes.len() && is_bare_token_char(bytes[i]) {
-                    i += 1;
-                }
-                if let Some(kind) = NonFinite::classify(&text[start..i]) {
-                    out.push_str(&text[copied..start]);
-                    out.push_str(&kind.sentinel_literal());
-                    copied = i;
-                    shifts.push((out.len(), i));
-                }
-            }
+            c if is_bare_token_char(c) => i = sc.bare_token(i),
             _ => i += 1,
         }
     }
-    let path_at_stop = path_of(&stack);
-    out.push_str(&text[copied..]);
+    let path_at_stop = path_of(&sc.stack);
+    sc.out.push_str(&text[sc.copied..]);
     Scan {
         prepared: Prepared {
-            text: out,
-            shifts,
-            duplicate,
+            text: sc.out,
+            shifts: sc.shifts,
+            duplicate: sc.duplicate,
         },
         path_at_stop,
     }

@@ -1,4 +1,4 @@
-//! The facefit-22 landmark scheme (`spec/landmarks.md`): 9 midline points and 13 lateral
+//! The facefit-22 landmark scheme (`docs/landmarks.md`): 9 midline points and 13 lateral
 //! points per side, 35 ids in all. Ids are the strings used in files (`pronasale`,
 //! `left.exocanthion`, ...); sides are always the subject's.
 //!

@@ -1,0 +1,73 @@
+//! Merging a detector re-run into an existing file: the operator's `manual` (and `truth`)
+//! observations are kept exactly, `auto` and `inferred` ones give way to the proposal.
+
+use super::photo::short_hash;
+use super::LandmarkFile;
+use crate::error::{Error, Result};
+use crate::geometry::View;
+use std::path::PathBuf;
+
+impl LandmarkFile {
+    /// Merges a new proposal (a detector re-run) into this file. Per point and view: an
+    /// observation here that is `manual` or `truth` is kept exactly; an `auto` or `inferred`
+    /// one is replaced by the proposal's when it has one; one the proposal lacks is kept;
+    /// one only the proposal has is added. Views and the subject are taken from this file,
+    /// views only the proposal declares are added, and a missing hash is filled in.
+    ///
+    /// # Errors
+    /// [`Error::Image`] naming the photo when a view is declared in both with different
+    /// sizes or hashes: the points here were placed on another photo.
+    pub fn merge(&self, proposed: &LandmarkFile) -> Result<LandmarkFile> {
+        let mut merged = self.clone();
+        for view in View::ALL {
+            let (mine, theirs) = (merged.views.get_mut(view), proposed.views.get(view));
+            match (mine.as_mut(), theirs) {
+                (_, None) => {}
+                (None, Some(t)) => *mine = Some(t.clone()),
+                (Some(m), Some(t)) => {
+                    let mismatch = |detail: String| {
+                        Error::Image {
+                        path: PathBuf::from(&m.image),
+                        message: format!(
+                            "the existing landmarks were made for another photo ({view} view: {detail})"
+                        ),
+                    }
+                    };
+                    if (m.width, m.height) != (t.width, t.height) {
+                        return Err(mismatch(format!(
+                            "{}x{} in the existing file, {}x{} in the proposal",
+                            m.width, m.height, t.width, t.height
+                        )));
+                    }
+                    match (&m.sha256, &t.sha256) {
+                        (Some(a), Some(b)) if !a.eq_ignore_ascii_case(b) => {
+                            return Err(mismatch(format!(
+                                "sha256 {} in the existing file, {} in the proposal",
+                                short_hash(a),
+                                short_hash(b)
+                            )))
+                        }
+                        (None, Some(b)) => m.sha256 = Some(b.clone()),
+                        _ => {}
+                    }
+                }
+            }
+        }
+        for (id, theirs) in &proposed.points {
+            let mine = merged.points.entry(*id).or_default();
+            for view in View::ALL {
+                let Some(t) = theirs.get(view) else {
+                    continue;
+                };
+                let replace = mine.get(view).is_none_or(|m| m.source().is_replaceable());
+                if replace {
+                    mine.set(view, Some(*t));
+                }
+            }
+        }
+        for (k, v) in &proposed.extra {
+            merged.extra.entry(k.clone()).or_insert_with(|| v.clone());
+        }
+        Ok(merged)
+    }
+}

@@ -1,0 +1,103 @@
+//! The invariants every landmark file holds, whether loaded, built in memory or about to be
+//! saved: at least one view, `facing` on the side view only, points inside their declared
+//! image, confidences in [0, 1] on auto points only, no NaN or infinity.
+
+use super::{Observation, PointObservations, Source, Views};
+use crate::geometry::View;
+use crate::landmarks::lenient::NonFinite;
+use crate::landmarks::scheme::LandmarkId;
+use std::collections::BTreeMap;
+
+/// Checks the invariants a parsed or constructed file must hold, returning a message
+/// without the file name.
+pub(super) fn validate(
+    views: &Views,
+    points: &BTreeMap<LandmarkId, PointObservations>,
+) -> std::result::Result<(), String> {
+    if views.front.is_none() && views.side.is_none() {
+        return Err("views: declares neither a front nor a side view".into());
+    }
+    for view in View::ALL {
+        let Some(info) = views.get(view) else {
+            continue;
+        };
+        if info.width == 0 || info.height == 0 {
+            return Err(format!(
+                "views.{view}: the image is {}x{} pixels; width and height must be positive",
+                info.width, info.height
+            ));
+        }
+        match (view, info.facing) {
+            (View::Side, None) => {
+                return Err(
+                    "views.side: 'facing' is missing (where the nose points: 'left' or 'right')"
+                        .into(),
+                )
+            }
+            (View::Front, Some(_)) => {
+                return Err("views.front: 'facing' is only for the side view".into())
+            }
+            _ => {}
+        }
+    }
+    for (id, obs) in points {
+        if obs.is_empty() {
+            return Err(format!(
+                "point '{id}' has no observation; give front and/or side, or remove it"
+            ));
+        }
+        for view in View::ALL {
+            let Some(o) = obs.get(view) else {
+                continue;
+            };
+            let at = format!("point '{id}' {view}");
+            let Some(info) = views.get(view) else {
+                return Err(format!("{at}: the file declares no {view} view in 'views'"));
+            };
+            match o {
+                Observation::Hidden { .. } => {}
+                Observation::Seen(s) => {
+                    let p = s.position;
+                    for (axis, value, limit) in [("x", p.x, info.width), ("y", p.y, info.height)] {
+                        if let Some(nf) = non_finite(value) {
+                            return Err(format!("{at}: {axis} is {}", nf.describe()));
+                        }
+                        if !(0.0..=f64::from(limit)).contains(&value) {
+                            return Err(format!(
+                                "{at}: {axis} = {value} is off the image (0 to {limit} for {} {}x{})",
+                                info.image, info.width, info.height
+                            ));
+                        }
+                    }
+                    if let Some(c) = s.confidence {
+                        if s.source != Source::Auto {
+                            return Err(format!(
+                                "{at}: confidence is only for auto points, this one is {}",
+                                s.source
+                            ));
+                        }
+                        if let Some(nf) = non_finite(c) {
+                            return Err(format!("{at}: confidence is {}", nf.describe()));
+                        }
+                        if !(0.0..=1.0).contains(&c) {
+                            return Err(format!("{at}: confidence = {c} is outside [0, 1]"));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+fn non_finite(v: f64) -> Option<NonFinite> {
+    if v.is_nan() {
+        Some(NonFinite::NaN)
+    } else if v == f64::INFINITY {
+        Some(NonFinite::PositiveInfinity)
+    } else if v == f64::NEG_INFINITY {
+        Some(NonFinite::NegativeInfinity)
+    } else {
+        None
+    }
+}
