@@ -240,96 +240,126 @@ impl Default for Anatomy {
     }
 }
 
+/// A(y): the frontal silhouette's half-width, widest at the zygion.
+fn half_width_profile() -> Pchip {
+    let (zy, go) = (ZY_ZY / 2.0, GO_GO / 2.0);
+    Pchip::new(&[
+        (Y_MENTON - 10.0, 30.0),
+        (Y_MENTON, 33.0),
+        (Y_GONION, go),
+        (Y_STOMION, 53.0),
+        (Y_SUBNASALE, 60.0),
+        (Y_ZYGION, zy),
+        (Y_NASION + 10.0, 63.5),
+        (Y_NASION + 35.0, 62.5),
+        (Y_TOP + 10.0, 58.0),
+    ])
+}
+
+/// C(y): depth from the front of a cross-section back to its widest point.
+fn depth_profile() -> Pchip {
+    Pchip::new(&[
+        (Y_MENTON - 10.0, 72.0),
+        (Y_GONION, 82.0),
+        (Y_ZYGION, 88.0),
+        (Y_TOP + 10.0, 92.0),
+    ])
+}
+
+/// Zb(y): the base surface's midline depth.
+fn midline_profile() -> Pchip {
+    let zn = Z_NASION;
+    Pchip::new(&[
+        (Y_MENTON - 12.0, zn - 28.0),
+        (Y_MENTON, zn - 14.0),
+        (Y_POGONION, zn - 4.0),
+        (Y_LABRALE_INFERIUS - 9.0, zn - 6.0),
+        (Y_STOMION, zn - 1.5),
+        (Y_SUBNASALE, zn - 0.5),
+        (Y_NASION, zn),
+        (Y_GLABELLA, zn + 2.0),
+        (Y_NASION + 30.0, zn + 0.5),
+        (Y_TOP, zn - 12.0),
+        (Y_TOP + 10.0, zn - 17.0),
+    ])
+}
+
+/// Height of the nasal dorsum above the base at the midline, by y.
+fn nose_height_profile() -> Pchip {
+    // The dorsum rises from the nasion to the tip, the columella drops back to the lip.
+    let tip = Z_NASION - 0.5 + (SN_PRN * SN_PRN - 9.0f64.powi(2)).sqrt() + 2.5;
+    let zn = Z_NASION;
+    let tip_height = tip - zn;
+    Pchip::new(&[
+        (Y_SUBNASALE - 3.0, 0.0),
+        (Y_SUBNASALE, 2.5),
+        (Y_SUBNASALE + 3.0, 9.0),
+        (Y_PRONASALE - 2.5, tip_height - 1.5),
+        (Y_PRONASALE, tip_height),
+        (Y_PRONASALE + 5.0, tip_height - 2.0),
+        (Y_NASION - 25.0, 12.5),
+        (Y_NASION - 10.0, 4.0),
+        (Y_NASION, 0.6),
+        (Y_NASION + 6.0, 0.0),
+    ])
+}
+
+/// Half-width of the nose's cross-section, by y.
+fn nose_width_profile() -> Pchip {
+    Pchip::new(&[
+        (Y_SUBNASALE - 3.0, 3.5),
+        (Y_SUBNASALE + 2.0, 4.5),
+        (Y_PRONASALE, 8.0),
+        (Y_PRONASALE + 8.0, 7.5),
+        (Y_NASION - 12.0, 6.5),
+        (Y_NASION, 7.5),
+        (Y_NASION + 6.0, 10.0),
+    ])
+}
+
+/// Lip relief above the base at the midline, by (warped) y.
+fn lip_profile() -> Pchip {
+    // Labrale superius and inferius are the lips' most anterior points; the stomion
+    // sits in the groove between them.
+    Pchip::new(&[
+        (Y_LABRALE_INFERIUS - 13.0, 0.0),
+        (Y_LABRALE_INFERIUS - 8.0, -2.5),
+        (Y_LABRALE_INFERIUS - 3.0, 2.5),
+        (Y_LABRALE_INFERIUS, 5.4),
+        (Y_STOMION - 5.0, 5.0),
+        (Y_STOMION - 1.2, 3.2),
+        (Y_STOMION, 2.0),
+        (Y_STOMION + 1.2, 3.6),
+        (Y_STOMION + 4.5, 5.6),
+        (Y_LABRALE_SUPERIUS, 6.2),
+        (Y_LABRALE_SUPERIUS + 1.5, 4.6),
+        (Y_SUBNASALE - 4.0, 1.8),
+        (Y_SUBNASALE, 0.0),
+    ])
+}
+
+/// The left eyeball's centre: behind the pupil, its front pole [`EYE_POLE_BEHIND_NASION`]
+/// behind the nasion.
+fn eye_centre() -> ModelPoint {
+    let pupil = pupil_xy();
+    ModelPoint::new(
+        pupil[0],
+        pupil[1],
+        Z_NASION - EYE_POLE_BEHIND_NASION - EYE_RADIUS,
+    )
+}
+
 impl Anatomy {
     /// The generic face with the proportions of this module's constants.
     pub fn new() -> Anatomy {
-        let (zy, go) = (ZY_ZY / 2.0, GO_GO / 2.0);
-        let half_width = Pchip::new(&[
-            (Y_MENTON - 10.0, 30.0),
-            (Y_MENTON, 33.0),
-            (Y_GONION, go),
-            (Y_STOMION, 53.0),
-            (Y_SUBNASALE, 60.0),
-            (Y_ZYGION, zy),
-            (Y_NASION + 10.0, 63.5),
-            (Y_NASION + 35.0, 62.5),
-            (Y_TOP + 10.0, 58.0),
-        ]);
-        let depth = Pchip::new(&[
-            (Y_MENTON - 10.0, 72.0),
-            (Y_GONION, 82.0),
-            (Y_ZYGION, 88.0),
-            (Y_TOP + 10.0, 92.0),
-        ]);
-        let zn = Z_NASION;
-        let midline = Pchip::new(&[
-            (Y_MENTON - 12.0, zn - 28.0),
-            (Y_MENTON, zn - 14.0),
-            (Y_POGONION, zn - 4.0),
-            (Y_LABRALE_INFERIUS - 9.0, zn - 6.0),
-            (Y_STOMION, zn - 1.5),
-            (Y_SUBNASALE, zn - 0.5),
-            (Y_NASION, zn),
-            (Y_GLABELLA, zn + 2.0),
-            (Y_NASION + 30.0, zn + 0.5),
-            (Y_TOP, zn - 12.0),
-            (Y_TOP + 10.0, zn - 17.0),
-        ]);
-        // The dorsum rises from the nasion to the tip, the columella drops back to the lip.
-        let tip = Z_NASION - 0.5 + (SN_PRN * SN_PRN - 9.0f64.powi(2)).sqrt() + 2.5;
-        let tip_height = tip - zn;
-        let nose_height = Pchip::new(&[
-            (Y_SUBNASALE - 3.0, 0.0),
-            (Y_SUBNASALE, 2.5),
-            (Y_SUBNASALE + 3.0, 9.0),
-            (Y_PRONASALE - 2.5, tip_height - 1.5),
-            (Y_PRONASALE, tip_height),
-            (Y_PRONASALE + 5.0, tip_height - 2.0),
-            (Y_NASION - 25.0, 12.5),
-            (Y_NASION - 10.0, 4.0),
-            (Y_NASION, 0.6),
-            (Y_NASION + 6.0, 0.0),
-        ]);
-        let nose_width = Pchip::new(&[
-            (Y_SUBNASALE - 3.0, 3.5),
-            (Y_SUBNASALE + 2.0, 4.5),
-            (Y_PRONASALE, 8.0),
-            (Y_PRONASALE + 8.0, 7.5),
-            (Y_NASION - 12.0, 6.5),
-            (Y_NASION, 7.5),
-            (Y_NASION + 6.0, 10.0),
-        ]);
-        // Labrale superius and inferius are the lips' most anterior points; the stomion
-        // sits in the groove between them.
-        let lip_profile = Pchip::new(&[
-            (Y_LABRALE_INFERIUS - 13.0, 0.0),
-            (Y_LABRALE_INFERIUS - 8.0, -2.5),
-            (Y_LABRALE_INFERIUS - 3.0, 2.5),
-            (Y_LABRALE_INFERIUS, 5.4),
-            (Y_STOMION - 5.0, 5.0),
-            (Y_STOMION - 1.2, 3.2),
-            (Y_STOMION, 2.0),
-            (Y_STOMION + 1.2, 3.6),
-            (Y_STOMION + 4.5, 5.6),
-            (Y_LABRALE_SUPERIUS, 6.2),
-            (Y_LABRALE_SUPERIUS + 1.5, 4.6),
-            (Y_SUBNASALE - 4.0, 1.8),
-            (Y_SUBNASALE, 0.0),
-        ]);
-        let pupil = pupil_xy();
-        let eye_centre = ModelPoint::new(
-            pupil[0],
-            pupil[1],
-            Z_NASION - EYE_POLE_BEHIND_NASION - EYE_RADIUS,
-        );
         Anatomy {
-            half_width,
-            depth,
-            midline,
-            nose_height,
-            nose_width,
-            lip_profile,
-            eye_centre,
+            half_width: half_width_profile(),
+            depth: depth_profile(),
+            midline: midline_profile(),
+            nose_height: nose_height_profile(),
+            nose_width: nose_width_profile(),
+            lip_profile: lip_profile(),
+            eye_centre: eye_centre(),
         }
     }
 

@@ -1,6 +1,6 @@
 //! SimpleFace's 18 linear muscles, moved onto facefit's generic face.
 //!
-//! The head and tail of each of SimpleFace's 9 muscle types (`spec/method.md`, in the table's
+//! The head and tail of each of SimpleFace's 9 muscle types (`docs/method.md`, in the table's
 //! order) are mapped into the model by a per-axis affine map in the frontal plane, fixed by
 //! correspondences between SimpleFace's data and our face:
 //! - x: SimpleFace's facemask half-width (4.36) is our bizygomatic half-width, the midline
@@ -35,7 +35,7 @@ struct SimpleFaceMuscle {
     zone: f64,
 }
 
-/// SimpleFace 2.0's muscle table (`spec/method.md`), its "Left" muscles, in its order.
+/// SimpleFace 2.0's muscle table (`docs/method.md`), its "Left" muscles, in its order.
 const SIMPLEFACE: [SimpleFaceMuscle; 9] = [
     SimpleFaceMuscle {
         name: "zygomatic_major",
