@@ -24,7 +24,7 @@ use super::{
 use crate::error::{Error, Result};
 use crate::expression::Sequence;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
-use crate::model::Eye;
+use crate::model::{Eye, FaceModel};
 use nalgebra::Vector3;
 use serde_json::{json, Map, Value};
 use std::path::Path;
@@ -261,89 +261,9 @@ impl Document {
     fn build(input: &ExportInput, config: &ExportConfig) -> Result<Document> {
         let model = input.model;
         let mut buf = Buffer::default();
-
-        // Face mesh.
-        let base = model.positions();
-        let base_normals = smooth_normals(&base, &model.triangles);
-        let position = buf.floats(
-            &flat(&base, MM_TO_M),
-            Element::Vec3,
-            Bounds::Recorded,
-            Some(ARRAY_BUFFER),
-        );
-        let normal = buf.floats(
-            &flat(&base_normals, 1.0),
-            Element::Vec3,
-            Bounds::Omitted,
-            Some(ARRAY_BUFFER),
-        );
-        let texcoord = buf.floats(
-            &flat_uv(&model.uvs),
-            Element::Vec2,
-            Bounds::Omitted,
-            Some(ARRAY_BUFFER),
-        );
-        let indices = buf.indices(&model.triangles);
-
-        let targets = morph_targets(model, input.expressions);
-        let mut target_json = Vec::with_capacity(targets.len());
-        for (_, delta) in &targets {
-            let moved: Vec<Vector3<f64>> = base.iter().zip(delta).map(|(p, d)| p + d).collect();
-            let normal_delta: Vec<Vector3<f64>> = smooth_normals(&moved, &model.triangles)
-                .iter()
-                .zip(&base_normals)
-                .map(|(n, m)| n - m)
-                .collect();
-            let p = buf.floats(
-                &flat(delta, MM_TO_M),
-                Element::Vec3,
-                Bounds::Recorded,
-                Some(ARRAY_BUFFER),
-            );
-            let n = buf.floats(
-                &flat(&normal_delta, 1.0),
-                Element::Vec3,
-                Bounds::Omitted,
-                Some(ARRAY_BUFFER),
-            );
-            target_json.push(json!({"POSITION": p, "NORMAL": n}));
-        }
-        let mut primitive = json!({
-            "attributes": {"POSITION": position, "NORMAL": normal, "TEXCOORD_0": texcoord},
-            "indices": indices,
-            "material": SKIN_MATERIAL,
-        });
-        let mut face_mesh = json!({"name": "face", "primitives": []});
-        if !targets.is_empty() {
-            primitive["targets"] = json!(target_json);
-            face_mesh["weights"] = json!(vec![0.0; targets.len()]);
-            let names: Vec<&str> = targets.iter().map(|(n, _)| n.as_str()).collect();
-            face_mesh["extras"] = json!({"targetNames": names});
-        }
-        face_mesh["primitives"] = json!([primitive]);
+        let (face_mesh, target_count) = face_mesh(&mut buf, input);
         let mut meshes = vec![face_mesh];
-
-        // Nodes: root, face, eyes.
-        let landmarks: Map<String, Value> = model
-            .landmarks
-            .iter()
-            .map(|(id, lv)| (id.to_string(), json!(lv.vertex)))
-            .collect();
-        let mut nodes = vec![
-            json!({"name": "head", "children": []}),
-            json!({"name": "face", "mesh": 0, "extras": {"landmarks": landmarks}}),
-        ];
-        for (name, eye) in named_eyes(model) {
-            meshes.push(eye_mesh(&mut buf, name, &eye));
-            let c = eye.centre.0 * MM_TO_M;
-            nodes.push(json!({
-                "name": name,
-                "mesh": meshes.len() - 1,
-                "translation": [c.x, c.y, c.z],
-            }));
-        }
-        let children: Vec<usize> = (FACE_NODE..nodes.len()).collect();
-        nodes[ROOT_NODE]["children"] = json!(children);
+        let nodes = nodes(&mut buf, model, &mut meshes);
 
         // Textures.
         let face_png = png_bytes(input.texture, "face texture")?;
@@ -354,28 +274,14 @@ impl Document {
         let face_image = buf.view(&face_png, None);
         let eye_image = buf.view(&eye_png, None);
 
-        let animations = animations(&mut buf, input, config, model.muscles.len(), targets.len());
+        let animations = animations(&mut buf, input, config, model.muscles.len(), target_count);
 
         buf.align();
         let images = json!([
             {"name": "face_texture", "mimeType": "image/png", "bufferView": face_image},
             {"name": "eye_texture", "mimeType": "image/png", "bufferView": eye_image},
         ]);
-        // Skin and eyes are dielectrics: metallic 0.
-        let material = |name: &str, texture: usize, roughness: f64| {
-            json!({
-                "name": name,
-                "pbrMetallicRoughness": {
-                    "baseColorTexture": {"index": texture},
-                    "metallicFactor": 0.0,
-                    "roughnessFactor": roughness,
-                },
-            })
-        };
-        let mut skin = material("skin", FACE_TEXTURE, config.skin_roughness);
-        // The facemask is an open sheet, seen from behind through the eye openings and at
-        // the edges, so it is double-sided; the eyeballs are closed and keep the default.
-        skin["doubleSided"] = json!(true);
+        let [skin, eye] = materials(config);
         let json = json!({
             "asset": {
                 "version": "2.0",
@@ -386,7 +292,7 @@ impl Document {
             "scenes": [{"name": "facefit", "nodes": [ROOT_NODE]}],
             "nodes": nodes,
             "meshes": meshes,
-            "materials": [skin, material("eye", EYE_TEXTURE, config.eye_roughness)],
+            "materials": [skin, eye],
             "textures": [
                 {"name": "face_texture", "sampler": 0, "source": FACE_TEXTURE},
                 {"name": "eye_texture", "sampler": 0, "source": EYE_TEXTURE},
@@ -412,6 +318,117 @@ impl Document {
         }
         Ok(Document { json, bin: buf.bin })
     }
+}
+
+/// The face mesh: positions, normals, texture coordinates and indices, then one morph
+/// target (position and normal deltas) per muscle and expression. Returns the mesh and the
+/// number of targets.
+fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
+    let model = input.model;
+    let base = model.positions();
+    let base_normals = smooth_normals(&base, &model.triangles);
+    let position = buf.floats(
+        &flat(&base, MM_TO_M),
+        Element::Vec3,
+        Bounds::Recorded,
+        Some(ARRAY_BUFFER),
+    );
+    let normal = buf.floats(
+        &flat(&base_normals, 1.0),
+        Element::Vec3,
+        Bounds::Omitted,
+        Some(ARRAY_BUFFER),
+    );
+    let texcoord = buf.floats(
+        &flat_uv(&model.uvs),
+        Element::Vec2,
+        Bounds::Omitted,
+        Some(ARRAY_BUFFER),
+    );
+    let indices = buf.indices(&model.triangles);
+
+    let targets = morph_targets(model, input.expressions);
+    let mut target_json = Vec::with_capacity(targets.len());
+    for (_, delta) in &targets {
+        let moved: Vec<Vector3<f64>> = base.iter().zip(delta).map(|(p, d)| p + d).collect();
+        let normal_delta: Vec<Vector3<f64>> = smooth_normals(&moved, &model.triangles)
+            .iter()
+            .zip(&base_normals)
+            .map(|(n, m)| n - m)
+            .collect();
+        let p = buf.floats(
+            &flat(delta, MM_TO_M),
+            Element::Vec3,
+            Bounds::Recorded,
+            Some(ARRAY_BUFFER),
+        );
+        let n = buf.floats(
+            &flat(&normal_delta, 1.0),
+            Element::Vec3,
+            Bounds::Omitted,
+            Some(ARRAY_BUFFER),
+        );
+        target_json.push(json!({"POSITION": p, "NORMAL": n}));
+    }
+    let mut primitive = json!({
+        "attributes": {"POSITION": position, "NORMAL": normal, "TEXCOORD_0": texcoord},
+        "indices": indices,
+        "material": SKIN_MATERIAL,
+    });
+    let mut face_mesh = json!({"name": "face", "primitives": []});
+    if !targets.is_empty() {
+        primitive["targets"] = json!(target_json);
+        face_mesh["weights"] = json!(vec![0.0; targets.len()]);
+        let names: Vec<&str> = targets.iter().map(|(n, _)| n.as_str()).collect();
+        face_mesh["extras"] = json!({"targetNames": names});
+    }
+    face_mesh["primitives"] = json!([primitive]);
+    (face_mesh, targets.len())
+}
+
+/// The nodes: the root, the face (with its landmark vertices) and one per eye, whose meshes
+/// are appended to `meshes`.
+fn nodes(buf: &mut Buffer, model: &FaceModel, meshes: &mut Vec<Value>) -> Vec<Value> {
+    let landmarks: Map<String, Value> = model
+        .landmarks
+        .iter()
+        .map(|(id, lv)| (id.to_string(), json!(lv.vertex)))
+        .collect();
+    let mut nodes = vec![
+        json!({"name": "head", "children": []}),
+        json!({"name": "face", "mesh": 0, "extras": {"landmarks": landmarks}}),
+    ];
+    for (name, eye) in named_eyes(model) {
+        meshes.push(eye_mesh(buf, name, &eye));
+        let c = eye.centre.0 * MM_TO_M;
+        nodes.push(json!({
+            "name": name,
+            "mesh": meshes.len() - 1,
+            "translation": [c.x, c.y, c.z],
+        }));
+    }
+    let children: Vec<usize> = (FACE_NODE..nodes.len()).collect();
+    nodes[ROOT_NODE]["children"] = json!(children);
+    nodes
+}
+
+/// The skin and eye materials. Skin and eyes are dielectrics: metallic 0.
+fn materials(config: &ExportConfig) -> [Value; 2] {
+    let material = |name: &str, texture: usize, roughness: f64| {
+        json!({
+            "name": name,
+            "pbrMetallicRoughness": {
+                "baseColorTexture": {"index": texture},
+                "metallicFactor": 0.0,
+                "roughnessFactor": roughness,
+            },
+        })
+    };
+    let mut skin = material("skin", FACE_TEXTURE, config.skin_roughness);
+    // The facemask is an open sheet, seen from behind through the eye openings and at
+    // the edges, so it is double-sided; the eyeballs are closed and keep the default.
+    skin["doubleSided"] = json!(true);
+    [skin, material("eye", EYE_TEXTURE, config.eye_roughness)]
 }
 
 /// An eyeball mesh around its own centre (the node carries the translation).

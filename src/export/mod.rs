@@ -14,6 +14,7 @@
 
 pub mod gltf;
 pub mod obj;
+#[cfg(any(test, feature = "test-support"))]
 pub mod testing;
 
 pub use gltf::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
