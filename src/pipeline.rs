@@ -5,17 +5,17 @@
 //! Everything is computed in memory first and only then written, each file atomically, so a
 //! refused input leaves no output files and a crash never leaves a half-written one.
 
+use crate::anim::expression::ExpressionSet;
 use crate::error::Result;
 use crate::export::{self, ExportInput};
-use crate::expression::ExpressionSet;
 use crate::fit::projection::ViewProjection;
+use crate::fit::texture::{build_texture, iris_colour, Photo, Texture, TextureConfig};
 use crate::fit::{fit, FitConfig, FitInput, FitReport, Fitted, ViewObservations};
 use crate::geometry::{Facing, View};
 use crate::landmarks::file::LandmarkFile;
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
 use crate::photo::SubjectPhotos;
-use crate::texture::{build_texture, iris_colour, Photo, Texture, TextureConfig};
 use image::RgbImage;
 use serde::Serialize;
 use std::borrow::Cow;

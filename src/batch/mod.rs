@@ -14,9 +14,9 @@ pub mod plan;
 pub mod run;
 pub mod summary;
 
+use crate::anim::expression::ExpressionSet;
 use crate::detect::DetectConfig;
 use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
 use crate::model::generic::bundled_generic;
 use crate::pipeline::FitOptions;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};

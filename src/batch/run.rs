@@ -19,9 +19,9 @@
 use super::plan::{file_hash, read_inputs, InputBytes, SubjectInputs, LANDMARKS_FILE};
 use super::summary::{ReviewPoint, StageTimings, Status, SubjectRecord};
 use super::BatchConfig;
+use crate::anim::expression::ExpressionSet;
 use crate::detect::{detect_images, relative_to};
 use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
 use crate::geometry::View;
 use crate::landmarks::file::{LandmarkFile, Observation, Source};
 use crate::model::FaceModel;

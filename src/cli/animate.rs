@@ -1,10 +1,10 @@
 //! `facefit animate DIR/model.json (--expression NAME | --sequence SEQ.json) -o OUT`.
 
+use crate::anim::expression::{ExpressionSet, Sequence};
+use crate::anim::muscle::deform;
 use crate::error::{Error, Result};
-use crate::expression::{ExpressionSet, Sequence};
 use crate::geometry::{Facing, Side};
 use crate::model::FaceModel;
-use crate::muscle::deform;
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;
 use crate::render::{preset_camera, render_face, FaceStyle};
@@ -114,11 +114,11 @@ impl AnimateArgs {
                 )));
             }
         }
-        if !(self.fps > 0.0 && self.fps <= crate::expression::MAX_FPS) {
+        if !(self.fps > 0.0 && self.fps <= crate::anim::expression::MAX_FPS) {
             return Err(Error::Setting(format!(
                 "--fps {} is not in (0, {}]",
                 self.fps,
-                crate::expression::MAX_FPS
+                crate::anim::expression::MAX_FPS
             )));
         }
         let motion = match (self.expression, self.sequence) {

@@ -1,7 +1,7 @@
 //! `facefit demo [-o DIR]`: the whole pipeline on the bundled sample subject.
 
+use crate::anim::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
 use crate::error::Result;
-use crate::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
 use crate::geometry::{Facing, Side};
 use crate::model::generic::bundled_generic;
 use crate::photo::SubjectPhotos;
@@ -45,7 +45,7 @@ impl DemoArgs {
     /// [`crate::Error::Setting`] for a bad output path or frame rate.
     pub fn settings(self) -> Result<DemoSettings> {
         super::fit::check_out_dir(&self.out)?;
-        if !(self.fps > 0.0 && self.fps <= crate::expression::MAX_FPS) {
+        if !(self.fps > 0.0 && self.fps <= crate::anim::expression::MAX_FPS) {
             return Err(crate::Error::Setting(format!(
                 "--fps {} is out of range",
                 self.fps

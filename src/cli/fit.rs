@@ -1,7 +1,7 @@
 //! `facefit fit landmarks.json -o DIR`.
 
+use crate::anim::expression::ExpressionSet;
 use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
 use crate::fit::VertexFit;
 use crate::model::generic::bundled_generic;
 use crate::pipeline::{fit_subject, write_outputs, FitOptions};

@@ -48,7 +48,7 @@ impl ReviewArgs {
     pub fn settings(self) -> Result<ReviewSettings> {
         let mut live = LiveConfig::default();
         live.fit.texture.size = super::fit::checked_texture_size(self.texture_size)?;
-        crate::expression::ExpressionSet::bundled()?.get(&self.expression)?;
+        crate::anim::expression::ExpressionSet::bundled()?.get(&self.expression)?;
         live.expression = self.expression;
         let (subjects, warnings) = queue(&self.target)?;
         Ok(ReviewSettings {

@@ -1,7 +1,7 @@
 //! `facefit synth --count N --seed S -o DIR`: synthetic photo pairs with exact truth.
 
+use crate::anim::expression::ExpressionSet;
 use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
 use crate::synth::{
     contact_sheet, thumbnails, write_set, write_subject, PhotoFormat, Preset, SynthConfig,
     Synthesiser, CONTACT_SHEET_FILE,

@@ -109,13 +109,8 @@ impl Plane {
 
     /// Bilinear sample at continuous coordinates (pixel centres at +0.5).
     pub fn sample(&self, x: f64, y: f64) -> f32 {
-        let (fx, fy) = (x - 0.5, y - 0.5);
-        let (x0, y0) = (fx.floor(), fy.floor());
-        let (tx, ty) = ((fx - x0) as f32, (fy - y0) as f32);
-        let (x0, y0) = (x0 as i64, y0 as i64);
-        let a = self.at(x0, y0) * (1.0 - tx) + self.at(x0 + 1, y0) * tx;
-        let b = self.at(x0, y0 + 1) * (1.0 - tx) + self.at(x0 + 1, y0 + 1) * tx;
-        a * (1.0 - ty) + b * ty
+        let [v] = crate::numeric::bilinear(x, y, |col, row| [self.at(col, row)]);
+        v
     }
 
     /// Separable Gaussian blur with standard deviation `sigma` pixels (no-op below 0.3 px),

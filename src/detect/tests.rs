@@ -402,7 +402,7 @@ fn synth_photo(
 ) -> (FaceModel, crate::synth::SynthSubject, RgbImage) {
     use crate::synth::{SynthConfig, Synthesiser};
     let generic = crate::model::generic::bundled_generic().unwrap();
-    let library = crate::expression::ExpressionSet::bundled().unwrap();
+    let library = crate::anim::expression::ExpressionSet::bundled().unwrap();
     let maker = Synthesiser::new(&generic, &library, &SynthConfig::preset(preset)).unwrap();
     let subject = maker.subject(seed, index).unwrap();
     let k = match view {

@@ -101,7 +101,7 @@ impl ErrorStats {
         Some(ErrorStats {
             count: distances.len(),
             rmse_mm: rmse,
-            median_mm: super::metrics::median(distances)?,
+            median_mm: crate::numeric::median(distances)?,
             max_mm: distances.iter().copied().fold(0.0, f64::max),
         })
     }

@@ -20,6 +20,7 @@ use crate::geometry::Side;
 use crate::geometry::{PixelPoint, View};
 use crate::landmarks::file::{LandmarkFile, Observation};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
+use crate::numeric::median;
 use serde::Serialize;
 
 /// The threshold of the failure rate and of the AUC: an NME above 0.08 (8% of the
@@ -204,22 +205,6 @@ pub fn failure_rate(errors: &[f64], threshold: f64) -> f64 {
 pub fn mean(values: &[f64]) -> Option<f64> {
     let v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-}
-
-/// Median of finite values (the mean of the middle two for an even count); `None` when
-/// there are none.
-pub fn median(values: &[f64]) -> Option<f64> {
-    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
-    if v.is_empty() {
-        return None;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    Some(if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    })
 }
 
 /// Ranks 1..=n with ties given their mean rank, as Spearman's coefficient needs.

@@ -476,7 +476,7 @@ fn view_summary(subjects: &[SubjectEval], view: View) -> Option<ViewSummary> {
         count: records.len(),
         refused: records.iter().filter(|r| r.refused).count(),
         nme_mean: metrics::mean(&errors),
-        nme_median: metrics::median(&errors),
+        nme_median: crate::numeric::median(&errors),
         failure_rate: metrics::failure_rate(&errors, metrics::FAILURE_THRESHOLD),
         auc: metrics::auc(&errors, metrics::FAILURE_THRESHOLD),
         ced: metrics::ced_curve(&errors, metrics::CED_MAX, metrics::CED_STEPS)
@@ -529,7 +529,7 @@ fn pooled(stats: &[mesh::ErrorStats]) -> Option<PooledStats> {
         .sum();
     Some(PooledStats {
         rmse_mm: (sq / n as f64).sqrt(),
-        median_mm: metrics::median(&stats.iter().map(|s| s.median_mm).collect::<Vec<_>>())?,
+        median_mm: crate::numeric::median(&stats.iter().map(|s| s.median_mm).collect::<Vec<_>>())?,
         max_mm: stats.iter().map(|s| s.max_mm).fold(0.0, f64::max),
     })
 }

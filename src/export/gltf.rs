@@ -21,8 +21,8 @@ use super::{
     expression_order, morph_targets, named_eyes, png_bytes, smooth_normals, ExportConfig,
     ExportInput, Interpolation,
 };
+use crate::anim::expression::Sequence;
 use crate::error::{Error, Result};
-use crate::expression::Sequence;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
 use crate::model::{Eye, FaceModel};
 use nalgebra::Vector3;
@@ -556,8 +556,8 @@ fn assemble_glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::anim::expression::ExpressionSet;
     use crate::export::testing;
-    use crate::expression::ExpressionSet;
 
     /// The JSON and BIN chunks of a GLB.
     fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
@@ -606,7 +606,7 @@ mod tests {
             .map(|n| n.as_str().unwrap())
             .collect();
         let mut expected = vec!["left.zygomatic_major", "right.zygomatic_major"];
-        expected.extend(crate::expression::SIX_EXPRESSIONS);
+        expected.extend(crate::anim::expression::SIX_EXPRESSIONS);
         assert_eq!(names, expected);
         let targets = mesh["primitives"][0]["targets"].as_array().unwrap();
         assert_eq!(targets.len(), model.muscles.len() + 6);
@@ -666,7 +666,7 @@ mod tests {
             }
         }
         let mut moved = model.positions();
-        crate::muscle::apply_muscle(&model.muscles[1], 1.0, &mut moved);
+        crate::anim::muscle::apply_muscle(&model.muscles[1], 1.0, &mut moved);
         let delta = read_floats(
             &json,
             &bin,
@@ -691,7 +691,7 @@ mod tests {
         let smirk = model.muscles.len() + 1;
         assert_eq!(json["meshes"][0]["extras"]["targetNames"][smirk], "smirk");
         let delta = read_floats(&json, &bin, accessor(&prim["targets"][smirk]["POSITION"]));
-        let deformed = crate::muscle::deform(&model, &set.expressions["smirk"]);
+        let deformed = crate::anim::muscle::deform(&model, &set.expressions["smirk"]);
         let mut largest = 0.0f64;
         for (i, q) in deformed.iter().enumerate() {
             for c in 0..3 {

@@ -4,7 +4,7 @@
 //! Both formats get the same geometry: the facemask with smooth area-weighted normals and
 //! the model's texture coordinates, and the two eyeballs as separate objects. glTF also
 //! carries the animation: one morph target per muscle at unit contraction and one per
-//! expression, each computed exactly with [`crate::muscle::deform`]. Waters' muscles
+//! expression, each computed exactly with [`crate::anim::muscle::deform`]. Waters' muscles
 //! compose non-linearly (each acts on the positions the previous ones produced), so a
 //! weighted sum of muscle targets only approximates an expression; that is why every
 //! expression gets its own exact target, and why the animations drive those.
@@ -20,11 +20,11 @@ pub mod testing;
 pub use gltf::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
 pub use obj::{write_obj_bundle, write_obj_bundle_with};
 
+use crate::anim::expression::{ExpressionSet, SIX_EXPRESSIONS};
+use crate::anim::muscle::Contractions;
 use crate::error::{Error, Result};
-use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
 use crate::geometry::Side;
 use crate::model::{Eye, FaceModel};
-use crate::muscle::Contractions;
 use image::RgbImage;
 use nalgebra::Vector3;
 
@@ -38,7 +38,7 @@ pub enum Interpolation {
     #[default]
     Linear,
     /// glTF `CUBICSPLINE` with zero tangents, which is exactly the smoothstep easing that
-    /// [`crate::expression::Sequence`] uses, so a player shows the same timing as
+    /// [`crate::anim::expression::Sequence`] uses, so a player shows the same timing as
     /// `facefit animate`.
     SmoothStep,
 }
@@ -54,7 +54,7 @@ pub struct ExportConfig {
     pub eye_roughness: f64,
     /// Interpolation of the expression animations.
     pub interpolation: Interpolation,
-    /// Frame rate handed to [`crate::expression::Sequence::for_expression`], whose
+    /// Frame rate handed to [`crate::anim::expression::Sequence::for_expression`], whose
     /// keyframe times the animations use; glTF itself is frame-rate free.
     pub fps: f64,
 }
@@ -93,7 +93,7 @@ pub struct ExportInput<'a> {
     pub texture: &'a RgbImage,
     /// The expressions; each one except [`NEUTRAL`] becomes a morph target and an
     /// animation. Contractions of muscles the model lacks are ignored, as
-    /// [`crate::muscle::deform`] does.
+    /// [`crate::anim::muscle::deform`] does.
     pub expressions: &'a ExpressionSet,
     /// Iris colour of the procedural eye texture, sRGB.
     pub iris: [u8; 3],
@@ -216,7 +216,7 @@ pub fn morph_targets(
 ) -> Vec<(String, Vec<Vector3<f64>>)> {
     let neutral = model.positions();
     let delta = |c: &Contractions| -> Vec<Vector3<f64>> {
-        crate::muscle::deform(model, c)
+        crate::anim::muscle::deform(model, c)
             .iter()
             .zip(&neutral)
             .map(|(p, q)| p - q)
@@ -275,7 +275,7 @@ pub(crate) fn png_bytes(image: &RgbImage, name: &str) -> Result<Vec<u8>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::expression::ExpressionSet;
+    use crate::anim::expression::ExpressionSet;
 
     #[test]
     fn muscle_targets_come_first_then_the_six_expressions_in_order_then_others_alphabetically() {
@@ -302,7 +302,7 @@ mod tests {
         let set = testing::patch_expressions();
         let targets = morph_targets(&model, &set);
         let mut moved = model.positions();
-        crate::muscle::apply_muscle(&model.muscles[0], 1.0, &mut moved);
+        crate::anim::muscle::apply_muscle(&model.muscles[0], 1.0, &mut moved);
         let (name, delta) = &targets[0];
         assert_eq!(name, &model.muscles[0].name);
         let mut largest = 0.0f64;
@@ -323,7 +323,7 @@ mod tests {
         let targets = morph_targets(&model, &set);
         let (name, delta) = &targets[model.muscles.len()];
         assert_eq!(name, "happiness");
-        let deformed = crate::muscle::deform(&model, &set.expressions["happiness"]);
+        let deformed = crate::anim::muscle::deform(&model, &set.expressions["happiness"]);
         for ((d, p), q) in delta.iter().zip(model.positions()).zip(&deformed) {
             // One rounding of the subtraction and one of the addition, at ~100 mm.
             assert!((p + d - q).norm() < 1e-12, "{}", (p + d - q).norm());

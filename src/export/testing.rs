@@ -5,11 +5,11 @@
 //! A dome rather than a flat sheet so that normals vary and a muscle's pull has components
 //! along all three axes, which catches axis mix-ups in exporters.
 
-use crate::expression::{ExpressionSet, EXPRESSIONS_FORMAT, FORMAT_VERSION};
+use crate::anim::expression::{ExpressionSet, EXPRESSIONS_FORMAT, FORMAT_VERSION};
+use crate::anim::muscle::Contractions;
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::{Eye, FaceModel, LandmarkVertex, Muscle, Region, MODEL_FORMAT, MODEL_VERSION};
-use crate::muscle::Contractions;
 use image::{Rgb, RgbImage};
 use std::collections::BTreeMap;
 

@@ -1,5 +1,5 @@
 //! The shared fitter: landmarks in two photos to a customized, animation-ready model
-//! (`docs/method.md` steps 1 to 6; the texture is [`crate::texture`]).
+//! (`docs/method.md` steps 1 to 6; the texture is [`crate::fit::texture`]).
 //!
 //! Detection and an operator both produce landmark observations; this one fitter turns
 //! either into the model, so a correction on the review page and a batch run give the same
@@ -13,6 +13,7 @@
 pub mod displacement;
 mod lift;
 pub mod projection;
+pub mod texture;
 pub mod warp;
 
 use crate::error::{Error, Result};

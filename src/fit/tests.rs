@@ -1,9 +1,9 @@
 //! Acceptance tests of the fitter on the generic model with exact truth.
 
 use super::*;
+use crate::anim::muscle::deform;
 use crate::model::generic::bundled_generic;
-use crate::muscle::deform;
-use crate::subject::{project_landmarks, typical_projections, KnownDeformation};
+use crate::sample::known::{project_landmarks, typical_projections, KnownDeformation};
 
 fn rmse_and_max(a: &[Vector3<f64>], b: &[Vector3<f64>]) -> (f64, f64) {
     let mut sum = 0.0;
@@ -114,7 +114,7 @@ fn refitted_muscles_land_near_the_true_ones() {
 // paper's vector displacement 0.94 mm, guarded at its measured level.
 #[test]
 fn happiness_on_the_fitted_face_matches_happiness_on_the_true_face() {
-    let set = crate::expression::ExpressionSet::bundled().unwrap();
+    let set = crate::anim::expression::ExpressionSet::bundled().unwrap();
     let happy = set.get("happiness").unwrap();
     for (method, bound) in [
         (VertexFit::VectorDisplacement, 1.0),

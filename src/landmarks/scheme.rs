@@ -5,7 +5,7 @@
 //! An id is a small enum rather than a string so that a typo is a compile error and a map
 //! keyed by ids iterates in the scheme's fixed order.
 
-use crate::geometry::Side;
+use crate::geometry::{Facing, Side, View};
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 use std::fmt;
 
@@ -225,6 +225,23 @@ impl<'de> Deserialize<'de> for LandmarkId {
         let s = String::deserialize(d)?;
         LandmarkId::parse(&s)
             .ok_or_else(|| serde::de::Error::custom(format!("unknown landmark id '{s}'")))
+    }
+}
+
+/// Which points a photo shows: the front all 35; the side the midline and the lateral
+/// points of the side facing the camera, except the endocanthion (behind the nasal bridge)
+/// and the zygion (not on the silhouette), as `docs/landmarks.md` says.
+pub fn visible_in(view: View, facing: Facing, id: LandmarkId) -> bool {
+    match (view, id) {
+        (View::Front, _) => true,
+        (View::Side, LandmarkId::Midline(_)) => true,
+        (View::Side, LandmarkId::Lateral(side, l)) => {
+            let near = match facing {
+                Facing::Left => Side::Left,
+                Facing::Right => Side::Right,
+            };
+            side == near && !matches!(l, Lateral::Endocanthion | Lateral::Zygion)
+        }
     }
 }
 

@@ -19,7 +19,7 @@ pub const MODEL_FORMAT: &str = "facefit-model";
 /// The current `model.json` version.
 pub const MODEL_VERSION: u32 = 1;
 
-/// A Waters linear muscle (see [`crate::muscle`] for how it moves the skin).
+/// A Waters linear muscle (see [`crate::anim::muscle`] for how it moves the skin).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Muscle {
     /// `left.<name>` or `right.<name>`, the subject's side (e.g. `left.zygomatic_major`).

@@ -5,12 +5,12 @@
 //! thread: requests that arrive while it is busy are coalesced into one refit of the
 //! latest file, and the page polls a generation counter to know when new renders exist.
 
+use crate::anim::expression::ExpressionSet;
+use crate::anim::muscle::deform;
 use crate::error::Result;
-use crate::expression::ExpressionSet;
 use crate::fit::projection::ViewProjection;
 use crate::geometry::{Side, View};
 use crate::model::FaceModel;
-use crate::muscle::deform;
 use crate::pipeline::{fit_subject, FitOptions};
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;

@@ -24,8 +24,8 @@ mod routes;
 pub mod security;
 pub mod store;
 
+use crate::anim::expression::ExpressionSet;
 use crate::error::{Error, Result};
-use crate::expression::ExpressionSet;
 use crate::model::generic::bundled_generic;
 use live::{refit, LiveConfig, LiveResult};
 use security::Token;

@@ -5,7 +5,7 @@
 //! range) times the measure's standard deviation as a fraction or in millimetres, from
 //! Farkas' head-and-face norms for North American adults (Farkas 1994, "Anthropometry of
 //! the Head and Face"; men and women pooled, rounded). The five measures that
-//! [`crate::subject::KnownDeformation`] already models (eye spacing, nose length and
+//! [`crate::sample::known::KnownDeformation`] already models (eye spacing, nose length and
 //! projection, jaw width, mouth-corner asymmetry) are drawn into it and reused; the rest
 //! are Gaussian-windowed stretches about their feature, so every change fades out before
 //! the next feature and the mesh never folds. A global scale spans the size difference
@@ -15,7 +15,7 @@ use super::rng::Rng;
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::{Eye, FaceModel};
-use crate::subject::KnownDeformation;
+use crate::sample::known::KnownDeformation;
 use nalgebra::Vector3;
 use serde::Serialize;
 

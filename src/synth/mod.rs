@@ -3,7 +3,7 @@
 //!
 //! A subject is made in five independent seeded draws ([`rng::Stream`]): an identity (a
 //! smooth anthropometric deformation of the generic model, [`identity`]) and in the hard
-//! preset sometimes a mild expression (Waters' muscles, [`crate::muscle::deform`]); an
+//! preset sometimes a mild expression (Waters' muscles, [`crate::anim::muscle::deform`]); an
 //! appearance (skin, lips, brows, irises, hair, background, light, [`appearance`]); the
 //! front and side cameras and the photos' flaws ([`shot`]). The face is drawn by facefit's
 //! own rasterizer together with the eyeballs, [`head`]'s surfaces around the mask (one
@@ -16,7 +16,7 @@
 //! `truth.json` as their rotation matrices (serde_json's float round trip keeps every
 //! bit), and a point is marked hidden exactly when the rendered z-buffer covers it
 //! ([`crate::render::is_visible`]) or when it is on the profile's far side or one of the
-//! points [`crate::subject::visible_in`] rules out, or when the hair fringe is painted
+//! points [`crate::landmarks::scheme::visible_in`] rules out, or when the hair fringe is painted
 //! over it ([`appearance::TexturePlan::under_fringe`]). Every subject's streams depend only on
 //! `(seed, index)`, so a subject is the same byte for byte whatever `--count` is and on any
 //! number of threads.
@@ -39,8 +39,9 @@ pub use output::{
 };
 use output::{encode, truth_file};
 
+use crate::anim::expression::{ExpressionSet, SIX_EXPRESSIONS};
+use crate::anim::muscle::{deform, Contractions};
 use crate::error::{Error, Result};
-use crate::expression::{ExpressionSet, SIX_EXPRESSIONS};
 use crate::geometry::{Facing, PixelPoint, View};
 use crate::landmarks::file::{
     sha256_hex, LandmarkFile, Observation, PointObservations, Source, ViewInfo, Views,
@@ -48,7 +49,6 @@ use crate::landmarks::file::{
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
 use crate::model::FaceModel;
-use crate::muscle::{deform, Contractions};
 use crate::render::camera::Camera;
 use crate::render::raster::{
     render_reusing, Background, DirectionalLight, Frame, LightFrame, Lighting, Material, Mesh,

@@ -4,7 +4,7 @@
 use super::*;
 
 /// Whether landmark `id` at `p` shows in `photo` (rendered from `meshes`): allowed by
-/// the views' rules ([`crate::subject::visible_in`]) and not covered
+/// the views' rules ([`crate::landmarks::scheme::visible_in`]) and not covered
 /// ([`visibility::verdict`]).
 pub fn truth_visible(
     photo: &SynthPhoto,
@@ -13,7 +13,7 @@ pub fn truth_visible(
     id: LandmarkId,
     p: &Vector3<f64>,
 ) -> bool {
-    crate::subject::visible_in(photo.view, facing, id)
+    crate::landmarks::scheme::visible_in(photo.view, facing, id)
         && visibility::verdict(&photo.frame, &photo.camera, meshes, p).visible()
 }
 

@@ -75,7 +75,7 @@ fn hidden_flags_agree_with_the_z_buffer_and_the_view_rules() {
             for photo in &s.photos {
                 for id in LandmarkId::all() {
                     let p = s.mesh[s.model.landmark_vertex(id)];
-                    let allowed = crate::subject::visible_in(photo.view, facing, id);
+                    let allowed = crate::landmarks::scheme::visible_in(photo.view, facing, id);
                     let clear = is_visible(&photo.frame, &photo.camera, &p, ZBUFFER_TOLERANCE_MM);
                     let seen = s.truth.seen(id, photo.view).is_some();
                     let obs = s.truth.observation(id, photo.view).unwrap();

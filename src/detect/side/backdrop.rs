@@ -6,14 +6,8 @@
 
 use super::config::ProfileConfig;
 use crate::geometry::Facing;
+use crate::numeric::upper_median;
 use image::RgbImage;
-
-/// The upper median of `v` (sorted in place; 0 when empty). Not the same as
-/// `eval::metrics::median`, which averages the middle two and drops non-finite values.
-fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
-}
 
 /// Terms of the background model: 1, x, y, x^2, y^2 (normalised coordinates): enough
 /// for a studio backdrop's light fall-off or a painted gradient.
@@ -152,7 +146,7 @@ impl BackgroundModel {
         let first = Self::smooth_only(least_squares(&all));
         let resid: Vec<f64> = samples.iter().map(|(t, c)| first.residual(t, c)).collect();
         let mut sorted = resid.clone();
-        let med = median(&mut sorted).max(1.0);
+        let med = upper_median(&mut sorted).max(1.0);
         let kept: Vec<_> = samples
             .iter()
             .zip(&resid)
@@ -169,7 +163,7 @@ impl BackgroundModel {
         second.fit_segment(&kept, cfg);
         let mut r: Vec<f64> = kept.iter().map(|(t, c)| second.residual(t, c)).collect();
         BackgroundModel {
-            noise: median(&mut r),
+            noise: upper_median(&mut r),
             ..second
         }
     }
@@ -250,7 +244,7 @@ impl BackgroundModel {
             })
             .collect();
         let mut by_segment: Vec<f64> = kept.iter().map(|(_, c)| self.segment_distance(c)).collect();
-        if median(&mut by_position) <= MOTTLE_RATIO * median(&mut by_segment) {
+        if upper_median(&mut by_position) <= MOTTLE_RATIO * upper_median(&mut by_segment) {
             self.span = (f64::INFINITY, f64::INFINITY);
         }
     }

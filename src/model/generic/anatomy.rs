@@ -205,8 +205,7 @@ impl Pchip {
 
 /// 0 below `a`, 1 above `b`, C1 smooth in between.
 fn smoothstep(a: f64, b: f64, x: f64) -> f64 {
-    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
+    crate::numeric::smoothstep((x - a) / (b - a))
 }
 
 /// A Gaussian bump of height `amp` centred at (cx, cy) with radii (rx, ry).

@@ -4,10 +4,10 @@
 use super::anatomy::{self, Anatomy};
 use super::assembly::UV_MARGIN;
 use super::*;
+use crate::anim::muscle::apply_muscle;
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::{FaceModel, Region};
-use crate::muscle::apply_muscle;
 use nalgebra::Vector3;
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;

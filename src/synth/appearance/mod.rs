@@ -27,11 +27,11 @@ mod plan;
 #[cfg(test)]
 mod tests;
 
+pub(crate) use crate::numeric::smoothstep;
 pub use backdrop::{backdrop_image, backdrop_image_into, Backdrop};
 pub use colour::lab_to_srgb;
 pub use noise::value_noise;
 pub use paint::{face_texture, HIDDEN_UNDER_HAIR};
-pub(crate) use plan::smoothstep;
 pub use plan::{TexturePlan, SIDEBURN_Y_MM};
 
 use super::rng::Rng;

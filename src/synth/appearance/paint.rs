@@ -8,6 +8,7 @@ use super::plan::*;
 use super::{Appearance, HairCut};
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
+use crate::numeric::smoothstep;
 use image::{Rgb, RgbImage};
 use rayon::prelude::*;
 

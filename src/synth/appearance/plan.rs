@@ -5,6 +5,7 @@
 use crate::geometry::Side;
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::FaceModel;
+use crate::numeric::smoothstep;
 use rayon::prelude::*;
 
 /// The generic model's landmarks in the atlas domain `(s, y)` (mm), and the map between
@@ -67,13 +68,6 @@ pub(super) fn parabola(p: [[f64; 2]; 3], x: f64) -> f64 {
 #[inline]
 pub(super) fn coverage(inside_by: f64, soft: f64) -> f64 {
     (inside_by / soft + 0.5).clamp(0.0, 1.0)
-}
-
-/// Hermite ease from 0 at `t <= 0` to 1 at `t >= 1`.
-#[inline]
-pub(crate) fn smoothstep(t: f64) -> f64 {
-    let t = t.clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 #[inline]

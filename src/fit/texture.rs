@@ -15,6 +15,7 @@ use crate::fit::projection::ViewProjection;
 use crate::geometry::{Facing, PixelPoint, Side, View};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 use crate::model::FaceModel;
+use crate::numeric::{bilinear, smoothstep};
 use image::{Rgb, RgbImage};
 use nalgebra::Vector3;
 use opencv::core::{
@@ -98,21 +99,16 @@ pub fn sample_bilinear(image: &RgbImage, p: PixelPoint) -> Option<[f32; 3]> {
     if !(x >= 0.0 && y >= 0.0 && x <= f64::from(w - 1) && y <= f64::from(h - 1)) {
         return None;
     }
-    let x0 = x.floor() as u32;
-    let y0 = y.floor() as u32;
-    let x1 = (x0 + 1).min(w - 1);
-    let y1 = (y0 + 1).min(h - 1);
-    let fx = (x - f64::from(x0)) as f32;
-    let fy = (y - f64::from(y0)) as f32;
-    let px = |x, y| image.get_pixel(x, y).0.map(|c| f32::from(c) / 255.0);
-    let (a, b, c, d) = (px(x0, y0), px(x1, y0), px(x0, y1), px(x1, y1));
-    let mut out = [0.0; 3];
-    for k in 0..3 {
-        let top = a[k] * (1.0 - fx) + b[k] * fx;
-        let bottom = c[k] * (1.0 - fx) + d[k] * fx;
-        out[k] = top * (1.0 - fy) + bottom * fy;
-    }
-    Some(out)
+    // Inside, only the far taps of the last row and column can fall off the image; their
+    // weight is then 0, so they repeat the edge.
+    let texel = |col: i64, row: i64| {
+        let (col, row) = (col.min(i64::from(w) - 1), row.min(i64::from(h) - 1));
+        image
+            .get_pixel(col as u32, row as u32)
+            .0
+            .map(|c| f32::from(c) / 255.0)
+    };
+    Some(bilinear(p.x, p.y, texel))
 }
 
 /// The side of the face a side photo shows: a camera facing the left profile (nose to the
@@ -237,8 +233,7 @@ pub fn build_texture(
         .map(|p| match p {
             None => (None, None, 0.0),
             Some(p) => {
-                let t = ((p.x.abs() - seam_x) / cfg.seam_width_mm + 0.5).clamp(0.0, 1.0);
-                let side_weight = t * t * (3.0 - 2.0 * t);
+                let side_weight = smoothstep((p.x.abs() - seam_x) / cfg.seam_width_mm + 0.5);
                 (sample(&front, p), sample(&side, p), side_weight)
             }
         })

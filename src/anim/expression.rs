@@ -7,8 +7,8 @@
 //! contractions are blended with smoothstep (3t^2 - 2t^3), which is C1 and comes to rest at
 //! every keyframe, so motion starts and stops without jerks.
 
+use crate::anim::muscle::Contractions;
 use crate::error::{Error, Result};
-use crate::muscle::Contractions;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -36,7 +36,7 @@ pub struct ExpressionSet {
 }
 
 /// The bundled expression library, `data/expressions.json`, compiled in.
-pub const BUNDLED_EXPRESSIONS: &str = include_str!("../data/expressions.json");
+pub const BUNDLED_EXPRESSIONS: &str = include_str!("../../data/expressions.json");
 
 /// The six expressions of SimpleFace, in the order reports and exports list them.
 pub const SIX_EXPRESSIONS: [&str; 6] = [

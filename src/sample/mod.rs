@@ -8,7 +8,10 @@
 //! that the shipped bytes are what that command makes). The truth file is itself a valid
 //! landmark file (source `truth`), so `facefit fit data/samples/s001/truth.json` works;
 //! [`sample_landmarks`] gives its seen points as an operator's manual file for tests that
-//! need one.
+//! need one. [`known`] holds the other known subjects: a smooth, known deformation of the
+//! generic model with its landmarks projected exactly.
+
+pub mod known;
 
 use crate::error::Result;
 use crate::geometry::{PixelPoint, View};

@@ -6,8 +6,9 @@
 use crate::fit::projection::ViewProjection;
 use crate::fit::{FitInput, ViewObservations};
 use crate::geometry::{Facing, ModelPoint, Side, View};
-use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
+use crate::landmarks::scheme::{visible_in, LandmarkId, Lateral, Midline};
 use crate::model::FaceModel;
+use crate::numeric::smoothstep;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
@@ -49,11 +50,6 @@ const MOUTH_SIGMA_MM: f64 = 9.0;
 
 fn gaussian(p: &Vector3<f64>, centre: &Vector3<f64>, sigma: f64) -> f64 {
     (-(p - centre).norm_squared() / (2.0 * sigma * sigma)).exp()
-}
-
-fn smoothstep(t: f64) -> f64 {
-    let t = t.clamp(0.0, 1.0);
-    t * t * (3.0 - 2.0 * t)
 }
 
 impl KnownDeformation {
@@ -119,23 +115,6 @@ pub fn typical_projections(facing: Facing) -> (ViewProjection, ViewProjection) {
             facing,
         },
     )
-}
-
-/// Which points a photo shows: the front all 35; the side the midline and the lateral
-/// points of the side facing the camera, except the endocanthion (behind the nasal bridge)
-/// and the zygion (not on the silhouette), as `spec/landmarks.md` says.
-pub fn visible_in(view: View, facing: Facing, id: LandmarkId) -> bool {
-    match (view, id) {
-        (View::Front, _) => true,
-        (View::Side, LandmarkId::Midline(_)) => true,
-        (View::Side, LandmarkId::Lateral(side, l)) => {
-            let near = match facing {
-                Facing::Left => Side::Left,
-                Facing::Right => Side::Right,
-            };
-            side == near && !matches!(l, Lateral::Endocanthion | Lateral::Zygion)
-        }
-    }
 }
 
 /// The landmarks of `model` as the two photos would show them.
