@@ -3,13 +3,13 @@
 //! `pipeline::write_outputs` the GLB).
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use facefit::anim::expression::ExpressionSet;
 use facefit::export::{glb_bytes, ExportInput};
-use facefit::expression::ExpressionSet;
+use facefit::fit::texture::{build_texture, Photo, TextureConfig};
 use facefit::geometry::View;
 use facefit::model::generic::bundled_generic;
 use facefit::pipeline::{fit_subject, FitOptions};
 use facefit::sample::sample_dir;
-use facefit::texture::{build_texture, Photo, TextureConfig};
 
 /// Criterion's samples per bench: each run is tens to hundreds of milliseconds, and ten
 /// keep a bench under a minute on the loaded 2-core machine.

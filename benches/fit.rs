@@ -5,7 +5,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use facefit::fit::{fit, FitConfig, VertexFit};
 use facefit::geometry::Facing;
 use facefit::model::generic::bundled_generic;
-use facefit::subject::{project_landmarks, typical_projections, KnownDeformation};
+use facefit::sample::known::{project_landmarks, typical_projections, KnownDeformation};
 
 fn one_core() -> rayon::ThreadPool {
     rayon::ThreadPoolBuilder::new()

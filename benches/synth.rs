@@ -11,7 +11,7 @@
 //!   throughput line is the pairs per second on two cores.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
-use facefit::expression::ExpressionSet;
+use facefit::anim::expression::ExpressionSet;
 use facefit::model::generic::bundled_generic;
 use facefit::synth::{Preset, SynthConfig, Synthesiser};
 use rayon::prelude::*;

@@ -14,7 +14,7 @@
 //!
 //! `cargo run --example synth_haar -- [COUNT] [SEED] [clean|hard]` (defaults 200, 1, clean).
 
-use facefit::expression::ExpressionSet;
+use facefit::anim::expression::ExpressionSet;
 use facefit::geometry::{PixelPoint, View};
 use facefit::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use facefit::model::generic::bundled_generic;

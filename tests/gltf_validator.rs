@@ -5,10 +5,10 @@
 //! It needs Node.js and the validator installed (`bash scripts/setup.sh --tests`); when
 //! either is missing the test fails saying so, rather than passing without checking.
 
+use facefit::anim::expression::ExpressionSet;
 use facefit::export::{
     testing, write_glb, write_glb_with, ExportConfig, ExportInput, Interpolation,
 };
-use facefit::expression::ExpressionSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 

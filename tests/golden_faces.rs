@@ -4,10 +4,10 @@
 //! than the tolerance fails here. `REGENERATE=1 cargo test --test golden_faces` rewrites
 //! them on purpose.
 
-use facefit::expression::ExpressionSet;
+use facefit::anim::expression::ExpressionSet;
+use facefit::anim::muscle::deform;
 use facefit::geometry::{Facing, Side};
 use facefit::model::generic::bundled_generic;
-use facefit::muscle::deform;
 use facefit::render::camera::ViewPreset;
 use facefit::render::raster::RenderSettings;
 use facefit::render::{preset_camera, render_face, FaceStyle};
@@ -67,7 +67,7 @@ fn the_generic_face_looks_as_it_did_from_the_front_side_and_three_quarter() {
 fn every_expression_on_the_generic_face_looks_as_it_did() {
     let model = bundled_generic().unwrap();
     let set = ExpressionSet::bundled().unwrap();
-    for name in facefit::expression::SIX_EXPRESSIONS {
+    for name in facefit::anim::expression::SIX_EXPRESSIONS {
         let p = deform(&model, set.get(name).unwrap());
         assert_matches_golden(
             &format!("generic_{name}"),

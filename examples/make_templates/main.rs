@@ -8,7 +8,7 @@
 
 mod process;
 
-use facefit::expression::ExpressionSet;
+use facefit::anim::expression::ExpressionSet;
 use facefit::model::generic::bundled_generic;
 use process::{make_templates, shipped_dir, write_templates, MakeConfig};
 use std::path::PathBuf;

@@ -16,11 +16,11 @@
 //! `cargo run --release --example make_templates [-- DIR]` writes DIR (default
 //! `templates/detect`).
 
+use facefit::anim::expression::ExpressionSet;
 use facefit::detect::template::{
     in_kind, normalised, Grid, TemplateKind, TemplateSpec, SPECS, STORED_SCALE, STORED_ZERO,
 };
 use facefit::error::{Error, Result};
-use facefit::expression::ExpressionSet;
 use facefit::geometry::{PixelPoint, Side, View};
 use facefit::landmarks::scheme::{LandmarkId, Lateral};
 use facefit::model::FaceModel;
