@@ -1,7 +1,7 @@
 //! Side-view accuracy on a synthetic set, fast: runs the side detector alone (or, with
 //! `both`, the whole two-view run with the cross-check, and with `both-noagree` without it)
 //! on every subject of a folder made by `facefit synth`, and prints the side view's NME
-//! (spec/landmarks.md normalisation: the square root of the truth points' bounding-box
+//! (docs/landmarks.md normalisation: the square root of the truth points' bounding-box
 //! area), the failure rate at 0.08, per-point mean errors, error by confidence band and
 //! the worst subjects. The same measure as the ignored test in tests/detect_cli.rs, without
 //! a process per subject.

@@ -20,7 +20,7 @@ fn xy(v: &Value) -> Option<(f64, f64)> {
     Some((v.get("x")?.as_f64()?, v.get("y")?.as_f64()?))
 }
 
-/// The spec's NME (spec/landmarks.md) of `got` against `truth` in `view`, written from the
+/// The spec's NME (docs/landmarks.md) of `got` against `truth` in `view`, written from the
 /// spec's text: front over the exocanthia's distance, side over sqrt(w h) of the truth's
 /// seen points' box; truth-hidden points skipped; a visible point the detector hid costs 1.
 fn independent_nme(got: &Value, truth: &Value, view: &str) -> f64 {

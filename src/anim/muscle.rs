@@ -1,4 +1,4 @@
-//! Waters' linear muscle as SimpleFace 2.0 codes it (`spec/method.md`; the paper's eq. 2 is
+//! Waters' linear muscle as SimpleFace 2.0 codes it (`docs/method.md`; the paper's eq. 2 is
 //! garbled). A muscle pulls the skin inside a cone around its tail-to-head axis towards its
 //! tail: p' = p + A R d with d = p - T, an angular factor A that is zero on the cone's edge
 //! and most negative on its axis, and a radial factor R that is 1 up to `fs` and falls off

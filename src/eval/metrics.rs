@@ -6,7 +6,7 @@
 //! This is the project's one implementation of NME: `facefit eval`, the detection
 //! measurement test and any later tool call it, so their figures agree by construction.
 //!
-//! Conventions (documented in the README and the report):
+//! Conventions (documented in docs/landmarks.md and the report):
 //! - Only points the truth shows in a view are scored; points hidden in truth are skipped.
 //! - A point the truth shows but the detector marks hidden (or leaves out) is a *miss* and
 //!   scores an error of one normalising length (NME 1.0 for that point), far beyond any

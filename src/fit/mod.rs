@@ -81,7 +81,7 @@ pub enum VertexFit {
     VectorDisplacement,
     /// The smooth (biharmonic) displacement field through the features alone, which is the
     /// paper's method's initial guess. On smooth differences between faces it is about
-    /// twice as accurate (see the README's results), because direction preservation is
+    /// twice as accurate (docs/results.md), because direction preservation is
     /// exact only for similarity transforms.
     SmoothField,
 }

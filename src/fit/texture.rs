@@ -1,4 +1,4 @@
-//! The texture atlas from both photos (paper sections 3.3 and 3.4, `spec/method.md` step 7).
+//! The texture atlas from both photos (paper sections 3.3 and 3.4, `docs/method.md` step 7).
 //!
 //! Every texel of the model's uv atlas is a point on the fitted face; it is projected back
 //! into both photos with the recovered projections (eq. 10) and sampled bilinearly. As in the
@@ -15,7 +15,7 @@ use crate::fit::projection::ViewProjection;
 use crate::geometry::{Facing, PixelPoint, Side, View};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 use crate::model::FaceModel;
-use crate::numeric::{bilinear, smoothstep};
+use crate::numeric::{bilinear, lerp, smoothstep};
 use image::{Rgb, RgbImage};
 use nalgebra::Vector3;
 use opencv::core::{
@@ -201,98 +201,11 @@ pub fn build_texture(
             cfg.size
         )));
     }
-    let n = cfg.size as usize;
     let points = texel_points(model, cfg.size);
-    let seam_x = Side::ALL
-        .iter()
-        .map(|s| {
-            model
-                .landmark_position(LandmarkId::Lateral(*s, Lateral::Exocanthion))
-                .x()
-                .abs()
-        })
-        .sum::<f64>()
-        / 2.0;
-    let sample = |photo: &Option<Photo<'_>>, p: &Vector3<f64>| -> Option<[f32; 3]> {
-        let photo = photo.as_ref()?;
-        let q = match photo.projection.view {
-            View::Front => *p,
-            View::Side => {
-                let seen = visible_side(photo.projection.facing).x_sign();
-                if p.x * seen < 0.0 {
-                    Vector3::new(-p.x, p.y, p.z)
-                } else {
-                    *p
-                }
-            }
-        };
-        sample_bilinear(photo.image, photo.projection.project(&q))
-    };
-    let samples: Vec<TexelSamples> = points
-        .par_iter()
-        .map(|p| match p {
-            None => (None, None, 0.0),
-            Some(p) => {
-                let side_weight = smoothstep((p.x.abs() - seam_x) / cfg.seam_width_mm + 0.5);
-                (sample(&front, p), sample(&side, p), side_weight)
-            }
-        })
-        .collect();
-
-    // Colour matching on the texels both photos see inside the seam band.
-    let mut side_colours: Vec<Option<[f32; 3]>> = samples.iter().map(|s| s.1).collect();
-    let mut transform = None;
-    if cfg.brightness == BrightnessMatch::LabMeanStd {
-        let pairs: Vec<([f32; 3], [f32; 3])> = samples
-            .iter()
-            .filter(|(f, s, w)| f.is_some() && s.is_some() && *w > 0.0 && *w < 1.0)
-            .filter_map(|(f, s, _)| Some(((*f)?, (*s)?)))
-            .collect();
-        /// Fewer overlapping texels than this give a noisy estimate; leave colours alone.
-        const MIN_PAIRS: usize = 200;
-        if pairs.len() >= MIN_PAIRS {
-            let (f, s): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
-            let (mf, sf) = lab_mean_std(&f)?;
-            let (ms, ss) = lab_mean_std(&s)?;
-            let mut t = [(1.0, 0.0); 3];
-            for k in 0..3 {
-                let gain = if ss[k] > 1e-6 { sf[k] / ss[k] } else { 1.0 };
-                t[k] = (gain, mf[k] - gain * ms[k]);
-            }
-            let present: Vec<[f32; 3]> = side_colours.iter().flatten().copied().collect();
-            let mapped = lab_transform(&present, &t)?;
-            let mut it = mapped.into_iter();
-            for c in side_colours.iter_mut().flatten() {
-                if let Some(m) = it.next() {
-                    *c = m;
-                }
-            }
-            transform = Some(t);
-        }
-    }
-
-    let fallback = cfg.fallback.map(|c| f32::from(c) / 255.0);
-    let mut covered = vec![false; n * n];
-    let mut atlas = RgbImage::from_pixel(cfg.size, cfg.size, Rgb(cfg.fallback));
-    for (i, ((f, _, w), s)) in samples.iter().zip(&side_colours).enumerate() {
-        if points[i].is_none() {
-            continue;
-        }
-        let colour = match (f, s) {
-            (Some(f), Some(s)) => {
-                let w = *w as f32;
-                [0, 1, 2].map(|k| f[k] * (1.0 - w) + s[k] * w)
-            }
-            (Some(c), None) | (None, Some(c)) => *c,
-            (None, None) => fallback,
-        };
-        covered[i] = true;
-        atlas.put_pixel(
-            (i % n) as u32,
-            (i / n) as u32,
-            Rgb(colour.map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8)),
-        );
-    }
+    let seam_x = seam_x(model);
+    let samples = sample_texels(&points, &[front, side], seam_x, cfg);
+    let (side_colours, transform) = match_side_colours(&samples, cfg)?;
+    let (mut atlas, mut covered) = paint_atlas(&points, &samples, &side_colours, cfg);
     erode(&mut covered, cfg.size as usize, cfg.edge_erosion_texels);
     pad(
         &mut atlas,
@@ -304,6 +217,136 @@ pub fn build_texture(
         side_colour_transform: transform,
         seam_x_mm: seam_x,
     })
+}
+
+/// The |x| in mm where front gives way to side: the mean of the outer eye corners'.
+fn seam_x(model: &FaceModel) -> f64 {
+    Side::ALL
+        .iter()
+        .map(|s| {
+            model
+                .landmark_position(LandmarkId::Lateral(*s, Lateral::Exocanthion))
+                .x()
+                .abs()
+        })
+        .sum::<f64>()
+        / 2.0
+}
+
+/// `p`'s colour in `photo`; a side photo shows the far half of the face mirrored.
+fn sample_photo(photo: &Option<Photo<'_>>, p: &Vector3<f64>) -> Option<[f32; 3]> {
+    let photo = photo.as_ref()?;
+    let q = match photo.projection.view {
+        View::Front => *p,
+        View::Side => {
+            let seen = visible_side(photo.projection.facing).x_sign();
+            if p.x * seen < 0.0 {
+                Vector3::new(-p.x, p.y, p.z)
+            } else {
+                *p
+            }
+        }
+    };
+    sample_bilinear(photo.image, photo.projection.project(&q))
+}
+
+/// Every texel's colour in the front and the side photo (`photos`), and the side's weight.
+fn sample_texels(
+    points: &[Option<Vector3<f64>>],
+    photos: &[Option<Photo<'_>>; 2],
+    seam_x: f64,
+    cfg: &TextureConfig,
+) -> Vec<TexelSamples> {
+    let [front, side] = photos;
+    points
+        .par_iter()
+        .map(|p| match p {
+            None => (None, None, 0.0),
+            Some(p) => {
+                let side_weight = smoothstep((p.x.abs() - seam_x) / cfg.seam_width_mm + 0.5);
+                (sample_photo(front, p), sample_photo(side, p), side_weight)
+            }
+        })
+        .collect()
+}
+
+/// Per Lab channel (gain, offset) of the side photo's colours.
+type ColourTransform = [(f64, f64); 3];
+
+/// Every texel's side-photo colour (`None`: the side photo does not see it).
+type SideColours = Vec<Option<[f32; 3]>>;
+
+/// The side photo's colours, matched to the front's in Lab mean and spread on the texels
+/// both photos see inside the seam band, and the transform used (`None`: left alone).
+fn match_side_colours(
+    samples: &[TexelSamples],
+    cfg: &TextureConfig,
+) -> Result<(SideColours, Option<ColourTransform>)> {
+    let mut side_colours: SideColours = samples.iter().map(|s| s.1).collect();
+    if cfg.brightness != BrightnessMatch::LabMeanStd {
+        return Ok((side_colours, None));
+    }
+    let pairs: Vec<([f32; 3], [f32; 3])> = samples
+        .iter()
+        .filter(|(f, s, w)| f.is_some() && s.is_some() && *w > 0.0 && *w < 1.0)
+        .filter_map(|(f, s, _)| Some(((*f)?, (*s)?)))
+        .collect();
+    /// Fewer overlapping texels than this give a noisy estimate; leave colours alone.
+    const MIN_PAIRS: usize = 200;
+    if pairs.len() < MIN_PAIRS {
+        return Ok((side_colours, None));
+    }
+    let (f, s): (Vec<_>, Vec<_>) = pairs.into_iter().unzip();
+    let (mf, sf) = lab_mean_std(&f)?;
+    let (ms, ss) = lab_mean_std(&s)?;
+    let mut t = [(1.0, 0.0); 3];
+    for k in 0..3 {
+        let gain = if ss[k] > 1e-6 { sf[k] / ss[k] } else { 1.0 };
+        t[k] = (gain, mf[k] - gain * ms[k]);
+    }
+    let present: Vec<[f32; 3]> = side_colours.iter().flatten().copied().collect();
+    let mapped = lab_transform(&present, &t)?;
+    let mut it = mapped.into_iter();
+    for c in side_colours.iter_mut().flatten() {
+        if let Some(m) = it.next() {
+            *c = m;
+        }
+    }
+    Ok((side_colours, Some(t)))
+}
+
+/// The atlas with every face texel painted (front and side blended by the side's weight,
+/// the fallback colour where neither photo sees it), and which texels are covered.
+fn paint_atlas(
+    points: &[Option<Vector3<f64>>],
+    samples: &[TexelSamples],
+    side_colours: &[Option<[f32; 3]>],
+    cfg: &TextureConfig,
+) -> (RgbImage, Vec<bool>) {
+    let n = cfg.size as usize;
+    let fallback = cfg.fallback.map(|c| f32::from(c) / 255.0);
+    let mut covered = vec![false; n * n];
+    let mut atlas = RgbImage::from_pixel(cfg.size, cfg.size, Rgb(cfg.fallback));
+    for (i, ((f, _, w), s)) in samples.iter().zip(side_colours).enumerate() {
+        if points[i].is_none() {
+            continue;
+        }
+        let colour = match (f, s) {
+            (Some(f), Some(s)) => {
+                let w = *w as f32;
+                [0, 1, 2].map(|k| lerp(f[k], s[k], w))
+            }
+            (Some(c), None) | (None, Some(c)) => *c,
+            (None, None) => fallback,
+        };
+        covered[i] = true;
+        atlas.put_pixel(
+            (i % n) as u32,
+            (i / n) as u32,
+            Rgb(colour.map(|c| (c * 255.0).round().clamp(0.0, 255.0) as u8)),
+        );
+    }
+    (atlas, covered)
 }
 
 /// Marks as uncovered every covered texel within `rounds` texels (4-neighbourhood) of an

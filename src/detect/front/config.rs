@@ -15,7 +15,7 @@ pub struct NostrilPull {
 
 /// Cost per prior distance off the prior in the outline's left-right pairing
 /// ([`FrontConfig::outline_prior_cost`]): one prior distance off costs as much as one face
-/// half-width of asymmetry (evidence: docs/tuning/front.md).
+/// half-width of asymmetry (evidence: docs/tuning.md).
 const OUTLINE_PRIOR_COST: f64 = 1.0;
 
 /// Tunables of the front detectors. Lengths are fractions of the face box width (`*_box`
@@ -64,7 +64,7 @@ pub struct FrontConfig {
     /// these, since bars meeting make a round blob), when it is dark straight up or down
     /// and to one side, at 2.5 and 4 blob sigmas (an iris has sclera to both sides):
     /// darker than this fraction of the way from its centre to the median of its
-    /// surroundings; 0 turns the test off. See the README's glasses figures.
+    /// surroundings; 0 turns the test off. Evidence in docs/tuning.md.
     pub junction_dark: f64,
     /// Response factor of a candidate inside an eye-cascade box.
     pub eye_box_bonus: f64,

@@ -1,7 +1,7 @@
 //! The side detector's tunables ([`ProfileConfig`]) and how it places the pupil
 //! ([`SidePupil`]). Lengths are fractions of the working image's height unless stated, so
 //! one configuration serves any photo size; the evidence behind the tuned values is in
-//! `docs/tuning/side.md`.
+//! `docs/tuning.md`.
 
 /// Tunables of the side detector. Lengths are fractions of the working image's height
 /// unless stated.

@@ -315,7 +315,7 @@ pub(super) const OWN_REACH: RefineReach = RefineReach {
 
 /// Around a seed of [`FaceConfig::seed_cascade`]: the first cascade's refined box lies
 /// within about a tenth of the seed's size and width of it, so the crop and the sizes
-/// searched are cut to that with some room (evidence: docs/tuning/front.md).
+/// searched are cut to that with some room (evidence: docs/tuning.md).
 pub(super) const SEED_REACH: RefineReach = RefineReach {
     margin: 0.25,
     sizes: (0.85, 1.25),
