@@ -3,6 +3,9 @@
 //! and the landmark truth projected and checked for visibility.
 
 use super::*;
+use crate::model::eyeball::EyeballMesh;
+use crate::render::shapes::Shape;
+use crate::synth::shot::ViewChoice;
 
 pub(super) fn sample_expression(
     rng: &mut Rng,
@@ -170,15 +173,7 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
     let identity = Identity::sample(&mut id_rng);
     let model = identity.apply(generic);
     let expression = sample_expression(&mut id_rng, config, library)?;
-    let mut posed = model.clone();
-    if let Some((_, k)) = &expression {
-        for (v, p) in posed.vertices.iter_mut().zip(deform(&model, k)) {
-            v.0 = p;
-        }
-        // The eyes do not move with the face's muscles.
-        place_pupils(&mut posed);
-        posed.sync_landmark_positions();
-    }
+    let posed = posed_face(&model, &expression);
     let mesh = posed.positions();
 
     let mut look_rng = Rng::for_subject(seed, index, Stream::Appearance);
@@ -188,84 +183,186 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
         .paint_into(&look, Spares::take(&maker.spares.textures));
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
-    let warp = identity.head_warp(generic);
-    // One colour field for every head surface (and the skirt that lands on them), so
-    // surfaces meet without a change of paint.
-    let scalp = |p: &Vector3<f64>| {
-        let [top, bottom] = NECK_SHADE_Y;
-        let below = ((top - p.y) / (top - bottom)).clamp(0.0, 1.0);
-        let skin = tint(look.skin, [1.0 - below * (1.0 - NECK_SHADE); 3]);
-        if look.has_hair {
-            mix_colour(skin, look.hair_colour_at(p), scalp_hair(p))
-        } else {
-            skin
+    let head = HeadParts::build(maker, &identity, &look, &posed, &mesh, &texture);
+    let face = FaceParts {
+        mesh: &mesh,
+        posed: &posed,
+        texture: &texture,
+        eyes: &eyes,
+        eye_texture: &eye_tex,
+    };
+    let (meshes, closed) = scene_meshes(&face, &head);
+    let shots = shoot_views(maker, seed, index, &id, &look, &meshes, closed)?;
+
+    let under_hair = |lid: LandmarkId| maker.plan.under_fringe(&look, lid);
+    let photos = &shots.photos;
+    let mut truth = truth_file(&id, &posed, photos, &meshes, shots.facing, &under_hair)?;
+    let mesh_json: Vec<[f64; 3]> = mesh.iter().map(|p| [p.x, p.y, p.z]).collect();
+    truth.set_extra("mesh", json!({ "vertices": mesh_json }))?;
+    truth.set_extra(
+        "cameras",
+        json!({ "front": photos[0].camera, "side": photos[1].camera }),
+    )?;
+    let record = SubjectRecord {
+        config,
+        seed,
+        index,
+        facing: shots.facing,
+        identity: &identity,
+        expression: expression.as_ref().map(|(e, _)| e),
+        look: &look,
+        views: &shots.records,
+    };
+    truth.set_extra("synth", record.json())?;
+    // The texture's memory goes to the next subject once nothing draws with it.
+    drop(meshes);
+    Spares::keep(&maker.spares.textures, texture.into_raw());
+    let [front, side] = match <[SynthPhoto; 2]>::try_from(shots.photos) {
+        Ok(p) => p,
+        Err(_) => return Err(Error::Setting("synth: expected two photos".into())),
+    };
+    Ok(SynthSubject {
+        id,
+        photos: [front, side],
+        truth,
+        mesh,
+        model,
+    })
+}
+
+/// `model` with the expression's contractions applied; the eyes stay where they are.
+fn posed_face(
+    model: &FaceModel,
+    expression: &Option<(ExpressionChoice, Contractions)>,
+) -> FaceModel {
+    let mut posed = model.clone();
+    if let Some((_, k)) = expression {
+        for (v, p) in posed.vertices.iter_mut().zip(deform(model, k)) {
+            v.0 = p;
         }
-    };
-    // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]).
-    let lift = |p: &Vector3<f64>| {
-        if look.has_hair {
-            head::hair_lift(p, scalp_hair(p)) * look.hair_volume_at(p)
-        } else {
-            0.0
-        }
-    };
-    let flat = |_: &Vector3<f64>| 0.0;
-    let head: Vec<_> = SURFACES
-        .iter()
-        .zip(SURFACE_RESOLUTION)
-        .map(|(s, (rings, segments))| {
-            let lifted: &dyn Fn(&Vector3<f64>) -> f64 = match s {
-                head::Surface::Skull(_) => &lift,
-                head::Surface::Ellipsoid { .. } => &flat,
-            };
-            s.mesh(rings, segments, &warp, &scalp, lifted)
-        })
-        .collect();
-    let ear_colour = tint(look.skin, EAR_TINT);
-    let ears = [head::EarSide::Left, head::EarSide::Right].map(|side| {
-        let mut e = head::ear(side, ear_colour);
-        for p in &mut e.positions {
-            *p = warp(p);
-        }
-        e
-    });
-    let generic_positions = generic.positions();
-    let land = |g: &Vector3<f64>| {
-        let (q, n) = head::landing(g, &SURFACES);
-        (q, (warp(&q), n))
-    };
-    let mask = head::Mask {
-        posed: &mesh,
-        generic: &generic_positions,
-        triangles: &posed.triangles,
-        uvs: &posed.uvs,
-        border: &maker.border,
-    };
-    let skirt = head::skirt(&mask, &texture, &land, &scalp);
-    let mut meshes = vec![Mesh {
-        positions: &mesh,
-        triangles: &posed.triangles,
-        material: Material::Textured {
-            texture: &texture,
+        // The eyes do not move with the face's muscles.
+        place_pupils(&mut posed);
+        posed.sync_landmark_positions();
+    }
+    posed
+}
+
+/// The head around the face mask: the skull, neck and throat surfaces with their vertex
+/// colours, the two ears, and the skirt that joins the mask's border to them.
+struct HeadParts {
+    surfaces: Vec<(Shape, Vec<[u8; 3]>)>,
+    ears: [head::HeadPart; 2],
+    skirt: head::HeadPart,
+}
+
+impl HeadParts {
+    fn build(
+        maker: &Synthesiser,
+        identity: &Identity,
+        look: &Appearance,
+        posed: &FaceModel,
+        mesh: &[Vector3<f64>],
+        texture: &RgbImage,
+    ) -> HeadParts {
+        let generic = maker.generic;
+        let warp = identity.head_warp(generic);
+        // One colour field for every head surface (and the skirt that lands on them), so
+        // surfaces meet without a change of paint.
+        let scalp = |p: &Vector3<f64>| {
+            let [top, bottom] = NECK_SHADE_Y;
+            let below = ((top - p.y) / (top - bottom)).clamp(0.0, 1.0);
+            let skin = tint(look.skin, [1.0 - below * (1.0 - NECK_SHADE); 3]);
+            if look.has_hair {
+                mix_colour(skin, look.hair_colour_at(p), scalp_hair(p))
+            } else {
+                skin
+            }
+        };
+        // The hair stands off the scalp over the crown and the back ([`head::hair_lift`]).
+        let lift = |p: &Vector3<f64>| {
+            if look.has_hair {
+                head::hair_lift(p, scalp_hair(p)) * look.hair_volume_at(p)
+            } else {
+                0.0
+            }
+        };
+        let flat = |_: &Vector3<f64>| 0.0;
+        let surfaces: Vec<_> = SURFACES
+            .iter()
+            .zip(SURFACE_RESOLUTION)
+            .map(|(s, (rings, segments))| {
+                let lifted: &dyn Fn(&Vector3<f64>) -> f64 = match s {
+                    head::Surface::Skull(_) => &lift,
+                    head::Surface::Ellipsoid { .. } => &flat,
+                };
+                s.mesh(rings, segments, &warp, &scalp, lifted)
+            })
+            .collect();
+        let ear_colour = tint(look.skin, EAR_TINT);
+        let ears = [head::EarSide::Left, head::EarSide::Right].map(|side| {
+            let mut e = head::ear(side, ear_colour);
+            for p in &mut e.positions {
+                *p = warp(p);
+            }
+            e
+        });
+        let generic_positions = generic.positions();
+        let land = |g: &Vector3<f64>| {
+            let (q, n) = head::landing(g, &SURFACES);
+            (q, (warp(&q), n))
+        };
+        let mask = head::Mask {
+            posed: mesh,
+            generic: &generic_positions,
+            triangles: &posed.triangles,
             uvs: &posed.uvs,
+            border: &maker.border,
+        };
+        let skirt = head::skirt(&mask, texture, &land, &scalp);
+        HeadParts {
+            surfaces,
+            ears,
+            skirt,
+        }
+    }
+}
+
+/// The posed face's own parts: its mesh, texture and eyes.
+struct FaceParts<'a> {
+    mesh: &'a [Vector3<f64>],
+    posed: &'a FaceModel,
+    texture: &'a RgbImage,
+    eyes: &'a [EyeballMesh],
+    eye_texture: &'a RgbImage,
+}
+
+/// Everything the two shots draw: the textured face mask, the eyes, the head's surfaces,
+/// the ears and the skirt; and which meshes are closed (the head's ellipsoids, seen from
+/// outside: the renderer skips their back faces, half their raster work, without changing
+/// a pixel).
+fn scene_meshes<'a>(face: &FaceParts<'a>, head: &'a HeadParts) -> (Vec<Mesh<'a>>, Vec<usize>) {
+    let mut meshes = vec![Mesh {
+        positions: face.mesh,
+        triangles: &face.posed.triangles,
+        material: Material::Textured {
+            texture: face.texture,
+            uvs: &face.posed.uvs,
         },
         shading: Shading::Lit,
     }];
-    for e in &eyes {
+    for e in face.eyes {
         meshes.push(Mesh {
             positions: &e.positions,
             triangles: &e.triangles,
             material: Material::Textured {
-                texture: &eye_tex,
+                texture: face.eye_texture,
                 uvs: &e.uvs,
             },
             shading: Shading::Lit,
         });
     }
-    // The head's ellipsoids are closed and seen from outside: the renderer skips their back
-    // faces, half their raster work, without changing a pixel.
     let first_ellipsoid = meshes.len();
-    for (shape, colours) in &head {
+    for (shape, colours) in &head.surfaces {
         meshes.push(Mesh {
             positions: &shape.positions,
             triangles: &shape.triangles,
@@ -273,7 +370,7 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
             shading: Shading::Lit,
         });
     }
-    for part in ears.iter().chain(std::iter::once(&skirt)) {
+    for part in head.ears.iter().chain(std::iter::once(&head.skirt)) {
         meshes.push(Mesh {
             positions: &part.positions,
             triangles: &part.triangles,
@@ -281,7 +378,13 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
             shading: Shading::Lit,
         });
     }
-    let lighting = Lighting {
+    let closed = (first_ellipsoid..first_ellipsoid + head.surfaces.len()).collect();
+    (meshes, closed)
+}
+
+/// The subject's key and fill light before each view turns them ([`light_for`]).
+fn base_lighting(look: &Appearance) -> Lighting {
+    Lighting {
         ambient: look.ambient,
         sky: look.sky,
         lights: vec![
@@ -297,8 +400,31 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
         frame: LightFrame::Camera,
         specular: SKIN_SPECULAR,
         shininess: SKIN_SHININESS,
-    };
+    }
+}
 
+/// What one view's shot sampled: the camera, the flaws and the key light's direction.
+type ViewRecord = (ViewChoice, Effects, [f64; 3]);
+
+/// The two photos of a subject and what was sampled for them.
+struct Shots {
+    facing: Facing,
+    photos: Vec<SynthPhoto>,
+    records: Vec<ViewRecord>,
+}
+
+/// Both views rendered, flawed and encoded, each with its own camera, lights and backdrop.
+fn shoot_views(
+    maker: &Synthesiser,
+    seed: u64,
+    index: u64,
+    id: &str,
+    look: &Appearance,
+    meshes: &[Mesh],
+    closed: Vec<usize>,
+) -> Result<Shots> {
+    let config = &maker.config;
+    let lighting = base_lighting(look);
     let mut cam_rng = Rng::for_subject(seed, index, Stream::Cameras);
     let facing = sample_facing(&mut cam_rng, &config.cameras);
     let mut fx_rng = Rng::for_subject(seed, index, Stream::Effects);
@@ -314,7 +440,7 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
             config.height,
         );
         let effects = Effects::sample(&mut fx_rng, &config.effects);
-        let settings = RenderSettings {
+        let mut settings = RenderSettings {
             supersample: config.supersample,
             lighting: lighting.clone(),
             background: background_for(
@@ -323,34 +449,20 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
                 config.height,
                 Spares::take(&maker.spares.backdrops),
             ),
-            closed_meshes: (first_ellipsoid..first_ellipsoid + head.len()).collect(),
+            closed_meshes: closed.clone(),
             ..RenderSettings::default()
         };
-        let mut settings = settings;
-        let light = light_for(view, facing, &look, &config.appearance);
+        let light = light_for(view, facing, look, &config.appearance);
         let fill = fill_for(&light);
         if let [key, fill_light] = settings.lighting.lights.as_mut_slice() {
             key.direction = light;
             fill_light.direction = fill;
         }
-        let frame = render_reusing(&meshes, &camera, &settings, maker.spares.frame())?;
+        let frame = render_reusing(meshes, &camera, &settings, maker.spares.frame())?;
         if let Background::Image(backdrop) = settings.background {
             Spares::keep(&maker.spares.backdrops, backdrop.into_raw());
         }
-        let flawed = match config.low_pass {
-            LowPass::Off => effects.apply(frame.color.clone()),
-            LowPass::Binomial => {
-                effects.apply(optical_low_pass_into(&frame.color, maker.spares.image()))
-            }
-        };
-        let bytes = encode(
-            &flawed,
-            config.format,
-            effects.jpeg_quality,
-            &id,
-            maker.spares.bytes(),
-        )?;
-        Spares::keep(&maker.spares.images, flawed.into_raw());
+        let bytes = flawed_photo(maker, &frame, &effects, id)?;
         records.push((choice, effects, [light.x, light.y, light.z]));
         photos.push(SynthPhoto {
             view,
@@ -360,30 +472,69 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
             bytes,
         });
     }
-    let under_hair = |lid: LandmarkId| maker.plan.under_fringe(&look, lid);
-    let mut truth = truth_file(&id, &posed, &photos, &meshes, facing, &under_hair)?;
-    let mesh_json: Vec<[f64; 3]> = mesh.iter().map(|p| [p.x, p.y, p.z]).collect();
-    truth.set_extra("mesh", json!({ "vertices": mesh_json }))?;
-    truth.set_extra(
-        "cameras",
-        json!({ "front": photos[0].camera, "side": photos[1].camera }),
+    Ok(Shots {
+        facing,
+        photos,
+        records,
+    })
+}
+
+/// The rendered frame as the camera records it: the optical low pass, the sampled flaws,
+/// then the photo file's bytes.
+fn flawed_photo(
+    maker: &Synthesiser,
+    frame: &Frame,
+    effects: &Effects,
+    id: &str,
+) -> Result<Vec<u8>> {
+    let config = &maker.config;
+    let flawed = match config.low_pass {
+        LowPass::Off => effects.apply(frame.color.clone()),
+        LowPass::Binomial => {
+            effects.apply(optical_low_pass_into(&frame.color, maker.spares.image()))
+        }
+    };
+    let bytes = encode(
+        &flawed,
+        config.format,
+        effects.jpeg_quality,
+        id,
+        maker.spares.bytes(),
     )?;
-    let views: BTreeMap<&str, serde_json::Value> = View::ALL
-        .iter()
-        .zip(&records)
-        .map(|(v, (c, e, l))| {
-            (
-                v.name(),
-                json!({ "camera": c, "effects": e, "light_direction": l }),
-            )
-        })
-        .collect();
-    truth.set_extra(
-        "synth",
+    Spares::keep(&maker.spares.images, flawed.into_raw());
+    Ok(bytes)
+}
+
+/// The generator's record of one subject in its truth file: how it was made, so that it
+/// can be made again and its figures explained.
+struct SubjectRecord<'a> {
+    config: &'a SynthConfig,
+    seed: u64,
+    index: u64,
+    facing: Facing,
+    identity: &'a Identity,
+    expression: Option<&'a ExpressionChoice>,
+    look: &'a Appearance,
+    views: &'a [ViewRecord],
+}
+
+impl SubjectRecord<'_> {
+    fn json(&self) -> serde_json::Value {
+        let config = self.config;
+        let views: BTreeMap<&str, serde_json::Value> = View::ALL
+            .iter()
+            .zip(self.views)
+            .map(|(v, (c, e, l))| {
+                (
+                    v.name(),
+                    json!({ "camera": c, "effects": e, "light_direction": l }),
+                )
+            })
+            .collect();
         json!({
             "generator": GENERATOR,
-            "seed": seed,
-            "index": index,
+            "seed": self.seed,
+            "index": self.index,
             "preset": config.preset,
             "size": [config.width, config.height],
             "format": config.format,
@@ -391,27 +542,13 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
             "supersample": config.supersample,
             "low_pass": config.low_pass,
             "zbuffer_tolerance_mm": visibility::ZBUFFER_TOLERANCE_MM,
-            "facing": facing,
-            "identity": identity,
-            "expression": expression.as_ref().map(|(e, _)| e),
-            "appearance": look,
+            "facing": self.facing,
+            "identity": self.identity,
+            "expression": self.expression,
+            "appearance": self.look,
             "views": views,
-        }),
-    )?;
-    // The texture's memory goes to the next subject once nothing draws with it.
-    drop(meshes);
-    Spares::keep(&maker.spares.textures, texture.into_raw());
-    let [front, side] = match <[SynthPhoto; 2]>::try_from(photos) {
-        Ok(p) => p,
-        Err(_) => return Err(Error::Setting("synth: expected two photos".into())),
-    };
-    Ok(SynthSubject {
-        id,
-        photos: [front, side],
-        truth,
-        mesh,
-        model,
-    })
+        })
+    }
 }
 
 /// The key light of `view` in camera axes: the sampled direction, except that in the
