@@ -10,7 +10,7 @@ points are moved with the crop and its side view's size and sha256 rewritten; th
 photo is linked unchanged. Only the detection figures of `facefit eval OUT` mean anything
 (the cameras in the truth are not moved). Needs Pillow (`pip install pillow`).
 
-The README's figures: TOP 0.8, BACK 1.5 and TOP 0.5, BACK 1.1 on seed 1.
+The figures of docs/results.md: TOP 0.8, BACK 1.5 and TOP 0.5, BACK 1.1 on seed 1.
 """
 import hashlib
 import json

@@ -15,6 +15,7 @@ photo counts as a failure and is left out of the mean and median. Prints one lin
 import json
 import math
 import os
+import re
 import statistics
 import subprocess
 import sys
@@ -25,8 +26,11 @@ WORST = 8
 
 
 def person(file):
-    """`images/S001-08-t10_01.jpg` -> `S001`: the set names photos by subject first."""
-    return os.path.basename(file).split("-")[0]
+    """`images/S001-08-t10_01.jpg` -> `S001`: the set's photos carry the subject's id;
+    a photo without one (`obama-front.jpg`) is its own person."""
+    name = os.path.basename(file)
+    found = re.search(r"S\d{3}", name)
+    return found.group(0) if found else name
 
 
 def normaliser(image):

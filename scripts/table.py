@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""Remakes the README's per-point detection table from two `facefit eval` results.
+"""Remakes the per-point detection table of docs/results.md from two `facefit eval` results.
 
-    python3 scripts/table.py README.md CLEAN_OUT/eval.json HARD_OUT/eval.json
+    python3 scripts/table.py docs/results.md CLEAN_OUT/eval.json HARD_OUT/eval.json
 
 Each row `| point | front clean | front hard | side clean | side hard |` gets the points'
 mean normalised errors (`detection.<view>.points.<id>.mean_error`) to three places; a
@@ -16,7 +16,7 @@ ROW = re.compile(r"^\| ([a-z_.]+) \| [0-9.–]+ \| [0-9.–]+ \| [0-9.–]+ \| [
 
 def main(argv):
     if len(argv) != 4:
-        sys.exit("usage: table.py README CLEAN_EVAL_JSON HARD_EVAL_JSON")
+        sys.exit("usage: table.py MARKDOWN_FILE CLEAN_EVAL_JSON HARD_EVAL_JSON")
     readme, clean, hard = argv[1:4]
     evals = {}
     for preset, path in (("clean", clean), ("hard", hard)):
