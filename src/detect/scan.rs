@@ -156,6 +156,25 @@ pub fn confidence(strength: f64, half: f64, deviation: f64, tolerance: f64) -> f
     (s * p).clamp(0.0, 1.0)
 }
 
+/// A searched point and its confidence: the hit, scored by [`confidence`] against where
+/// the prior put it (`target`), or `target` itself at `prior_confidence` when the search
+/// found nothing.
+pub fn hit_or_prior(
+    hit: Option<Hit>,
+    target: PixelPoint,
+    half: f64,
+    tolerance: f64,
+    prior_confidence: f64,
+) -> (PixelPoint, f64) {
+    match hit {
+        Some(h) => {
+            let conf = confidence(h.strength, half, h.point.distance(target), tolerance);
+            (h.point, conf)
+        }
+        None => (target, prior_confidence),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -207,5 +226,20 @@ mod tests {
     fn confidence_falls_with_distance_from_the_prior() {
         assert!(confidence(10.0, 10.0, 0.0, 1.0) > confidence(10.0, 10.0, 2.0, 1.0));
         assert!((confidence(10.0, 10.0, 0.0, 1.0) - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_hit_is_scored_against_the_prior_and_a_miss_keeps_the_prior() {
+        let target = PixelPoint::new(10.0, 10.0);
+        let point = PixelPoint::new(12.0, 10.0);
+        let hit = Hit {
+            t: 2.0,
+            point,
+            strength: 10.0,
+        };
+        let (p, c) = hit_or_prior(Some(hit), target, 10.0, 1.0, 0.2);
+        assert_eq!(p, point);
+        assert_eq!(c, confidence(10.0, 10.0, 2.0, 1.0));
+        assert_eq!(hit_or_prior(None, target, 10.0, 1.0, 0.2), (target, 0.2));
     }
 }

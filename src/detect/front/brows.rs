@@ -6,7 +6,7 @@
 //! whole-region threshold would.
 
 use super::{Found, FrontCtx};
-use crate::detect::scan::{confidence, lowest, strongest_fall, Range, Ray};
+use crate::detect::scan::{hit_or_prior, lowest, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 
@@ -41,20 +41,14 @@ pub fn brows(ctx: &FrontCtx<'_>, found: &mut Found) {
                 Lateral::BrowPeak => strongest_fall(&ray, &r, cfg.edge_half * ctx.iod, |p| -g(p)),
                 _ => lowest(&ray, &r, g),
             };
-            match hit {
-                Some(h) => {
-                    let conf = confidence(
-                        h.strength,
-                        cfg.gray_half,
-                        h.point.distance(target),
-                        cfg.tolerance * ctx.iod,
-                    );
-                    found.insert(id(l), (h.point, conf));
-                }
-                None => {
-                    found.insert(id(l), (target, cfg.prior_confidence));
-                }
-            }
+            let placed = hit_or_prior(
+                hit,
+                target,
+                cfg.gray_half,
+                cfg.tolerance * ctx.iod,
+                cfg.prior_confidence,
+            );
+            found.insert(id(l), placed);
         }
     }
 }

@@ -18,7 +18,7 @@
 
 use super::{Found, FrontCtx};
 use crate::detect::plane::ycrcb;
-use crate::detect::scan::{confidence, strongest_fall, Hit, Range, Ray};
+use crate::detect::scan::{hit_or_prior, strongest_fall, Hit, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -342,20 +342,14 @@ fn menton(ctx: &FrontCtx<'_>, found: &mut Found, st: Option<PixelPoint>) {
         t_prior,
         spread: t_prior * cfg.outline_spread,
     };
-    match contour_fall(ctx, &ray, &r) {
-        Some(h) => {
-            let conf = confidence(
-                h.strength,
-                cfg.mask_half,
-                h.point.distance(target),
-                cfg.tolerance * ctx.iod,
-            );
-            found.insert(me, (h.point, conf));
-        }
-        None => {
-            found.insert(me, (target, cfg.prior_confidence));
-        }
-    }
+    let placed = hit_or_prior(
+        contour_fall(ctx, &ray, &r),
+        target,
+        cfg.mask_half,
+        cfg.tolerance * ctx.iod,
+        cfg.prior_confidence,
+    );
+    found.insert(me, placed);
 }
 
 #[cfg(test)]

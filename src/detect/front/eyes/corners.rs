@@ -3,7 +3,7 @@
 //! template matching. The skin mask's edge is found on any iris colour and in grey photos.
 
 use super::super::{Found, FrontCtx};
-use crate::detect::scan::{confidence, strongest_fall, Range, Ray};
+use crate::detect::scan::{hit_or_prior, strongest_fall, Range, Ray};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 
@@ -58,20 +58,14 @@ fn corners(ctx: &FrontCtx<'_>, found: &mut Found, side: Side, pupil: PixelPoint)
                 + not_skin(PixelPoint::new(p.x - band * dx, p.y - band * dy)))
                 / 3.0
         };
-        match strongest_fall(&ray, &r, half, f) {
-            Some(h) => {
-                let conf = confidence(
-                    h.strength,
-                    cfg.mask_half,
-                    h.point.distance(target),
-                    cfg.tolerance * ctx.iod,
-                );
-                found.insert(id(l), (h.point, conf));
-            }
-            None => {
-                found.insert(id(l), (target, cfg.prior_confidence));
-            }
-        }
+        let placed = hit_or_prior(
+            strongest_fall(&ray, &r, half, f),
+            target,
+            cfg.mask_half,
+            cfg.tolerance * ctx.iod,
+            cfg.prior_confidence,
+        );
+        found.insert(id(l), placed);
     }
 }
 
@@ -114,19 +108,13 @@ fn lids(ctx: &FrontCtx<'_>, found: &mut Found, side: Side, pupil: PixelPoint) {
             t_prior,
             spread: t_prior * cfg.corner_spread,
         };
-        match strongest_fall(&ray, &r, half, not_skin) {
-            Some(h) => {
-                let conf = confidence(
-                    h.strength,
-                    cfg.mask_half,
-                    h.point.distance(target),
-                    cfg.tolerance * ctx.iod,
-                );
-                found.insert(id(l), (h.point, conf));
-            }
-            None => {
-                found.insert(id(l), (target, cfg.prior_confidence));
-            }
-        }
+        let placed = hit_or_prior(
+            strongest_fall(&ray, &r, half, not_skin),
+            target,
+            cfg.mask_half,
+            cfg.tolerance * ctx.iod,
+            cfg.prior_confidence,
+        );
+        found.insert(id(l), placed);
     }
 }
