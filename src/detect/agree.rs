@@ -230,6 +230,7 @@ mod tests {
                 .collect::<BTreeMap<_, _>>(),
             facing: None,
             warnings: vec![],
+            ..ViewDetection::default()
         }
     }
 

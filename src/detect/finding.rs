@@ -4,7 +4,7 @@
 
 use crate::geometry::{Facing, PixelPoint};
 use crate::landmarks::scheme::LandmarkId;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 
 /// One point's outcome in one view.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,7 +21,7 @@ pub enum Finding {
 }
 
 /// One view's detections.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct ViewDetection {
     /// Every point the view proposes.
     pub points: BTreeMap<LandmarkId, Finding>,
@@ -29,6 +29,9 @@ pub struct ViewDetection {
     pub facing: Option<Facing>,
     /// Things the operator should know (several faces, a weak silhouette, ...).
     pub warnings: Vec<String>,
+    /// Points measured by a cue the joint placement does not know (a mouth open over the
+    /// teeth): they stay where found and constrain the others, as an operator's would.
+    pub anchored: BTreeSet<LandmarkId>,
 }
 
 impl ViewDetection {

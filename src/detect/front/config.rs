@@ -231,6 +231,9 @@ pub struct FrontConfig {
     pub templates: crate::detect::template::TemplateConfig,
     /// How a mouth open over the teeth is recognised.
     pub open_mouth: super::mouth::OpenMouthConfig,
+    /// Whether the eye corners, nose, mouth and chin are re-placed jointly by the
+    /// regressor learnt from real photos ([`super::regress`]).
+    pub regression: super::regress::Regression,
 }
 
 impl Default for FrontConfig {
@@ -308,6 +311,7 @@ impl Default for FrontConfig {
             mask_margin: 0.3,
             templates: crate::detect::template::TemplateConfig::default(),
             open_mouth: super::mouth::OpenMouthConfig::default(),
+            regression: super::regress::Regression::default(),
         }
     }
 }

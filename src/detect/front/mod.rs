@@ -14,6 +14,7 @@ pub mod mouth;
 pub mod nose;
 pub mod outline;
 pub mod photo;
+pub mod regress;
 pub mod roll;
 
 pub use config::{FrontConfig, NostrilPull};
@@ -192,9 +193,20 @@ pub fn detect_front(
     brows::brows(&ctx, &mut found);
     nose::nose(&ctx, &mut found);
     ctx.vertical = vertical_proportion(&ctx, &found);
-    mouth::mouth(&ctx, &mut found);
+    let open = mouth::mouth(&ctx, &mut found);
     outline::outline(&ctx, &mut found);
-    Ok(placed_by_prior(ctx, found, warnings))
+    let mut d = placed_by_prior(ctx, found, warnings);
+    if open {
+        d.anchored = [
+            Midline::Stomion,
+            Midline::LabraleSuperius,
+            Midline::LabraleInferius,
+        ]
+        .into_iter()
+        .map(LandmarkId::Midline)
+        .collect();
+    }
+    Ok(d)
 }
 
 /// The measured points with those left (glabella, nasion, pogonion and any missing) placed
@@ -240,6 +252,7 @@ fn placed_by_prior(ctx: FrontCtx<'_>, mut found: Found, warnings: Vec<String>) -
         points,
         facing: None,
         warnings,
+        ..ViewDetection::default()
     }
 }
 

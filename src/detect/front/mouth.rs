@@ -115,7 +115,9 @@ pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<Pix
 }
 
 /// Stomion, cheilia and labrales.
-pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
+///
+/// Returns whether the mouth was found open over the teeth.
+pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) -> bool {
     let st_id = LandmarkId::Midline(Midline::Stomion);
     let st = stomion(ctx, found);
     found.insert(st_id, st);
@@ -129,6 +131,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
     );
     found.insert(st_id, (stp, stc));
     labrales(ctx, found, (upper_edge, lower_edge), stc);
+    upper_edge != lower_edge
 }
 
 /// The stomion with its confidence: the operator's, else the thinnest dark line across

@@ -3,6 +3,7 @@
 //! around it at a fixed face width, and the reading retried on turned copies when it
 //! looks rolled or weak. Working on a crop keeps a small face's detail in a large photo.
 
+use super::regress::{self, Regression};
 use super::{face, roll, FaceFound};
 use crate::detect::{plane, prior, working_copy, DetectConfig, ViewDetection};
 use crate::error::{Error, Result};
@@ -112,8 +113,11 @@ pub fn detect_front_photo(
             best = Some((score, d));
         }
     }
-    best.map(|(_, d)| d)
-        .ok_or_else(|| Error::NoFace(photo.to_path_buf()))
+    let (_, mut d) = best.ok_or_else(|| Error::NoFace(photo.to_path_buf()))?;
+    if cfg.front.regression == Regression::Bundled {
+        regress::refine(img, &mut d, manual, regress::Regressor::bundled()?);
+    }
+    Ok(d)
 }
 
 /// Detects the front points of a full-size photo as it stands; positions in its pixels.

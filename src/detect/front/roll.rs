@@ -241,6 +241,7 @@ mod tests {
             points,
             facing: None,
             warnings: Vec::new(),
+            ..ViewDetection::default()
         };
         let cfg = RollConfig::default();
         assert!(turns_to_try(Some(&level), &cfg).is_empty());

@@ -100,6 +100,7 @@ pub fn detect_side(
         points: findings(&best, &pupil, near, rival, manual, cfg),
         facing: Some(facing),
         warnings,
+        ..ViewDetection::default()
     })
 }
 
