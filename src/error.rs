@@ -55,6 +55,18 @@ pub enum Error {
         /// The landmark file holding the other view's points.
         written: PathBuf,
     },
+    /// OpenCV refused to blur a plane.
+    #[error("OpenCV could not blur a {width}x{height} plane by sigma {sigma}: {message}")]
+    Blur {
+        /// The plane's width, pixels.
+        width: usize,
+        /// The plane's height, pixels.
+        height: usize,
+        /// The blur's standard deviation, pixels.
+        sigma: f64,
+        /// What OpenCV said.
+        message: String,
+    },
     /// An OpenCV call failed.
     #[error("OpenCV: {0}")]
     OpenCv(String),

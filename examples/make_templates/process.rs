@@ -157,13 +157,15 @@ fn subject_patches(
     let iod = left.distance(right);
     let axis = ((left.x - right.x) / iod, (left.y - right.y) / iod);
     let down = (-axis.1, axis.0);
-    Ok(entries()
+    entries()
         .into_iter()
         .map(|(spec, kind)| {
             Side::ALL
                 .iter()
                 .map(|&side| {
-                    let p: PixelPoint = at(side, spec.point)?;
+                    let Some(p): Option<PixelPoint> = at(side, spec.point) else {
+                        return Ok(None);
+                    };
                     let s = side.x_sign();
                     let grid = Grid {
                         centre: p,
@@ -173,11 +175,11 @@ fn subject_patches(
                         cols: spec.pixels,
                         rows: spec.pixels,
                     };
-                    normalised(&in_kind(grid.sample(&rgb), kind)).map(|n| n.data)
+                    Ok(normalised(&in_kind(grid.sample(&rgb)?, kind)).map(|n| n.data))
                 })
                 .collect()
         })
-        .collect())
+        .collect()
 }
 
 /// Runs the process: renders `cfg.renders` subjects and averages their patches.

@@ -1,8 +1,10 @@
 //! A small single-channel float image ("plane") and the few filters the detectors share:
-//! separable Gaussian blur, bilinear sampling, colour conversions. The detectors work on
-//! planes in plain Rust rather than through OpenCV so that every step is deterministic,
-//! allocation-light and easy to test; OpenCV is used only for the cascades.
+//! Gaussian blur, bilinear sampling, colour conversions. The detectors read planes in
+//! plain Rust so that every step is deterministic, allocation-light and easy to test; the
+//! blur and the reductions are OpenCV's vectorised filters, written straight into a
+//! plane's buffer, and a blur OpenCV refuses is an error, not a slower substitute.
 
+use crate::error::{Error, Result};
 use image::RgbImage;
 
 /// Widest Gaussian kernel half-width, in standard deviations: beyond 3 sigma the weights
@@ -114,14 +116,20 @@ impl Plane {
     }
 
     /// Separable Gaussian blur with standard deviation `sigma` pixels (no-op below 0.3 px),
-    /// borders replicated. OpenCV's vectorised filter, with a kernel of +-3 sigma; the
-    /// plain separable version below is the fallback should OpenCV refuse.
-    pub fn blurred(&self, sigma: f64) -> Plane {
+    /// borders replicated: OpenCV's vectorised filter, with a kernel of +-3 sigma.
+    ///
+    /// # Errors
+    /// [`Error::Blur`], naming the plane's size and `sigma`, when OpenCV refuses.
+    pub fn blurred(&self, sigma: f64) -> Result<Plane> {
         if sigma < 0.3 {
-            return self.clone();
+            return Ok(self.clone());
         }
-        self.blurred_cv(sigma)
-            .unwrap_or_else(|_| self.blurred_plain(sigma))
+        self.blurred_cv(sigma).map_err(|e| Error::Blur {
+            width: self.width,
+            height: self.height,
+            sigma,
+            message: e.to_string(),
+        })
     }
 
     fn blurred_cv(&self, sigma: f64) -> opencv::Result<Plane> {
@@ -145,47 +153,6 @@ impl Plane {
         })
     }
 
-    fn blurred_plain(&self, sigma: f64) -> Plane {
-        let r = (sigma * KERNEL_SIGMAS).ceil() as i64;
-        let kernel: Vec<f32> = (-r..=r)
-            .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
-            .collect();
-        let sum: f32 = kernel.iter().sum();
-        let kernel: Vec<f32> = kernel.iter().map(|k| k / sum).collect();
-        let (w, h) = (self.width, self.height);
-        let r = r as usize;
-        // Horizontal pass on a border-extended copy of each row (no clamping per tap).
-        let mut tmp = vec![0.0f32; w * h];
-        let mut padded = vec![0.0f32; w + 2 * r];
-        for y in 0..h {
-            let row = &self.data[y * w..(y + 1) * w];
-            for (i, p) in padded.iter_mut().enumerate() {
-                *p = row[(i as i64 - r as i64).clamp(0, w as i64 - 1) as usize];
-            }
-            let out = &mut tmp[y * w..(y + 1) * w];
-            for (x, o) in out.iter_mut().enumerate() {
-                *o = padded[x..x + 2 * r + 1]
-                    .iter()
-                    .zip(&kernel)
-                    .map(|(a, k)| a * k)
-                    .sum();
-            }
-        }
-        // Vertical pass as whole-row multiply-adds.
-        let mut out = Plane::filled(w, h, 0.0);
-        for y in 0..h {
-            let dst = &mut out.data[y * w..(y + 1) * w];
-            for (k, wk) in kernel.iter().enumerate() {
-                let sy = (y as i64 + k as i64 - r as i64).clamp(0, h as i64 - 1) as usize;
-                let src = &tmp[sy * w..(sy + 1) * w];
-                for (d, s) in dst.iter_mut().zip(src) {
-                    *d += wk * s;
-                }
-            }
-        }
-        out
-    }
-
     /// A Gaussian blur of standard deviation `sigma` for wide kernels, computed on a copy
     /// reduced by a whole factor: a wide Gaussian passes nothing finer than a few sigma, so
     /// it loses little by working on a copy reduced so that a sigma spans [`COARSE_SIGMA`]
@@ -196,14 +163,17 @@ impl Plane {
     /// taken smaller by those and the whole is a Gaussian of `sigma` to within the
     /// interpolation error.
     /// Below `2 * COARSE_SIGMA` there is nothing to gain, and it is [`Plane::blurred`].
-    /// The fallback when OpenCV refuses is the exact blur.
-    pub fn blurred_wide(&self, sigma: f64) -> Plane {
+    /// The fallback when OpenCV refuses the reduced copy is the exact blur.
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s, when the exact blur is refused too.
+    pub fn blurred_wide(&self, sigma: f64) -> Result<Plane> {
         let k = wide_factor(sigma, COARSE_SIGMA);
         if k < 2 || self.width < 2 || self.height < 2 {
             return self.blurred(sigma);
         }
         self.blurred_coarse(sigma, k)
-            .unwrap_or_else(|_| self.blurred(sigma))
+            .or_else(|_| self.blurred(sigma))
     }
 
     /// The plane enlarged `k` times bilinearly, pixel centres mapped onto each other (the
@@ -238,7 +208,7 @@ impl Plane {
         })
     }
 
-    fn blurred_coarse(&self, sigma: f64, k: usize) -> opencv::Result<Plane> {
+    fn blurred_coarse(&self, sigma: f64, k: usize) -> Result<Plane> {
         use opencv::core::{Mat, Size, BORDER_REPLICATE};
         use opencv::imgproc::{resize, INTER_AREA};
         let (w, h) = (self.width, self.height);
@@ -265,7 +235,7 @@ impl Plane {
                 resize(&padded, coarse, size, 0.0, 0.0, INTER_AREA)
             })?,
         };
-        let fine = coarse.blurred(coarse_rest(sigma, k)).enlarged(k);
+        let fine = coarse.blurred(coarse_rest(sigma, k))?.enlarged(k);
         // The plane's own part of the padded result, row by row.
         let mut data = Vec::with_capacity(w * h);
         for row in fine.data.chunks_exact(fine.width).take(h) {
@@ -304,26 +274,32 @@ impl Plane {
     /// A difference-of-Gaussians blob response (surround minus centre: positive on dark
     /// blobs) over the window [x0, x1) x [y0, y1), computed on that window grown by the
     /// filter's reach; returned as a plane with its origin offset.
-    pub fn dark_blobs(&self, sigma: f64, ratio: f64, area: (f64, f64, f64, f64)) -> Window {
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s.
+    pub fn dark_blobs(&self, sigma: f64, ratio: f64, area: (f64, f64, f64, f64)) -> Result<Window> {
         let m = sigma * ratio * KERNEL_SIGMAS;
         let (win, off) = self.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
         // The surround from the centre: Gaussians compose, G(s) = G(sqrt(s^2 - c^2)) * G(c),
         // and the surround's remaining blur is wide, so it runs on a reduced copy. The
         // centre keeps full resolution: the blobs' maxima are read from it pixel by pixel.
-        let centre = win.blurred(sigma);
+        let centre = win.blurred(sigma)?;
         let rest = sigma * (ratio * ratio - 1.0).max(0.0).sqrt();
-        Window {
-            plane: centre.blurred_wide(rest).minus(&centre),
+        Ok(Window {
+            plane: centre.blurred_wide(rest)?.minus(&centre),
             off,
-        }
+        })
     }
 
     /// The plane reduced by `factor` (> 1) by averaging, for detectors that need less
     /// resolution.
-    pub fn resampled(&self, factor: f64) -> Plane {
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s.
+    pub fn resampled(&self, factor: f64) -> Result<Plane> {
         let w = ((self.width as f64 / factor).round() as usize).max(1);
         let h = ((self.height as f64 / factor).round() as usize).max(1);
-        let src = self.blurred(factor / 2.0);
+        let src = self.blurred(factor / 2.0)?;
         let mut out = Plane::filled(w, h, 0.0);
         for y in 0..h {
             for x in 0..w {
@@ -331,7 +307,7 @@ impl Plane {
                 out.set(x, y, v);
             }
         }
-        out
+        Ok(out)
     }
 
     /// `self - other`, pixel by pixel (same size).
@@ -510,7 +486,13 @@ mod tests {
             .iter()
             .map(|v| v.to_bits())
             .collect();
-        let ours: Vec<u32> = p.blurred(4.0).data.iter().map(|v| v.to_bits()).collect();
+        let ours: Vec<u32> = p
+            .blurred(4.0)
+            .unwrap()
+            .data
+            .iter()
+            .map(|v| v.to_bits())
+            .collect();
         assert_eq!(ours, theirs);
     }
 
@@ -577,7 +559,7 @@ mod tests {
     #[test]
     fn blurring_a_constant_plane_keeps_it_constant() {
         let p = Plane::filled(20, 10, 7.0);
-        let b = p.blurred(2.0);
+        let b = p.blurred(2.0).unwrap();
         assert!(b.data.iter().all(|v| (v - 7.0).abs() < 1e-4));
     }
 
@@ -590,14 +572,36 @@ mod tests {
     }
 
     #[test]
-    fn the_fast_blur_matches_the_plain_one() {
-        let mut p = Plane::filled(40, 30, 0.0);
-        for (k, v) in p.data.iter_mut().enumerate() {
-            *v = ((k * 37) % 101) as f32;
+    fn a_blurred_impulse_is_the_gaussian_of_sigma_cut_at_three_sigmas() {
+        // One lit pixel far from the borders: the blur spreads it into the kernel itself,
+        // the product of two normalised 1-D Gaussians of +-ceil(3 sigma) taps.
+        let sigma = 2.5;
+        let r = (sigma * KERNEL_SIGMAS).ceil() as i64;
+        let mut p = Plane::filled(41, 31, 0.0);
+        p.set(20, 15, 1.0);
+        let g = |i: i64| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp();
+        let sum: f64 = (-r..=r).map(g).sum();
+        let b = p.blurred(sigma).unwrap();
+        for y in 0..31i64 {
+            for x in 0..41i64 {
+                let (dx, dy) = (x - 20, y - 15);
+                let want = if dx.abs() <= r && dy.abs() <= r {
+                    g(dx) * g(dy) / (sum * sum)
+                } else {
+                    0.0
+                };
+                let got = f64::from(b.at(x, y));
+                assert!((got - want).abs() < 1e-6, "({x}, {y}): {got} vs {want}");
+            }
         }
-        let (a, b) = (p.blurred(2.5), p.blurred_plain(2.5));
-        let worst = worst_abs(&a, &b);
-        assert!(worst < 0.05, "{worst}");
+    }
+
+    #[test]
+    fn a_refused_blur_names_the_plane_and_the_sigma() {
+        // An empty plane is no matrix OpenCV will blur.
+        let err = Plane::filled(0, 0, 0.0).blurred(2.0).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains("0x0 plane by sigma 2"), "{msg}");
     }
 
     /// Largest absolute difference between two planes of one size.
@@ -635,13 +639,13 @@ mod tests {
             }
         }
         for sigma in [9.0, 17.0, 22.6] {
-            let (fast, exact) = (p.blurred_wide(sigma), p.blurred(sigma));
+            let (fast, exact) = (p.blurred_wide(sigma).unwrap(), p.blurred(sigma).unwrap());
             assert_eq!((fast.width, fast.height), (exact.width, exact.height));
             let worst = worst_relative(&exact, &fast);
             assert!(worst < 0.02, "sigma {sigma}: {worst}");
         }
         // Narrow blurs are the exact one.
-        assert_eq!(p.blurred_wide(7.0), p.blurred(7.0));
+        assert_eq!(p.blurred_wide(7.0).unwrap(), p.blurred(7.0).unwrap());
     }
 
     #[test]
@@ -664,10 +668,13 @@ mod tests {
         }
         for sigma in [6.0, 8.0] {
             let area = (60.0, 70.0, 200.0, 130.0);
-            let fast = p.dark_blobs(sigma, 3.0, area);
+            let fast = p.dark_blobs(sigma, 3.0, area).unwrap();
             let m = sigma * 3.0 * KERNEL_SIGMAS;
             let (win, off) = p.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
-            let exact = win.blurred(sigma * 3.0).minus(&win.blurred(sigma));
+            let exact = win
+                .blurred(sigma * 3.0)
+                .unwrap()
+                .minus(&win.blurred(sigma).unwrap());
             // Compared over the area asked for, which is what the detectors read: the
             // margin around it is the filter's reach, where the two borders differ.
             let inside = |pl: &Plane| {
@@ -696,7 +703,7 @@ mod tests {
                 }
             }
         }
-        let r = p.dark_blobs(4.0, 3.0, (40.0, 30.0, 120.0, 90.0));
+        let r = p.dark_blobs(4.0, 3.0, (40.0, 30.0, 120.0, 90.0)).unwrap();
         let mut best = (f32::MIN, 0, 0);
         for y in 30..90 {
             for x in 40..120 {

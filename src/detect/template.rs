@@ -18,6 +18,7 @@
 
 use super::front::{Found, FrontCtx};
 use super::plane::Plane;
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 use image::RgbImage;
@@ -166,7 +167,10 @@ impl Grid {
 
     /// The photo's luma on the grid, anti-aliased for the step: only the window the grid
     /// covers is converted and blurred, so the cost is the patch's, not the photo's.
-    pub fn sample(&self, rgb: &RgbImage) -> Plane {
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s.
+    pub fn sample(&self, rgb: &RgbImage) -> Result<Plane> {
         let sigma = ANTI_ALIAS * self.step;
         let corners = [
             self.at(-0.5, -0.5),
@@ -181,7 +185,7 @@ impl Grid {
         let y1 = corners.iter().map(|p| p.y).fold(f64::MIN, f64::max) + margin;
         let (win, (ox, oy)) = luma_window(rgb, x0, y0, x1, y1);
         let win = if sigma >= MIN_BLUR {
-            win.blurred(sigma)
+            win.blurred(sigma)?
         } else {
             win
         };
@@ -192,7 +196,7 @@ impl Grid {
                 out.set(i, j, win.sample(p.x - ox, p.y - oy));
             }
         }
-        out
+        Ok(out)
     }
 }
 
@@ -473,7 +477,10 @@ pub struct FaceFrame {
 }
 
 /// A template's peak within `reach_iod` of `estimate`: (position, correlation), or `None`
-/// when the window is flat or OpenCV refuses.
+/// when the window is flat or OpenCV refuses the match.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub fn peak(
     rgb: &RgbImage,
     template: &Template,
@@ -481,12 +488,12 @@ pub fn peak(
     estimate: PixelPoint,
     frame: FaceFrame,
     reach_iod: f64,
-) -> Option<(PixelPoint, f64)> {
+) -> Result<Option<(PixelPoint, f64)>> {
     let FaceFrame { iod, axis, down } = frame;
     let spec = template.spec;
     let step = spec.step(iod);
     if !(step.is_finite() && step > 0.0) {
-        return None;
+        return Ok(None);
     }
     let reach = (reach_iod * iod / step).ceil().max(1.0) as usize;
     let s = side.x_sign();
@@ -498,10 +505,12 @@ pub fn peak(
         cols: spec.pixels + 2 * reach,
         rows: spec.pixels + 2 * reach,
     };
-    let window = in_kind(grid.sample(rgb), template.kind);
-    let ((cx, cy), score) = best_match(&window, &template.plane).ok()??;
+    let window = in_kind(grid.sample(rgb)?, template.kind);
+    let Some(((cx, cy), score)) = best_match(&window, &template.plane).ok().flatten() else {
+        return Ok(None);
+    };
     let c = (grid.cols as f64 - 1.0) / 2.0;
-    Some((grid.at(c + cx, c + cy), score))
+    Ok(Some((grid.at(c + cx, c + cy), score)))
 }
 
 /// Refines the template points of `found` (each side's canthi, alare, cheilion, whichever
@@ -510,7 +519,10 @@ pub fn peak(
 /// correlation is at least [`TemplateConfig::strong`], partly between that and
 /// [`TemplateConfig::weak`], not at all below; the confidence moves the same share of the
 /// way towards the correlation.
-pub fn refine(ctx: &FrontCtx<'_>, found: &mut Found, points: &[Lateral]) {
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
+pub fn refine(ctx: &FrontCtx<'_>, found: &mut Found, points: &[Lateral]) -> Result<()> {
     let cfg = &ctx.cfg.templates;
     let frame = FaceFrame {
         iod: ctx.iod,
@@ -535,7 +547,8 @@ pub fn refine(ctx: &FrontCtx<'_>, found: &mut Found, points: &[Lateral]) {
             let Some(&(estimate, conf)) = found.get(&id) else {
                 continue;
             };
-            let Some((p, score)) = peak(ctx.rgb, template, side, estimate, frame, cfg.reach) else {
+            let Some((p, score)) = peak(ctx.rgb, template, side, estimate, frame, cfg.reach)?
+            else {
                 continue;
             };
             let w = ((score - cfg.weak) / (cfg.strong - cfg.weak)).clamp(0.0, 1.0);
@@ -549,6 +562,7 @@ pub fn refine(ctx: &FrontCtx<'_>, found: &mut Found, points: &[Lateral]) {
             found.insert(id, (moved, conf + w * (score.clamp(0.0, 1.0) - conf)));
         }
     }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -612,7 +626,7 @@ mod tests {
         let iod = 120.0;
         for kind in TemplateKind::ALL {
             let grid = cut_at_corner(spec, iod);
-            let plane = in_kind(grid.sample(&img), kind);
+            let plane = in_kind(grid.sample(&img).unwrap(), kind);
             let template = Template { spec, kind, plane };
             // Right side: columns run to image -x, as the grid above.
             let (p, score) = peak(
@@ -623,6 +637,7 @@ mod tests {
                 upright(iod),
                 0.1,
             )
+            .unwrap()
             .unwrap();
             assert!(score > 0.95, "{kind:?} {score}");
             assert!(
@@ -650,7 +665,7 @@ mod tests {
         };
         let iod = 120.0;
         let grid = cut_at_corner(spec, iod);
-        let plane = grid.sample(&corner_image(100, 90));
+        let plane = grid.sample(&corner_image(100, 90)).unwrap();
         let template = Template {
             spec,
             kind: TemplateKind::Intensity,
@@ -664,6 +679,7 @@ mod tests {
             upright(iod),
             0.1,
         )
+        .unwrap()
         .unwrap();
         assert!(score > 0.95, "{score}");
         assert!(p.distance(PixelPoint::new(100.0, 90.0)) < 1.5, "{p:?}");

@@ -139,7 +139,8 @@ pub struct FaceFound<'a> {
 /// Positions are in the crop's pixels.
 ///
 /// # Errors
-/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box.
+/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box;
+/// [`Error::Blur`] when OpenCV refuses a blur.
 pub fn detect_front(
     rgb: &RgbImage,
     found_face: &FaceFound<'_>,
@@ -177,8 +178,8 @@ pub fn detect_front(
                 face.x + (1.0 + cfg.mask_margin) * face.w,
                 face.y + (1.0 + cfg.mask_margin) * face.h,
             ),
-        ),
-        gray: gray.blurred(cfg.edge_half * iod / 4.0),
+        )?,
+        gray: gray.blurred(cfg.edge_half * iod / 4.0)?,
         prior,
         sim,
         iod,
@@ -188,11 +189,11 @@ pub fn detect_front(
         vertical: 1.0,
     };
     let mut ctx = ctx;
-    eyes::eye_corners_and_lids(&ctx, &mut found);
+    eyes::eye_corners_and_lids(&ctx, &mut found)?;
     brows::brows(&ctx, &mut found);
-    nose::nose(&ctx, &mut found);
+    nose::nose(&ctx, &mut found)?;
     ctx.vertical = vertical_proportion(&ctx, &found);
-    mouth::mouth(&ctx, &mut found);
+    mouth::mouth(&ctx, &mut found)?;
     outline::outline(&ctx, &mut found);
     Ok(placed_by_prior(ctx, found, warnings))
 }
@@ -247,7 +248,8 @@ fn placed_by_prior(ctx: FrontCtx<'_>, mut found: Found, warnings: Vec<String>) -
 /// the eye boxes searched in the crop when the cascades gave none.
 ///
 /// # Errors
-/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box.
+/// [`Error::NoFace`] naming `photo` when no pair of eyes is found in the box;
+/// [`Error::Blur`] when OpenCV refuses a blur.
 fn find_pupils(
     rgb: &RgbImage,
     gray: &Plane,
@@ -268,7 +270,7 @@ fn find_pupils(
     };
     // The skin model comes first: the pupils' whites are judged against the skin.
     let skin = SkinModel::learn(rgb, &face, &cfg.face);
-    let Some(eyes) = eyes::pupils(gray, &face, cfg, fixed, &eye_boxes, skin.mean_luma()) else {
+    let Some(eyes) = eyes::pupils(gray, &face, cfg, fixed, &eye_boxes, skin.mean_luma())? else {
         return Err(Error::NoFace(photo.to_path_buf()));
     };
     let mut found = Found::new();

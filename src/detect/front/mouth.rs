@@ -15,6 +15,7 @@
 
 use super::{Found, FrontCtx};
 use crate::detect::scan::{confidence, lowest, strongest_fall, Range, Ray};
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -115,13 +116,16 @@ pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<Pix
 }
 
 /// Stomion, cheilia and labrales.
-pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s, from the cheilia's templates.
+pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) -> Result<()> {
     let st_id = LandmarkId::Midline(Midline::Stomion);
     let st = stomion(ctx, found);
     found.insert(st_id, st);
     let (stp, stc) = st;
     cheilia(ctx, found, st);
-    crate::detect::template::refine(ctx, found, &[Lateral::Cheilion]);
+    crate::detect::template::refine(ctx, found, &[Lateral::Cheilion])?;
     let (upper_edge, lower_edge) = lip_edges(ctx, stp);
     let stp = PixelPoint::new(
         (upper_edge.x + lower_edge.x) / 2.0,
@@ -129,6 +133,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) {
     );
     found.insert(st_id, (stp, stc));
     labrales(ctx, found, (upper_edge, lower_edge), stc);
+    Ok(())
 }
 
 /// The stomion with its confidence: the operator's, else the thinnest dark line across

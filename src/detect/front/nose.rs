@@ -8,20 +8,24 @@
 
 use super::{Found, FrontCtx};
 use crate::detect::scan::{confidence, strongest_fall, Range, Ray};
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
 /// Nostrils, subnasale, alare and pronasale.
-pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s.
+pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) -> Result<()> {
     let cfg = ctx.cfg;
     let sn_id = LandmarkId::Midline(Midline::Subnasale);
     let sn_prior = ctx.expect(sn_id);
-    let nostrils = nostrils(ctx, sn_prior);
+    let nostrils = nostrils(ctx, sn_prior)?;
     // Subject's left first, as [`Side::ALL`].
     let (Some(Some((r0, left))), Some(Some((r1, right)))) =
         (nostrils.first().copied(), nostrils.get(1).copied())
     else {
-        return;
+        return Ok(());
     };
     let nostril_conf = confidence(r0.min(r1), cfg.blob_half, 0.0, 0.0);
     let mid = PixelPoint::new((left.x + right.x) / 2.0, (left.y + right.y) / 2.0);
@@ -55,12 +59,12 @@ pub fn nose(ctx: &FrontCtx<'_>, found: &mut Found) {
         ),
     );
     alares(ctx, found, sn, [(Side::Right, right), (Side::Left, left)]);
-    crate::detect::template::refine(ctx, found, &[Lateral::Alare]);
+    crate::detect::template::refine(ctx, found, &[Lateral::Alare])
 }
 
 /// Per side (subject's left first, as [`Side::ALL`]), the strongest nostril blob beside
 /// `sn_prior` with its pulled response; `None` when the window held none.
-fn nostrils(ctx: &FrontCtx<'_>, sn_prior: PixelPoint) -> Vec<Option<(f64, PixelPoint)>> {
+fn nostrils(ctx: &FrontCtx<'_>, sn_prior: PixelPoint) -> Result<Vec<Option<(f64, PixelPoint)>>> {
     let cfg = ctx.cfg;
     let sigma = cfg.nostril_sigma * ctx.iod;
     let reach = cfg.nostril_reach * ctx.iod;
@@ -73,7 +77,7 @@ fn nostrils(ctx: &FrontCtx<'_>, sn_prior: PixelPoint) -> Vec<Option<(f64, PixelP
             sn_prior.x + reach,
             sn_prior.y + reach,
         ),
-    );
+    )?;
     // The darkest blob in each half-window beside the expected subnasale.
     let mut nostrils = Vec::new();
     for side in Side::ALL {
@@ -107,7 +111,7 @@ fn nostrils(ctx: &FrontCtx<'_>, sn_prior: PixelPoint) -> Vec<Option<(f64, PixelP
         }
         nostrils.push(best);
     }
-    nostrils
+    Ok(nostrils)
 }
 
 /// The alares from each side's `nostril`: the wing's outer edge, the strongest brightening

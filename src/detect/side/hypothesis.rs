@@ -11,6 +11,7 @@ use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, R
 use super::menton::{menton_by_slope, menton_corner};
 use super::silhouette::{silhouette, Foreground, Outline};
 use crate::detect::prior::{Rotation, ShapePrior, Similarity};
+use crate::error::Result;
 use crate::geometry::{Facing, PixelPoint, View};
 use crate::landmarks::scheme::{LandmarkId, Midline};
 use crate::model::FaceModel;
@@ -280,18 +281,21 @@ impl Reader<'_> {
 
 /// The silhouette's outline and every reading of it (facing, nose tip, nasion), best first;
 /// `None` when the silhouette is too small to be a head.
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s.
 pub(super) fn readings(
     img: &RgbImage,
     border: BackdropBorder,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Option<(Outline, Vec<Hypothesis>)> {
+) -> Result<Option<(Outline, Vec<Hypothesis>)>> {
     let h = img.height() as f64;
-    let (outline, dist, thr) = silhouette(img, border, cfg);
+    let (outline, dist, thr) = silhouette(img, border, cfg)?;
     let fg = Foreground { dist, thr };
     if (outline.area as f64) < cfg.min_area * h * f64::from(img.width()) {
-        return None;
+        return Ok(None);
     }
     let sigma = (cfg.smooth * h).max(1.0);
     let up = (cfg.nose_up * h).round() as usize;
@@ -337,5 +341,5 @@ pub(super) fn readings(
         })
         .collect();
     hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
-    Some((outline, hyps))
+    Ok(Some((outline, hyps)))
 }

@@ -56,7 +56,8 @@ const FACING_DOUBT: f64 = 0.7;
 /// Detects the side view's points on a working-size photo.
 ///
 /// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose;
+/// [`Error::Blur`] when OpenCV refuses a blur.
 pub fn detect_side(
     img: &RgbImage,
     photo: &Path,
@@ -67,7 +68,7 @@ pub fn detect_side(
     let h = img.height() as f64;
     let no_face = || Error::NoFace(photo.to_path_buf());
     let down = (cfg.nose_down * h).round().max(1.0) as usize;
-    let Some((outline, hyps)) = best_readings(img, manual, generic, cfg) else {
+    let Some((outline, hyps)) = best_readings(img, manual, generic, cfg)? else {
         return Err(no_face());
     };
     let mut warnings = Vec::new();
@@ -94,7 +95,7 @@ pub fn detect_side(
         Facing::Left => Side::Left,
         Facing::Right => Side::Right,
     };
-    let pupil = place_pupil(img, &best, &raw, near, manual, cfg);
+    let pupil = place_pupil(img, &best, &raw, near, manual, cfg)?;
     best.points.insert(pupil.id, (pupil.at, pupil.confidence));
     Ok(ViewDetection {
         points: findings(&best, &pupil, near, rival, manual, cfg),
@@ -106,18 +107,21 @@ pub fn detect_side(
 /// The outline and readings of the best segmentation, best reading first: the whole
 /// border's backdrop, then (for a weak reading) a lower threshold, then (for a weak
 /// reading or a head covering much of the border) the backdrop ahead of each facing.
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s.
 fn best_readings(
     img: &RgbImage,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Option<(Outline, Vec<Hypothesis>)> {
+) -> Result<Option<(Outline, Vec<Hypothesis>)>> {
     let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
         r.as_ref()
             .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
             .unwrap_or(0.0)
     };
-    let mut reading = readings(img, BackdropBorder::Whole, manual, generic, cfg);
+    let mut reading = readings(img, BackdropBorder::Whole, manual, generic, cfg)?;
     // A silhouette whose best reading keeps a face's proportions this poorly may have lost
     // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
     // segmented again at the lower floor, the better of the two readings is kept.
@@ -127,7 +131,7 @@ fn best_readings(
             border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
-        let again = readings(img, BackdropBorder::Whole, manual, generic, &low);
+        let again = readings(img, BackdropBorder::Whole, manual, generic, &low)?;
         if best_score(&again) > best_score(&reading) {
             reading = again;
         }
@@ -145,13 +149,13 @@ fn best_readings(
         if !weak && head_on_border(img, facing, cfg) <= cfg.head_on_border {
             continue;
         }
-        let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
+        let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg)?;
         let score = best_score(&again);
         if score >= cfg.retry_below && score > best_score(&reading) {
             reading = again;
         }
     }
-    reading
+    Ok(reading)
 }
 
 /// The best reading's share of its own and the best rival's score, a rival being a reading

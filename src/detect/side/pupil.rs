@@ -6,6 +6,7 @@
 use super::config::{ProfileConfig, SidePupil};
 use super::hypothesis::Hypothesis;
 use crate::detect::plane::Plane;
+use crate::error::Result;
 use crate::geometry::{Facing, PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use image::RgbImage;
@@ -27,6 +28,9 @@ pub(super) struct Pupil {
 
 /// The near side's pupil for the reading `best`, whose raw outwardness curve is `raw`: a
 /// manual point, else as [`ProfileConfig::pupil`] says.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub(super) fn place_pupil(
     img: &RgbImage,
     best: &Hypothesis,
@@ -34,7 +38,7 @@ pub(super) fn place_pupil(
     near: Side,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     cfg: &ProfileConfig,
-) -> Pupil {
+) -> Result<Pupil> {
     let h = img.height() as f64;
     let nose_len = best
         .found
@@ -43,7 +47,7 @@ pub(super) fn place_pupil(
         .max(1.0);
     let id = LandmarkId::Lateral(near, Lateral::Pupil);
     let prior = best.sim.apply(best.prior.get(id));
-    let blob = darkest_blob(img, raw, best.facing, prior, nose_len, cfg);
+    let blob = darkest_blob(img, raw, best.facing, prior, nose_len, cfg)?;
     let (at, confidence) = match manual.get(&id) {
         Some(p) => (*p, 1.0),
         None => match (cfg.pupil, blob) {
@@ -51,18 +55,21 @@ pub(super) fn place_pupil(
             _ => (prior, cfg.prior_confidence),
         },
     };
-    Pupil {
+    Ok(Pupil {
         id,
         at,
         confidence,
         prior,
-    }
+    })
 }
 
 /// The strongest dark blob (response, position) on a grid within
 /// [`ProfileConfig::eye_reach`] of `prior`, only inside the head and clear of its outline
 /// (where the background's contrast makes a stronger "blob" than any eye), the response
 /// pulled towards the prior; `None` when no grid point is inside.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 fn darkest_blob(
     img: &RgbImage,
     raw: &[Option<f64>],
@@ -70,7 +77,7 @@ fn darkest_blob(
     prior: PixelPoint,
     nose_len: f64,
     cfg: &ProfileConfig,
-) -> Option<(f64, PixelPoint)> {
+) -> Result<Option<(f64, PixelPoint)>> {
     let gray = Plane::luma(img);
     let s = (cfg.iris_sigma * nose_len).max(0.7);
     let reach = cfg.eye_reach * nose_len;
@@ -83,7 +90,7 @@ fn darkest_blob(
             prior.x + reach,
             prior.y + reach,
         ),
-    );
+    )?;
     let mut best: Option<(f64, PixelPoint)> = None;
     let steps = BLOB_STEPS;
     for i in 0..=steps {
@@ -108,5 +115,5 @@ fn darkest_blob(
             }
         }
     }
-    best
+    Ok(best)
 }

@@ -7,6 +7,7 @@
 use super::backdrop::{border_threshold, BackdropBorder, BackgroundModel};
 use super::config::ProfileConfig;
 use crate::detect::plane::Plane;
+use crate::error::Result;
 use image::RgbImage;
 use std::collections::VecDeque;
 
@@ -28,11 +29,14 @@ pub struct Outline {
 ///
 /// The backdrop is learnt from the part of the border `border` names (the threshold from
 /// its spread there too); the flood starts from the whole top and side borders either way.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub fn silhouette(
     img: &RgbImage,
     border: BackdropBorder,
     cfg: &ProfileConfig,
-) -> (Outline, Plane, f64) {
+) -> Result<(Outline, Plane, f64)> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let bg = BackgroundModel::fit(img, border, cfg);
     let dist = Plane {
@@ -43,7 +47,7 @@ pub fn silhouette(
     // Smoothing grows with the backdrop's grain: none to speak of on a studio wall, a
     // few pixels on a mottled one.
     let sigma = (cfg.texture_sigma + bg.noise / cfg.grain_per_sigma).min(cfg.max_texture_sigma);
-    let dist = dist.blurred(sigma);
+    let dist = dist.blurred(sigma)?;
     // The edge's level is read this far either side of it: past the blur's spread.
     let reach = (cfg.edge_reach * sigma).ceil().max(1.0) as usize;
     // The threshold from the backdrop's own spread, not from the whole image's histogram:
@@ -58,7 +62,7 @@ pub fn silhouette(
     let thr = border_threshold(&mut border, cfg);
     let is_bg = flood_backdrop(&dist, thr);
     let outline = outline_of(&is_bg, &dist, reach, cfg);
-    (outline, dist, thr)
+    Ok((outline, dist, thr))
 }
 
 /// Which pixels are backdrop: those reached from the top and side borders through pixels

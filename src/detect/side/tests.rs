@@ -67,7 +67,7 @@ fn the_backdrop_distances_made_by_rows_and_columns_are_the_pixels_own_bit_for_bi
 #[test]
 fn a_disc_on_a_mottled_two_colour_backdrop_is_segmented_whole() {
     let img = disc_on_mottled_backdrop();
-    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
+    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default()).unwrap();
     // Row 150 crosses the disc's centre: its edges are at 40 and 160.
     let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
     assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
@@ -108,14 +108,14 @@ fn head_running_off_the_top_and_back() -> RgbImage {
 fn a_head_covering_much_of_the_border_is_segmented_from_the_backdrop_ahead_of_it() {
     let img = head_running_off_the_top_and_back();
     let cfg = ProfileConfig::default();
-    let (o, _, _) = silhouette(&img, BackdropBorder::Ahead(Facing::Left), &cfg);
+    let (o, _, _) = silhouette(&img, BackdropBorder::Ahead(Facing::Left), &cfg).unwrap();
     // Row 150: the face's front; row 60: the hair's.
     let (face, hair) = (o.left[150].unwrap(), o.left[60].unwrap());
     assert!((face - 45.0).abs() < 2.0, "{face}");
     assert!((hair - 90.0).abs() < 2.0, "{hair}");
     // From the whole border, over two fifths of it hair, the hair is taken for
     // backdrop: nothing of the head's outline is left at the hair's edge.
-    let (whole, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg);
+    let (whole, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg).unwrap();
     assert!(
         whole.left[60].is_none_or(|x| (x - 90.0).abs() > 10.0),
         "{:?}",
@@ -165,7 +165,7 @@ fn a_face_coloured_like_the_middle_of_a_gradient_backdrop_is_not_taken_for_backd
             image::Rgb(noisy(colour(x as f64), x, y))
         }
     });
-    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
+    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default()).unwrap();
     let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
     assert!((l - 25.0).abs() < 2.0 && (r - 115.0).abs() < 2.0, "{l} {r}");
     // Within 10%: the noise widens the smoothing, and the blur a pixel-wide ring.
@@ -437,7 +437,7 @@ fn a_patch_of_the_mottle_a_little_darker_than_the_border_shows_does_not_join_the
         image::Rgb(mottle_colour(t).map(|v| v as u8))
     });
     let cfg = ProfileConfig::default();
-    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg);
+    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &cfg).unwrap();
     let l = o.left[150].unwrap();
     assert!((l - 40.0).abs() < 2.0, "{l}");
     // Without the margin the patch is the head's and the outline juts out to it.
@@ -445,7 +445,7 @@ fn a_patch_of_the_mottle_a_little_darker_than_the_border_shows_does_not_join_the
         span_margin: 0.0,
         ..cfg
     };
-    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &tight);
+    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &tight).unwrap();
     let l = o.left[150].unwrap();
     assert!(l < 25.0, "{l}");
 }
@@ -464,7 +464,7 @@ fn a_disc_a_few_levels_off_a_clean_mottles_colours_is_still_segmented() {
         let t = f64::from(((x / 8) * 7 + (y / 8) * 13) % 11) / 10.0;
         image::Rgb(mottle_colour(t).map(|v| v as u8))
     });
-    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default());
+    let (o, _, _) = silhouette(&img, BackdropBorder::Whole, &ProfileConfig::default()).unwrap();
     let (l, r) = (o.left[150].unwrap(), o.right[150].unwrap());
     assert!((l - 40.0).abs() < 2.0 && (r - 160.0).abs() < 2.0, "{l} {r}");
 }

@@ -4,11 +4,15 @@
 
 use super::super::{Found, FrontCtx};
 use crate::detect::scan::{hit_or_prior, strongest_fall, Range, Ray};
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 
 /// Canthi and lid margins of both eyes, given the pupils already in `found`.
-pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) {
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s, from the canthi's templates.
+pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) -> Result<()> {
     for side in Side::ALL {
         let id = |l| LandmarkId::Lateral(side, l);
         let Some(&(pupil, _)) = found.get(&id(Lateral::Pupil)) else {
@@ -17,7 +21,7 @@ pub fn eye_corners_and_lids(ctx: &FrontCtx<'_>, found: &mut Found) {
         corners(ctx, found, side, pupil);
         lids(ctx, found, side, pupil);
     }
-    crate::detect::template::refine(ctx, found, &[Lateral::Exocanthion, Lateral::Endocanthion]);
+    crate::detect::template::refine(ctx, found, &[Lateral::Exocanthion, Lateral::Endocanthion])
 }
 
 /// 1 where `p` is not skin, 0 on skin, from the context's skin mask.

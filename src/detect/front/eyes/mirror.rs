@@ -6,6 +6,7 @@
 use super::super::FrontConfig;
 use super::FaceBox;
 use crate::detect::plane::{Plane, Window};
+use crate::error::Result;
 use crate::geometry::PixelPoint;
 
 /// Sample columns and rows of the patches compared by [`mirror_similarity`]: about one
@@ -26,19 +27,22 @@ pub(super) const BLUR_REACH: f64 = 3.0;
 /// taps in the same order, so it is the wider blur's bit for bit, at a third of its cost
 /// (on the sample's 1 MP front the wider window was 657 x 477 pixels, a twentieth of the
 /// front's time).
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub(super) fn shading_free(
     gray: &Plane,
     area: (f64, f64, f64, f64),
     reads: f64,
     sigma: f64,
     shading: f64,
-) -> Window {
+) -> Result<Window> {
     let grown = |m: f64| gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
     let (wide_win, wide_off) = grown(BLUR_REACH * shading);
-    let wide = wide_win.blurred_wide(shading);
+    let wide = wide_win.blurred_wide(shading)?;
     // The kernel's reach, whole pixels, and one more for a bilinear read at the edge.
     let (win, off) = grown(reads + (BLUR_REACH * sigma).ceil() + 1.0);
-    let fine = win.blurred(sigma);
+    let fine = win.blurred(sigma)?;
     // Both windows are cut at whole pixels, so the fine one starts a whole number of
     // pixels into the wide one (none where both were clipped at the photo's edge).
     let (dx, dy) = ((off.0 - wide_off.0) as i64, (off.1 - wide_off.1) as i64);
@@ -54,7 +58,7 @@ pub(super) fn shading_free(
         height: fine.height,
         data,
     };
-    Window { plane, off }
+    Ok(Window { plane, off })
 }
 
 /// How alike two candidate eyes look when one is mirrored: the normalised correlation

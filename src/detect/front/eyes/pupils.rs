@@ -8,6 +8,7 @@ use super::mirror::{mirror_similarity, shading_free};
 use super::{Blob, FaceBox};
 use crate::detect::plane::{Plane, Window};
 use crate::detect::scan::confidence;
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 
 /// Local maxima of `resp` inside the box fractions, strongest first.
@@ -178,6 +179,9 @@ pub(super) fn eye_box_cost(p: PixelPoint, centres: &[(PixelPoint, f64)], cfg: &F
 
 /// The pupils, subject's right (image left) first, with confidences; `None` when the face
 /// box holds no pair of dark blobs.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub fn pupils(
     gray: &Plane,
     face: &FaceBox,
@@ -185,11 +189,11 @@ pub fn pupils(
     fixed: [Option<PixelPoint>; 2],
     eye_boxes: &[FaceBox],
     skin_luma: f64,
-) -> Option<[(PixelPoint, f64); 2]> {
+) -> Result<Option<[(PixelPoint, f64); 2]>> {
     let sigma = cfg.iris_sigma * face.w;
     let (ax, ay) = face.at(cfg.eye_cols.0, cfg.eye_rows.0);
     let (bx, by) = face.at(cfg.eye_cols.1, cfg.eye_rows.1);
-    let resp = gray.dark_blobs(sigma, cfg.surround_ratio, (ax, ay, bx, by));
+    let resp = gray.dark_blobs(sigma, cfg.surround_ratio, (ax, ay, bx, by))?;
     let fy = cfg.eye_rows;
     let right = blobs(&resp, face, (cfg.eye_cols.0, 0.5), fy, cfg.candidates);
     let left = blobs(&resp, face, (0.5, cfg.eye_cols.1), fy, cfg.candidates);
@@ -211,15 +215,17 @@ pub fn pupils(
     let reach = cfg.mirror_patch.0.max(cfg.mirror_patch.1) * face.w;
     // A patch turned with the pair's axis reaches its corners' distance from its centre.
     let corners = cfg.mirror_patch.0.hypot(cfg.mirror_patch.1) * face.w;
-    let pattern = (cfg.mirror_cost > 0.0).then(|| {
-        shading_free(
-            gray,
-            (ax - reach, ay - reach, bx + reach, by + reach),
-            corners - reach,
-            sigma / 2.0,
-            cfg.mirror_shading * face.w,
-        )
-    });
+    let pattern = (cfg.mirror_cost > 0.0)
+        .then(|| {
+            shading_free(
+                gray,
+                (ax - reach, ay - reach, bx + reach, by + reach),
+                corners - reach,
+                sigma / 2.0,
+                cfg.mirror_shading * face.w,
+            )
+        })
+        .transpose()?;
     let (right_boxes, left_boxes) = (
         eye_centres(eye_boxes, face, Side::Right),
         eye_centres(eye_boxes, face, Side::Left),
@@ -255,7 +261,9 @@ pub fn pupils(
             }
         }
     }
-    let (_, r, l) = best?;
+    let Some((_, r, l)) = best else {
+        return Ok(None);
+    };
     let c = |b: &Blob| confidence(b.response, cfg.blob_half, 0.0, 0.0);
-    Some([(r.at, c(&r)), (l.at, c(&l))])
+    Ok(Some([(r.at, c(&r)), (l.at, c(&l))]))
 }

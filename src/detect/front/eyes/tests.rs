@@ -28,7 +28,9 @@ const SKIN: f64 = 200.0;
 
 /// The pupils with the default settings, no manual points and no eye boxes.
 fn default_pupils(gray: &Plane, face: &FaceBox) -> [(PixelPoint, f64); 2] {
-    pupils(gray, face, &FrontConfig::default(), [None, None], &[], SKIN).unwrap()
+    pupils(gray, face, &FrontConfig::default(), [None, None], &[], SKIN)
+        .unwrap()
+        .unwrap()
 }
 
 fn test_face() -> FaceBox {
@@ -68,7 +70,9 @@ fn a_dark_shadow_beside_the_nose_loses_to_a_faint_eye_at_the_right_distance() {
         mirror_cost: 0.0,
         ..FrontConfig::default()
     };
-    let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN).unwrap();
+    let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN)
+        .unwrap()
+        .unwrap();
     assert!(r.0.distance(PixelPoint::new(66.0, 80.0)) < 2.0, "{r:?}");
     assert!(l.0.distance(PixelPoint::new(134.0, 80.0)) < 2.0, "{l:?}");
 }
@@ -108,7 +112,11 @@ fn a_stronger_blob_beyond_the_eye_box_loses_to_the_faint_iris_at_its_centre() {
         eye_box_cost: 0.0,
         ..cfg.clone()
     };
-    let at = |c: &FrontConfig| pupils(&gray, &face, c, [None, None], &boxes, SKIN).unwrap();
+    let at = |c: &FrontConfig| {
+        pupils(&gray, &face, c, [None, None], &boxes, SKIN)
+            .unwrap()
+            .unwrap()
+    };
     let [_, l] = at(&no_cost);
     assert!(
         l.0.distance(PixelPoint::new(shadow.0, shadow.1)) < 2.0,
@@ -190,7 +198,7 @@ fn whole(plane: Plane) -> Window {
 fn two_irises_are_mirror_images_and_an_iris_with_the_other_eyes_corner_is_not() {
     let gray = eyes_plane(&[(70.0, 80.0), (130.0, 80.0)]);
     let (face, cfg) = (test_face(), FrontConfig::default());
-    let plane = whole(gray.blurred(1.0));
+    let plane = whole(gray.blurred(1.0).unwrap());
     let (r, l) = (PixelPoint::new(70.0, 80.0), PixelPoint::new(130.0, 80.0));
     let pair = mirror_similarity(&plane, &face, r, l, &cfg);
     assert!(pair > 0.95, "{pair}");
@@ -231,14 +239,18 @@ fn a_pair_shifted_onto_an_inner_and_an_outer_corner_loses_to_the_mirror_image_ir
         brow_penalty: 1.0,
         ..FrontConfig::default()
     };
-    let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN).unwrap();
+    let [r, l] = pupils(&gray, &face, &cfg, [None, None], &[], SKIN)
+        .unwrap()
+        .unwrap();
     assert!(r.0.distance(PixelPoint::new(64.0, 80.0)) < 2.0, "{r:?}");
     assert!(l.0.distance(PixelPoint::new(136.0, 80.0)) < 2.0, "{l:?}");
     let blind = FrontConfig {
         mirror_cost: 0.0,
         ..cfg
     };
-    let [r, _] = pupils(&gray, &face, &blind, [None, None], &[], SKIN).unwrap();
+    let [r, _] = pupils(&gray, &face, &blind, [None, None], &[], SKIN)
+        .unwrap()
+        .unwrap();
     assert!(r.0.distance(PixelPoint::new(90.0, 80.0)) < 2.0, "{r:?}");
 }
 
@@ -252,8 +264,11 @@ fn the_shading_free_pattern_is_the_whole_windows_bit_for_bit_where_it_is_read() 
     let (area, reads, sigma, shading) = ((150.0, -10.0, 420.0, 260.5), 6.3, 4.0, 40.0);
     let m = BLUR_REACH * shading;
     let (win, off) = gray.window(area.0 - m, area.1 - m, area.2 + m, area.3 + m);
-    let (fine, wide) = (win.blurred(sigma), win.blurred_wide(shading));
-    let confined = shading_free(&gray, area, reads, sigma, shading);
+    let (fine, wide) = (
+        win.blurred(sigma).unwrap(),
+        win.blurred_wide(shading).unwrap(),
+    );
+    let confined = shading_free(&gray, area, reads, sigma, shading).unwrap();
     assert!(confined.plane.data.len() < fine.data.len() / 2);
     let (mut compared, reach) = (0, reads + 1.0);
     for y in (area.1 - reach).floor().max(0.0) as i64..(area.3 + reach).ceil() as i64 {
@@ -281,7 +296,7 @@ fn a_shading_gradient_across_the_face_does_not_break_the_mirror_match() {
     let (face, cfg) = (test_face(), FrontConfig::default());
     let (r, l) = (PixelPoint::new(70.0, 80.0), PixelPoint::new(130.0, 80.0));
     let area = (0.0, 0.0, 200.0, 200.0);
-    let flat = shading_free(&gray, area, 0.0, 1.0, cfg.mirror_shading * face.w);
+    let flat = shading_free(&gray, area, 0.0, 1.0, cfg.mirror_shading * face.w).unwrap();
     let pair = mirror_similarity(&flat, &face, r, l, &cfg);
     assert!(pair > 0.9, "{pair}");
 }
@@ -340,7 +355,9 @@ fn disc_and_bar() -> (Window, PixelPoint, PixelPoint, f64) {
         }
     }
     let sigma = 5.0;
-    let resp = gray.dark_blobs(sigma, 3.0, (0.0, 0.0, 200.0, 200.0));
+    let resp = gray
+        .dark_blobs(sigma, 3.0, (0.0, 0.0, 200.0, 200.0))
+        .unwrap();
     (
         resp,
         PixelPoint::new(60.5, 100.5),

@@ -35,95 +35,177 @@ use std::path::Path;
 /// [`Error::Invalid`] naming `photo` when no cascade file is installed; [`Error::OpenCv`]
 /// when OpenCV fails. Finding no face is not an error here: `boxes` is empty.
 pub fn find_faces(gray: &Plane, photo: &Path, cfg: &FaceConfig) -> Result<Faces> {
-    let full = to_mat8(gray)?;
+    let mut search = Search {
+        gray,
+        full: to_mat8(gray)?,
+        cfg,
+        any_cascade: false,
+        fallback: None,
+        portrait_boxes: Vec::new(),
+        searches: 0,
+    };
     let short = gray.width.min(gray.height) as f64;
-    let mut any_cascade = false;
-    let mut fallback: Option<Faces> = None;
-    // Portrait-sized faces, then any, in coarse steps; then any in fine steps, which finds
-    // the odd face that falls between the coarse steps (only when nothing was confirmed,
-    // so only photos without a clear face pay for it).
-    let passes = [
-        (cfg.portrait_face_fraction, cfg.coarse_scale_factor),
-        (cfg.min_face_fraction, cfg.coarse_scale_factor),
-        (cfg.min_face_fraction, cfg.scale_factor),
-    ];
-    // The first box of each cascade in the portrait-sized pass, to tell when they agree.
-    let mut portrait_boxes: Vec<FaceBox> = Vec::new();
-    let mut searches = 0;
-    for (index, ((fraction, step), name)) in passes
+    for (index, ((fraction, step), name)) in passes(cfg)
         .iter()
         .flat_map(|p| cfg.cascades.iter().map(move |n| (*p, n)))
         .enumerate()
     {
         if index == cfg.cascades.len() {
-            if let Some(f) = fallback
-                .as_ref()
-                .filter(|f| agreed(f, &portrait_boxes, cfg))
-            {
-                return Ok(Faces {
-                    searches,
-                    ..f.clone()
-                });
+            if let Some(f) = search.agreed_fallback() {
+                return Ok(f);
             }
         }
         let min = (short * fraction).max(1.0);
+        if let Some(f) = search.with_cascade(index, name, (min, step))? {
+            return Ok(f);
+        }
+    }
+    search.finish(photo)
+}
+
+/// The passes of [`find_faces`], (smallest face as a fraction of the photo's short side,
+/// pyramid step): portrait-sized faces, then any, in coarse steps; then any in fine
+/// steps, which finds the odd face that falls between the coarse steps (only when nothing
+/// was confirmed, so only photos without a clear face pay for it).
+fn passes(cfg: &FaceConfig) -> [(f64, f64); 3] {
+    [
+        (cfg.portrait_face_fraction, cfg.coarse_scale_factor),
+        (cfg.min_face_fraction, cfg.coarse_scale_factor),
+        (cfg.min_face_fraction, cfg.scale_factor),
+    ]
+}
+
+/// What [`find_faces`] carries from one cascade's search to the next.
+struct Search<'a> {
+    /// The working copy.
+    gray: &'a Plane,
+    /// The working copy as an 8-bit matrix, for the cascades.
+    full: Mat,
+    /// The settings.
+    cfg: &'a FaceConfig,
+    /// Whether any cascade file was found.
+    any_cascade: bool,
+    /// The first cascade's unconfirmed boxes, returned when no box is confirmed.
+    fallback: Option<Faces>,
+    /// The first box of each cascade in the portrait-sized pass, to tell when they agree.
+    portrait_boxes: Vec<FaceBox>,
+    /// Cascade searches run so far.
+    searches: usize,
+}
+
+impl Search<'_> {
+    /// The unconfirmed fallback when the portrait-sized pass's cascades agree on it
+    /// ([`agreed`]), ending the search before the smaller faces' passes.
+    fn agreed_fallback(&self) -> Option<Faces> {
+        self.fallback
+            .as_ref()
+            .filter(|f| agreed(f, &self.portrait_boxes, self.cfg))
+            .map(|f| Faces {
+                searches: self.searches,
+                ..f.clone()
+            })
+    }
+
+    /// One search (the `index`-th of all passes' cascades) by the cascade `name` for faces
+    /// of at least `min` pixels in pyramid steps of `step`: the faces the eyes confirm,
+    /// which end the search, or `None` (the first unconfirmed boxes kept as the fallback).
+    ///
+    /// # Errors
+    /// [`Error::OpenCv`] when OpenCV fails.
+    fn with_cascade(
+        &mut self,
+        index: usize,
+        name: &str,
+        (min, step): (f64, f64),
+    ) -> Result<Option<Faces>> {
+        let cfg = self.cfg;
         let Some(path) = find_cascade(cfg, name) else {
-            continue;
+            return Ok(None);
         };
-        any_cascade = true;
-        // The first search: seeded by the fast cascade, kept only when it saw one face,
-        // the first cascade found it again and the eyes confirm it. Beside a second face
-        // the whole photo is searched as before, and both faces are reported; a smaller
-        // second face the seed cascade misses altogether is missed (the sample beside a
-        // copy at 0.6 of its size on a 1400 x 1000 canvas, which alt2's own search finds).
-        // The eyes confirmed these faces: the search ends with them.
-        let found = |boxes, eyes, searches| Faces {
-            boxes,
-            eyes,
-            cascade: name.clone(),
-            searches,
-        };
-        let seed = || cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n));
-        if let Some(seed) = (index == 0).then(seed).flatten() {
-            searches += 1;
-            let (confirmed, eyes) = seeded(gray, &full, (&seed, &path), (min, step), cfg)?;
-            if !confirmed.is_empty() {
-                return Ok(found(confirmed, eyes, searches));
+        self.any_cascade = true;
+        if index == 0 {
+            if let Some(f) = self.seeded_search(name, &path, (min, step))? {
+                return Ok(Some(f));
             }
         }
-        searches += 1;
-        let distinct = coarse_boxes(&full, (&path, &path), (min, step), Coarse::Own, cfg)?;
+        self.searches += 1;
+        let distinct = coarse_boxes(&self.full, (&path, &path), (min, step), Coarse::Own, cfg)?;
         if distinct.is_empty() {
-            continue;
+            return Ok(None);
         }
         if index < cfg.cascades.len() {
-            portrait_boxes.push(distinct[0]);
+            self.portrait_boxes.push(distinct[0]);
         }
-        let (confirmed, eyes) = confirmed_boxes(gray, &distinct, cfg)?;
+        let (confirmed, eyes) = confirmed_boxes(self.gray, &distinct, cfg)?;
         if !confirmed.is_empty() {
-            return Ok(found(confirmed, eyes, searches));
+            return Ok(Some(self.found(name, confirmed, eyes)));
         }
-        if fallback.is_none() {
-            fallback = Some(Faces {
+        if self.fallback.is_none() {
+            self.fallback = Some(Faces {
                 eyes: vec![Vec::new(); distinct.len()],
                 boxes: distinct,
-                cascade: name.clone(),
-                searches,
+                cascade: name.to_string(),
+                searches: self.searches,
             });
         }
+        Ok(None)
     }
-    if let Some(f) = fallback {
-        return Ok(Faces { searches, ..f });
+
+    /// The first search: seeded by the fast cascade, kept only when it saw one face, the
+    /// first cascade (at `path`, named `name`) found it again and the eyes confirm it.
+    /// Beside a second face the whole photo is searched as before, and both faces are
+    /// reported; a smaller second face the seed cascade misses altogether is missed (the
+    /// sample beside a copy at 0.6 of its size on a 1400 x 1000 canvas, which alt2's own
+    /// search finds). `None` when there is no seed cascade or it found no such face.
+    ///
+    /// # Errors
+    /// [`Error::OpenCv`] when OpenCV fails.
+    fn seeded_search(
+        &mut self,
+        name: &str,
+        path: &Path,
+        (min, step): (f64, f64),
+    ) -> Result<Option<Faces>> {
+        let cfg = self.cfg;
+        let Some(seed) = cfg.seed_cascade.as_ref().and_then(|n| find_cascade(cfg, n)) else {
+            return Ok(None);
+        };
+        self.searches += 1;
+        let (confirmed, eyes) = seeded(self.gray, &self.full, (&seed, path), (min, step), cfg)?;
+        Ok((!confirmed.is_empty()).then(|| self.found(name, confirmed, eyes)))
     }
-    if !any_cascade {
-        return Err(no_cascade(photo, cfg));
+
+    /// Faces the eyes confirmed, found by the cascade `name`: the search ends with them.
+    fn found(&self, name: &str, boxes: Vec<FaceBox>, eyes: Vec<Vec<FaceBox>>) -> Faces {
+        Faces {
+            boxes,
+            eyes,
+            cascade: name.to_string(),
+            searches: self.searches,
+        }
     }
-    Ok(Faces {
-        boxes: Vec::new(),
-        eyes: Vec::new(),
-        cascade: String::new(),
-        searches,
-    })
+
+    /// The search's end with no face confirmed: the first cascade's boxes, or none.
+    ///
+    /// # Errors
+    /// [`Error::Invalid`] naming `photo` when no cascade file is installed.
+    fn finish(self, photo: &Path) -> Result<Faces> {
+        if let Some(f) = self.fallback {
+            return Ok(Faces {
+                searches: self.searches,
+                ..f
+            });
+        }
+        if !self.any_cascade {
+            return Err(no_cascade(photo, self.cfg));
+        }
+        Ok(Faces {
+            boxes: Vec::new(),
+            eyes: Vec::new(),
+            cascade: String::new(),
+            searches: self.searches,
+        })
+    }
 }
 
 /// The boxes of the seed cascade at `seed` refined by the cascade at `path` and confirmed

@@ -4,6 +4,7 @@
 
 use super::{FaceBox, FaceConfig};
 use crate::detect::plane::{ycrcb, Plane, Window};
+use crate::error::Result;
 use image::RgbImage;
 
 /// The central part of a face box the skin statistics are learnt from, as box fractions
@@ -89,7 +90,10 @@ impl SkinModel {
 
     /// A plane of 1 for skin and 0 for not-skin over the part [x0, x1) x [y0, y1) of the
     /// image, smoothed by `sigma` pixels to close small gaps (pores, highlights).
-    pub fn mask(&self, img: &RgbImage, sigma: f64, area: (f64, f64, f64, f64)) -> Window {
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s.
+    pub fn mask(&self, img: &RgbImage, sigma: f64, area: (f64, f64, f64, f64)) -> Result<Window> {
         let (w, h) = (img.width() as usize, img.height() as usize);
         // The area clipped to the image, at least one pixel (as `Plane::window` does).
         let x0 = (area.0.floor().max(0.0) as usize).min(w.saturating_sub(1));
@@ -108,17 +112,17 @@ impl SkinModel {
             let part = (x0 as u32, y0 as u32, (cw * k) as u32, (ch * k) as u32);
             let small = crate::detect::plane::shrink_part(img, part, cw as u32, ch as u32);
             let coarse = self.classified(&small, (0, 0, cw, ch));
-            return Window {
+            return Ok(Window {
                 plane: coarse
-                    .blurred(crate::detect::plane::coarse_rest(sigma, k))
+                    .blurred(crate::detect::plane::coarse_rest(sigma, k))?
                     .enlarged(k),
                 off: (x0 as f64, y0 as f64),
-            };
+            });
         }
-        Window {
-            plane: self.classified(img, (x0, y0, x1, y1)).blurred(sigma),
+        Ok(Window {
+            plane: self.classified(img, (x0, y0, x1, y1)).blurred(sigma)?,
             off: (x0 as f64, y0 as f64),
-        }
+        })
     }
 
     /// 1 for skin and 0 for not-skin over the pixels [x0, x1) x [y0, y1) of `img` (inside

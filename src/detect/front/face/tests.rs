@@ -102,8 +102,11 @@ fn the_reduced_skin_mask_matches_the_full_size_one() {
     let skin = SkinModel::learn(&img, &face, &FaceConfig::default());
     let sigma = 5.0;
     let area = (10.0, 5.0, 231.0, 197.0);
-    let fast = skin.mask(&img, sigma, area);
-    let exact = skin.classified(&img, (10, 5, 231, 197)).blurred(sigma);
+    let fast = skin.mask(&img, sigma, area).unwrap();
+    let exact = skin
+        .classified(&img, (10, 5, 231, 197))
+        .blurred(sigma)
+        .unwrap();
     assert_eq!(fast.off, (10.0, 5.0));
     // Away from the area's border (three blurs in), where the two treat the border
     // differently; the detectors search well inside the mask's margin.
