@@ -15,6 +15,7 @@
 
 use super::{Found, FrontCtx};
 use crate::detect::scan::{confidence, lowest, strongest_fall, Range, Ray};
+use crate::error::Result;
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 
@@ -117,13 +118,16 @@ pub fn open_mouth(ctx: &FrontCtx<'_>, line: PixelPoint, sign: f64) -> Option<Pix
 /// Stomion, cheilia and labrales.
 ///
 /// Returns whether the mouth was found open over the teeth.
-pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) -> bool {
+///
+/// # Errors
+/// [`crate::detect::plane::Plane::blurred`]'s, from the cheilia's templates.
+pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) -> Result<bool> {
     let st_id = LandmarkId::Midline(Midline::Stomion);
     let st = stomion(ctx, found);
     found.insert(st_id, st);
     let (stp, stc) = st;
     cheilia(ctx, found, st);
-    crate::detect::template::refine(ctx, found, &[Lateral::Cheilion]);
+    crate::detect::template::refine(ctx, found, &[Lateral::Cheilion])?;
     let (upper_edge, lower_edge) = lip_edges(ctx, stp);
     let stp = PixelPoint::new(
         (upper_edge.x + lower_edge.x) / 2.0,
@@ -131,7 +135,7 @@ pub fn mouth(ctx: &FrontCtx<'_>, found: &mut Found) -> bool {
     );
     found.insert(st_id, (stp, stc));
     labrales(ctx, found, (upper_edge, lower_edge), stc);
-    upper_edge != lower_edge
+    Ok(upper_edge != lower_edge)
 }
 
 /// The stomion with its confidence: the operator's, else the thinnest dark line across
