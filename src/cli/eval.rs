@@ -1,4 +1,6 @@
-//! `facefit eval SET [-o OUT]`: detection and fit accuracy on a set with truth files.
+//! `facefit eval SET [-o OUT]`: detection and fit accuracy on a set with truth files;
+//! `facefit eval --reference FILE [-o OUT]`: detection accuracy on real photos with
+//! reference points only.
 
 use crate::error::{Error, Result};
 use crate::eval::{
@@ -21,12 +23,17 @@ const DEFAULT_OUT: &str = "eval";
 /// Flags of `facefit eval`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per docs/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders."
+    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per docs/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders.\n\nReal photos with reference points only (no mesh):\n  facefit eval --reference ../shared/realdev/reference.json -o out/realdev\nreads each photo the reference lists alone (front, or side for side and oblique photos),\nscores it the same way, and reports per photo and per person (the S-number in the file\nname, or the reference's 'person'); FILE may also be a folder of subject folders, each\nwith a reference.json in the landmarks format (docs/formats.md)."
 )]
 pub struct EvalArgs {
     /// The set: a folder of subject folders, each with truth.json and its photos.
-    set: PathBuf,
-    /// Output folder (created if missing); default SET/eval.
+    #[arg(required_unless_present = "reference", conflicts_with = "reference")]
+    set: Option<PathBuf>,
+    /// Real photos instead of a synthetic set: a reference file (images[] with file, view,
+    /// facing, width, height, points), or a folder of subject folders with reference.json.
+    #[arg(long, value_name = "FILE")]
+    reference: Option<PathBuf>,
+    /// Output folder (created if missing); default SET/eval, or eval beside FILE.
     #[arg(short, long)]
     out: Option<PathBuf>,
     /// Worker threads (default: every core).
@@ -40,11 +47,22 @@ pub struct EvalArgs {
     worst: usize,
 }
 
+/// What `facefit eval` measures on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum EvalSource {
+    /// A synthetic set: subject folders with truth.json.
+    Set(PathBuf),
+    /// Real photos with reference points: a reference file or a folder of subjects.
+    Reference(PathBuf),
+}
+
 /// Validated settings of `facefit eval`.
 #[derive(Debug)]
 pub struct EvalSettings {
-    /// The set folder.
+    /// The set folder (for a reference, the reference as given).
     pub set: PathBuf,
+    /// The set or the reference.
+    pub source: EvalSource,
     /// Output folder.
     pub out: PathBuf,
     /// Worker threads; `None` for rayon's default (every core).
@@ -62,12 +80,27 @@ impl EvalArgs {
     /// [`Error::Setting`] when SET is not a folder, OUT is a file, or --jobs, --limit or
     /// --worst is out of range.
     pub fn settings(self) -> Result<EvalSettings> {
-        if !self.set.is_dir() {
-            return Err(Error::Setting(format!(
+        let source = match (self.set, self.reference) {
+            (_, Some(r)) if !r.exists() => {
+                return Err(Error::Setting(format!(
+                    "--reference {}: no such file or folder",
+                    r.display()
+                )))
+            }
+            (_, Some(r)) => EvalSource::Reference(r),
+            (Some(set), None) if set.is_dir() => EvalSource::Set(set),
+            (Some(set), None) => {
+                return Err(Error::Setting(format!(
                 "{}: the set is not a folder (give a folder of subject folders with truth.json)",
-                self.set.display()
-            )));
-        }
+                set.display()
+            )))
+            }
+            (None, None) => {
+                return Err(Error::Setting(
+                    "give a set folder or --reference FILE".into(),
+                ))
+            }
+        };
         if let Some(j) = self.jobs {
             if j == 0 || j > MAX_JOBS {
                 return Err(Error::Setting(format!(
@@ -84,10 +117,14 @@ impl EvalArgs {
                 self.worst
             )));
         }
-        let out = self.out.unwrap_or_else(|| self.set.join(DEFAULT_OUT));
+        let set = match &source {
+            EvalSource::Set(p) | EvalSource::Reference(p) => p.clone(),
+        };
+        let out = self.out.unwrap_or_else(|| default_out(&source));
         super::fit::check_out_dir(&out)?;
         Ok(EvalSettings {
-            set: self.set,
+            set,
+            source,
             out,
             jobs: self.jobs,
             limit: self.limit,
@@ -99,12 +136,28 @@ impl EvalArgs {
     }
 }
 
+/// The default output folder: `SET/eval`, or `eval` beside the reference file (inside a
+/// reference folder).
+fn default_out(source: &EvalSource) -> PathBuf {
+    match source {
+        EvalSource::Set(set) => set.join(DEFAULT_OUT),
+        EvalSource::Reference(r) if r.is_dir() => r.join(DEFAULT_OUT),
+        EvalSource::Reference(r) => r
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join(DEFAULT_OUT),
+    }
+}
+
 /// Runs `facefit eval`.
 ///
 /// # Errors
 /// [`Error::Invalid`] when no subject folder has a truth file; a failed write, naming
 /// the file. A subject that cannot be evaluated is recorded in eval.json, not an error.
 pub fn run(s: &EvalSettings) -> Result<()> {
+    if let EvalSource::Reference(r) = &s.source {
+        return super::eval_reference::run(s, r);
+    }
     let started = Instant::now();
     let (subjects, skipped) = subjects_to_evaluate(s)?;
     let generic = bundled_generic()?;
@@ -177,7 +230,7 @@ fn subjects_to_evaluate(s: &EvalSettings) -> Result<(Vec<PathBuf>, Vec<PathBuf>)
 ///
 /// # Errors
 /// [`Error::Setting`] when the threads cannot be started.
-fn worker_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
+pub(super) fn worker_pool(jobs: Option<usize>) -> Result<rayon::ThreadPool> {
     let mut builder = rayon::ThreadPoolBuilder::new();
     if let Some(j) = jobs {
         builder = builder.num_threads(j);
@@ -246,7 +299,8 @@ mod tests {
 
     fn args(set: PathBuf) -> EvalArgs {
         EvalArgs {
-            set,
+            set: Some(set),
+            reference: None,
             out: None,
             jobs: None,
             limit: None,

@@ -8,6 +8,7 @@ mod batch;
 mod demo;
 mod detect;
 mod eval;
+mod eval_reference;
 mod fit;
 mod review;
 mod synth;
@@ -49,7 +50,8 @@ enum Command {
     Review(review::ReviewArgs),
     /// Synthetic photo pairs of many people with exact ground truth.
     Synth(synth::SynthArgs),
-    /// Detection and fit accuracy on a set whose subjects carry truth files.
+    /// Detection and fit accuracy on a set whose subjects carry truth files, or detection
+    /// accuracy on real photos with reference points (--reference).
     Eval(eval::EvalArgs),
     /// A whole photo set, in parallel, resumable, one failure never stopping the rest.
     Batch(batch::BatchArgs),

@@ -12,6 +12,8 @@
 
 pub mod mesh;
 pub mod metrics;
+pub mod real;
+pub mod reference;
 pub mod report;
 pub mod sheet;
 
@@ -74,6 +76,18 @@ impl Default for EvalConfig {
 /// # Errors
 /// [`Error::Io`] when the set folder cannot be listed.
 pub fn list_subjects(set: &Path, skip: Option<&Path>) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
+    list_subjects_with(set, skip, TRUTH_FILE)
+}
+
+/// As [`list_subjects`], with `marker` the file a subject folder must hold.
+///
+/// # Errors
+/// [`Error::Io`] when the set folder cannot be listed.
+pub fn list_subjects_with(
+    set: &Path,
+    skip: Option<&Path>,
+    marker: &str,
+) -> Result<(Vec<PathBuf>, Vec<PathBuf>)> {
     let entries = std::fs::read_dir(set).map_err(|e| Error::io(set, e))?;
     let skip = skip.and_then(|s| std::fs::canonicalize(s).ok());
     let mut dirs: Vec<PathBuf> = Vec::new();
@@ -89,7 +103,7 @@ pub fn list_subjects(set: &Path, skip: Option<&Path>) -> Result<(Vec<PathBuf>, V
         dirs.push(p);
     }
     dirs.sort();
-    Ok(dirs.into_iter().partition(|d| d.join(TRUTH_FILE).is_file()))
+    Ok(dirs.into_iter().partition(|d| d.join(marker).is_file()))
 }
 
 /// Fit accuracy, or why there is none.
@@ -398,10 +412,15 @@ pub struct PointSummary {
     pub count: usize,
     /// Mean normalised error (misses at 1.0).
     pub mean_error: f64,
+    /// Median normalised error (misses at 1.0).
+    pub median_error: Option<f64>,
     /// Mean error in pixels (misses at one normalising length).
     pub mean_error_px: f64,
     /// How often the detector called the visible point hidden.
     pub misses: usize,
+    /// Spearman's rank correlation of the point's confidence with its error across the
+    /// subjects or photos where it was placed (negative when confidence ranks error).
+    pub spearman: Option<f64>,
 }
 
 /// Confidence against error over one view's placed points.
@@ -441,6 +460,28 @@ pub struct ViewSummary {
 
 fn view_summary(subjects: &[SubjectEval], view: View) -> Option<ViewSummary> {
     let records: Vec<&ViewRecord> = subjects.iter().filter_map(|s| s.views.get(&view)).collect();
+    summarise_records(&records)
+}
+
+/// One point's summary from its scored errors over the set.
+fn point_summary(v: &[&PointError]) -> PointSummary {
+    let n = v.len() as f64;
+    let pairs: Vec<(f64, f64)> = v
+        .iter()
+        .filter_map(|p| p.confidence.map(|c| (c, p.error)))
+        .collect();
+    PointSummary {
+        count: v.len(),
+        mean_error: v.iter().map(|p| p.error).sum::<f64>() / n,
+        median_error: crate::numeric::median(&v.iter().map(|p| p.error).collect::<Vec<_>>()),
+        mean_error_px: v.iter().map(|p| p.error_px).sum::<f64>() / n,
+        misses: v.iter().filter(|p| p.miss).count(),
+        spearman: metrics::spearman(&pairs),
+    }
+}
+
+/// The view's summary over its scored records (one per subject or photo); `None` for none.
+pub fn summarise_records(records: &[&ViewRecord]) -> Option<ViewSummary> {
     if records.is_empty() {
         return None;
     }
@@ -455,34 +496,21 @@ fn view_summary(subjects: &[SubjectEval], view: View) -> Option<ViewSummary> {
     }
     let points = per
         .into_iter()
-        .map(|(id, v)| {
-            let n = v.len() as f64;
-            (
-                id,
-                PointSummary {
-                    count: v.len(),
-                    mean_error: v.iter().map(|p| p.error).sum::<f64>() / n,
-                    mean_error_px: v.iter().map(|p| p.error_px).sum::<f64>() / n,
-                    misses: v.iter().filter(|p| p.miss).count(),
-                },
-            )
-        })
+        .map(|(id, v)| (id, point_summary(&v)))
         .collect();
     let pairs: Vec<(f64, f64)> = all_points
         .iter()
         .filter_map(|p| p.confidence.map(|c| (c, p.error)))
         .collect();
+    let stats = NmeStats::of(&errors);
     Some(ViewSummary {
         count: records.len(),
         refused: records.iter().filter(|r| r.refused).count(),
-        nme_mean: metrics::mean(&errors),
-        nme_median: crate::numeric::median(&errors),
-        failure_rate: metrics::failure_rate(&errors, metrics::FAILURE_THRESHOLD),
-        auc: metrics::auc(&errors, metrics::FAILURE_THRESHOLD),
-        ced: metrics::ced_curve(&errors, metrics::CED_MAX, metrics::CED_STEPS)
-            .into_iter()
-            .map(|(t, f)| [t, f])
-            .collect(),
+        nme_mean: stats.nme_mean,
+        nme_median: stats.nme_median,
+        failure_rate: stats.failure_rate,
+        auc: stats.auc,
+        ced: stats.ced,
         points,
         confidence: ConfidenceSummary {
             points: pairs.len(),
@@ -490,6 +518,38 @@ fn view_summary(subjects: &[SubjectEval], view: View) -> Option<ViewSummary> {
             bands: metrics::confidence_bands(&pairs),
         },
     })
+}
+
+/// The set-level figures of a list of NMEs (refusals infinite).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NmeStats {
+    /// Mean NME over the answered ones.
+    pub nme_mean: Option<f64>,
+    /// Median NME over the answered ones.
+    pub nme_median: Option<f64>,
+    /// Fraction above [`metrics::FAILURE_THRESHOLD`] or refused.
+    pub failure_rate: f64,
+    /// Area under the CED up to the threshold over the threshold.
+    pub auc: f64,
+    /// The CED: `[threshold, fraction at or below]`.
+    pub ced: Vec<[f64; 2]>,
+}
+
+impl NmeStats {
+    /// The figures of `errors`, refusals as infinity.
+    pub fn of(errors: &[f64]) -> Self {
+        let answered: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
+        NmeStats {
+            nme_mean: metrics::mean(&answered),
+            nme_median: crate::numeric::median(&answered),
+            failure_rate: metrics::failure_rate(errors, metrics::FAILURE_THRESHOLD),
+            auc: metrics::auc(errors, metrics::FAILURE_THRESHOLD),
+            ced: metrics::ced_curve(errors, metrics::CED_MAX, metrics::CED_STEPS)
+                .into_iter()
+                .map(|(t, f)| [t, f])
+                .collect(),
+        }
+    }
 }
 
 /// Error statistics of one region over the set.

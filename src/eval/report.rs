@@ -4,6 +4,7 @@
 //! from the [`EvalReport`]; the worst-subjects sheet is a PNG beside it, referenced by a
 //! relative name, so the folder can be moved or zipped whole.
 
+use super::real::{PhotoOutcome, ReferenceReport};
 use super::{EvalReport, FitSummary, PooledStats, ViewSummary, WORST_FILE};
 use crate::geometry::View;
 use crate::model::Region;
@@ -11,6 +12,8 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 const TEMPLATE: &str = include_str!("../../templates/eval/report.html");
+/// The page of a reference evaluation (real photos, no mesh).
+const REFERENCE_TEMPLATE: &str = include_str!("../../templates/eval/reference.html");
 
 /// Plot size, pixels: two plots side by side fit the page's 1100 px column.
 const PLOT_W: f64 = 520.0;
@@ -460,9 +463,9 @@ fn card(label: &str, value: &str) -> String {
     )
 }
 
-fn detection_table(r: &EvalReport) -> String {
-    let mut s = String::from("<table><tr><th>view</th><th>subject-views</th><th>refused</th><th>NME mean</th><th>NME median</th><th>failure rate</th><th>AUC</th><th>Spearman (conf., error)</th></tr>");
-    for (v, d) in &r.detection {
+fn detection_table(detection: &BTreeMap<View, ViewSummary>, unit: &str) -> String {
+    let mut s = format!("<table><tr><th>view</th><th>{}</th><th>refused</th><th>NME mean</th><th>NME median</th><th>failure rate</th><th>AUC</th><th>Spearman (conf., error)</th></tr>", escape(unit));
+    for (v, d) in detection {
         let _ = write!(
             s,
             "<tr><td>{v}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}%</td><td>{:.3}</td><td>{}</td></tr>",
@@ -619,12 +622,169 @@ pub fn html(r: &EvalReport, sheet: bool) -> String {
         .replace("{{SUBJECTS}}", &escape(&subjects))
         .replace("{{CARDS}}", &cards)
         .replace("{{CED}}", &ced)
-        .replace("{{DETECTION_TABLE}}", &detection_table(r))
+        .replace(
+            "{{DETECTION_TABLE}}",
+            &detection_table(&r.detection, "subject-views"),
+        )
         .replace("{{POINTS}}", &points)
         .replace("{{CONFIDENCE}}", &conf)
         .replace("{{FIT}}", &fit)
         .replace("{{FIT_TABLE}}", &fit_table(r))
         .replace("{{WORST}}", &worst_section(r, sheet))
+        .replace("{{CONVENTIONS}}", &conventions)
+        .replace("{{TIMINGS}}", &escape(&timings))
+}
+
+/// The per-person table: each view's people figures.
+fn people_table(r: &ReferenceReport) -> String {
+    let mut s = String::from("<table><tr><th>view</th><th>people</th><th>refused</th><th>NME mean</th><th>NME median</th><th>failure rate</th><th>AUC</th></tr>");
+    for (v, p) in &r.people {
+        let _ = write!(
+            s,
+            "<tr><td>{v}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{:.1}%</td><td>{:.3}</td></tr>",
+            p.count,
+            p.refused,
+            fmt_opt(p.stats.nme_mean, 4),
+            fmt_opt(p.stats.nme_median, 4),
+            100.0 * p.stats.failure_rate,
+            p.stats.auc
+        );
+    }
+    s.push_str("</table>");
+    s
+}
+
+/// Per view, each point's mean and median error and its confidence-error Spearman across
+/// the photos.
+fn points_table(detection: &BTreeMap<View, ViewSummary>) -> String {
+    let mut s = String::from("<table><tr><th>view</th><th>point</th><th>photos</th><th>mean</th><th>median</th><th>missed</th><th>Spearman (conf., error)</th></tr>");
+    for (v, d) in detection {
+        for (id, p) in &d.points {
+            let _ = write!(
+                s,
+                "<tr><td>{v}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                escape(&id.to_string()),
+                p.count,
+                p.mean_error,
+                fmt_opt(p.median_error, 4),
+                p.misses,
+                fmt_opt(p.spearman, 3)
+            );
+        }
+    }
+    s.push_str("</table>");
+    s
+}
+
+/// Every photo, worst first: view, person, NME or why it has none, and for sides the facing.
+fn photos_table(r: &ReferenceReport, sheet: bool) -> String {
+    let mut order: Vec<_> = r.photos.iter().collect();
+    order.sort_by(|a, b| b.badness().total_cmp(&a.badness()).then(a.id.cmp(&b.id)));
+    let mut s = String::new();
+    if sheet {
+        let _ = write!(
+            s,
+            "<p class=\"muted\">The {} worst, left to right, top to bottom, in the table's order.</p><img class=\"sheet\" src=\"{WORST_FILE}\" alt=\"worst photos with their overlays\">",
+            r.worst.len()
+        );
+    }
+    s.push_str("<table><tr><th>photo</th><th>view</th><th>person</th><th>NME</th><th>facing (reference / read)</th></tr>");
+    for p in order {
+        let nme = match (p.outcome, p.record.score.nme) {
+            (_, Some(x)) => format!("{x:.4}"),
+            (PhotoOutcome::NoFace, None) => "no face found".into(),
+            (_, None) => format!("not read: {}", p.error.as_deref().unwrap_or_default()),
+        };
+        let name = |f: Option<crate::geometry::Facing>| {
+            f.map_or("–".to_string(), |f| format!("{f:?}").to_lowercase())
+        };
+        let facing = match p.view {
+            View::Side => format!("{} / {}", name(p.facing_reference), name(p.facing_read)),
+            View::Front => String::new(),
+        };
+        let _ = write!(
+            s,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&p.id),
+            p.view,
+            escape(&p.person),
+            escape(&nme),
+            facing
+        );
+    }
+    s.push_str("</table>");
+    s
+}
+
+/// The HTML report of a reference evaluation; `sheet` says whether `worst.png` was
+/// written beside it.
+pub fn reference_html(r: &ReferenceReport, sheet: bool) -> String {
+    let mut cards = String::new();
+    for (v, d) in &r.detection {
+        cards.push_str(&card(&format!("{v} NME median"), &fmt_opt(d.nme_median, 4)));
+        cards.push_str(&card(
+            &format!("{v} failure @{}", r.failure_threshold),
+            &format!("{:.1}%", 100.0 * d.failure_rate),
+        ));
+        if let Some(p) = r.people.get(v) {
+            cards.push_str(&card(
+                &format!("{v} per person, mean"),
+                &fmt_opt(p.stats.nme_mean, 4),
+            ));
+        }
+    }
+    let ced = figure(
+        "Fraction of photos with NME at or below x (refused photos never reach 1)",
+        &ced_svg(&r.detection, r.failure_threshold),
+    );
+    let points: String = r
+        .detection
+        .iter()
+        .map(|(v, d)| {
+            figure(
+                &format!("{v}: mean NME per point over {} photos", d.count),
+                &points_svg(*v, d, r.failure_threshold),
+            )
+        })
+        .collect();
+    let conf = figure(
+        "Mean error of placed points by the detector's confidence (numbers: points per band)",
+        &confidence_svg(&r.detection),
+    );
+    let conventions: String = r
+        .conventions
+        .iter()
+        .map(|(k, v)| format!("<li><b>{}</b>: {}</li>", escape(k), escape(v)))
+        .collect();
+    let subjects = format!(
+        "{} photos of {} people, {} could not be read",
+        r.photos_evaluated, r.people_evaluated, r.photos_failed
+    );
+    let facing = r.facing.as_ref().map_or_else(String::new, |f| {
+        format!(
+            "<p>Side photos read facing the reference's way: {} of {}.</p>",
+            f.right, f.read
+        )
+    });
+    let timings = format!(
+        "Ran in {:.1} s on {} worker threads.",
+        r.timings.total_s, r.timings.jobs
+    );
+    REFERENCE_TEMPLATE
+        .replace("{{SET}}", &escape(&r.reference))
+        .replace("{{SUBJECTS}}", &escape(&subjects))
+        .replace("{{CARDS}}", &cards)
+        .replace("{{CED}}", &ced)
+        .replace(
+            "{{DETECTION_TABLE}}",
+            &detection_table(&r.detection, "photos"),
+        )
+        .replace("{{PEOPLE_TABLE}}", &people_table(r))
+        .replace("{{FACING}}", &facing)
+        .replace("{{POINTS}}", &points)
+        .replace("{{POINTS_TABLE}}", &points_table(&r.detection))
+        .replace("{{CONFIDENCE}}", &conf)
+        .replace("{{PHOTOS}}", &photos_table(r, sheet))
         .replace("{{CONVENTIONS}}", &conventions)
         .replace("{{TIMINGS}}", &escape(&timings))
 }
