@@ -157,8 +157,9 @@ fn ticks(max: f64, n: usize) -> Vec<f64> {
     (0..=n).map(|k| max * k as f64 / n as f64).collect()
 }
 
-/// The CED curves of every view in one plot, with the failure threshold marked.
-pub fn ced_svg(detection: &BTreeMap<View, ViewSummary>, threshold: f64) -> String {
+/// The CED curves of every view in one plot, with the failure threshold marked; `unit`
+/// names what is counted (subject-views, photos).
+pub fn ced_svg(detection: &BTreeMap<View, ViewSummary>, threshold: f64, unit: &str) -> String {
     let xmax = detection
         .values()
         .flat_map(|s| s.ced.last().map(|p| p[0]))
@@ -176,7 +177,7 @@ pub fn ced_svg(detection: &BTreeMap<View, ViewSummary>, threshold: f64) -> Strin
         &Axis {
             ticks: ticks(1.0, 5),
             digits: 1,
-            label: "fraction of subject-views",
+            label: &format!("fraction of {unit}"),
         },
     );
     let x = f.x(threshold);
@@ -582,7 +583,7 @@ pub fn html(r: &EvalReport, sheet: bool) -> String {
     }
     let ced = figure(
         "Fraction of subject-views with NME at or below x (refused views never reach 1)",
-        &ced_svg(&r.detection, r.failure_threshold),
+        &ced_svg(&r.detection, r.failure_threshold, "subject-views"),
     );
     let points: String = r
         .detection
@@ -735,7 +736,7 @@ pub fn reference_html(r: &ReferenceReport, sheet: bool) -> String {
     }
     let ced = figure(
         "Fraction of photos with NME at or below x (refused photos never reach 1)",
-        &ced_svg(&r.detection, r.failure_threshold),
+        &ced_svg(&r.detection, r.failure_threshold, "photos"),
     );
     let points: String = r
         .detection
@@ -827,5 +828,23 @@ mod tests {
         assert!(!page.contains("{{"), "unfilled placeholder");
         assert!(page.contains("set&lt;1&gt;"));
         assert!(page.contains("<svg"));
+    }
+
+    #[test]
+    fn every_placeholder_of_the_reference_template_is_filled() {
+        let r = super::super::real::summarise_photos(
+            std::path::Path::new("ref<1>.json"),
+            Vec::new(),
+            3,
+            super::super::Timings {
+                total_s: 0.0,
+                jobs: 1,
+                subject_ms: BTreeMap::new(),
+            },
+        );
+        let page = reference_html(&r, false);
+        assert!(!page.contains("{{"), "unfilled placeholder");
+        assert!(page.contains("ref&lt;1&gt;.json"));
+        assert!(!page.contains("Fit accuracy"), "no mesh, no fit section");
     }
 }
