@@ -239,8 +239,14 @@ fn subject_folders_with_reference_landmark_files_are_read_too() {
         }
         std::fs::write(sub.join("reference.json"), lm.to_string()).unwrap();
     }
+    std::fs::create_dir_all(subjects.join("notes")).unwrap();
     let o = eval(dir.path(), "subjects", "folders");
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("notes: no reference.json, skipped"),
+        "{}",
+        stderr(&o)
+    );
     let report = load(&dir.path().join("folders/eval.json"));
     assert_eq!(report["photos_evaluated"], 3);
     assert_eq!(

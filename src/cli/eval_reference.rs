@@ -19,6 +19,19 @@ use std::time::Instant;
 /// read is recorded and counted as refused, not an error.
 pub fn run(s: &EvalSettings, reference: &Path) -> Result<()> {
     let started = Instant::now();
+    if reference.is_dir() {
+        let (_, skipped) = crate::eval::list_subjects_with(
+            reference,
+            Some(&s.out),
+            reference::SUBJECT_REFERENCE_FILE,
+        )?;
+        for d in skipped {
+            eprintln!(
+                "facefit: warning: {}: no reference.json, skipped",
+                d.display()
+            );
+        }
+    }
     let mut photos = reference::load(reference)?;
     if let Some(n) = s.limit {
         photos.truncate(n);
