@@ -229,6 +229,7 @@ mod tests {
                 })
                 .collect::<BTreeMap<_, _>>(),
             facing: None,
+            facing_confidence: None,
             warnings: vec![],
         }
     }

@@ -27,6 +27,9 @@ pub struct ViewDetection {
     pub points: BTreeMap<LandmarkId, Finding>,
     /// Where the nose points (side view only).
     pub facing: Option<Facing>,
+    /// How sure the facing is (side view only): the chosen facing's share of its and the
+    /// other facing's best scores, 1/2 a coin toss, 1 no rival.
+    pub facing_confidence: Option<f64>,
     /// Things the operator should know (several faces, a weak silhouette, ...).
     pub warnings: Vec<String>,
 }

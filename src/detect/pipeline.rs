@@ -237,6 +237,7 @@ fn detect_views(
             other => other?,
         };
         let mut info = ViewInfo::for_image_bytes(path, &photo.bytes, d.facing)?;
+        info.facing_confidence = d.facing_confidence;
         // The loader turned the photo upright by its EXIF orientation; the points are in
         // those upright pixels, so the view records the upright size.
         info.width = img.width();

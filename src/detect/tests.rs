@@ -101,9 +101,15 @@ fn a_profile_cropped_through_the_hair_and_behind_the_ear_is_read_facing_its_nose
     };
     let e = read(&DetectConfig::default());
     assert!(e < TIP_TOLERANCE_PX, "{e}");
-    // Tried only on a weak reading, as before, the hairline wins.
+    // Tried only on a weak reading, the profile cascade and the skin along each front
+    // still put the face the right way round.
     let mut weak_only = DetectConfig::default();
     weak_only.side.head_on_border = 1.0;
+    let e = read(&weak_only);
+    assert!(e < TIP_TOLERANCE_PX, "{e}");
+    // Without them either, by the silhouette's shape alone, the hairline wins.
+    weak_only.side.facing.cascades.clear();
+    weak_only.side.facing.skin_weight = 0.0;
     let off = read(&weak_only);
     assert!(off > 10.0 * TIP_TOLERANCE_PX, "{off}");
 }

@@ -304,6 +304,11 @@ fn state_reply(shared: &Shared, index: usize) -> Reply {
                         crate::geometry::Facing::Left => "left",
                         crate::geometry::Facing::Right => "right",
                     }),
+                    "facing_confidence": info.facing_confidence,
+                    // The detector's own threshold for calling the facing uncertain.
+                    "facing_doubtful": info.facing_confidence.is_some_and(|c| {
+                        c < crate::detect::side::FacingConfig::default().doubt_share
+                    }),
                 }),
             ))
         })

@@ -366,6 +366,13 @@ function apply(s) {
   document.getElementById('subject').textContent = s.subject;
   document.getElementById('position').textContent = `subject ${s.index + 1} of ${s.count} · ${s.file}`;
   document.getElementById('accepted-badge').hidden = !s.accepted;
+  // The detector was unsure which way the side photo faces: the operator checks it first.
+  const doubt = document.getElementById('facing-doubt');
+  const side = s.views.side;
+  doubt.hidden = !(side && side.facing_doubtful);
+  if (side && side.facing_doubtful) {
+    doubt.textContent = `facing uncertain (${side.facing_confidence.toFixed(2)}): check which way the nose points`;
+  }
   const acc = document.getElementById('accept');
   acc.classList.toggle('on', s.accepted);
   acc.textContent = s.accepted ? 'Accepted ✓' : 'Accept';

@@ -239,6 +239,7 @@ fn placed_by_prior(ctx: FrontCtx<'_>, mut found: Found, warnings: Vec<String>) -
     ViewDetection {
         points,
         facing: None,
+        facing_confidence: None,
         warnings,
     }
 }

@@ -240,6 +240,7 @@ mod tests {
         let level = ViewDetection {
             points,
             facing: None,
+            facing_confidence: None,
             warnings: Vec::new(),
         };
         let cfg = RollConfig::default();

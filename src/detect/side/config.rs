@@ -3,6 +3,8 @@
 //! one configuration serves any photo size; the evidence behind the tuned values is in
 //! `docs/tuning.md`.
 
+use super::facing::FacingConfig;
+
 /// Tunables of the side detector. Lengths are fractions of the working image's height
 /// unless stated.
 #[derive(Clone, Debug, PartialEq)]
@@ -144,6 +146,8 @@ pub struct ProfileConfig {
     /// hundreds of times its pixels, so a mottle's extreme patches reach past the border's
     /// range; a head differs from the backdrop across its colour axis or far beyond its ends.
     pub span_margin: f64,
+    /// Which side of the head is the face: the profile cascade's evidence.
+    pub facing: FacingConfig,
 }
 
 impl Default for ProfileConfig {
@@ -192,6 +196,7 @@ impl Default for ProfileConfig {
             neck_slope: 2.0,
             edge_level: 0.5,
             edge_reach: 2.0,
+            facing: FacingConfig::default(),
         }
     }
 }

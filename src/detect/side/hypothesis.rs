@@ -8,6 +8,7 @@ use super::backdrop::BackdropBorder;
 use super::chain::{lower_chain, nasion_options};
 use super::config::ProfileConfig;
 use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, RowDepth};
+use super::facing::{skin_smoothness, skin_weight, Evidence};
 use super::menton::{menton_by_slope, menton_corner};
 use super::silhouette::{silhouette, Foreground, Outline};
 use crate::detect::prior::{Rotation, ShapePrior, Similarity};
@@ -35,6 +36,10 @@ pub(super) struct Hypothesis {
     /// ambiguity (not used as a weight: the fit and the hypotheses' scores keep the
     /// evidence of each point alone).
     pub(super) ambiguity: BTreeMap<LandmarkId, f64>,
+    /// The evidence for this reading's face beyond its shape, as a weight in (0, 1]: the
+    /// profile cascade's support of its nose tip ([`ProfileBoxes::weight`]) times its
+    /// facing's skin weight ([`skin_weights`]); 1 when neither tells the facings apart.
+    pub(super) support: f64,
 }
 
 impl Hypothesis {
@@ -43,6 +48,11 @@ impl Hypothesis {
     pub(super) fn score(&self) -> f64 {
         let c: Vec<f64> = self.found.values().map(|(_, c)| *c).collect();
         self.plausibility * c.iter().sum::<f64>() / c.len().max(1) as f64
+    }
+
+    /// The score weighed by the profile cascade's support: what readings are ranked by.
+    pub(super) fn weighed(&self) -> f64 {
+        self.score() * self.support
     }
 }
 
@@ -108,6 +118,7 @@ impl Reader<'_> {
             sim,
             plausibility,
             ambiguity,
+            support: 1.0,
         })
     }
 
@@ -278,11 +289,13 @@ impl Reader<'_> {
     }
 }
 
-/// The silhouette's outline and every reading of it (facing, nose tip, nasion), best first;
-/// `None` when the silhouette is too small to be a head.
+/// The silhouette's outline and every reading of it (facing, nose tip, nasion), each
+/// weighed by the `evidence` beyond its shape, best first; `None` when the silhouette is too
+/// small to be a head.
 pub(super) fn readings(
     img: &RgbImage,
     border: BackdropBorder,
+    evidence: &Evidence,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
@@ -336,6 +349,46 @@ pub(super) fn readings(
                 .collect::<Vec<_>>()
         })
         .collect();
-    hyps.sort_by(|a, b| b.score().total_cmp(&a.score()));
+    weigh_by_evidence(&outline, evidence, &mut hyps, cfg);
     Some((outline, hyps))
+}
+
+/// Each reading's [`Hypothesis::support`]: the profile cascade's support of its nose tip
+/// times its skin weight, its own band (along its facing's outline, from its nasion's row to
+/// its pogonion's) against the most face-like band of all the readings; best first.
+fn weigh_by_evidence(
+    outline: &Outline,
+    evidence: &Evidence,
+    hyps: &mut [Hypothesis],
+    cfg: &ProfileConfig,
+) {
+    let (fc, boxes, luma) = (&cfg.facing, &evidence.boxes, &evidence.luma);
+    let skin: Vec<Option<f64>> = hyps
+        .iter()
+        .map(|h| {
+            let row = |m| h.sim.apply(h.prior.get(mid(m))).y;
+            let edge = match h.facing {
+                Facing::Left => &outline.left,
+                Facing::Right => &outline.right,
+            };
+            skin_smoothness(
+                luma,
+                edge,
+                h.facing,
+                (row(Midline::Nasion), row(Midline::Pogonion)),
+                fc,
+            )
+        })
+        .collect();
+    let best_skin = skin.iter().flatten().copied().fold(0.0, f64::max);
+    for (h, s) in hyps.iter_mut().zip(&skin) {
+        let cascade = h
+            .points
+            .get(&mid(Midline::Pronasale))
+            .map_or(1.0, |(nose, _)| {
+                boxes.weight(boxes.support(h.facing, *nose, fc), fc)
+            });
+        h.support = cascade * skin_weight(*s, best_skin, fc);
+    }
+    hyps.sort_by(|a, b| b.weighed().total_cmp(&a.weighed()));
 }

@@ -19,12 +19,15 @@
 //! One step per file, in pipeline order: `backdrop` (the border's colour model and the
 //! threshold), `silhouette` (the flood and the outline), `curve` (the profile curve and its
 //! extrema), `chain` (nasion, glabella and the lower chain), `menton`, `hypothesis` (the
-//! competing readings and their scores), `pupil`; the tunables are in `config`.
+//! competing readings and their scores), `facing` (the profile cascade and the skin along
+//! each front, which weigh the readings, and the facing's confidence), `pupil`; the
+//! tunables are in `config`.
 
 mod backdrop;
 mod chain;
 mod config;
 mod curve;
+mod facing;
 mod hypothesis;
 mod menton;
 mod pupil;
@@ -34,6 +37,7 @@ mod tests;
 
 pub use backdrop::BackdropBorder;
 pub use config::{ProfileConfig, SidePupil};
+pub use facing::FacingConfig;
 pub use silhouette::{silhouette, Outline};
 
 use super::{Finding, ViewDetection};
@@ -43,20 +47,18 @@ use crate::landmarks::scheme::{LandmarkId, Lateral};
 use crate::model::FaceModel;
 use backdrop::head_on_border;
 use curve::outwardness;
+use facing::{facing_share, Evidence};
 use hypothesis::{readings, Hypothesis};
 use image::RgbImage;
 use pupil::{place_pupil, Pupil};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// A reading of the other facing scoring above this fraction of the best one is reported
-/// as a doubtful facing.
-const FACING_DOUBT: f64 = 0.7;
-
 /// Detects the side view's points on a working-size photo.
 ///
 /// # Errors
-/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose.
+/// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose; an OpenCV
+/// failure or a missing profile cascade.
 pub fn detect_side(
     img: &RgbImage,
     photo: &Path,
@@ -67,28 +69,36 @@ pub fn detect_side(
     let h = img.height() as f64;
     let no_face = || Error::NoFace(photo.to_path_buf());
     let down = (cfg.nose_down * h).round().max(1.0) as usize;
-    let Some((outline, hyps)) = best_readings(img, manual, generic, cfg) else {
+    let evidence = Evidence::of(img, &cfg.facing)?;
+    let Some(Chosen {
+        outline,
+        hyps,
+        other_facing,
+    }) = best_readings(img, &evidence, manual, generic, cfg)
+    else {
         return Err(no_face());
     };
-    let mut warnings = Vec::new();
-    let rival = rival_share(&hyps, down);
     let mut hyps = hyps.into_iter();
     let Some(mut best) = hyps.next() else {
         return Err(no_face());
     };
-    if let Some(other) = hyps.find(|o| o.facing != best.facing) {
-        if other.score() > FACING_DOUBT * best.score() {
-            warnings.push(format!(
-                "{}: facing uncertain (profile bumps on both sides); took {}",
-                photo.display(),
-                match best.facing {
-                    Facing::Left => "left",
-                    Facing::Right => "right",
-                }
-            ));
-        }
-    }
+    let rest: Vec<Hypothesis> = hyps.collect();
     let facing = best.facing;
+    let share = facing_share(best.weighed(), other_facing) * evidence.boxes.agreement(facing);
+    let mut warnings = Vec::new();
+    if share < cfg.facing.doubt_share {
+        warnings.push(format!(
+            "{}: facing uncertain (confidence {:.2}: the other way's reading or the profile \
+             cascade nearly as strong); took {}, every point's confidence lowered",
+            photo.display(),
+            share,
+            match facing {
+                Facing::Left => "left",
+                Facing::Right => "right",
+            }
+        ));
+    }
+    let rival = share.min(row_share(&best, &rest, down));
     let raw = outwardness(&outline, facing);
     let near = match facing {
         Facing::Left => Side::Left,
@@ -99,25 +109,45 @@ pub fn detect_side(
     Ok(ViewDetection {
         points: findings(&best, &pupil, near, rival, manual, cfg),
         facing: Some(facing),
+        facing_confidence: Some(share),
         warnings,
     })
+}
+
+/// The segmentation whose reading won: its outline, its readings best first, and the best
+/// weighed score of the other facing than the winner's over every segmentation tried.
+struct Chosen {
+    outline: Outline,
+    hyps: Vec<Hypothesis>,
+    other_facing: f64,
 }
 
 /// The outline and readings of the best segmentation, best reading first: the whole
 /// border's backdrop, then (for a weak reading) a lower threshold, then (for a weak
 /// reading or a head covering much of the border) the backdrop ahead of each facing.
+/// Readings are ranked by their score weighed by the `evidence` beyond their shape.
 fn best_readings(
     img: &RgbImage,
+    evidence: &Evidence,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
-) -> Option<(Outline, Vec<Hypothesis>)> {
+) -> Option<Chosen> {
     let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
         r.as_ref()
-            .and_then(|(_, hy)| hy.first().map(Hypothesis::score))
+            .and_then(|(_, hy)| hy.first().map(Hypothesis::weighed))
             .unwrap_or(0.0)
     };
-    let mut reading = readings(img, BackdropBorder::Whole, manual, generic, cfg);
+    // The best weighed score of each facing over every segmentation read.
+    let mut per_facing = [0.0_f64; 2];
+    let note = |per_facing: &mut [f64; 2], r: &Option<(Outline, Vec<Hypothesis>)>| {
+        for hy in r.iter().flat_map(|(_, hy)| hy) {
+            let i = facing_index(hy.facing);
+            per_facing[i] = per_facing[i].max(hy.weighed());
+        }
+    };
+    let mut reading = readings(img, BackdropBorder::Whole, evidence, manual, generic, cfg);
+    note(&mut per_facing, &reading);
     // A silhouette whose best reading keeps a face's proportions this poorly may have lost
     // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
     // segmented again at the lower floor, the better of the two readings is kept.
@@ -127,7 +157,8 @@ fn best_readings(
             border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
-        let again = readings(img, BackdropBorder::Whole, manual, generic, &low);
+        let again = readings(img, BackdropBorder::Whole, evidence, manual, generic, &low);
+        note(&mut per_facing, &again);
         if best_score(&again) > best_score(&reading) {
             reading = again;
         }
@@ -140,40 +171,63 @@ fn best_readings(
     // calls for it. Such a reading is taken only when it scores as right readings do (at
     // least `retry_below`), not merely better than a weak one: from half the border, a
     // mottled backdrop's patches pass for relief more easily.
+    // So is a facing that the profile cascade's best box looks towards when the reading
+    // found no face that way: the whole border's backdrop may have merged its front with
+    // the backdrop's texture.
     let weak = best_score(&reading) < cfg.retry_below;
+    let cascade_facing = evidence.boxes.best_facing();
     for facing in [Facing::Left, Facing::Right] {
-        if !weak && head_on_border(img, facing, cfg) <= cfg.head_on_border {
+        let unread = cascade_facing == Some(facing) && per_facing[facing_index(facing)] <= 0.0;
+        if !weak && !unread && head_on_border(img, facing, cfg) <= cfg.head_on_border {
             continue;
         }
-        let again = readings(img, BackdropBorder::Ahead(facing), manual, generic, cfg);
+        let again = readings(
+            img,
+            BackdropBorder::Ahead(facing),
+            evidence,
+            manual,
+            generic,
+            cfg,
+        );
         let score = best_score(&again);
+        if score >= cfg.retry_below {
+            note(&mut per_facing, &again);
+        }
         if score >= cfg.retry_below && score > best_score(&reading) {
             reading = again;
         }
     }
-    reading
+    let (outline, hyps) = reading?;
+    let winner = hyps.first().map_or(0, |b| facing_index(b.facing));
+    Some(Chosen {
+        outline,
+        hyps,
+        other_facing: per_facing[1 - winner],
+    })
 }
 
-/// The best reading's share of its own and the best rival's score, a rival being a reading
-/// that puts the nose elsewhere (the other facing, or more than `down` rows off). One that
-/// scores nearly as well makes the whole view a coin toss: every point's confidence takes
-/// this share, 1 when the rival is far behind, 1/2 when level.
-fn rival_share(hyps: &[Hypothesis], down: usize) -> f64 {
-    match hyps.first() {
-        Some(b) => hyps
-            .iter()
-            .skip(1)
-            .find(|o| o.facing != b.facing || o.prn_y.abs_diff(b.prn_y) > down)
-            .map_or(1.0, |o| {
-                let (sb, so) = (b.score(), o.score().max(0.0));
-                if sb > 0.0 {
-                    sb / (sb + so)
-                } else {
-                    1.0
-                }
-            }),
-        None => 1.0,
+fn facing_index(f: Facing) -> usize {
+    match f {
+        Facing::Left => 0,
+        Facing::Right => 1,
     }
+}
+
+/// The best reading's share of its own and the best rival's weighed score, a rival being
+/// a reading of the same facing that puts the nose more than `down` rows off. One that
+/// scores nearly as well makes the nose a coin toss: every point's confidence takes this
+/// share (or the facing's, the lower), 1 when the rival is far behind, 1/2 when level.
+fn row_share(best: &Hypothesis, rest: &[Hypothesis], down: usize) -> f64 {
+    rest.iter()
+        .find(|o| o.facing == best.facing && o.prn_y.abs_diff(best.prn_y) > down)
+        .map_or(1.0, |o| {
+            let (sb, so) = (best.weighed(), o.weighed().max(0.0));
+            if sb > 0.0 {
+                sb / (sb + so)
+            } else {
+                1.0
+            }
+        })
 }
 
 /// Every landmark of the side view from the best reading: the near side's points and the

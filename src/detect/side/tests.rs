@@ -5,9 +5,10 @@
 use super::backdrop::{backdrop_spread, head_on_border, BackdropBorder, BackgroundModel};
 use super::chain::{brow_tested, chin_front, hollows_above_tip, lower_chain, nasion_options};
 use super::curve::{deepest_between, walk, Extremum};
+use super::facing::{skin_smoothness, ProfileBoxes};
 use super::menton::menton_corner;
 use super::silhouette::{edge_at, silhouette, Foreground};
-use super::{detect_side, ProfileConfig};
+use super::{detect_side, FacingConfig, ProfileConfig};
 use crate::detect::plane::Plane;
 use crate::detect::prior::ShapePrior;
 use crate::detect::Finding;
@@ -610,4 +611,181 @@ fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_fl
         ..cfg
     };
     assert!(detect_side(&small, &path, &BTreeMap::new(), &generic, &no_retry).is_err());
+}
+
+/// The bundled sample's side photo (facing left) at working size.
+fn sample_side() -> (RgbImage, f64) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/samples/s001/side.png");
+    let img = crate::photo::load_photo(&path).unwrap();
+    crate::detect::working_copy(&img, 800)
+}
+
+/// `img` mirrored left to right.
+fn mirrored(img: &RgbImage) -> RgbImage {
+    image::imageops::flip_horizontal(img)
+}
+
+#[test]
+fn the_profile_cascade_finds_the_sample_looking_left_and_its_mirror_looking_right() {
+    let (img, _) = sample_side();
+    let cfg = FacingConfig::default();
+    assert_eq!(
+        ProfileBoxes::find(&Plane::luma(&img), &cfg)
+            .unwrap()
+            .best_facing(),
+        Some(Facing::Left)
+    );
+    assert_eq!(
+        ProfileBoxes::find(&Plane::luma(&mirrored(&img)), &cfg)
+            .unwrap()
+            .best_facing(),
+        Some(Facing::Right)
+    );
+}
+
+#[test]
+fn a_smooth_bright_band_is_more_skin_like_than_a_dark_striped_one() {
+    // One image, skin-grey and smooth left of x = 100, dark strands right of it; the
+    // outline's edges at x = 10 (facing left) and x = 190 (facing right).
+    let img = RgbImage::from_fn(200, 100, |x, _| {
+        if x < 100 {
+            image::Rgb([190, 150, 130])
+        } else {
+            let v = if (x / 2).is_multiple_of(2) { 35 } else { 75 };
+            image::Rgb([v, v * 3 / 4, v / 2])
+        }
+    });
+    let luma = Plane::luma(&img);
+    let cfg = FacingConfig::default();
+    let left = skin_smoothness(&luma, &[Some(10.0); 100], Facing::Left, (10.0, 90.0), &cfg);
+    let right = skin_smoothness(
+        &luma,
+        &[Some(190.0); 100],
+        Facing::Right,
+        (10.0, 90.0),
+        &cfg,
+    );
+    let (l, r) = (left.unwrap(), right.unwrap());
+    assert!(l > 5.0 * r, "skin {l} hair {r}");
+    // No outline on the rows: no band, no evidence.
+    assert_eq!(
+        skin_smoothness(&luma, &[None; 100], Facing::Left, (10.0, 90.0), &cfg),
+        None
+    );
+}
+
+/// The sample's side photo widened to the right, with a hair mass behind its head shaped
+/// like the face's own profile (the face from brow to chin, mirrored, reaching a fifth farther),
+/// dark and streaked as hair: behind the head the silhouette now shows a bigger "nose" and
+/// "lips" than the face does.
+fn sample_with_a_profile_shaped_ponytail() -> RgbImage {
+    let (img, _) = sample_side();
+    let (w, h) = (img.width(), img.height());
+    let backdrop = *img.get_pixel(2, 2);
+    let near = |p: &image::Rgb<u8>| {
+        p.0.iter()
+            .zip(backdrop.0)
+            .map(|(a, b)| (f64::from(*a) - f64::from(b)).abs())
+            .sum::<f64>()
+            < 40.0
+    };
+    let extra = w / 2;
+    let mut out = RgbImage::from_pixel(w + extra, h, backdrop);
+    image::imageops::replace(&mut out, &img, 0, 0);
+    let hair = |x: u32| {
+        let v = if (x / 2).is_multiple_of(2) { 30 } else { 60 };
+        image::Rgb([v, v * 2 / 3, v / 2])
+    };
+    // The face's band (working pixels of the 640 x 800 copy): brow to chin, front to the
+    // cheek, drawn from `x0` behind the head's back outwards, 1.2 times as large.
+    let (fx0, fx1, fy0, fy1) = (60u32, 260u32, 250u32, 640u32);
+    let x0 = 560u32;
+    for y in fy0..fy1 {
+        // The head's back edge on this row, so the mass joins the head.
+        let back = (0..w)
+            .rev()
+            .find(|&x| !near(img.get_pixel(x, y)))
+            .unwrap_or(0);
+        let mut reach = x0;
+        for x in fx0..fx1 {
+            if !near(img.get_pixel(x, y)) {
+                reach = reach.max(x0 + ((fx1 - x) as f64 * 1.2) as u32);
+            }
+        }
+        for x in back.min(x0)..reach.min(w + extra - 1) {
+            out.put_pixel(x, y, hair(x));
+        }
+    }
+    out
+}
+
+#[test]
+fn a_hair_mass_behind_the_head_shaped_like_a_bigger_profile_loses_to_the_face() {
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let path = Path::new("ponytail.png");
+    let cfg = ProfileConfig::default();
+    // The silhouette alone (no cascade, no skin weight) cannot tell the two apart.
+    let shape_only = ProfileConfig {
+        facing: FacingConfig {
+            cascades: Vec::new(),
+            skin_weight: 0.0,
+            ..FacingConfig::default()
+        },
+        ..ProfileConfig::default()
+    };
+    let img = sample_with_a_profile_shaped_ponytail();
+    let width = f64::from(img.width());
+    // The photo as drawn and mirrored: the face is found whichever way it looks.
+    for (img, facing) in [(mirrored(&img), Facing::Right), (img, Facing::Left)] {
+        let d = detect_side(&img, path, &BTreeMap::new(), &generic, &cfg).unwrap();
+        assert_eq!(d.facing, Some(facing));
+        let sure = d.facing_confidence.unwrap();
+        assert!(sure > cfg.facing.doubt_share, "{sure}");
+        assert!(d.warnings.is_empty(), "{:?}", d.warnings);
+        let Some(Finding::Seen { position, .. }) =
+            d.points.get(&LandmarkId::Midline(Midline::Pronasale))
+        else {
+            panic!("no pronasale");
+        };
+        // The sample's nose tip is near the photo's left, ~x 95 of the 640 px copy.
+        let x = match facing {
+            Facing::Left => position.x,
+            Facing::Right => width - position.x,
+        };
+        assert!(x < 150.0, "{position:?}");
+        let blind = detect_side(&img, path, &BTreeMap::new(), &generic, &shape_only).unwrap();
+        let unsure = blind.facing_confidence.unwrap();
+        assert!(unsure < cfg.facing.doubt_share, "{unsure}");
+        assert!(blind
+            .warnings
+            .iter()
+            .any(|w| w.contains("facing uncertain")));
+    }
+}
+
+#[test]
+fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/realdev");
+    let path = dir.join("S001-08-t10_02-side.jpg");
+    let img = crate::photo::load_photo(&path).unwrap();
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let cfg = crate::detect::DetectConfig::default();
+    let d =
+        crate::detect::detect_side_photo(&img, &path, &BTreeMap::new(), &generic, &cfg).unwrap();
+    assert_eq!(d.facing, Some(Facing::Left));
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("side-reference.json")).unwrap())
+            .unwrap();
+    let tip = &reference["images"][0]["points"]["pronasale"];
+    let (tx, ty) = (tip[0].as_f64().unwrap(), tip[1].as_f64().unwrap());
+    let Some(Finding::Seen { position, .. }) =
+        d.points.get(&LandmarkId::Midline(Midline::Pronasale))
+    else {
+        panic!("no pronasale");
+    };
+    // Within 10 px of the hand-placed tip (the reference points' box is ~160 px).
+    assert!(
+        (position.x - tx).hypot(position.y - ty) < 10.0,
+        "{position:?} vs ({tx}, {ty})"
+    );
 }

@@ -256,6 +256,11 @@ pub struct ViewInfo {
     /// Where the nose points: required for the side view, absent for the front.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub facing: Option<Facing>,
+    /// How sure the detector was of the facing (side view only, optional): the chosen
+    /// facing's share of the two facings' evidence, 0.5 (a coin toss) to 1; the review page
+    /// flags a doubtful one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub facing_confidence: Option<f64>,
     /// Fields this version does not know, kept for writing back.
     #[serde(flatten)]
     extra: Map<String, Value>,
@@ -276,6 +281,7 @@ impl ViewInfo {
             height,
             sha256,
             facing,
+            facing_confidence: None,
             extra: Map::new(),
         }
     }

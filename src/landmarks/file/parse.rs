@@ -18,7 +18,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The keys of a view.
-const VIEW_KEYS: [&str; 5] = ["image", "width", "height", "sha256", "facing"];
+const VIEW_KEYS: [&str; 6] = [
+    "image",
+    "width",
+    "height",
+    "sha256",
+    "facing",
+    "facing_confidence",
+];
 /// The keys of an observation.
 const OBSERVATION_KEYS: [&str; 5] = ["x", "y", "source", "confidence", "hidden"];
 
@@ -129,12 +136,30 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
             }
         },
     };
+    let facing_confidence = match (facing, obj.get("facing_confidence")) {
+        (_, None) => None,
+        (None, Some(_)) => {
+            return Err(format!(
+                "{at}: 'facing_confidence' is only for the side view"
+            ))
+        }
+        (Some(_), Some(c)) => match c.as_f64() {
+            Some(c) if (0.0..=1.0).contains(&c) => Some(c),
+            _ => {
+                return Err(format!(
+                    "{at}.facing_confidence is {}, expected a number in [0, 1]",
+                    describe_value(c)
+                ))
+            }
+        },
+    };
     Ok(ViewInfo {
         image: image.to_owned(),
         width,
         height,
         sha256,
         facing,
+        facing_confidence,
         extra,
     })
 }

@@ -625,3 +625,26 @@ fn check_images_refuses_a_photo_of_another_size() {
         ],
     );
 }
+
+#[test]
+fn a_side_views_facing_confidence_loads_and_saves_back_and_one_off_the_unit_interval_is_refused() {
+    let side = r#""facing": "left"}"#;
+    let text = SPEC_EXAMPLE.replacen(side, r#""facing": "left", "facing_confidence": 0.55}"#, 1);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("landmarks.json");
+    std::fs::write(&path, &text).unwrap();
+    let file = LandmarkFile::load(&path).unwrap();
+    assert_eq!(file.view(View::Side).unwrap().facing_confidence, Some(0.55));
+    file.save(&path).unwrap();
+    assert!(std::fs::read_to_string(&path)
+        .unwrap()
+        .contains("\"facing_confidence\": 0.55"));
+    // Files without it (every older one) still load, and write none back.
+    let old = parse(SPEC_EXAMPLE).unwrap();
+    assert_eq!(old.view(View::Side).unwrap().facing_confidence, None);
+    let err = refusal(side, r#""facing": "left", "facing_confidence": 1.5}"#);
+    assert_contains(
+        &err,
+        &["facing_confidence is 1.5, expected a number in [0, 1]"],
+    );
+}

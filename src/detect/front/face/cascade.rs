@@ -17,7 +17,7 @@ thread_local! {
 }
 
 /// Runs `f` with the cascade at `path`, loading it on first use.
-pub(super) fn with_cascade<T>(
+pub(crate) fn with_cascade<T>(
     path: &Path,
     f: impl FnOnce(&mut CascadeClassifier) -> Result<T>,
 ) -> Result<T> {
@@ -45,7 +45,7 @@ pub(super) fn find_cascade(cfg: &FaceConfig, name: &str) -> Option<PathBuf> {
 }
 
 /// An 8-bit OpenCV matrix of a plane.
-pub(super) fn to_mat8(gray: &Plane) -> Result<Mat> {
+pub(crate) fn to_mat8(gray: &Plane) -> Result<Mat> {
     let mut m = Mat::new_rows_cols_with_default(
         gray.height as i32,
         gray.width as i32,
@@ -76,7 +76,7 @@ pub(super) fn round_to_u8(v: f32) -> u8 {
 
 /// `m` histogram-equalised so the cascades see the same contrast under dim or bright
 /// light.
-pub(super) fn equalised(m: &Mat) -> Result<Mat> {
+pub(crate) fn equalised(m: &Mat) -> Result<Mat> {
     let mut eq = Mat::default();
     opencv::imgproc::equalize_hist(m, &mut eq)?;
     Ok(eq)

@@ -5,7 +5,7 @@
 //! centre of the box (cheeks and nose) rather than fixed colour ranges, so it follows the
 //! person, the light and the camera, and it degrades to a luminance model on grey photos.
 
-mod cascade;
+pub(crate) mod cascade;
 pub mod config;
 mod confirm;
 mod recentre;
