@@ -88,8 +88,8 @@ pub fn detect_side(
     let mut warnings = Vec::new();
     if share < cfg.facing.doubt_share {
         warnings.push(format!(
-            "{}: facing uncertain (confidence {:.2}: the other way's reading or the profile \
-             cascade nearly as strong); took {}, every point's confidence lowered",
+            "{}: facing uncertain (confidence {:.2}: a reading the other way or the profile \
+             cascade argues for the other facing); took {}, every point's confidence lowered",
             photo.display(),
             share,
             match facing {
