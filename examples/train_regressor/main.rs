@@ -78,10 +78,10 @@ fn photo(
         return Ok(None);
     };
     let (r, l) = eye_centres(&corners);
-    let (gray, f) = regress::working_luma(&img, (l.0 - r.0).hypot(l.1 - r.1));
+    let (field, f) = regress::working_field(&img, (l.0 - r.0).hypot(l.1 - r.1))?;
     let scale = |v: Vec<(f64, f64)>| v.into_iter().map(|p| (p.0 / f, p.1 / f)).collect();
     Ok(Some(TrainingPhoto {
-        gray,
+        field,
         reference: scale(reference),
         corners: scale(corners),
     }))

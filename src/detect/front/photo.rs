@@ -115,7 +115,7 @@ pub fn detect_front_photo(
     }
     let (_, mut d) = best.ok_or_else(|| Error::NoFace(photo.to_path_buf()))?;
     if cfg.front.regression == Regression::Bundled {
-        regress::refine(img, &mut d, manual, regress::Regressor::bundled()?);
+        regress::refine(img, &mut d, manual, regress::Regressor::bundled()?)?;
     }
     Ok(d)
 }

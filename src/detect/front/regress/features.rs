@@ -5,6 +5,7 @@
 //! the light's level, so one linear map serves dark and light faces under any exposure.
 
 use crate::detect::plane::Plane;
+use crate::error::Result;
 use crate::geometry::PixelPoint;
 
 /// Canonical frame's size in pixels: the eyes 48 px apart leave room for the chin and a
@@ -26,7 +27,7 @@ pub const PER_POINT: usize = (CELLS * CELLS) as usize * BINS;
 /// the patch.
 const CLIP: f32 = 0.2;
 /// Smoothing before the gradients, canonical pixels: removes pores and JPEG blocks.
-const SMOOTH_SIGMA: f32 = 1.0;
+pub const SMOOTH_SIGMA: f64 = 1.0;
 
 /// A similarity transform `p -> a p + t` with `a` a complex number (scale and rotation).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -86,45 +87,83 @@ pub fn eye_centres(shape: &[(f64, f64)]) -> ((f64, f64), (f64, f64)) {
     (mid(shape[0], shape[1]), mid(shape[2], shape[3]))
 }
 
-/// Gradient magnitude and orientation bin of a photo's luma warped into the canonical frame.
-pub struct Gradients {
-    magnitude: Vec<f32>,
-    bin: Vec<u8>,
+/// A photo's smoothed luma gradients, Sobel's, in its own pixels. Sampled through a frame
+/// and turned by its rotation they are the canonical view's gradients, so each photo is
+/// smoothed and differentiated once, however many frames it is seen through.
+pub struct Field {
+    gx: Plane,
+    gy: Plane,
 }
 
-impl Gradients {
-    /// The canonical view of `gray` through `frame` (photo to canonical pixels, pixel
-    /// centres at +0.5), smoothed, and its Sobel gradients.
-    pub fn of(gray: &Plane, frame: &Frame) -> Gradients {
-        let (w, h) = CANVAS;
-        let back = frame.inverse();
-        let mut canvas = Plane::filled(w, h, 0.0);
-        for v in 0..h {
-            for u in 0..w {
-                let (x, y) = back.apply((u as f64 + 0.5, v as f64 + 0.5));
-                canvas.set(u, v, gray.sample(x, y));
-            }
-        }
-        let smooth = smoothed(&canvas, SMOOTH_SIGMA);
-        let mut magnitude = vec![0f32; w * h];
-        let mut bin = vec![0u8; w * h];
+impl Field {
+    /// The gradients of `gray` smoothed by `sigma` pixels (about one canonical pixel).
+    ///
+    /// # Errors
+    /// [`Plane::blurred`]'s.
+    pub fn of(gray: &Plane, sigma: f64) -> Result<Field> {
+        let smooth = gray.blurred(sigma)?;
+        let (w, h) = (smooth.width, smooth.height);
+        let mut gx = Plane::filled(w, h, 0.0);
+        let mut gy = Plane::filled(w, h, 0.0);
         for y in 0..h as i64 {
             for x in 0..w as i64 {
                 let p = |dx: i64, dy: i64| smooth.at(x + dx, y + dy);
-                let gx = p(1, -1) + 2.0 * p(1, 0) + p(1, 1) - p(-1, -1) - 2.0 * p(-1, 0) - p(-1, 1);
-                let gy = p(-1, 1) + 2.0 * p(0, 1) + p(1, 1) - p(-1, -1) - 2.0 * p(0, -1) - p(1, -1);
                 let i = y as usize * w + x as usize;
-                magnitude[i] = gx.hypot(gy);
-                let turn = (gy.atan2(gx) + std::f32::consts::PI) / std::f32::consts::TAU;
-                bin[i] = ((turn * BINS as f32) as usize).min(BINS - 1) as u8;
+                gx.data[i] =
+                    p(1, -1) + 2.0 * p(1, 0) + p(1, 1) - p(-1, -1) - 2.0 * p(-1, 0) - p(-1, 1);
+                gy.data[i] =
+                    p(-1, 1) + 2.0 * p(0, 1) + p(1, 1) - p(-1, -1) - 2.0 * p(0, -1) - p(1, -1);
             }
         }
-        Gradients { magnitude, bin }
+        Ok(Field { gx, gy })
     }
 
-    /// The descriptor of the patch centred on canonical point `p`, appended to `out`.
-    pub fn describe(&self, p: (f64, f64), out: &mut Vec<f32>) {
+    /// The field of the photo mirrored left to right.
+    pub fn mirrored(&self) -> Field {
+        let (w, h) = (self.gx.width, self.gx.height);
+        let mut gx = Plane::filled(w, h, 0.0);
+        let mut gy = Plane::filled(w, h, 0.0);
+        for y in 0..h {
+            for x in 0..w {
+                let (i, j) = (y * w + x, y * w + (w - 1 - x));
+                gx.data[i] = -self.gx.data[j];
+                gy.data[i] = self.gy.data[j];
+            }
+        }
+        Field { gx, gy }
+    }
+
+    /// Both gradients, bilinear at continuous (x, y) (pixel centres at +0.5), borders
+    /// replicated.
+    fn sample(&self, x: f64, y: f64) -> (f32, f32) {
+        let (w, h) = (self.gx.width as i64, self.gx.height as i64);
+        let (fx, fy) = (x - 0.5, y - 0.5);
+        let (x0, y0) = (fx.floor(), fy.floor());
+        let (tx, ty) = ((fx - x0) as f32, (fy - y0) as f32);
+        let (x0, y0) = (x0 as i64, y0 as i64);
+        let col = |c: i64| c.clamp(0, w - 1) as usize;
+        let row = |r: i64| r.clamp(0, h - 1) as usize * w as usize;
+        let (c0, c1, r0, r1) = (col(x0), col(x0 + 1), row(y0), row(y0 + 1));
+        let lerp2 = |p: &Plane| {
+            let top = p.data[r0 + c0] + (p.data[r0 + c1] - p.data[r0 + c0]) * tx;
+            let bottom = p.data[r1 + c0] + (p.data[r1 + c1] - p.data[r1 + c0]) * tx;
+            top + (bottom - top) * ty
+        };
+        (lerp2(&self.gx), lerp2(&self.gy))
+    }
+
+    /// Width of the photo, pixels.
+    pub fn width(&self) -> usize {
+        self.gx.width
+    }
+
+    /// The descriptor of the canonical patch centred on canonical point `p` seen through
+    /// `frame`, appended to `out`. Cells beyond the canonical frame stay empty.
+    pub fn describe(&self, frame: &Frame, p: (f64, f64), out: &mut Vec<f32>) {
         let (w, h) = (CANVAS.0 as i64, CANVAS.1 as i64);
+        let back = frame.inverse();
+        let n = frame.a.0.hypot(frame.a.1).max(f64::EPSILON);
+        let (c, s) = ((frame.a.0 / n) as f32, (frame.a.1 / n) as f32);
         let cell = PATCH / CELLS;
         let x0 = p.0.round() as i64 - PATCH / 2;
         let y0 = p.1.round() as i64 - PATCH / 2;
@@ -132,9 +171,12 @@ impl Gradients {
         out.resize(start + PER_POINT, 0.0);
         for y in (y0.max(0))..((y0 + PATCH).min(h)) {
             for x in (x0.max(0))..((x0 + PATCH).min(w)) {
-                let c = ((y - y0) / cell * CELLS + (x - x0) / cell) as usize;
-                let i = (y * w + x) as usize;
-                out[start + c * BINS + usize::from(self.bin[i])] += self.magnitude[i];
+                let (sx, sy) = back.apply((x as f64 + 0.5, y as f64 + 0.5));
+                let (gx, gy) = self.sample(sx, sy);
+                let (u, v) = (c * gx - s * gy, s * gx + c * gy);
+                let bin = octant(u, v);
+                let k = ((y - y0) / cell * CELLS + (x - x0) / cell) as usize;
+                out[start + k * BINS + bin] += (u * u + v * v).sqrt();
             }
         }
         let d = &mut out[start..];
@@ -144,39 +186,29 @@ impl Gradients {
     }
 }
 
+/// The orientation bin of vector (u, v): eighths of the circle counted from the direction
+/// -x, anticlockwise in image terms (the bins of `(atan2(v, u) + pi) / (2 pi) * 8`), found by
+/// comparisons instead of an arctangent.
+fn octant(u: f32, v: f32) -> usize {
+    let (au, av) = (u.abs(), v.abs());
+    match (v < 0.0, u < 0.0, av > au) {
+        // Lower half (angle below 0): bins 0 to 3.
+        (true, true, false) => 0,
+        (true, true, true) => 1,
+        (true, false, true) => 2,
+        (true, false, false) => 3,
+        // Upper half: bins 4 to 7.
+        (false, false, false) => 4,
+        (false, false, true) => 5,
+        (false, true, true) => 6,
+        (false, true, false) => 7,
+    }
+}
+
 /// `v` scaled to unit length (left alone when all zero).
 fn normalise(v: &mut [f32]) {
     let n = v.iter().map(|x| x * x).sum::<f32>().sqrt() + 1e-6;
     v.iter_mut().for_each(|x| *x /= n);
-}
-
-/// A separable Gaussian blur (+-4 sigma, borders replicated) of a small plane. Written out
-/// rather than OpenCV's, so the descriptors do not depend on a library's rounding.
-fn smoothed(p: &Plane, sigma: f32) -> Plane {
-    let r = (4.0 * sigma).ceil() as i64;
-    let k: Vec<f32> = (-r..=r)
-        .map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp())
-        .collect();
-    let sum: f32 = k.iter().sum();
-    let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
-    let pass = |src: &Plane, dx: i64, dy: i64| {
-        let mut out = Plane::filled(src.width, src.height, 0.0);
-        for y in 0..src.height {
-            for x in 0..src.width {
-                let v: f32 = k
-                    .iter()
-                    .enumerate()
-                    .map(|(j, w)| {
-                        let o = j as i64 - r;
-                        w * src.at(x as i64 + o * dx, y as i64 + o * dy)
-                    })
-                    .sum();
-                out.set(x, y, v);
-            }
-        }
-        out
-    };
-    pass(&pass(p, 1, 0), 0, 1)
 }
 
 /// A point as a tuple.
@@ -200,13 +232,75 @@ mod tests {
     }
 
     #[test]
+    fn a_turned_frame_turns_the_orientations_with_it() {
+        // The same edge seen upright and through a frame turned a quarter: the descriptor
+        // of the turned view, read in the turned frame, is the upright one.
+        let mut gray = Plane::filled(CANVAS.0, CANVAS.1, 0.0);
+        for y in 0..CANVAS.1 {
+            for x in CANVAS.0 / 2..CANVAS.0 {
+                gray.set(x, y, 200.0);
+            }
+        }
+        let g = Field::of(&gray, SMOOTH_SIGMA).unwrap();
+        let c = (80.0, 100.0);
+        let upright = Frame::through([c, (c.0 + 10.0, c.1)], [c, (c.0 + 10.0, c.1)]).unwrap();
+        let turned = Frame::through([c, (c.0 + 10.0, c.1)], [c, (c.0, c.1 + 10.0)]).unwrap();
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        g.describe(&upright, c, &mut a);
+        g.describe(&turned, c, &mut b);
+        let per_bin = |d: &[f32]| -> Vec<f32> {
+            (0..BINS)
+                .map(|k| d.iter().skip(k).step_by(BINS).sum())
+                .collect()
+        };
+        let (pa, pb) = (per_bin(&a), per_bin(&b));
+        // A quarter turn moves the strongest bin by two of eight.
+        let top = |v: &[f32]| (0..BINS).max_by(|&i, &j| v[i].total_cmp(&v[j])).unwrap();
+        assert_eq!((top(&pa) + 2) % BINS, top(&pb), "{pa:?} {pb:?}");
+    }
+
+    #[test]
+    fn a_mirrored_field_is_the_field_of_the_mirrored_photo() {
+        let mut gray = Plane::filled(40, 30, 0.0);
+        for y in 0..30 {
+            for x in 0..40 {
+                gray.set(x, y, ((x * 7 + y * 3) % 23) as f32 * 10.0);
+            }
+        }
+        let mut flipped = Plane::filled(40, 30, 0.0);
+        for y in 0..30 {
+            for x in 0..40 {
+                flipped.set(39 - x, y, gray.at(x as i64, y as i64));
+            }
+        }
+        let a = Field::of(&gray, 1.0).unwrap().mirrored();
+        let b = Field::of(&flipped, 1.0).unwrap();
+        for i in 0..a.gx.data.len() {
+            assert!((a.gx.data[i] - b.gx.data[i]).abs() < 1e-2, "gx at {i}");
+            assert!((a.gy.data[i] - b.gy.data[i]).abs() < 1e-2, "gy at {i}");
+        }
+    }
+
+    #[test]
+    fn the_octant_is_the_arctangents_bin() {
+        for k in 0..720 {
+            let a = (k as f32 + 0.25) * std::f32::consts::TAU / 720.0;
+            let (u, v) = (a.cos(), a.sin());
+            let turn = (v.atan2(u) + std::f32::consts::PI) / std::f32::consts::TAU;
+            let bin = ((turn * BINS as f32) as usize).min(BINS - 1);
+            assert_eq!(octant(u, v), bin, "angle {a}");
+        }
+    }
+
+    #[test]
     fn coincident_points_give_no_frame() {
         assert!(Frame::through([(1.0, 1.0), (1.0, 1.0)], EYES).is_none());
     }
 
     #[test]
-    fn a_vertical_edge_fills_one_orientation_bin() {
-        // Dark left half, bright right half: every gradient points along +x.
+    fn a_vertical_edge_fills_the_two_bins_about_plus_x() {
+        // Dark left half, bright right half: every gradient points along +x, the boundary
+        // between bins 3 and 4, so rounding shares it between those two alone.
         let mut gray = Plane::filled(CANVAS.0, CANVAS.1, 0.0);
         for y in 0..CANVAS.1 {
             for x in CANVAS.0 / 2..CANVAS.0 {
@@ -214,14 +308,15 @@ mod tests {
             }
         }
         let identity = Frame::through(EYES, EYES).unwrap();
-        let g = Gradients::of(&gray, &identity);
+        let g = Field::of(&gray, SMOOTH_SIGMA).unwrap();
         let mut d = Vec::new();
-        g.describe((80.0, 100.0), &mut d);
+        g.describe(&identity, (80.0, 100.0), &mut d);
         assert_eq!(d.len(), PER_POINT);
         let per_bin: Vec<f32> = (0..BINS)
             .map(|b| d.iter().skip(b).step_by(BINS).sum())
             .collect();
-        let top = per_bin.iter().cloned().fold(0.0, f32::max);
-        assert!(per_bin[BINS / 2] == top && top > 0.5, "{per_bin:?}");
+        let total: f32 = per_bin.iter().sum();
+        let about_x = per_bin[BINS / 2 - 1] + per_bin[BINS / 2];
+        assert!(total > 0.5 && about_x > 0.999 * total, "{per_bin:?}");
     }
 }

@@ -20,7 +20,7 @@ use crate::detect::{Finding, ViewDetection};
 use crate::error::{Error, Result};
 use crate::geometry::{PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
-use features::{eye_centres, Frame, Gradients, CANVAS, EYES, PER_POINT};
+use features::{eye_centres, Field, Frame, CANVAS, EYES, PER_POINT, SMOOTH_SIGMA};
 use image::RgbImage;
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
@@ -128,12 +128,12 @@ impl Regressor {
         Some(self.mean.iter().map(|&p| back.apply(p)).collect())
     }
 
-    /// The shape moved from `shape` through every stage on `gray` (photo pixels); points
+    /// The shape moved from `shape` through every stage on `field` (photo pixels); points
     /// with a `fixed` position are put back there after each stage. `None` when the eye
     /// corners collapse onto one point.
     pub fn run(
         &self,
-        gray: &Plane,
+        field: &Field,
         mut shape: Shape,
         fixed: &[Option<(f64, f64)>],
     ) -> Option<Shape> {
@@ -141,7 +141,7 @@ impl Regressor {
             let (r, l) = eye_centres(&shape);
             let frame = Frame::from_eyes(r, l)?;
             let canonical: Vec<_> = shape.iter().map(|&p| frame.apply(p)).collect();
-            let steps = step(map, &describe(gray, &frame, &canonical));
+            let steps = step(map, &describe(field, &frame, &canonical));
             let back = frame.inverse();
             for (i, p) in shape.iter_mut().enumerate() {
                 let (dx, dy) = (f64::from(steps[2 * i]), f64::from(steps[2 * i + 1]));
@@ -153,12 +153,12 @@ impl Regressor {
     }
 }
 
-/// Every point's descriptor on the canonical view of `gray`, and a constant 1.
-pub fn describe(gray: &Plane, frame: &Frame, canonical: &[(f64, f64)]) -> Vec<f32> {
-    let g = Gradients::of(gray, frame);
+/// Every point's descriptor in the canonical view of `field` through `frame`, and a
+/// constant 1.
+pub fn describe(field: &Field, frame: &Frame, canonical: &[(f64, f64)]) -> Vec<f32> {
     let mut phi = Vec::with_capacity(canonical.len() * PER_POINT + 1);
     for &p in canonical {
-        g.describe(p, &mut phi);
+        field.describe(frame, p, &mut phi);
     }
     phi.push(1.0);
     phi
@@ -176,43 +176,53 @@ fn step(map: &[f32], phi: &[f32]) -> Vec<f32> {
     out
 }
 
-/// The photo's luma at a size where the eyes are at most [`MAX_EYE_PIXELS`] apart, and
-/// the factor from its pixels to the photo's.
-pub fn working_luma(img: &RgbImage, eye_distance: f64) -> (Plane, f64) {
+/// The gradient field of the photo at a size where the eyes are at most
+/// [`MAX_EYE_PIXELS`] apart, smoothed by about one canonical pixel, and the factor from its
+/// pixels to the photo's.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
+pub fn working_field(img: &RgbImage, eye_distance: f64) -> Result<(Field, f64)> {
     let f = (eye_distance / MAX_EYE_PIXELS).max(1.0);
-    if f <= 1.0 {
-        return (Plane::luma(img), 1.0);
-    }
-    let w = ((f64::from(img.width()) / f).round() as u32).max(1);
-    let h = ((f64::from(img.height()) / f).round() as u32).max(1);
-    let small = plane::shrink(img, w, h);
-    (Plane::luma(&small), f64::from(img.width()) / f64::from(w))
+    let (gray, f) = if f <= 1.0 {
+        (Plane::luma(img), 1.0)
+    } else {
+        let w = ((f64::from(img.width()) / f).round() as u32).max(1);
+        let h = ((f64::from(img.height()) / f).round() as u32).max(1);
+        let small = plane::shrink(img, w, h);
+        (Plane::luma(&small), f64::from(img.width()) / f64::from(w))
+    };
+    let canonical_px = (eye_distance / f) / (EYES[1].0 - EYES[0].0);
+    Ok((Field::of(&gray, SMOOTH_SIGMA * canonical_px)?, f))
 }
 
 /// The points of a front reading the regressor knows, re-placed by it on `img` (the
 /// photo the reading's positions refer to), starting from the reading's eye corners;
 /// `manual` points stay. Leaves the reading alone when it lacks an eye corner.
+///
+/// # Errors
+/// [`Plane::blurred`]'s.
 pub fn refine(
     img: &RgbImage,
     reading: &mut ViewDetection,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
     model: &Regressor,
-) {
+) -> Result<()> {
     let seen = |id| reading.position(id).map(features::tuple);
     let Some(corners) = POINTS[..4]
         .iter()
         .map(|&id| seen(id))
         .collect::<Option<Vec<_>>>()
     else {
-        return;
+        return Ok(());
     };
     let (r, l) = eye_centres(&corners);
     let eye_distance = (l.0 - r.0).hypot(l.1 - r.1);
-    let (gray, f) = working_luma(img, eye_distance);
+    let (field, f) = working_field(img, eye_distance)?;
     let to_work = |p: (f64, f64)| (p.0 / f, p.1 / f);
     let corners: Vec<_> = corners.into_iter().map(to_work).collect();
     let Some(start) = model.start(&corners) else {
-        return;
+        return Ok(());
     };
     // The operator's points, and those a cue the regressor does not know measured.
     let held = |id: &LandmarkId| {
@@ -228,8 +238,8 @@ pub fn refine(
         .iter()
         .map(|id| held(id).map(|p| to_work(features::tuple(p))))
         .collect();
-    let Some((shape, spread)) = settle(model, &gray, &start, &fixed) else {
-        return;
+    let Some((shape, spread)) = settle(model, &field, &start, &fixed) else {
+        return Ok(());
     };
     for ((id, p), spread) in POINTS.iter().zip(shape).zip(spread) {
         if fixed_at(&fixed, id) || !(p.0.is_finite() && p.1.is_finite()) {
@@ -244,6 +254,7 @@ pub fn refine(
             },
         );
     }
+    Ok(())
 }
 
 /// Whether `id` is held fixed.
@@ -258,7 +269,7 @@ fn fixed_at(fixed: &[Option<(f64, f64)>], id: &LandmarkId) -> bool {
 /// spread (root mean square distance of the ends from their mean) in eye-corner distances.
 fn settle(
     model: &Regressor,
-    gray: &Plane,
+    field: &Field,
     start: &[(f64, f64)],
     fixed: &[Option<(f64, f64)>],
 ) -> Option<(Shape, Vec<f64>)> {
@@ -279,7 +290,7 @@ fn settle(
                 ))
             })
             .collect();
-        ends.push(model.run(gray, moved, fixed)?);
+        ends.push(model.run(field, moved, fixed)?);
     }
     let m = ends.len() as f64;
     let mean: Vec<(f64, f64)> = (0..start.len())
@@ -339,7 +350,7 @@ mod tests {
                 confidence: 1.0,
             },
         );
-        refine(&img, &mut d, &manual, Regressor::bundled().unwrap());
+        refine(&img, &mut d, &manual, Regressor::bundled().unwrap()).unwrap();
         assert_eq!(d.position(menton), Some(placed));
     }
 
@@ -353,7 +364,8 @@ mod tests {
             &mut d,
             &BTreeMap::new(),
             Regressor::bundled().unwrap(),
-        );
+        )
+        .unwrap();
         assert_eq!(d, before);
     }
 
@@ -368,7 +380,8 @@ mod tests {
             &mut r,
             &BTreeMap::new(),
             Regressor::bundled().unwrap(),
-        );
+        )
+        .unwrap();
         let iod = d
             .position(POINTS[0])
             .unwrap()
@@ -387,7 +400,7 @@ mod tests {
             mean: Regressor::bundled().unwrap().mean.clone(),
             stages: vec![vec![0.0; stage_len()]],
         };
-        let gray = Plane::filled(300, 300, 100.0);
+        let field = Field::of(&Plane::filled(300, 300, 100.0), 1.0).unwrap();
         let start = model.start(&[
             (100.0, 120.0),
             (130.0, 121.0),
@@ -397,7 +410,7 @@ mod tests {
         let start = start.unwrap();
         let mut fixed = vec![None; POINTS.len()];
         fixed[14] = Some((150.0, 260.0));
-        let (mean, spread) = settle(&model, &gray, &start, &fixed).unwrap();
+        let (mean, spread) = settle(&model, &field, &start, &fixed).unwrap();
         assert_eq!(mean[14], (150.0, 260.0));
         assert_eq!(spread[14], 0.0);
         assert!(spread[5] > 0.01, "{}", spread[5]);

@@ -5,19 +5,19 @@
 //! before the next stage is learnt. Ridge (not plain least squares) because the
 //! descriptors outnumber the photos.
 
-use super::features::{eye_centres, Frame};
+use super::features::{eye_centres, Field, Frame};
 use super::{describe, Regressor, POINTS};
-use crate::detect::plane::Plane;
+
 use crate::error::{Error, Result};
 use crate::synth::rng::Rng;
 use nalgebra::DMatrix;
 
-/// One photo to learn from: its luma (as [`super::working_luma`] makes it), the reference
-/// points in [`POINTS`] order and the detected eye corners (first four of [`POINTS`]), all
-/// in that plane's pixels.
+/// One photo to learn from: its gradient field (as [`super::working_field`] makes it), the
+/// reference points in [`POINTS`] order and the detected eye corners (first four of
+/// [`POINTS`]), all in that field's pixels.
 pub struct TrainingPhoto {
-    /// The photo's luma.
-    pub gray: Plane,
+    /// The photo's gradients.
+    pub field: Field,
     /// Where the points are.
     pub reference: Vec<(f64, f64)>,
     /// Where the detector put the eye corners.
@@ -27,13 +27,7 @@ pub struct TrainingPhoto {
 impl TrainingPhoto {
     /// The photo mirrored left to right, its points renamed to the other side.
     pub fn mirrored(&self) -> TrainingPhoto {
-        let w = self.gray.width;
-        let mut gray = Plane::filled(w, self.gray.height, 0.0);
-        for y in 0..self.gray.height {
-            for x in 0..w {
-                gray.set(w - 1 - x, y, self.gray.at(x as i64, y as i64));
-            }
-        }
+        let w = self.field.width();
         let flip = |p: &(f64, f64)| (w as f64 - p.0, p.1);
         let swapped = |pts: &[(f64, f64)], ids: &[crate::landmarks::scheme::LandmarkId]| {
             ids.iter()
@@ -44,7 +38,7 @@ impl TrainingPhoto {
                 .collect::<Vec<_>>()
         };
         TrainingPhoto {
-            gray,
+            field: self.field.mirrored(),
             reference: swapped(&self.reference, &POINTS),
             corners: swapped(&self.corners, &POINTS[..4]),
         }
@@ -116,7 +110,7 @@ pub fn train(photos: &[TrainingPhoto], cfg: &TrainConfig) -> Result<Regressor> {
         };
         for s in &mut samples {
             let fixed = vec![None; POINTS.len()];
-            if let Some(moved) = one.run(&photos[s.photo].gray, s.shape.clone(), &fixed) {
+            if let Some(moved) = one.run(&photos[s.photo].field, s.shape.clone(), &fixed) {
                 s.shape = moved;
             }
         }
@@ -205,7 +199,7 @@ fn learn_stage(photos: &[TrainingPhoto], samples: &[Sample], ridge: f64) -> Resu
             let (r, l) = eye_centres(&s.shape);
             let f = Frame::from_eyes(r, l)?;
             let canonical: Vec<_> = s.shape.iter().map(|&q| f.apply(q)).collect();
-            let phi = describe(&p.gray, &f, &canonical);
+            let phi = describe(&p.field, &f, &canonical);
             let target = canonical
                 .iter()
                 .zip(&p.reference)
@@ -235,6 +229,7 @@ fn learn_stage(photos: &[TrainingPhoto], samples: &[Sample], ridge: f64) -> Resu
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::detect::plane::Plane;
 
     /// A photo of dark dots on grey at `points`, with the eye corners detected `off` px off.
     fn dots(points: &[(f64, f64)], off: f64) -> TrainingPhoto {
@@ -247,7 +242,7 @@ mod tests {
             }
         }
         TrainingPhoto {
-            gray,
+            field: Field::of(&gray, 1.0).unwrap(),
             reference: points.to_vec(),
             corners: points[..4].iter().map(|p| (p.0 + off, p.1)).collect(),
         }
@@ -280,7 +275,7 @@ mod tests {
                 .sum::<f64>()
         };
         let end = model
-            .run(&test.gray, start.clone(), &vec![None; POINTS.len()])
+            .run(&test.field, start.clone(), &vec![None; POINTS.len()])
             .unwrap();
         assert!(
             err(&end) < 0.7 * err(&start),
