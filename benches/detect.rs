@@ -1,8 +1,10 @@
 //! Detection speed: one 1-megapixel view (the bundled sample's photos scaled to
-//! 900 x 1120), front and side separately. Detection is single-threaded and OpenCV's own
+//! 900 x 1120, and a real front photo of `tests/data/realdev` scaled to the same size),
+//! front and side separately, and the front regressor alone. Detection is single-threaded and OpenCV's own
 //! worker threads are switched off here, so this is one core's time.
 
 use criterion::{criterion_group, criterion_main, Criterion};
+use facefit::detect::front::regress;
 use facefit::detect::{detect_front_photo, detect_side_photo, template, DetectConfig, Finding};
 use facefit::geometry::Side;
 use facefit::landmarks::scheme::{LandmarkId, Lateral};
@@ -66,6 +68,31 @@ fn bench(c: &mut Criterion) {
     let reach = template::TemplateConfig::default().reach;
     c.bench_function("template peak, one point", |b| {
         b.iter(|| template::peak(&front, t, Side::Right, r, frame, reach))
+    });
+    // A real photo: real skin and light take paths renders do not.
+    let real_path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/realdev/images/S001-01-t10_01.jpg");
+    let real = image::imageops::resize(
+        &facefit::photo::load_photo(&real_path).expect("the real test photo"),
+        MEGAPIXEL_VIEW.0,
+        MEGAPIXEL_VIEW.1,
+        image::imageops::FilterType::Triangle,
+    );
+    c.bench_function("detect real front 1 MP", |b| {
+        b.iter(|| detect_front_photo(&real, &real_path, &none, &generic, &cfg))
+    });
+    // The regressor alone, on the real photo's reading without it.
+    let mut unrefined = cfg.clone();
+    unrefined.front.regression = regress::Regression::Off;
+    let reading = detect_front_photo(&real, &real_path, &none, &generic, &unrefined)
+        .expect("the real front is detected");
+    let model = regress::Regressor::bundled().expect("the bundled regressor loads");
+    c.bench_function("front regressor, one real 1 MP reading", |b| {
+        b.iter(|| {
+            let mut d = reading.clone();
+            regress::refine(&real, &mut d, &none, model).expect("refined");
+            d
+        })
     });
     c.bench_function("detect side 1 MP", |b| {
         b.iter(|| detect_side_photo(&side, Path::new("side.png"), &none, &generic, &cfg))

@@ -339,3 +339,25 @@ fn a_bad_reference_file_is_one_line_naming_it_and_the_problem() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// Real fronts read within this NME of their reference: about twice what the detector
+/// scores on these two photos, and below the 0.068 and 0.076 of the local detectors alone.
+const HELD_OUT_FRONT_NME: f64 = 0.04;
+
+#[test]
+fn fronts_of_a_person_the_regressor_never_learnt_from_are_read_within_four_percent() {
+    // S001's number is odd: the front regressor was learnt from the even-numbered people.
+    let dir = tempfile::tempdir().unwrap();
+    let set = copy_set(dir.path());
+    let out = eval(dir.path(), "set/reference.json", "out");
+    assert!(out.status.success(), "{}", stderr(&out));
+    let reference = load(&set.join("reference.json"));
+    for image in reference["images"].as_array().unwrap() {
+        let file = image["file"].as_str().unwrap();
+        if image["view"] != "front" {
+            continue;
+        }
+        let nme = independent_nme(image, &reading(&dir.path().join("out"), file));
+        assert!(nme < HELD_OUT_FRONT_NME, "{file}: NME {nme:.4}");
+    }
+}
