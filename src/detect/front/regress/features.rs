@@ -1,7 +1,8 @@
-//! What the cascaded regression sees: the photo warped into a canonical frame fixed by the
-//! two eye centres, and around each current point a histogram of gradient orientations
-//! (4 x 4 cells of 8 signed directions, weighted by magnitude, normalised and clipped as in
-//! HOG/SIFT). Orientation histograms keep where the edges run and drop the skin's tone and
+//! What the cascaded regression sees: the photo's smoothed gradients seen through a
+//! canonical frame fixed by the two eye centres (sampled there and turned with the frame,
+//! so the photo is differentiated once), and around each current point a histogram of
+//! their orientations (4 x 4 cells of 8 signed directions, weighted by magnitude,
+//! normalised and clipped as in HOG/SIFT). Orientation histograms keep where the edges run and drop the skin's tone and
 //! the light's level, so one linear map serves dark and light faces under any exposure.
 
 use crate::detect::plane::Plane;

@@ -1,5 +1,5 @@
 //! The front's eye, nose and mouth points placed jointly by cascaded regression (the
-//! supervised descent method of Xiong and De la Torre, 2013), learnt from real photos.
+//! supervised descent method of Xiong and De la Torre), learnt from real photos.
 //!
 //! The local detectors measure each feature alone near where the generic face's proportions
 //! put it; on real photos a nose tip, a moustache or a lower lip's shadow then takes a
