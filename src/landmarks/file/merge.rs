@@ -4,7 +4,8 @@
 use super::photo::short_hash;
 use super::LandmarkFile;
 use crate::error::{Error, Result};
-use crate::geometry::View;
+use crate::geometry::{Facing, Side, View};
+use crate::landmarks::scheme::LandmarkId;
 use std::path::PathBuf;
 
 impl LandmarkFile {
@@ -12,7 +13,10 @@ impl LandmarkFile {
     /// observation here that is `manual` or `truth` is kept exactly; an `auto` or `inferred`
     /// one is replaced by the proposal's when it has one; one the proposal lacks is kept;
     /// one only the proposal has is added. Views and the subject are taken from this file,
-    /// views only the proposal declares are added, and a missing hash is filled in.
+    /// views only the proposal declares are added, and a missing hash is filled in. The side
+    /// view's facing is the proposal's (the detector chose it with the operator's points as
+    /// constraints); when it turns, the estimates of the side the photo no longer shows are
+    /// dropped, since they name the wrong side.
     ///
     /// # Errors
     /// [`Error::Image`] naming the photo when a view is declared in both with different
@@ -50,9 +54,14 @@ impl LandmarkFile {
                         (None, Some(b)) => m.sha256 = Some(b.clone()),
                         _ => {}
                     }
+                    if view == View::Side && t.facing.is_some() && t.facing != m.facing {
+                        m.facing = t.facing;
+                        m.facing_confidence = t.facing_confidence;
+                    }
                 }
             }
         }
+        drop_far_side_estimates(&mut merged);
         for (id, theirs) in &proposed.points {
             let mine = merged.points.entry(*id).or_default();
             for view in View::ALL {
@@ -70,4 +79,25 @@ impl LandmarkFile {
         }
         Ok(merged)
     }
+}
+
+/// Removes the side view's replaceable observations of points its facing does not show.
+fn drop_far_side_estimates(file: &mut LandmarkFile) {
+    let Some(facing) = file.views.side.as_ref().and_then(|s| s.facing) else {
+        return;
+    };
+    let near = match facing {
+        Facing::Left => Side::Left,
+        Facing::Right => Side::Right,
+    };
+    for (id, obs) in &mut file.points {
+        let far = matches!(id, LandmarkId::Lateral(side, _) if *side != near);
+        let replaceable = obs
+            .get(View::Side)
+            .is_some_and(|o| o.source().is_replaceable());
+        if far && replaceable {
+            obs.set(View::Side, None);
+        }
+    }
+    file.points.retain(|_, o| !o.is_empty());
 }

@@ -648,3 +648,69 @@ fn a_side_views_facing_confidence_loads_and_saves_back_and_one_off_the_unit_inte
         &["facing_confidence is 1.5, expected a number in [0, 1]"],
     );
 }
+
+#[test]
+fn a_side_point_on_the_far_side_of_the_head_is_refused() {
+    // The example's side view faces left (it shows the left side): a right alare seen
+    // there contradicts it, and a fit of both tears the face.
+    let mut f = parse(SPEC_EXAMPLE).unwrap();
+    let alare = LandmarkId::Lateral(Side::Right, Lateral::Alare);
+    f.set(
+        alare,
+        View::Side,
+        Observation::auto(PixelPoint::new(200.0, 600.0), 0.5),
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let err = f.save(&dir.path().join("l.json")).unwrap_err().to_string();
+    assert_contains(
+        &err,
+        &[
+            "right.alare",
+            "views.side.facing is 'left'",
+            "shows the left side",
+        ],
+    );
+    // Hidden there, it is fine.
+    f.set(alare, View::Side, Observation::hidden(Source::Auto));
+    f.save(&dir.path().join("l.json")).unwrap();
+}
+
+#[test]
+fn a_redetection_that_turns_the_side_writes_its_facing_and_drops_the_old_sides_estimates() {
+    // The detector first read the profile facing right; the operator placed the nose tip
+    // and re-ran it, and it now reads the photo facing left.
+    let mut existing = parse(SPEC_EXAMPLE).unwrap();
+    let side = |f: &mut LandmarkFile, facing| {
+        if let Some(s) = f.views.side.as_mut() {
+            s.facing = Some(facing);
+        }
+    };
+    side(&mut existing, Facing::Right);
+    existing
+        .points
+        .retain(|id, _| matches!(id, LandmarkId::Midline(_)));
+    let right_alare = LandmarkId::Lateral(Side::Right, Lateral::Alare);
+    let left_alare = LandmarkId::Lateral(Side::Left, Lateral::Alare);
+    let at = PixelPoint::new(250.0, 650.0);
+    existing.set(right_alare, View::Side, Observation::auto(at, 0.6));
+    existing.set(right_alare, View::Front, Observation::auto(at, 0.6));
+    let mut proposed = existing.clone();
+    proposed.points.clear();
+    side(&mut proposed, Facing::Left);
+    proposed.set(left_alare, View::Side, Observation::auto(at, 0.7));
+    let merged = existing.merge(&proposed).unwrap();
+    assert_eq!(merged.facing(), Facing::Left);
+    assert_eq!(merged.observation(right_alare, View::Side), None);
+    assert!(
+        merged.observation(right_alare, View::Front).is_some(),
+        "the front keeps it"
+    );
+    assert_eq!(merged.seen(left_alare, View::Side), Some(at));
+    assert_eq!(
+        merged.observation(PRONASALE, View::Side),
+        existing.observation(PRONASALE, View::Side),
+        "the operator's point"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    merged.save(&dir.path().join("l.json")).unwrap();
+}

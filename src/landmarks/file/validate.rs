@@ -3,7 +3,7 @@
 //! image, confidences in [0, 1] on auto points only, no NaN or infinity.
 
 use super::{Observation, PointObservations, Source, Views};
-use crate::geometry::View;
+use crate::geometry::{Facing, Side, View};
 use crate::landmarks::lenient::NonFinite;
 use crate::landmarks::scheme::LandmarkId;
 use std::collections::BTreeMap;
@@ -57,6 +57,7 @@ pub(super) fn validate(
             match o {
                 Observation::Hidden { .. } => {}
                 Observation::Seen(s) => {
+                    far_side(view, info.facing, *id)?;
                     let p = s.position;
                     for (axis, value, limit) in [("x", p.x, info.width), ("y", p.y, info.height)] {
                         if let Some(nf) = non_finite(value) {
@@ -88,6 +89,28 @@ pub(super) fn validate(
         }
     }
     Ok(())
+}
+
+/// Refuses a point seen in a side view on the head's far side: its facing says the photo
+/// shows the other side, so either the facing or the point's name is wrong, and a fit of
+/// both tears the face.
+fn far_side(view: View, facing: Option<Facing>, id: LandmarkId) -> std::result::Result<(), String> {
+    let (View::Side, Some(facing), LandmarkId::Lateral(side, _)) = (view, facing, id) else {
+        return Ok(());
+    };
+    let near = match facing {
+        Facing::Left => Side::Left,
+        Facing::Right => Side::Right,
+    };
+    if side == near {
+        return Ok(());
+    }
+    Err(format!(
+        "point '{id}' side: seen on the subject's {} side, but views.side.facing is '{}', which shows the {} side; set the facing the nose points, or mark the point hidden",
+        side.name(),
+        near.name(),
+        near.name()
+    ))
 }
 
 fn non_finite(v: f64) -> Option<NonFinite> {
