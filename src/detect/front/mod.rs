@@ -4,7 +4,9 @@
 //! most distinctive feature of a frontal face; everything else is measured along short rays
 //! (`scan`) so one detector's failure cannot drag the others far. Points that a frontal photo
 //! shows too weakly to measure (glabella, nasion, pogonion, the nose tip) are placed by the
-//! prior re-fitted through all measured points, with a low confidence.
+//! prior re-fitted through all measured points, with a low confidence. The whole photo's
+//! reading then has its canthi, nose, mouth and menton placed again, jointly, by the
+//! regressor learnt from real photos ([`regress`]).
 
 pub mod brows;
 pub mod config;
