@@ -561,6 +561,40 @@ fn worst_section(r: &EvalReport, sheet: bool) -> String {
     s
 }
 
+/// The detection plots both reports show.
+struct DetectionFigures {
+    ced: String,
+    points: String,
+    conf: String,
+}
+
+/// The CED, per-point and confidence plots of `detection`; `unit` names what is counted
+/// and what a refusal refuses ("subject-views" and "views", or "photos" twice).
+fn detection_figures(
+    detection: &BTreeMap<View, ViewSummary>,
+    threshold: f64,
+    (unit, refused): (&str, &str),
+) -> DetectionFigures {
+    let ced = figure(
+        &format!("Fraction of {unit} with NME at or below x (refused {refused} never reach 1)"),
+        &ced_svg(detection, threshold, unit),
+    );
+    let points = detection
+        .iter()
+        .map(|(v, d)| {
+            figure(
+                &format!("{v}: mean NME per point over {} {unit}", d.count),
+                &points_svg(*v, d, threshold),
+            )
+        })
+        .collect();
+    let conf = figure(
+        "Mean error of placed points by the detector's confidence (numbers: points per band)",
+        &confidence_svg(detection),
+    );
+    DetectionFigures { ced, points, conf }
+}
+
 /// The HTML report of `r`; `sheet` says whether `worst.png` was written beside it.
 pub fn html(r: &EvalReport, sheet: bool) -> String {
     let mut cards = String::new();
@@ -581,23 +615,10 @@ pub fn html(r: &EvalReport, sheet: bool) -> String {
                 .map_or_else(|| "–".into(), |s| format!("{:.2} mm", s.rmse_mm)),
         ));
     }
-    let ced = figure(
-        "Fraction of subject-views with NME at or below x (refused views never reach 1)",
-        &ced_svg(&r.detection, r.failure_threshold, "subject-views"),
-    );
-    let points: String = r
-        .detection
-        .iter()
-        .map(|(v, d)| {
-            figure(
-                &format!("{v}: mean NME per point over {} subject-views", d.count),
-                &points_svg(*v, d, r.failure_threshold),
-            )
-        })
-        .collect();
-    let conf = figure(
-        "Mean error of placed points by the detector's confidence (numbers: points per band)",
-        &confidence_svg(&r.detection),
+    let DetectionFigures { ced, points, conf } = detection_figures(
+        &r.detection,
+        r.failure_threshold,
+        ("subject-views", "views"),
     );
     let fit = figure(
         "Facemask vertex RMSE per region, pooled over subjects",
@@ -734,24 +755,8 @@ pub fn reference_html(r: &ReferenceReport, sheet: bool) -> String {
             ));
         }
     }
-    let ced = figure(
-        "Fraction of photos with NME at or below x (refused photos never reach 1)",
-        &ced_svg(&r.detection, r.failure_threshold, "photos"),
-    );
-    let points: String = r
-        .detection
-        .iter()
-        .map(|(v, d)| {
-            figure(
-                &format!("{v}: mean NME per point over {} photos", d.count),
-                &points_svg(*v, d, r.failure_threshold),
-            )
-        })
-        .collect();
-    let conf = figure(
-        "Mean error of placed points by the detector's confidence (numbers: points per band)",
-        &confidence_svg(&r.detection),
-    );
+    let DetectionFigures { ced, points, conf } =
+        detection_figures(&r.detection, r.failure_threshold, ("photos", "photos"));
     let conventions: String = r
         .conventions
         .iter()

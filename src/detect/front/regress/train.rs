@@ -211,7 +211,12 @@ fn learn_stage(photos: &[TrainingPhoto], samples: &[Sample], ridge: f64) -> Resu
             Some((phi, target))
         })
         .collect();
-    let (n, dim, out) = (rows.len(), rows[0].0.len(), rows[0].1.len());
+    let Some((first_phi, first_target)) = rows.first() else {
+        return Err(Error::Setting(
+            "no training sample has a usable eye-corner frame".into(),
+        ));
+    };
+    let (n, dim, out) = (rows.len(), first_phi.len(), first_target.len());
     let x = DMatrix::from_fn(n, dim, |i, j| f64::from(rows[i].0[j]));
     let y = DMatrix::from_fn(n, out, |i, j| rows[i].1[j]);
     let xt = x.transpose();
