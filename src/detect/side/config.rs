@@ -127,6 +127,12 @@ pub struct ProfileConfig {
     /// The threshold floor of the retry (see [`Self::min_contrast`]): three, a level or two
     /// per channel, just above 8-bit quantisation.
     pub retry_contrast: f64,
+    /// Weighed score above which a reading of the backdrop ahead of one facing that stays
+    /// below [`Self::retry_below`] is still taken when no segmentation gave a better one,
+    /// with a warning: a tenth, above the near-zero scores of chains read along a wall's
+    /// texture or a shoulder, below a tightly framed head's weak but right readings (its
+    /// whole border is mostly head, so the whole-border segmentation finds nothing).
+    pub last_resort_above: f64,
     /// Share of the border that the backdrop learnt ahead of a facing does not explain
     /// above which the photo is also read with that backdrop
     /// ([`Ahead`](super::BackdropBorder::Ahead)), however well the whole border's reading
@@ -189,6 +195,7 @@ impl Default for ProfileConfig {
             span_margin: 0.1,
             retry_below: 0.35,
             retry_contrast: 3.0,
+            last_resort_above: 0.1,
             head_on_border: 0.1,
             border_margin: 3.0,
             retry_margin: 2.0,

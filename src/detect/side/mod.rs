@@ -75,6 +75,7 @@ pub fn detect_side(
         outline,
         hyps,
         other_facing,
+        strength,
     }) = best_readings(img, &evidence, manual, generic, cfg)?
     else {
         return Err(no_face());
@@ -97,6 +98,14 @@ pub fn detect_side(
                 Facing::Left => "left",
                 Facing::Right => "right",
             }
+        ));
+    }
+    if strength == Strength::LastResort {
+        warnings.push(format!(
+            "{}: the head fills the frame and no reading keeps a face's proportions well \
+             (score {:.2}); took the best weak one, check every side point",
+            photo.display(),
+            best.weighed()
         ));
     }
     let rival = share.min(row_share(&best, &rest, down));
@@ -122,6 +131,15 @@ struct Chosen {
     outline: Outline,
     hyps: Vec<Hypothesis>,
     other_facing: f64,
+    strength: Strength,
+}
+
+/// Whether the winning reading met the bar readings are kept by, or is the weak last
+/// resort taken because no segmentation gave a better one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Strength {
+    Kept,
+    LastResort,
 }
 
 /// The outline and readings of the best segmentation, best reading first: the whole
@@ -180,6 +198,7 @@ fn best_readings(
     // found no face that way: the whole border's backdrop may have merged its front with
     // the backdrop's texture.
     let weak = best_score(&reading) < cfg.retry_below;
+    let mut last_resort = None;
     let cascade_facing = evidence.boxes.best_facing();
     for facing in [Facing::Left, Facing::Right] {
         let unread = cascade_facing == Some(facing) && per_facing[facing_index(facing)] <= 0.0;
@@ -197,10 +216,21 @@ fn best_readings(
         let score = best_score(&again);
         if score >= cfg.retry_below {
             note(&mut per_facing, &again);
+            if score > best_score(&reading) {
+                reading = again;
+            }
+        } else if score >= cfg.last_resort_above && score > best_score(&last_resort) {
+            last_resort = again;
         }
-        if score >= cfg.retry_below && score > best_score(&reading) {
-            reading = again;
-        }
+    }
+    // No segmentation gave a reading that keeps a face's proportions (a head filling the
+    // frame leaves the whole border's backdrop no room): the best weak reading ahead of a
+    // facing is taken rather than none, its low score carried into every confidence.
+    let mut strength = Strength::Kept;
+    if best_score(&reading) <= 0.0 && best_score(&last_resort) > 0.0 {
+        note(&mut per_facing, &last_resort);
+        reading = last_resort;
+        strength = Strength::LastResort;
     }
     let Some((outline, hyps)) = reading else {
         return Ok(None);
@@ -210,6 +240,7 @@ fn best_readings(
         outline,
         hyps,
         other_facing: per_facing[1 - winner],
+        strength,
     }))
 }
 

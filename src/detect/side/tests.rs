@@ -789,3 +789,58 @@ fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
         "{position:?} vs ({tx}, {ty})"
     );
 }
+
+#[test]
+fn a_head_filling_the_frame_is_read_weakly_instead_of_refused() {
+    // The real profile cropped to the face (half its height above the reference points, a
+    // third below, the nose a few pixels from the photo's edge): the whole border is mostly head, so no
+    // whole-border segmentation finds one, and only the weak reading ahead is left.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/realdev");
+    let path = dir.join("S001-08-t10_02-side.jpg");
+    let full = crate::photo::load_photo(&path).unwrap();
+    let reference: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("side-reference.json")).unwrap())
+            .unwrap();
+    let points = reference["images"][0]["points"].as_object().unwrap();
+    let at = |axis: usize| points.values().map(move |p| p[axis].as_f64().unwrap());
+    let (x0, y0) = (
+        at(0).fold(f64::MAX, f64::min),
+        at(1).fold(f64::MAX, f64::min),
+    );
+    let y1 = at(1).fold(f64::MIN, f64::max);
+    let span = y1 - y0;
+    let (left, top) = ((x0 - 0.15 * span).max(0.0), (y0 - 0.5 * span).max(0.0));
+    let w = (x0 + 0.9 * span - left) as u32;
+    let h = (y1 + 0.3 * span - top) as u32;
+    let (left, top) = (left as u32, top as u32);
+    let img = image::imageops::crop_imm(&full, left, top, w, h).to_image();
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let d = detect_side(
+        &img,
+        Path::new("tight.png"),
+        &BTreeMap::new(),
+        &generic,
+        &ProfileConfig::default(),
+    )
+    .unwrap();
+    assert_eq!(d.facing, Some(Facing::Left));
+    assert!(
+        d.warnings.iter().any(|w| w.contains("fills the frame")),
+        "{:?}",
+        d.warnings
+    );
+    let tip = &points["pronasale"];
+    let (tx, ty) = (
+        tip[0].as_f64().unwrap() - f64::from(left),
+        tip[1].as_f64().unwrap() - f64::from(top),
+    );
+    let Some(Finding::Seen { position, .. }) =
+        d.points.get(&LandmarkId::Midline(Midline::Pronasale))
+    else {
+        panic!("no pronasale");
+    };
+    assert!(
+        (position.x - tx).hypot(position.y - ty) < 6.0,
+        "{position:?} vs ({tx}, {ty})"
+    );
+}
