@@ -7,7 +7,8 @@
 //!   the boxes of its facing around its nose tip, relative to the best-supported box's;
 //! - skin against hair along the reading's own front outline from brow to chin: a face's
 //!   front is skin, brighter and smoother than hair, whose strands and their shadows make
-//!   it darker and textured ([`skin_smoothness`]).
+//!   it darker and textured ([`skin_smoothness`]). Skin weighs one facing against the
+//!   other, not one facing's readings against each other: the nose row stays the shape's.
 //!
 //! Where neither tells the readings apart (no box either way, both fronts alike) every
 //! reading keeps its shape score and the decision is the silhouette's, as before. The
@@ -329,8 +330,8 @@ pub(super) fn skin_smoothness(
     (n > 0.0).then(|| (sum / n) / (step / n + cfg.step_floor))
 }
 
-/// A reading's weight for the skin evidence: its band's smoothness `own` over the most
-/// face-like band `best` of the competing readings, to the power
+/// A reading's weight for the skin evidence: the smoothness `own` of its facing's most
+/// face-like band over the most face-like band `best` of either facing, to the power
 /// [`FacingConfig::skin_weight`]; 1 without a band.
 pub(super) fn skin_weight(own: Option<f64>, best: f64, cfg: &FacingConfig) -> f64 {
     match own {

@@ -384,8 +384,19 @@ fn weigh_by_evidence(
             )
         })
         .collect();
-    let best_skin = skin.iter().flatten().copied().fold(0.0, f64::max);
-    for (h, s) in hyps.iter_mut().zip(&skin) {
+    // Skin tells the facings apart, not one facing's nose rows: each reading takes its
+    // facing's most face-like band, so readings of one facing keep their shape order.
+    let facing_skin = |f: Facing| {
+        hyps.iter()
+            .zip(&skin)
+            .filter(|(h, _)| h.facing == f)
+            .filter_map(|(_, s)| *s)
+            .reduce(f64::max)
+    };
+    let per_facing = [facing_skin(Facing::Left), facing_skin(Facing::Right)];
+    let best_skin = per_facing.iter().flatten().copied().fold(0.0, f64::max);
+    for h in hyps.iter_mut() {
+        let s = &per_facing[usize::from(h.facing == Facing::Right)];
         let cascade = h
             .points
             .get(&mid(Midline::Pronasale))

@@ -11,7 +11,7 @@ use super::silhouette::{edge_at, silhouette, Foreground};
 use super::{detect_side, FacingConfig, ProfileConfig};
 use crate::detect::plane::Plane;
 use crate::detect::prior::ShapePrior;
-use crate::detect::Finding;
+use crate::detect::{Finding, ViewDetection};
 use crate::geometry::{Facing, PixelPoint, View};
 use crate::landmarks::scheme::{LandmarkId, Midline};
 use image::RgbImage;
@@ -790,14 +790,13 @@ fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
     );
 }
 
-#[test]
-fn a_head_filling_the_frame_is_read_weakly_instead_of_refused() {
-    // The real profile cropped to the face (half its height above the reference points, a
-    // third below, the nose a few pixels from the photo's edge): the whole border is mostly head, so no
-    // whole-border segmentation finds one, and only the weak reading ahead is left.
+/// The bundled real profile cropped to the face (half its height above the reference
+/// points, a third below, the nose a few pixels from the photo's edge), and its reference
+/// nose tip in the crop's pixels. The whole border is mostly head, so no whole-border
+/// segmentation finds one; only the backdrop ahead of the face is left to read.
+fn tight_real_profile() -> (RgbImage, PixelPoint) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/realdev");
-    let path = dir.join("S001-08-t10_02-side.jpg");
-    let full = crate::photo::load_photo(&path).unwrap();
+    let full = crate::photo::load_photo(&dir.join("S001-08-t10_02-side.jpg")).unwrap();
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("side-reference.json")).unwrap())
             .unwrap();
@@ -812,35 +811,82 @@ fn a_head_filling_the_frame_is_read_weakly_instead_of_refused() {
     let (left, top) = ((x0 - 0.15 * span).max(0.0), (y0 - 0.5 * span).max(0.0));
     let w = (x0 + 0.9 * span - left) as u32;
     let h = (y1 + 0.3 * span - top) as u32;
-    let (left, top) = (left as u32, top as u32);
-    let img = image::imageops::crop_imm(&full, left, top, w, h).to_image();
-    let generic = crate::model::generic::bundled_generic().unwrap();
-    let d = detect_side(
-        &img,
-        Path::new("tight.png"),
-        &BTreeMap::new(),
-        &generic,
-        &ProfileConfig::default(),
-    )
-    .unwrap();
-    assert_eq!(d.facing, Some(Facing::Left));
-    assert!(
-        d.warnings.iter().any(|w| w.contains("fills the frame")),
-        "{:?}",
-        d.warnings
-    );
+    let img = image::imageops::crop_imm(&full, left as u32, top as u32, w, h).to_image();
     let tip = &points["pronasale"];
-    let (tx, ty) = (
-        tip[0].as_f64().unwrap() - f64::from(left),
-        tip[1].as_f64().unwrap() - f64::from(top),
+    let tip = PixelPoint::new(
+        tip[0].as_f64().unwrap() - left.floor(),
+        tip[1].as_f64().unwrap() - top.floor(),
     );
+    (img, tip)
+}
+
+fn nose_of(d: &ViewDetection) -> PixelPoint {
     let Some(Finding::Seen { position, .. }) =
         d.points.get(&LandmarkId::Midline(Midline::Pronasale))
     else {
         panic!("no pronasale");
     };
+    *position
+}
+
+#[test]
+fn a_head_filling_the_frame_is_read_with_its_nose_on_the_nose() {
+    let (img, tip) = tight_real_profile();
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let cfg = ProfileConfig::default();
+    let d = detect_side(
+        &img,
+        Path::new("tight.png"),
+        &BTreeMap::new(),
+        &generic,
+        &cfg,
+    )
+    .unwrap();
+    assert_eq!(d.facing, Some(Facing::Left));
+    let nose = nose_of(&d);
     assert!(
-        (position.x - tx).hypot(position.y - ty) < 6.0,
-        "{position:?} vs ({tx}, {ty})"
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 6.0,
+        "{nose:?} vs {tip:?}"
     );
+}
+
+#[test]
+fn when_no_reading_is_kept_the_best_weak_one_is_taken_with_a_warning() {
+    // No reading can reach a bar of one, so only the last resort can give one.
+    let (img, tip) = tight_real_profile();
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let cfg = ProfileConfig {
+        retry_below: 1.0,
+        ..ProfileConfig::default()
+    };
+    let d = detect_side(
+        &img,
+        Path::new("tight.png"),
+        &BTreeMap::new(),
+        &generic,
+        &cfg,
+    )
+    .unwrap();
+    assert!(
+        d.warnings.iter().any(|w| w.contains("fills the frame")),
+        "{:?}",
+        d.warnings
+    );
+    let nose = nose_of(&d);
+    assert!(
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 6.0,
+        "{nose:?} vs {tip:?}"
+    );
+    let never = ProfileConfig {
+        last_resort_above: 1.0,
+        ..cfg
+    };
+    let err = detect_side(
+        &img,
+        Path::new("tight.png"),
+        &BTreeMap::new(),
+        &generic,
+        &never,
+    );
+    assert!(err.is_err());
 }
