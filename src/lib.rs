@@ -28,6 +28,7 @@
 //!   [`sample`]: the bundled sample and known test subjects.
 //! - [`cli`]: the `facefit` commands, parsed into validated settings before any work.
 
+pub mod budget;
 pub mod error;
 pub mod geometry;
 pub mod io;

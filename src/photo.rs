@@ -21,7 +21,7 @@ pub const MAX_PIXELS: u64 = 100_000_000;
 /// # Errors
 /// [`Error::Io`] when the file cannot be read; otherwise those of [`decode_photo`].
 pub fn load_photo(path: &Path) -> Result<RgbImage> {
-    decode_photo(path, &crate::io::read(path)?)
+    decode_photo(path, &crate::io::read(path, crate::io::ReadKind::Photo)?)
 }
 
 /// Decodes a photo's bytes, already read from `path`, as 8-bit RGB rotated upright by its
@@ -101,7 +101,7 @@ impl LoadedPhoto {
     /// # Errors
     /// As [`load_photo`].
     pub fn load(path: &Path) -> Result<LoadedPhoto> {
-        LoadedPhoto::decode(path, crate::io::read(path)?)
+        LoadedPhoto::decode(path, crate::io::read(path, crate::io::ReadKind::Photo)?)
     }
 
     /// Decodes `bytes`, already read from `path`, keeping them.

@@ -6,12 +6,13 @@
 //! refused input leaves no output files and a crash never leaves a half-written one.
 
 use crate::anim::expression::ExpressionSet;
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::export::{self, ExportInput};
 use crate::fit::projection::ViewProjection;
 use crate::fit::texture::{build_texture, iris_colour, Photo, Texture, TextureConfig};
 use crate::fit::{fit, FitConfig, FitInput, FitReport, Fitted, ViewObservations};
 use crate::geometry::{Facing, View};
+use crate::io::StagedSet;
 use crate::landmarks::file::LandmarkFile;
 use crate::landmarks::scheme::LandmarkId;
 use crate::model::FaceModel;
@@ -117,7 +118,7 @@ fn load_view_photo<'a>(
         return Ok(None);
     }
     // One read serves both the hash check and the decoding.
-    let bytes = crate::io::read(&path)?;
+    let bytes = crate::io::read(&path, crate::io::ReadKind::Photo)?;
     file.check_image(view, &path, &bytes)?;
     Ok(Some(Cow::Owned(crate::photo::decode_photo(&path, &bytes)?)))
 }
@@ -203,7 +204,8 @@ pub const OUTPUT_FILES: [&str; 7] = [
     "fit-report.json",
 ];
 
-/// Writes every output of a fit into `out` (created if missing), each file atomically.
+/// Writes every output of a fit into `out` (created if missing) as one staged set: all
+/// of [`OUTPUT_FILES`] land, or none does and a previous fit's stay as they were.
 ///
 /// # Errors
 /// [`Error::Io`](crate::error::Error::Io) naming the file that could not be written.
@@ -223,11 +225,9 @@ pub fn write_outputs(
         expressions,
         iris: result.iris,
     };
-    // Compute everything that can fail before writing anything.
-    let glb = export::glb_bytes(&input)?;
-    model.save(&out.join("model.json"))?;
-    crate::io::write_atomic(&out.join("face.glb"), &glb)?;
-    export::write_obj_bundle(out, &input)?;
+    // Compute everything that can fail before writing anything; the set lands whole.
+    let mut set = StagedSet::new();
+    stage_exports(&mut set, out, &input)?;
     let mut timings = result.fitted.report.timings_ms.clone();
     for (k, v) in &result.timings_ms {
         timings.insert(k.clone(), *v);
@@ -246,8 +246,43 @@ pub fn write_outputs(
         warnings,
         timings_ms: timings,
     };
-    crate::io::write_json_atomic(&out.join("fit-report.json"), &report)?;
+    set.write_json(&out.join("fit-report.json"), &report)?;
+    set.commit()?;
     Ok(OUTPUT_FILES.iter().map(|f| out.join(f)).collect())
+}
+
+/// Stages the model and its exports (all of [`OUTPUT_FILES`] but the report) into `set`.
+///
+/// # Errors
+/// As [`export::glb_bytes`], [`export::obj::obj_bundle_files`] and [`StagedSet::write`].
+fn stage_exports(set: &mut StagedSet, out: &Path, input: &ExportInput) -> Result<()> {
+    let glb = export::glb_bytes(input)?;
+    let obj = export::obj::obj_bundle_files(input, &export::ExportConfig::default())?;
+    set.write_json(&out.join("model.json"), input.model)?;
+    set.write(&out.join("face.glb"), &glb)?;
+    for (name, bytes) in obj {
+        set.write(&out.join(name), &bytes)?;
+    }
+    Ok(())
+}
+
+/// Checks that the fit folder `dir` holds every one of [`OUTPUT_FILES`], so a command
+/// that reads a fit (`animate`) never works from the remains of a failed or interrupted
+/// one.
+///
+/// # Errors
+/// [`Error::Invalid`] naming the first missing file.
+pub fn check_fit_set(dir: &Path) -> Result<()> {
+    match OUTPUT_FILES.iter().map(|f| dir.join(f)).find(|p| !p.is_file()) {
+        None => Ok(()),
+        Some(missing) => Err(Error::invalid(
+            &missing,
+            format!(
+                "missing: the fit in {} is incomplete (a failed or interrupted `facefit fit`?); fit again",
+                dir.display()
+            ),
+        )),
+    }
 }
 
 #[cfg(test)]

@@ -196,7 +196,7 @@ impl Sequence {
     /// # Errors
     /// [`Error::Io`], [`Error::Json`], or [`Error::Invalid`] naming the keyframe at fault.
     pub fn load(path: &Path, set: &ExpressionSet, muscle_names: &[String]) -> Result<Sequence> {
-        let seq: Sequence = crate::io::read_json(path)?;
+        let seq: Sequence = crate::io::read_json_as(path, crate::io::ReadKind::Sequence)?;
         seq.validate(path, set, muscle_names)?;
         Ok(seq)
     }

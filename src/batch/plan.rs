@@ -8,6 +8,7 @@
 //! machine of an array computes the same split without talking to the others.
 
 use crate::error::{Error, Result};
+use crate::io::ReadKind;
 use crate::landmarks::file::sha256_hex;
 use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
@@ -237,7 +238,14 @@ pub struct InputBytes {
 pub fn read_inputs(subject: &SubjectInputs) -> Result<InputBytes> {
     let files = subject
         .files()
-        .map(|(role, path)| Ok((role, path.clone(), crate::io::read(path)?)))
+        .map(|(role, path)| {
+            let kind = if role == "landmarks" {
+                ReadKind::Json
+            } else {
+                ReadKind::Photo
+            };
+            Ok((role, path.clone(), crate::io::read(path, kind)?))
+        })
         .collect::<Result<_>>()?;
     Ok(InputBytes { files })
 }
@@ -272,7 +280,9 @@ impl InputBytes {
 
 /// sha256 of a file's bytes, or `None` when it does not exist or cannot be read.
 pub fn file_hash(path: &Path) -> Option<String> {
-    std::fs::read(path).ok().map(|b| sha256_hex(&b))
+    crate::io::read(path, ReadKind::Json)
+        .ok()
+        .map(|b| sha256_hex(&b))
 }
 
 #[cfg(test)]

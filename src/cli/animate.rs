@@ -220,22 +220,24 @@ pub fn write_animation(out: &Path, frames: &[RgbImage], fps: f64) -> Result<Vec<
     crate::io::create_dir(out)?;
     let gif_path = out.join("animation.gif");
     let gif = gif_bytes(frames, fps, &gif_path)?;
-    let mut written = Vec::new();
+    // The frames and the GIF land together or not at all.
+    let mut set = crate::io::StagedSet::new();
     for (i, f) in frames.iter().enumerate() {
         let p = out.join(format!("frame_{i:04}.png"));
-        crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(f.clone()))?;
-        written.push(p);
+        set.write_png(&p, &DynamicImage::ImageRgb8(f.clone()))?;
     }
-    crate::io::write_atomic(&gif_path, &gif)?;
-    written.push(gif_path);
-    Ok(written)
+    set.write(&gif_path, &gif)?;
+    set.commit()
 }
 
 /// Runs `facefit animate`.
 ///
 /// # Errors
-/// An unreadable model, sequence or texture, naming the file.
+/// A fit folder without its complete set, an unreadable model, sequence or texture,
+/// naming the file.
 pub fn run(s: &AnimateSettings) -> Result<()> {
+    let dir = s.model.parent().unwrap_or(Path::new("."));
+    crate::pipeline::check_fit_set(dir)?;
     let model = FaceModel::load(&s.model)?;
     let set = ExpressionSet::bundled()?;
     let names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
@@ -243,7 +245,6 @@ pub fn run(s: &AnimateSettings) -> Result<()> {
         Motion::Expression(e) => Sequence::for_expression(e, s.fps),
         Motion::Sequence(p) => Sequence::load(p, &set, &names)?,
     };
-    let dir = s.model.parent().unwrap_or(Path::new("."));
     let texture = optional_png(&dir.join("face_texture.png"))?;
     let iris = read_iris(dir).unwrap_or(crate::pipeline::DEFAULT_IRIS);
     let frames = render_frames(

@@ -4,6 +4,7 @@
 use crate::batch::plan::Shard;
 use crate::batch::summary::{merge, Summary};
 use crate::batch::{run_batch, BatchConfig, Redo};
+use crate::budget::{self, JobsLimit};
 use crate::error::{Error, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -20,16 +21,23 @@ pub struct BatchArgs {
     /// Output folder (created if missing); must not be inside IN.
     #[arg(short, long, required_unless_present = "merge")]
     out: Option<PathBuf>,
-    /// Subjects processed at once (default: all cores).
+    /// Subjects processed at once: at most the cores x 2 (without --force-jobs), and as
+    /// many as the memory budget holds at the texture size (default: one per core, fewer
+    /// when memory is short).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Allow --jobs above the cores x 2.
+    #[arg(long, requires = "jobs")]
+    force_jobs: bool,
     /// Take only share K of N (K from 0 to N-1), chosen by a hash of the subject id.
     #[arg(long, value_name = "K/N")]
     shard: Option<String>,
     /// Redo every subject, even those up to date.
     #[arg(long)]
     force: bool,
-    /// Texture atlas size in texels (width = height).
+    /// Texture atlas size in texels (width = height), 64 to 8192; jobs x the fit's
+    /// estimated memory (about 150 bytes a texel) must stay within the budget, half the
+    /// machine's memory (FACEFIT_MEMORY_BUDGET, bytes, changes it).
     #[arg(long, default_value_t = 1024)]
     texture_size: u32,
     /// Detector points with a confidence below this are listed for review.
@@ -84,7 +92,8 @@ impl BatchArgs {
     ///
     /// # Errors
     /// [`Error::Setting`] when IN is not a folder, OUT is a file or inside IN, `--jobs` is
-    /// 0, `--shard` is not K/N with 0 <= K < N, the texture size or review threshold is out
+    /// 0 or above the cores x 2 unless forced, jobs x texture memory is above the budget,
+    /// `--shard` is not K/N with 0 <= K < N, the texture size or review threshold is out
     /// of range, or the merge folder is not a folder.
     pub fn settings(self) -> Result<BatchSettings> {
         if let Some(out) = self.merge {
@@ -115,19 +124,25 @@ impl BatchArgs {
             )));
         }
         let mut config = BatchConfig::default();
-        if let Some(jobs) = self.jobs {
-            if jobs == 0 {
-                return Err(Error::Setting("--jobs 0: give at least 1".into()));
+        config.fit.texture.size = super::fit::checked_texture_size(self.texture_size)?;
+        config.jobs = match self.jobs {
+            Some(jobs) => {
+                let limit = if self.force_jobs {
+                    JobsLimit::Forced
+                } else {
+                    JobsLimit::Cores
+                };
+                budget::check_jobs(jobs, limit)?
             }
-            config.jobs = jobs;
-        }
+            None => budget::default_jobs(config.fit.texture.size)?,
+        };
+        budget::check_memory(config.fit.texture.size, config.jobs)?;
         if let Some(s) = &self.shard {
             config.shard = Shard::parse(s)?;
         }
         if self.force {
             config.redo = Redo::All;
         }
-        config.fit.texture.size = super::fit::checked_texture_size(self.texture_size)?;
         if !(0.0..=1.0).contains(&self.review_below) {
             return Err(Error::Setting(format!(
                 "--review-below {}: give a confidence in [0, 1]",

@@ -167,11 +167,10 @@ pub fn run(s: &DetectSettings) -> Result<()> {
     if let Some(dir) = s.out.parent().filter(|p| !p.as_os_str().is_empty()) {
         crate::io::create_dir(dir)?;
     }
-    outcome.file.save(&s.out)?;
-    for w in &outcome.warnings {
-        eprintln!("facefit: warning: {w}");
-    }
-    println!("wrote {}", s.out.display());
+    // The landmark file and its review pictures land together or not at all.
+    let mut set = crate::io::StagedSet::new();
+    outcome.file.stage(&mut set, &s.out)?;
+    let mut overlays = Vec::new();
     if let Some(dir) = &s.overlay {
         crate::io::create_dir(dir)?;
         for (view, p) in &s.overlay_files {
@@ -182,9 +181,17 @@ pub fn run(s: &DetectSettings) -> Result<()> {
                 continue;
             };
             let pic = overlay::draw_overlay(&photo.image, &outcome.file, *view)?;
-            crate::io::write_png_atomic(p, &DynamicImage::ImageRgb8(pic))?;
-            println!("  overlay: {}", p.display());
+            set.write_png(p, &DynamicImage::ImageRgb8(pic))?;
+            overlays.push(p);
         }
+    }
+    set.commit()?;
+    for w in &outcome.warnings {
+        eprintln!("facefit: warning: {w}");
+    }
+    println!("wrote {}", s.out.display());
+    for p in overlays {
+        println!("  overlay: {}", p.display());
     }
     if let Some(photo) = outcome.no_face {
         // The good view's points are saved; the run still fails, so a script notices.

@@ -19,7 +19,9 @@ pub struct FitArgs {
     /// Output folder (created if missing).
     #[arg(short, long)]
     out: PathBuf,
-    /// Texture atlas size in texels (width = height).
+    /// Texture atlas size in texels (width = height), 64 to 8192; refused when the fit's
+    /// estimated memory (about 150 bytes a texel) is above the budget, half the machine's
+    /// memory (FACEFIT_MEMORY_BUDGET, bytes, changes it).
     #[arg(long, default_value_t = 1024)]
     texture_size: u32,
     /// How vertices other than the landmarks, and the muscle ends, are placed:
@@ -61,10 +63,12 @@ impl FitArgs {
     /// Checks the flags before any work.
     ///
     /// # Errors
-    /// [`Error::Setting`] for an out-of-range texture size or an output path that is a file.
+    /// [`Error::Setting`] for an out-of-range texture size, one above the memory budget, or an
+    /// output path that is a file.
     pub fn settings(self) -> Result<FitSettings> {
         let mut options = FitOptions::default();
         options.texture.size = checked_texture_size(self.texture_size)?;
+        crate::budget::check_memory(options.texture.size, 1)?;
         options.fit.vertex_fit = self.vertex_fit.into();
         check_out_dir(&self.out)?;
         Ok(FitSettings {

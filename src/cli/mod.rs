@@ -29,7 +29,7 @@ pub const EXIT_BATCH_PARTIAL: i32 = 3;
 #[derive(Debug, Parser)]
 #[command(name = "facefit", version, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit detect --front front.jpg --side side.jpg -o subject/landmarks.json\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json"
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit detect --front front.jpg --side side.jpg -o subject/landmarks.json\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json\n\nLimits, raised by environment variables (bytes): photo files FACEFIT_MAX_PHOTO_BYTES (256 MiB),\nJSON files FACEFIT_MAX_JSON_BYTES (64 MiB), sequence files FACEFIT_MAX_SEQUENCE_BYTES (4 MiB);\nmemory budget of --texture-size x --jobs FACEFIT_MEMORY_BUDGET (half the machine's memory)."
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -269,7 +269,7 @@ fn read_checked_photos(
         // A missing photo is refused when it is decoded, after the mesh check and the
         // clearing of an earlier run's file, in the order the checks always ran.
         if path.is_file() {
-            let bytes = crate::io::read(&path)?;
+            let bytes = crate::io::read(&path, crate::io::ReadKind::Photo)?;
             truth.check_image(view, &path, &bytes)?;
             read.insert(view, (path, bytes));
         }
@@ -308,7 +308,7 @@ fn decode_photos(
             Some(r) => r,
             None => {
                 let path = dir.join(&info.image);
-                let bytes = crate::io::read(&path)?;
+                let bytes = crate::io::read(&path, crate::io::ReadKind::Photo)?;
                 (path, bytes)
             }
         };

@@ -90,7 +90,7 @@ impl PhotoEval {
 /// An unreadable or undecodable photo, or one of another size than the reference's.
 fn load_checked(p: &ReferencePhoto) -> Result<LoadedPhoto> {
     let path = p.photo();
-    let bytes = crate::io::read(&path)?;
+    let bytes = crate::io::read(&path, crate::io::ReadKind::Photo)?;
     p.truth.check_image(p.view(), &path, &bytes)?;
     LoadedPhoto::decode(&path, bytes)
 }

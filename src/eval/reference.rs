@@ -157,7 +157,7 @@ fn check_distinct(path: &Path, photos: &[ReferencePhoto]) -> Result<()> {
 /// # Errors
 /// [`Error::Io`], [`Error::Json`] or [`Error::Invalid`] naming the file and the entry.
 pub fn load_reference_file(path: &Path) -> Result<Vec<ReferencePhoto>> {
-    let bytes = crate::io::read(path)?;
+    let bytes = crate::io::read(path, crate::io::ReadKind::Json)?;
     let root: Value = serde_json::from_slice(&bytes).map_err(|e| Error::Json {
         path: path.to_path_buf(),
         message: e.to_string(),

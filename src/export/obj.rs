@@ -40,18 +40,37 @@ pub fn write_obj_bundle(dir: &Path, input: &ExportInput) -> Result<()> {
 /// As [`ExportInput::check`] and [`ExportConfig::check`]; [`crate::Error::Image`] when a
 /// texture cannot be encoded; [`crate::Error::Io`] naming the file that cannot be written.
 pub fn write_obj_bundle_with(dir: &Path, input: &ExportInput, config: &ExportConfig) -> Result<()> {
+    let files = obj_bundle_files(input, config)?;
+    crate::io::create_dir(dir)?;
+    for (name, bytes) in files {
+        crate::io::write_atomic(&dir.join(name), &bytes)?;
+    }
+    Ok(())
+}
+
+/// The OBJ bundle's files, name and bytes, companions before the OBJ that refers to them
+/// (the order they are written in), for a caller that stages a whole output set.
+///
+/// # Errors
+/// As [`ExportInput::check`] and [`ExportConfig::check`]; [`crate::Error::Image`] when a
+/// texture cannot be encoded.
+pub fn obj_bundle_files(
+    input: &ExportInput,
+    config: &ExportConfig,
+) -> Result<Vec<(&'static str, Vec<u8>)>> {
     input.check()?;
     config.check()?;
-    crate::io::create_dir(dir)?;
     let face_png = png_bytes(input.texture, FACE_TEXTURE_FILE)?;
     let eye_png = png_bytes(
         &eye_texture(config.eye_texture_size, input.iris),
         EYE_TEXTURE_FILE,
     )?;
-    crate::io::write_atomic(&dir.join(FACE_TEXTURE_FILE), &face_png)?;
-    crate::io::write_atomic(&dir.join(EYE_TEXTURE_FILE), &eye_png)?;
-    crate::io::write_atomic(&dir.join(MTL_FILE), mtl_text().as_bytes())?;
-    crate::io::write_atomic(&dir.join(OBJ_FILE), obj_text(input).as_bytes())
+    Ok(vec![
+        (FACE_TEXTURE_FILE, face_png),
+        (EYE_TEXTURE_FILE, eye_png),
+        (MTL_FILE, mtl_text().into_bytes()),
+        (OBJ_FILE, obj_text(input).into_bytes()),
+    ])
 }
 
 /// The material library: skin and eye, both diffuse-textured with no specular colour

@@ -378,7 +378,7 @@ fn photo_reply(shared: &Shared, index: usize, view: &str) -> Reply {
         }
     };
     let dir = subject.path.parent().unwrap_or(Path::new("."));
-    match crate::io::read(&dir.join(&info.image)) {
+    match crate::io::read(&dir.join(&info.image), crate::io::ReadKind::Photo) {
         Ok(bytes) => Reply::new(200, content_type, bytes),
         Err(e) => Reply::error(404, e.to_string()),
     }

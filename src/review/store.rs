@@ -61,7 +61,7 @@ pub fn backup_path(path: &Path) -> PathBuf {
 /// # Errors
 /// As [`LandmarkFile::load`].
 pub fn load(path: &Path) -> Result<Loaded> {
-    let bytes = crate::io::read(path)?;
+    let bytes = crate::io::read(path, crate::io::ReadKind::Json)?;
     let text = std::str::from_utf8(&bytes)
         .map_err(|e| Error::invalid(path, format!("not UTF-8 text ({e})")))?;
     Ok(Loaded {
@@ -162,7 +162,7 @@ fn set_verdict(doc: &mut Map<String, Value>, v: Verdict) {
 /// [`SaveError::Refused`] with the file layer's message naming the point and problem when
 /// the edited file would not load, or [`Error::Io`] when the disk fails.
 pub fn apply(path: &Path, expected: &str, change: &Change) -> Result<Loaded, SaveError> {
-    let old_bytes = crate::io::read(path)?;
+    let old_bytes = crate::io::read(path, crate::io::ReadKind::Json)?;
     let current = etag_of(&old_bytes);
     if current != expected {
         return Err(SaveError::Stale {

@@ -414,7 +414,7 @@ impl LandmarkFile {
     /// coordinates, bad confidence, undeclared view, wrong header, missing `facing`, zero
     /// size, a key given twice).
     pub fn load(path: &Path) -> Result<LandmarkFile> {
-        let bytes = crate::io::read(path)?;
+        let bytes = crate::io::read(path, crate::io::ReadKind::Json)?;
         let text = std::str::from_utf8(&bytes)
             .map_err(|e| Error::invalid(path, format!("not UTF-8 text ({e})")))?;
         LandmarkFile::from_json_str(text, path)
@@ -427,9 +427,19 @@ impl LandmarkFile {
     /// [`Error::Invalid`] naming `path` when the content would not load again (edited into
     /// an invalid state), else as [`crate::io::write_json_atomic`].
     pub fn save(&self, path: &Path) -> Result<()> {
+        let mut set = crate::io::StagedSet::new();
+        self.stage(&mut set, path)?;
+        set.commit().map(|_| ())
+    }
+
+    /// As [`LandmarkFile::save`], staged into `set` to land with the rest of an output set.
+    ///
+    /// # Errors
+    /// As [`LandmarkFile::save`].
+    pub fn stage(&self, set: &mut crate::io::StagedSet, path: &Path) -> Result<()> {
         validate(&self.views, &self.points)
             .map_err(|m| Error::invalid(path, format!("refusing to write: {m}")))?;
-        crate::io::write_json_atomic(path, self)
+        set.write_json(path, self)
     }
 
     /// The observation of `id` in `view`.

@@ -20,7 +20,11 @@ impl ViewInfo {
     /// [`Error::Io`] when the file cannot be read, [`Error::Image`] when its format or size
     /// cannot be recognised.
     pub fn for_image(path: &Path, facing: Option<Facing>) -> Result<ViewInfo> {
-        ViewInfo::for_image_bytes(path, &crate::io::read(path)?, facing)
+        ViewInfo::for_image_bytes(
+            path,
+            &crate::io::read(path, crate::io::ReadKind::Photo)?,
+            facing,
+        )
     }
 
     /// As [`ViewInfo::for_image`], from the bytes already read from `path` (callers that
@@ -96,7 +100,11 @@ impl LandmarkFile {
             };
             let path = dir.join(&info.image);
             if path.is_file() {
-                self.check_image(view, &path, &crate::io::read(&path)?)?;
+                self.check_image(
+                    view,
+                    &path,
+                    &crate::io::read(&path, crate::io::ReadKind::Photo)?,
+                )?;
             }
         }
         Ok(())
