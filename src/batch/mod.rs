@@ -10,6 +10,7 @@
 //! hash of its inputs (see [`run`]). Summaries are in [`summary`]; discovery, hashing and
 //! sharding in [`plan`].
 
+pub mod lock;
 pub mod plan;
 pub mod run;
 pub mod summary;
@@ -146,6 +147,13 @@ pub fn run_batch(input: &Path, out: &Path, config: &BatchConfig) -> Result<Batch
     let generic = bundled_generic()?;
     let expressions = ExpressionSet::bundled()?;
     crate::io::create_dir(out)?;
+    let (lock, taken) = lock::BatchLock::take(out, &lock::lock_name(&config.shard))?;
+    if let lock::Taken::Stale(pid) = taken {
+        eprintln!(
+            "facefit: warning: {}: took over the lock of pid {pid}, which no longer holds it (a killed batch)",
+            lock.path().display()
+        );
+    }
     let shared = run::Shared {
         generic: &generic,
         expressions: &expressions,

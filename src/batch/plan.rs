@@ -156,17 +156,35 @@ pub fn discover(input: &Path) -> Result<Vec<SubjectInputs>> {
     Ok(subjects)
 }
 
+/// Whether `name` is one a subject's inputs go by: `landmarks.json`, or `front.*` or
+/// `side.*` with a photo extension.
+fn is_input_name(name: &str) -> bool {
+    if name == LANDMARKS_FILE {
+        return true;
+    }
+    name.rsplit_once('.').is_some_and(|(stem, ext)| {
+        matches!(stem, "front" | "side")
+            && PHOTO_EXTENSIONS.iter().any(|e| e.eq_ignore_ascii_case(ext))
+    })
+}
+
 fn subject_in(dir: &Path, id: String) -> Result<SubjectInputs> {
     let mut fronts = Vec::new();
     let mut sides = Vec::new();
     let mut landmarks = None;
+    let mut not_files = Vec::new();
     for entry in std::fs::read_dir(dir).map_err(|e| Error::io(dir, e))? {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
         let path = entry.path();
+        let name = entry.file_name().to_string_lossy().into_owned();
         if !path.is_file() {
+            // A folder (or FIFO, device) named as an input is a mistake to report, not
+            // to skip: skipped, the subject would be fitted from its other photo alone.
+            if is_input_name(&name) {
+                not_files.push(name);
+            }
             continue;
         }
-        let name = entry.file_name().to_string_lossy().into_owned();
         if name == LANDMARKS_FILE {
             landmarks = Some(path);
             continue;
@@ -196,6 +214,12 @@ fn subject_in(dir: &Path, id: String) -> Result<SubjectInputs> {
                 names.join(", ")
             ));
         }
+    }
+    not_files.sort();
+    if let Some(name) = not_files.first() {
+        problem = Some(format!(
+            "{name} is not a regular file (a folder?); an input must be a file"
+        ));
     }
     if fronts.is_empty() && sides.is_empty() && problem.is_none() {
         problem = Some(format!(
@@ -353,6 +377,21 @@ mod tests {
         assert!(s[1].landmarks.is_some());
         let two = s[2].problem.as_deref().unwrap();
         assert!(two.contains("front.jpg, front.png"), "{two}");
+    }
+
+    #[test]
+    fn a_folder_named_as_a_photo_is_the_subjects_problem_not_skipped() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path().join("s1");
+        std::fs::create_dir_all(d.join("front.png")).unwrap();
+        std::fs::write(d.join("side.png"), b"x").unwrap();
+        std::fs::create_dir_all(d.join("notes.png")).unwrap();
+        let s = discover(dir.path()).unwrap();
+        let problem = s[0].problem.as_deref().unwrap_or("");
+        assert!(
+            problem.contains("front.png is not a regular file"),
+            "{problem}"
+        );
     }
 
     #[test]
