@@ -6,6 +6,27 @@
 //! the hot loop, in single precision with a floor that avoids the libm call, and its
 //! clamping differs (edge texels repeat instead of refusing the position).
 
+/// A number as messages print it: as written for ordinary magnitudes (`1024.5`, `-0.5`),
+/// in exponent form beyond them (`1e308`, not a 309-digit number), so a one-line error
+/// stays one short line whatever a file holds.
+#[derive(Clone, Copy, Debug)]
+pub struct Shown(pub f64);
+
+/// Magnitudes from which [`Shown`] switches to exponent form: a million pixels or
+/// millimetres is beyond any real value, and below 1e-4 the decimals are only zeros.
+const SHOWN_PLAIN: std::ops::Range<f64> = 1e-4..1e6;
+
+impl std::fmt::Display for Shown {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let v = self.0;
+        if v == 0.0 || !v.is_finite() || SHOWN_PLAIN.contains(&v.abs()) {
+            write!(f, "{v}")
+        } else {
+            write!(f, "{v:e}")
+        }
+    }
+}
+
 /// Hermite ease from 0 at `t <= 0` to 1 at `t >= 1`, C1 smooth in between.
 #[inline]
 pub fn smoothstep(t: f64) -> f64 {
@@ -57,6 +78,17 @@ pub fn median(values: &[f64]) -> Option<f64> {
 
 #[cfg(test)]
 mod tests {
+
+    #[test]
+    fn numbers_in_messages_are_short_whatever_their_size() {
+        assert_eq!(Shown(1024.5).to_string(), "1024.5");
+        assert_eq!(Shown(-0.5).to_string(), "-0.5");
+        assert_eq!(Shown(0.0).to_string(), "0");
+        assert_eq!(Shown(1e308).to_string(), "1e308");
+        assert_eq!(Shown(-2.5e-7).to_string(), "-2.5e-7");
+        assert_eq!(Shown(f64::NAN).to_string(), "NaN");
+    }
+
     use super::*;
 
     #[test]

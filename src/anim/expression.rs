@@ -9,6 +9,7 @@
 
 use crate::anim::muscle::Contractions;
 use crate::error::{Error, Result};
+use crate::numeric::Shown;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -122,6 +123,17 @@ fn check_contractions(
                 format!("{what}: contraction of '{muscle}' is not a finite number"),
             ));
         }
+        if !CONTRACTION_RANGE.contains(k) {
+            return Err(Error::invalid(
+                path,
+                format!(
+                    "{what}: contraction of '{muscle}' = {} is not in {}..={}",
+                    Shown(*k),
+                    CONTRACTION_RANGE.start(),
+                    CONTRACTION_RANGE.end()
+                ),
+            ));
+        }
         if let Some(names) = muscle_names {
             if !names.iter().any(|n| n == muscle) {
                 return Err(Error::invalid(
@@ -163,6 +175,13 @@ pub struct Sequence {
     /// At least one keyframe, times strictly increasing.
     pub keyframes: Vec<Keyframe>,
 }
+
+/// Contractions accepted, in expressions and sequences: twice the strongest of the bundled
+/// library (2.0) either way. Far beyond it the muscles drag vertices past their neighbours
+/// and the face renders torn (a probe's 1e300 gave a shredded mesh).
+pub const CONTRACTION_RANGE: std::ops::RangeInclusive<f64> = -4.0..=4.0;
+/// Keyframe weights accepted: 0 (neutral) to twice the library's expression.
+pub const WEIGHT_RANGE: std::ops::RangeInclusive<f64> = 0.0..=2.0;
 
 /// Highest frame rate accepted: beyond it frames are indistinguishable and files explode.
 pub const MAX_FPS: f64 = 120.0;
@@ -219,7 +238,7 @@ impl Sequence {
             ));
         }
         if !(self.fps > 0.0 && self.fps <= MAX_FPS) {
-            return bad(format!("fps {} is not in (0, {MAX_FPS}]", self.fps));
+            return bad(format!("fps {} is not in (0, {MAX_FPS}]", Shown(self.fps)));
         }
         if self.keyframes.is_empty() {
             return bad("a sequence needs at least one keyframe".into());
@@ -229,13 +248,13 @@ impl Sequence {
             if !k.time.is_finite() || k.time < 0.0 || k.time <= last {
                 return bad(format!(
                     "keyframe {i}: time {} must be >= 0 and after the previous keyframe",
-                    k.time
+                    Shown(k.time)
                 ));
             }
             if k.time > MAX_DURATION_S {
                 return bad(format!(
                     "keyframe {i}: time {} exceeds {MAX_DURATION_S} s",
-                    k.time
+                    Shown(k.time)
                 ));
             }
             last = k.time;
@@ -247,6 +266,14 @@ impl Sequence {
             if let Some(w) = k.weight {
                 if !w.is_finite() {
                     return bad(format!("keyframe {i}: weight is not a finite number"));
+                }
+                if !WEIGHT_RANGE.contains(&w) {
+                    return bad(format!(
+                        "keyframe {i}: weight {} is not in {}..={}",
+                        Shown(w),
+                        WEIGHT_RANGE.start(),
+                        WEIGHT_RANGE.end()
+                    ));
                 }
             }
             check_contractions(
@@ -355,6 +382,36 @@ mod tests {
         assert!((k(1.1) - 1.0).abs() < 1e-12);
         assert_eq!(k(5.0), 0.0);
         assert_eq!(seq.frame_count(), 56);
+    }
+
+    #[test]
+    fn a_weight_or_contraction_far_out_of_range_is_refused_with_a_short_number() {
+        let s = set();
+        let muscles = ["left.zygomatic_major".to_string()];
+        let mut seq = Sequence::for_expression("smile", 25.0);
+        seq.keyframes[1].weight = Some(1e300);
+        let err = seq
+            .validate(Path::new("seq.json"), &s, &muscles)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "seq.json: keyframe 1: weight 1e300 is not in 0..=2");
+        let mut seq = Sequence::for_expression("smile", 25.0);
+        seq.keyframes[2]
+            .contractions
+            .insert("left.zygomatic_major".into(), -1e300);
+        let err = seq
+            .validate(Path::new("seq.json"), &s, &muscles)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(
+                "keyframe 2: contraction of 'left.zygomatic_major' = -1e300 is not in -4..=4"
+            ),
+            "{err}"
+        );
+        let mut fine = Sequence::for_expression("smile", 25.0);
+        fine.keyframes[1].weight = Some(2.0);
+        assert!(fine.validate(Path::new("seq.json"), &s, &muscles).is_ok());
     }
 
     #[test]

@@ -137,6 +137,7 @@ fn read_request(stream: &TcpStream) -> Result<Request, ReadError> {
         .filter_map(|l| l.split_once(':'))
         .map(|(k, v)| (k.trim().to_owned(), v.trim().to_owned()))
         .collect();
+    refuse_duplicates(&headers)?;
     let mut request = Request {
         method: method.to_owned(),
         target: target.to_owned(),
@@ -160,6 +161,26 @@ fn read_request(stream: &TcpStream) -> Result<Request, ReadError> {
         .read_exact(&mut request.body)
         .map_err(|e| (400, format!("cannot read the body: {e}")))?;
     Ok(request)
+}
+
+/// Headers that must come once: given twice, which copy counts depends on the reader
+/// (a proxy may take the last, this server the first), the ground of request smuggling and
+/// of slipping a second `Host` past the Host check.
+const SINGLE_HEADERS: [&str; 3] = ["Host", "Content-Length", "Transfer-Encoding"];
+
+/// Refuses a request carrying any of [`SINGLE_HEADERS`] more than once.
+fn refuse_duplicates(headers: &[(String, String)]) -> Result<(), ReadError> {
+    for name in SINGLE_HEADERS {
+        if headers
+            .iter()
+            .filter(|(k, _)| k.eq_ignore_ascii_case(name))
+            .count()
+            > 1
+        {
+            return Err((400, format!("the {name} header is given more than once")));
+        }
+    }
+    Ok(())
 }
 
 fn write_response(mut stream: &TcpStream, r: &Response) -> std::io::Result<()> {
@@ -414,5 +435,18 @@ mod tests {
         let chunked = b"POST / HTTP/1.1\r\nTransfer-Encoding: chunked\r\n\r\n0\r\n\r\n";
         assert!(roundtrip(chunked).starts_with("HTTP/1.1 411"));
         assert!(roundtrip(b"nonsense\r\n\r\n").starts_with("HTTP/1.1 400"));
+    }
+
+    #[test]
+    fn a_host_or_content_length_given_twice_is_refused() {
+        let host = roundtrip(b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nhost: evil.example\r\n\r\n");
+        assert!(host.starts_with("HTTP/1.1 400"), "{host}");
+        assert!(
+            host.contains("Host header is given more than once"),
+            "{host}"
+        );
+        let length =
+            roundtrip(b"POST / HTTP/1.1\r\nContent-Length: 3\r\nContent-Length: 0\r\n\r\nabc");
+        assert!(length.starts_with("HTTP/1.1 400"), "{length}");
     }
 }

@@ -59,7 +59,10 @@ fn whole_pixels(v: &Value, field: &str) -> std::result::Result<u32, String> {
     match whole {
         Some(0) => Err(format!("{field} is 0; an image has at least one pixel")),
         Some(w) => Ok(w),
-        None => Err(format!("{field} = {n} is not a whole number of pixels")),
+        None => Err(format!(
+            "{field} = {} is not a whole number of pixels",
+            crate::numeric::Shown(n)
+        )),
     }
 }
 

@@ -6,6 +6,7 @@ use super::{Observation, PointObservations, Source, Views};
 use crate::geometry::{Facing, Side, View};
 use crate::landmarks::lenient::NonFinite;
 use crate::landmarks::scheme::LandmarkId;
+use crate::numeric::Shown;
 use std::collections::BTreeMap;
 
 /// Checks the invariants a parsed or constructed file must hold, returning a message
@@ -65,8 +66,11 @@ pub(super) fn validate(
                         }
                         if !(0.0..=f64::from(limit)).contains(&value) {
                             return Err(format!(
-                                "{at}: {axis} = {value} is off the image (0 to {limit} for {} {}x{})",
-                                info.image, info.width, info.height
+                                "{at}: {axis} = {} is off the image (0 to {limit} for {} {}x{})",
+                                Shown(value),
+                                info.image,
+                                info.width,
+                                info.height
                             ));
                         }
                     }
@@ -81,7 +85,10 @@ pub(super) fn validate(
                             return Err(format!("{at}: confidence is {}", nf.describe()));
                         }
                         if !(0.0..=1.0).contains(&c) {
-                            return Err(format!("{at}: confidence = {c} is outside [0, 1]"));
+                            return Err(format!(
+                                "{at}: confidence = {} is outside [0, 1]",
+                                Shown(c)
+                            ));
                         }
                     }
                 }
