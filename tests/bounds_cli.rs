@@ -195,3 +195,32 @@ fn batch_jobs_far_above_the_cores_are_refused_before_any_thread_starts() {
     );
     assert!(!out.exists());
 }
+
+#[test]
+fn a_second_batch_on_a_folder_in_use_is_refused_and_a_killed_runs_lock_taken_over() {
+    let (dir, _) = sample();
+    let set = dir.path().join("set");
+    std::fs::create_dir_all(set.join("s1")).unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    let batch = ["batch", set.to_str().unwrap(), "-o", out.to_str().unwrap()];
+    // This process holds the lock, as a running batch would.
+    let held = facefit::batch::lock::BatchLock::take(&out, ".facefit-batch.lock").unwrap();
+    let o = facefit(&batch, dir.path());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    let pid = format!("pid {}", std::process::id());
+    assert!(
+        err.contains(".facefit-batch.lock") && err.contains(&pid),
+        "{err}"
+    );
+    assert!(!out.join("summary.json").exists());
+    drop(held);
+    // A lock file naming a pid that no longer holds it: taken over with a warning.
+    std::fs::write(out.join(".facefit-batch.lock"), "4242\n").unwrap();
+    let o = facefit(&batch, dir.path());
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(3), "the empty subject fails: {err}");
+    assert!(err.contains("took over the lock of pid 4242"), "{err}");
+    assert!(out.join("summary.json").is_file());
+}
