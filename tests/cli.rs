@@ -96,6 +96,95 @@ fn fit_on_the_sample_writes_every_output_and_says_where() {
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
 
+/// The torn face: a side view whose facing says right and whose lateral points are
+/// named for the right side (so the file is consistent and validation accepts it), while
+/// every point sits where the photo, which faces left, shows it.
+fn side_named_for_the_wrong_facing(lm: &Path) {
+    edit_json(lm, |v| {
+        v["views"]["side"]["facing"] = serde_json::json!("right");
+        let points = v["points"].as_object_mut().unwrap();
+        let swap = |id: &str| match id.split_once('.') {
+            Some(("left", p)) => format!("right.{p}"),
+            Some(("right", p)) => format!("left.{p}"),
+            _ => id.to_string(),
+        };
+        let sides: Vec<(String, serde_json::Value)> = points
+            .iter_mut()
+            .filter_map(|(id, p)| {
+                let side = p.as_object_mut()?.remove("side")?;
+                Some((swap(id), side))
+            })
+            .collect();
+        for (id, side) in sides {
+            points.entry(id).or_insert_with(|| serde_json::json!({}))["side"] = side;
+        }
+    });
+}
+
+#[test]
+fn a_side_view_named_for_the_wrong_facing_is_refused_as_folded_naming_landmarks() {
+    let (dir, lm) = sample_copy();
+    side_named_for_the_wrong_facing(&lm);
+    assert_fit_refused(dir.path(), &lm, "the fitted mesh folds");
+    let out = dir.path().join("out");
+    let o = facefit(
+        &["fit", lm.to_str().unwrap(), "-o", out.to_str().unwrap()],
+        dir.path(),
+    );
+    let err = stderr(&o);
+    assert!(err.contains("triangles turned over"), "{err}");
+    assert!(
+        err.contains("caused by the points") && err.contains("--allow-folds"),
+        "{err}"
+    );
+}
+
+#[test]
+fn allowed_folds_are_written_with_a_loud_warning_and_a_folds_section() {
+    let (dir, lm) = sample_copy();
+    side_named_for_the_wrong_facing(&lm);
+    let out = dir.path().join("out");
+    let o = facefit(
+        &[
+            "fit",
+            lm.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--allow-folds",
+        ],
+        dir.path(),
+    );
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains("FOLDED MESH"), "{err}");
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit-report.json")).unwrap())
+            .unwrap();
+    let folds = &report["fit"]["folds"];
+    assert_eq!(folds["policy"], "allow", "{folds}");
+    let turned = &folds["kinds"]["turned_triangles"];
+    assert!(turned["count"].as_u64().unwrap() > 53, "{folds}");
+    assert_eq!(turned["beyond_limit"], true, "{folds}");
+    assert!(
+        !folds["landmarks"].as_array().unwrap().is_empty(),
+        "{folds}"
+    );
+}
+
+#[test]
+fn the_sample_fits_without_folds() {
+    let (dir, lm) = sample_copy();
+    let out = fit_sample(dir.path(), &lm);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fit-report.json")).unwrap())
+            .unwrap();
+    let folds = &report["fit"]["folds"];
+    for (kind, c) in folds["kinds"].as_object().unwrap() {
+        assert_eq!(c["count"], 0, "{kind}: {folds}");
+    }
+    assert!(folds["landmarks"].as_array().unwrap().is_empty(), "{folds}");
+}
+
 #[test]
 fn a_landmark_file_without_the_reference_points_is_refused() {
     let (dir, lm) = sample_copy();

@@ -2,6 +2,7 @@
 
 use crate::anim::expression::ExpressionSet;
 use crate::error::{Error, Result};
+use crate::fit::folds::FoldPolicy;
 use crate::fit::VertexFit;
 use crate::model::generic::bundled_generic;
 use crate::pipeline::{fit_subject, write_outputs, FitOptions};
@@ -11,7 +12,7 @@ use std::path::PathBuf;
 /// Flags of `facefit fit`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit fit photos/s001/landmarks.json -o out/s001\n\nWrites model.json, face.glb, face.obj (+ face.mtl and textures) and fit-report.json.\nThe photos named in the landmark file are read from the file's folder for the texture."
+    after_help = "Example:\n  facefit fit photos/s001/landmarks.json -o out/s001\n\nWrites model.json, face.glb, face.obj (+ face.mtl and textures) and fit-report.json.\nThe photos named in the landmark file are read from the file's folder for the texture.\nA fitted mesh that folds is refused naming the landmarks that caused it (--allow-folds\nwrites it with a warning; fit-report.json's fit.folds section has the counts)."
 )]
 pub struct FitArgs {
     /// The landmark file (facefit-landmarks JSON).
@@ -26,6 +27,12 @@ pub struct FitArgs {
     /// smooth-field (default, the more accurate) or vector-displacement (the paper's LM).
     #[arg(long, value_enum, default_value_t = VertexFitArg::SmoothField)]
     vertex_fit: VertexFitArg,
+    /// Write a mesh that folds (triangles turned over, the lips through each other, an eye
+    /// out of its socket) with a loud warning and a `folds` section in fit-report.json,
+    /// instead of refusing it. Without it, such a fit is refused naming the landmarks that
+    /// caused the folds.
+    #[arg(long)]
+    allow_folds: bool,
 }
 
 /// `--vertex-fit` values.
@@ -66,6 +73,11 @@ impl FitArgs {
         let mut options = FitOptions::default();
         options.texture.size = checked_texture_size(self.texture_size)?;
         options.fit.vertex_fit = self.vertex_fit.into();
+        options.fit.folds.policy = if self.allow_folds {
+            FoldPolicy::Allow
+        } else {
+            FoldPolicy::Refuse
+        };
         check_out_dir(&self.out)?;
         Ok(FitSettings {
             landmarks: self.landmarks,

@@ -88,7 +88,11 @@ fn place_unseen(cfg: &FitConfig, out: &mut Lifted, warnings: &mut Vec<String>) {
         if out.contains_key(&id) {
             continue;
         }
-        match (cfg.missing_side, out.get(&id.mirrored())) {
+        // A twin that no photo shows either has no position to mirror: both are fitted.
+        let twin = out
+            .get(&id.mirrored())
+            .filter(|(origin, _)| *origin != FeatureOrigin::Fitted);
+        match (cfg.missing_side, twin) {
             (MissingSide::Mirror, Some((_, twin))) if id.side().is_some() => {
                 out.insert(
                     id,

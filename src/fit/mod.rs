@@ -11,6 +11,7 @@
 //! from the eye landmarks.
 
 pub mod displacement;
+pub mod folds;
 mod lift;
 pub mod projection;
 pub mod texture;
@@ -21,6 +22,7 @@ use crate::geometry::{Facing, ModelPoint, PixelPoint, Side, View};
 use crate::landmarks::scheme::{LandmarkId, Lateral, Midline};
 use crate::model::{Eye, FaceModel};
 use displacement::{solve_point, Feature, LmConfig, Termination};
+use folds::{find_folds, FoldConfig, FoldPolicy, FoldReport};
 use lift::{lift_features, Lifted};
 use nalgebra::Vector3;
 use projection::ViewProjection;
@@ -126,6 +128,9 @@ pub struct FitConfig {
     pub depth_ratio_range: (f64, f64),
     /// Levenberg-Marquardt settings of every point's solve.
     pub lm: LmConfig,
+    /// The fold checks' thresholds, and whether a folded mesh is refused.
+    #[serde(default)]
+    pub folds: FoldConfig,
 }
 
 impl Default for FitConfig {
@@ -150,6 +155,7 @@ impl Default for FitConfig {
             vertex_fit: VertexFit::SmoothField,
             depth_ratio_range: (0.5, 2.0),
             lm: LmConfig::default(),
+            folds: FoldConfig::default(),
         }
     }
 }
@@ -233,6 +239,9 @@ pub struct FitReport {
     pub vertex_solves: SolveStats,
     /// Muscle end solves.
     pub muscle_solves: SolveStats,
+    /// The fold checks' findings on the fitted mesh.
+    #[serde(default)]
+    pub folds: FoldReport,
     /// Wall-clock milliseconds per stage.
     pub timings_ms: BTreeMap<String, f64>,
     /// Things an operator should know (a missing photo, points taken from the model, ...).
@@ -340,6 +349,8 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
     // Step 6: eyes.
     model.eyes = fit_eyes(&scaled, &model);
 
+    let folds = check_folds(&scaled, &model, &lifted, &cfg.folds, &mut warnings)?;
+
     let landmarks = landmark_reports(&model, input, &projections, &lifted);
     timings.insert("total".to_string(), elapsed_ms(start));
     Ok(Fitted {
@@ -352,10 +363,56 @@ pub fn fit(generic: &FaceModel, input: &FitInput, cfg: &FitConfig) -> Result<Fit
             landmarks,
             vertex_solves: vertex_stats,
             muscle_solves: SolveStats::from(&muscle_solved),
+            folds,
             timings_ms: timings,
             warnings,
         },
     })
+}
+
+/// The fold checks on the fitted mesh ([`folds`]), traced to the landmarks the photos
+/// placed; with [`FoldPolicy::Allow`] a folded mesh is kept with a warning.
+///
+/// # Errors
+/// [`Error::Fit`] naming the folds and the landmarks that caused them, when the mesh folds
+/// and the policy is [`FoldPolicy::Refuse`].
+fn check_folds(
+    scaled: &FaceModel,
+    model: &FaceModel,
+    lifted: &Lifted,
+    cfg: &FoldConfig,
+    warnings: &mut Vec<String>,
+) -> Result<FoldReport> {
+    let mut placed: Vec<LandmarkId> = Vec::new();
+    for (id, (origin, _)) in lifted {
+        let source = match origin {
+            FeatureOrigin::Fitted => continue,
+            FeatureOrigin::Mirrored => id.mirrored(),
+            _ => *id,
+        };
+        if !placed.contains(&source) {
+            placed.push(source);
+        }
+    }
+    let report = find_folds(scaled, model, &placed, cfg);
+    if report.folded() {
+        match cfg.policy {
+            FoldPolicy::Refuse => {
+                return Err(Error::Fit(format!(
+                    "{}: check those points (a side view's facing, a point on the wrong feature); `facefit fit --allow-folds` writes it anyway",
+                    report.summary()
+                )))
+            }
+            FoldPolicy::Allow => warnings.insert(
+                0,
+                format!(
+                    "FOLDED MESH written because folds are allowed: {}",
+                    report.summary()
+                ),
+            ),
+        }
+    }
+    Ok(report)
 }
 
 /// Step 2: each photo's projection, recovered from its reference points on the scaled

@@ -225,3 +225,77 @@ fn a_front_photo_alone_still_fits_and_marks_depths_inferred() {
     assert_eq!(pr.origin, FeatureOrigin::OneViewGeneric);
     assert_warns(&fitted, "no side photo");
 }
+
+#[test]
+fn a_pair_no_photo_shows_on_either_side_is_fitted_not_mirrored_from_nothing() {
+    let generic = bundled_generic().unwrap();
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&truth, &pf, &ps);
+    input.front = None;
+    let endo = LandmarkId::Lateral(Side::Left, Lateral::Endocanthion);
+    if let Some(side) = input.side.as_mut() {
+        side.points.remove(&endo);
+    }
+    let fitted = fit(&generic, &input, &FitConfig::default()).unwrap();
+    for id in [endo, endo.mirrored()] {
+        let r = &fitted.report.landmarks[&id];
+        assert_eq!(r.origin, FeatureOrigin::Fitted, "{id}");
+        // Placed by the field near the generic place, not pulled to the origin.
+        let d = r.position.distance(generic.landmark_position(id));
+        assert!(d < 15.0, "{id} {d} mm from the generic place");
+    }
+    assert!(!fitted.report.folds.folded(), "{:?}", fitted.report.folds);
+}
+
+/// The known subject's landmarks, the side photo's points mirrored across the photo as if
+/// the head faced the other way, their names and facing unchanged: a side view read the
+/// wrong way round with consistent names, which validation cannot see.
+fn input_with_side_read_the_wrong_way() -> (FaceModel, FitInput) {
+    let generic = bundled_generic().unwrap();
+    let truth = KnownDeformation::default().apply(&generic);
+    let (pf, ps) = typical_projections(Facing::Left);
+    let mut input = project_landmarks(&truth, &pf, &ps);
+    if let Some(side) = input.side.as_mut() {
+        // Mirror about the nasion's column: the face keeps its place in the photo.
+        let axis = side.points[&LandmarkId::Midline(Midline::Nasion)].x;
+        for p in side.points.values_mut() {
+            p.x = 2.0 * axis - p.x;
+        }
+    }
+    (generic, input)
+}
+
+#[test]
+fn a_side_view_read_the_wrong_way_is_refused_as_folded_naming_landmarks() {
+    let (generic, input) = input_with_side_read_the_wrong_way();
+    let err = fit(&generic, &input, &FitConfig::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("folds"), "{err}");
+    assert!(err.contains("caused by the points"), "{err}");
+    assert!(
+        LandmarkId::all().any(|id| err.contains(&id.to_string())),
+        "{err}"
+    );
+    assert!(err.contains("--allow-folds"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+#[test]
+fn allowed_folds_keep_the_mesh_with_a_warning_and_the_counts_in_the_report() {
+    let (generic, input) = input_with_side_read_the_wrong_way();
+    let mut cfg = FitConfig::default();
+    cfg.folds.policy = folds::FoldPolicy::Allow;
+    let fitted = fit(&generic, &input, &cfg).unwrap();
+    let f = &fitted.report.folds;
+    assert!(f.folded() && !f.landmarks.is_empty(), "{f:?}");
+    assert_eq!(f.policy, folds::FoldPolicy::Allow);
+    assert_warns(&fitted, "FOLDED MESH");
+}
+
+#[test]
+fn the_known_subject_fits_without_folds() {
+    let (_, _, fitted) = known_subject_fit();
+    assert!(!fitted.report.folds.folded(), "{:?}", fitted.report.folds);
+}
