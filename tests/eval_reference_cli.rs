@@ -361,3 +361,91 @@ fn fronts_of_a_person_the_regressor_never_learnt_from_are_read_within_four_perce
         assert!(nme < HELD_OUT_FRONT_NME, "{file}: NME {nme:.4}");
     }
 }
+
+#[test]
+fn the_operator_loop_counts_manual_points_until_each_photo_is_within_its_target() {
+    let dir = tempfile::tempdir().unwrap();
+    let set = copy_set(dir.path());
+    let reference = set.join("reference.json");
+    let o = facefit(
+        &[
+            "eval",
+            "--reference",
+            reference.to_str().unwrap(),
+            "-o",
+            "out",
+            "--jobs",
+            "2",
+            "--operator",
+        ],
+        dir.path(),
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("operator front:"), "{stdout}");
+    let report = load(&dir.path().join("out/eval.json"));
+    let op = &report["operator"];
+    let refs = load(&reference);
+    let max = op["config"]["max_points"].as_u64().unwrap();
+    for run in op["runs"].as_array().unwrap() {
+        let id = run["id"].as_str().unwrap();
+        let target = op["views"][run["view"].as_str().unwrap()]["target"]
+            .as_f64()
+            .unwrap();
+        // Every test photo converges within the cap, to an NME within its target.
+        let n = run["manual_points"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{run}"));
+        assert!(n <= max, "{run}");
+        assert_eq!(run["steps"].as_array().unwrap().len() as u64, n, "{run}");
+        assert!(run["nme_end"].as_f64().unwrap() <= target, "{run}");
+        // A view already within its target counts 0, one beyond it at least 1.
+        let start = run["nme_start"].as_f64().unwrap();
+        assert_eq!(n == 0, start <= target, "{run}");
+        // The final file holds each placed point as manual at its reference position,
+        // and its NME recomputed from the README's rule is the one reported.
+        let file = load(
+            &dir.path()
+                .join("out/operator")
+                .join(Path::new(id).with_extension(""))
+                .join("landmarks.json"),
+        );
+        let image = refs["images"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|i| i["file"] == id)
+            .unwrap();
+        let view = if image["view"] == "front" {
+            "front"
+        } else {
+            "side"
+        };
+        for step in run["steps"].as_array().unwrap() {
+            let pid = step[0].as_str().unwrap();
+            let o = &file["points"][pid][view];
+            assert_eq!(o["source"], "manual", "{pid} in {id}");
+            let at = pair(&image["points"][pid]);
+            assert!(dist((o["x"].as_f64().unwrap(), o["y"].as_f64().unwrap()), at) < 1e-6);
+        }
+        let nme = independent_nme(image, &file);
+        assert!(
+            (nme - run["nme_end"].as_f64().unwrap()).abs() < 1e-9,
+            "{id}: {nme} vs {run}"
+        );
+    }
+    let front = &op["views"]["front"];
+    assert_eq!(front["photos"], 2);
+    let counts: u64 = front["distribution"]
+        .as_object()
+        .unwrap()
+        .values()
+        .map(|v| v.as_u64().unwrap())
+        .sum();
+    assert_eq!(counts, front["converged"].as_u64().unwrap());
+    let html = std::fs::read_to_string(dir.path().join("out/report.html")).unwrap();
+    assert!(
+        html.contains("Operator effort"),
+        "the HTML report has the figures"
+    );
+}

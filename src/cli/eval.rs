@@ -23,7 +23,7 @@ const DEFAULT_OUT: &str = "eval";
 /// Flags of `facefit eval`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per docs/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders.\n\nReal photos with reference points only (no mesh):\n  facefit eval --reference ../shared/realdev/reference.json -o out/realdev\nreads each photo the reference lists alone (front, or side for side and oblique photos),\nscores it the same way, and reports per photo and per person (the S-number in the file\nname, or the reference's 'person'); FILE may also be a folder of subject folders, each\nwith a reference.json in the landmarks format (docs/formats.md)."
+    after_help = "Example:\n  facefit synth --count 200 --seed 90210 -o sets/clean\n  facefit eval sets/clean -o sets/clean-eval\n\nReads SET/<id>/truth.json and the photos it names (the layout `facefit synth` writes),\ndetects the landmarks, scores them (NME per docs/landmarks.md, CED, AUC and failure rate\nat 0.08, confidence against error), fits the face from the detected and from the truth\npoints and measures both against the truth mesh. Writes OUT/eval.json, OUT/report.html\n(self-contained, opens offline), OUT/worst.png and OUT/<id>/landmarks.json; nothing is\nwritten into the subject folders.\n\nReal photos with reference points only (no mesh):\n  facefit eval --reference ../shared/realdev/reference.json -o out/realdev\nreads each photo the reference lists alone (front, or side for side and oblique photos),\nscores it the same way, and reports per photo and per person (the S-number in the file\nname, or the reference's 'person'); FILE may also be a folder of subject folders, each\nwith a reference.json in the landmarks format (docs/formats.md). --operator adds the\noperator effort: manual points per photo to reach 4% (fronts) / 5% (profiles)."
 )]
 pub struct EvalArgs {
     /// The set: a folder of subject folders, each with truth.json and its photos.
@@ -45,6 +45,11 @@ pub struct EvalArgs {
     /// Subjects on the worst-subjects contact sheet.
     #[arg(long, default_value_t = EvalConfig::default().worst)]
     worst: usize,
+    /// With --reference: also play a careful operator on each photo (place the worst point
+    /// at its reference as a manual point, re-detect, repeat until the NME is within 4%
+    /// for fronts, 5% for profiles, or 12 points) and report the manual points per view.
+    #[arg(long, requires = "reference")]
+    operator: bool,
 }
 
 /// What `facefit eval` measures on.
@@ -71,6 +76,8 @@ pub struct EvalSettings {
     pub limit: Option<usize>,
     /// Evaluation tunables.
     pub config: EvalConfig,
+    /// The operator loop's settings, when `--operator` asked for it.
+    pub operator: Option<crate::eval::operator::OperatorConfig>,
 }
 
 impl EvalArgs {
@@ -132,6 +139,9 @@ impl EvalArgs {
                 worst: self.worst,
                 ..EvalConfig::default()
             },
+            operator: self
+                .operator
+                .then(crate::eval::operator::OperatorConfig::default),
         })
     }
 }
@@ -305,6 +315,7 @@ mod tests {
             jobs: None,
             limit: None,
             worst: EvalConfig::default().worst,
+            operator: false,
         }
     }
 

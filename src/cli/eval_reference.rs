@@ -4,12 +4,17 @@
 
 use super::eval::{worker_pool, EvalSettings};
 use crate::error::{Error, Result};
+use crate::eval::operator::{self, play_operator};
 use crate::eval::real::{evaluate_photos, summarise_photos, PhotoOutcome, ReferenceReport};
 use crate::eval::reference::{self, ReferencePhoto};
 use crate::eval::{report, sheet, NmeStats, Timings, EVAL_FILE, REPORT_FILE, WORST_FILE};
 use crate::model::generic::bundled_generic;
+use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
+
+/// Folder under OUT of the operator loop's landmark files, one folder per photo.
+const OPERATOR_DIR: &str = "operator";
 
 /// Runs the evaluation of the photos `reference` lists.
 ///
@@ -62,6 +67,18 @@ pub fn run(s: &EvalSettings, reference: &Path) -> Result<()> {
             subject_ms: photo_ms,
         },
     );
+    if let Some(op) = &s.operator {
+        let runs = pool.install(|| {
+            photos
+                .par_iter()
+                .map(|p| {
+                    let dir = s.out.join(OPERATOR_DIR).join(&p.out_key);
+                    play_operator(p, &dir, &generic, &s.config.detect, op)
+                })
+                .collect()
+        });
+        report.operator = Some(operator::summarise(runs, op));
+    }
     write_reports(s, &photos, &mut report, started)?;
     if report.photos_failed == report.photos_evaluated {
         let first = report
@@ -156,6 +173,15 @@ fn print_summary(s: &EvalSettings, r: &ReferenceReport) {
             "side facing: {} of {} read photos the reference's way",
             f.right, f.read
         );
+    }
+    if let Some(op) = &r.operator {
+        for (v, e) in &op.views {
+            let f = |x: Option<f64>| x.map_or("-".into(), |x| format!("{x:.2}"));
+            println!(
+                "operator {v}: {} of {} photos reach NME {} with mean {} manual points (median {}), {} need none",
+                e.converged, e.photos, e.target, f(e.mean), f(e.median), e.needing_none
+            );
+        }
     }
     if !r.worst.is_empty() {
         println!("worst photos:");

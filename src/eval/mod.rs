@@ -12,6 +12,7 @@
 
 pub mod mesh;
 pub mod metrics;
+pub mod operator;
 pub mod real;
 pub mod reference;
 pub mod report;

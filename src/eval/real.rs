@@ -88,7 +88,7 @@ impl PhotoEval {
 ///
 /// # Errors
 /// An unreadable or undecodable photo, or one of another size than the reference's.
-fn load_checked(p: &ReferencePhoto) -> Result<LoadedPhoto> {
+pub(crate) fn load_checked(p: &ReferencePhoto) -> Result<LoadedPhoto> {
     let path = p.photo();
     let bytes = crate::io::read(&path)?;
     p.truth.check_image(p.view(), &path, &bytes)?;
@@ -309,6 +309,9 @@ pub struct ReferenceReport {
     pub worst: Vec<String>,
     /// Every photo, in the reference's order.
     pub photos: Vec<PhotoEval>,
+    /// The operator loop's effort (`--operator`), when it was played.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub operator: Option<super::operator::OperatorReport>,
     /// Wall-clock figures (the only part that changes between runs).
     pub timings: Timings,
 }
@@ -373,6 +376,7 @@ pub fn summarise_photos(
         facing: facing_summary(&photos),
         worst: ranked.iter().take(worst).map(|p| p.id.clone()).collect(),
         photos,
+        operator: None,
         timings,
     }
 }

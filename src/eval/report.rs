@@ -738,6 +738,38 @@ fn photos_table(r: &ReferenceReport, sheet: bool) -> String {
     s
 }
 
+/// The operator loop's figures (`--operator`) as a table, or nothing.
+fn operator_html(r: &ReferenceReport) -> String {
+    let Some(op) = &r.operator else {
+        return String::new();
+    };
+    let rows: String = op
+        .views
+        .iter()
+        .map(|(v, e)| {
+            let dist: Vec<String> = e
+                .distribution
+                .iter()
+                .map(|(k, n)| format!("{k}: {n}"))
+                .collect();
+            format!(
+                "<tr><td>{v}</td><td>{}</td><td>{} of {}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                e.target,
+                e.converged,
+                e.photos,
+                fmt_opt(e.mean, 2),
+                fmt_opt(e.median, 1),
+                e.needing_none,
+                escape(&dist.join(", "))
+            )
+        })
+        .collect();
+    format!(
+        "<h2>Operator effort</h2><p>Manual points a careful operator places (the worst point at its reference, then re-detection) until the view's NME is within the target, at most {}.</p><table><tr><th>view</th><th>target NME</th><th>reached</th><th>mean</th><th>median</th><th>needing none</th><th>photos per count</th></tr>{rows}</table>",
+        op.config.max_points
+    )
+}
+
 /// The HTML report of a reference evaluation; `sheet` says whether `worst.png` was
 /// written beside it.
 pub fn reference_html(r: &ReferenceReport, sheet: bool) -> String {
@@ -772,6 +804,7 @@ pub fn reference_html(r: &ReferenceReport, sheet: bool) -> String {
             f.right, f.read
         )
     });
+    let facing = facing + &operator_html(r);
     let timings = format!(
         "Ran in {:.1} s on {} worker threads.",
         r.timings.total_s, r.timings.jobs
