@@ -95,7 +95,7 @@ fn bench(c: &mut Criterion) {
         })
     });
     c.bench_function("detect side 1 MP", |b| {
-        b.iter(|| detect_side_photo(&side, Path::new("side.png"), &none, &generic, &cfg))
+        b.iter(|| detect_side_photo(&side, Path::new("side.png"), &none, None, &generic, &cfg))
     });
 }
 

@@ -75,7 +75,7 @@ fn main() {
             let side = s.join("side.png");
             let det = if mode == "side" {
                 facefit::photo::load_photo(&side).and_then(|img| {
-                    detect_side_photo(&img, &side, &BTreeMap::new(), &generic, &cfg)
+                    detect_side_photo(&img, &side, &BTreeMap::new(), None, &generic, &cfg)
                 })
             } else {
                 let photos = Photos {

@@ -121,14 +121,17 @@ fn to_working(
         .map(|(id, p)| (*id, PixelPoint::new(p.x / factor, p.y / factor)))
         .collect()
 }
-/// Detects the side points of a full-size photo; positions in its pixels.
+/// Detects the side points of a full-size photo; positions in its pixels. `facing` is the
+/// one an operator fixed, `None` to let the detector choose.
 ///
 /// # Errors
-/// [`crate::error::Error::NoFace`] naming `photo` when no head silhouette is found.
+/// [`crate::error::Error::NoFace`] naming `photo` when no head silhouette is found (the
+/// `facing` way round, when fixed).
 pub fn detect_side_photo(
     img: &RgbImage,
     photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
+    facing: Option<crate::geometry::Facing>,
     generic: &FaceModel,
     cfg: &DetectConfig,
 ) -> Result<ViewDetection> {
@@ -137,6 +140,7 @@ pub fn detect_side_photo(
         &small,
         photo,
         &to_working(manual, factor),
+        facing,
         generic,
         &cfg.side,
     )?;

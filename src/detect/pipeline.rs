@@ -4,7 +4,7 @@
 
 use super::{agree, detect_front_photo, detect_side_photo, DetectConfig, Finding, ViewDetection};
 use crate::error::{Error, Result};
-use crate::geometry::{PixelPoint, View};
+use crate::geometry::{Facing, PixelPoint, Side, View};
 use crate::landmarks::file::{
     LandmarkFile, Observation, PointObservations, Source, ViewInfo, Views,
 };
@@ -194,6 +194,25 @@ fn manual_in(existing: Option<&LandmarkFile>, view: View) -> BTreeMap<LandmarkId
         .collect()
 }
 
+/// The side's facing an operator fixed in the existing file: the one they set
+/// (`facing_source` manual), else the side a lateral point they placed in the side photo
+/// belongs to (a photo shows only its near side's lateral points). `None`: the detector
+/// chooses.
+fn operator_facing(existing: Option<&LandmarkFile>) -> Option<Facing> {
+    let file = existing?;
+    let side = file.view(View::Side)?;
+    if side.facing_source == Some(Source::Manual) {
+        return side.facing;
+    }
+    file.manual_points()
+        .into_iter()
+        .find_map(|(id, view, o)| match (id, view, o.position()) {
+            (LandmarkId::Lateral(Side::Left, _), View::Side, Some(_)) => Some(Facing::Left),
+            (LandmarkId::Lateral(Side::Right, _), View::Side, Some(_)) => Some(Facing::Right),
+            _ => None,
+        })
+}
+
 /// What each view's detections found, per view; each view's record for the file; and the
 /// photo without a face when both were given.
 type ViewReadings = (
@@ -222,9 +241,10 @@ fn detect_views(
         };
         let (path, img) = (photo.path.as_path(), &photo.image);
         let manual = manual_in(existing, view);
+        let fixed = operator_facing(existing);
         let d = match view {
             View::Front => detect_front_photo(img, path, &manual, generic, cfg),
-            View::Side => detect_side_photo(img, path, &manual, generic, cfg),
+            View::Side => detect_side_photo(img, path, &manual, fixed, generic, cfg),
         };
         // With both photos given, one without a face does not lose the other's points:
         // the run goes on and the caller reports the missing one.
@@ -238,6 +258,11 @@ fn detect_views(
         };
         let mut info = ViewInfo::for_image_bytes(path, &photo.bytes, d.facing)?;
         info.facing_confidence = d.facing_confidence;
+        if view == View::Side && fixed.is_some() {
+            // The operator's facing, not the detector's guess: no confidence to record.
+            info.facing_confidence = None;
+            info.facing_source = Some(Source::Manual);
+        }
         // The loader turned the photo upright by its EXIF orientation; the points are in
         // those upright pixels, so the view records the upright size.
         info.width = img.width();

@@ -92,6 +92,7 @@ fn a_profile_cropped_through_the_hair_and_behind_the_ear_is_read_facing_its_nose
             &cropped,
             Path::new("side.png"),
             &BTreeMap::new(),
+            None,
             &generic,
             cfg,
         )
@@ -122,6 +123,7 @@ fn side_tip_error(preset: crate::synth::Preset, seed: u64, index: u64) -> f64 {
         &img,
         Path::new("side.png"),
         &BTreeMap::new(),
+        None,
         &generic,
         &DetectConfig::default(),
     )

@@ -290,7 +290,8 @@ impl Reader<'_> {
     }
 }
 
-/// The silhouette's outline and every reading of it (facing, nose tip, nasion), each
+/// The silhouette's outline and every reading of it (facing, only `fixed` when the
+/// operator fixed it; nose tip; nasion), each
 /// weighed by the `evidence` beyond its shape, best first; `None` when the silhouette is too
 /// small to be a head.
 ///
@@ -301,6 +302,7 @@ pub(super) fn readings(
     border: BackdropBorder,
     evidence: &Evidence,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
+    fixed: Option<Facing>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
 ) -> Result<Option<(Outline, Vec<Hypothesis>)>> {
@@ -315,10 +317,12 @@ pub(super) fn readings(
     let down = (cfg.nose_down * h).round().max(1.0) as usize;
     let mut candidates = Vec::new();
     // A backdrop learnt ahead of one facing is read only that way round.
-    let facings = match border {
+    let mut facings = match border {
         BackdropBorder::Whole => vec![Facing::Left, Facing::Right],
         BackdropBorder::Ahead(facing) => vec![facing],
     };
+    // A facing the operator fixed is the only one read.
+    facings.retain(|f| fixed.is_none_or(|x| x == *f));
     for facing in facings {
         let o = smooth(&outwardness(&outline, facing), sigma);
         for (y, s) in nose_tips(&o, up, down, NOSE_CANDIDATES) {

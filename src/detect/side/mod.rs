@@ -54,7 +54,8 @@ use pupil::{place_pupil, Pupil};
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Detects the side view's points on a working-size photo.
+/// Detects the side view's points on a working-size photo. `facing` is the facing an
+/// operator fixed (the profile is then read that way round only), `None` to choose it.
 ///
 /// # Errors
 /// [`Error::NoFace`] naming `photo` when there is no silhouette with a nose;
@@ -64,6 +65,7 @@ pub fn detect_side(
     img: &RgbImage,
     photo: &Path,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
+    facing: Option<Facing>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
 ) -> Result<ViewDetection> {
@@ -75,7 +77,7 @@ pub fn detect_side(
         outline,
         hyps,
         other_facing,
-    }) = best_readings(img, &evidence, manual, generic, cfg)?
+    }) = best_readings(img, &evidence, manual, facing, generic, cfg)?
     else {
         return Err(no_face());
     };
@@ -135,6 +137,7 @@ fn best_readings(
     img: &RgbImage,
     evidence: &Evidence,
     manual: &BTreeMap<LandmarkId, PixelPoint>,
+    fixed: Option<Facing>,
     generic: &FaceModel,
     cfg: &ProfileConfig,
 ) -> Result<Option<Chosen>> {
@@ -151,7 +154,15 @@ fn best_readings(
             per_facing[i] = per_facing[i].max(hy.weighed());
         }
     };
-    let mut reading = readings(img, BackdropBorder::Whole, evidence, manual, generic, cfg)?;
+    let mut reading = readings(
+        img,
+        BackdropBorder::Whole,
+        evidence,
+        manual,
+        fixed,
+        generic,
+        cfg,
+    )?;
     note(&mut per_facing, &reading);
     // A silhouette whose best reading keeps a face's proportions this poorly may have lost
     // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
@@ -162,7 +173,15 @@ fn best_readings(
             border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
-        let again = readings(img, BackdropBorder::Whole, evidence, manual, generic, &low)?;
+        let again = readings(
+            img,
+            BackdropBorder::Whole,
+            evidence,
+            manual,
+            fixed,
+            generic,
+            &low,
+        )?;
         note(&mut per_facing, &again);
         if best_score(&again) > best_score(&reading) {
             reading = again;
@@ -182,6 +201,9 @@ fn best_readings(
     let weak = best_score(&reading) < cfg.retry_below;
     let cascade_facing = evidence.boxes.best_facing();
     for facing in [Facing::Left, Facing::Right] {
+        if fixed.is_some_and(|f| f != facing) {
+            continue;
+        }
         let unread = cascade_facing == Some(facing) && per_facing[facing_index(facing)] <= 0.0;
         if !weak && !unread && head_on_border(img, facing, cfg) <= cfg.head_on_border {
             continue;
@@ -191,6 +213,7 @@ fn best_readings(
             BackdropBorder::Ahead(facing),
             evidence,
             manual,
+            fixed,
             generic,
             cfg,
         )?;

@@ -324,6 +324,7 @@ fn a_plain_image_has_no_profile() {
         &img,
         Path::new("wall.png"),
         &BTreeMap::new(),
+        None,
         &generic,
         &ProfileConfig::default(),
     )
@@ -586,7 +587,7 @@ fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_fl
         retry_contrast: 6.0,
         ..ProfileConfig::default()
     };
-    let d = detect_side(&small, &path, &BTreeMap::new(), &generic, &cfg).unwrap();
+    let d = detect_side(&small, &path, &BTreeMap::new(), None, &generic, &cfg).unwrap();
     let Some(Finding::Seen { position, .. }) =
         d.points.get(&LandmarkId::Midline(Midline::Pronasale))
     else {
@@ -610,7 +611,7 @@ fn a_photo_whose_first_segmentation_loses_the_face_is_read_again_at_the_retry_fl
         retry_below: 0.0,
         ..cfg
     };
-    assert!(detect_side(&small, &path, &BTreeMap::new(), &generic, &no_retry).is_err());
+    assert!(detect_side(&small, &path, &BTreeMap::new(), None, &generic, &no_retry).is_err());
 }
 
 /// The bundled sample's side photo (facing left) at working size.
@@ -737,7 +738,7 @@ fn a_hair_mass_behind_the_head_shaped_like_a_bigger_profile_loses_to_the_face() 
     let width = f64::from(img.width());
     // The photo as drawn and mirrored: the face is found whichever way it looks.
     for (img, facing) in [(mirrored(&img), Facing::Right), (img, Facing::Left)] {
-        let d = detect_side(&img, path, &BTreeMap::new(), &generic, &cfg).unwrap();
+        let d = detect_side(&img, path, &BTreeMap::new(), None, &generic, &cfg).unwrap();
         assert_eq!(d.facing, Some(facing));
         let sure = d.facing_confidence.unwrap();
         assert!(sure > cfg.facing.doubt_share, "{sure}");
@@ -753,7 +754,7 @@ fn a_hair_mass_behind_the_head_shaped_like_a_bigger_profile_loses_to_the_face() 
             Facing::Right => width - position.x,
         };
         assert!(x < 150.0, "{position:?}");
-        let blind = detect_side(&img, path, &BTreeMap::new(), &generic, &shape_only).unwrap();
+        let blind = detect_side(&img, path, &BTreeMap::new(), None, &generic, &shape_only).unwrap();
         let unsure = blind.facing_confidence.unwrap();
         assert!(unsure < cfg.facing.doubt_share, "{unsure}");
         assert!(blind
@@ -770,8 +771,8 @@ fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
     let img = crate::photo::load_photo(&path).unwrap();
     let generic = crate::model::generic::bundled_generic().unwrap();
     let cfg = crate::detect::DetectConfig::default();
-    let d =
-        crate::detect::detect_side_photo(&img, &path, &BTreeMap::new(), &generic, &cfg).unwrap();
+    let d = crate::detect::detect_side_photo(&img, &path, &BTreeMap::new(), None, &generic, &cfg)
+        .unwrap();
     assert_eq!(d.facing, Some(Facing::Left));
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("side-reference.json")).unwrap())

@@ -2,7 +2,7 @@
 //! observations are kept exactly, `auto` and `inferred` ones give way to the proposal.
 
 use super::photo::short_hash;
-use super::LandmarkFile;
+use super::{LandmarkFile, Source};
 use crate::error::{Error, Result};
 use crate::geometry::{Facing, Side, View};
 use crate::landmarks::scheme::LandmarkId;
@@ -15,7 +15,7 @@ impl LandmarkFile {
     /// one only the proposal has is added. Views and the subject are taken from this file,
     /// views only the proposal declares are added, and a missing hash is filled in. The side
     /// view's facing is the proposal's (the detector chose it with the operator's points as
-    /// constraints); when it turns, the estimates of the side the photo no longer shows are
+    /// constraints) unless an operator set it here (`facing_source` manual); when it turns, the estimates of the side the photo no longer shows are
     /// dropped, since they name the wrong side.
     ///
     /// # Errors
@@ -54,9 +54,11 @@ impl LandmarkFile {
                         (None, Some(b)) => m.sha256 = Some(b.clone()),
                         _ => {}
                     }
-                    if view == View::Side && t.facing.is_some() && t.facing != m.facing {
+                    let operator_set = m.facing_source == Some(Source::Manual);
+                    if view == View::Side && t.facing.is_some() && !operator_set {
                         m.facing = t.facing;
                         m.facing_confidence = t.facing_confidence;
+                        m.facing_source = t.facing_source;
                     }
                 }
             }
@@ -78,6 +80,55 @@ impl LandmarkFile {
             merged.extra.entry(k.clone()).or_insert_with(|| v.clone());
         }
         Ok(merged)
+    }
+}
+
+impl LandmarkFile {
+    /// Turns the side view's facing round, as an operator does when the detector read the
+    /// profile the wrong way: the facing becomes the other one, set by the operator
+    /// (`facing_source` manual, no confidence), so a re-detection reads the photo that way
+    /// round only. The operator's lateral points in the side photo keep their places under
+    /// the other side's names (what they marked is where it is; only the side it belongs
+    /// to was wrong), and the estimates of the side the photo now hides are dropped for the
+    /// detector to place again. The front view is untouched.
+    ///
+    /// # Errors
+    /// [`Error::Setting`] when the file has no side view.
+    pub fn flip_facing(&self) -> Result<LandmarkFile> {
+        let mut flipped = self.clone();
+        let Some(side) = flipped.views.side.as_mut() else {
+            return Err(Error::Setting(format!(
+                "{}: no side view to turn round",
+                self.subject
+            )));
+        };
+        side.facing = Some(match side.facing.unwrap_or_default() {
+            Facing::Left => Facing::Right,
+            Facing::Right => Facing::Left,
+        });
+        side.facing_confidence = None;
+        side.facing_source = Some(Source::Manual);
+        let placed: Vec<(LandmarkId, super::Observation)> = flipped
+            .points
+            .iter()
+            .filter(|(id, _)| matches!(id, LandmarkId::Lateral(..)))
+            .filter_map(|(id, o)| o.get(View::Side).map(|s| (*id, *s)))
+            .filter(|(_, o)| !o.source().is_replaceable())
+            .collect();
+        for (id, _) in &placed {
+            if let Some(o) = flipped.points.get_mut(id) {
+                o.set(View::Side, None);
+            }
+        }
+        for (id, o) in placed {
+            flipped
+                .points
+                .entry(id.mirrored())
+                .or_default()
+                .set(View::Side, Some(o));
+        }
+        drop_far_side_estimates(&mut flipped);
+        Ok(flipped)
     }
 }
 

@@ -92,7 +92,7 @@ impl Source {
         }
     }
 
-    fn parse(s: &str) -> Option<Source> {
+    pub(super) fn parse(s: &str) -> Option<Source> {
         Source::ALL.into_iter().find(|src| src.name() == s)
     }
 }
@@ -261,6 +261,11 @@ pub struct ViewInfo {
     /// flags a doubtful one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub facing_confidence: Option<f64>,
+    /// Who chose the facing (side view only, optional): `manual` when an operator set it,
+    /// and a re-detection then reads the profile that way round only; absent (or `auto`)
+    /// when the detector chose it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub facing_source: Option<Source>,
     /// Fields this version does not know, kept for writing back.
     #[serde(flatten)]
     extra: Map<String, Value>,
@@ -282,6 +287,7 @@ impl ViewInfo {
             sha256,
             facing,
             facing_confidence: None,
+            facing_source: None,
             extra: Map::new(),
         }
     }

@@ -18,13 +18,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The keys of a view.
-const VIEW_KEYS: [&str; 6] = [
+const VIEW_KEYS: [&str; 7] = [
     "image",
     "width",
     "height",
     "sha256",
     "facing",
     "facing_confidence",
+    "facing_source",
 ];
 /// The keys of an observation.
 const OBSERVATION_KEYS: [&str; 5] = ["x", "y", "source", "confidence", "hidden"];
@@ -153,6 +154,19 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
             }
         },
     };
+    let facing_source = match (facing, obj.get("facing_source")) {
+        (_, None) => None,
+        (None, Some(_)) => return Err(format!("{at}: 'facing_source' is only for the side view")),
+        (Some(_), Some(s)) => match s.as_str().and_then(Source::parse) {
+            Some(src @ (Source::Auto | Source::Manual)) => Some(src),
+            _ => {
+                return Err(format!(
+                    "{at}.facing_source is {}, expected 'auto' or 'manual'",
+                    describe_value(s)
+                ))
+            }
+        },
+    };
     Ok(ViewInfo {
         image: image.to_owned(),
         width,
@@ -160,6 +174,7 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
         sha256,
         facing,
         facing_confidence,
+        facing_source,
         extra,
     })
 }

@@ -714,3 +714,72 @@ fn a_redetection_that_turns_the_side_writes_its_facing_and_drops_the_old_sides_e
     let dir = tempfile::tempdir().unwrap();
     merged.save(&dir.path().join("l.json")).unwrap();
 }
+
+#[test]
+fn an_operators_facing_is_kept_by_a_redetection_and_saved_back() {
+    let mut existing = parse(SPEC_EXAMPLE).unwrap();
+    if let Some(s) = existing.views.side.as_mut() {
+        s.facing = Some(Facing::Right);
+        s.facing_source = Some(Source::Manual);
+    }
+    existing
+        .points
+        .retain(|id, _| matches!(id, LandmarkId::Midline(_)));
+    let mut proposed = existing.clone();
+    if let Some(s) = proposed.views.side.as_mut() {
+        s.facing = Some(Facing::Left);
+        s.facing_source = None;
+        s.facing_confidence = Some(0.6);
+    }
+    let merged = existing.merge(&proposed).unwrap();
+    assert_eq!(merged.facing(), Facing::Right);
+    let side = merged.view(View::Side).unwrap();
+    assert_eq!(
+        (side.facing_source, side.facing_confidence),
+        (Some(Source::Manual), None)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("l.json");
+    merged.save(&path).unwrap();
+    assert!(std::fs::read_to_string(&path)
+        .unwrap()
+        .contains("\"facing_source\": \"manual\""));
+    assert_eq!(LandmarkFile::load(&path).unwrap(), merged);
+    let err = refusal(
+        r#""facing": "left"}"#,
+        r#""facing": "left", "facing_source": "truth"}"#,
+    );
+    assert_contains(&err, &["facing_source is the string \"truth\""]);
+}
+
+#[test]
+fn turning_the_side_round_renames_the_operators_side_points_and_drops_the_estimates() {
+    // The example's side faces left: the detector read it so, the operator disagrees.
+    let mut f = parse(SPEC_EXAMPLE).unwrap();
+    let left_alare = LandmarkId::Lateral(Side::Left, Lateral::Alare);
+    let left_cheilion = LandmarkId::Lateral(Side::Left, Lateral::Cheilion);
+    let placed = PixelPoint::new(240.0, 640.0);
+    f.set(left_alare, View::Side, Observation::manual(placed));
+    f.set(left_cheilion, View::Side, Observation::auto(placed, 0.4));
+    f.set(left_cheilion, View::Front, Observation::auto(placed, 0.4));
+    let flipped = f.flip_facing().unwrap();
+    assert_eq!(flipped.facing(), Facing::Right);
+    assert_eq!(
+        flipped.view(View::Side).unwrap().facing_source,
+        Some(Source::Manual)
+    );
+    assert_eq!(
+        flipped.observation(left_alare.mirrored(), View::Side),
+        Some(&Observation::manual(placed))
+    );
+    assert_eq!(flipped.observation(left_alare, View::Side), None);
+    assert_eq!(flipped.observation(left_cheilion, View::Side), None);
+    assert!(flipped.observation(left_cheilion, View::Front).is_some());
+    assert_eq!(
+        flipped.observation(PRONASALE, View::Side),
+        f.observation(PRONASALE, View::Side)
+    );
+    let dir = tempfile::tempdir().unwrap();
+    flipped.save(&dir.path().join("l.json")).unwrap();
+    assert_eq!(flipped.flip_facing().unwrap().facing(), Facing::Left);
+}
