@@ -449,3 +449,272 @@ fn a_missing_target_is_a_usage_error_naming_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("/nonexistent/landmarks.json"), "{err}");
 }
+
+/// Every manual observation of a file, by point and view.
+fn manual_of(path: &std::path::Path) -> Vec<(LandmarkId, View, Observation)> {
+    load(path).manual_points()
+}
+
+#[test]
+fn a_redetection_keeps_every_manual_point_saves_the_rest_with_a_backup_and_refits() {
+    let s = sample_subject();
+    let before = std::fs::read(&s.landmarks).unwrap();
+    let manual = manual_of(&s.landmarks);
+    assert!(manual.len() > 5, "{manual:?}");
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let first = state_after_generation(port, 0, 0);
+    let g = first["live"]["generation"].as_u64().unwrap();
+    let a = post(port, "/api/s/0/redetect", &etag_of(&before), &json!({}));
+    assert_eq!(a.status, 200, "{}", a.text());
+    let answer = a.json();
+    let moved = answer["redetect"]["moved"].as_array().unwrap().clone();
+    assert!(!moved.is_empty(), "{answer}");
+    // Manual points never move, and the answer lists exactly what changed in the file.
+    assert_eq!(manual_of(&s.landmarks), manual);
+    let old = facefit::landmarks::file::LandmarkFile::from_json_str(
+        std::str::from_utf8(&before).unwrap(),
+        &s.landmarks,
+    )
+    .unwrap();
+    let now = load(&s.landmarks);
+    let changed = View::ALL
+        .into_iter()
+        .flat_map(|v| LandmarkId::all().map(move |id| (id, v)))
+        .filter(|(id, v)| old.observation(*id, *v) != now.observation(*id, *v))
+        .count();
+    assert_eq!(moved.len(), changed);
+    for m in &moved {
+        assert_ne!(m["before"]["source"], "manual", "{m}");
+    }
+    assert_eq!(std::fs::read(backup_path(&s.landmarks)).unwrap(), before);
+    assert_eq!(
+        answer["etag"],
+        etag_of(&std::fs::read(&s.landmarks).unwrap())
+    );
+    let refitted = state_after_generation(port, 0, g);
+    assert_eq!(refitted["live"]["status"], "ready", "{refitted}");
+    server.stop();
+}
+
+#[test]
+fn a_redetection_is_refused_without_the_token_from_a_foreign_origin_or_on_an_old_version() {
+    let s = sample_subject();
+    let before = std::fs::read(&s.landmarks).unwrap();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let tag = format!("\"{}\"", etag_of(&before));
+    let json_type = ("Content-Type", "application/json");
+    for (headers, status) in [
+        (vec![json_type, ("If-Match", tag.as_str())], 403),
+        (
+            vec![
+                ("X-Facefit-Token", TOKEN),
+                ("Origin", "http://evil.example"),
+                json_type,
+                ("If-Match", tag.as_str()),
+            ],
+            403,
+        ),
+        (vec![("X-Facefit-Token", TOKEN), json_type], 428),
+    ] {
+        for route in ["/api/s/0/redetect", "/api/s/0/points"] {
+            let a = request(port, "POST", route, &headers, b"{\"points\": []}");
+            assert_eq!(a.status, status, "{route} {headers:?}: {}", a.text());
+        }
+    }
+    let a = post(
+        port,
+        "/api/s/0/redetect",
+        "0123456789abcdef01234567",
+        &json!({}),
+    );
+    assert_eq!(a.status, 409, "{}", a.text());
+    assert!(a.text().contains("another tab"), "{}", a.text());
+    let a = post(
+        port,
+        "/api/s/0/redetect",
+        &etag_of(&before),
+        &json!({"turn": "sideways"}),
+    );
+    assert_eq!(a.status, 400, "{}", a.text());
+    assert_eq!(std::fs::read(&s.landmarks).unwrap(), before);
+    assert!(!backup_path(&s.landmarks).exists());
+    server.stop();
+}
+
+#[test]
+fn one_batch_undoes_a_whole_redetection_and_redoes_it() {
+    let s = sample_subject();
+    let before = load(&s.landmarks);
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let etag = get(port, "/api/s/0/state").json()["etag"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let a = post(port, "/api/s/0/redetect", &etag, &json!({})).json();
+    let detected = load(&s.landmarks);
+    let moved = a["redetect"]["moved"].as_array().unwrap();
+    let batch = |side: &str| {
+        json!({
+            "points": moved.iter().map(|m| json!({
+                "id": m["id"], "view": m["view"], "observation": m[side]
+            })).collect::<Vec<_>>(),
+            "facing": a["redetect"][format!("facing_{side}")],
+        })
+    };
+    let undone = post(
+        port,
+        "/api/s/0/points",
+        a["etag"].as_str().unwrap(),
+        &batch("before"),
+    );
+    assert_eq!(undone.status, 200, "{}", undone.text());
+    assert_eq!(load(&s.landmarks).points, before.points);
+    assert_eq!(load(&s.landmarks).views, before.views);
+    let redone = post(
+        port,
+        "/api/s/0/points",
+        undone.json()["etag"].as_str().unwrap(),
+        &batch("after"),
+    );
+    assert_eq!(redone.status, 200, "{}", redone.text());
+    assert_eq!(load(&s.landmarks).points, detected.points);
+    // A batch that names a field of the view other than its facing is refused.
+    let etag = redone.json()["etag"].as_str().unwrap().to_owned();
+    let bad = json!({"points": [], "facing": {"image": "../x.png"}});
+    assert_eq!(post(port, "/api/s/0/points", &etag, &bad).status, 400);
+    server.stop();
+}
+
+#[test]
+fn flipping_the_side_turns_its_facing_by_hand_renames_its_manual_points_and_undoes() {
+    let s = sample_subject();
+    let before = load(&s.landmarks);
+    let facing = before.facing();
+    let manual_side: Vec<_> = manual_of(&s.landmarks)
+        .into_iter()
+        .filter(|(id, v, _)| *v == View::Side && id.side().is_some())
+        .collect();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let etag = get(port, "/api/s/0/state").json()["etag"]
+        .as_str()
+        .unwrap()
+        .to_owned();
+    let a = post(port, "/api/s/0/redetect", &etag, &json!({"turn": "flip"}));
+    if a.status == 422 {
+        // No silhouette read the other way round: said so, and nothing written.
+        assert!(a.text().contains("every point is kept"), "{}", a.text());
+        assert_eq!(load(&s.landmarks), before);
+        server.stop();
+        return;
+    }
+    assert_eq!(a.status, 200, "{}", a.text());
+    let a = a.json();
+    let now = load(&s.landmarks);
+    assert_ne!(now.facing(), facing);
+    assert_eq!(a["views"]["side"]["facing_source"], "manual");
+    for (id, _, o) in &manual_side {
+        assert_eq!(now.observation(id.mirrored(), View::Side), Some(o), "{id}");
+    }
+    // The turn is undone as one batch, facing included.
+    let moved = a["redetect"]["moved"].as_array().unwrap();
+    let undo = json!({
+        "points": moved.iter().map(|m| json!({"id": m["id"], "view": m["view"], "observation": m["before"]})).collect::<Vec<_>>(),
+        "facing": a["redetect"]["facing_before"],
+    });
+    let u = post(port, "/api/s/0/points", a["etag"].as_str().unwrap(), &undo);
+    assert_eq!(u.status, 200, "{}", u.text());
+    assert_eq!(load(&s.landmarks), before);
+    server.stop();
+}
+
+#[test]
+fn a_redetection_that_finds_no_face_keeps_every_point_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("landmarks.json");
+    // A grey wall in both photos, with points an earlier session left.
+    for f in ["front.png", "side.png"] {
+        image::RgbImage::from_pixel(200, 250, image::Rgb([128, 128, 128]))
+            .save(dir.path().join(f))
+            .unwrap();
+    }
+    let text = json!({
+        "format": "facefit-landmarks", "version": 1, "scheme": "facefit-22", "subject": "wall",
+        "views": {
+            "front": {"image": "front.png", "width": 200, "height": 250},
+            "side": {"image": "side.png", "width": 200, "height": 250, "facing": "left"}
+        },
+        "points": {
+            "pronasale": {"front": {"x": 100.0, "y": 120.0, "source": "auto", "confidence": 0.2},
+                          "side": {"x": 40.0, "y": 120.0, "source": "manual"}},
+            "nasion": {"front": {"x": 100.0, "y": 90.0, "source": "auto", "confidence": 0.3}}
+        }
+    });
+    std::fs::write(&path, text.to_string()).unwrap();
+    let before = std::fs::read(&path).unwrap();
+    let server = start(vec![path.clone()]);
+    let port = server.port();
+    let a = post(port, "/api/s/0/redetect", &etag_of(&before), &json!({}));
+    assert_eq!(a.status, 422, "{}", a.text());
+    assert!(
+        a.text().contains("no face") && a.text().contains("every point is kept"),
+        "{}",
+        a.text()
+    );
+    assert_eq!(std::fs::read(&path).unwrap(), before);
+    server.stop();
+}
+
+#[test]
+fn the_points_list_puts_hidden_points_after_seen_ones_and_offers_missing_points_at_their_prior() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let state = get(port, "/api/s/0/state").json();
+    let etag = state["etag"].as_str().unwrap().to_owned();
+    // Remove the front nose tip: the page offers it again near where it was.
+    let nose = LandmarkId::parse("pronasale").unwrap();
+    let was = load(&s.landmarks).seen(nose, View::Front).unwrap();
+    let gone = json!({"id": "pronasale", "view": "front", "observation": null});
+    let a = post(port, "/api/s/0/point", &etag, &gone);
+    assert_eq!(a.status, 200, "{}", a.text());
+    let hide = json!({"id": "nasion", "view": "front", "observation": {"hidden": true}});
+    let a = post(
+        port,
+        "/api/s/0/point",
+        a.json()["etag"].as_str().unwrap(),
+        &hide,
+    )
+    .json();
+    let hidden: Vec<bool> = a["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["hidden"].as_bool().unwrap())
+        .collect();
+    let first_hidden = hidden.iter().position(|h| *h).unwrap();
+    assert!(hidden[first_hidden..].iter().all(|h| *h), "{hidden:?}");
+    let offered = a["missing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["id"] == "pronasale" && m["view"] == "front")
+        .unwrap_or_else(|| panic!("{}", a["missing"]))
+        .clone();
+    let at = PixelPoint::new(
+        offered["x"].as_f64().unwrap(),
+        offered["y"].as_f64().unwrap(),
+    );
+    // The sample's photos are 1000 px high; the generic face through the other 34 points
+    // puts the nose tip within 3% of that.
+    assert!(at.distance(was) < 30.0, "{at:?} vs {was:?}");
+    assert!(!a["missing"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|m| m["id"] == "nasion" && m["view"] == "front"));
+    server.stop();
+}

@@ -58,6 +58,7 @@ impl ReviewArgs {
                 port: self.port,
                 token: None,
                 live,
+                detect: crate::detect::DetectConfig::default(),
             },
         })
     }

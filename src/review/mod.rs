@@ -11,7 +11,9 @@
 //! binary, with nothing downloaded at run time. The server ([`http`]) is plain std::net
 //! with a few worker threads: an operator is one person and requests are small; saves are
 //! serialised by one lock so each is a simple read-check-write, and the slow part,
-//! refitting, runs on its own worker thread ([`live`]).
+//! refitting, runs on its own worker thread ([`live`]). A re-detection ([`redetect`]) is a
+//! save too: it holds the same lock, so a drop that arrives while one runs waits for it
+//! and is then refused as stale, never interleaved.
 //!
 //! Safety ([`security`]): the socket is bound to 127.0.0.1 only, every request needs the
 //! random token printed in the URL, foreign `Host` and `Origin` headers are refused, and
@@ -20,6 +22,7 @@
 
 pub mod http;
 pub mod live;
+pub mod redetect;
 mod routes;
 pub mod security;
 pub mod store;
@@ -52,6 +55,8 @@ pub struct ReviewConfig {
     pub token: Option<Token>,
     /// The live refit and renders.
     pub live: LiveConfig,
+    /// The detector the page's re-detections run (`facefit detect`'s defaults).
+    pub detect: crate::detect::DetectConfig,
 }
 
 /// The subjects a review target holds, the least confident first (ties by path), and a
@@ -141,6 +146,9 @@ struct Shared {
     token: Token,
     port: u16,
     live: LiveConfig,
+    detect: crate::detect::DetectConfig,
+    /// The generic face: the fitter's start, the detector's prior.
+    generic: Arc<crate::model::FaceModel>,
     refits: Mutex<mpsc::Sender<usize>>,
     /// Held across a save's read-check-write, so two requests cannot interleave them.
     saving: Mutex<()>,
@@ -183,7 +191,7 @@ impl ReviewServer {
         if subjects.is_empty() {
             return Err(Error::Setting("nothing to review".into()));
         }
-        let generic = bundled_generic()?;
+        let generic = Arc::new(bundled_generic()?);
         let expressions = ExpressionSet::bundled()?;
         expressions.get(&config.live.expression)?;
         let token = match config.token {
@@ -221,6 +229,8 @@ impl ReviewServer {
             token,
             port,
             live: config.live,
+            detect: config.detect,
+            generic: Arc::clone(&generic),
             refits: Mutex::new(tx),
             saving: Mutex::new(()),
         });

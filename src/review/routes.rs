@@ -5,8 +5,9 @@
 
 use super::http::{Request, Response};
 use super::live::{height_map, height_map_from_pairs, render_names};
+use super::redetect::{prior_positions, redetect, Turn};
 use super::security::{self, RequestFacts, TOKEN_HEADER};
-use super::store::{self, Change, SaveError, Verdict};
+use super::store::{self, Change, SaveError, Verdict, FACING_FIELDS};
 use super::{lock, Shared};
 use crate::error::Error;
 use crate::geometry::View;
@@ -167,6 +168,8 @@ fn route(shared: &Shared, request: &Request, path: &str) -> Reply {
                 (true, _, ["photo", view]) => photo_reply(shared, i, view),
                 (true, _, ["render", name]) => render_reply(shared, i, name),
                 (_, true, ["point"]) => save_reply(shared, request, i, parse_point),
+                (_, true, ["points"]) => save_reply(shared, request, i, parse_batch),
+                (_, true, ["redetect"]) => redetect_reply(shared, request, i),
                 (_, true, ["verdict"]) => save_reply(shared, request, i, parse_verdict),
                 _ => Reply::error(404, format!("{path}: no such page")),
             }
@@ -197,8 +200,9 @@ fn view_of(name: &str) -> Option<View> {
     View::ALL.into_iter().find(|v| v.name() == name)
 }
 
-/// Lists of the page: every observation, least trusted first (then front before side,
-/// then the scheme's order).
+/// Lists of the page: every observation, the seen ones first and the hidden after them
+/// (nothing to drag there), each part least trusted first (then front before side, then
+/// the scheme's order).
 fn points_json(file: &LandmarkFile) -> Vec<Value> {
     let mut rows: Vec<(f64, usize, LandmarkId, View, &Observation)> = View::ALL
         .into_iter()
@@ -208,8 +212,11 @@ fn points_json(file: &LandmarkFile) -> Vec<Value> {
                 .map(move |(id, o)| (store::trust(o), vi, id, v, o))
         })
         .collect();
+    let hidden = |o: &Observation| matches!(o, Observation::Hidden { .. });
     rows.sort_by(|a, b| {
-        a.0.total_cmp(&b.0)
+        hidden(a.4)
+            .cmp(&hidden(b.4))
+            .then(a.0.total_cmp(&b.0))
             .then(a.1.cmp(&b.1))
             .then(a.2.index().cmp(&b.2.index()))
     });
@@ -305,6 +312,7 @@ fn state_reply(shared: &Shared, index: usize) -> Reply {
                         crate::geometry::Facing::Right => "right",
                     }),
                     "facing_confidence": info.facing_confidence,
+                    "facing_source": info.facing_source.map(|s| s.name()),
                     // The detector's own threshold for calling the facing uncertain.
                     "facing_doubtful": info.facing_confidence.is_some_and(|c| {
                         c < crate::detect::side::FacingConfig::default().doubt_share
@@ -322,6 +330,7 @@ fn state_reply(shared: &Shared, index: usize) -> Reply {
         "accepted": store::verdict(&loaded.file) == Verdict::Accepted,
         "views": views,
         "points": points_json(&loaded.file),
+        "missing": missing_json(&loaded.file, &shared.generic),
         "guide": guide_json(&loaded.file, result.as_deref()),
         "live": live_json,
     });
@@ -395,6 +404,14 @@ fn render_reply(shared: &Shared, index: usize, name: &str) -> Reply {
     }
 }
 
+/// The points a view shows that the file lacks, where the generic face puts them.
+fn missing_json(file: &LandmarkFile, generic: &crate::model::FaceModel) -> Vec<Value> {
+    prior_positions(file, generic)
+        .into_iter()
+        .map(|(id, view, p)| json!({ "id": id.to_string(), "view": view.name(), "x": p.x, "y": p.y }))
+        .collect()
+}
+
 type Parser = fn(&Value) -> Result<Change, String>;
 
 fn parse_point(body: &Value) -> Result<Change, String> {
@@ -418,6 +435,46 @@ fn parse_point(body: &Value) -> Result<Change, String> {
     })
 }
 
+/// Most point edits in one batch: every landmark in both views.
+const MAX_BATCH: usize = 2 * crate::landmarks::scheme::LANDMARK_COUNT;
+
+fn parse_batch(body: &Value) -> Result<Change, String> {
+    let list = body["points"]
+        .as_array()
+        .ok_or("the batch needs \"points\": a list of edits")?;
+    if list.len() > MAX_BATCH {
+        return Err(format!(
+            "a batch holds at most {MAX_BATCH} point edits, this one {}",
+            list.len()
+        ));
+    }
+    let mut points = Vec::with_capacity(list.len());
+    for edit in list {
+        match parse_point(edit)? {
+            Change::Point {
+                id,
+                view,
+                observation,
+            } => points.push((id, view, observation)),
+            _ => return Err("a batch holds point edits only".into()),
+        }
+    }
+    let facing = match &body["facing"] {
+        Value::Null => None,
+        Value::Object(m) => {
+            if let Some(k) = m.keys().find(|k| !FACING_FIELDS.contains(&k.as_str())) {
+                return Err(format!(
+                    "the batch's facing sets {}, not '{k}'",
+                    FACING_FIELDS.join(", ")
+                ));
+            }
+            Some(m.clone())
+        }
+        _ => return Err("the batch's facing must be an object or null".into()),
+    };
+    Ok(Change::Batch { points, facing })
+}
+
 fn parse_verdict(body: &Value) -> Result<Change, String> {
     match body["accepted"].as_bool() {
         Some(true) => Ok(Change::Verdict(Verdict::Accepted)),
@@ -427,25 +484,11 @@ fn parse_verdict(body: &Value) -> Result<Change, String> {
 }
 
 fn save_reply(shared: &Shared, request: &Request, index: usize, parse: Parser) -> Reply {
-    let is_json = request
-        .header("Content-Type")
-        .is_some_and(|c| c.to_ascii_lowercase().starts_with("application/json"));
-    if !is_json {
-        return Reply::error(415, "edits are sent as application/json");
-    }
-    let Some(expected) = request
-        .header("If-Match")
-        .map(|e| e.trim_start_matches("W/").trim_matches('"').to_owned())
-    else {
-        return Reply::error(
-            428,
-            "an edit must name the version it was made on (If-Match)",
-        );
+    let (expected, body) = match edit_preamble(request) {
+        Ok(x) => x,
+        Err(r) => return r,
     };
-    let change = match serde_json::from_slice::<Value>(&request.body)
-        .map_err(|e| format!("the edit is not JSON: {e}"))
-        .and_then(|v| parse(&v))
-    {
+    let change = match parse(&body) {
         Ok(c) => c,
         Err(m) => return Reply::error(400, m),
     };
@@ -456,23 +499,115 @@ fn save_reply(shared: &Shared, request: &Request, index: usize, parse: Parser) -
     };
     match saved {
         Ok(_) => {
-            if matches!(change, Change::Point { .. }) {
+            if matches!(change, Change::Point { .. } | Change::Batch { .. }) {
                 shared.request_refit(index);
             }
             state_reply(shared, index)
         }
-        Err(e @ SaveError::Stale { .. }) => {
-            let current = match &e {
-                SaveError::Stale { current, .. } => current.clone(),
-                SaveError::Refused(_) => String::new(),
-            };
+        Err(e) => save_error(e),
+    }
+}
+
+/// The answer to a save that did not happen.
+fn save_error(e: SaveError) -> Reply {
+    match e {
+        SaveError::Stale { ref current, .. } => {
+            let current = current.clone();
             Reply::json(409, &json!({ "error": e.to_string(), "etag": current }))
         }
-        Err(SaveError::Refused(Error::Io { path, source })) => {
+        SaveError::Refused(Error::Io { path, source }) => {
             Reply::error(500, format!("not saved: {}: {source}", path.display()))
         }
-        Err(e) => Reply::error(400, e.to_string()),
+        SaveError::Refused(Error::NoFace(photo)) => Reply::error(
+            422,
+            format!(
+                "re-detection found no face in {}; every point is kept as it was",
+                photo.display()
+            ),
+        ),
+        e => Reply::error(400, e.to_string()),
     }
+}
+
+/// The checks every edit passes before its body is read: JSON, and the version it was
+/// made on.
+fn edit_preamble(request: &Request) -> Result<(String, Value), Reply> {
+    let is_json = request
+        .header("Content-Type")
+        .is_some_and(|c| c.to_ascii_lowercase().starts_with("application/json"));
+    if !is_json {
+        return Err(Reply::error(415, "edits are sent as application/json"));
+    }
+    let Some(expected) = request
+        .header("If-Match")
+        .map(|e| e.trim_start_matches("W/").trim_matches('"').to_owned())
+    else {
+        return Err(Reply::error(
+            428,
+            "an edit must name the version it was made on (If-Match)",
+        ));
+    };
+    let body = serde_json::from_slice::<Value>(&request.body)
+        .map_err(|e| Reply::error(400, format!("the edit is not JSON: {e}")))?;
+    Ok((expected, body))
+}
+
+/// Re-detects the subject (`{"turn": "flip"}` turns the side view round first), saves, asks
+/// for a refit, and answers with the state and every observation that changed.
+fn redetect_reply(shared: &Shared, request: &Request, index: usize) -> Reply {
+    let (expected, body) = match edit_preamble(request) {
+        Ok(x) => x,
+        Err(r) => return r,
+    };
+    let turn = match body["turn"].as_str() {
+        None | Some("keep") => Turn::Keep,
+        Some("flip") => Turn::Flip,
+        Some(other) => {
+            return Reply::error(400, format!("turn is 'keep' or 'flip', not '{other}'"))
+        }
+    };
+    let subject = &shared.subjects[index];
+    let done = {
+        let _one_at_a_time = lock(&shared.saving);
+        redetect(
+            &subject.path,
+            &expected,
+            turn,
+            &shared.generic,
+            &shared.detect,
+        )
+    };
+    let r = match done {
+        Ok(r) => r,
+        Err(e) => return save_error(e),
+    };
+    if !r.moved.is_empty() || turn == Turn::Flip {
+        shared.request_refit(index);
+    }
+    let mut reply = state_reply(shared, index);
+    let moved: Vec<Value> = r
+        .moved
+        .iter()
+        .map(|m| {
+            json!({
+                "id": m.id.to_string(),
+                "view": m.view.name(),
+                "before": m.before.as_ref().map(store::observation_json),
+                "after": m.after.as_ref().map(store::observation_json),
+            })
+        })
+        .collect();
+    if let Ok(mut state) = serde_json::from_slice::<Value>(&reply.body) {
+        state["redetect"] = json!({
+            "moved": moved,
+            "facing_before": r.facing_before,
+            "facing_after": store::facing_fields(&r.loaded.file),
+            "warnings": r.warnings,
+            "elapsed_ms": r.elapsed_ms,
+        });
+        reply.body = state.to_string().into_bytes();
+    }
+    reply
 }
 
 #[cfg(test)]

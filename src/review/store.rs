@@ -38,6 +38,8 @@ pub struct Loaded {
     pub file: LandmarkFile,
     /// sha256 prefix of the bytes on disk.
     pub etag: String,
+    /// The bytes on disk, kept as the backup when a new version is saved over them.
+    pub bytes: Vec<u8>,
 }
 
 /// The ETag of a file's bytes.
@@ -67,6 +69,7 @@ pub fn load(path: &Path) -> Result<Loaded> {
     Ok(Loaded {
         file: LandmarkFile::from_json_str(text, path)?,
         etag: etag_of(&bytes),
+        bytes,
     })
 }
 
@@ -84,9 +87,22 @@ pub enum Change {
         /// The new observation, or `None` to remove it (undoing an addition).
         observation: Option<Value>,
     },
+    /// Several point edits and, optionally, the side view's facing, saved as one version:
+    /// how the page undoes (or redoes) a whole re-detection or a turn of the side view.
+    Batch {
+        /// The point edits, as [`Change::Point`]'s fields.
+        points: Vec<(LandmarkId, View, Option<Value>)>,
+        /// The side view's facing fields (`facing`, and `facing_source` and
+        /// `facing_confidence` when present; absent ones are removed), or `None` to leave
+        /// the view as it is.
+        facing: Option<Map<String, Value>>,
+    },
     /// Record the operator's verdict on the whole subject.
     Verdict(Verdict),
 }
+
+/// The side view's fields a [`Change::Batch`] may set.
+pub const FACING_FIELDS: [&str; 3] = ["facing", "facing_source", "facing_confidence"];
 
 /// The operator's verdict on a subject.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -162,15 +178,7 @@ fn set_verdict(doc: &mut Map<String, Value>, v: Verdict) {
 /// [`SaveError::Refused`] with the file layer's message naming the point and problem when
 /// the edited file would not load, or [`Error::Io`] when the disk fails.
 pub fn apply(path: &Path, expected: &str, change: &Change) -> Result<Loaded, SaveError> {
-    let old_bytes = crate::io::read(path)?;
-    let current = etag_of(&old_bytes);
-    if current != expected {
-        return Err(SaveError::Stale {
-            expected: expected.to_owned(),
-            current,
-        });
-    }
-    let old = load(path)?;
+    let old = load_expected(path, expected)?;
     let mut doc = match serde_json::to_value(&old.file) {
         Ok(Value::Object(m)) => m,
         _ => return Err(Error::invalid(path, "cannot serialise the landmark file").into()),
@@ -186,13 +194,106 @@ pub fn apply(path: &Path, expected: &str, change: &Change) -> Result<Loaded, Sav
                 set_verdict(&mut doc, Verdict::Open);
             }
         }
+        Change::Batch { points, facing } => {
+            for (id, view, observation) in points {
+                edit_point(&mut doc, *id, *view, observation.clone());
+            }
+            if let Some(fields) = facing {
+                edit_facing(&mut doc, fields);
+            }
+            if verdict(&old.file) == Verdict::Accepted {
+                set_verdict(&mut doc, Verdict::Open);
+            }
+        }
         Change::Verdict(v) => set_verdict(&mut doc, *v),
     }
     let text = Value::Object(doc).to_string();
     let file = LandmarkFile::from_json_str(&text, path)?;
-    crate::io::write_atomic(&backup_path(path), &old_bytes)?;
+    write_version(path, &old, &file)
+}
+
+/// The file at `path` when its ETag is still `expected`.
+///
+/// # Errors
+/// [`SaveError::Stale`] when it is not; [`SaveError::Refused`] when it cannot be read or
+/// does not load.
+pub fn load_expected(path: &Path, expected: &str) -> Result<Loaded, SaveError> {
+    let old = load(path)?;
+    if old.etag != expected {
+        return Err(SaveError::Stale {
+            expected: expected.to_owned(),
+            current: old.etag,
+        });
+    }
+    Ok(old)
+}
+
+/// Saves `file` (a re-detection's merge) over `old`, the version just read with
+/// [`load_expected`]: reopens an "accepted" verdict when the points changed, keeps the
+/// previous bytes as [`backup_path`] and writes atomically, as [`apply`] does.
+///
+/// # Errors
+/// [`SaveError::Stale`] when the file changed on disk since `old` was read;
+/// [`SaveError::Refused`] when `file` would not load again or the disk fails.
+pub fn replace(path: &Path, old: &Loaded, mut file: LandmarkFile) -> Result<Loaded, SaveError> {
+    let changed = file.points != old.file.points || file.views != old.file.views;
+    if verdict(&old.file) == Verdict::Accepted && changed {
+        file.set_extra(REVIEW_FIELD, json!({ "accepted": false }))?;
+    }
+    let text = serde_json::to_string(&file)
+        .map_err(|e| Error::invalid(path, format!("cannot serialise the landmark file: {e}")))?;
+    let file = LandmarkFile::from_json_str(&text, path)?;
+    load_expected(path, &old.etag)?;
+    write_version(path, old, &file)
+}
+
+/// Keeps the bytes `old` was read from as the backup, then writes `file` atomically.
+fn write_version(path: &Path, old: &Loaded, file: &LandmarkFile) -> Result<Loaded, SaveError> {
+    crate::io::write_atomic(&backup_path(path), &old.bytes)?;
     file.save(path)?;
     Ok(load(path)?)
+}
+
+/// The side view's facing fields ([`FACING_FIELDS`] present in the file), as a
+/// [`Change::Batch`] sets them; `None` without a side view.
+pub fn facing_fields(file: &LandmarkFile) -> Option<Map<String, Value>> {
+    let side = serde_json::to_value(file.view(View::Side)?).ok()?;
+    Some(
+        FACING_FIELDS
+            .iter()
+            .filter_map(|k| side.get(*k).map(|v| ((*k).to_owned(), v.clone())))
+            .collect(),
+    )
+}
+
+/// An observation in the file's JSON form with its source always written (the file leaves
+/// `auto` out of hidden points, and an edit without a source is taken as `manual`).
+pub fn observation_json(o: &Observation) -> Value {
+    let mut v = serde_json::to_value(o).unwrap_or(Value::Null);
+    if let Some(m) = v.as_object_mut() {
+        m.insert("source".into(), Value::from(o.source().name()));
+    }
+    v
+}
+
+fn edit_facing(doc: &mut Map<String, Value>, fields: &Map<String, Value>) {
+    let Some(side) = doc
+        .get_mut("views")
+        .and_then(|v| v.get_mut("side"))
+        .and_then(Value::as_object_mut)
+    else {
+        return;
+    };
+    for key in FACING_FIELDS {
+        match fields.get(key) {
+            Some(v) if !v.is_null() => {
+                side.insert(key.to_owned(), v.clone());
+            }
+            _ => {
+                side.remove(key);
+            }
+        }
+    }
 }
 
 fn edit_point(doc: &mut Map<String, Value>, id: LandmarkId, view: View, obs: Option<Value>) {
