@@ -18,6 +18,21 @@ const MAX_ZOOM = 20;
 // A press that moves less than this many screen pixels is a click, not a drag.
 const DRAG_THRESHOLD = 2;
 const VIEWS = ['front', 'side'];
+// After a drop the page waits this long for another before asking for a re-detection: long
+// enough for a double correction to cost one detection run, short beside the detection.
+const REDETECT_DEBOUNCE_MS = 150;
+// How long the points a re-detection moved stay highlighted.
+const MOVED_HIGHLIGHT_MS = 1800;
+// Arrow-key nudges are saved once the keys rest this long, as one edit.
+const NUDGE_SAVE_MS = 400;
+// Photo pixels per arrow press, and with Shift.
+const NUDGE_PX = 1;
+const NUDGE_SHIFT_PX = 10;
+// Where the page remembers the auto re-detect toggle and each file's undo history.
+const AUTO_KEY = 'facefit.review.autoRedetect';
+const HISTORY_KEY = 'facefit.review.history:';
+// Undo steps kept per file: enough for a long session, small in localStorage.
+const HISTORY_LIMIT = 200;
 // Zoom (relative to "fit") from which every pin shows its name: below it the names of 35
 // points overlap into an unreadable blur, so only the selected and hovered pins show theirs.
 const LABEL_ZOOM = 1.6;
@@ -32,6 +47,10 @@ let busy = false; // an edit is on its way: further edits wait for its answer
 let dragging = null;
 let pollTimer = null;
 let shownGeneration = -1;
+let redetectTimer = null;
+let nudge = null; // {id, view, before, timer}: arrow presses not yet saved
+let movedKeys = new Set();
+let movedTimer = null;
 const panels = {};
 
 function api(path, options = {}) {
@@ -179,6 +198,7 @@ function drawPins() {
       el.querySelector('.dot').style.background = colour(p);
       el.querySelector('.label').textContent = p.id;
       if (selected && selected.id === p.id && selected.view === view) el.classList.add('selected');
+      if (movedKeys.has(`${p.id}/${view}`)) el.classList.add('moved');
       const pin = { el, point: p, dragX: null, dragY: null };
       el.addEventListener('pointerdown', (e) => startDrag(panel, pin, e));
       panel.viewport.appendChild(el);
@@ -217,7 +237,8 @@ function startDrag(panel, pin, e) {
     dragging = null;
     if (moved && pin.dragX != null) {
       const p = pin.point;
-      edit(p.id, p.view, observationOf(p), { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' });
+      edit(p.id, p.view, observationOf(p), { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' })
+        .then((ok) => { if (ok) scheduleRedetect(); });
     }
   };
   pin.el.addEventListener('pointermove', move);
@@ -246,6 +267,25 @@ function drawList() {
     li.addEventListener('click', () => select(p.id, p.view));
     ol.appendChild(li);
   }
+  // Points a view shows but the file lacks, last: one click places each where the generic
+  // face puts it through the points present, as a manual point ready to drag.
+  for (const m of state.missing || []) {
+    const li = document.createElement('li');
+    li.className = 'missing';
+    li.dataset.id = m.id;
+    li.dataset.view = m.view;
+    li.innerHTML = '<i class="dot"></i><span class="name"></span><span class="view"></span><button class="add">add</button>';
+    li.querySelector('.name').textContent = m.id;
+    li.querySelector('.view').textContent = m.view;
+    li.querySelector('.add').title = `Add ${m.id} (${m.view}) where the model expects it, then drag it`;
+    li.querySelector('.add').addEventListener('click', (e) => { e.stopPropagation(); addPoint(m); });
+    ol.appendChild(li);
+  }
+}
+
+function addPoint(m) {
+  edit(m.id, m.view, null, { x: round(m.x), y: round(m.y), source: 'manual' })
+    .then((ok) => { if (ok) select(m.id, m.view); });
 }
 
 function select(id, view) {
@@ -307,26 +347,175 @@ async function edit(id, view, before, after, record = 'new') {
     return false;
   }
   const entry = { id, view, before, after };
-  if (record === 'new') { undoStack.push(entry); redoStack = []; }
-  else if (record === 'undo') redoStack.push(entry);
-  else if (record === 'redo') undoStack.push(entry);
+  record_(entry, record);
   const what = after ? (after.hidden ? 'hidden' : after.source) : 'removed';
   const verb = { new: 'saved', undo: 'undone, back to', redo: 'redone, saved as' }[record];
   say(`${id} (${view}): ${verb} ${what}`, 'ok');
   apply(r.body);
+  saveHistory();
+  return true;
+}
+
+function record_(entry, record) {
+  if (record === 'new') { undoStack.push(entry); redoStack = []; }
+  else if (record === 'undo') redoStack.push(entry);
+  else if (record === 'redo') undoStack.push(entry);
+  if (undoStack.length > HISTORY_LIMIT) undoStack.splice(0, undoStack.length - HISTORY_LIMIT);
+}
+
+// The undo history lives in localStorage per landmark file, with the ETag of the version it
+// leads to: a reload restores it only when the file is still that version (a change made
+// elsewhere since would make its steps wrong).
+function saveHistory() {
+  if (!state) return;
+  try {
+    localStorage.setItem(HISTORY_KEY + state.file,
+      JSON.stringify({ etag: state.etag, undo: undoStack, redo: redoStack }));
+  } catch (e) { /* storage full or off: the history lasts this page only */ }
+}
+
+function loadHistory(s) {
+  undoStack = [];
+  redoStack = [];
+  let saved = null;
+  try { saved = JSON.parse(localStorage.getItem(HISTORY_KEY + s.file) || 'null'); } catch (e) { saved = null; }
+  if (!saved) return '';
+  if (saved.etag !== s.etag) return 'the file changed since this page last edited it: its undo history was dropped';
+  undoStack = saved.undo || [];
+  redoStack = saved.redo || [];
+  return undoStack.length ? `undo history restored (${undoStack.length} step${undoStack.length > 1 ? 's' : ''})` : '';
+}
+
+// A batch (a re-detection, a turn of the side view) is undone and redone as one step.
+async function sendBatch(entry, record) {
+  if (busy) return false;
+  busy = true;
+  const back = record === 'undo';
+  say(`${back ? 'undoing' : 'redoing'} ${entry.label}…`);
+  const facingBefore = JSON.stringify(entry.facingBefore);
+  const facingAfter = JSON.stringify(entry.facingAfter);
+  const r = await api(`/api/s/${subjectIndex}/points`, {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', 'If-Match': `"${state.etag}"` },
+    body: JSON.stringify({
+      points: entry.changes.map((c) => ({ id: c.id, view: c.view, observation: back ? c.before : c.after })),
+      facing: facingBefore === facingAfter ? null : (back ? entry.facingBefore : entry.facingAfter),
+    }),
+  });
+  busy = false;
+  if (!r.ok) { say(r.body.error || `HTTP ${r.status}`, 'error'); return false; }
+  record_(entry, record);
+  say(`${entry.label}: ${back ? 'undone' : 'redone'} (${entry.changes.length} point${entry.changes.length === 1 ? '' : 's'})`, 'ok');
+  highlight(entry.changes);
+  apply(r.body);
+  saveHistory();
   return true;
 }
 
 function undo() {
   const e = undoStack.pop();
   if (!e) { say('nothing to undo'); return; }
-  edit(e.id, e.view, e.after, e.before, 'undo').then((ok) => { if (!ok) undoStack.push(e); });
+  const done = e.changes ? sendBatch(e, 'undo') : edit(e.id, e.view, e.after, e.before, 'undo');
+  done.then((ok) => { if (!ok) undoStack.push(e); });
 }
 
 function redo() {
   const e = redoStack.pop();
   if (!e) { say('nothing to redo'); return; }
-  edit(e.id, e.view, e.before, e.after, 'redo').then((ok) => { if (!ok) redoStack.push(e); });
+  const done = e.changes ? sendBatch(e, 'redo') : edit(e.id, e.view, e.before, e.after, 'redo');
+  done.then((ok) => { if (!ok) redoStack.push(e); });
+}
+
+// --- re-detection --------------------------------------------------------------------
+function autoRedetect() { return localStorage.getItem(AUTO_KEY) !== 'off'; }
+
+function scheduleRedetect() {
+  clearTimeout(redetectTimer);
+  if (!autoRedetect()) return;
+  redetectTimer = setTimeout(() => { redetectTimer = null; redetect('keep'); }, REDETECT_DEBOUNCE_MS);
+}
+
+// Asks the server to run the detector again with every manual point as a constraint
+// (`turn` 'flip': after turning the side view round), and shows what moved.
+async function redetect(turn) {
+  if (busy || dragging || nudge) {
+    // Asked while another edit is on its way: asked again once it has landed.
+    clearTimeout(redetectTimer);
+    redetectTimer = setTimeout(() => { redetectTimer = null; redetect(turn); }, REDETECT_DEBOUNCE_MS);
+    return false;
+  }
+  clearTimeout(redetectTimer);
+  busy = true;
+  const started = performance.now();
+  say(turn === 'flip' ? 'turning the side view round and re-detecting…' : 're-detecting…');
+  const r = await api(`/api/s/${subjectIndex}/redetect`, {
+    method: 'POST',
+    headers: { 'Content-Type': 'application/json', 'If-Match': `"${state.etag}"` },
+    body: JSON.stringify({ turn }),
+  });
+  busy = false;
+  const ms = performance.now() - started;
+  if (!r.ok) { say(r.body.error || `HTTP ${r.status}`, 'error'); return false; }
+  const d = r.body.redetect;
+  const label = turn === 'flip' ? 'turn of the side view' : 're-detection';
+  if (d.moved.length || turn === 'flip') {
+    record_({ label, changes: d.moved, facingBefore: d.facing_before, facingAfter: d.facing_after }, 'new');
+  }
+  highlight(d.moved);
+  apply(r.body);
+  saveHistory();
+  document.body.dataset.redetectMs = String(Math.round(ms));
+  const w = d.warnings.length ? ` · ${d.warnings.join('; ')}` : '';
+  const facing = turn === 'flip' ? ` · side now faces ${r.body.views.side.facing}` : '';
+  say(`${label}: ${d.moved.length} point${d.moved.length === 1 ? '' : 's'} moved in ${Math.round(ms)} ms${facing}${w}`,
+    d.warnings.length ? 'error' : 'ok');
+  return true;
+}
+
+function highlight(changes) {
+  movedKeys = new Set(changes.map((c) => `${c.id}/${c.view}`));
+  clearTimeout(movedTimer);
+  movedTimer = setTimeout(() => {
+    movedKeys = new Set();
+    for (const el of document.querySelectorAll('.pin.moved')) el.classList.remove('moved');
+  }, MOVED_HIGHLIGHT_MS);
+}
+
+function flipFacing() {
+  if (!state || !state.views.side) { say('no side view to turn round'); return; }
+  redetect('flip');
+}
+
+// --- nudging -------------------------------------------------------------------------
+// Arrow keys move the selected point by whole photo pixels at once on screen; the moves
+// are saved as one manual edit once the keys rest.
+function nudgeSelected(dx, dy) {
+  if (!selected || busy) return;
+  const p = findPoint(selected.id, selected.view);
+  if (!p || p.hidden) { say('select a seen point to nudge it'); return; }
+  const panel = panels[p.view];
+  const pin = panel.pins.get(`${p.id}/${p.view}`);
+  if (!pin) return;
+  if (!nudge || nudge.id !== p.id || nudge.view !== p.view) {
+    if (nudge) flushNudge();
+    nudge = { id: p.id, view: p.view, before: observationOf(p), timer: null };
+  }
+  pin.dragX = clamp((pin.dragX != null ? pin.dragX : p.x) + dx, 0, panel.width);
+  pin.dragY = clamp((pin.dragY != null ? pin.dragY : p.y) + dy, 0, panel.height);
+  layout(panel);
+  clearTimeout(nudge.timer);
+  nudge.timer = setTimeout(flushNudge, NUDGE_SAVE_MS);
+}
+
+function flushNudge() {
+  const n = nudge;
+  nudge = null;
+  if (!n) return;
+  clearTimeout(n.timer);
+  const pin = panels[n.view].pins.get(`${n.id}/${n.view}`);
+  if (!pin || pin.dragX == null) return;
+  edit(n.id, n.view, n.before, { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' })
+    .then((ok) => { if (ok) scheduleRedetect(); });
 }
 
 function toggleHidden() {
@@ -376,6 +565,9 @@ function apply(s) {
   const acc = document.getElementById('accept');
   acc.classList.toggle('on', s.accepted);
   acc.textContent = s.accepted ? 'Accepted ✓' : 'Accept';
+  document.getElementById('flip').disabled = !side;
+  document.getElementById('facing').textContent = side
+    ? `faces ${side.facing}${side.facing_source === 'manual' ? ' (set by hand)' : ''}` : '';
   document.getElementById('prev').disabled = s.index === 0;
   document.getElementById('next').disabled = s.index + 1 >= s.count;
   if (newSubject) {
@@ -425,9 +617,9 @@ function drawLive() {
 }
 
 async function poll() {
-  if (dragging || busy) { pollTimer = setTimeout(poll, POLL_MS); return; }
+  if (dragging || busy || nudge) { pollTimer = setTimeout(poll, POLL_MS); return; }
   const r = await api(`/api/s/${subjectIndex}/state`);
-  if (r.ok && !dragging && !busy) apply(r.body);
+  if (r.ok && !dragging && !busy && !nudge) apply(r.body);
   else if (!r.ok) say(r.body.error || `HTTP ${r.status}`, 'error');
 }
 
@@ -438,13 +630,30 @@ async function openSubject(index) {
   const q = new URLSearchParams(location.search);
   q.set('s', String(index));
   history.replaceState(null, '', `?${q}`);
-  undoStack = [];
-  redoStack = [];
+  clearTimeout(redetectTimer);
+  const restored = loadHistory(r.body);
   selected = null;
   shownGeneration = -1;
   state = null;
-  say('');
+  say(restored);
   apply(r.body);
+  drawQueue();
+}
+
+// The queue, in the server's order: the least confident reading first.
+async function drawQueue() {
+  const r = await api('/api/queue');
+  const sel = document.getElementById('queue');
+  if (!r.ok || !sel) return;
+  sel.textContent = '';
+  for (const q of r.body.subjects) {
+    const o = document.createElement('option');
+    o.value = String(q.index);
+    o.textContent = q.error ? `${q.index + 1}. (unreadable)`
+      : `${q.index + 1}. ${q.subject} · ${q.least_trust.toFixed(2)}${q.accepted ? ' ✓' : ''}`;
+    sel.appendChild(o);
+  }
+  sel.value = String(subjectIndex);
 }
 
 // --- keys and buttons ----------------------------------------------------------------
@@ -456,8 +665,15 @@ document.addEventListener('keydown', (e) => {
   if (mod && (k === 'z' || k === 'Z')) { if (e.shiftKey) redo(); else undo(); }
   else if (mod && (k === 'y' || k === 'Y')) redo();
   else if (mod) handled = false;
-  else if (k === 'j' || k === 'ArrowDown') step(1);
-  else if (k === 'k' || k === 'ArrowUp') step(-1);
+  else if (k === 'j') step(1);
+  else if (k === 'k') step(-1);
+  else if (k.startsWith('Arrow')) {
+    const d = e.shiftKey ? NUDGE_SHIFT_PX : NUDGE_PX;
+    const [dx, dy] = { ArrowLeft: [-d, 0], ArrowRight: [d, 0], ArrowUp: [0, -d], ArrowDown: [0, d] }[k] || [0, 0];
+    nudgeSelected(dx, dy);
+  }
+  else if (k === 'r') redetect('keep');
+  else if (k === 'f') flipFacing();
   else if (k === 'h') toggleHidden();
   else if (k === 'z') undo();
   else if (k === 'y') redo();
@@ -480,5 +696,14 @@ document.addEventListener('DOMContentLoaded', () => {
   document.getElementById('redo').addEventListener('click', redo);
   document.getElementById('hide').addEventListener('click', toggleHidden);
   document.getElementById('accept').addEventListener('click', () => setAccepted(!state.accepted));
+  document.getElementById('redetect').addEventListener('click', () => redetect('keep'));
+  document.getElementById('flip').addEventListener('click', flipFacing);
+  const auto = document.getElementById('auto-redetect');
+  auto.checked = autoRedetect();
+  auto.addEventListener('change', () => {
+    localStorage.setItem(AUTO_KEY, auto.checked ? 'on' : 'off');
+    if (!auto.checked) clearTimeout(redetectTimer);
+  });
+  document.getElementById('queue').addEventListener('change', (e) => openSubject(Number(e.target.value)));
   openSubject(subjectIndex);
 });

@@ -65,6 +65,12 @@ try {
     && [...document.querySelectorAll('#renders img')].length === 4
     && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0));
   check(true, 'the page shows pins and four renders');
+  // This script checks single edits: the re-detection a drop starts is review_redetect.mjs's.
+  await page.uncheck('#auto-redetect');
+  await page.waitForFunction(() => document.querySelectorAll('#queue option').length === state.count);
+  const trusts = await page.$$eval('#queue option', (os) => os.map((o) => Number(o.textContent.split('·')[1])));
+  check(trusts.every((t, i) => i === 0 || trusts[i - 1] <= t),
+    `the queue menu lists the subjects least confident first (${trusts.join(', ')})`);
 
   // The first seen front point in the list: the least confident one.
   const target = await page.evaluate(() => {
