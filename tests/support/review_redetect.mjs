@@ -154,8 +154,8 @@ try {
   check(existsSync(`${landmarksPath}.bak`), 'the previous file is kept as .bak');
   const afterDrag = JSON.parse(readFileSync(`${landmarksPath}.bak`, 'utf8'));
   const errorAfter = meanError(detected, drop.view);
-  console.log(`error: ${drop.view} points other than manual, mean ${errorBefore.toFixed(1)} px before, ${errorAfter.toFixed(1)} px after`);
   if (mode === 'timing') throw 'done';
+  console.log(`error: ${drop.view} points other than manual, mean ${errorBefore.toFixed(1)} px before, ${errorAfter.toFixed(1)} px after`);
   check(errorAfter < errorBefore, `the other ${drop.view} points moved closer to the reference (${errorBefore.toFixed(1)} -> ${errorAfter.toFixed(1)} px)`);
 
   at('undo the re-detection with z');
