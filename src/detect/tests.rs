@@ -509,3 +509,46 @@ fn a_face_the_small_copy_cannot_confirm_is_searched_again_at_the_working_size() 
     assert!(confirmed(&again));
     assert!(factor < small, "{factor} {small}");
 }
+
+#[test]
+fn a_facing_the_operator_set_is_the_only_one_the_side_detector_reads() {
+    let generic = crate::model::generic::bundled_generic().unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let side = dir.path().join("side.png");
+    std::fs::copy(crate::sample::sample_dir().join("side.png"), &side).unwrap();
+    let photos = Photos {
+        front: None,
+        side: Some(side),
+    }
+    .load()
+    .unwrap();
+    let landmarks = dir.path().join("landmarks.json");
+    let cfg = DetectConfig::default();
+    let first = detect_images(&photos, &landmarks, "s", &generic, &cfg).unwrap();
+    // Turned round, the sample's profile is read the other way only, where its silhouette
+    // shows no face.
+    let turned = first.file.flip_facing().unwrap();
+    assert_ne!(turned.facing(), first.file.facing());
+    let wrong = detect_images_with(
+        &photos,
+        Some(turned.clone()),
+        &landmarks,
+        "s",
+        &generic,
+        &cfg,
+    );
+    assert!(matches!(wrong, Err(Error::NoFace(_))), "{wrong:?}");
+    // Turned back by hand, it is read as at first, with the facing recorded as the
+    // operator's (no detector confidence).
+    let back = turned.flip_facing().unwrap();
+    let again = detect_images_with(&photos, Some(back), &landmarks, "s", &generic, &cfg).unwrap();
+    assert_eq!(
+        again.detections[&View::Side].facing,
+        Some(first.file.facing())
+    );
+    let info = again.file.view(View::Side).unwrap();
+    assert_eq!(
+        (info.facing_source, info.facing_confidence),
+        (Some(crate::landmarks::file::Source::Manual), None)
+    );
+}
