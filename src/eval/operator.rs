@@ -149,16 +149,7 @@ fn operator_loop(
     let out_file = dir.join(DETECTED_FILE);
     super::remove_earlier(&out_file)?;
     let loaded = super::real::load_checked(p)?;
-    let photos = match view {
-        View::Front => SubjectPhotos {
-            front: Some(loaded),
-            side: None,
-        },
-        View::Side => SubjectPhotos {
-            front: None,
-            side: Some(loaded),
-        },
-    };
+    let photos = super::real::one_view(view, loaded);
     let mut file = detect_into(&photos, &out_file, p, generic, detect)?;
     let target = cfg.target(view);
     loop {

@@ -84,6 +84,20 @@ impl PhotoEval {
     }
 }
 
+/// The photos of a detection of one view alone: `loaded` as that view, no other.
+pub(super) fn one_view(view: View, loaded: LoadedPhoto) -> SubjectPhotos {
+    match view {
+        View::Front => SubjectPhotos {
+            front: Some(loaded),
+            side: None,
+        },
+        View::Side => SubjectPhotos {
+            front: None,
+            side: Some(loaded),
+        },
+    }
+}
+
 /// The photo read, checked against the reference's size, and decoded.
 ///
 /// # Errors
@@ -111,16 +125,7 @@ fn detect_photo(
     }
     remove_earlier(out_file)?;
     let loaded = load_checked(p)?;
-    let photos = match p.view() {
-        View::Front => SubjectPhotos {
-            front: Some(loaded),
-            side: None,
-        },
-        View::Side => SubjectPhotos {
-            front: None,
-            side: Some(loaded),
-        },
-    };
+    let photos = one_view(p.view(), loaded);
     match detect_images(&photos, out_file, &p.person, generic, &cfg.detect) {
         Ok(o) => {
             o.file.save(out_file)?;
