@@ -2,6 +2,7 @@
 //! `facefit eval --reference FILE [-o OUT]`: detection accuracy on real photos with
 //! reference points only.
 
+use crate::budget::{self, JobsLimit};
 use crate::error::{Error, Result};
 use crate::eval::{
     evaluate_all, list_subjects, report, sheet, summarise, EvalConfig, EvalReport, Timings,
@@ -12,9 +13,6 @@ use clap::Args;
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Most worker threads accepted: far beyond any machine this runs on; a larger number is
-/// a typo.
-const MAX_JOBS: usize = 256;
 /// Most subjects the contact sheet shows: 64 is 16 rows of four, already a large image.
 const MAX_WORST: usize = 64;
 /// Name of the default output folder inside the set.
@@ -36,9 +34,12 @@ pub struct EvalArgs {
     /// Output folder (created if missing); default SET/eval, or eval beside FILE.
     #[arg(short, long)]
     out: Option<PathBuf>,
-    /// Worker threads (default: every core).
+    /// Worker threads: at most the cores x 2 without --force-jobs (default: every core).
     #[arg(long)]
     jobs: Option<usize>,
+    /// Allow --jobs above the cores x 2.
+    #[arg(long, requires = "jobs")]
+    force_jobs: bool,
     /// Evaluate only the first N subjects (by folder name).
     #[arg(long)]
     limit: Option<usize>,
@@ -109,11 +110,12 @@ impl EvalArgs {
             }
         };
         if let Some(j) = self.jobs {
-            if j == 0 || j > MAX_JOBS {
-                return Err(Error::Setting(format!(
-                    "--jobs {j} is not in 1..={MAX_JOBS}"
-                )));
-            }
+            let limit = if self.force_jobs {
+                JobsLimit::Forced
+            } else {
+                JobsLimit::Cores
+            };
+            budget::check_jobs(j, limit)?;
         }
         if self.limit == Some(0) {
             return Err(Error::Setting("--limit 0: nothing to evaluate".into()));
@@ -313,6 +315,7 @@ mod tests {
             reference: None,
             out: None,
             jobs: None,
+            force_jobs: false,
             limit: None,
             worst: EvalConfig::default().worst,
             operator: false,
@@ -337,6 +340,13 @@ mod tests {
                     ..args(set.clone())
                 },
                 "--jobs 0",
+            ),
+            (
+                EvalArgs {
+                    jobs: Some(100_000),
+                    ..args(set.clone())
+                },
+                "add --force-jobs",
             ),
             (
                 EvalArgs {
