@@ -144,10 +144,53 @@ enum Strength {
     LastResort,
 }
 
+/// One segmentation's outline and readings, best first; `None` when it found no head.
+type Reading = Option<(Outline, Vec<Hypothesis>)>;
+
+/// What every segmentation of one photo is read with.
+struct Search<'a> {
+    img: &'a RgbImage,
+    evidence: &'a Evidence,
+    manual: &'a BTreeMap<LandmarkId, PixelPoint>,
+    fixed: Option<Facing>,
+    generic: &'a FaceModel,
+}
+
+impl Search<'_> {
+    /// The readings of the segmentation with the backdrop learnt from `border`.
+    fn read(&self, border: BackdropBorder, cfg: &ProfileConfig) -> Result<Reading> {
+        readings(
+            self.img,
+            border,
+            self.evidence,
+            self.manual,
+            self.fixed,
+            self.generic,
+            cfg,
+        )
+    }
+}
+
+/// The best reading's weighed score; 0 without one.
+fn best_score(r: &Reading) -> f64 {
+    r.as_ref()
+        .and_then(|(_, hy)| hy.first().map(Hypothesis::weighed))
+        .unwrap_or(0.0)
+}
+
+/// Raises `per_facing` (the best weighed score of each facing) to the readings of `r`.
+fn note(per_facing: &mut [f64; 2], r: &Reading) {
+    for hy in r.iter().flat_map(|(_, hy)| hy) {
+        let i = facing_index(hy.facing);
+        per_facing[i] = per_facing[i].max(hy.weighed());
+    }
+}
+
 /// The outline and readings of the best segmentation, best reading first: the whole
 /// border's backdrop, then (for a weak reading) a lower threshold, then (for a weak
-/// reading or a head covering much of the border) the backdrop ahead of each facing.
-/// Readings are ranked by their score weighed by the `evidence` beyond their shape.
+/// reading or a head covering much of the border) the backdrop ahead of each facing, and
+/// as a last resort the best weak reading of those. Readings are ranked by their score
+/// weighed by the `evidence` beyond their shape; `fixed` is a facing an operator set.
 ///
 /// # Errors
 /// [`crate::detect::plane::Plane::blurred`]'s.
@@ -159,28 +202,16 @@ fn best_readings(
     generic: &FaceModel,
     cfg: &ProfileConfig,
 ) -> Result<Option<Chosen>> {
-    let best_score = |r: &Option<(Outline, Vec<Hypothesis>)>| {
-        r.as_ref()
-            .and_then(|(_, hy)| hy.first().map(Hypothesis::weighed))
-            .unwrap_or(0.0)
-    };
-    // The best weighed score of each facing over every segmentation read.
-    let mut per_facing = [0.0_f64; 2];
-    let note = |per_facing: &mut [f64; 2], r: &Option<(Outline, Vec<Hypothesis>)>| {
-        for hy in r.iter().flat_map(|(_, hy)| hy) {
-            let i = facing_index(hy.facing);
-            per_facing[i] = per_facing[i].max(hy.weighed());
-        }
-    };
-    let mut reading = readings(
+    let search = Search {
         img,
-        BackdropBorder::Whole,
         evidence,
         manual,
         fixed,
         generic,
-        cfg,
-    )?;
+    };
+    // The best weighed score of each facing over every segmentation read.
+    let mut per_facing = [0.0_f64; 2];
+    let mut reading = search.read(BackdropBorder::Whole, cfg)?;
     note(&mut per_facing, &reading);
     // A silhouette whose best reading keeps a face's proportions this poorly may have lost
     // the face's front to the backdrop (a skin tone a few levels off the backdrop's colours):
@@ -191,61 +222,13 @@ fn best_readings(
             border_margin: cfg.retry_margin,
             ..cfg.clone()
         };
-        let again = readings(
-            img,
-            BackdropBorder::Whole,
-            evidence,
-            manual,
-            fixed,
-            generic,
-            &low,
-        )?;
+        let again = search.read(BackdropBorder::Whole, &low)?;
         note(&mut per_facing, &again);
         if best_score(&again) > best_score(&reading) {
             reading = again;
         }
     }
-    // Still weak, or the head covers much of the border (hair across the top, the back of
-    // the head cut off by the far side): the whole border's backdrop may have taken in the
-    // head, so the backdrop is learnt again from the side each facing looks towards alone.
-    // A tightly framed head can be read wrongly with a good score (its hairline taken for
-    // a profile facing the back), so the border's share of head, not only a weak score,
-    // calls for it. Such a reading is taken only when it scores as right readings do (at
-    // least `retry_below`), not merely better than a weak one: from half the border, a
-    // mottled backdrop's patches pass for relief more easily.
-    // So is a facing that the profile cascade's best box looks towards when the reading
-    // found no face that way: the whole border's backdrop may have merged its front with
-    // the backdrop's texture.
-    let weak = best_score(&reading) < cfg.retry_below;
-    let mut last_resort = None;
-    let cascade_facing = evidence.boxes.best_facing();
-    for facing in [Facing::Left, Facing::Right] {
-        if fixed.is_some_and(|f| f != facing) {
-            continue;
-        }
-        let unread = cascade_facing == Some(facing) && per_facing[facing_index(facing)] <= 0.0;
-        if !weak && !unread && head_on_border(img, facing, cfg) <= cfg.head_on_border {
-            continue;
-        }
-        let again = readings(
-            img,
-            BackdropBorder::Ahead(facing),
-            evidence,
-            manual,
-            fixed,
-            generic,
-            cfg,
-        )?;
-        let score = best_score(&again);
-        if score >= cfg.retry_below {
-            note(&mut per_facing, &again);
-            if score > best_score(&reading) {
-                reading = again;
-            }
-        } else if score >= cfg.last_resort_above && score > best_score(&last_resort) {
-            last_resort = again;
-        }
-    }
+    let last_resort = read_ahead(&search, &mut reading, &mut per_facing, cfg)?;
     // No segmentation gave a reading that keeps a face's proportions (a head filling the
     // frame leaves the whole border's backdrop no room): the best weak reading ahead of a
     // facing is taken rather than none, its low score carried into every confidence.
@@ -265,6 +248,50 @@ fn best_readings(
         other_facing: per_facing[1 - winner],
         strength,
     }))
+}
+
+/// The backdrop learnt ahead of each facing alone, when the whole border's reading is
+/// weak or the head covers much of the border (hair across the top, the back of the head
+/// cut off by the far side): the whole border's backdrop may have taken in the head. A
+/// tightly framed head can be read wrongly with a good score (its hairline taken for a
+/// profile facing the back), so the border's share of head, not only a weak score, calls
+/// for it. So does a facing that the profile cascade's best box looks towards when no
+/// reading found a face that way: the whole border's backdrop may have merged its front
+/// with the backdrop's texture.
+///
+/// A reading ahead replaces `reading` only when it scores as right readings do (at least
+/// `retry_below`), not merely better than a weak one: from half the border, a mottled
+/// backdrop's patches pass for relief more easily. The best of the weaker ones that
+/// still scored `last_resort_above` is returned.
+fn read_ahead(
+    search: &Search,
+    reading: &mut Reading,
+    per_facing: &mut [f64; 2],
+    cfg: &ProfileConfig,
+) -> Result<Reading> {
+    let weak = best_score(reading) < cfg.retry_below;
+    let mut last_resort = None;
+    let cascade_facing = search.evidence.boxes.best_facing();
+    for facing in [Facing::Left, Facing::Right] {
+        if search.fixed.is_some_and(|f| f != facing) {
+            continue;
+        }
+        let unread = cascade_facing == Some(facing) && per_facing[facing_index(facing)] <= 0.0;
+        if !weak && !unread && head_on_border(search.img, facing, cfg) <= cfg.head_on_border {
+            continue;
+        }
+        let again = search.read(BackdropBorder::Ahead(facing), cfg)?;
+        let score = best_score(&again);
+        if score >= cfg.retry_below {
+            note(per_facing, &again);
+            if score > best_score(reading) {
+                *reading = again;
+            }
+        } else if score >= cfg.last_resort_above && score > best_score(&last_resort) {
+            last_resort = again;
+        }
+    }
+    Ok(last_resort)
 }
 
 fn facing_index(f: Facing) -> usize {
