@@ -117,6 +117,29 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
         .get("sha256")
         .map(|h| string_field(h, &format!("{at}.sha256")).map(str::to_owned))
         .transpose()?;
+    let (facing, facing_confidence, facing_source) = parse_facing(view, obj, &at)?;
+    Ok(ViewInfo {
+        image: image.to_owned(),
+        width,
+        height,
+        sha256,
+        facing,
+        facing_confidence,
+        facing_source,
+        extra,
+    })
+}
+
+/// A view's facing, the facing's confidence and who set it; all `None` on the front.
+type SideFacing = (Option<Facing>, Option<f64>, Option<Source>);
+
+/// The side view's facing, its confidence and who set it (`at` names the view); none of
+/// them on the front.
+fn parse_facing(
+    view: View,
+    obj: &Map<String, Value>,
+    at: &str,
+) -> std::result::Result<SideFacing, String> {
     let facing = match (view, obj.get("facing")) {
         (View::Front, None) => None,
         (View::Front, Some(_)) => {
@@ -170,16 +193,7 @@ fn parse_view(view: View, v: &Value) -> std::result::Result<ViewInfo, String> {
             }
         },
     };
-    Ok(ViewInfo {
-        image: image.to_owned(),
-        width,
-        height,
-        sha256,
-        facing,
-        facing_confidence,
-        facing_source,
-        extra,
-    })
+    Ok((facing, facing_confidence, facing_source))
 }
 
 /// Parses one observation; `at` is "point 'id' view".

@@ -2,7 +2,7 @@
 //! saved: at least one view, `facing` on the side view only, points inside their declared
 //! image, confidences in [0, 1] on auto points only, no NaN or infinity.
 
-use super::{Observation, PointObservations, Source, Views};
+use super::{Observation, PointObservations, Seen, Source, ViewInfo, Views};
 use crate::geometry::{Facing, Side, View};
 use crate::landmarks::lenient::NonFinite;
 use crate::landmarks::scheme::LandmarkId;
@@ -57,42 +57,50 @@ pub(super) fn validate(
             };
             match o {
                 Observation::Hidden { .. } => {}
-                Observation::Seen(s) => {
-                    far_side(view, info.facing, *id)?;
-                    let p = s.position;
-                    for (axis, value, limit) in [("x", p.x, info.width), ("y", p.y, info.height)] {
-                        if let Some(nf) = non_finite(value) {
-                            return Err(format!("{at}: {axis} is {}", nf.describe()));
-                        }
-                        if !(0.0..=f64::from(limit)).contains(&value) {
-                            return Err(format!(
-                                "{at}: {axis} = {} is off the image (0 to {limit} for {} {}x{})",
-                                Shown(value),
-                                info.image,
-                                info.width,
-                                info.height
-                            ));
-                        }
-                    }
-                    if let Some(c) = s.confidence {
-                        if s.source != Source::Auto {
-                            return Err(format!(
-                                "{at}: confidence is only for auto points, this one is {}",
-                                s.source
-                            ));
-                        }
-                        if let Some(nf) = non_finite(c) {
-                            return Err(format!("{at}: confidence is {}", nf.describe()));
-                        }
-                        if !(0.0..=1.0).contains(&c) {
-                            return Err(format!(
-                                "{at}: confidence = {} is outside [0, 1]",
-                                Shown(c)
-                            ));
-                        }
-                    }
-                }
+                Observation::Seen(s) => seen(&at, view, info, *id, s)?,
             }
+        }
+    }
+    Ok(())
+}
+
+/// Checks one seen observation `s` of point `id` in `view` (`at` names both): on the
+/// near side, on the image, and a confidence only on an auto point, within [0, 1].
+fn seen(
+    at: &str,
+    view: View,
+    info: &ViewInfo,
+    id: LandmarkId,
+    s: &Seen,
+) -> std::result::Result<(), String> {
+    far_side(view, info.facing, id)?;
+    let p = s.position;
+    for (axis, value, limit) in [("x", p.x, info.width), ("y", p.y, info.height)] {
+        if let Some(nf) = non_finite(value) {
+            return Err(format!("{at}: {axis} is {}", nf.describe()));
+        }
+        if !(0.0..=f64::from(limit)).contains(&value) {
+            return Err(format!(
+                "{at}: {axis} = {} is off the image (0 to {limit} for {} {}x{})",
+                Shown(value),
+                info.image,
+                info.width,
+                info.height
+            ));
+        }
+    }
+    if let Some(c) = s.confidence {
+        if s.source != Source::Auto {
+            return Err(format!(
+                "{at}: confidence is only for auto points, this one is {}",
+                s.source
+            ));
+        }
+        if let Some(nf) = non_finite(c) {
+            return Err(format!("{at}: confidence is {}", nf.describe()));
+        }
+        if !(0.0..=1.0).contains(&c) {
+            return Err(format!("{at}: confidence = {} is outside [0, 1]", Shown(c)));
         }
     }
     Ok(())
