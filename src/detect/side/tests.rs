@@ -830,22 +830,22 @@ fn nose_of(d: &ViewDetection) -> PixelPoint {
     *position
 }
 
-#[test]
-fn a_head_filling_the_frame_is_read_with_its_nose_on_the_nose() {
-    let (img, tip) = tight_real_profile();
+/// The tight crop read with `cfg`.
+fn read_tight(img: &RgbImage, cfg: &ProfileConfig) -> crate::error::Result<ViewDetection> {
     let generic = crate::model::generic::bundled_generic().unwrap();
-    let cfg = ProfileConfig::default();
-    let d = detect_side(
-        &img,
+    detect_side(
+        img,
         Path::new("tight.png"),
         &BTreeMap::new(),
         None,
         &generic,
-        &cfg,
+        cfg,
     )
-    .unwrap();
-    assert_eq!(d.facing, Some(Facing::Left));
-    let nose = nose_of(&d);
+}
+
+/// Asserts the reading's nose tip lies within 6 px of `tip`.
+fn assert_nose_near(d: &ViewDetection, tip: PixelPoint) {
+    let nose = nose_of(d);
     assert!(
         (nose.x - tip.x).hypot(nose.y - tip.y) < 6.0,
         "{nose:?} vs {tip:?}"
@@ -853,44 +853,31 @@ fn a_head_filling_the_frame_is_read_with_its_nose_on_the_nose() {
 }
 
 #[test]
+fn a_head_filling_the_frame_is_read_with_its_nose_on_the_nose() {
+    let (img, tip) = tight_real_profile();
+    let d = read_tight(&img, &ProfileConfig::default()).unwrap();
+    assert_eq!(d.facing, Some(Facing::Left));
+    assert_nose_near(&d, tip);
+}
+
+#[test]
 fn when_no_reading_is_kept_the_best_weak_one_is_taken_with_a_warning() {
     // No reading can reach a bar of one, so only the last resort can give one.
     let (img, tip) = tight_real_profile();
-    let generic = crate::model::generic::bundled_generic().unwrap();
     let cfg = ProfileConfig {
         retry_below: 1.0,
         ..ProfileConfig::default()
     };
-    let d = detect_side(
-        &img,
-        Path::new("tight.png"),
-        &BTreeMap::new(),
-        None,
-        &generic,
-        &cfg,
-    )
-    .unwrap();
+    let d = read_tight(&img, &cfg).unwrap();
     assert!(
         d.warnings.iter().any(|w| w.contains("fills the frame")),
         "{:?}",
         d.warnings
     );
-    let nose = nose_of(&d);
-    assert!(
-        (nose.x - tip.x).hypot(nose.y - tip.y) < 6.0,
-        "{nose:?} vs {tip:?}"
-    );
+    assert_nose_near(&d, tip);
     let never = ProfileConfig {
         last_resort_above: 1.0,
         ..cfg
     };
-    let err = detect_side(
-        &img,
-        Path::new("tight.png"),
-        &BTreeMap::new(),
-        None,
-        &generic,
-        &never,
-    );
-    assert!(err.is_err());
+    assert!(read_tight(&img, &never).is_err());
 }
