@@ -97,6 +97,14 @@ pub struct ProfileConfig {
     /// view's confidences are multiplied by exp(-1/2): faces differ from the generic one by
     /// a few millimetres, a wrong chain by centimetres.
     pub shape_tolerance_mm: f64,
+    /// Head roll (degrees, the chain's fitted rotation against the generic profile) that a
+    /// reading may show without penalty: profile photos are taken upright, with the head
+    /// tilted by at most 10 to 15 degrees.
+    pub free_roll_deg: f64,
+    /// Roll beyond [`ProfileConfig::free_roll_deg`] at which a reading's plausibility is
+    /// multiplied by exp(-1/2): a chain turned on its side (a nose read on the forehead
+    /// under a manual eye corner) must lose to an upright one.
+    pub roll_tolerance_deg: f64,
     /// Pupil search radius around its prior, in nasion-to-nose-tip heights.
     pub eye_reach: f64,
     /// Pupil blob scale, in nasion-to-nose-tip heights (an iris radius ~6 mm of ~50 mm).
@@ -188,6 +196,8 @@ impl Default for ProfileConfig {
             chin_scale_sigma: 0.15,
             prior_confidence: 0.2,
             shape_tolerance_mm: 6.0,
+            free_roll_deg: 20.0,
+            roll_tolerance_deg: 10.0,
             eye_reach: 0.25,
             iris_sigma: 0.03,
             blob_half: 8.0,

@@ -257,7 +257,9 @@ impl Reader<'_> {
     /// of bumps taken from hair, a collar or the wrong side fits badly, and every point of
     /// the view loses confidence with it. A profile photo shows the whole face: a reading
     /// that puts part of the generic profile outside the photo (a "nose" on the shoulder,
-    /// the chin below the frame) is believed only as far as its face lies inside.
+    /// the chin below the frame) is believed only as far as its face lies inside. Profile
+    /// photos are upright: a chain the fit must turn far on its side to match the generic
+    /// profile is believed less ([`ProfileConfig::free_roll_deg`]).
     fn plausibility(
         &self,
         anchors: &[(LandmarkId, PixelPoint, f64)],
@@ -286,7 +288,9 @@ impl Reader<'_> {
             })
             .count() as f64
             / Midline::ALL.len() as f64;
-        (-0.5 * (rms_mm / self.cfg.shape_tolerance_mm).powi(2)).exp() * inside
+        let excess_roll = (sim.angle().to_degrees().abs() - self.cfg.free_roll_deg).max(0.0);
+        let upright = (-0.5 * (excess_roll / self.cfg.roll_tolerance_deg).powi(2)).exp();
+        (-0.5 * (rms_mm / self.cfg.shape_tolerance_mm).powi(2)).exp() * inside * upright
     }
 }
 

@@ -764,30 +764,59 @@ fn a_hair_mass_behind_the_head_shaped_like_a_bigger_profile_loses_to_the_face() 
     }
 }
 
-#[test]
-fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
+/// A bundled real side photo (`tests/data/realdev`) read with `manual` points, and its
+/// hand-placed reference point `id` (the `entry`-th image of side-reference.json).
+fn real_side_read(
+    file: &str,
+    entry: usize,
+    manual: &[&str],
+) -> (ViewDetection, impl Fn(&str) -> PixelPoint) {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/realdev");
-    let path = dir.join("S001-08-t10_02-side.jpg");
+    let path = dir.join(file);
     let img = crate::photo::load_photo(&path).unwrap();
     let generic = crate::model::generic::bundled_generic().unwrap();
     let cfg = crate::detect::DetectConfig::default();
-    let d = crate::detect::detect_side_photo(&img, &path, &BTreeMap::new(), None, &generic, &cfg)
-        .unwrap();
-    assert_eq!(d.facing, Some(Facing::Left));
     let reference: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("side-reference.json")).unwrap())
             .unwrap();
-    let tip = &reference["images"][0]["points"]["pronasale"];
-    let (tx, ty) = (tip[0].as_f64().unwrap(), tip[1].as_f64().unwrap());
-    let Some(Finding::Seen { position, .. }) =
-        d.points.get(&LandmarkId::Midline(Midline::Pronasale))
-    else {
-        panic!("no pronasale");
+    let points = reference["images"][entry]["points"].clone();
+    let at = move |id: &str| {
+        PixelPoint::new(
+            points[id][0].as_f64().unwrap(),
+            points[id][1].as_f64().unwrap(),
+        )
     };
+    let manual: BTreeMap<LandmarkId, PixelPoint> = manual
+        .iter()
+        .map(|id| (LandmarkId::parse(id).unwrap(), at(id)))
+        .collect();
+    let d = crate::detect::detect_side_photo(&img, &path, &manual, None, &generic, &cfg).unwrap();
+    (d, at)
+}
+
+#[test]
+fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
+    let (d, at) = real_side_read("S001-08-t10_02-side.jpg", 0, &[]);
+    assert_eq!(d.facing, Some(Facing::Left));
+    let (nose, tip) = (nose_of(&d), at("pronasale"));
     // Within 10 px of the hand-placed tip (the reference points' box is ~160 px).
     assert!(
-        (position.x - tx).hypot(position.y - ty) < 10.0,
-        "{position:?} vs ({tx}, {ty})"
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 10.0,
+        "{nose:?} vs {tip:?}"
+    );
+}
+
+#[test]
+fn a_manual_eye_corner_on_the_real_oblique_profile_keeps_the_nose_on_the_nose() {
+    // The operator placed the eye corner, which lies below the chain misread on the brow:
+    // the fit through it must not turn that chain on its side.
+    let (d, at) = real_side_read("S045-01-t10_02-oblique.jpg", 1, &["left.exocanthion"]);
+    assert_eq!(d.facing, Some(Facing::Left));
+    let (nose, tip) = (nose_of(&d), at("pronasale"));
+    // Within 10 px of the hand-placed tip (the reference points' box is ~230 px high).
+    assert!(
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 10.0,
+        "{nose:?} vs {tip:?}"
     );
 }
 
