@@ -1,9 +1,10 @@
 //! The review page's re-detection, server side: the bundled sample pair (two 800 x 1000
 //! photos, 0.8 MP each) after the operator dragged the side's nose tip, re-detected with
-//! every manual point as a constraint and saved (photos read and decoded, both views
-//! detected, merged, written with a backup), and the same followed by the live refit the
-//! page then shows (fit, 512-texel texture, four renders). OpenCV's worker threads are
-//! switched off, so this is one core's time.
+//! every manual point as a constraint and saved (both views detected, merged, written with
+//! a backup), and the same followed by the live refit the page then shows (fit, 512-texel
+//! texture, four renders). The server's photo cache is warm, as it is once the page has
+//! shown the subject; the last case decodes the photos again for each step, as a cold
+//! cache does. OpenCV's worker threads are switched off, so this is one core's time.
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use facefit::anim::expression::ExpressionSet;
@@ -13,6 +14,7 @@ use facefit::landmarks::file::Observation;
 use facefit::landmarks::scheme::LandmarkId;
 use facefit::model::generic::bundled_generic;
 use facefit::review::live::{refit, LiveConfig};
+use facefit::review::photos::PhotoCache;
 use facefit::review::redetect::{redetect, Turn};
 use facefit::review::store;
 
@@ -52,12 +54,14 @@ fn bench(c: &mut Criterion) {
         store::etag_of(&start)
     };
     let live = LiveConfig::default();
+    // The server's cache, warm after the page's first refit, as it is when an operator drags.
+    let cache = PhotoCache::new();
     let mut group = c.benchmark_group("review");
     group.sample_size(10);
     group.bench_function("re-detect 0.8 MP pair", |b| {
         b.iter_batched(
             reset,
-            |etag| redetect(&path, &etag, Turn::Keep, &generic, &cfg).expect("re-detected"),
+            |etag| redetect(&path, &etag, Turn::Keep, &generic, &cfg, &cache).expect("re-detected"),
             BatchSize::PerIteration,
         )
     });
@@ -65,12 +69,26 @@ fn bench(c: &mut Criterion) {
         b.iter_batched(
             reset,
             |etag| {
-                redetect(&path, &etag, Turn::Keep, &generic, &cfg).expect("re-detected");
-                refit(&generic, &expressions, &path, &live).expect("refitted")
+                redetect(&path, &etag, Turn::Keep, &generic, &cfg, &cache).expect("re-detected");
+                refit(&generic, &expressions, &path, &live, &cache).expect("refitted")
             },
             BatchSize::PerIteration,
         )
     });
+    group.bench_function(
+        "re-detect and refit 0.8 MP pair, photos decoded again",
+        |b| {
+            b.iter_batched(
+                reset,
+                |etag| {
+                    let cold = PhotoCache::new();
+                    redetect(&path, &etag, Turn::Keep, &generic, &cfg, &cold).expect("re-detected");
+                    refit(&generic, &expressions, &path, &live, &cold).expect("refitted")
+                },
+                BatchSize::PerIteration,
+            )
+        },
+    );
     group.finish();
 }
 

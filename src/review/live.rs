@@ -4,14 +4,17 @@
 //! and with an expression. Fitting takes longer than a drag, so it runs on one worker
 //! thread: requests that arrive while it is busy are coalesced into one refit of the
 //! latest file, and the page polls a generation counter to know when new renders exist.
+//! The photos stay decoded between refits ([`super::photos`]).
 
+use super::photos::{Missing, PhotoCache};
 use crate::anim::expression::ExpressionSet;
 use crate::anim::muscle::deform;
 use crate::error::Result;
 use crate::fit::projection::ViewProjection;
 use crate::geometry::{Side, View};
+use crate::landmarks::file::LandmarkFile;
 use crate::model::FaceModel;
-use crate::pipeline::{fit_subject, FitOptions};
+use crate::pipeline::{fit_subject_with_photos, FitOptions};
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;
 use crate::render::{preset_camera, render_face, FaceStyle};
@@ -70,19 +73,22 @@ pub struct LiveResult {
     pub elapsed_ms: f64,
 }
 
-/// Fits the subject of `landmarks` and renders it.
+/// Fits the subject of `landmarks`, with its photos from `cache`, and renders it.
 ///
 /// # Errors
-/// Whatever [`fit_subject`] refuses (too few points, photos that do not match), or a
+/// Whatever [`fit_subject_with_photos`] refuses (too few points, photos that do not match), or a
 /// render or PNG encoding failure.
 pub fn refit(
     generic: &FaceModel,
     expressions: &ExpressionSet,
     landmarks: &Path,
     config: &LiveConfig,
+    cache: &PhotoCache,
 ) -> Result<LiveResult> {
     let start = std::time::Instant::now();
-    let (file, fitted) = fit_subject(generic, landmarks, &config.fit)?;
+    let named = LandmarkFile::load(landmarks)?;
+    let photos = cache.photos(&named, landmarks, Missing::Skip)?;
+    let (file, fitted) = fit_subject_with_photos(generic, landmarks, &photos, &config.fit)?;
     let model = &fitted.fitted.model;
     let neutral = model.positions();
     let contractions = expressions.get(&config.expression)?;

@@ -22,6 +22,7 @@
 
 pub mod http;
 pub mod live;
+pub mod photos;
 pub mod redetect;
 mod routes;
 pub mod security;
@@ -152,6 +153,8 @@ struct Shared {
     refits: Mutex<mpsc::Sender<usize>>,
     /// Held across a save's read-check-write, so two requests cannot interleave them.
     saving: Mutex<()>,
+    /// The decoded photos of the latest subjects, shared by refits and re-detections.
+    photos: photos::PhotoCache,
 }
 
 /// Locks a mutex, recovering the data when another thread panicked while holding it (the
@@ -233,6 +236,7 @@ impl ReviewServer {
             generic: Arc::clone(&generic),
             refits: Mutex::new(tx),
             saving: Mutex::new(()),
+            photos: photos::PhotoCache::new(),
         });
         let _ = shared_cell.set(Arc::clone(&shared));
         let worker = {
@@ -306,7 +310,13 @@ fn refit_worker(
                 continue;
             };
             let target = lock(&subject.live).requested;
-            let outcome = refit(generic, expressions, &subject.path, &shared.live);
+            let outcome = refit(
+                generic,
+                expressions,
+                &subject.path,
+                &shared.live,
+                &shared.photos,
+            );
             let mut live = lock(&subject.live);
             live.done = target;
             live.generation += 1;

@@ -15,6 +15,7 @@
 //! read the profile facing the wrong way: [`LandmarkFile::flip_facing`] renames their side
 //! points and fixes the facing, and the re-detection then reads the photo that way only.
 
+use super::photos::{Missing, PhotoCache};
 use super::store::{self, Loaded, SaveError};
 use crate::detect::prior::{Rotation, ShapePrior};
 use crate::detect::{detect_images_with, DetectConfig};
@@ -23,7 +24,6 @@ use crate::geometry::{PixelPoint, View};
 use crate::landmarks::file::{LandmarkFile, Observation};
 use crate::landmarks::scheme::{visible_in, LandmarkId};
 use crate::model::FaceModel;
-use crate::photo::SubjectPhotos;
 use std::path::Path;
 use std::time::Instant;
 
@@ -65,16 +65,6 @@ pub struct Redetected {
     pub elapsed_ms: f64,
 }
 
-/// The photos a landmark file names, read relative to its folder.
-///
-/// # Errors
-/// The photo loader's, naming the photo.
-fn photos_of(file: &LandmarkFile, path: &Path) -> Result<SubjectPhotos> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    let at = |v: View| file.view(v).map(|i| dir.join(&i.image));
-    SubjectPhotos::load(at(View::Front).as_deref(), at(View::Side).as_deref())
-}
-
 /// Every observation that differs between `old` and `new`.
 fn changes(old: &LandmarkFile, new: &LandmarkFile) -> Vec<Moved> {
     View::ALL
@@ -112,6 +102,7 @@ pub fn redetect(
     turn: Turn,
     generic: &FaceModel,
     cfg: &DetectConfig,
+    cache: &PhotoCache,
 ) -> Result<Redetected, SaveError> {
     let start = Instant::now();
     let old = store::load_expected(path, expected)?;
@@ -119,7 +110,7 @@ pub fn redetect(
         Turn::Keep => old.file.clone(),
         Turn::Flip => old.file.flip_facing()?,
     };
-    let photos = photos_of(&existing, path)?;
+    let photos = cache.photos(&existing, path, Missing::Refuse)?;
     let subject = existing.subject.clone();
     let outcome = detect_images_with(&photos, Some(existing), path, &subject, generic, cfg)?;
     let mut warnings = outcome.warnings;
@@ -239,6 +230,7 @@ mod tests {
             Turn::Keep,
             &generic,
             &DetectConfig::default(),
+            &PhotoCache::new(),
         )
         .unwrap();
         assert_eq!(
@@ -259,6 +251,7 @@ mod tests {
             Turn::Keep,
             &generic,
             &DetectConfig::default(),
+            &PhotoCache::new(),
         );
         assert!(matches!(again, Err(SaveError::Stale { .. })));
     }
@@ -275,6 +268,7 @@ mod tests {
             Turn::Flip,
             &generic,
             &DetectConfig::default(),
+            &PhotoCache::new(),
         );
         match r {
             Ok(r) => {
@@ -289,6 +283,7 @@ mod tests {
                     Turn::Flip,
                     &generic,
                     &DetectConfig::default(),
+                    &PhotoCache::new(),
                 )
                 .unwrap();
                 assert_eq!(back.loaded.file.facing(), facing);

@@ -575,6 +575,7 @@ fn redetect_reply(shared: &Shared, request: &Request, index: usize) -> Reply {
             turn,
             &shared.generic,
             &shared.detect,
+            &shared.photos,
         )
     };
     let r = match done {
