@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the bad-input corpus of tests/data/bad/ (photo/, landmarks/, sequence/): inputs a
+"""Writes the bad-input corpus of tests/data/bad/ (photo/, landmarks/, sequence/, speech/): inputs a
 hostile but realistic user gives, each of which facefit must refuse with one line naming the
 file. tests/bad_inputs.rs runs every file through the real binary. Rerun after changing the
 cases: python3 scripts/make_bad_corpus.py (needs Pillow for the JPEG cases)."""
@@ -154,9 +154,98 @@ def sequences():
     mut("unknown-muscle.json", lambda d: d["keyframes"][1].update(contractions={"left.biceps": 0.5}))
 
 
+TEXTGRID = """File type = "ooTextFile"
+Object class = "TextGrid"
+
+xmin = 0
+xmax = 0.6
+tiers? <exists>
+size = 1
+item []:
+    item [1]:
+        class = "IntervalTier"
+        name = "phones"
+        xmin = 0
+        xmax = 0.6
+        intervals: size = 3
+        intervals [1]:
+            xmin = 0
+            xmax = 0.2
+            text = "M"
+        intervals [2]:
+            xmin = 0.2
+            xmax = 0.4
+            text = "AA1"
+        intervals [3]:
+            xmin = 0.4
+            xmax = 0.6
+            text = "P"
+"""
+
+
+def speech():
+    tsv = "0.00\tX\n0.20\tA\n0.35\tD\n0.60\tX\n"
+    phones = "0.0\t0.2\tsil\n0.2\t0.35\tM\n0.35\t0.6\tAA1\n"
+    cues = [{"start": 0.0, "end": 0.2, "value": "X"}, {"start": 0.2, "end": 0.5, "value": "D"}]
+
+    def rhubarb_json(cs):
+        return json.dumps({"metadata": {"soundFile": "a.wav"}, "mouthCues": cs}, indent=1)
+
+    for name, data in {
+        "empty.tsv": "",
+        "only-comments.tsv": "# nothing here\n\n",
+        "words.txt": "hello there, how are you\n",
+        "not-utf8.tsv": b"0.00\tX\n0.20\t\xff\xfe\x00A\n",
+        "utf16-odd-surrogate.TextGrid": b"\xff\xfe" + "File type".encode("utf-16-le") + b"\x00\xd8",
+        "unknown-shape.tsv": tsv.replace("\tD", "\tQ"),
+        "lowercase-shape.tsv": tsv.replace("\tD", "\td"),
+        "out-of-order.tsv": "0.00\tX\n0.50\tA\n0.30\tD\n",
+        "repeated-time.tsv": "0.00\tX\n0.20\tA\n0.20\tD\n",
+        "nan-time.tsv": tsv.replace("0.35", "NaN"),
+        "inf-time.tsv": tsv.replace("0.60", "inf"),
+        "negative-time.tsv": tsv.replace("0.00", "-0.50"),
+        "time-word.tsv": tsv.replace("0.35", "soon"),
+        "time-1e300.tsv": tsv.replace("0.60", "1e300"),
+        "beyond-600s.tsv": tsv.replace("0.60", "600.5"),
+        "three-fields.tsv": tsv.replace("0.35\tD", "0.35\tD\textra"),
+        "one-field.tsv": tsv.replace("0.35\tD", "0.35"),
+        "unknown-phoneme.phones": phones.replace("AA1", "QQ1"),
+        "overlap.phones": phones.replace("0.35\t0.6", "0.3\t0.6"),
+        "zero-length.phones": phones.replace("0.35\t0.6", "0.35\t0.35"),
+        "end-before-start.phones": phones.replace("0.35\t0.6", "0.35\t0.1"),
+        "nan-end.phones": phones.replace("0.35\t0.6", "0.35\tnan"),
+        "negative-start.phones": phones.replace("0.0\t0.2", "-1\t0.2"),
+        "open-brace.json": "{",
+        "no-mouth-cues.json": json.dumps({"metadata": {}}),
+        "cues-object.json": json.dumps({"mouthCues": {}}),
+        "empty-cues.json": rhubarb_json([]),
+        "string-time.json": rhubarb_json([{"start": "soon", "end": 0.2, "value": "X"}]),
+        "huge-time.json": rhubarb_json([{"start": 0, "end": 1e300, "value": "X"}]),
+        "number-value.json": rhubarb_json([{"start": 0, "end": 0.2, "value": 7}]),
+        "unknown-shape.json": rhubarb_json([cues[0], dict(cues[1], value="Z")]),
+        "overlap.json": rhubarb_json([cues[0], dict(cues[1], start=0.1)]),
+        "out-of-order.json": rhubarb_json([cues[1], cues[0]]),
+        "negative-start.json": rhubarb_json([dict(cues[0], start=-0.2)]),
+        "deep-nesting.json": "{\"mouthCues\": " + "[" * 5000 + "]" * 5000 + "}",
+        "no-phones-tier.TextGrid": TEXTGRID.replace('"phones"', '"words"'),
+        "point-tier-phones.TextGrid": TEXTGRID.replace('"IntervalTier"', '"TextTier"'),
+        "cut-short.TextGrid": TEXTGRID[: TEXTGRID.index('text = "AA1"')],
+        "bad-number.TextGrid": TEXTGRID.replace("xmax = 0.4", "xmax = 0.4.1"),
+        "huge-count.TextGrid": TEXTGRID.replace("intervals: size = 3", "intervals: size = 99999999999"),
+        "text-for-time.TextGrid": TEXTGRID.replace("xmin = 0.2", 'xmin = "soon"'),
+        "unterminated-text.TextGrid": TEXTGRID.replace('text = "P"', 'text = "P'),
+        "overlap.TextGrid": TEXTGRID.replace("xmin = 0.4", "xmin = 0.3"),
+        "unknown-phoneme.TextGrid": TEXTGRID.replace('"AA1"', '"Q"'),
+        "nan-time.TextGrid": TEXTGRID.replace("xmax = 0.4", "xmax = nan"),
+        "wrong-class.TextGrid": TEXTGRID.replace('"TextGrid"', '"Pitch"'),
+    }.items():
+        write("speech", name, data)
+
+
 if __name__ == "__main__":
     photos()
     landmarks()
     sequences()
+    speech()
     n = sum(1 for _ in BAD.rglob("*") if _.is_file())
     print(f"{n} files in {BAD.relative_to(ROOT)}")

@@ -2,7 +2,7 @@
 # Installs what facefit needs on a fresh Debian machine with Rust, and nothing that is
 # already there. `--tests` adds what the test suite needs (Node.js for the Khronos glTF
 # validator, and the validator itself from the npm registry; Debian's Chromium and
-# playwright-core for the review page's browser tests).
+# playwright-core for the review page's browser tests; ffmpeg for the speech MP4 test).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -23,6 +23,8 @@ if [ "$want_tests" = 1 ]; then
   # The review page's end-to-end tests drive Debian's own Chromium (playwright-core
   # downloads no browser); chromium-driver is there for WebDriver clients.
   packages+=(chromium chromium-driver)
+  # tests/speech_cli.rs muxes frames and a WAV into an MP4 and probes it.
+  packages+=(ffmpeg)
 fi
 
 missing=()

@@ -85,8 +85,11 @@ pub enum ReadKind {
     Photo,
     /// A JSON file: landmarks, `model.json`, a reference file, a batch summary or marker.
     Json,
-    /// A sequence file of keyframes (`facefit animate --sequence`).
+    /// A sequence file of keyframes (`facefit animate --sequence`), or a speech track
+    /// (`--speech`).
     Sequence,
+    /// A sound file (`facefit animate --audio`).
+    Audio,
 }
 
 /// Largest photo file read, bytes: 256 MiB holds a 100-megapixel PNG (the decoder's own
@@ -99,6 +102,9 @@ pub const MAX_JSON_BYTES: u64 = 64 << 20;
 /// Largest sequence file read, bytes: the bundled one is under 1 KB; 4 MiB is thousands
 /// of keyframes, more than any animation of a few minutes needs.
 pub const MAX_SEQUENCE_BYTES: u64 = 4 << 20;
+/// Largest sound file read, bytes: the longest track (600 s) as 48 kHz stereo 32-bit WAV
+/// is 230 MB, so 512 MiB holds any ordinary recording of it.
+pub const MAX_AUDIO_BYTES: u64 = 512 << 20;
 
 impl ReadKind {
     /// What the kind is called in messages.
@@ -107,6 +113,7 @@ impl ReadKind {
             ReadKind::Photo => "photo",
             ReadKind::Json => "JSON",
             ReadKind::Sequence => "sequence",
+            ReadKind::Audio => "audio",
         }
     }
 
@@ -116,6 +123,7 @@ impl ReadKind {
             ReadKind::Photo => "FACEFIT_MAX_PHOTO_BYTES",
             ReadKind::Json => "FACEFIT_MAX_JSON_BYTES",
             ReadKind::Sequence => "FACEFIT_MAX_SEQUENCE_BYTES",
+            ReadKind::Audio => "FACEFIT_MAX_AUDIO_BYTES",
         }
     }
 
@@ -125,6 +133,7 @@ impl ReadKind {
             ReadKind::Photo => MAX_PHOTO_BYTES,
             ReadKind::Json => MAX_JSON_BYTES,
             ReadKind::Sequence => MAX_SEQUENCE_BYTES,
+            ReadKind::Audio => MAX_AUDIO_BYTES,
         }
     }
 

@@ -1,6 +1,7 @@
-//! The bad-input corpus (`tests/data/bad/`, written by `scripts/make_bad_corpus.py`, plus
-//! the cases only a running system can make: a device, a FIFO, a folder, a file above its
-//! limit, broken models) through the real binary. Every case must exit 1 with one line on
+//! The bad-input corpus (`tests/data/bad/`: photos, landmarks, sequences and speech tracks,
+//! written by `scripts/make_bad_corpus.py`, plus the cases only a running system can make:
+//! a device, a FIFO, a folder, a file above its limit, broken models) through the real
+//! binary. Every case must exit 1 with one line on
 //! stderr naming the file, leave no output behind, print no number of 20 digits or more,
 //! and keep the child's peak memory under [`MAX_CHILD_RSS_KIB`].
 //!
@@ -229,6 +230,26 @@ fn every_bad_input_is_refused_in_one_line_naming_it_with_nothing_left_and_little
         ];
         failures.extend(check(&case, &out, run(&args, &[])));
     }
+    // Speech tracks, on the generic model; then one within its format but over the
+    // sequence size limit.
+    let speech = |case: &Path, env: &[(&str, &str)]| {
+        let args = [
+            "animate",
+            model.to_str().unwrap(),
+            "--speech",
+            case.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ];
+        check(case, &out, run(&args, env))
+    };
+    for case in corpus("speech") {
+        count += 1;
+        failures.extend(speech(&case, &[]));
+    }
+    let good = Path::new(env!("CARGO_MANIFEST_DIR")).join("data/speech/hello.tsv");
+    count += 1;
+    failures.extend(speech(&good, &[("FACEFIT_MAX_SEQUENCE_BYTES", "100")]));
     // Models.
     for case in model_cases(root) {
         count += 1;

@@ -393,3 +393,28 @@ fn animate_plays_the_bundled_sequence_file() {
         stderr(&o)
     );
 }
+
+#[test]
+fn the_lip_seam_stays_closed_through_a_fit_of_the_sample_and_the_fitted_mouth_opens() {
+    let (dir, lm) = sample_copy();
+    let out = fit_sample(dir.path(), &lm);
+    let model = facefit::model::FaceModel::load(&out.join("model.json")).unwrap();
+    assert!(model.rig.lip_seam.len() >= 15);
+    for &[u, l] in &model.rig.lip_seam {
+        assert_eq!(
+            model.vertices[u as usize], model.vertices[l as usize],
+            "{u} {l}"
+        );
+    }
+    let sto = model.landmark_vertex(facefit::landmarks::scheme::LandmarkId::Midline(
+        facefit::landmarks::scheme::Midline::Stomion,
+    )) as u32;
+    let [u, l] = *model.rig.lip_seam.iter().find(|p| p[0] == sto).unwrap();
+    let pose = facefit::anim::pose::Pose {
+        jaw: 12.0,
+        ..Default::default()
+    };
+    let posed = facefit::anim::deform_pose(&model, &pose);
+    let gap = (posed.positions[u as usize] - posed.positions[l as usize]).norm();
+    assert!(gap > 8.0, "{gap}");
+}

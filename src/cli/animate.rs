@@ -1,35 +1,60 @@
-//! `facefit animate DIR/model.json (--expression NAME | --sequence SEQ.json) -o OUT`.
+//! `facefit animate DIR/model.json (--expression NAME | --sequence SEQ.json | --speech
+//! TRACK [--expression NAME]) -o OUT`: every motion becomes one [`Pose`] per frame, and the
+//! frames are rendered from the poses.
 
+use crate::anim::deform_pose;
 use crate::anim::expression::{ExpressionSet, Sequence};
-use crate::anim::muscle::deform;
+use crate::anim::muscle::Contractions;
+use crate::anim::pose::Pose;
+use crate::anim::speech::animation::SpeechAnimation;
+use crate::anim::speech::blink::{BlinkConfig, Blinking};
+use crate::anim::speech::timeline::CoarticulationConfig;
+use crate::anim::speech::visemes::VisemeSet;
+use crate::anim::speech::{SpeechFormat, SpeechTrack};
 use crate::error::{Error, Result};
 use crate::geometry::{Facing, Side};
 use crate::model::FaceModel;
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;
-use crate::render::{preset_camera, render_face, FaceStyle};
+use crate::render::{preset_camera, Camera, FaceScene, FaceStyle};
 use clap::{Args, ValueEnum};
 use image::codecs::gif::{GifEncoder, Repeat};
 use image::{Delay, DynamicImage, Frame as GifFrame, RgbImage};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
 
+use super::soundtrack::{stage_sound, Mp4, Soundtrack, AUDIO_FILE, MP4_FILE};
+
 /// Flags of `facefit animate`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  facefit animate out/s001/model.json --expression happiness -o out/s001/happy\n  facefit animate out/s001/model.json --sequence data/sequences/greeting.json -o out/s001/greeting --view three-quarter\n\nWrites frame_0000.png ... and animation.gif into OUT. The texture face_texture.png beside\nmodel.json is used when present."
+    after_help = "Examples:\n  facefit animate out/s001/model.json --expression happiness -o out/s001/happy\n  facefit animate out/s001/model.json --sequence data/sequences/greeting.json -o out/s001/greeting --view three-quarter\n  facefit animate out/s001/model.json --speech hello.tsv --audio hello.wav -o out/s001/hello\n  facefit animate out/s001/model.json --speech hello.TextGrid --expression happiness -o out/s001/smiling\n\nWrites frame_0000.png ... and animation.gif into OUT. The texture face_texture.png beside\nmodel.json is used when present. With --audio, the WAV is copied to OUT/audio.wav and,\nwhen ffmpeg is on the PATH, OUT/animation.mp4 is written with the sound."
 )]
-#[command(group(clap::ArgGroup::new("what").required(true).args(["expression", "sequence"])))]
+#[command(group(clap::ArgGroup::new("what").required(true).multiple(true).args(["expression", "sequence", "speech"])))]
 pub struct AnimateArgs {
     /// The fitted model (model.json from `facefit fit`).
     model: PathBuf,
     /// An expression from the bundled library (happiness, anger, surprise, sadness, fear,
-    /// disgust): eases in, holds, eases out.
-    #[arg(long)]
+    /// disgust): eases in, holds, eases out. With --speech, held under the speech.
+    #[arg(long, conflicts_with = "sequence")]
     expression: Option<String>,
     /// A sequence file (facefit-sequence JSON) of keyframes.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "speech")]
     sequence: Option<PathBuf>,
+    /// A speech track: Rhubarb Lip Sync TSV or JSON, a start/end/phoneme table, or a Praat
+    /// TextGrid with a phones tier.
+    #[arg(long)]
+    speech: Option<PathBuf>,
+    /// The track's format, when its content does not tell.
+    #[arg(long, value_enum, requires = "speech")]
+    speech_format: Option<TrackFormat>,
+    /// A WAV file of the speech: copied beside the frames, and muxed into animation.mp4
+    /// when ffmpeg is on the PATH.
+    #[arg(long, requires = "speech")]
+    audio: Option<PathBuf>,
+    /// Keep the eyes open (a speech animation blinks every few seconds by default).
+    #[arg(long, requires = "speech")]
+    no_blink: bool,
     /// Output folder for the frames and the GIF.
     #[arg(short, long)]
     out: PathBuf,
@@ -42,7 +67,7 @@ pub struct AnimateArgs {
     /// Frame height in pixels.
     #[arg(long, default_value_t = 600)]
     height: u32,
-    /// Frames per second with --expression (a sequence file has its own).
+    /// Frames per second with --expression or --speech (a sequence file has its own).
     #[arg(long, default_value_t = 25.0)]
     fps: f64,
 }
@@ -68,6 +93,30 @@ impl CameraView {
     }
 }
 
+/// The formats of `--speech-format`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum TrackFormat {
+    /// Rhubarb Lip Sync's `time<TAB>shape` lines.
+    RhubarbTsv,
+    /// Rhubarb Lip Sync's JSON (`mouthCues`).
+    RhubarbJson,
+    /// `start<TAB>end<TAB>phoneme` lines (ARPAbet).
+    Phones,
+    /// A Praat TextGrid with a tier named phones or phone.
+    Textgrid,
+}
+
+impl TrackFormat {
+    fn format(self) -> SpeechFormat {
+        match self {
+            TrackFormat::RhubarbTsv => SpeechFormat::RhubarbTsv,
+            TrackFormat::RhubarbJson => SpeechFormat::RhubarbJson,
+            TrackFormat::Phones => SpeechFormat::Phones,
+            TrackFormat::Textgrid => SpeechFormat::TextGrid,
+        }
+    }
+}
+
 /// What to animate.
 #[derive(Debug)]
 pub enum Motion {
@@ -75,6 +124,23 @@ pub enum Motion {
     Expression(String),
     /// A sequence file.
     Sequence(PathBuf),
+    /// A speech track.
+    Speech(SpeechMotion),
+}
+
+/// A speech track and what goes with it.
+#[derive(Debug)]
+pub struct SpeechMotion {
+    /// The track file.
+    pub track: PathBuf,
+    /// Its format, or `None` to sniff it.
+    pub format: Option<SpeechFormat>,
+    /// A library expression held under the speech.
+    pub under: Option<String>,
+    /// Whether the eyes blink.
+    pub blinking: Blinking,
+    /// A WAV file to copy beside the frames and mux into an MP4.
+    pub audio: Option<PathBuf>,
 }
 
 /// Validated settings of `facefit animate`.
@@ -121,15 +187,27 @@ impl AnimateArgs {
                 crate::anim::expression::MAX_FPS
             )));
         }
-        let motion = match (self.expression, self.sequence) {
-            (Some(e), None) => {
-                ExpressionSet::bundled()?.get(&e)?;
-                Motion::Expression(e)
-            }
-            (None, Some(s)) => Motion::Sequence(s),
+        let set = ExpressionSet::bundled()?;
+        if let Some(e) = &self.expression {
+            set.get(e)?;
+        }
+        let motion = match (self.expression, self.sequence, self.speech) {
+            (under, None, Some(track)) => Motion::Speech(SpeechMotion {
+                track,
+                format: self.speech_format.map(TrackFormat::format),
+                under,
+                blinking: if self.no_blink {
+                    Blinking::Off
+                } else {
+                    Blinking::Automatic
+                },
+                audio: self.audio,
+            }),
+            (Some(e), None, None) => Motion::Expression(e),
+            (None, Some(s), None) => Motion::Sequence(s),
             _ => {
                 return Err(Error::Setting(
-                    "give exactly one of --expression and --sequence".into(),
+                    "give one of --expression, --sequence and --speech (--expression may go with --speech)".into(),
                 ))
             }
         };
@@ -145,16 +223,15 @@ impl AnimateArgs {
     }
 }
 
-/// The frames of an animation of `model`, rendered in parallel.
+/// The frames of an animation of `model`, one per pose, rendered in parallel.
 ///
 /// # Errors
-/// As [`render_face`].
+/// As [`FaceScene::render`].
 pub fn render_frames(
     model: &FaceModel,
     texture: Option<&RgbImage>,
     iris: [u8; 3],
-    sequence: &Sequence,
-    set: &ExpressionSet,
+    poses: &[Pose],
     view: CameraView,
     size: (u32, u32),
 ) -> Result<Vec<RgbImage>> {
@@ -165,14 +242,32 @@ pub fn render_frames(
         iris,
         ..FaceStyle::default()
     };
+    let scene = FaceScene::new(model, &style);
     let settings = RenderSettings::default();
+    poses
+        .par_iter()
+        .map(|pose| render_pose(&scene, model, pose, texture, &camera, &settings))
+        .collect()
+}
+
+/// One frame of `pose`: the face deformed by its muscles, jaw, lips and lids
+/// ([`deform_pose`]), drawn with the mouth's inside ([`FaceScene::render_posed`]).
+fn render_pose(
+    scene: &FaceScene,
+    model: &FaceModel,
+    pose: &Pose,
+    texture: Option<&RgbImage>,
+    camera: &Camera,
+    settings: &RenderSettings,
+) -> Result<RgbImage> {
+    let posed = deform_pose(model, pose);
+    Ok(scene.render_posed(&posed, texture, camera, settings)?.color)
+}
+
+/// The poses of a sequence (or an expression's): its contractions at every frame.
+pub fn sequence_poses(sequence: &Sequence, set: &ExpressionSet) -> Vec<Pose> {
     (0..sequence.frame_count())
-        .into_par_iter()
-        .map(|i| {
-            let t = i as f64 / sequence.fps;
-            let positions = deform(model, &sequence.contractions_at(t, set));
-            Ok(render_face(model, &positions, texture, &style, &camera, &settings)?.color)
-        })
+        .map(|i| Pose::from_contractions(sequence.contractions_at(i as f64 / sequence.fps, set)))
         .collect()
 }
 
@@ -212,62 +307,134 @@ fn optional_png(path: &Path) -> Result<Option<RgbImage>> {
     }
 }
 
-/// Writes frames and the GIF into `out`.
+/// What an animation wrote.
+#[derive(Debug)]
+pub struct Written {
+    /// Every file, frames first, the GIF after them.
+    pub files: Vec<PathBuf>,
+    /// The GIF.
+    pub gif: PathBuf,
+    /// What became of the MP4, when there was a soundtrack.
+    pub mp4: Option<Mp4>,
+}
+
+/// Writes the frames, the GIF and, with a soundtrack, `audio.wav` and (when ffmpeg is on
+/// the PATH) `animation.mp4` into `out`, all landing together or not at all.
 ///
 /// # Errors
-/// [`Error::Io`] or [`Error::Image`] naming the file.
-pub fn write_animation(out: &Path, frames: &[RgbImage], fps: f64) -> Result<Vec<PathBuf>> {
+/// [`Error::Io`] or [`Error::Image`] naming the file; as [`stage_sound`].
+pub fn write_animation(
+    out: &Path,
+    frames: &[RgbImage],
+    fps: f64,
+    sound: Option<&Soundtrack>,
+) -> Result<Written> {
     crate::io::create_dir(out)?;
     let gif_path = out.join("animation.gif");
     let gif = gif_bytes(frames, fps, &gif_path)?;
-    // The frames and the GIF land together or not at all.
     let mut set = crate::io::StagedSet::new();
     for (i, f) in frames.iter().enumerate() {
         let p = out.join(format!("frame_{i:04}.png"));
         set.write_png(&p, &DynamicImage::ImageRgb8(f.clone()))?;
     }
     set.write(&gif_path, &gif)?;
-    set.commit()
+    let mp4 = match sound {
+        Some(s) => Some(stage_sound(&mut set, out, s, frames, fps)?),
+        None => None,
+    };
+    Ok(Written {
+        files: set.commit()?,
+        gif: gif_path,
+        mp4,
+    })
+}
+
+/// The poses to render, one per frame, and the frame rate.
+struct MotionPlan {
+    poses: Vec<Pose>,
+    fps: f64,
+    sound: Option<Soundtrack>,
+}
+
+/// Reads what `motion` needs (sequence, track, audio) and samples its poses: everything
+/// that can be refused is refused here, before a frame is rendered.
+///
+/// # Errors
+/// An unreadable or invalid sequence, track or audio file, naming it.
+fn plan(motion: &Motion, model: &FaceModel, fps: f64) -> Result<MotionPlan> {
+    let set = ExpressionSet::bundled()?;
+    let names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
+    let sequence = match motion {
+        Motion::Expression(e) => Sequence::for_expression(e, fps),
+        Motion::Sequence(p) => Sequence::load(p, &set, &names)?,
+        Motion::Speech(speech) => return plan_speech(speech, &set, &names, fps),
+    };
+    Ok(MotionPlan {
+        poses: sequence_poses(&sequence, &set),
+        fps: sequence.fps,
+        sound: None,
+    })
+}
+
+/// The poses of a speech track, with its expression under it and its blinks.
+fn plan_speech(
+    speech: &SpeechMotion,
+    set: &ExpressionSet,
+    names: &[String],
+    fps: f64,
+) -> Result<MotionPlan> {
+    let visemes = VisemeSet::bundled()?;
+    visemes.validate(Path::new("data/visemes.json"), Some(names))?;
+    let track = SpeechTrack::load(&speech.track, speech.format, &visemes)?;
+    let under = match &speech.under {
+        Some(e) => set.get(e)?.clone(),
+        None => Contractions::new(),
+    };
+    let sound = speech.audio.as_deref().map(Soundtrack::load).transpose()?;
+    let animation = SpeechAnimation::new(
+        &track,
+        &visemes,
+        &under,
+        speech.blinking,
+        &CoarticulationConfig::default(),
+        &BlinkConfig::default(),
+    )?;
+    Ok(MotionPlan {
+        poses: animation.frame_poses(fps),
+        fps,
+        sound,
+    })
 }
 
 /// Runs `facefit animate`.
 ///
 /// # Errors
-/// A fit folder without its complete set, an unreadable model, sequence or texture,
-/// naming the file.
+/// A fit folder without its complete set, an unreadable model, sequence, track, audio or
+/// texture, naming the file.
 pub fn run(s: &AnimateSettings) -> Result<()> {
     let dir = s.model.parent().unwrap_or(Path::new("."));
     crate::pipeline::check_fit_set(dir)?;
     let model = FaceModel::load(&s.model)?;
-    let set = ExpressionSet::bundled()?;
-    let names: Vec<String> = model.muscles.iter().map(|m| m.name.clone()).collect();
-    let sequence = match &s.motion {
-        Motion::Expression(e) => Sequence::for_expression(e, s.fps),
-        Motion::Sequence(p) => Sequence::load(p, &set, &names)?,
-    };
+    let plan = plan(&s.motion, &model, s.fps)?;
     let texture = optional_png(&dir.join("face_texture.png"))?;
     let iris = read_iris(dir).unwrap_or(crate::pipeline::DEFAULT_IRIS);
-    let frames = render_frames(
-        &model,
-        texture.as_ref(),
-        iris,
-        &sequence,
-        &set,
-        s.view,
-        s.size,
-    )?;
-    let written = write_animation(&s.out, &frames, sequence.fps)?;
+    let frames = render_frames(&model, texture.as_ref(), iris, &plan.poses, s.view, s.size)?;
+    let written = write_animation(&s.out, &frames, plan.fps, plan.sound.as_ref())?;
+    let seconds = frames.len().saturating_sub(1) as f64 / plan.fps;
     println!(
-        "rendered {} frames ({:.1} s at {} fps) into {}; animation: {}",
+        "rendered {} frames ({seconds:.1} s at {} fps) into {}; animation: {}",
         frames.len(),
-        sequence.duration(),
-        sequence.fps,
+        plan.fps,
         s.out.display(),
-        written
-            .last()
-            .map(|p| p.display().to_string())
-            .unwrap_or_default()
+        written.gif.display()
     );
+    match written.mp4 {
+        Some(Mp4::Staged) => println!("  with sound: {}", s.out.join(MP4_FILE).display()),
+        Some(Mp4::NoFfmpeg) => eprintln!(
+            "notice: ffmpeg is not on the PATH, so {MP4_FILE} was not written (the frames, GIF and {AUDIO_FILE} were)"
+        ),
+        None => {}
+    }
     Ok(())
 }
 

@@ -13,18 +13,18 @@ use clap::Args;
 use image::DynamicImage;
 use std::path::PathBuf;
 
-use super::animate::{render_frames, write_animation, CameraView};
+use super::animate::{render_frames, sequence_poses, write_animation, CameraView};
 
 /// Flags of `facefit demo`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  facefit demo -o out/demo\n\nFits the bundled sample (data/samples/s001), writes the model, renders and one\nanimation per expression into DIR, and prints where everything went."
+    after_help = "Example:\n  facefit demo -o out/demo\n\nFits the bundled sample (data/samples/s001), writes the model, renders and one\nanimation per expression and a spoken clip (data/speech/hello.tsv) into DIR, and prints\nwhere everything went."
 )]
 pub struct DemoArgs {
     /// Output folder.
     #[arg(short, long, default_value = "out/demo")]
     out: PathBuf,
-    /// Frames per second of the expression animations.
+    /// Frames per second of the expression animations and the spoken clip.
     #[arg(long, default_value_t = 12.0)]
     fps: f64,
 }
@@ -250,18 +250,64 @@ pub fn run(s: &DemoSettings) -> Result<()> {
             model,
             Some(&result.texture.atlas),
             result.iris,
-            &seq,
-            &expressions,
+            &sequence_poses(&seq, &expressions),
             CameraView::ThreeQuarter,
             DEMO_FRAME,
         )?;
         let out = s.out.join("animations").join(name);
-        let files = write_animation(&out, &frames, s.fps)?;
-        if let Some(gif) = files.last() {
-            println!("  {name}: {} ({} frames)", gif.display(), frames.len());
-        }
+        let written = write_animation(&out, &frames, s.fps, None)?;
+        println!(
+            "  {name}: {} ({} frames)",
+            written.gif.display(),
+            frames.len()
+        );
     }
+    let frames = render_frames(
+        model,
+        Some(&result.texture.atlas),
+        result.iris,
+        &spoken_poses(s.fps)?,
+        CameraView::ThreeQuarter,
+        DEMO_FRAME,
+    )?;
+    let written = write_animation(
+        &s.out.join("animations").join("speech"),
+        &frames,
+        s.fps,
+        None,
+    )?;
+    println!(
+        "  speech ({HELLO_PATH}): {} ({} frames)",
+        written.gif.display(),
+        frames.len()
+    );
     Ok(())
+}
+
+/// The demo's spoken clip, a Rhubarb track compiled in.
+const HELLO_TSV: &str = include_str!("../../data/speech/hello.tsv");
+/// Where it lives in the source tree, for messages.
+const HELLO_PATH: &str = "data/speech/hello.tsv";
+
+/// The poses of the spoken clip at `fps`, blinking, with no expression under it.
+///
+/// # Errors
+/// Only if the bundled track or visemes are broken, which a test rules out.
+fn spoken_poses(fps: f64) -> Result<Vec<crate::anim::pose::Pose>> {
+    use crate::anim::speech::{animation::SpeechAnimation, blink, rhubarb_tsv, timeline};
+    let visemes = crate::anim::speech::visemes::VisemeSet::bundled()?;
+    let path = std::path::Path::new(HELLO_PATH);
+    let raw = rhubarb_tsv::parse(path, HELLO_TSV)?;
+    let track = crate::anim::speech::SpeechTrack::resolve(path, &raw, &visemes)?;
+    let animation = SpeechAnimation::new(
+        &track,
+        &visemes,
+        &crate::anim::muscle::Contractions::new(),
+        blink::Blinking::Automatic,
+        &timeline::CoarticulationConfig::default(),
+        &blink::BlinkConfig::default(),
+    )?;
+    Ok(animation.frame_poses(fps))
 }
 
 #[cfg(test)]
@@ -296,6 +342,21 @@ mod tests {
             let p = sample.join(f);
             assert_eq!((READS.of(&p), DECODES.of(&p)), (1, 1), "{f}");
         }
+    }
+
+    #[test]
+    fn the_spoken_clip_is_the_bundled_track_at_the_demo_rate_and_opens_and_shuts_the_jaw() {
+        let poses = spoken_poses(12.0).unwrap();
+        // The last cue at 2.22 s is held 0.3 s: 2.52 s at 12 fps.
+        assert_eq!(poses.len(), 31);
+        let widest = poses.iter().map(|p| p.jaw).fold(0.0, f64::max);
+        // The clip's one D (wide open) is short: coarticulation leaves it over half open.
+        let wide = crate::anim::speech::visemes::VisemeSet::bundled()
+            .unwrap()
+            .shapes["D"]
+            .jaw;
+        assert!(widest > 0.5 * wide && widest <= wide, "{widest} of {wide}");
+        assert!(poses.iter().any(|p| p.jaw == 0.0 && p.lips == 0.0));
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! file and the problem. Exit codes: 0 ok, 1 failed, 2 bad usage, 3 a batch finished with
 //! some subjects failed.
 
-mod animate;
+pub mod animate;
 mod batch;
 mod demo;
 mod detect;
@@ -11,6 +11,7 @@ mod eval;
 mod eval_reference;
 mod fit;
 mod review;
+mod soundtrack;
 mod synth;
 
 use clap::{Parser, Subcommand};
@@ -29,7 +30,7 @@ pub const EXIT_BATCH_PARTIAL: i32 = 3;
 #[derive(Debug, Parser)]
 #[command(name = "facefit", version, propagate_version = true)]
 #[command(
-    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit detect --front front.jpg --side side.jpg -o subject/landmarks.json\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json\n\nLimits, raised by environment variables (bytes): photo files FACEFIT_MAX_PHOTO_BYTES (256 MiB),\nJSON files FACEFIT_MAX_JSON_BYTES (64 MiB), sequence files FACEFIT_MAX_SEQUENCE_BYTES (4 MiB);\nmemory budget of --texture-size x --jobs FACEFIT_MEMORY_BUDGET (half the machine's memory)."
+    after_help = "Examples:\n  facefit demo -o out/demo\n  facefit detect --front front.jpg --side side.jpg -o subject/landmarks.json\n  facefit fit subject/landmarks.json -o out/subject\n  facefit animate out/subject/model.json --expression happiness -o out/happy\n  facefit review subject/landmarks.json\n\nLimits, raised by environment variables (bytes): photo files FACEFIT_MAX_PHOTO_BYTES (256 MiB),\nJSON files FACEFIT_MAX_JSON_BYTES (64 MiB), sequence and speech track files FACEFIT_MAX_SEQUENCE_BYTES (4 MiB),\naudio files FACEFIT_MAX_AUDIO_BYTES (512 MiB);\nmemory budget of --texture-size x --jobs FACEFIT_MEMORY_BUDGET (half the machine's memory)."
 )]
 pub struct Cli {
     #[command(subcommand)]

@@ -173,12 +173,54 @@ impl SubjectEval {
     }
 }
 
-/// The truth mesh of a truth file: `mesh.vertices`, checked against the model's topology.
+/// The truth mesh of a truth file: `mesh.vertices`, checked against `model`'s topology.
+/// A mesh made before the lips were split (the model's vertices less the lower lip's
+/// seam twins, which come last) gets each twin at its upper vertex, where a closed mouth
+/// has it, so older synthetic sets still compare.
 ///
 /// # Errors
 /// [`Error::Invalid`] naming the file when the mesh is missing, malformed or of another
 /// vertex count.
-pub fn truth_mesh(truth: &LandmarkFile, path: &Path, vertices: usize) -> Result<Vec<Vector3<f64>>> {
+pub fn truth_mesh(
+    truth: &LandmarkFile,
+    path: &Path,
+    model: &FaceModel,
+) -> Result<Vec<Vector3<f64>>> {
+    let vertices = model.vertices.len();
+    let unsplit = vertices.saturating_sub(model.rig.lip_seam.len());
+    let mut mesh = truth_vertices(truth, path, &[vertices, unsplit])?;
+    if mesh.len() == unsplit && unsplit < vertices {
+        let mut twins: Vec<_> = model
+            .rig
+            .lip_seam
+            .iter()
+            .map(|[u, l]| (*l as usize, *u as usize))
+            .collect();
+        twins.sort_unstable();
+        if twins
+            .iter()
+            .enumerate()
+            .any(|(k, (l, u))| *l != unsplit + k || *u >= unsplit)
+        {
+            return Err(Error::invalid(
+                path,
+                format!("mesh.vertices has {unsplit} vertices, the model has {vertices}"),
+            ));
+        }
+        for (_, u) in twins {
+            mesh.push(mesh[u]);
+        }
+    }
+    Ok(mesh)
+}
+
+/// `mesh.vertices` of a truth file, of one of the `counts` allowed.
+fn truth_vertices(
+    truth: &LandmarkFile,
+    path: &Path,
+    counts: &[usize],
+) -> Result<Vec<Vector3<f64>>> {
+    let vertices = counts.first().copied().unwrap_or(0);
     let bad = |m: String| Error::invalid(path, m);
     let list = truth
         .extra()
@@ -186,7 +228,7 @@ pub fn truth_mesh(truth: &LandmarkFile, path: &Path, vertices: usize) -> Result<
         .and_then(|m| m.get("vertices"))
         .and_then(|v| v.as_array())
         .ok_or_else(|| bad("no mesh.vertices: not a truth file with a mesh".into()))?;
-    if list.len() != vertices {
+    if !counts.contains(&list.len()) {
         return Err(bad(format!(
             "mesh.vertices has {} vertices, the model has {vertices}",
             list.len()
@@ -360,7 +402,7 @@ pub fn evaluate_subject(
     let truth_path = dir.join(TRUTH_FILE);
     let truth = LandmarkFile::load(&truth_path)?;
     let read = read_checked_photos(&truth, dir)?;
-    let mesh = truth_mesh(&truth, &truth_path, generic.vertices.len())?;
+    let mesh = truth_mesh(&truth, &truth_path, generic)?;
     crate::io::create_dir(out)?;
     let out_file = out.join(DETECTED_FILE);
     remove_earlier(&out_file)?;
@@ -737,6 +779,31 @@ pub fn summarise(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_truth_mesh_from_before_the_lip_split_gets_its_twins_at_the_upper_lip() {
+        let generic = crate::model::generic::bundled_generic().unwrap();
+        let path = crate::sample::sample_dir().join(TRUTH_FILE);
+        let mut truth = LandmarkFile::load(&path).unwrap();
+        let split = truth_mesh(&truth, &path, &generic).unwrap();
+        let unsplit = generic.vertices.len() - generic.rig.lip_seam.len();
+        let old: Vec<serde_json::Value> = split[..unsplit]
+            .iter()
+            .map(|p| serde_json::json!([p.x, p.y, p.z]))
+            .collect();
+        truth
+            .set_extra("mesh", serde_json::json!({ "vertices": old }))
+            .unwrap();
+        assert_eq!(truth_mesh(&truth, &path, &generic).unwrap(), split);
+        truth
+            .set_extra(
+                "mesh",
+                serde_json::json!({ "vertices": &old[..unsplit - 1] }),
+            )
+            .unwrap();
+        let err = truth_mesh(&truth, &path, &generic).unwrap_err().to_string();
+        assert!(err.contains("vertices"), "{err}");
+    }
 
     #[test]
     fn a_subject_reads_and_decodes_each_photo_once_for_the_truth_check_and_detection() {

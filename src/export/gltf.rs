@@ -18,8 +18,8 @@
 //! back, with the keyframe times of [`Sequence::for_expression`].
 
 use super::{
-    expression_order, morph_targets, named_eyes, png_bytes, smooth_normals, ExportConfig,
-    ExportInput, Interpolation,
+    expression_order, morph_targets, named_eyes, png_bytes, ExportConfig, ExportInput,
+    Interpolation,
 };
 use crate::anim::expression::Sequence;
 use crate::error::{Error, Result};
@@ -326,7 +326,7 @@ impl Document {
 fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
     let model = input.model;
     let base = model.positions();
-    let base_normals = smooth_normals(&base, &model.triangles);
+    let base_normals = model.smooth_normals_at(&base);
     let position = buf.floats(
         &flat(&base, MM_TO_M),
         Element::Vec3,
@@ -351,7 +351,8 @@ fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
     let mut target_json = Vec::with_capacity(targets.len());
     for (_, delta) in &targets {
         let moved: Vec<Vector3<f64>> = base.iter().zip(delta).map(|(p, d)| p + d).collect();
-        let normal_delta: Vec<Vector3<f64>> = smooth_normals(&moved, &model.triangles)
+        let normal_delta: Vec<Vector3<f64>> = model
+            .smooth_normals_at(&moved)
             .iter()
             .zip(&base_normals)
             .map(|(n, m)| n - m)

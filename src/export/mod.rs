@@ -10,8 +10,10 @@
 //! expression gets its own exact target, and why the animations drive those.
 //!
 //! The shared pieces live here so that other stages can reuse them: [`morph_targets`],
-//! [`smooth_normals`] and the export's input and settings.
+//! [`smooth_normals`] and the export's input and settings; [`bake`] fits the weights of
+//! morph targets that reproduce a posed face, for tracks a player must blend linearly.
 
+pub mod bake;
 pub mod gltf;
 pub mod obj;
 #[cfg(any(test, feature = "test-support"))]

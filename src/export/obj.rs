@@ -7,7 +7,7 @@
 //! Numbers are printed with Rust's shortest round-trip formatting, so a reader gets back
 //! exactly the model's f64 coordinates, and the same model always gives the same text.
 
-use super::{named_eyes, png_bytes, smooth_normals, ExportConfig, ExportInput};
+use super::{named_eyes, png_bytes, ExportConfig, ExportInput};
 use crate::error::Result;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
 use nalgebra::Vector3;
@@ -98,7 +98,7 @@ pub fn obj_text(input: &ExportInput) -> String {
     );
     let _ = writeln!(out, "mtllib {MTL_FILE}");
     let positions = model.positions();
-    let normals = smooth_normals(&positions, &model.triangles);
+    let normals = model.smooth_normals_at(&positions);
     let mut offset = 0usize;
     write_object(
         &mut out,

@@ -142,6 +142,7 @@ pub fn curved_patch_model() -> FaceModel {
         muscles,
         eyes,
         landmarks,
+        rig: Default::default(),
     }
 }
 

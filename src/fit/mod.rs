@@ -532,7 +532,8 @@ fn placed_features(scaled: &FaceModel, lifted: &Lifted) -> Result<Vec<(LandmarkI
 }
 
 /// Step 4: every vertex's fitted position (features' vertices keep their lifted point;
-/// the rest by [`place_point`], in parallel) and the solves' statistics.
+/// the rest by [`place_point`], in parallel; lower lip-seam twins copy their upper twin)
+/// and the solves' statistics.
 fn fit_vertices(
     scaled: &FaceModel,
     generic_positions: &[Vector3<f64>],
@@ -556,7 +557,7 @@ fn fit_vertices(
             }
         })
         .collect();
-    let positions: Vec<Vector3<f64>> = solved
+    let mut positions: Vec<Vector3<f64>> = solved
         .iter()
         .enumerate()
         .map(|(i, s)| match s {
@@ -564,12 +565,22 @@ fn fit_vertices(
             None => fixed[&i],
         })
         .collect();
+    // A lower seam twin takes its upper twin's place, so the fitted lips stay closed at
+    // rest (the stomion is a feature; its twin would otherwise get the smooth field's
+    // estimate).
+    for &[u, l] in &scaled.rig.lip_seam {
+        if let Some(&p) = positions.get(u as usize) {
+            if let Some(twin) = positions.get_mut(l as usize) {
+                *twin = p;
+            }
+        }
+    }
     let vertex_stats = SolveStats::from(&solved.iter().flatten().copied().collect::<Vec<_>>());
     (positions, vertex_stats)
 }
 
 /// Step 5 (eq. 9): every muscle end (head, tail, muscle by muscle) placed against the
-/// whole fitted facemask as features.
+/// whole fitted facemask as features (each lip-seam pair once).
 fn fit_muscle_ends(
     scaled: &FaceModel,
     generic_positions: &[Vector3<f64>],
@@ -577,10 +588,16 @@ fn fit_muscle_ends(
     field: &DisplacementField,
     cfg: &FitConfig,
 ) -> Vec<displacement::Solved> {
+    // Lower lip-seam twins repeat their upper twin: as features they would count the lip
+    // line twice.
+    let twins: std::collections::BTreeSet<usize> =
+        scaled.rig.lip_seam.iter().map(|p| p[1] as usize).collect();
     let mask: Vec<Feature> = generic_positions
         .iter()
         .zip(positions)
-        .map(|(g, f)| Feature {
+        .enumerate()
+        .filter(|(i, _)| !twins.contains(i))
+        .map(|(_, (g, f))| Feature {
             generic: *g,
             fitted: *f,
         })

@@ -46,6 +46,37 @@ impl StagedSet {
         Ok(())
     }
 
+    /// Stages a file that `produce` writes itself (another program's output): it is given
+    /// the temporary path to create; the file is then fsynced and staged.
+    ///
+    /// # Errors
+    /// As [`StagedSet::write`], or what `produce` returns; then nothing of this file is
+    /// left.
+    pub fn write_with(
+        &mut self,
+        path: &Path,
+        produce: impl FnOnce(&Path) -> Result<()>,
+    ) -> Result<()> {
+        if path.is_dir() {
+            return Err(Error::invalid(
+                path,
+                "is a folder; the output file cannot be written there",
+            ));
+        }
+        let tmp = super::temporary_name(path);
+        let synced = produce(&tmp).and_then(|()| {
+            std::fs::File::open(&tmp)
+                .and_then(|f| f.sync_all())
+                .map_err(|e| Error::io(path, e))
+        });
+        if let Err(e) = synced {
+            let _ = std::fs::remove_file(&tmp);
+            return Err(e);
+        }
+        self.staged.push((tmp, path.to_path_buf()));
+        Ok(())
+    }
+
     /// Serialises `value` as pretty JSON with a trailing newline and stages it.
     ///
     /// # Errors
@@ -102,6 +133,26 @@ pub(crate) fn staged_name(path: &Path) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_another_writer_makes_is_staged_and_a_failed_one_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.mp4"), dir.path().join("b.mp4"));
+        let mut set = StagedSet::new();
+        set.write_with(&a, |tmp| {
+            std::fs::write(tmp, b"movie").map_err(|e| Error::io(tmp, e))
+        })
+        .unwrap();
+        let err = set.write_with(&b, |tmp| {
+            std::fs::write(tmp, b"half").unwrap();
+            Err(Error::invalid(tmp, "encoder failed"))
+        });
+        assert!(err.is_err());
+        assert!(!staged_name(&b).exists() && !a.exists());
+        set.commit().unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), b"movie");
+        assert!(!b.exists());
+    }
 
     #[test]
     fn nothing_lands_until_the_set_is_committed() {

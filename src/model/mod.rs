@@ -5,19 +5,22 @@
 
 pub mod eyeball;
 pub mod generic;
+pub mod rig;
 
 use crate::error::{Error, Result};
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::LandmarkId;
 use nalgebra::Vector3;
+pub use rig::{LidMargins, Rig};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The tag in `model.json`'s `format` field.
 pub const MODEL_FORMAT: &str = "facefit-model";
-/// The current `model.json` version.
-pub const MODEL_VERSION: u32 = 1;
+/// The current `model.json` version: 2 added the [`Rig`] (lip seam, jaw, lips, lids).
+pub const MODEL_VERSION: u32 = 2;
 
 /// A Waters linear muscle (see [`crate::anim::muscle`] for how it moves the skin).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -94,6 +97,10 @@ pub struct FaceModel {
     pub eyes: BTreeMap<Side, Eye>,
     /// Every landmark id of the scheme and its vertex.
     pub landmarks: BTreeMap<LandmarkId, LandmarkVertex>,
+    /// The jaw, lips and lids (absent from version 1 files, which
+    /// [`FaceModel::validate`] then refuses by their version).
+    #[serde(default)]
+    pub rig: Rig,
 }
 
 /// Normal assumed for a vertex no triangle of non-zero area touches: towards the front
@@ -156,6 +163,11 @@ impl FaceModel {
                 self.format
             ));
         }
+        if self.version == 1 {
+            return bad(
+                "version 1 has no jaw, lips or eyelids (this facefit reads version 2): fit the photos again".into(),
+            );
+        }
         if self.version != MODEL_VERSION {
             return bad(format!(
                 "version {} is not supported (this facefit reads {MODEL_VERSION})",
@@ -195,6 +207,9 @@ impl FaceModel {
                 Some(_) => {}
             }
         }
+        if let Some(problem) = self.rig.problem(&self.positions()) {
+            return bad(problem);
+        }
         for m in &self.muscles {
             if !(m.fe > m.fs && m.fs >= 0.0 && m.zone > 0.0 && m.zone < 90.0) {
                 return bad(format!(
@@ -222,6 +237,29 @@ impl FaceModel {
     /// As [`crate::io::write_atomic`].
     pub fn save(&self, path: &Path) -> Result<()> {
         crate::io::write_json_atomic(path, self)
+    }
+
+    /// The triangles with the lip seam joined wherever its twins coincide in `positions`
+    /// ([`Rig::welded`]): what to draw and shade, so closed lips show no seam.
+    pub fn welded_triangles(&self, positions: &[Vector3<f64>]) -> Cow<'_, [[u32; 3]]> {
+        self.rig.welded(&self.triangles, positions)
+    }
+
+    /// Smooth normals of the facemask at `positions`, over [`FaceModel::welded_triangles`]
+    /// (a closed lip seam shaded as one surface), then copied onto each coinciding lower
+    /// seam twin.
+    pub fn smooth_normals_at(&self, positions: &[Vector3<f64>]) -> Vec<Vector3<f64>> {
+        let mut normals = smooth_normals(positions, &self.welded_triangles(positions));
+        for &[u, l] in &self.rig.lip_seam {
+            let (u, l) = (u as usize, l as usize);
+            if u < positions.len()
+                && l < positions.len()
+                && (positions[u] - positions[l]).norm() <= rig::SEAM_WELD_MM
+            {
+                normals[l] = normals[u];
+            }
+        }
+        normals
     }
 
     /// Vertex positions as plain vectors, for the numeric code.

@@ -28,6 +28,8 @@ pub use raster::{
     Lighting, Material, Mesh, RenderSettings, Shading,
 };
 
+use crate::anim::interior::{InteriorKind, InteriorPart, BAG_COLOUR, TEETH_COLOUR, TONGUE_COLOUR};
+use crate::anim::PosedFace;
 use crate::error::{Error, Result};
 use crate::geometry::Side;
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
@@ -98,10 +100,49 @@ impl<'a> FaceScene<'a> {
         camera: &Camera,
         settings: &RenderSettings,
     ) -> Result<Frame> {
+        self.draw("render_face", positions, &[], texture, camera, settings)
+    }
+
+    /// Renders a posed face ([`crate::anim::deform_pose`]): the facemask at its posed
+    /// positions (lids included) as [`FaceScene::render`] does, both eyeballs, and the
+    /// mouth's inside (the dark bag unlit, teeth and tongue lit), which shows only where
+    /// the lips have parted.
+    ///
+    /// # Errors
+    /// As [`FaceScene::render`].
+    pub fn render_posed(
+        &self,
+        posed: &PosedFace,
+        texture: Option<&RgbImage>,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Frame> {
+        let parts = &posed.interior.parts;
+        self.draw(
+            "render_posed",
+            &posed.positions,
+            parts,
+            texture,
+            camera,
+            settings,
+        )
+    }
+
+    /// The facemask (its lip seam welded where closed, so closed lips shade as one
+    /// sheet), both eyeballs and `interior`.
+    fn draw(
+        &self,
+        caller: &str,
+        positions: &[Vector3<f64>],
+        interior: &[InteriorPart],
+        texture: Option<&RgbImage>,
+        camera: &Camera,
+        settings: &RenderSettings,
+    ) -> Result<Frame> {
         let model = self.model;
         if positions.len() != model.vertices.len() {
             return Err(Error::Setting(format!(
-                "render_face: {} positions for a model of {} vertices",
+                "{caller}: {} positions for a model of {} vertices",
                 positions.len(),
                 model.vertices.len()
             )));
@@ -113,12 +154,32 @@ impl<'a> FaceScene<'a> {
             },
             None => Material::Flat(self.skin),
         };
+        let triangles = model.welded_triangles(positions);
         let mut meshes = vec![Mesh {
             positions,
-            triangles: &model.triangles,
+            triangles: &triangles,
             material: face_material,
             shading: Shading::Lit,
         }];
+        self.push_eyes(&mut meshes);
+        for part in interior {
+            let (colour, shading) = match part.kind {
+                InteriorKind::Bag => (BAG_COLOUR, Shading::Unlit),
+                InteriorKind::Teeth => (TEETH_COLOUR, Shading::Lit),
+                InteriorKind::Tongue => (TONGUE_COLOUR, Shading::Lit),
+            };
+            meshes.push(Mesh {
+                positions: &part.positions,
+                triangles: &part.triangles,
+                material: Material::Flat(colour),
+                shading,
+            });
+        }
+        render(&meshes, camera, settings)
+    }
+
+    /// Appends both eyeballs, textured and lit.
+    fn push_eyes<'m>(&'m self, meshes: &mut Vec<Mesh<'m>>) {
         for eye in &self.eyes {
             meshes.push(Mesh {
                 positions: &eye.positions,
@@ -130,7 +191,6 @@ impl<'a> FaceScene<'a> {
                 shading: Shading::Lit,
             });
         }
-        render(&meshes, camera, settings)
     }
 }
 
@@ -338,6 +398,7 @@ mod tests {
             muscles: Vec::new(),
             eyes,
             landmarks: BTreeMap::new(),
+            rig: Default::default(),
         }
     }
 

@@ -184,8 +184,10 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
     let head = HeadParts::build(maker, &identity, &look, &posed, &mesh, &texture);
+    let triangles = posed.welded_triangles(&mesh);
     let face = FaceParts {
         mesh: &mesh,
+        triangles: &triangles,
         posed: &posed,
         texture: &texture,
         eyes: &eyes,
@@ -330,6 +332,9 @@ impl HeadParts {
 /// The posed face's own parts: its mesh, texture and eyes.
 struct FaceParts<'a> {
     mesh: &'a [Vector3<f64>],
+    /// The mask's triangles to draw: the closed lip seam welded, as the face renderer
+    /// draws it.
+    triangles: &'a [[u32; 3]],
     posed: &'a FaceModel,
     texture: &'a RgbImage,
     eyes: &'a [EyeballMesh],
@@ -343,7 +348,7 @@ struct FaceParts<'a> {
 fn scene_meshes<'a>(face: &FaceParts<'a>, head: &'a HeadParts) -> (Vec<Mesh<'a>>, Vec<usize>) {
     let mut meshes = vec![Mesh {
         positions: face.mesh,
-        triangles: &face.posed.triangles,
+        triangles: face.triangles,
         material: Material::Textured {
             texture: face.texture,
             uvs: &face.posed.uvs,

@@ -5,7 +5,7 @@
 use super::anatomy::{self, Anatomy};
 use super::domain::{s_of, ArcMap, Kind};
 use super::half_mesh::{half_mesh, HalfMesh};
-use super::{muscles, GenericConfig};
+use super::{muscles, rigging, GenericConfig};
 use crate::geometry::{ModelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 use crate::model::{Eye, FaceModel, LandmarkVertex, Muscle, Region, MODEL_FORMAT, MODEL_VERSION};
@@ -22,7 +22,7 @@ pub(super) const UV_MARGIN: f64 = 0.03;
 
 /// Rounds to a multiple of `1 / steps`, symmetrically about zero (dividing by the integer
 /// count gives the double nearest the short decimal).
-fn quantize(v: f64, steps: f64) -> f64 {
+pub(super) fn quantize(v: f64, steps: f64) -> f64 {
     let q = (v * steps).round() / steps;
     if q == 0.0 {
         0.0
@@ -102,7 +102,7 @@ pub fn generic_model_with(cfg: &GenericConfig) -> FaceModel {
     let landmarks = model_landmarks(&half, pupil_index, &vertices, &mirror);
     let eyes = model_eyes(&anatomy);
     let muscles = quantized_muscles(&anatomy);
-    FaceModel {
+    let mut model = FaceModel {
         format: MODEL_FORMAT.to_string(),
         version: MODEL_VERSION,
         vertices,
@@ -113,7 +113,10 @@ pub fn generic_model_with(cfg: &GenericConfig) -> FaceModel {
         muscles,
         eyes,
         landmarks,
-    }
+        rig: Default::default(),
+    };
+    rigging::rig_model(&mut model, &half);
+    model
 }
 
 /// The half face lifted to 3D, before mirroring.

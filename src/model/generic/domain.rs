@@ -67,6 +67,9 @@ pub(super) enum Kind {
     LidMargin,
     /// A feature curve or landmark point that grid points keep clear of.
     Feature,
+    /// A point of the lip line between the stomion and the cheilion (a feature point too):
+    /// the seam along which the lips part.
+    LipLine,
     /// A grid point.
     Grid,
 }

@@ -281,14 +281,14 @@ fn place_lips(ps: &mut PointSet, anatomy: &Anatomy, arc: &ArcMap, cfg: &GenericC
     let xc = anatomy::CH_CH / 2.0;
     let ch = to_dom([xc, anatomy::Y_CHEILION]);
     ps.landmark(left(Lateral::Cheilion), ch[0], ch[1], Kind::Feature);
-    for curve in [
-        anatomy::upper_border_y as fn(f64) -> f64,
-        anatomy::lip_line_y,
-        anatomy::lower_border_y,
+    for (curve, kind) in [
+        (anatomy::upper_border_y as fn(f64) -> f64, Kind::Feature),
+        (anatomy::lip_line_y, Kind::LipLine),
+        (anatomy::lower_border_y, Kind::Feature),
     ] {
         for t in curve_params(cfg.lip_spacing, |t| [t * xc, curve(t * xc)]) {
             let d = to_dom([t * xc, curve(t * xc)]);
-            ps.push(d[0], d[1], Kind::Feature);
+            ps.push(d[0], d[1], kind);
         }
     }
     // A ring just outside the lips, so the vermilion's edge is sharp.

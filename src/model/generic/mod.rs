@@ -17,6 +17,8 @@
 //!    point, or lie inside the eye opening, are dropped.
 //! 4. Every point is lifted to 3D by the analytic surface; the half is mirrored to the
 //!    right (midline vertices shared), so the model is exactly symmetric.
+//! 5. The rig (`rigging.rs`): the lips are split along the lip line (twins appended after
+//!    every other vertex), and the jaw, lip and lid weights are filled in.
 //!
 //! The pupils are not on the mask: each `*.pupil` landmark is an isolated vertex (in no
 //! triangle) at its eyeball's front pole, where the pupil projects with the eyes looking
@@ -33,6 +35,7 @@ pub mod delaunay;
 mod domain;
 mod half_mesh;
 pub mod muscles;
+mod rigging;
 
 /// The mesh generator's tunables.
 #[derive(Clone, Debug, PartialEq)]

@@ -202,10 +202,10 @@ fn zygion_is_the_most_lateral_vertex_and_gonion_lies_on_the_outline() {
 }
 
 #[test]
-fn the_mesh_is_a_sheet_with_one_outline_and_two_eye_openings() {
+fn the_mesh_is_a_sheet_with_one_outline_two_eye_openings_and_a_mouth() {
     let m = model();
     let loops = boundary_loops(&m);
-    assert_eq!(loops.len(), 3);
+    assert_eq!(loops.len(), 4);
     for side in ["left", "right"] {
         let en = m.landmark_vertex(id(&format!("{side}.endocanthion"))) as u32;
         let ex = m.landmark_vertex(id(&format!("{side}.exocanthion"))) as u32;
@@ -220,6 +220,90 @@ fn the_mesh_is_a_sheet_with_one_outline_and_two_eye_openings() {
         assert_eq!(m.vertices[ps as usize].y(), top);
         assert_eq!(m.vertices[pi as usize].y(), bottom);
     }
+}
+
+#[test]
+fn the_mouth_opening_runs_from_corner_to_corner_along_both_lips_of_the_seam() {
+    let m = model();
+    let loops = boundary_loops(&m);
+    let sto = m.landmark_vertex(id("stomion")) as u32;
+    let mouth = loops.iter().find(|l| l.contains(&sto)).unwrap();
+    let mut expected: BTreeSet<u32> = m.rig.lip_seam.iter().flatten().copied().collect();
+    for s in ["left.cheilion", "right.cheilion"] {
+        expected.insert(m.landmark_vertex(id(s)) as u32);
+    }
+    let found: BTreeSet<u32> = mouth.iter().copied().collect();
+    assert_eq!(found, expected);
+    assert!(m.rig.lip_seam.len() >= 15, "{}", m.rig.lip_seam.len());
+}
+
+#[test]
+fn seam_twins_coincide_mirror_each_other_and_the_old_vertices_keep_their_indices() {
+    let m = model();
+    let first_twin = m.rig.lip_seam.iter().map(|p| p[1]).min().unwrap() as usize;
+    assert_eq!(first_twin, m.vertices.len() - m.rig.lip_seam.len());
+    for &[u, l] in &m.rig.lip_seam {
+        let (u, l) = (u as usize, l as usize);
+        assert_eq!(m.vertices[u], m.vertices[l]);
+        assert_eq!(m.uvs[u], m.uvs[l]);
+        let (mu, ml) = (m.mirror[u], m.mirror[l]);
+        assert!(m.rig.lip_seam.contains(&[mu, ml]), "{u} {l}");
+    }
+    // Welded, the triangles use no twin: the closed mouth is the unsplit sheet.
+    let welded = m.welded_triangles(&m.positions());
+    assert!(welded.iter().flatten().all(|&i| (i as usize) < first_twin));
+}
+
+#[test]
+fn jaw_weights_are_one_on_the_chin_and_lower_lip_and_zero_on_the_upper_lip_and_above() {
+    let m = model();
+    let w = |s: &str| m.rig.jaw[m.landmark_vertex(id(s))];
+    for s in ["menton", "pogonion", "labrale_inferius"] {
+        assert!(w(s) > 0.999, "{s} {}", w(s));
+    }
+    for s in [
+        "labrale_superius",
+        "subnasale",
+        "left.alare",
+        "left.zygion",
+        "nasion",
+    ] {
+        assert_eq!(w(s), 0.0, "{s}");
+    }
+    let mid = m.rig.lip_seam[m.rig.lip_seam.len() / 2];
+    assert_eq!(
+        (m.rig.jaw[mid[0] as usize], m.rig.jaw[mid[1] as usize]),
+        (0.0, 1.0)
+    );
+    // Smooth: neighbours across any edge off the seam differ by well under the whole range.
+    let seam: BTreeSet<u32> = m.rig.lip_seam.iter().flatten().copied().collect();
+    for t in m.triangles.iter() {
+        for k in 0..3 {
+            let (a, b) = (t[k] as usize, t[(k + 1) % 3] as usize);
+            if seam.contains(&(a as u32)) && seam.contains(&(b as u32)) {
+                continue;
+            }
+            let step = (m.rig.jaw[a] - m.rig.jaw[b]).abs();
+            assert!(step < 0.75, "edge {a}-{b}: {step}");
+        }
+    }
+}
+
+#[test]
+fn lid_margins_run_from_canthus_to_canthus_and_carry_full_lid_weights() {
+    let m = model();
+    for side in Side::ALL {
+        let lm = &m.rig.lid_margins[&side];
+        let en = m.landmark_vertex(LandmarkId::Lateral(side, Lateral::Endocanthion)) as u32;
+        let ex = m.landmark_vertex(LandmarkId::Lateral(side, Lateral::Exocanthion)) as u32;
+        for chain in [&lm.upper, &lm.lower] {
+            assert_eq!((chain[0], chain[chain.len() - 1]), (en, ex));
+        }
+        let ps = m.landmark_vertex(LandmarkId::Lateral(side, Lateral::PalpebraleSuperius));
+        let pi = m.landmark_vertex(LandmarkId::Lateral(side, Lateral::PalpebraleInferius));
+        assert_eq!((m.rig.lids[ps], m.rig.lids[pi]), (1.0, -1.0));
+    }
+    assert_eq!(m.rig.lids[m.landmark_vertex(id("left.brow_peak"))], 0.0);
 }
 
 #[test]
@@ -439,4 +523,31 @@ fn the_shipped_generic_model_is_exactly_the_generators_output() {
 #[test]
 fn the_generator_is_deterministic() {
     assert_eq!(model(), model());
+}
+
+#[test]
+fn a_version_1_model_without_a_rig_is_refused_in_one_line_asking_for_a_new_fit() {
+    let text = generic_model_json(&model()).unwrap();
+    let mut value: serde_json::Value = serde_json::from_str(&text).unwrap();
+    value["version"] = 1.into();
+    value.as_object_mut().unwrap().remove("rig");
+    let old: FaceModel = serde_json::from_value(value).unwrap();
+    let err = old
+        .validate(Path::new("old/model.json"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("old/model.json") && err.contains("fit the photos again"),
+        "{err}"
+    );
+    assert!(!err.contains('\n'), "{err}");
+}
+
+#[test]
+fn a_lip_seam_apart_at_rest_is_refused() {
+    let mut m = model();
+    let [_, l] = m.rig.lip_seam[3];
+    m.vertices[l as usize].0.y -= 1.0;
+    let err = m.validate(Path::new("m.json")).unwrap_err().to_string();
+    assert!(err.contains("apart at rest"), "{err}");
 }
