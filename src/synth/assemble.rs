@@ -5,6 +5,8 @@
 use super::*;
 use crate::model::eyeball::EyeballMesh;
 use crate::render::shapes::Shape;
+use crate::synth::appearance::HairCut;
+use crate::synth::extras::Extras;
 use crate::synth::shot::ViewChoice;
 
 pub(super) fn sample_expression(
@@ -178,12 +180,15 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
 
     let mut look_rng = Rng::for_subject(seed, index, Stream::Appearance);
     let look = Appearance::sample(&mut look_rng, &config.appearance);
+    let mut extras_rng = Rng::for_subject(seed, index, Stream::Extras);
+    let full_hair = look.has_hair && look.hair_cut == HairCut::Full;
+    let extras = Extras::sample(&mut extras_rng, &config.extras, full_hair);
     let texture = maker
         .plan
         .paint_into(&look, Spares::take(&maker.spares.textures));
     let eye_tex = eye_texture(config.eye_texture_size, look.iris);
     let eyes: Vec<_> = posed.eyes.values().map(eyeball_mesh).collect();
-    let head = HeadParts::build(maker, &identity, &look, &posed, &mesh, &texture);
+    let head = HeadParts::build(maker, &identity, (&look, &extras), &posed, &mesh, &texture);
     let triangles = posed.welded_triangles(&mesh);
     let face = FaceParts {
         mesh: &mesh,
@@ -213,6 +218,7 @@ pub(super) fn subject(maker: &Synthesiser, seed: u64, index: u64) -> Result<Synt
         identity: &identity,
         expression: expression.as_ref().map(|(e, _)| e),
         look: &look,
+        extras: &extras,
         views: &shots.records,
     };
     truth.set_extra("synth", record.json())?;
@@ -250,7 +256,8 @@ fn posed_face(
 }
 
 /// The head around the face mask: the skull, neck and throat surfaces with their vertex
-/// colours, the two ears, and the skirt that joins the mask's border to them.
+/// colours (then the extras' surfaces: ponytail, clothes), the two ears, and the skirt that
+/// joins the mask's border to them.
 struct HeadParts {
     surfaces: Vec<(Shape, Vec<[u8; 3]>)>,
     ears: [head::HeadPart; 2],
@@ -261,7 +268,7 @@ impl HeadParts {
     fn build(
         maker: &Synthesiser,
         identity: &Identity,
-        look: &Appearance,
+        (look, extras): (&Appearance, &Extras),
         posed: &FaceModel,
         mesh: &[Vector3<f64>],
         texture: &RgbImage,
@@ -289,7 +296,7 @@ impl HeadParts {
             }
         };
         let flat = |_: &Vector3<f64>| 0.0;
-        let surfaces: Vec<_> = SURFACES
+        let mut surfaces: Vec<_> = SURFACES
             .iter()
             .zip(SURFACE_RESOLUTION)
             .map(|(s, (rings, segments))| {
@@ -300,6 +307,9 @@ impl HeadParts {
                 s.mesh(rings, segments, &warp, &scalp, lifted)
             })
             .collect();
+        for (s, colour, (rings, segments)) in extras.surfaces(look.hair) {
+            surfaces.push(s.mesh(rings, segments, &warp, &|_| colour, &flat));
+        }
         let ear_colour = tint(look.skin, EAR_TINT);
         let ears = [head::EarSide::Left, head::EarSide::Right].map(|side| {
             let mut e = head::ear(side, ear_colour);
@@ -520,6 +530,7 @@ struct SubjectRecord<'a> {
     identity: &'a Identity,
     expression: Option<&'a ExpressionChoice>,
     look: &'a Appearance,
+    extras: &'a Extras,
     views: &'a [ViewRecord],
 }
 
@@ -551,6 +562,7 @@ impl SubjectRecord<'_> {
             "identity": self.identity,
             "expression": self.expression,
             "appearance": self.look,
+            "extras": self.extras,
             "views": views,
         })
     }

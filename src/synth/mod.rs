@@ -23,6 +23,7 @@
 
 pub mod appearance;
 mod assemble;
+pub mod extras;
 pub mod head;
 pub mod identity;
 mod output;
@@ -71,7 +72,7 @@ use std::sync::Mutex;
 
 /// The `generator` tag in truth.json's `synth` block; bump when the same seed would give
 /// different people or photos.
-pub const GENERATOR: &str = "facefit-synth/8";
+pub const GENERATOR: &str = "facefit-synth/9";
 
 /// How demanding the photos are.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
@@ -143,6 +144,8 @@ pub struct SynthConfig {
     pub cameras: CameraRanges,
     /// Photo flaw ranges.
     pub effects: EffectRanges,
+    /// How often ponytails and clothes appear.
+    pub extras: extras::ExtrasRanges,
 }
 
 /// Default photo size: the bundled sample's 800 x 1000 portrait.
@@ -194,6 +197,11 @@ impl SynthConfig {
                 EffectRanges::hard()
             } else {
                 EffectRanges::default()
+            },
+            extras: if hard {
+                extras::ExtrasRanges::hard()
+            } else {
+                extras::ExtrasRanges::default()
             },
         }
     }

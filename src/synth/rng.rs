@@ -31,6 +31,8 @@ pub enum Stream {
     Cameras,
     /// Noise, blur and compression.
     Effects,
+    /// Ponytails and clothes ([`crate::synth::extras`]).
+    Extras,
 }
 
 impl Stream {
@@ -40,6 +42,7 @@ impl Stream {
             Stream::Appearance => 2,
             Stream::Cameras => 3,
             Stream::Effects => 4,
+            Stream::Extras => 5,
         }
     }
 }
