@@ -4,6 +4,7 @@
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use facefit::anim::expression::ExpressionSet;
+use facefit::anim::speech::visemes::VisemeSet;
 use facefit::export::{glb_bytes, ExportInput};
 use facefit::fit::texture::{build_texture, Photo, TextureConfig};
 use facefit::geometry::View;
@@ -46,12 +47,15 @@ fn bench_export(c: &mut Criterion) {
         })
     });
     let expressions = ExpressionSet::bundled().expect("the bundled expressions");
-    let input = ExportInput {
-        model: &fitted.fitted.model,
-        texture: &fitted.texture.atlas,
-        expressions: &expressions,
-        iris: fitted.iris,
-    };
+    let visemes = VisemeSet::bundled().expect("the bundled visemes");
+    // As `facefit fit` exports it: the speech rig's targets and the mouth's inside included.
+    let input = ExportInput::new(
+        &fitted.fitted.model,
+        &fitted.texture.atlas,
+        &expressions,
+        fitted.iris,
+    )
+    .with_visemes(&visemes);
     group.bench_function("glb_bytes_sample", |b| {
         b.iter(|| glb_bytes(&input).expect("glb"))
     });

@@ -6,6 +6,7 @@
 //! refused input leaves no output files and a crash never leaves a half-written one.
 
 use crate::anim::expression::ExpressionSet;
+use crate::anim::speech::visemes::VisemeSet;
 use crate::error::{Error, Result};
 use crate::export::{self, ExportInput};
 use crate::fit::projection::ViewProjection;
@@ -219,12 +220,9 @@ pub fn write_outputs(
     let t = Instant::now();
     crate::io::create_dir(out)?;
     let model = &result.fitted.model;
-    let input = ExportInput {
-        model,
-        texture: &result.texture.atlas,
-        expressions,
-        iris: result.iris,
-    };
+    let visemes = VisemeSet::bundled()?;
+    let input = ExportInput::new(model, &result.texture.atlas, expressions, result.iris)
+        .with_visemes(&visemes);
     // Compute everything that can fail before writing anything; the set lands whole.
     let mut set = StagedSet::new();
     stage_exports(&mut set, out, &input)?;

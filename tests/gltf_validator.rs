@@ -112,12 +112,33 @@ fn the_fitted_sample_faces_glb_passes_the_khronos_validator() {
     let report = validate(&dir.path().join("face.glb"));
     assert_eq!(report["errors"], 0, "{report}");
     let glb = std::fs::read(dir.path().join("face.glb")).unwrap();
-    // 18 muscles + 6 expressions, named in mesh.extras.targetNames.
+    // 18 muscles + 6 expressions + jaw, lips, blink + 9 visemes, named in
+    // mesh.extras.targetNames.
     let json_len = u32::from_le_bytes(glb[12..16].try_into().unwrap()) as usize;
     let doc: serde_json::Value = serde_json::from_slice(&glb[20..20 + json_len]).unwrap();
     let names = doc["meshes"][0]["extras"]["targetNames"]
         .as_array()
         .unwrap();
-    assert_eq!(names.len(), 24, "{names:?}");
+    assert_eq!(names.len(), 36, "{names:?}");
     assert_eq!(doc["animations"].as_array().unwrap().len(), 6);
+}
+
+#[test]
+fn a_face_with_a_baked_speech_track_passes_the_khronos_validator() {
+    use facefit::anim::pose::Pose;
+    use facefit::anim::speech::visemes::VisemeSet;
+    let model = facefit::model::generic::bundled_generic().unwrap();
+    let visemes = VisemeSet::bundled().unwrap();
+    let poses: Vec<Pose> = ["X", "A", "D", "E", "F", "X"]
+        .iter()
+        .map(|s| visemes.shape(s).unwrap().clone())
+        .collect();
+    let glb =
+        facefit::cli::animate::speech_glb(&model, None, [70, 110, 150], &poses, 25.0).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("face.glb");
+    std::fs::write(&path, glb).unwrap();
+    let report = validate(&path);
+    assert_eq!(report["errors"], 0, "{report}");
+    assert_eq!(report["warnings"], 0, "{report}");
 }

@@ -134,6 +134,7 @@ fn every_track_format_renders_one_frame_per_tenth_of_a_second_of_its_length() {
             &std::fs::read(out.join("animation.gif")).unwrap()[..6],
             b"GIF89a"
         );
+        assert_eq!(&std::fs::read(out.join("face.glb")).unwrap()[..4], b"glTF");
         assert!(
             !out.join("audio.wav").exists(),
             "{name}: no audio asked for"

@@ -12,6 +12,7 @@ use crate::anim::speech::timeline::CoarticulationConfig;
 use crate::anim::speech::visemes::VisemeSet;
 use crate::anim::speech::{SpeechFormat, SpeechTrack};
 use crate::error::{Error, Result};
+use crate::export::{ExportInput, PoseTrack};
 use crate::geometry::{Facing, Side};
 use crate::model::FaceModel;
 use crate::render::camera::ViewPreset;
@@ -318,7 +319,40 @@ pub struct Written {
     pub mp4: Option<Mp4>,
 }
 
-/// Writes the frames, the GIF and, with a soundtrack, `audio.wav` and (when ffmpeg is on
+/// The glTF of a speech animation, beside its frames.
+pub const SPEECH_GLB_FILE: &str = "face.glb";
+
+/// The texture of a glTF exported without the fit's `face_texture.png`: one texel of a
+/// light skin tone, so the face still shows its shape and mouth.
+const PLAIN_TEXTURE: [u8; 3] = [214, 176, 150];
+
+/// `model` as glTF (every target of [`crate::export::Targets`], the expressions'
+/// animations) with `poses` at `fps` baked into an animation named `speech`.
+///
+/// # Errors
+/// As [`crate::export::glb_bytes`].
+pub fn speech_glb(
+    model: &FaceModel,
+    texture: Option<&RgbImage>,
+    iris: [u8; 3],
+    poses: &[Pose],
+    fps: f64,
+) -> Result<Vec<u8>> {
+    let plain = RgbImage::from_pixel(1, 1, image::Rgb(PLAIN_TEXTURE));
+    let expressions = ExpressionSet::bundled()?;
+    let visemes = VisemeSet::bundled()?;
+    let track = PoseTrack {
+        name: "speech".into(),
+        fps,
+        poses: poses.to_vec(),
+    };
+    let input = ExportInput::new(model, texture.unwrap_or(&plain), &expressions, iris)
+        .with_visemes(&visemes)
+        .with_track(&track);
+    crate::export::glb_bytes(&input)
+}
+
+/// Writes the frames, the GIF, `face.glb` when given, and, with a soundtrack, `audio.wav` and (when ffmpeg is on
 /// the PATH) `animation.mp4` into `out`, all landing together or not at all.
 ///
 /// # Errors
@@ -328,6 +362,7 @@ pub fn write_animation(
     frames: &[RgbImage],
     fps: f64,
     sound: Option<&Soundtrack>,
+    glb: Option<&[u8]>,
 ) -> Result<Written> {
     crate::io::create_dir(out)?;
     let gif_path = out.join("animation.gif");
@@ -338,6 +373,9 @@ pub fn write_animation(
         set.write_png(&p, &DynamicImage::ImageRgb8(f.clone()))?;
     }
     set.write(&gif_path, &gif)?;
+    if let Some(bytes) = glb {
+        set.write(&out.join(SPEECH_GLB_FILE), bytes)?;
+    }
     let mp4 = match sound {
         Some(s) => Some(stage_sound(&mut set, out, s, frames, fps)?),
         None => None,
@@ -419,7 +457,23 @@ pub fn run(s: &AnimateSettings) -> Result<()> {
     let texture = optional_png(&dir.join("face_texture.png"))?;
     let iris = read_iris(dir).unwrap_or(crate::pipeline::DEFAULT_IRIS);
     let frames = render_frames(&model, texture.as_ref(), iris, &plan.poses, s.view, s.size)?;
-    let written = write_animation(&s.out, &frames, plan.fps, plan.sound.as_ref())?;
+    let glb = match s.motion {
+        Motion::Speech(_) => Some(speech_glb(
+            &model,
+            texture.as_ref(),
+            iris,
+            &plan.poses,
+            plan.fps,
+        )?),
+        _ => None,
+    };
+    let written = write_animation(
+        &s.out,
+        &frames,
+        plan.fps,
+        plan.sound.as_ref(),
+        glb.as_deref(),
+    )?;
     let seconds = frames.len().saturating_sub(1) as f64 / plan.fps;
     println!(
         "rendered {} frames ({seconds:.1} s at {} fps) into {}; animation: {}",
@@ -428,6 +482,12 @@ pub fn run(s: &AnimateSettings) -> Result<()> {
         s.out.display(),
         written.gif.display()
     );
+    if glb.is_some() {
+        println!(
+            "  glTF with the speech: {}",
+            s.out.join(SPEECH_GLB_FILE).display()
+        );
+    }
     match written.mp4 {
         Some(Mp4::Staged) => println!("  with sound: {}", s.out.join(MP4_FILE).display()),
         Some(Mp4::NoFfmpeg) => eprintln!(

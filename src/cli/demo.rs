@@ -13,7 +13,7 @@ use clap::Args;
 use image::DynamicImage;
 use std::path::PathBuf;
 
-use super::animate::{render_frames, sequence_poses, write_animation, CameraView};
+use super::animate::{render_frames, sequence_poses, speech_glb, write_animation, CameraView};
 
 /// Flags of `facefit demo`.
 #[derive(Debug, Args)]
@@ -255,26 +255,35 @@ pub fn run(s: &DemoSettings) -> Result<()> {
             DEMO_FRAME,
         )?;
         let out = s.out.join("animations").join(name);
-        let written = write_animation(&out, &frames, s.fps, None)?;
+        let written = write_animation(&out, &frames, s.fps, None, None)?;
         println!(
             "  {name}: {} ({} frames)",
             written.gif.display(),
             frames.len()
         );
     }
+    let poses = spoken_poses(s.fps)?;
     let frames = render_frames(
         model,
         Some(&result.texture.atlas),
         result.iris,
-        &spoken_poses(s.fps)?,
+        &poses,
         CameraView::ThreeQuarter,
         DEMO_FRAME,
+    )?;
+    let glb = speech_glb(
+        model,
+        Some(&result.texture.atlas),
+        result.iris,
+        &poses,
+        s.fps,
     )?;
     let written = write_animation(
         &s.out.join("animations").join("speech"),
         &frames,
         s.fps,
         None,
+        Some(&glb),
     )?;
     println!(
         "  speech ({HELLO_PATH}): {} ({} frames)",

@@ -11,7 +11,12 @@
 //! pose are the weights that reproduce it. The small ridge keeps the system solvable when
 //! two targets move the same vertices the same way.
 
+use super::targets::{displacement, TargetKind, Targets};
+use crate::anim::deform_pose;
+use crate::anim::pose::Pose;
+use crate::model::FaceModel;
 use nalgebra::{DMatrix, DVector, Vector3};
+use rayon::prelude::*;
 
 /// The ridge added to the normal equations' diagonal, relative to their mean diagonal: small
 /// enough not to bias well-separated targets (a 1e-6 share of a target's own energy), large
@@ -54,6 +59,72 @@ pub fn fit_weights(targets: &[Vec<Vector3<f64>>], frame: &[Vector3<f64>]) -> (Ve
         (fitted - frame[v]).norm_squared()
     });
     (weights.iter().copied().collect(), rms(residual, n))
+}
+
+/// A pose track to play in a glTF viewer: one pose per frame, frame `i` at `i / fps`
+/// seconds (a speech track's frames, say).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PoseTrack {
+    /// The animation's name.
+    pub name: String,
+    /// Frames per second.
+    pub fps: f64,
+    /// One pose per frame.
+    pub poses: Vec<Pose>,
+}
+
+/// A pose track as morph-target weights.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BakedTrack {
+    /// Each frame's time, seconds.
+    pub times: Vec<f64>,
+    /// Per frame, one weight per target of the [`Targets`] it was baked against.
+    pub weights: Vec<Vec<f64>>,
+    /// Per frame, the RMS distance (mm, per facemask vertex) between the blend of the
+    /// weighted targets and the exactly posed face.
+    pub residual_mm: Vec<f64>,
+}
+
+/// Whether a target is in the bake's basis: the independent controls (each muscle, the
+/// jaw, the lips' parting, the blink). Expressions and visemes are combinations of them;
+/// leaving them out keeps the weights few and meaningful instead of cancelling.
+fn in_basis(kind: TargetKind) -> bool {
+    matches!(kind, TargetKind::Muscle | TargetKind::Control)
+}
+
+/// The weights of `targets` that reproduce each frame of `track` on `model` (posed
+/// exactly with [`deform_pose`]), fitted by [`fit_weights`] over the independent controls;
+/// the other targets get 0. Frames are baked in parallel.
+pub fn bake_track(model: &FaceModel, targets: &Targets, track: &PoseTrack) -> BakedTrack {
+    let basis: Vec<usize> = (0..targets.targets.len())
+        .filter(|&i| in_basis(targets.targets[i].kind))
+        .collect();
+    let fields: Vec<Vec<Vector3<f64>>> = basis
+        .iter()
+        .map(|&i| targets.targets[i].face.clone())
+        .collect();
+    let rest = deform_pose(model, &Pose::neutral());
+    let frames: Vec<(Vec<f64>, f64)> = track
+        .poses
+        .par_iter()
+        .map(|pose| {
+            let (frame, _) = displacement(&rest, &deform_pose(model, pose));
+            let (w, residual) = fit_weights(&fields, &frame);
+            let mut all = vec![0.0; targets.targets.len()];
+            for (&i, w) in basis.iter().zip(w) {
+                all[i] = w;
+            }
+            (all, residual)
+        })
+        .collect();
+    let (weights, residual_mm) = frames.into_iter().unzip();
+    BakedTrack {
+        times: (0..track.poses.len())
+            .map(|i| i as f64 / track.fps)
+            .collect(),
+        weights,
+        residual_mm,
+    }
 }
 
 /// The root of the mean of `squares` over `n` items (0 for none).

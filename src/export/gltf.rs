@@ -17,11 +17,11 @@
 //! animation of the face node's weights from neutral into the expression, holding, and
 //! back, with the keyframe times of [`Sequence::for_expression`].
 
-use super::{
-    expression_order, morph_targets, named_eyes, png_bytes, ExportConfig, ExportInput,
-    Interpolation,
-};
+use super::bake::{bake_track, BakedTrack};
+use super::targets::Targets;
+use super::{expression_order, named_eyes, png_bytes, ExportConfig, ExportInput, Interpolation};
 use crate::anim::expression::Sequence;
+use crate::anim::interior::{InteriorKind, BAG_COLOUR, TEETH_COLOUR, TONGUE_COLOUR};
 use crate::error::{Error, Result};
 use crate::model::eyeball::{eye_texture, eyeball_mesh};
 use crate::model::{Eye, FaceModel};
@@ -261,9 +261,12 @@ impl Document {
     fn build(input: &ExportInput, config: &ExportConfig) -> Result<Document> {
         let model = input.model;
         let mut buf = Buffer::default();
-        let (face_mesh, target_count) = face_mesh(&mut buf, input);
-        let mut meshes = vec![face_mesh];
-        let nodes = nodes(&mut buf, model, &mut meshes);
+        let targets = Targets::of(model, input.expressions, input.visemes);
+        let target_count = targets.targets.len();
+        let mut meshes = vec![face_mesh(&mut buf, model, &targets)];
+        let mouth = mouth_mesh(&mut buf, &targets);
+        let has_mouth = mouth.is_some();
+        let (nodes, weighted) = nodes(&mut buf, model, &mut meshes, mouth);
 
         // Textures.
         let face_png = png_bytes(input.texture, "face texture")?;
@@ -274,14 +277,27 @@ impl Document {
         let face_image = buf.view(&face_png, None);
         let eye_image = buf.view(&eye_png, None);
 
-        let animations = animations(&mut buf, input, config, model.muscles.len(), target_count);
+        let mut animations = animations(
+            &mut buf,
+            input,
+            config,
+            (model.muscles.len(), target_count),
+            &weighted,
+        );
+        if let Some(track) = input.track.filter(|t| !t.poses.is_empty()) {
+            let baked = bake_track(model, &targets, track);
+            animations.push(track_animation(&mut buf, &track.name, &baked, &weighted));
+        }
 
         buf.align();
         let images = json!([
             {"name": "face_texture", "mimeType": "image/png", "bufferView": face_image},
             {"name": "eye_texture", "mimeType": "image/png", "bufferView": eye_image},
         ]);
-        let [skin, eye] = materials(config);
+        let mut materials = materials(config).to_vec();
+        if has_mouth {
+            materials.extend(mouth_materials());
+        }
         let json = json!({
             "asset": {
                 "version": "2.0",
@@ -292,7 +308,7 @@ impl Document {
             "scenes": [{"name": "facefit", "nodes": [ROOT_NODE]}],
             "nodes": nodes,
             "meshes": meshes,
-            "materials": [skin, eye],
+            "materials": materials,
             "textures": [
                 {"name": "face_texture", "sampler": 0, "source": FACE_TEXTURE},
                 {"name": "eye_texture", "sampler": 0, "source": EYE_TEXTURE},
@@ -321,10 +337,8 @@ impl Document {
 }
 
 /// The face mesh: positions, normals, texture coordinates and indices, then one morph
-/// target (position and normal deltas) per muscle and expression. Returns the mesh and the
-/// number of targets.
-fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
-    let model = input.model;
+/// target (position and normal deltas) per target of `targets`.
+fn face_mesh(buf: &mut Buffer, model: &FaceModel, targets: &Targets) -> Value {
     let base = model.positions();
     let base_normals = model.smooth_normals_at(&base);
     let position = buf.floats(
@@ -347,9 +361,8 @@ fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
     );
     let indices = buf.indices(&model.triangles);
 
-    let targets = morph_targets(model, input.expressions);
-    let mut target_json = Vec::with_capacity(targets.len());
-    for (_, delta) in &targets {
+    let mut target_json = Vec::with_capacity(targets.targets.len());
+    for delta in targets.targets.iter().map(|t| &t.face) {
         let moved: Vec<Vector3<f64>> = base.iter().zip(delta).map(|(p, d)| p + d).collect();
         let normal_delta: Vec<Vector3<f64>> = model
             .smooth_normals_at(&moved)
@@ -377,19 +390,84 @@ fn face_mesh(buf: &mut Buffer, input: &ExportInput) -> (Value, usize) {
         "material": SKIN_MATERIAL,
     });
     let mut face_mesh = json!({"name": "face", "primitives": []});
-    if !targets.is_empty() {
+    if !targets.targets.is_empty() {
         primitive["targets"] = json!(target_json);
-        face_mesh["weights"] = json!(vec![0.0; targets.len()]);
-        let names: Vec<&str> = targets.iter().map(|(n, _)| n.as_str()).collect();
-        face_mesh["extras"] = json!({"targetNames": names});
+        face_mesh["weights"] = json!(vec![0.0; targets.targets.len()]);
+        face_mesh["extras"] = json!({"targetNames": targets.names()});
     }
     face_mesh["primitives"] = json!([primitive]);
-    (face_mesh, targets.len())
+    face_mesh
 }
 
-/// The nodes: the root, the face (with its landmark vertices) and one per eye, whose meshes
-/// are appended to `meshes`.
-fn nodes(buf: &mut Buffer, model: &FaceModel, meshes: &mut Vec<Value>) -> Vec<Value> {
+/// The mouth's inside (bag, upper and lower teeth, tongue) as one mesh of a primitive per
+/// part, each with a position-only morph target per target of `targets`, in the same
+/// order as the face's, so that one set of weights moves both; `None` for a model without
+/// a mouth.
+fn mouth_mesh(buf: &mut Buffer, targets: &Targets) -> Option<Value> {
+    let parts = &targets.neutral_interior.parts;
+    if parts.is_empty() {
+        return None;
+    }
+    let primitives: Vec<Value> = parts
+        .iter()
+        .enumerate()
+        .map(|(k, part)| {
+            let normals = crate::model::smooth_normals(&part.positions, &part.triangles);
+            let position = buf.floats(
+                &flat(&part.positions, MM_TO_M),
+                Element::Vec3,
+                Bounds::Recorded,
+                Some(ARRAY_BUFFER),
+            );
+            let normal = buf.floats(
+                &flat(&normals, 1.0),
+                Element::Vec3,
+                Bounds::Omitted,
+                Some(ARRAY_BUFFER),
+            );
+            let indices = buf.indices(&part.triangles);
+            let deltas: Vec<Value> = targets
+                .targets
+                .iter()
+                .map(|t| {
+                    let delta = t.interior.get(k).map_or(&[][..], Vec::as_slice);
+                    let a = buf.floats(
+                        &flat(delta, MM_TO_M),
+                        Element::Vec3,
+                        Bounds::Recorded,
+                        Some(ARRAY_BUFFER),
+                    );
+                    json!({"POSITION": a})
+                })
+                .collect();
+            let mut p = json!({
+                "attributes": {"POSITION": position, "NORMAL": normal},
+                "indices": indices,
+                "material": mouth_material(part.kind),
+            });
+            if !deltas.is_empty() {
+                p["targets"] = json!(deltas);
+            }
+            p
+        })
+        .collect();
+    let mut mesh = json!({"name": "mouth", "primitives": primitives});
+    if !targets.targets.is_empty() {
+        mesh["weights"] = json!(vec![0.0; targets.targets.len()]);
+        mesh["extras"] = json!({"targetNames": targets.names()});
+    }
+    Some(mesh)
+}
+
+/// The nodes: the root, the face (with its landmark vertices), the mouth's inside when
+/// there is one, and one per eye, whose meshes are appended to `meshes`. Also returns the
+/// nodes whose morph weights the animations drive (the face, then the mouth).
+fn nodes(
+    buf: &mut Buffer,
+    model: &FaceModel,
+    meshes: &mut Vec<Value>,
+    mouth: Option<Value>,
+) -> (Vec<Value>, Vec<usize>) {
     let landmarks: Map<String, Value> = model
         .landmarks
         .iter()
@@ -399,6 +477,12 @@ fn nodes(buf: &mut Buffer, model: &FaceModel, meshes: &mut Vec<Value>) -> Vec<Va
         json!({"name": "head", "children": []}),
         json!({"name": "face", "mesh": 0, "extras": {"landmarks": landmarks}}),
     ];
+    let mut weighted = vec![FACE_NODE];
+    if let Some(mouth) = mouth {
+        meshes.push(mouth);
+        nodes.push(json!({"name": "mouth", "mesh": meshes.len() - 1}));
+        weighted.push(nodes.len() - 1);
+    }
     for (name, eye) in named_eyes(model) {
         meshes.push(eye_mesh(buf, name, &eye));
         let c = eye.centre.0 * MM_TO_M;
@@ -410,7 +494,7 @@ fn nodes(buf: &mut Buffer, model: &FaceModel, meshes: &mut Vec<Value>) -> Vec<Va
     }
     let children: Vec<usize> = (FACE_NODE..nodes.len()).collect();
     nodes[ROOT_NODE]["children"] = json!(children);
-    nodes
+    (nodes, weighted)
 }
 
 /// The skin and eye materials. Skin and eyes are dielectrics: metallic 0.
@@ -430,6 +514,53 @@ fn materials(config: &ExportConfig) -> [Value; 2] {
     // the edges, so it is double-sided; the eyeballs are closed and keep the default.
     skin["doubleSided"] = json!(true);
     [skin, material("eye", EYE_TEXTURE, config.eye_roughness)]
+}
+
+/// First material index of the mouth's parts (bag, teeth, tongue), after skin and eye.
+const MOUTH_MATERIALS: usize = 2;
+
+/// The material index of an interior part.
+fn mouth_material(kind: InteriorKind) -> usize {
+    MOUTH_MATERIALS
+        + match kind {
+            InteriorKind::Bag => 0,
+            InteriorKind::Teeth => 1,
+            InteriorKind::Tongue => 2,
+        }
+}
+
+/// The mouth's materials, in [`mouth_material`]'s order: the bag dark and matt and
+/// double-sided (it is seen from inside), enamel fairly glossy, the tongue moist. Colours
+/// are the renderer's, converted from sRGB to the linear factors glTF wants.
+fn mouth_materials() -> [Value; 3] {
+    let linear = |c: [u8; 3]| c.map(|v| srgb_to_linear(f64::from(v) / 255.0));
+    let material = |name: &str, colour: [u8; 3], roughness: f64| {
+        let [r, g, b] = linear(colour);
+        json!({
+            "name": name,
+            "pbrMetallicRoughness": {
+                "baseColorFactor": [r, g, b, 1.0],
+                "metallicFactor": 0.0,
+                "roughnessFactor": roughness,
+            },
+        })
+    };
+    let mut bag = material("mouth_cavity", BAG_COLOUR, 1.0);
+    bag["doubleSided"] = json!(true);
+    [
+        bag,
+        material("teeth", TEETH_COLOUR, 0.3),
+        material("tongue", TONGUE_COLOUR, 0.5),
+    ]
+}
+
+/// The sRGB transfer function's inverse (IEC 61966-2-1), for a channel in 0..=1.
+fn srgb_to_linear(c: f64) -> f64 {
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
 }
 
 /// An eyeball mesh around its own centre (the node carries the translation).
@@ -474,8 +605,8 @@ fn animations(
     buf: &mut Buffer,
     input: &ExportInput,
     config: &ExportConfig,
-    first_expression_target: usize,
-    target_count: usize,
+    (first_expression_target, target_count): (usize, usize),
+    weighted: &[usize],
 ) -> Vec<Value> {
     let mut out = Vec::new();
     // The keyframe times are the same for every expression; one input accessor serves all.
@@ -519,10 +650,44 @@ fn animations(
         out.push(json!({
             "name": name,
             "samplers": [{"input": input_accessor, "output": output, "interpolation": interpolation}],
-            "channels": [{"sampler": 0, "target": {"node": FACE_NODE, "path": "weights"}}],
+            "channels": weight_channels(weighted),
         }));
     }
     out
+}
+
+/// One channel per node in `weighted`, all driving its morph weights from sampler 0.
+fn weight_channels(weighted: &[usize]) -> Vec<Value> {
+    weighted
+        .iter()
+        .map(|&node| json!({"sampler": 0, "target": {"node": node, "path": "weights"}}))
+        .collect()
+}
+
+/// A baked pose track as an animation of the weighted nodes, linear between its frames.
+fn track_animation(buf: &mut Buffer, name: &str, baked: &BakedTrack, weighted: &[usize]) -> Value {
+    let times: Vec<f32> = baked.times.iter().map(|&t| t as f32).collect();
+    let values: Vec<f32> = baked.weights.iter().flatten().map(|&w| w as f32).collect();
+    let input = buf.floats(&times, Element::Scalar, Bounds::Recorded, None);
+    let output = buf.floats(&values, Element::Scalar, Bounds::Omitted, None);
+    json!({
+        "name": name,
+        "samplers": [{"input": input, "output": output, "interpolation": "LINEAR"}],
+        "channels": weight_channels(weighted),
+        "extras": {"bakeResidualMm": {
+            "mean": mean(&baked.residual_mm),
+            "max": baked.residual_mm.iter().copied().fold(0.0, f64::max),
+        }},
+    })
+}
+
+/// The mean of `v` (0 for none).
+fn mean(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        0.0
+    } else {
+        v.iter().sum::<f64>() / v.len() as f64
+    }
 }
 
 /// The GLB container: header, JSON chunk padded with spaces, BIN chunk padded with zeros.
@@ -555,13 +720,17 @@ fn assemble_glb(mut json: Vec<u8>, mut bin: Vec<u8>) -> Result<Vec<u8>> {
 }
 
 #[cfg(test)]
+#[path = "gltf_rig_tests.rs"]
+mod rig_tests;
+
+#[cfg(test)]
 mod tests {
     use super::*;
     use crate::anim::expression::ExpressionSet;
     use crate::export::testing;
 
     /// The JSON and BIN chunks of a GLB.
-    fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
+    pub(super) fn split_glb(bytes: &[u8]) -> (Value, Vec<u8>) {
         let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap());
         assert_eq!(word(0), GLB_MAGIC);
         assert_eq!(word(4), 2);
@@ -576,7 +745,7 @@ mod tests {
     }
 
     /// The floats of a float accessor (tightly packed, as this writer makes them).
-    fn read_floats(json: &Value, bin: &[u8], accessor: usize) -> Vec<f32> {
+    pub(super) fn read_floats(json: &Value, bin: &[u8], accessor: usize) -> Vec<f32> {
         let a = &json["accessors"][accessor];
         let v = &json["bufferViews"][a["bufferView"].as_u64().unwrap() as usize];
         let off = v["byteOffset"].as_u64().unwrap() as usize;

@@ -16,17 +16,21 @@
 pub mod bake;
 pub mod gltf;
 pub mod obj;
+pub mod targets;
 #[cfg(any(test, feature = "test-support"))]
 pub mod testing;
 
 pub use gltf::{glb_bytes, glb_bytes_with, write_glb, write_glb_with};
 pub use obj::{write_obj_bundle, write_obj_bundle_with};
+pub use targets::{Target, TargetKind, Targets};
 
 use crate::anim::expression::{ExpressionSet, SIX_EXPRESSIONS};
 use crate::anim::muscle::Contractions;
+use crate::anim::speech::visemes::VisemeSet;
 use crate::error::{Error, Result};
 use crate::geometry::Side;
 use crate::model::{Eye, FaceModel};
+pub use bake::PoseTrack;
 use image::RgbImage;
 use nalgebra::Vector3;
 
@@ -99,6 +103,11 @@ pub struct ExportInput<'a> {
     pub expressions: &'a ExpressionSet,
     /// Iris colour of the procedural eye texture, sRGB.
     pub iris: [u8; 3],
+    /// The visemes whose targets (with the jaw's, the lips' and the blink's) a model with
+    /// a speech rig gets; `None` leaves the rig out of the targets.
+    pub visemes: Option<&'a VisemeSet>,
+    /// A pose track (speech) baked into one more animation, named after it.
+    pub track: Option<&'a PoseTrack>,
 }
 
 impl<'a> ExportInput<'a> {
@@ -114,6 +123,24 @@ impl<'a> ExportInput<'a> {
             texture,
             expressions,
             iris,
+            visemes: None,
+            track: None,
+        }
+    }
+
+    /// The same input with the speech rig's targets from `visemes`.
+    pub fn with_visemes(self, visemes: &'a VisemeSet) -> Self {
+        Self {
+            visemes: Some(visemes),
+            ..self
+        }
+    }
+
+    /// The same input with `track` baked into an animation.
+    pub fn with_track(self, track: &'a PoseTrack) -> Self {
+        Self {
+            track: Some(track),
+            ..self
         }
     }
 
@@ -209,30 +236,18 @@ pub fn expression_order(expressions: &ExpressionSet) -> Vec<(&str, &Contractions
     out
 }
 
-/// The morph targets as (name, per-vertex displacement from the neutral face, mm): one per
-/// muscle in model order at unit contraction, then one per expression in
-/// [`expression_order`], each `deform(...) - neutral` computed exactly.
+/// The muscle and expression morph targets as (name, per-vertex displacement from the
+/// neutral face, mm): one per muscle in model order at unit contraction, then one per
+/// expression in [`expression_order`], each computed exactly ([`Targets`] has the rig's too).
 pub fn morph_targets(
     model: &FaceModel,
     expressions: &ExpressionSet,
 ) -> Vec<(String, Vec<Vector3<f64>>)> {
-    let neutral = model.positions();
-    let delta = |c: &Contractions| -> Vec<Vector3<f64>> {
-        crate::anim::muscle::deform(model, c)
-            .iter()
-            .zip(&neutral)
-            .map(|(p, q)| p - q)
-            .collect()
-    };
-    let mut out = Vec::with_capacity(model.muscles.len() + expressions.expressions.len());
-    for m in &model.muscles {
-        let unit: Contractions = [(m.name.clone(), 1.0)].into_iter().collect();
-        out.push((m.name.clone(), delta(&unit)));
-    }
-    for (name, c) in expression_order(expressions) {
-        out.push((name.to_string(), delta(c)));
-    }
-    out
+    Targets::of(model, expressions, None)
+        .targets
+        .into_iter()
+        .map(|t| (t.name, t.face))
+        .collect()
 }
 
 pub use crate::model::{smooth_normals, FALLBACK_NORMAL};
