@@ -1,7 +1,8 @@
 //! Speed of a speech animation as `facefit animate --speech` makes it: a 10-second track
 //! (the demo's `data/speech/hello.tsv` repeated end to end) on the fitted bundled sample
 //! with its texture, coarticulated, blinked and rendered at 400 x 500, all frames at
-//! 25 fps. Frames per second of output is the frame count over the measured time.
+//! 25 fps. Frames per second of output is the frame count over the measured time. The
+//! second case is the glTF of the same track (its frames baked into morph weights).
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use facefit::anim::speech::animation::SpeechAnimation;
@@ -9,7 +10,7 @@ use facefit::anim::speech::blink::{BlinkConfig, Blinking};
 use facefit::anim::speech::timeline::CoarticulationConfig;
 use facefit::anim::speech::visemes::VisemeSet;
 use facefit::anim::speech::{Cue, SpeechFormat, SpeechTrack};
-use facefit::cli::animate::{render_frames, CameraView};
+use facefit::cli::animate::{render_frames, speech_glb, CameraView};
 use facefit::model::generic::bundled_generic;
 use facefit::photo::SubjectPhotos;
 use facefit::pipeline::{fit_subject_with_photos, FitOptions};
@@ -85,6 +86,14 @@ fn bench_speech(c: &mut Criterion) {
             })
         },
     );
+    // The glTF `animate --speech` writes beside the frames: every target, the mouth's
+    // inside and the track baked into weights.
+    let poses = animation.frame_poses(FPS);
+    group.bench_function(format!("{TRACK_S}s track baked into face.glb"), |b| {
+        b.iter(|| {
+            speech_glb(model, Some(&fitted.texture.atlas), fitted.iris, &poses, FPS).expect("glb")
+        })
+    });
     group.finish();
 }
 
