@@ -1,11 +1,12 @@
 //! `facefit demo [-o DIR]`: the whole pipeline on the bundled sample subject.
 
 use crate::anim::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
+use crate::anim::pose::Pose;
 use crate::error::Result;
 use crate::geometry::{Facing, Side};
 use crate::model::generic::bundled_generic;
 use crate::photo::SubjectPhotos;
-use crate::pipeline::{fit_subject_with_photos, write_outputs, FitOptions};
+use crate::pipeline::{fit_subject_with_photos, write_outputs, FitOptions, SubjectFit};
 use crate::render::camera::ViewPreset;
 use crate::render::raster::RenderSettings;
 use crate::render::{preset_camera, render_face, FaceStyle};
@@ -205,7 +206,12 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     for p in &written {
         println!("    {}", p.display());
     }
+    write_stills(s, &result, &photos)?;
+    write_animations(s, &result, &expressions)
+}
 
+/// The three renders and the overview of photos and renders, in `renders/`.
+fn write_stills(s: &DemoSettings, result: &SubjectFit, photos: &SubjectPhotos) -> Result<()> {
     let model = &result.fitted.model;
     let renders = s.out.join("renders");
     crate::io::create_dir(&renders)?;
@@ -244,16 +250,30 @@ pub fn run(s: &DemoSettings) -> Result<()> {
     let p = renders.join(OVERVIEW_FILE);
     crate::io::write_png_atomic(&p, &DynamicImage::ImageRgb8(overview(&pictures, &stills)))?;
     println!("  overview (photos and renders): {}", p.display());
-    for name in SIX_EXPRESSIONS {
-        let seq = Sequence::for_expression(name, s.fps);
-        let frames = render_frames(
+    Ok(())
+}
+
+/// One animation per expression and the spoken clip (with its glTF), in `animations/`.
+fn write_animations(
+    s: &DemoSettings,
+    result: &SubjectFit,
+    expressions: &ExpressionSet,
+) -> Result<()> {
+    let model = &result.fitted.model;
+    let texture = Some(&result.texture.atlas);
+    let frames_of = |poses: &[Pose]| {
+        render_frames(
             model,
-            Some(&result.texture.atlas),
+            texture,
             result.iris,
-            &sequence_poses(&seq, &expressions),
+            poses,
             CameraView::ThreeQuarter,
             DEMO_FRAME,
-        )?;
+        )
+    };
+    for name in SIX_EXPRESSIONS {
+        let seq = Sequence::for_expression(name, s.fps);
+        let frames = frames_of(&sequence_poses(&seq, expressions))?;
         let out = s.out.join("animations").join(name);
         let written = write_animation(&out, &frames, s.fps, None, None)?;
         println!(
@@ -263,28 +283,10 @@ pub fn run(s: &DemoSettings) -> Result<()> {
         );
     }
     let poses = spoken_poses(s.fps)?;
-    let frames = render_frames(
-        model,
-        Some(&result.texture.atlas),
-        result.iris,
-        &poses,
-        CameraView::ThreeQuarter,
-        DEMO_FRAME,
-    )?;
-    let glb = speech_glb(
-        model,
-        Some(&result.texture.atlas),
-        result.iris,
-        &poses,
-        s.fps,
-    )?;
-    let written = write_animation(
-        &s.out.join("animations").join("speech"),
-        &frames,
-        s.fps,
-        None,
-        Some(&glb),
-    )?;
+    let frames = frames_of(&poses)?;
+    let glb = speech_glb(model, texture, result.iris, &poses, s.fps)?;
+    let out = s.out.join("animations").join("speech");
+    let written = write_animation(&out, &frames, s.fps, None, Some(&glb))?;
     println!(
         "  speech ({HELLO_PATH}): {} ({} frames)",
         written.gif.display(),
@@ -302,7 +304,7 @@ const HELLO_PATH: &str = "data/speech/hello.tsv";
 ///
 /// # Errors
 /// Only if the bundled track or visemes are broken, which a test rules out.
-fn spoken_poses(fps: f64) -> Result<Vec<crate::anim::pose::Pose>> {
+fn spoken_poses(fps: f64) -> Result<Vec<Pose>> {
     use crate::anim::speech::{animation::SpeechAnimation, blink, rhubarb_tsv, timeline};
     let visemes = crate::anim::speech::visemes::VisemeSet::bundled()?;
     let path = std::path::Path::new(HELLO_PATH);
