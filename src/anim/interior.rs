@@ -169,25 +169,7 @@ fn bag(
     positions: &[Vector3<f64>],
 ) -> InteriorPart {
     let s = mouth.frame.scale;
-    let corner = |side| model.landmark_vertex(LandmarkId::Lateral(side, Lateral::Cheilion));
-    // The rim, right corner, upper seam right to left, left corner, lower seam back.
-    let mut rim: Vec<(usize, Half)> = vec![(corner(Side::Right), Half::Corner)];
-    rim.extend(
-        model
-            .rig
-            .lip_seam
-            .iter()
-            .map(|p| (p[0] as usize, Half::Upper)),
-    );
-    rim.push((corner(Side::Left), Half::Corner));
-    rim.extend(
-        model
-            .rig
-            .lip_seam
-            .iter()
-            .rev()
-            .map(|p| (p[1] as usize, Half::Lower)),
-    );
+    let rim = rim_of(model);
     let (end_w, end_up, end_down) = BAG_END;
     let place = |q: Vector3<f64>, half: Half| match half {
         Half::Upper => q,
@@ -224,7 +206,29 @@ fn bag(
             positions_out.push(positions[v] * (1.0 - t) + end * t + out * bulge);
         }
     }
-    let m = rim.len();
+    positions_out.push((centre_of(Half::Upper) + centre_of(Half::Lower)) / 2.0);
+    InteriorPart {
+        kind: InteriorKind::Bag,
+        positions: positions_out,
+        triangles: tube_triangles(rim.len()),
+    }
+}
+
+/// The mouth opening's rim as facemask vertices: the right corner, the upper seam right to
+/// left, the left corner, the lower seam back.
+fn rim_of(model: &FaceModel) -> Vec<(usize, Half)> {
+    let corner = |side| model.landmark_vertex(LandmarkId::Lateral(side, Lateral::Cheilion));
+    let seam = &model.rig.lip_seam;
+    std::iter::once((corner(Side::Right), Half::Corner))
+        .chain(seam.iter().map(|p| (p[0] as usize, Half::Upper)))
+        .chain(std::iter::once((corner(Side::Left), Half::Corner)))
+        .chain(seam.iter().rev().map(|p| (p[1] as usize, Half::Lower)))
+        .collect()
+}
+
+/// The bag's triangles: [`BAG_RINGS`] bands between rings of `m` vertices, then a fan from
+/// the last ring to the hub vertex after them.
+fn tube_triangles(m: usize) -> Vec<[u32; 3]> {
     let mut triangles = Vec::new();
     for k in 0..BAG_RINGS {
         for j in 0..m {
@@ -234,18 +238,12 @@ fn bag(
             triangles.push([a, d, c]);
         }
     }
-    let centre = (centre_of(Half::Upper) + centre_of(Half::Lower)) / 2.0;
-    let hub = positions_out.len() as u32;
-    positions_out.push(centre);
+    let hub = ((BAG_RINGS + 1) * m) as u32;
     let last = (BAG_RINGS * m) as u32;
     for j in 0..m as u32 {
         triangles.push([last + j, last + (j + 1) % m as u32, hub]);
     }
-    InteriorPart {
-        kind: InteriorKind::Bag,
-        positions: positions_out,
-        triangles,
-    }
+    triangles
 }
 
 /// One arch of teeth in the neutral mouth: blocks from `top` to `bottom` (mm from the
