@@ -1,6 +1,6 @@
 //! `facefit review` against a running server, over plain HTTP: the guard (token, Host,
 //! Origin, paths), saving (manual, atomic, backup, stale saves refused), the live refit,
-//! the queue's order, and the command's URL and Ctrl-C.
+//! the queue's order, the spoken clip, and the command's URL and Ctrl-C.
 
 // The review tests' shared set-up, a module of each test that uses it (not a test of its own).
 #[path = "common/review.rs"]
@@ -716,5 +716,132 @@ fn the_points_list_puts_hidden_points_after_seen_ones_and_offers_missing_points_
         .unwrap()
         .iter()
         .any(|m| m["id"] == "nasion" && m["view"] == "front"));
+    server.stop();
+}
+
+/// The frames of a GIF, composed, as RGBA images.
+fn gif_frames(gif: &[u8]) -> Vec<image::RgbaImage> {
+    use image::AnimationDecoder;
+    image::codecs::gif::GifDecoder::new(std::io::Cursor::new(gif))
+        .unwrap()
+        .into_frames()
+        .collect_frames()
+        .unwrap()
+        .into_iter()
+        .map(|f| f.into_buffer())
+        .collect()
+}
+
+/// The largest mean difference from the first frame, over the frames, within the box of
+/// `frames`' picture spanning the shares `x` and `y` of its width and height.
+fn largest_change_in(frames: &[image::RgbaImage], x: (f64, f64), y: (f64, f64)) -> f64 {
+    let (w, h) = frames[0].dimensions();
+    let span = |(a, b): (f64, f64), n: u32| (a * f64::from(n)) as u32..(b * f64::from(n)) as u32;
+    let (xs, ys) = (span(x, w), span(y, h));
+    let pixels = f64::from(xs.len() as u32 * ys.len() as u32);
+    frames
+        .iter()
+        .map(|f| {
+            let mut sum = 0.0;
+            for v in ys.clone() {
+                for u in xs.clone() {
+                    let (p, q) = (frames[0].get_pixel(u, v).0, f.get_pixel(u, v).0);
+                    sum += (0..3).map(|c| f64::from(p[c].abs_diff(q[c]))).sum::<f64>() / 3.0;
+                }
+            }
+            sum / pixels
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Whether the state says the subject's clip is rendered.
+fn speech_cached(state: &serde_json::Value) -> bool {
+    state["live"]["speech_cached"].as_bool().unwrap()
+}
+
+#[test]
+fn the_speech_clip_is_rendered_when_asked_once_per_fit_and_moves_the_mouth() {
+    let s = sample_subject();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let first = state_after_generation(port, 0, 0);
+    assert_eq!(first["live"]["status"], "ready", "{first}");
+    assert!(!speech_cached(&first), "the fit rendered no clip");
+
+    let clip = get(port, "/api/s/0/speech.gif");
+    assert_eq!(clip.status, 200, "{}", clip.text());
+    assert_eq!(clip.header("Content-Type"), Some("image/gif"));
+    let timing = clip.header("Server-Timing").unwrap_or_default().to_owned();
+    assert!(timing.contains("rendered"), "{timing}");
+    println!("first request: {timing}, {} KiB", clip.body.len() / 1024);
+    let frames = gif_frames(&clip.body);
+    assert!(frames.len() > 25, "{} frames", frames.len());
+    assert!(frames.iter().all(|f| f.dimensions() == (240, 300)));
+    // The lips and jaw move; the forehead and hair above the brows stay (but for the
+    // palette's noise: each frame has its own).
+    let mouth = largest_change_in(&frames, (0.35, 0.65), (0.62, 0.82));
+    let forehead = largest_change_in(&frames, (0.3, 0.7), (0.08, 0.25));
+    assert!(
+        mouth > 10.0 && forehead < 3.0,
+        "mouth {mouth:.1}, forehead {forehead:.1}"
+    );
+
+    let again = get(port, "/api/s/0/speech.gif");
+    assert!(again.header("Server-Timing").unwrap().contains("cached"));
+    assert!(again.body == clip.body, "the same fit speaks the same clip");
+    assert!(speech_cached(&get(port, "/api/s/0/state").json()));
+
+    // A change refits without a clip; the next request renders the new fit's.
+    let g = first["live"]["generation"].as_u64().unwrap();
+    let p = load(&s.landmarks)
+        .seen(LandmarkId::parse("stomion").unwrap(), View::Front)
+        .unwrap();
+    let edit =
+        json!({"id": "stomion", "view": "front", "observation": {"x": p.x, "y": p.y + 10.0}});
+    let etag = first["etag"].as_str().unwrap();
+    assert_eq!(post(port, "/api/s/0/point", etag, &edit).status, 200);
+    let second = state_after_generation(port, 0, g);
+    assert_eq!(second["live"]["status"], "ready", "{second}");
+    assert!(!speech_cached(&second), "the refit rendered no clip");
+    let refitted = get(port, "/api/s/0/speech.gif");
+    assert!(refitted
+        .header("Server-Timing")
+        .unwrap()
+        .contains("rendered"));
+    assert!(
+        refitted.body != clip.body,
+        "the new fit speaks its own clip"
+    );
+    server.stop();
+}
+
+#[test]
+fn a_subject_without_a_fitted_face_is_refused_the_speech_clip_with_the_reason() {
+    let dir = tempfile::tempdir().unwrap();
+    let opened = sample_subject_in(&dir.path().join("a"), 0.0);
+    let unopened = sample_subject_in(&dir.path().join("b"), 0.5);
+    // Two points cannot be fitted.
+    let broken = sample_subject_in(&dir.path().join("c"), 0.9);
+    let mut file = load(&broken);
+    let keep: Vec<LandmarkId> = file.points.keys().take(2).copied().collect();
+    file.points.retain(|id, _| keep.contains(id));
+    file.save(&broken).unwrap();
+    let server = start(vec![opened, unopened, broken]);
+    let port = server.port();
+
+    let never = get(port, "/api/s/1/speech.gif");
+    assert_eq!(never.status, 409);
+    let why = never.json()["error"].as_str().unwrap().to_owned();
+    assert!(why.contains("no fitted face"), "{why}");
+    // The refusal started the fit: once it is done the clip is there.
+    state_after_generation(port, 1, 0);
+    assert_eq!(get(port, "/api/s/1/speech.gif").status, 200);
+
+    let failed = state_after_generation(port, 2, 0);
+    assert_eq!(failed["live"]["status"], "failed", "{failed}");
+    let refused = get(port, "/api/s/2/speech.gif");
+    assert_eq!(refused.status, 409);
+    let why = refused.json()["error"].as_str().unwrap().to_owned();
+    assert!(why.contains("the fit failed"), "{why}");
     server.stop();
 }

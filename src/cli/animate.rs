@@ -296,7 +296,7 @@ pub fn gif_bytes(frames: &[RgbImage], fps: f64, path: &Path) -> Result<Vec<u8>> 
 
 /// NeuQuant sampling factor of the GIF palette (1 best .. 30 fastest): 10 is the encoder's
 /// recommended balance, visually indistinguishable from 1 on skin tones.
-const GIF_SPEED: i32 = 10;
+pub const GIF_SPEED: i32 = 10;
 
 /// Reads a PNG next to the model if it is there.
 fn optional_png(path: &Path) -> Result<Option<RgbImage>> {

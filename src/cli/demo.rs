@@ -1,6 +1,7 @@
 //! `facefit demo [-o DIR]`: the whole pipeline on the bundled sample subject.
 
 use crate::anim::expression::{ExpressionSet, Sequence, SIX_EXPRESSIONS};
+use crate::anim::speech::hello::{hello_poses, HELLO_PATH};
 use crate::error::Result;
 use crate::geometry::{Facing, Side};
 use crate::model::generic::bundled_generic;
@@ -266,7 +267,7 @@ pub fn run(s: &DemoSettings) -> Result<()> {
         model,
         Some(&result.texture.atlas),
         result.iris,
-        &spoken_poses(s.fps)?,
+        &hello_poses(s.fps)?,
         CameraView::ThreeQuarter,
         DEMO_FRAME,
     )?;
@@ -282,32 +283,6 @@ pub fn run(s: &DemoSettings) -> Result<()> {
         frames.len()
     );
     Ok(())
-}
-
-/// The demo's spoken clip, a Rhubarb track compiled in.
-const HELLO_TSV: &str = include_str!("../../data/speech/hello.tsv");
-/// Where it lives in the source tree, for messages.
-const HELLO_PATH: &str = "data/speech/hello.tsv";
-
-/// The poses of the spoken clip at `fps`, blinking, with no expression under it.
-///
-/// # Errors
-/// Only if the bundled track or visemes are broken, which a test rules out.
-fn spoken_poses(fps: f64) -> Result<Vec<crate::anim::pose::Pose>> {
-    use crate::anim::speech::{animation::SpeechAnimation, blink, rhubarb_tsv, timeline};
-    let visemes = crate::anim::speech::visemes::VisemeSet::bundled()?;
-    let path = std::path::Path::new(HELLO_PATH);
-    let raw = rhubarb_tsv::parse(path, HELLO_TSV)?;
-    let track = crate::anim::speech::SpeechTrack::resolve(path, &raw, &visemes)?;
-    let animation = SpeechAnimation::new(
-        &track,
-        &visemes,
-        &crate::anim::muscle::Contractions::new(),
-        blink::Blinking::Automatic,
-        &timeline::CoarticulationConfig::default(),
-        &blink::BlinkConfig::default(),
-    )?;
-    Ok(animation.frame_poses(fps))
 }
 
 #[cfg(test)]
@@ -342,21 +317,6 @@ mod tests {
             let p = sample.join(f);
             assert_eq!((READS.of(&p), DECODES.of(&p)), (1, 1), "{f}");
         }
-    }
-
-    #[test]
-    fn the_spoken_clip_is_the_bundled_track_at_the_demo_rate_and_opens_and_shuts_the_jaw() {
-        let poses = spoken_poses(12.0).unwrap();
-        // The last cue at 2.22 s is held 0.3 s: 2.52 s at 12 fps.
-        assert_eq!(poses.len(), 31);
-        let widest = poses.iter().map(|p| p.jaw).fold(0.0, f64::max);
-        // The clip's one D (wide open) is short: coarticulation leaves it over half open.
-        let wide = crate::anim::speech::visemes::VisemeSet::bundled()
-            .unwrap()
-            .shapes["D"]
-            .jaw;
-        assert!(widest > 0.5 * wide && widest <= wide, "{widest} of {wide}");
-        assert!(poses.iter().any(|p| p.jaw == 0.0 && p.lips == 0.0));
     }
 
     #[test]

@@ -4,9 +4,12 @@
 //! and with an expression. Fitting takes longer than a drag, so it runs on one worker
 //! thread: requests that arrive while it is busy are coalesced into one refit of the
 //! latest file, and the page polls a generation counter to know when new renders exist.
-//! The photos stay decoded between refits ([`super::photos`]).
+//! The photos stay decoded between refits ([`super::photos`]). The spoken clip is not
+//! rendered here: the refit hands its fitted face to [`super::speech`], which renders the
+//! clip only when the page asks for it.
 
 use super::photos::{Missing, PhotoCache};
+use super::speech::SpeakingFace;
 use crate::anim::expression::ExpressionSet;
 use crate::anim::muscle::deform;
 use crate::error::Result;
@@ -73,7 +76,9 @@ pub struct LiveResult {
     pub elapsed_ms: f64,
 }
 
-/// Fits the subject of `landmarks`, with its photos from `cache`, and renders it.
+/// Fits the subject of `landmarks`, with its photos from `cache`, and renders it; hands
+/// back the fitted face too, for the spoken clip ([`super::speech`]), which is rendered
+/// only when the page asks for it.
 ///
 /// # Errors
 /// Whatever [`fit_subject_with_photos`] refuses (too few points, photos that do not match), or a
@@ -84,7 +89,7 @@ pub fn refit(
     landmarks: &Path,
     config: &LiveConfig,
     cache: &PhotoCache,
-) -> Result<LiveResult> {
+) -> Result<(LiveResult, SpeakingFace)> {
     let start = std::time::Instant::now();
     let named = LandmarkFile::load(landmarks)?;
     let photos = cache.photos(&named, landmarks, Missing::Skip)?;
@@ -134,12 +139,18 @@ pub fn refit(
     }
     let mut warnings = fitted.fitted.report.warnings.clone();
     warnings.extend(fitted.warnings.iter().cloned());
-    Ok(LiveResult {
+    let result = LiveResult {
         renders,
         projections: fitted.fitted.report.projections.clone(),
         warnings,
         elapsed_ms: start.elapsed().as_secs_f64() * 1e3,
-    })
+    };
+    let face = SpeakingFace {
+        model: fitted.fitted.model,
+        texture: fitted.texture.atlas,
+        iris: fitted.iris,
+    };
+    Ok((result, face))
 }
 
 /// The line `v_to = a * v_from + b` on which a point at height `v_from` in one photo lies

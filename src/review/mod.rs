@@ -11,7 +11,8 @@
 //! binary, with nothing downloaded at run time. The server ([`http`]) is plain std::net
 //! with a few worker threads: an operator is one person and requests are small; saves are
 //! serialised by one lock so each is a simple read-check-write, and the slow part,
-//! refitting, runs on its own worker thread ([`live`]). A re-detection ([`redetect`]) is a
+//! refitting, runs on its own worker thread ([`live`]); the spoken clip of the fitted face
+//! ([`speech`]) is rendered only when the page asks, and gives way to refits. A re-detection ([`redetect`]) is a
 //! save too: it holds the same lock, so a drop that arrives while one runs waits for it
 //! and is then refused as stale, never interleaved.
 //!
@@ -26,6 +27,7 @@ pub mod photos;
 pub mod redetect;
 mod routes;
 pub mod security;
+pub mod speech;
 pub mod store;
 
 use crate::anim::expression::ExpressionSet;
@@ -155,6 +157,10 @@ struct Shared {
     saving: Mutex<()>,
     /// The decoded photos of the latest subjects, shared by refits and re-detections.
     photos: photos::PhotoCache,
+    /// The latest subjects' fitted faces and spoken clips.
+    clips: speech::ClipCache,
+    /// Set while the worker refits: a clip being rendered waits between frames.
+    fitting: AtomicBool,
 }
 
 /// Locks a mutex, recovering the data when another thread panicked while holding it (the
@@ -171,6 +177,34 @@ impl Shared {
             // The worker only hangs up when the server stops; a lost request is moot then.
             let _ = lock(&self.refits).send(index);
         }
+    }
+
+    /// Returns once no refit runs: a clip calls it before every frame, so a refit never
+    /// shares the cores with more than one frame of it.
+    fn wait_for_refit(&self) {
+        while self.fitting.load(Ordering::SeqCst) {
+            std::thread::sleep(CLIP_YIELD);
+        }
+    }
+}
+
+/// How often a clip waiting for a refit looks again: a refit takes a few hundred
+/// milliseconds, so this costs the clip little and the refit nothing.
+const CLIP_YIELD: Duration = Duration::from_millis(5);
+
+/// Marks a refit as running for as long as it lives, even if the refit panics.
+struct Fitting<'a>(&'a AtomicBool);
+
+impl<'a> Fitting<'a> {
+    fn start(flag: &'a AtomicBool) -> Fitting<'a> {
+        flag.store(true, Ordering::SeqCst);
+        Fitting(flag)
+    }
+}
+
+impl Drop for Fitting<'_> {
+    fn drop(&mut self) {
+        self.0.store(false, Ordering::SeqCst);
     }
 }
 
@@ -197,6 +231,7 @@ impl ReviewServer {
         let generic = Arc::new(bundled_generic()?);
         let expressions = ExpressionSet::bundled()?;
         expressions.get(&config.live.expression)?;
+        let clips = speech::ClipCache::new()?;
         let token = match config.token {
             Some(t) => t,
             None => Token::generate()?,
@@ -237,6 +272,8 @@ impl ReviewServer {
             refits: Mutex::new(tx),
             saving: Mutex::new(()),
             photos: photos::PhotoCache::new(),
+            clips,
+            fitting: AtomicBool::new(false),
         });
         let _ = shared_cell.set(Arc::clone(&shared));
         let worker = {
@@ -310,20 +347,25 @@ fn refit_worker(
                 continue;
             };
             let target = lock(&subject.live).requested;
-            let outcome = refit(
-                generic,
-                expressions,
-                &subject.path,
-                &shared.live,
-                &shared.photos,
-            );
+            let outcome = {
+                let _running = Fitting::start(&shared.fitting);
+                refit(
+                    generic,
+                    expressions,
+                    &subject.path,
+                    &shared.live,
+                    &shared.photos,
+                )
+            };
             let mut live = lock(&subject.live);
             live.done = target;
             live.generation += 1;
             match outcome {
-                Ok(r) => {
+                Ok((r, face)) => {
                     live.result = Some(Arc::new(r));
                     live.error = None;
+                    // Under the live lock, so whoever sees this result finds its face.
+                    shared.clips.offer(index, Arc::new(face));
                 }
                 Err(e) => live.error = Some(e.to_string()),
             }

@@ -7,6 +7,7 @@ use super::http::{Request, Response};
 use super::live::{height_map, height_map_from_pairs, render_names};
 use super::redetect::{prior_positions, redetect, Turn};
 use super::security::{self, RequestFacts, TOKEN_HEADER};
+use super::speech::Spoken;
 use super::store::{self, Change, SaveError, Verdict, FACING_FIELDS};
 use super::{lock, Shared};
 use crate::error::Error;
@@ -44,6 +45,8 @@ struct Reply {
     content_type: &'static str,
     body: Vec<u8>,
     etag: Option<String>,
+    /// Further headers, e.g. `Server-Timing`.
+    extra: Vec<(&'static str, String)>,
 }
 
 impl Reply {
@@ -53,6 +56,7 @@ impl Reply {
             content_type,
             body,
             etag: None,
+            extra: Vec::new(),
         }
     }
 
@@ -79,6 +83,7 @@ impl Reply {
         if let Some(e) = self.etag {
             headers.push(("ETag".into(), format!("\"{e}\"")));
         }
+        headers.extend(self.extra.into_iter().map(|(k, v)| (k.to_string(), v)));
         Response {
             status: self.status,
             headers,
@@ -167,6 +172,7 @@ fn route(shared: &Shared, request: &Request, path: &str) -> Reply {
                 (true, _, ["state"]) => state_reply(shared, i),
                 (true, _, ["photo", view]) => photo_reply(shared, i, view),
                 (true, _, ["render", name]) => render_reply(shared, i, name),
+                (true, _, ["speech.gif"]) => speech_reply(shared, i),
                 (_, true, ["point"]) => save_reply(shared, request, i, parse_point),
                 (_, true, ["points"]) => save_reply(shared, request, i, parse_batch),
                 (_, true, ["redetect"]) => redetect_reply(shared, request, i),
@@ -289,6 +295,7 @@ fn state_reply(shared: &Shared, index: usize) -> Reply {
                 "renders": if live.result.is_some() { render_names(&shared.live) } else { Vec::new() },
                 "warnings": live.result.as_ref().map(|r| r.warnings.clone()).unwrap_or_default(),
                 "elapsed_ms": live.result.as_ref().map(|r| r.elapsed_ms),
+                "speech_cached": shared.clips.is_cached(index),
             }),
             live.result.clone(),
         )
@@ -401,6 +408,58 @@ fn render_reply(shared: &Shared, index: usize, name: &str) -> Reply {
     match live.result.as_ref().and_then(|r| r.renders.get(stem)) {
         Some(bytes) => Reply::new(200, "image/png", bytes.clone()),
         None => Reply::error(404, format!("no render '{stem}' (yet)")),
+    }
+}
+
+/// The spoken clip of the subject's latest fit ([`super::speech`]): kept, or rendered now
+/// while refits go first; 409 with the reason while there is no fitted face to speak.
+/// `Server-Timing` says whether it was rendered for this request and how long that took.
+fn speech_reply(shared: &Shared, index: usize) -> Reply {
+    let (status, error, fitted) = {
+        let live = lock(&shared.subjects[index].live);
+        let status = if live.done < live.requested {
+            "fitting"
+        } else if live.result.is_some() || live.error.is_some() {
+            "done"
+        } else {
+            "idle"
+        };
+        (status, live.error.clone(), live.result.is_some())
+    };
+    if !fitted {
+        let why = match (status, error) {
+            ("fitting", _) => "the first fit is running; ask again when it is ready".to_owned(),
+            (_, Some(e)) => format!("the fit failed: {e}"),
+            _ => {
+                shared.request_refit(index);
+                "fitting it now; ask again when it is ready".to_owned()
+            }
+        };
+        return Reply::error(409, format!("no fitted face to speak yet: {why}"));
+    }
+    let size = shared.live.render_size;
+    match shared.clips.clip(index, size, &|| shared.wait_for_refit()) {
+        None => {
+            shared.request_refit(index);
+            Reply::error(
+                409,
+                format!(
+                    "this subject's fitted face was let go (only the latest {} subjects' are kept); refitting it now, ask again when the fit is ready",
+                    super::speech::CLIP_SUBJECTS
+                ),
+            )
+        }
+        Some(Err(e)) => Reply::error(500, format!("cannot render the speech clip: {e}")),
+        Some(Ok(spoken)) => {
+            let clip = spoken.clip();
+            let timing = match &spoken {
+                Spoken::Cached(_) => "clip;desc=\"cached\"".to_owned(),
+                Spoken::Rendered(c) => format!("clip;desc=\"rendered\";dur={:.1}", c.render_ms),
+            };
+            let mut r = Reply::new(200, "image/gif", clip.gif.clone());
+            r.extra.push(("Server-Timing", timing));
+            r
+        }
     }
 }
 

@@ -547,6 +547,81 @@ async function setAccepted(accepted) {
   apply(r.body);
 }
 
+// --- the spoken clip -----------------------------------------------------------------
+// The fitted face saying a short bundled clip, once per press. The server renders it on
+// the first request after each fit (a second or two, giving way to refits) and then serves
+// it at once. While the player is open, each new fit's clip replaces the last.
+let speaking = false;
+let speechPlays = 0; // makes every press a new load, so the clip starts again
+// One clip request at a time: a fit that lands while one loads is spoken once it is in,
+// so a run of quick edits costs the server one clip, not one per edit.
+let clipLoading = false;
+let clipPending = false;
+
+function speak() {
+  if (!state || !state.live.renders.length) { say('no fitted face to speak yet: wait for the fit'); return; }
+  speaking = true;
+  loadClip();
+}
+
+function loadClip() {
+  if (clipLoading) { clipPending = true; return; }
+  clipLoading = true;
+  clipPending = false;
+  const img = document.getElementById('speech-clip');
+  speechPlays += 1;
+  img.dataset.generation = String(state.live.generation);
+  img.dataset.loaded = '';
+  document.getElementById('speech-status').textContent = state.live.speech_cached ? '' : 'rendering…';
+  img.src = url(`/api/s/${state.index}/speech.gif?g=${state.live.generation}&play=${speechPlays}`);
+  img.hidden = false;
+  drawSpeech();
+}
+
+function stopSpeaking() {
+  speaking = false;
+  clipPending = false;
+  clipLoading = false; // an aborted load may never say so
+  const img = document.getElementById('speech-clip');
+  img.removeAttribute('src');
+  img.hidden = true;
+  document.getElementById('speech-status').textContent = '';
+  drawSpeech();
+}
+
+function drawSpeech() {
+  const button = document.getElementById('speak');
+  button.disabled = !state || !state.live.renders.length;
+  button.textContent = speaking ? '↻ Again' : '▶ Speak';
+  document.getElementById('speech-stop').hidden = !speaking;
+  document.getElementById('speech').dataset.state = speaking ? 'on' : 'off';
+}
+
+function setupSpeech() {
+  const img = document.getElementById('speech-clip');
+  const landed = () => {
+    clipLoading = false;
+    if (clipPending && speaking) loadClip();
+  };
+  img.addEventListener('load', () => {
+    img.dataset.loaded = '1';
+    document.getElementById('speech-status').textContent = '';
+    landed();
+  });
+  // An image cannot show why it failed: ask again for the server's message.
+  img.addEventListener('error', async () => {
+    landed();
+    if (!speaking || !img.getAttribute('src')) return;
+    const r = await api(`/api/s/${state.index}/speech.gif`);
+    document.getElementById('speech-status').textContent = 'no clip';
+    say(r.body.error || `speech clip: HTTP ${r.status}`, 'error');
+    // 409: no fitted face yet, or a refit was started for it: follow the fit.
+    if (r.status === 409) poll();
+  });
+  document.getElementById('speak').addEventListener('click', speak);
+  document.getElementById('speech-stop').addEventListener('click', stopSpeaking);
+}
+
 // --- state ---------------------------------------------------------------------------
 function apply(s) {
   const newSubject = !state || state.index !== s.index;
@@ -611,7 +686,9 @@ function drawLive() {
       box.appendChild(fig);
     }
     box.dataset.generation = String(live.generation);
+    if (speaking && live.renders.length) loadClip();
   }
+  drawSpeech();
   clearTimeout(pollTimer);
   if (live.status === 'fitting' || live.status === 'idle') pollTimer = setTimeout(poll, POLL_MS);
 }
@@ -635,6 +712,7 @@ async function openSubject(index) {
   selected = null;
   shownGeneration = -1;
   state = null;
+  stopSpeaking();
   say(restored);
   apply(r.body);
   drawQueue();
@@ -682,6 +760,7 @@ document.addEventListener('keydown', (e) => {
   else if (k === 'p' || k === 'PageUp') { if (state.index > 0) openSubject(state.index - 1); }
   else if (k === '0') { for (const v of VIEWS) fitPanel(panels[v]); }
   else if (k === 'l') { allLabels = !allLabels; for (const v of VIEWS) layout(panels[v]); }
+  else if (k === 's') speak();
   else handled = false;
   if (handled) e.preventDefault();
 });
@@ -690,6 +769,7 @@ window.addEventListener('resize', () => { for (const v of VIEWS) if (panels[v].w
 
 document.addEventListener('DOMContentLoaded', () => {
   for (const v of VIEWS) setupPanel(v);
+  setupSpeech();
   document.getElementById('prev').addEventListener('click', () => openSubject(state.index - 1));
   document.getElementById('next').addEventListener('click', () => openSubject(state.index + 1));
   document.getElementById('undo').addEventListener('click', undo);

@@ -5,7 +5,8 @@
 //
 // Opens the page, drags a pin and checks the landmark file now holds that point at the new
 // place as manual, marks a point hidden with the keyboard, undoes that, reloads and sees
-// the saved state, and checks the renders refresh after a change. Prints one line per
+// the saved state, checks the renders refresh after a change, and plays the spoken clip
+// (s, the Speak button) and sees it follow the fit. Prints one line per
 // check; exits 0 when all pass, 1 with the failing check's message otherwise.
 import { chromium } from 'playwright-core';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -37,6 +38,16 @@ function check(ok, what) {
   console.log(`ok: ${what}`);
 }
 
+// Whether the player shows a loaded clip, and what it shows (run in the page).
+function clipShown() {
+  const i = document.getElementById('speech-clip');
+  return !i.hidden && i.dataset.loaded === '1' && i.complete && i.naturalWidth > 0;
+}
+function clipFacts() {
+  const i = document.getElementById('speech-clip');
+  return { w: i.naturalWidth, h: i.naturalHeight, src: i.getAttribute('src'), g: i.dataset.generation };
+}
+
 function observation(id, view) {
   const file = JSON.parse(readFileSync(landmarksPath, 'utf8'));
   return file.points[id] && file.points[id][view];
@@ -58,6 +69,8 @@ try {
   page.setDefaultTimeout(TIMEOUT_MS);
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // The page-side helpers below, defined in every page the tab loads.
+  await page.addInitScript({ content: `${clipShown}\n${clipFacts}` });
   at('open the page');
   await page.goto(url);
   await page.waitForSelector('.pin[data-view="front"]');
@@ -65,6 +78,19 @@ try {
     && [...document.querySelectorAll('#renders img')].length === 4
     && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0));
   check(true, 'the page shows pins and four renders');
+
+  // The player: s plays the spoken clip of this fit, rendered on request, not by the fit.
+  check(await page.evaluate(() => state.live.speech_cached === false), 'the fit rendered no speech clip');
+  at('speak with s');
+  await page.keyboard.press('s');
+  await page.waitForFunction(clipShown);
+  const clip = await page.evaluate(clipFacts);
+  check(clip.src.includes('/speech.gif') && clip.w === 240 && clip.h === 300,
+    `s plays the spoken clip of the fitted face (${clip.w} x ${clip.h})`);
+  at('replay with the button');
+  await page.click('#speak');
+  await page.waitForFunction((before) => clipShown() && clipFacts().src !== before, clip.src);
+  check(true, 'the Speak button replays the clip');
   // This script checks single edits: the re-detection a drop starts is review_redetect.mjs's.
   await page.uncheck('#auto-redetect');
   await page.waitForFunction(() => document.querySelectorAll('#queue option').length === state.count);
@@ -102,6 +128,10 @@ try {
   const srcs = await page.$$eval('#renders img', (imgs) => imgs.map((i) => i.getAttribute('src')));
   check(srcs.every((s) => s.includes(`g=${generationBefore + 1}`) || Number(/g=(\d+)/.exec(s)[1]) > generationBefore),
     'the renders refreshed after the change');
+  at('wait for the clip of the new fit');
+  await page.waitForFunction(() => clipShown()
+    && clipFacts().g === document.getElementById('renders').dataset.generation);
+  check(true, 'the open player speaks the new fit after the change');
 
   // Mark another seen front point hidden with the keyboard, then undo.
   const second = await page.evaluate((skip) => {

@@ -7,9 +7,11 @@
 //! order, not overlapping; labels known) and maps each to a viseme ([`visemes`]). The
 //! [`timeline`] blends the visemes by coarticulation, [`blink`] adds the eyelids and
 //! [`layer`] puts an expression under the speech; [`animation`] samples all three per frame.
+//! [`hello`] is the bundled clip the demo and the review page speak.
 
 pub mod animation;
 pub mod blink;
+pub mod hello;
 pub mod layer;
 pub mod phones;
 pub mod rhubarb_json;
