@@ -1,7 +1,8 @@
 //! The review page end to end in a real headless Chromium (Debian's `/usr/bin/chromium`)
 //! driven by playwright-core from `tests/support/review_e2e.mjs`: drag a pin and find it in
-//! the file as manual, mark a point hidden with the keyboard, undo, reload, and see the
-//! renders refresh. Missing tools fail the test with the command that installs them.
+//! the file as manual, mark a point hidden with the keyboard, undo, reload, see the
+//! renders refresh, and play the spoken clip of the fitted face. Missing tools fail the
+//! test with the command that installs them.
 //!
 //! `REGENERATE=1` also writes the README's screenshot, `docs/review.png`.
 

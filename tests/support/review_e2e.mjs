@@ -20,6 +20,8 @@ if (!url || !landmarksPath) {
 }
 // Fits take under a second on the sample; allow for a loaded machine.
 const TIMEOUT_MS = 60000;
+// Longer than the spoken clip (2.5 s): the screenshot shows it at rest, not mid-word.
+const CLIP_PLAYED_MS = 3000;
 // Screen pixels the pin is dragged by.
 const DRAG = { dx: 36, dy: 24 };
 // The saved point may differ from the computed drop by rounding to 0.01 px and by the
@@ -70,7 +72,7 @@ try {
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
   // The page-side helpers below, defined in every page the tab loads.
-  await page.addInitScript({ content: `${clipShown}\n${clipFacts}` });
+  await page.addInitScript({ content: `window.clipShown = ${clipShown}; window.clipFacts = ${clipFacts};` });
   at('open the page');
   await page.goto(url);
   await page.waitForSelector('.pin[data-view="front"]');
@@ -252,6 +254,10 @@ try {
     await page.mouse.move(front.x + front.width * 0.5, front.y + front.height * 0.36);
     for (let i = 0; i < 4; i += 1) await page.mouse.wheel(0, -120);
     await page.click('#points li:nth-child(3)');
+    // The player open: the clip plays once and rests on the fitted face.
+    await page.keyboard.press('s');
+    await page.waitForFunction(clipShown);
+    await page.waitForTimeout(CLIP_PLAYED_MS);
     await page.mouse.move(5, 5);
     await page.screenshot({ path: screenshot });
     console.log(`screenshot: ${screenshot}`);
