@@ -12,9 +12,9 @@
 //! with a few worker threads: an operator is one person and requests are small; saves are
 //! serialised by one lock so each is a simple read-check-write, and the slow part,
 //! refitting, runs on its own worker thread ([`live`]); the spoken clip of the fitted face
-//! ([`speech`]) is rendered only when the page asks, and gives way to refits. A re-detection ([`redetect`]) is a
-//! save too: it holds the same lock, so a drop that arrives while one runs waits for it
-//! and is then refused as stale, never interleaved.
+//! ([`speech`]) is rendered only when the page asks, and gives way to refits. A
+//! re-detection ([`redetect`]) is a save too: it holds the same lock, so a drop that
+//! arrives while one runs waits for it and is then refused as stale, never interleaved.
 //!
 //! Safety ([`security`]): the socket is bound to 127.0.0.1 only, every request needs the
 //! random token printed in the URL, foreign `Host` and `Origin` headers are refused, and

@@ -428,7 +428,7 @@ fn speech_reply(shared: &Shared, index: usize) -> Reply {
     };
     if !fitted {
         let why = match (status, error) {
-            ("fitting", _) => "the first fit is running; ask again when it is ready".to_owned(),
+            ("fitting", _) => "a fit is running; ask again when it is ready".to_owned(),
             (_, Some(e)) => format!("the fit failed: {e}"),
             _ => {
                 shared.request_refit(index);

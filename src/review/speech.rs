@@ -1,6 +1,6 @@
 //! The spoken clip: the bundled greeting ([`crate::anim::speech::hello`]) played on the
-//! subject's latest fitted face, from the front, as a GIF that plays once, so an operator sees the
-//! mouth move on the person's own face before accepting the points.
+//! subject's latest fitted face, from the front, as a GIF that plays once, so an operator
+//! sees the mouth move on the person's own face before accepting the points.
 //!
 //! Why lazily: the page refits after every drop and a refit must stay fast, while most
 //! fits are never spoken. So a refit only hands over its fitted face (model, texture and
@@ -57,7 +57,7 @@ pub struct SpeakingFace {
 /// A rendered clip.
 #[derive(Debug)]
 pub struct Clip {
-    /// The looping GIF.
+    /// The GIF, played once per load.
     pub gif: Vec<u8>,
     /// Frames in it.
     pub frames: usize,
