@@ -5,7 +5,8 @@
 //
 // Opens the page, drags a pin and checks the landmark file now holds that point at the new
 // place as manual, marks a point hidden with the keyboard, undoes that, reloads and sees
-// the saved state, and checks the renders refresh after a change. Prints one line per
+// the saved state, checks the renders refresh after a change, and plays the spoken clip
+// (s, the Speak button) and sees it follow the fit. Prints one line per
 // check; exits 0 when all pass, 1 with the failing check's message otherwise.
 import { chromium } from 'playwright-core';
 import { mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -19,6 +20,8 @@ if (!url || !landmarksPath) {
 }
 // Fits take under a second on the sample; allow for a loaded machine.
 const TIMEOUT_MS = 60000;
+// Longer than the spoken clip (2.5 s): the screenshot shows it at rest, not mid-word.
+const CLIP_PLAYED_MS = 3000;
 // Screen pixels the pin is dragged by.
 const DRAG = { dx: 36, dy: 24 };
 // The saved point may differ from the computed drop by rounding to 0.01 px and by the
@@ -35,6 +38,16 @@ function at(name) { stage = name; }
 function check(ok, what) {
   if (!ok) throw new Error(`FAILED: ${what}`);
   console.log(`ok: ${what}`);
+}
+
+// Whether the player shows a loaded clip, and what it shows (run in the page).
+function clipShown() {
+  const i = document.getElementById('speech-clip');
+  return !i.hidden && i.dataset.loaded === '1' && i.complete && i.naturalWidth > 0;
+}
+function clipFacts() {
+  const i = document.getElementById('speech-clip');
+  return { w: i.naturalWidth, h: i.naturalHeight, src: i.getAttribute('src'), g: i.dataset.generation };
 }
 
 function observation(id, view) {
@@ -58,6 +71,8 @@ try {
   page.setDefaultTimeout(TIMEOUT_MS);
   const consoleErrors = [];
   page.on('pageerror', (e) => consoleErrors.push(String(e)));
+  // The page-side helpers below, defined in every page the tab loads.
+  await page.addInitScript({ content: `window.clipShown = ${clipShown}; window.clipFacts = ${clipFacts};` });
   at('open the page');
   await page.goto(url);
   await page.waitForSelector('.pin[data-view="front"]');
@@ -65,6 +80,19 @@ try {
     && [...document.querySelectorAll('#renders img')].length === 4
     && [...document.querySelectorAll('#renders img')].every((i) => i.complete && i.naturalWidth > 0));
   check(true, 'the page shows pins and four renders');
+
+  // The player: s plays the spoken clip of this fit, rendered on request, not by the fit.
+  check(await page.evaluate(() => state.live.speech_cached === false), 'the fit rendered no speech clip');
+  at('speak with s');
+  await page.keyboard.press('s');
+  await page.waitForFunction(clipShown);
+  const clip = await page.evaluate(clipFacts);
+  check(clip.src.includes('/speech.gif') && clip.w === 240 && clip.h === 300,
+    `s plays the spoken clip of the fitted face (${clip.w} x ${clip.h})`);
+  at('replay with the button');
+  await page.click('#speak');
+  await page.waitForFunction((before) => clipShown() && clipFacts().src !== before, clip.src);
+  check(true, 'the Speak button replays the clip');
   // This script checks single edits: the re-detection a drop starts is review_redetect.mjs's.
   await page.uncheck('#auto-redetect');
   await page.waitForFunction(() => document.querySelectorAll('#queue option').length === state.count);
@@ -102,6 +130,10 @@ try {
   const srcs = await page.$$eval('#renders img', (imgs) => imgs.map((i) => i.getAttribute('src')));
   check(srcs.every((s) => s.includes(`g=${generationBefore + 1}`) || Number(/g=(\d+)/.exec(s)[1]) > generationBefore),
     'the renders refreshed after the change');
+  at('wait for the clip of the new fit');
+  await page.waitForFunction(() => clipShown()
+    && clipFacts().g === document.getElementById('renders').dataset.generation);
+  check(true, 'the open player speaks the new fit after the change');
 
   // Mark another seen front point hidden with the keyboard, then undo.
   const second = await page.evaluate((skip) => {
@@ -222,6 +254,10 @@ try {
     await page.mouse.move(front.x + front.width * 0.5, front.y + front.height * 0.36);
     for (let i = 0; i < 4; i += 1) await page.mouse.wheel(0, -120);
     await page.click('#points li:nth-child(3)');
+    // The player open: the clip plays once and rests on the fitted face.
+    await page.keyboard.press('s');
+    await page.waitForFunction(clipShown);
+    await page.waitForTimeout(CLIP_PLAYED_MS);
     await page.mouse.move(5, 5);
     await page.screenshot({ path: screenshot });
     console.log(`screenshot: ${screenshot}`);
