@@ -632,6 +632,49 @@ fn flipping_the_side_turns_its_facing_by_hand_renames_its_manual_points_and_undo
 }
 
 #[test]
+fn a_drop_saved_with_a_redetection_keeps_the_dropped_point_moves_the_rest_and_refits() {
+    let s = sample_subject();
+    let before = std::fs::read(&s.landmarks).unwrap();
+    let server = start(vec![s.landmarks.clone()]);
+    let port = server.port();
+    let g = state_after_generation(port, 0, 0)["live"]["generation"]
+        .as_u64()
+        .unwrap();
+    let drop = json!({"id": "nasion", "view": "side", "observation": {"x": 231.5, "y": 352.25, "source": "manual"},
+                      "then": "redetect"});
+    let a = post(port, "/api/s/0/point", &etag_of(&before), &drop);
+    assert_eq!(a.status, 200, "{}", a.text());
+    let answer = a.json();
+    let moved = answer["redetect"]["moved"].as_array().unwrap();
+    assert!(!moved.is_empty(), "{answer}");
+    assert!(
+        moved
+            .iter()
+            .all(|m| m["id"] != "nasion" || m["view"] != "side"),
+        "{answer}"
+    );
+    let now = load(&s.landmarks);
+    assert_eq!(
+        now.observation(nasion(), View::Side),
+        Some(&Observation::manual(PixelPoint::new(231.5, 352.25)))
+    );
+    // Two saves, each with its backup: the backup is the file with the drop alone.
+    let backup = load(&backup_path(&s.landmarks));
+    assert_eq!(
+        backup.observation(nasion(), View::Side),
+        now.observation(nasion(), View::Side)
+    );
+    assert_ne!(std::fs::read(backup_path(&s.landmarks)).unwrap(), before);
+    assert_eq!(
+        answer["etag"],
+        etag_of(&std::fs::read(&s.landmarks).unwrap())
+    );
+    let refitted = state_after_generation(port, 0, g);
+    assert_eq!(refitted["live"]["status"], "ready", "{refitted}");
+    server.stop();
+}
+
+#[test]
 fn a_redetection_that_finds_no_face_keeps_every_point_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("landmarks.json");
@@ -665,6 +708,21 @@ fn a_redetection_that_finds_no_face_keeps_every_point_and_says_so() {
         a.text()
     );
     assert_eq!(std::fs::read(&path).unwrap(), before);
+    // A drop re-detected there is saved all the same, and the answer says why nothing else
+    // moved.
+    let drop = json!({"id": "nasion", "view": "side", "observation": {"x": 45.0, "y": 95.0, "source": "manual"},
+                      "then": "redetect"});
+    let a = post(port, "/api/s/0/point", &etag_of(&before), &drop);
+    assert_eq!(a.status, 200, "{}", a.text());
+    let error = a.json()["redetect_error"]
+        .as_str()
+        .unwrap_or_default()
+        .to_owned();
+    assert!(error.contains("no face"), "{}", a.text());
+    assert_eq!(
+        load(&path).observation(nasion(), View::Side),
+        Some(&Observation::manual(PixelPoint::new(45.0, 95.0)))
+    );
     server.stop();
 }
 

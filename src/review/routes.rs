@@ -5,7 +5,7 @@
 
 use super::http::{Request, Response};
 use super::live::{height_map, height_map_from_pairs, render_names};
-use super::redetect::{prior_positions, redetect, Turn};
+use super::redetect::{prior_positions, redetect, Redetected, Turn};
 use super::security::{self, RequestFacts, TOKEN_HEADER};
 use super::speech::Spoken;
 use super::store::{self, Change, SaveError, Verdict, FACING_FIELDS};
@@ -552,6 +552,9 @@ fn save_reply(shared: &Shared, request: &Request, index: usize, parse: Parser) -
         Err(m) => return Reply::error(400, m),
     };
     let subject = &shared.subjects[index];
+    if body["then"].as_str() == Some("redetect") && matches!(change, Change::Point { .. }) {
+        return point_then_redetect(shared, index, &expected, &change);
+    }
     let saved = {
         let _one_at_a_time = lock(&shared.saving);
         store::apply(&subject.path, &expected, &change)
@@ -611,6 +614,48 @@ fn edit_preamble(request: &Request) -> Result<(String, Value), Reply> {
     Ok((expected, body))
 }
 
+/// A dropped point saved and the subject re-detected around it in one request
+/// (`{"then": "redetect"}` on a point edit), under one hold of the save lock: the page
+/// shows the moved points one round trip after the drop, and one refit follows both
+/// instead of a refit of the drop competing with the re-detection for the cores. Each save
+/// keeps its own backup; a re-detection that fails leaves the dropped point saved.
+fn point_then_redetect(shared: &Shared, index: usize, expected: &str, change: &Change) -> Reply {
+    let subject = &shared.subjects[index];
+    let done = {
+        let _one_at_a_time = lock(&shared.saving);
+        match store::apply(&subject.path, expected, change) {
+            Ok(saved) => Ok(redetect(
+                &subject.path,
+                &saved.etag,
+                Turn::Keep,
+                &shared.generic,
+                &shared.detect,
+                &shared.photos,
+            )),
+            Err(e) => Err(e),
+        }
+    };
+    match done {
+        Err(e) => save_error(e),
+        Ok(detected) => {
+            // The dropped point changed the file whatever the re-detection did.
+            shared.request_refit(index);
+            match detected {
+                Ok(r) => redetect_answer(shared, index, &r),
+                Err(e) => {
+                    let mut reply = state_reply(shared, index);
+                    // The refusal's own words, as the re-detect request would give them.
+                    let refused = serde_json::from_slice::<Value>(&save_error(e).body)
+                        .map(|v| v["error"].clone())
+                        .unwrap_or(Value::Null);
+                    with_field(&mut reply, "redetect_error", refused);
+                    reply
+                }
+            }
+        }
+    }
+}
+
 /// Re-detects the subject (`{"turn": "flip"}` turns the side view round first), saves, asks
 /// for a refit, and answers with the state and every observation that changed.
 fn redetect_reply(shared: &Shared, request: &Request, index: usize) -> Reply {
@@ -644,6 +689,11 @@ fn redetect_reply(shared: &Shared, request: &Request, index: usize) -> Reply {
     if !r.moved.is_empty() || turn == Turn::Flip {
         shared.request_refit(index);
     }
+    redetect_answer(shared, index, &r)
+}
+
+/// The state with the re-detection's moved observations, facings, warnings and time.
+fn redetect_answer(shared: &Shared, index: usize, r: &Redetected) -> Reply {
     let mut reply = state_reply(shared, index);
     let moved: Vec<Value> = r
         .moved
@@ -657,17 +707,23 @@ fn redetect_reply(shared: &Shared, request: &Request, index: usize) -> Reply {
             })
         })
         .collect();
+    let detected = json!({
+        "moved": moved,
+        "facing_before": r.facing_before,
+        "facing_after": store::facing_fields(&r.loaded.file),
+        "warnings": r.warnings,
+        "elapsed_ms": r.elapsed_ms,
+    });
+    with_field(&mut reply, "redetect", detected);
+    reply
+}
+
+/// Adds `name: value` to a JSON reply's object.
+fn with_field(reply: &mut Reply, name: &str, value: Value) {
     if let Ok(mut state) = serde_json::from_slice::<Value>(&reply.body) {
-        state["redetect"] = json!({
-            "moved": moved,
-            "facing_before": r.facing_before,
-            "facing_after": store::facing_fields(&r.loaded.file),
-            "warnings": r.warnings,
-            "elapsed_ms": r.elapsed_ms,
-        });
+        state[name] = value;
         reply.body = state.to_string().into_bytes();
     }
-    reply
 }
 
 #[cfg(test)]

@@ -7,9 +7,10 @@
 'use strict';
 
 const TOKEN = new URLSearchParams(location.search).get('token') || '';
-// How often the page asks whether a refit has finished: fits take about a second, and a
-// poll costs a few hundred bytes.
-const POLL_MS = 400;
+// How often the page asks whether a refit has finished: a refit of a 1-MP pair takes about
+// 200 ms, so a slower poll would add most of its own period to what the operator waits for;
+// a poll is one small JSON answer, asked only while a fit is under way.
+const POLL_MS = 100;
 // Mouse wheel sensitivity: one notch (100 units) zooms by about 16 %.
 const WHEEL_ZOOM = 0.0015;
 // Zoom range relative to "fit the photo in the panel".
@@ -18,8 +19,8 @@ const MAX_ZOOM = 20;
 // A press that moves less than this many screen pixels is a click, not a drag.
 const DRAG_THRESHOLD = 2;
 const VIEWS = ['front', 'side'];
-// After a drop the page waits this long for another before asking for a re-detection: long
-// enough for a double correction to cost one detection run, short beside the detection.
+// A re-detection asked for while another edit is on its way is asked again this long after.
+// (A drop is saved and re-detected in one request, so it never waits for this.)
 const REDETECT_DEBOUNCE_MS = 150;
 // How long the points a re-detection moved stay highlighted.
 const MOVED_HIGHLIGHT_MS = 1800;
@@ -237,8 +238,7 @@ function startDrag(panel, pin, e) {
     dragging = null;
     if (moved && pin.dragX != null) {
       const p = pin.point;
-      edit(p.id, p.view, observationOf(p), { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' })
-        .then((ok) => { if (ok) scheduleRedetect(); });
+      place(p.id, p.view, observationOf(p), { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' });
     }
   };
   pin.el.addEventListener('pointermove', move);
@@ -331,14 +331,19 @@ function drawGuide() {
 }
 
 // --- edits ---------------------------------------------------------------------------
-async function edit(id, view, before, after, record = 'new') {
+// Saves one point; `then` 'redetect' has the server re-detect around it in the same
+// request (a drop with automatic re-detection on), which is then shown as its own undo step.
+async function edit(id, view, before, after, record = 'new', then = null) {
   if (busy) return false;
   busy = true;
-  say(`saving ${id} (${view})…`);
+  const started = performance.now();
+  say(then ? `saving ${id} (${view}) and re-detecting…` : `saving ${id} (${view})…`);
+  const body = { id, view, observation: after };
+  if (then) body.then = then;
   const r = await api(`/api/s/${subjectIndex}/point`, {
     method: 'POST',
     headers: { 'Content-Type': 'application/json', 'If-Match': `"${state.etag}"` },
-    body: JSON.stringify({ id, view, observation: after }),
+    body: JSON.stringify(body),
   });
   busy = false;
   if (!r.ok) {
@@ -351,9 +356,16 @@ async function edit(id, view, before, after, record = 'new') {
   const what = after ? (after.hidden ? 'hidden' : after.source) : 'removed';
   const verb = { new: 'saved', undo: 'undone, back to', redo: 'redone, saved as' }[record];
   say(`${id} (${view}): ${verb} ${what}`, 'ok');
+  if (r.body.redetect) showRedetected(r.body, 'keep', performance.now() - started);
+  else if (r.body.redetect_error) say(`${id} (${view}): saved; ${r.body.redetect_error}`, 'error');
   apply(r.body);
   saveHistory();
   return true;
+}
+
+// A drop or a run of nudges: saved, and re-detected around when that is on.
+function place(id, view, before, after) {
+  return edit(id, view, before, after, 'new', autoRedetect() ? 'redetect' : null);
 }
 
 function record_(entry, record) {
@@ -429,12 +441,6 @@ function redo() {
 // --- re-detection --------------------------------------------------------------------
 function autoRedetect() { return localStorage.getItem(AUTO_KEY) !== 'off'; }
 
-function scheduleRedetect() {
-  clearTimeout(redetectTimer);
-  if (!autoRedetect()) return;
-  redetectTimer = setTimeout(() => { redetectTimer = null; redetect('keep'); }, REDETECT_DEBOUNCE_MS);
-}
-
 // Asks the server to run the detector again with every manual point as a constraint
 // (`turn` 'flip': after turning the side view round), and shows what moved.
 async function redetect(turn) {
@@ -456,20 +462,27 @@ async function redetect(turn) {
   busy = false;
   const ms = performance.now() - started;
   if (!r.ok) { say(r.body.error || `HTTP ${r.status}`, 'error'); return false; }
-  const d = r.body.redetect;
+  showRedetected(r.body, turn, ms);
+  apply(r.body);
+  saveHistory();
+  return true;
+}
+
+// Records a re-detection's moved points as one undo step, highlights them and says what
+// moved; `ms` is how long the request took.
+function showRedetected(body, turn, ms) {
+  const d = body.redetect;
   const label = turn === 'flip' ? 'turn of the side view' : 're-detection';
   if (d.moved.length || turn === 'flip') {
     record_({ label, changes: d.moved, facingBefore: d.facing_before, facingAfter: d.facing_after }, 'new');
   }
   highlight(d.moved);
-  apply(r.body);
-  saveHistory();
   document.body.dataset.redetectMs = String(Math.round(ms));
+  document.body.dataset.redetectServerMs = String(Math.round(d.elapsed_ms));
   const w = d.warnings.length ? ` · ${d.warnings.join('; ')}` : '';
-  const facing = turn === 'flip' ? ` · side now faces ${r.body.views.side.facing}` : '';
+  const facing = turn === 'flip' ? ` · side now faces ${body.views.side.facing}` : '';
   say(`${label}: ${d.moved.length} point${d.moved.length === 1 ? '' : 's'} moved in ${Math.round(ms)} ms${facing}${w}`,
     d.warnings.length ? 'error' : 'ok');
-  return true;
 }
 
 function highlight(changes) {
@@ -514,8 +527,7 @@ function flushNudge() {
   clearTimeout(n.timer);
   const pin = panels[n.view].pins.get(`${n.id}/${n.view}`);
   if (!pin || pin.dragX == null) return;
-  edit(n.id, n.view, n.before, { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' })
-    .then((ok) => { if (ok) scheduleRedetect(); });
+  place(n.id, n.view, n.before, { x: round(pin.dragX), y: round(pin.dragY), source: 'manual' });
 }
 
 function toggleHidden() {

@@ -140,8 +140,10 @@ try {
     && [...document.querySelectorAll('#renders img')].every((i) => i.complete), g0);
   const refitted = Date.now();
   const serverMs = await page.evaluate(() => Number(document.body.dataset.redetectMs));
+  const detectMs = await page.evaluate(() => Number(document.body.dataset.redetectServerMs));
   const fitMs = await page.evaluate(() => state.live.elapsed_ms);
-  console.log(`time: drop to re-detected points shown ${shown - dropped} ms (the re-detect request ${serverMs} ms, `
+  console.log(`time: drop to re-detected points shown ${shown - dropped} ms (the save and re-detect request ${serverMs} ms, `
+    + `the re-detection in it ${detectMs} ms, `
     + `drag ${dropped - started} ms); drop to refitted renders shown ${refitted - dropped} ms (refit ${Math.round(fitMs)} ms)`);
   const detected = readFile();
   const placed = obs(detected, drop.id, drop.view);
