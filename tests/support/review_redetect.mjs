@@ -25,7 +25,7 @@ const drop = JSON.parse(readFileSync(dropPath, 'utf8'));
 const TIMEOUT_MS = 90000;
 // The saved drop may differ from the aimed one by the mouse's whole screen pixels.
 const DROP_TOLERANCE_PX = 2.0;
-// How long the page is watched for a re-detection that must not come (the debounce is
+// How long the page is watched for a re-detection that must not come (a re-detection takes
 // well under it).
 const QUIET_MS = 1500;
 const CHROMIUM_FLAGS = ['--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
