@@ -9,13 +9,16 @@
 //! encoder settings, so the same input always gives the same bytes.
 //!
 //! Layout: node `head` (the scene's root) holds `face` (mesh `face`, morph targets, its
-//! landmark vertices in `extras.landmarks`), `left_eye` and `right_eye` (each a sphere
+//! landmark vertices in `extras.landmarks`), on a model with a speech rig `mouth` (the
+//! mouth's inside: cavity, teeth, tongue), and `left_eye` and `right_eye` (each a sphere
 //! around its own origin, placed by the node's translation, so that gaze can be animated
-//! by rotating the node). The face mesh has one morph target per muscle at unit contraction
-//! and one per expression (see [`super::morph_targets`]), named in
-//! `mesh.extras.targetNames`, each with POSITION and NORMAL deltas; each expression has an
-//! animation of the face node's weights from neutral into the expression, holding, and
-//! back, with the keyframe times of [`Sequence::for_expression`].
+//! by rotating the node). The face mesh has the morph targets of [`Targets`] (muscles,
+//! expressions, then jaw, lips, blink and visemes), named in `mesh.extras.targetNames`,
+//! each with POSITION and NORMAL deltas; the mouth mesh has the same targets in the same
+//! order. Each expression has an animation of the face's and the mouth's weights from
+//! neutral into the expression, holding, and back, with the keyframe times of
+//! [`Sequence::for_expression`]; a pose track given in the input becomes one more animation,
+//! its frames baked into weights ([`bake_track`]).
 
 use super::bake::{bake_track, BakedTrack};
 use super::targets::Targets;
