@@ -406,15 +406,12 @@ fn the_lip_seam_stays_closed_through_a_fit_of_the_sample_and_the_fitted_mouth_op
             "{u} {l}"
         );
     }
-    let sto = model.landmark_vertex(facefit::landmarks::scheme::LandmarkId::Midline(
-        facefit::landmarks::scheme::Midline::Stomion,
-    )) as u32;
-    let [u, l] = *model.rig.lip_seam.iter().find(|p| p[0] == sto).unwrap();
+    let [u, l] = model.stomion_pair().unwrap();
     let pose = facefit::anim::pose::Pose {
         jaw: 12.0,
         ..Default::default()
     };
     let posed = facefit::anim::deform_pose(&model, &pose);
-    let gap = (posed.positions[u as usize] - posed.positions[l as usize]).norm();
+    let gap = (posed.positions[u] - posed.positions[l]).norm();
     assert!(gap > 8.0, "{gap}");
 }

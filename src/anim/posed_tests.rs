@@ -5,7 +5,7 @@
 use super::*;
 use crate::anim::muscle::Contractions;
 use crate::geometry::{ModelPoint, Side};
-use crate::landmarks::scheme::{LandmarkId, Midline};
+use crate::landmarks::scheme::LandmarkId;
 use crate::model::eyeball::eyeball_mesh;
 use crate::model::generic::generic_model;
 use crate::render::{
@@ -34,9 +34,8 @@ fn pose(jaw: f64, lips: f64, blink: f64) -> Pose {
 
 /// The stomion's twins' distance apart.
 fn stomion_gap(model: &FaceModel, posed: &PosedFace) -> f64 {
-    let sto = model.landmark_vertex(LandmarkId::Midline(Midline::Stomion)) as u32;
-    let pair = model.rig.lip_seam.iter().find(|p| p[0] == sto).unwrap();
-    (posed.positions[pair[0] as usize] - posed.positions[pair[1] as usize]).norm()
+    let [u, l] = model.stomion_pair().unwrap();
+    (posed.positions[u] - posed.positions[l]).norm()
 }
 
 /// `model` scaled by `k` about the origin: every point, eye and muscle.

@@ -7,7 +7,6 @@ use crate::anim::expression::ExpressionSet;
 use crate::anim::pose::Pose;
 use crate::anim::speech::visemes::VisemeSet;
 use crate::export::PoseTrack;
-use crate::landmarks::scheme::{LandmarkId, Midline};
 use crate::model::generic::bundled_generic;
 use image::RgbImage;
 
@@ -75,13 +74,7 @@ fn a_rigged_face_has_jaw_lips_blink_and_viseme_targets_and_a_mouth_with_the_same
 
 /// The stomion's upper and lower vertices in the file at the weights `w`.
 fn stomion_gap(model: &FaceModel, json: &Value, bin: &[u8], w: &[f32]) -> f64 {
-    let sto = model.landmark_vertex(LandmarkId::Midline(Midline::Stomion));
-    let [u, l] = *model
-        .rig
-        .lip_seam
-        .iter()
-        .find(|p| p[0] as usize == sto)
-        .unwrap();
+    let [u, l] = model.stomion_pair().unwrap();
     let prim = &json["meshes"][0]["primitives"][0];
     let at = |v: usize| -> Vector3<f64> {
         let acc = prim["attributes"]["POSITION"].as_u64().unwrap() as usize;
@@ -93,7 +86,7 @@ fn stomion_gap(model: &FaceModel, json: &Value, bin: &[u8], w: &[f32]) -> f64 {
         }
         p / MM_TO_M
     };
-    (at(u as usize) - at(l as usize)).norm()
+    (at(u) - at(l)).norm()
 }
 
 #[test]
@@ -128,14 +121,8 @@ fn a_baked_track_opens_the_mouth_in_the_file_as_the_posed_face_does() {
     let k = names(&json, 0).len();
     assert_eq!(weights.len(), 4 * k);
     let exact = crate::anim::deform_pose(&model, &d);
-    let sto = model.landmark_vertex(LandmarkId::Midline(Midline::Stomion));
-    let [u, l] = *model
-        .rig
-        .lip_seam
-        .iter()
-        .find(|p| p[0] as usize == sto)
-        .unwrap();
-    let want = (exact.positions[u as usize] - exact.positions[l as usize]).norm();
+    let [u, l] = model.stomion_pair().unwrap();
+    let want = (exact.positions[u] - exact.positions[l]).norm();
     let got = stomion_gap(&model, &json, &bin, &weights[k..2 * k]);
     assert!(
         want > 12.0 && (got - want).abs() < 1.5,

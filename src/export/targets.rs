@@ -233,23 +233,15 @@ mod tests {
             .iter()
             .all(|x| matches!(x.kind, TargetKind::Muscle | TargetKind::Expression)));
         assert!(t.neutral_interior.parts.is_empty());
+        assert!(model.stomion_pair().is_none());
     }
 
     #[test]
     fn the_viseme_d_target_opens_the_mouth_and_moves_the_lower_teeth_with_it() {
         let (model, t) = generic_targets();
         let d = t.targets.iter().find(|x| x.name == "viseme.D").unwrap();
-        let sto = model.landmark_vertex(crate::landmarks::scheme::LandmarkId::Midline(
-            crate::landmarks::scheme::Midline::Stomion,
-        ));
-        let [u, l] = *model
-            .rig
-            .lip_seam
-            .iter()
-            .find(|p| p[0] as usize == sto)
-            .unwrap();
-        let gap = (t.neutral[u as usize] + d.face[u as usize])
-            - (t.neutral[l as usize] + d.face[l as usize]);
+        let [u, l] = model.stomion_pair().unwrap();
+        let gap = (t.neutral[u] + d.face[u]) - (t.neutral[l] + d.face[l]);
         assert!(gap.norm() > 12.0, "{}", gap.norm());
         // Parts: bag, upper teeth, lower teeth, tongue; the lower teeth drop with the jaw.
         let lower_drop: f64 =

@@ -9,7 +9,7 @@ pub mod rig;
 
 use crate::error::{Error, Result};
 use crate::geometry::{ModelPoint, Side};
-use crate::landmarks::scheme::LandmarkId;
+use crate::landmarks::scheme::{LandmarkId, Midline};
 use nalgebra::Vector3;
 pub use rig::{LidMargins, Rig};
 use serde::{Deserialize, Serialize};
@@ -136,6 +136,20 @@ impl FaceModel {
     /// Never for a model that passed [`FaceModel::validate`], which requires every id.
     pub fn landmark_vertex(&self, id: LandmarkId) -> usize {
         self.landmarks[&id].vertex
+    }
+
+    /// The lip seam's pair `[upper, lower]` at the stomion, where the mouth opens widest;
+    /// `None` on a model without a lip seam.
+    pub fn stomion_pair(&self) -> Option<[usize; 2]> {
+        let sto = self
+            .landmarks
+            .get(&LandmarkId::Midline(Midline::Stomion))?
+            .vertex;
+        self.rig
+            .lip_seam
+            .iter()
+            .find(|p| p[0] as usize == sto)
+            .map(|p| [p[0] as usize, p[1] as usize])
     }
 
     /// The current position of a landmark's vertex.
