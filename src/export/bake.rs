@@ -11,8 +11,7 @@
 //! pose are the weights that reproduce it. The small ridge keeps the system solvable when
 //! two targets move the same vertices the same way.
 
-use super::targets::{displacement, TargetKind, Targets};
-use crate::anim::deform_pose;
+use super::targets::{TargetKind, Targets};
 use crate::anim::pose::Pose;
 use crate::model::FaceModel;
 use nalgebra::{DMatrix, DVector, Vector3};
@@ -93,8 +92,8 @@ fn in_basis(kind: TargetKind) -> bool {
 }
 
 /// The weights of `targets` that reproduce each frame of `track` on `model` (posed
-/// exactly with [`deform_pose`]), fitted by [`fit_weights`] over the independent controls;
-/// the other targets get 0. Frames are baked in parallel.
+/// exactly, as the targets are: [`Targets::displacement_at`]), fitted by [`fit_weights`]
+/// over the independent controls; the other targets get 0. Frames are baked in parallel.
 pub fn bake_track(model: &FaceModel, targets: &Targets, track: &PoseTrack) -> BakedTrack {
     let basis: Vec<usize> = (0..targets.targets.len())
         .filter(|&i| in_basis(targets.targets[i].kind))
@@ -103,12 +102,11 @@ pub fn bake_track(model: &FaceModel, targets: &Targets, track: &PoseTrack) -> Ba
         .iter()
         .map(|&i| targets.targets[i].face.clone())
         .collect();
-    let rest = deform_pose(model, &Pose::neutral());
     let frames: Vec<(Vec<f64>, f64)> = track
         .poses
         .par_iter()
         .map(|pose| {
-            let (frame, _) = displacement(&rest, &deform_pose(model, pose));
+            let (frame, _) = targets.displacement_at(model, pose);
             let (w, residual) = fit_weights(&fields, &frame);
             let mut all = vec![0.0; targets.targets.len()];
             for (&i, w) in basis.iter().zip(w) {

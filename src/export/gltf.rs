@@ -225,6 +225,12 @@ impl Buffer {
         self.accessors.len() - 1
     }
 
+    /// Appends a vertex-attribute accessor of 3-vectors scaled by `scale` (positions and
+    /// deltas by [`MM_TO_M`], normals by 1); returns its index.
+    fn vec3(&mut self, v: &[Vector3<f64>], scale: f64, bounds: Bounds) -> usize {
+        self.floats(&flat(v, scale), Element::Vec3, bounds, Some(ARRAY_BUFFER))
+    }
+
     /// Appends a triangle index accessor; returns its index.
     fn indices(&mut self, triangles: &[[u32; 3]]) -> usize {
         let bytes: Vec<u8> = triangles
@@ -344,18 +350,8 @@ impl Document {
 fn face_mesh(buf: &mut Buffer, model: &FaceModel, targets: &Targets) -> Value {
     let base = model.positions();
     let base_normals = model.smooth_normals_at(&base);
-    let position = buf.floats(
-        &flat(&base, MM_TO_M),
-        Element::Vec3,
-        Bounds::Recorded,
-        Some(ARRAY_BUFFER),
-    );
-    let normal = buf.floats(
-        &flat(&base_normals, 1.0),
-        Element::Vec3,
-        Bounds::Omitted,
-        Some(ARRAY_BUFFER),
-    );
+    let position = buf.vec3(&base, MM_TO_M, Bounds::Recorded);
+    let normal = buf.vec3(&base_normals, 1.0, Bounds::Omitted);
     let texcoord = buf.floats(
         &flat_uv(&model.uvs),
         Element::Vec2,
@@ -373,18 +369,8 @@ fn face_mesh(buf: &mut Buffer, model: &FaceModel, targets: &Targets) -> Value {
             .zip(&base_normals)
             .map(|(n, m)| n - m)
             .collect();
-        let p = buf.floats(
-            &flat(delta, MM_TO_M),
-            Element::Vec3,
-            Bounds::Recorded,
-            Some(ARRAY_BUFFER),
-        );
-        let n = buf.floats(
-            &flat(&normal_delta, 1.0),
-            Element::Vec3,
-            Bounds::Omitted,
-            Some(ARRAY_BUFFER),
-        );
+        let p = buf.vec3(delta, MM_TO_M, Bounds::Recorded);
+        let n = buf.vec3(&normal_delta, 1.0, Bounds::Omitted);
         target_json.push(json!({"POSITION": p, "NORMAL": n}));
     }
     let mut primitive = json!({
@@ -407,7 +393,7 @@ fn face_mesh(buf: &mut Buffer, model: &FaceModel, targets: &Targets) -> Value {
 /// order as the face's, so that one set of weights moves both; `None` for a model without
 /// a mouth.
 fn mouth_mesh(buf: &mut Buffer, targets: &Targets) -> Option<Value> {
-    let parts = &targets.neutral_interior.parts;
+    let parts = &targets.rest.interior.parts;
     if parts.is_empty() {
         return None;
     }
@@ -416,30 +402,15 @@ fn mouth_mesh(buf: &mut Buffer, targets: &Targets) -> Option<Value> {
         .enumerate()
         .map(|(k, part)| {
             let normals = crate::model::smooth_normals(&part.positions, &part.triangles);
-            let position = buf.floats(
-                &flat(&part.positions, MM_TO_M),
-                Element::Vec3,
-                Bounds::Recorded,
-                Some(ARRAY_BUFFER),
-            );
-            let normal = buf.floats(
-                &flat(&normals, 1.0),
-                Element::Vec3,
-                Bounds::Omitted,
-                Some(ARRAY_BUFFER),
-            );
+            let position = buf.vec3(&part.positions, MM_TO_M, Bounds::Recorded);
+            let normal = buf.vec3(&normals, 1.0, Bounds::Omitted);
             let indices = buf.indices(&part.triangles);
             let deltas: Vec<Value> = targets
                 .targets
                 .iter()
                 .map(|t| {
                     let delta = t.interior.get(k).map_or(&[][..], Vec::as_slice);
-                    let a = buf.floats(
-                        &flat(delta, MM_TO_M),
-                        Element::Vec3,
-                        Bounds::Recorded,
-                        Some(ARRAY_BUFFER),
-                    );
+                    let a = buf.vec3(delta, MM_TO_M, Bounds::Recorded);
                     json!({"POSITION": a})
                 })
                 .collect();
@@ -572,18 +543,8 @@ fn eye_mesh(buf: &mut Buffer, name: &str, eye: &Eye) -> Value {
     let centre = eye.centre.0;
     let local: Vec<Vector3<f64>> = mesh.positions.iter().map(|p| p - centre).collect();
     let normals: Vec<Vector3<f64>> = local.iter().map(|p| p / eye.radius).collect();
-    let position = buf.floats(
-        &flat(&local, MM_TO_M),
-        Element::Vec3,
-        Bounds::Recorded,
-        Some(ARRAY_BUFFER),
-    );
-    let normal = buf.floats(
-        &flat(&normals, 1.0),
-        Element::Vec3,
-        Bounds::Omitted,
-        Some(ARRAY_BUFFER),
-    );
+    let position = buf.vec3(&local, MM_TO_M, Bounds::Recorded);
+    let normal = buf.vec3(&normals, 1.0, Bounds::Omitted);
     let texcoord = buf.floats(
         &flat_uv(&mesh.uvs),
         Element::Vec2,

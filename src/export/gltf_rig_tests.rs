@@ -136,3 +136,36 @@ fn a_baked_track_opens_the_mouth_in_the_file_as_the_posed_face_does() {
     let residual = &anim["extras"]["bakeResidualMm"];
     assert!(residual["max"].as_f64().unwrap() < 1.0, "{residual}");
 }
+
+#[test]
+fn a_model_without_a_speech_rig_bakes_a_muscle_track_into_the_face_alone() {
+    use crate::export::testing;
+    let model = testing::curved_patch_model();
+    let tex = testing::patch_texture();
+    let set = testing::patch_expressions();
+    let track = PoseTrack {
+        name: "speech".into(),
+        fps: 25.0,
+        poses: vec![
+            Pose::neutral(),
+            Pose::from_contractions(set.expressions["happiness"].clone()),
+        ],
+    };
+    let input = ExportInput::new(&model, &tex, &set, [70, 110, 150]).with_track(&track);
+    let (json, _) = split_glb(&glb_bytes(&input).unwrap());
+    let speech = json["animations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == "speech")
+        .unwrap();
+    assert_eq!(
+        speech["channels"].as_array().unwrap().len(),
+        1,
+        "no mouth node"
+    );
+    let residual = speech["extras"]["bakeResidualMm"]["max"].as_f64().unwrap();
+    // Muscles compose non-linearly, so their targets' blend only comes close to the
+    // expression: 0.08 mm on this sheet.
+    assert!(residual < 0.2, "{residual}");
+}

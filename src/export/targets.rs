@@ -65,10 +65,9 @@ pub struct Target {
 /// The targets of a model and the neutral face they displace.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Targets {
-    /// The neutral facemask, mm.
-    pub neutral: Vec<Vector3<f64>>,
-    /// The mouth's inside at rest (no parts on a model without a lip seam).
-    pub neutral_interior: MouthInterior,
+    /// The face at rest: the neutral facemask (mm) and the mouth's inside (no parts on a
+    /// model without a lip seam).
+    pub rest: PosedFace,
     /// The targets in file order.
     pub targets: Vec<Target>,
 }
@@ -146,11 +145,17 @@ impl Targets {
                 }
             })
             .collect();
-        Targets {
-            neutral: rest.positions,
-            neutral_interior: rest.interior,
-            targets,
-        }
+        Targets { rest, targets }
+    }
+
+    /// How far `pose` moves `model` from [`Targets::rest`]: the facemask's displacement and
+    /// each interior part's, posed as the targets are.
+    pub fn displacement_at(
+        &self,
+        model: &FaceModel,
+        pose: &Pose,
+    ) -> (Vec<Vector3<f64>>, Vec<Vec<Vector3<f64>>>) {
+        displacement(&self.rest, &posed(model, pose))
     }
 
     /// The targets' names in file order.
@@ -173,7 +178,7 @@ fn posed(model: &FaceModel, pose: &Pose) -> PosedFace {
 }
 
 /// `posed` less `rest`: the facemask's displacement and each interior part's.
-pub fn displacement(
+fn displacement(
     rest: &PosedFace,
     posed: &PosedFace,
 ) -> (Vec<Vector3<f64>>, Vec<Vec<Vector3<f64>>>) {
@@ -232,7 +237,7 @@ mod tests {
             .targets
             .iter()
             .all(|x| matches!(x.kind, TargetKind::Muscle | TargetKind::Expression)));
-        assert!(t.neutral_interior.parts.is_empty());
+        assert!(t.rest.interior.parts.is_empty());
         assert!(model.stomion_pair().is_none());
     }
 
@@ -241,7 +246,7 @@ mod tests {
         let (model, t) = generic_targets();
         let d = t.targets.iter().find(|x| x.name == "viseme.D").unwrap();
         let [u, l] = model.stomion_pair().unwrap();
-        let gap = (t.neutral[u] + d.face[u]) - (t.neutral[l] + d.face[l]);
+        let gap = (t.rest.positions[u] + d.face[u]) - (t.rest.positions[l] + d.face[l]);
         assert!(gap.norm() > 12.0, "{}", gap.norm());
         // Parts: bag, upper teeth, lower teeth, tongue; the lower teeth drop with the jaw.
         let lower_drop: f64 =
@@ -257,7 +262,7 @@ mod tests {
         let m = &model.muscles[0];
         let unit = [(m.name.clone(), 1.0)].into_iter().collect();
         let moved = crate::anim::muscle::deform(&model, &unit);
-        for ((d, p), q) in t.targets[0].face.iter().zip(&moved).zip(&t.neutral) {
+        for ((d, p), q) in t.targets[0].face.iter().zip(&moved).zip(&t.rest.positions) {
             assert!((q + d - p).norm() < 1e-12);
         }
     }
