@@ -29,7 +29,7 @@ use super::soundtrack::{stage_sound, Mp4, Soundtrack, AUDIO_FILE, MP4_FILE};
 /// Flags of `facefit animate`.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  facefit animate out/s001/model.json --expression happiness -o out/s001/happy\n  facefit animate out/s001/model.json --sequence data/sequences/greeting.json -o out/s001/greeting --view three-quarter\n  facefit animate out/s001/model.json --speech hello.tsv --audio hello.wav -o out/s001/hello\n  facefit animate out/s001/model.json --speech hello.TextGrid --expression happiness -o out/s001/smiling\n\nWrites frame_0000.png ... and animation.gif into OUT. The texture face_texture.png beside\nmodel.json is used when present. With --audio, the WAV is copied to OUT/audio.wav and,\nwhen ffmpeg is on the PATH, OUT/animation.mp4 is written with the sound."
+    after_help = "Examples:\n  facefit animate out/s001/model.json --expression happiness -o out/s001/happy\n  facefit animate out/s001/model.json --sequence data/sequences/greeting.json -o out/s001/greeting --view three-quarter\n  facefit animate out/s001/model.json --speech hello.tsv --audio hello.wav -o out/s001/hello\n  facefit animate out/s001/model.json --speech hello.TextGrid --expression happiness -o out/s001/smiling\n\nWrites frame_0000.png ... and animation.gif into OUT; with --speech also face.glb, the face\nwith the speech as a glTF animation. The texture face_texture.png beside\nmodel.json is used when present. With --audio, the WAV is copied to OUT/audio.wav and,\nwhen ffmpeg is on the PATH, OUT/animation.mp4 is written with the sound."
 )]
 #[command(group(clap::ArgGroup::new("what").required(true).multiple(true).args(["expression", "sequence", "speech"])))]
 pub struct AnimateArgs {
