@@ -25,6 +25,14 @@ pub struct ProfileConfig {
     /// Shortest foreground run (pixels) that counts as the outline, so specks and hairs
     /// off the head do not.
     pub min_run: usize,
+    /// Widest protrusion (rows, as a fraction of the height) taken off the outline as a
+    /// thin thing stuck to the head ([`super::despike`]): 1.2%, above a wall's grout line or
+    /// a wisp of hair (well under 1%) and far below a lip (3 to 4% of a head-and-shoulders
+    /// photo, and a lip's round top loses under a pixel to a window this wide).
+    pub spike_rows: f64,
+    /// Least height (outward, as a fraction of the height) of a protrusion so removed: 0.8%,
+    /// a few pixels, above the lips' bumps over so few rows and the edge's noise.
+    pub spike_depth: f64,
     /// Smoothing of the profile curve: ~0.4% of the height, a pixel or two, enough to
     /// remove the staircase of a pixel edge but not the lips.
     pub smooth: f64,
@@ -173,6 +181,8 @@ impl Default for ProfileConfig {
             texture_sigma: 0.7,
             grain_per_sigma: 4.0,
             max_texture_sigma: 4.0,
+            spike_rows: 0.012,
+            spike_depth: 0.008,
             smooth: 0.004,
             nose_up: 0.08,
             nose_down: 0.03,

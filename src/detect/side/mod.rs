@@ -17,7 +17,8 @@
 //! covers much of the border.
 //!
 //! One step per file, in pipeline order: `backdrop` (the border's colour model and the
-//! threshold), `silhouette` (the flood and the outline), `curve` (the profile curve and its
+//! threshold), `silhouette` (the flood and the outline), `despike` (thin things stuck to the outline
+//! taken off it), `curve` (the profile curve and its
 //! extrema), `chain` (nasion, glabella and the lower chain), `menton`, `hypothesis` (the
 //! competing readings and their scores), `facing` (the profile cascade and the skin along
 //! each front, which weigh the readings, and the facing's confidence), `pupil`; the
@@ -27,6 +28,7 @@ mod backdrop;
 mod chain;
 mod config;
 mod curve;
+mod despike;
 mod facing;
 mod hypothesis;
 mod menton;

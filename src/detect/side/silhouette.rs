@@ -2,10 +2,11 @@
 //! from the top and side borders, the largest such component kept, and its left and right
 //! outlines per row located to a fraction of a pixel where the blurred distance from the
 //! backdrop crosses half-way between backdrop and head (so the outline does not move with
-//! the threshold).
+//! the threshold), with thin things stuck to it taken off (`despike`).
 
 use super::backdrop::{border_threshold, BackdropBorder, BackgroundModel};
 use super::config::ProfileConfig;
+use super::despike::despiked;
 use crate::detect::plane::Plane;
 use crate::error::Result;
 use image::RgbImage;
@@ -61,7 +62,7 @@ pub fn silhouette(
         .collect();
     let thr = border_threshold(&mut border, cfg);
     let is_bg = flood_backdrop(&dist, thr);
-    let outline = outline_of(&is_bg, &dist, reach, cfg);
+    let outline = despiked(&outline_of(&is_bg, &dist, reach, cfg), h, cfg);
     Ok((outline, dist, thr))
 }
 

@@ -807,6 +807,19 @@ fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
 }
 
 #[test]
+fn a_grout_line_of_the_cinder_block_wall_is_not_taken_for_the_nose() {
+    // The wall's grout line meets the face under the brow and stood 18 px out of the
+    // outline for five rows, the most prominent bump of the profile.
+    let (d, at) = real_side_read("S045-01-t10_02-oblique.jpg", 1, &[]);
+    assert_eq!(d.facing, Some(Facing::Left));
+    let (nose, tip) = (nose_of(&d), at("pronasale"));
+    assert!(
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 10.0,
+        "{nose:?} vs {tip:?}"
+    );
+}
+
+#[test]
 fn a_manual_eye_corner_on_the_real_oblique_profile_keeps_the_nose_on_the_nose() {
     // The operator placed the eye corner, which lies below the chain misread on the brow:
     // the fit through it must not turn that chain on its side.
