@@ -83,21 +83,30 @@ pub(super) fn nose_tips(
     out
 }
 
-/// The curve minus the straight line from the nasion to the chin's most anterior point
-/// (the most anterior row in the chin window below the nose tip); the curve unchanged
-/// when the window is off the silhouette.
+/// The curve minus the straight line from the nasion to the chin's front: `front` (the
+/// row above where the chin turns under, [`super::chain::chin_front`]) when it lies in the
+/// chin window below the nose tip, else the window's most anterior row, which on a receding
+/// chin is the upper lip and tilts the axis so far that the lower lip and the chin stop
+/// being bumps. The curve unchanged when the window is off the silhouette.
 pub(super) fn detrended(
     o: &[Option<f64>],
     n_y: usize,
     prn_y: usize,
+    front: Option<usize>,
     cfg: &ProfileConfig,
 ) -> Vec<Option<f64>> {
     let l = (prn_y - n_y) as f64;
     let lo = prn_y + (cfg.chin_window.0 * l) as usize;
     let hi = (prn_y + (cfg.chin_window.1 * l) as usize).min(o.len().saturating_sub(1));
-    let chin = (lo..=hi)
-        .filter_map(|y| o.get(y).copied().flatten().map(|v| (y, v)))
-        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)));
+    let at = |y: usize| o.get(y).copied().flatten().map(|v| (y, v));
+    let chin = front
+        .filter(|y| (lo..=hi).contains(y))
+        .and_then(at)
+        .or_else(|| {
+            (lo..=hi)
+                .filter_map(at)
+                .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+        });
     let (Some((cy, cv)), Some(nv)) = (chin, o.get(n_y).copied().flatten()) else {
         return o.to_vec();
     };

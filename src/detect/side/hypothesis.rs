@@ -5,7 +5,7 @@
 //! hair or the back of the head can make a bigger bump than the nose, but not a profile.
 
 use super::backdrop::BackdropBorder;
-use super::chain::{lower_chain, nasion_options};
+use super::chain::{chin_front, lower_chain, nasion_options};
 use super::config::ProfileConfig;
 use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, RowDepth};
 use super::facing::{skin_smoothness, skin_weight, Evidence};
@@ -143,8 +143,9 @@ impl Reader<'_> {
         // The lower face's bumps are measured against the face's own axis (nasion to the
         // chin's front) rather than the image vertical, so a head tipped forwards or back
         // keeps its lips as bumps and hollows.
-        let o = detrended(o, n_y, prn_y, cfg);
         let nose = (prn_y - n_y) as f64;
+        let front = chin_front(o, prn_y, nose, self.hyst, cfg);
+        let o = detrended(o, n_y, prn_y, front, cfg);
         let chain = lower_chain(&o, prn_y, nose, self.hyst, prior, cfg);
         for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));

@@ -923,3 +923,23 @@ fn when_no_reading_is_kept_the_best_weak_one_is_taken_with_a_warning() {
     };
     assert!(read_tight(&img, &never).is_err());
 }
+
+#[test]
+fn the_face_axis_runs_to_the_chins_front_not_to_a_more_anterior_upper_lip() {
+    // Nasion at row 0 (x 0), the nose tip at row 50, an upper lip 10 px out at row 90 and
+    // the chin's front 5 px out at row 130, both in the chin window (rows 85 to 150).
+    let o: Vec<Option<f64>> = (0..160)
+        .map(|y| {
+            let y = y as f64;
+            let lip = 10.0 * (-0.5 * ((y - 90.0) / 5.0).powi(2)).exp();
+            let chin = 5.0 * (-0.5 * ((y - 130.0) / 8.0).powi(2)).exp();
+            Some(lip.max(chin))
+        })
+        .collect();
+    let cfg = ProfileConfig::default();
+    let by_front = super::curve::detrended(&o, 0, 50, Some(130), &cfg);
+    assert!(by_front[130].unwrap().abs() < 1e-9, "{:?}", by_front[130]);
+    // Without the front, the upper lip is taken for the chin.
+    let by_max = super::curve::detrended(&o, 0, 50, None, &cfg);
+    assert!(by_max[90].unwrap().abs() < 1e-9, "{:?}", by_max[90]);
+}
