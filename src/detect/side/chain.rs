@@ -234,26 +234,81 @@ pub(super) fn assign_chain(
     }
 }
 
+/// What the lower face's rows are predicted from: a nasion-to-nose-tip height (`unit`,
+/// pixels; the generic face's lower features lie at fixed multiples of it) and the log
+/// spread of the lower face's true scale about it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct LowerScale {
+    pub(super) unit: f64,
+    pub(super) sigma: f64,
+}
+
+impl LowerScale {
+    /// From the face's own nose, `nose` rows from nasion to tip: lower faces vary against
+    /// the nose by [`ProfileConfig::lower_scale_sigma`].
+    pub(super) fn of_nose(nose: f64, cfg: &ProfileConfig) -> Self {
+        Self {
+            unit: nose,
+            sigma: cfg.lower_scale_sigma,
+        }
+    }
+
+    /// Combined with the profile cascade's box, `box_h` pixels high around this face: the
+    /// box implies the nose-tip-to-menton height ([`FacingConfig::box_per_lower_face`]),
+    /// with a log spread of [`FacingConfig::box_scale_sigma`]; the two estimates are
+    /// weighed by their inverse variances (in log scale). A nasion misread on a lens of
+    /// glasses or a dorsal hump then no longer sets the lips' rows alone. `self` unchanged
+    /// when the generic face's nose or lower face has no height.
+    ///
+    /// [`FacingConfig::box_per_lower_face`]: super::FacingConfig::box_per_lower_face
+    /// [`FacingConfig::box_scale_sigma`]: super::FacingConfig::box_scale_sigma
+    pub(super) fn with_box(self, box_h: f64, prior: &ShapePrior, cfg: &ProfileConfig) -> Self {
+        let Some(by_box) = nose_of_box(box_h, prior, cfg).filter(|_| self.unit > 0.0) else {
+            return self;
+        };
+        let (wn, wb) = (self.sigma.powi(-2), cfg.facing.box_scale_sigma.powi(-2));
+        let log_unit = (wn * self.unit.ln() + wb * by_box.ln()) / (wn + wb);
+        Self {
+            unit: log_unit.exp(),
+            sigma: (wn + wb).powf(-0.5),
+        }
+    }
+}
+
+/// The nasion-to-nose-tip height (pixels) that a profile box `box_h` pixels high implies,
+/// through the generic face's proportions and [`FacingConfig::box_per_lower_face`];
+/// `None` when the generic face's nose or lower face has no height.
+///
+/// [`FacingConfig::box_per_lower_face`]: super::FacingConfig::box_per_lower_face
+pub(super) fn nose_of_box(box_h: f64, prior: &ShapePrior, cfg: &ProfileConfig) -> Option<f64> {
+    let my = |m| prior.get(LandmarkId::Midline(m)).1;
+    let nose = my(Midline::Pronasale) - my(Midline::Nasion);
+    let lower = my(Midline::Menton) - my(Midline::Pronasale);
+    (nose > 0.0 && lower > 0.0 && box_h > 0.0)
+        .then(|| box_h / cfg.facing.box_per_lower_face * nose / lower)
+}
+
 /// The subnasale, lips, stomion and pogonion as the best ordered assignment of the lower
 /// profile's extrema to them (dynamic programming): each point scores the log of its
 /// extremum's depth confidence plus a Gaussian log-prior on its row, the generic face's
-/// height below the nose tip scaled by this face's nasion-to-tip height with a spread of
+/// height below the nose tip scaled by `scale`'s unit with a spread of
 /// [`ProfileConfig::chain_spread`] of that height below the tip; a point may also be left
 /// unassigned at the log of [`ProfileConfig::prior_confidence`], placed at its prior row
 /// between its neighbours. One weak or missing lip then costs that point, not the chain
 /// (a greedy walk, missing one, slides every point below onto the next feature). The
 /// assignment is made at each lower-face scale of [`ProfileConfig::lower_scale`]
-/// (log-normal prior) and the best kept. Returns (point,
+/// (log-normal prior of `scale`'s spread) and the best kept. Returns (point,
 /// row, confidence, ambiguity), the last the best assignment's posterior against the
 /// runner-up for the points on which they differ (1 elsewhere).
 pub(super) fn lower_chain(
     o: &[Option<f64>],
     prn_y: usize,
-    nose: f64,
+    scale: LowerScale,
     hyst: f64,
     prior: &ShapePrior,
     cfg: &ProfileConfig,
 ) -> Vec<(Midline, usize, f64, f64)> {
+    let nose = scale.unit;
     let Some(offsets) = chain_offsets(prior, nose) else {
         return Vec::new();
     };
@@ -279,7 +334,7 @@ pub(super) fn lower_chain(
         .map(|f| {
             let predicted: Vec<f64> = offsets.iter().map(|d| prn_y as f64 + f * d).collect();
             let fit = assign_chain(&cands, &predicted, prn_y, nose * f, hyst, miss, cfg);
-            let mut total = fit.total - 0.5 * (f.ln() / cfg.lower_scale_sigma).powi(2);
+            let mut total = fit.total - 0.5 * (f.ln() / scale.sigma).powi(2);
             if let Some(c) = chin_scale {
                 total -= 0.5 * ((f / c).ln() / cfg.chin_scale_sigma).powi(2);
             }

@@ -60,6 +60,15 @@ pub struct FacingConfig {
     /// box sizes: the cascade's box frames the face from brow to chin and the nose near
     /// its front edge, a little outside it on a prominent nose.
     pub box_margin: f64,
+    /// A profile box's height over its face's nose-tip-to-menton height: 2.15, the median
+    /// on 20 synthetic renders (1.6 to 2.5; on the development set's 5 real profiles 1.9
+    /// to 2.3). The box frames brow to chin, so it measures the lower face, which the
+    /// silhouette's nasion (hidden behind a lens, or moved by a hump) does not always.
+    pub box_per_lower_face: f64,
+    /// Log spread of the face's true lower-face height about what its box implies: 0.12,
+    /// the synthetic renders' spread of [`Self::box_per_lower_face`] (about 10%) widened a
+    /// little for real photos.
+    pub box_scale_sigma: f64,
     /// Exponent on the support ratio ((1 + n) / (1 + n_best), n the box's detections): one
     /// takes the cascade's count as a likelihood ratio as it stands.
     pub weight: f64,
@@ -91,6 +100,8 @@ impl Default for FacingConfig {
             scale_factor: 1.1,
             min_neighbors: 1,
             box_margin: 0.25,
+            box_per_lower_face: 2.15,
+            box_scale_sigma: 0.12,
             weight: 1.0,
             doubt_share: 0.6,
             band: (0.05, 0.25),
@@ -221,8 +232,19 @@ impl ProfileBoxes {
     }
 
     /// The detections of the best box looking `facing` whose face holds the nose tip
-    /// `nose` (the box grown by [`FacingConfig::box_margin`] each way); 0 without one.
+    /// `nose` (see [`Self::holding`]); 0 without one.
     pub(super) fn support(&self, facing: Facing, nose: PixelPoint, cfg: &FacingConfig) -> u32 {
+        self.holding(facing, nose, cfg).map_or(0, |b| b.detections)
+    }
+
+    /// The box with the most detections looking `facing` whose face holds the nose tip
+    /// `nose` (the box grown by [`FacingConfig::box_margin`] each way).
+    pub(super) fn holding(
+        &self,
+        facing: Facing,
+        nose: PixelPoint,
+        cfg: &FacingConfig,
+    ) -> Option<&ProfileBox> {
         self.boxes
             .iter()
             .filter(|b| b.facing == facing)
@@ -233,9 +255,7 @@ impl ProfileBoxes {
                     && nose.y >= b.y - my
                     && nose.y <= b.y + b.h + my
             })
-            .map(|b| b.detections)
-            .max()
-            .unwrap_or(0)
+            .max_by_key(|b| b.detections)
     }
 
     /// The way the box with the most detections looks; `None` without a box.

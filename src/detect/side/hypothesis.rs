@@ -5,10 +5,10 @@
 //! hair or the back of the head can make a bigger bump than the nose, but not a profile.
 
 use super::backdrop::BackdropBorder;
-use super::chain::{chin_front, lower_chain, nasion_options};
+use super::chain::{chin_front, lower_chain, nasion_options, nose_of_box, LowerScale};
 use super::config::ProfileConfig;
 use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, RowDepth};
-use super::facing::{skin_smoothness, skin_weight, Evidence};
+use super::facing::{skin_smoothness, skin_weight, Evidence, ProfileBoxes};
 use super::menton::{menton_by_slope, menton_corner};
 use super::silhouette::{silhouette, Foreground, Outline};
 use crate::detect::prior::{Rotation, ShapePrior, Similarity};
@@ -64,8 +64,17 @@ struct Reader<'a> {
     fg: &'a Foreground,
     hyst: f64,
     manual: &'a BTreeMap<LandmarkId, PixelPoint>,
+    boxes: &'a ProfileBoxes,
     generic: &'a FaceModel,
     cfg: &'a ProfileConfig,
+}
+
+/// Where a reading's chain below the nasion starts: the nose tip's row, the nasion (row,
+/// depth, glabella) and the height of the profile box framing that nose tip, if any.
+struct Below {
+    prn_y: usize,
+    nasion: (usize, f64, Option<RowDepth>),
+    box_h: Option<f64>,
 }
 
 /// A midline point's row and confidence, per landmark.
@@ -100,7 +109,17 @@ impl Reader<'_> {
             (prn_y as f64, self.depth_conf(nose_score)),
         );
         if let Some(nasion) = nasion {
-            self.midline_below_nasion(o, prn_y, nasion, &prior, &mut found, &mut ambiguity);
+            let box_h = self
+                .on_outline(&found, facing)
+                .get(&mid(Midline::Pronasale))
+                .and_then(|(tip, _)| self.boxes.holding(facing, *tip, &self.cfg.facing))
+                .map(|b| b.h);
+            let below = Below {
+                prn_y,
+                nasion,
+                box_h,
+            };
+            self.midline_below_nasion(o, below, &prior, &mut found, &mut ambiguity);
         }
         let mut points = self.on_outline(&found, facing);
         self.menton_at_corner(&found, prn_y, facing, &mut points);
@@ -123,18 +142,45 @@ impl Reader<'_> {
         })
     }
 
+    /// The nasion where the profile box framing the nose tip at `prn_y` puts it
+    /// ([`nose_of_box`]), as a hollow of no depth, for a profile without a hollow above
+    /// its nose (a forehead sloping straight back from the nose's root); `None` without
+    /// such a box.
+    fn nasion_of_box(
+        &self,
+        o: &[Option<f64>],
+        facing: Facing,
+        prn_y: usize,
+    ) -> Option<(usize, f64, Option<RowDepth>)> {
+        let x = match facing {
+            Facing::Left => -o.get(prn_y).copied().flatten()?,
+            Facing::Right => o.get(prn_y).copied().flatten()?,
+        };
+        let tip = PixelPoint::new(x, prn_y as f64 + 0.5);
+        let b = self.boxes.holding(facing, tip, &self.cfg.facing)?;
+        let prior = ShapePrior::new(self.generic, View::Side, facing);
+        let nose = nose_of_box(b.h, &prior, self.cfg)?.round() as usize;
+        (nose >= 1 && nose <= prn_y).then(|| (prn_y - nose, 0.0, None))
+    }
+
     /// The nasion and glabella, the lower chain and the menton's row by the slope rule,
-    /// into `found` (rows and confidences) and `ambiguity` (the chain's).
+    /// into `found` (rows and confidences) and `ambiguity` (the chain's). The lower face's
+    /// rows are predicted from the nose and, when the profile cascade framed this face,
+    /// from its box ([`LowerScale::with_box`]).
     fn midline_below_nasion(
         &self,
         o: &[Option<f64>],
-        prn_y: usize,
-        (n_y, d, glabella): (usize, f64, Option<RowDepth>),
+        below: Below,
         prior: &ShapePrior,
         found: &mut Rows,
         ambiguity: &mut BTreeMap<LandmarkId, f64>,
     ) {
         let cfg = self.cfg;
+        let Below {
+            prn_y,
+            nasion: (n_y, d, glabella),
+            box_h,
+        } = below;
         found.insert(mid(Midline::Nasion), (n_y as f64, self.depth_conf(d)));
         if let Some((g_y, d)) = glabella {
             found.insert(mid(Midline::Glabella), (g_y as f64, self.depth_conf(d)));
@@ -143,10 +189,11 @@ impl Reader<'_> {
         // The lower face's bumps are measured against the face's own axis (nasion to the
         // chin's front) rather than the image vertical, so a head tipped forwards or back
         // keeps its lips as bumps and hollows.
-        let nose = (prn_y - n_y) as f64;
-        let front = chin_front(o, prn_y, nose, self.hyst, cfg);
+        let scale = LowerScale::of_nose((prn_y - n_y) as f64, cfg);
+        let scale = box_h.map_or(scale, |h| scale.with_box(h, prior, cfg));
+        let front = chin_front(o, prn_y, scale.unit, self.hyst, cfg);
         let o = detrended(o, n_y, prn_y, front, cfg);
-        let chain = lower_chain(&o, prn_y, nose, self.hyst, prior, cfg);
+        let chain = lower_chain(&o, prn_y, scale, self.hyst, prior, cfg);
         for (m, row, c, a) in &chain {
             found.insert(mid(*m), (*row as f64, *c));
             ambiguity.insert(mid(*m), *a);
@@ -340,6 +387,7 @@ pub(super) fn readings(
         fg: &fg,
         hyst,
         manual,
+        boxes: &evidence.boxes,
         generic,
         cfg,
     };
@@ -354,7 +402,7 @@ pub(super) fn readings(
                 .map(Some)
                 .collect();
             if nasia.is_empty() {
-                nasia.push(None);
+                nasia.push(reader.nasion_of_box(o, *facing, *y));
             }
             nasia
                 .into_iter()

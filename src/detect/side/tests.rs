@@ -3,7 +3,9 @@
 //! detector on a plain wall and the bundled sample.
 
 use super::backdrop::{backdrop_spread, head_on_border, BackdropBorder, BackgroundModel};
-use super::chain::{brow_tested, chin_front, hollows_above_tip, lower_chain, nasion_options};
+use super::chain::{
+    brow_tested, chin_front, hollows_above_tip, lower_chain, nasion_options, LowerScale,
+};
 use super::curve::{deepest_between, walk, Extremum};
 use super::facing::{skin_smoothness, ProfileBoxes};
 use super::menton::menton_corner;
@@ -236,7 +238,7 @@ fn a_long_chin_is_the_pogonion_and_a_bump_on_the_throat_below_it_is_not() {
         .collect();
     let cfg = ProfileConfig::default();
     assert!(chin_front(&o, prn, nose, 1.0, &cfg).is_some_and(|f| f.abs_diff(pog) <= 3));
-    let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+    let chain = lower_chain(&o, prn, LowerScale::of_nose(nose, &cfg), 1.0, &prior, &cfg);
     for (m, r, c, _) in &chain {
         assert!(r.abs_diff(row(*m)) <= 2, "{m:?}: {r} vs {}", row(*m));
         assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
@@ -259,7 +261,7 @@ fn the_lower_chain_keeps_its_order_when_a_lip_is_too_weak_to_show() {
     ];
     let o = bumps(&feats, 6.0, 400);
     let cfg = ProfileConfig::default();
-    let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+    let chain = lower_chain(&o, prn, LowerScale::of_nose(nose, &cfg), 1.0, &prior, &cfg);
     let got: BTreeMap<Midline, (usize, f64)> =
         chain.iter().map(|(m, r, c, _)| (*m, (*r, *c))).collect();
     for m in [
@@ -299,7 +301,7 @@ fn a_short_lower_face_under_a_long_nose_keeps_its_chain_in_place() {
     ];
     let o = bumps(&feats, 4.0, 400);
     let cfg = ProfileConfig::default();
-    let chain = lower_chain(&o, prn, nose, 1.0, &prior, &cfg);
+    let chain = lower_chain(&o, prn, LowerScale::of_nose(nose, &cfg), 1.0, &prior, &cfg);
     for (m, r, c, _) in &chain {
         assert!(r.abs_diff(row(*m)) <= 1, "{m:?}: {r} vs {}", row(*m));
         assert!(*c > cfg.prior_confidence, "{m:?}: {c}");
@@ -820,6 +822,34 @@ fn a_grout_line_of_the_cinder_block_wall_is_not_taken_for_the_nose() {
 }
 
 #[test]
+fn a_real_profile_without_a_hollow_above_its_nose_is_read_where_its_box_puts_the_nasion() {
+    // The nose tip is 4 px from the photo's edge and the forehead slopes straight back
+    // from the nose's root: the outline has no nasion hollow.
+    let (d, at) = real_side_read("S001-08-t10_03-side.jpg", 2, &[]);
+    assert_eq!(d.facing, Some(Facing::Right));
+    let (nose, tip) = (nose_of(&d), at("pronasale"));
+    assert!(
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 12.0,
+        "{nose:?} vs {tip:?}"
+    );
+}
+
+#[test]
+fn a_real_profile_with_glasses_is_read_facing_the_way_its_nose_points() {
+    // The lens stands ahead of the nose just above it, so the outline offers no hollow
+    // between nose and brow on the face's side. The lens's front still takes the nose
+    // tip's place, about 24 px above it (the box is ~260 px high): a guard against the
+    // wrong facing, not yet a nose on the nose.
+    let (d, at) = real_side_read("S027-01-t10_03-side.jpg", 3, &[]);
+    assert_eq!(d.facing, Some(Facing::Right));
+    let (nose, tip) = (nose_of(&d), at("pronasale"));
+    assert!(
+        (nose.x - tip.x).hypot(nose.y - tip.y) < 30.0,
+        "{nose:?} vs {tip:?}"
+    );
+}
+
+#[test]
 fn a_manual_eye_corner_on_the_real_oblique_profile_keeps_the_nose_on_the_nose() {
     // The operator placed the eye corner, which lies below the chain misread on the brow:
     // the fit through it must not turn that chain on its side.
@@ -942,4 +972,20 @@ fn the_face_axis_runs_to_the_chins_front_not_to_a_more_anterior_upper_lip() {
     // Without the front, the upper lip is taken for the chin.
     let by_max = super::curve::detrended(&o, 0, 50, None, &cfg);
     assert!(by_max[90].unwrap().abs() < 1e-9, "{:?}", by_max[90]);
+}
+
+#[test]
+fn a_profile_box_outweighs_the_nose_in_the_lower_faces_scale() {
+    let prior = side_prior();
+    let cfg = ProfileConfig::default();
+    let nose = LowerScale::of_nose(30.0, &cfg);
+    let by_box = super::chain::nose_of_box(200.0, &prior, &cfg).unwrap();
+    let both = nose.with_box(200.0, &prior, &cfg);
+    // Between the two, nearer the box's (the narrower spread), and surer than either.
+    assert!(
+        both.unit > 30.0 && both.unit < by_box,
+        "{both:?} vs {by_box}"
+    );
+    assert!((both.unit.ln() - by_box.ln()).abs() < (both.unit.ln() - 30f64.ln()).abs());
+    assert!(both.sigma < cfg.facing.box_scale_sigma && both.sigma < nose.sigma);
 }
