@@ -212,7 +212,9 @@ impl Reader<'_> {
     /// A hollow the chain left to the prior, between two bumps it found: the deepest
     /// point between them, where the hollow is whatever its row. The prior's row falls
     /// on the columella's underside when the subnasale lies lower than the generic
-    /// face's, and the outline there runs far ahead of the hollow.
+    /// face's, and the outline there runs far ahead of the hollow. The subnasale is
+    /// sought down to the stomion's row (found or the prior's) when the upper lip was not
+    /// found: it is the deepest point between the nose and the mouth.
     fn fill_left_hollows(&self, o: &[Option<f64>], found: &mut Rows) {
         let cfg = self.cfg;
         let row_of = |found: &Rows, m| {
@@ -236,7 +238,12 @@ impl Reader<'_> {
             let left = found
                 .get(&mid(hollow))
                 .is_some_and(|(_, c)| *c <= cfg.prior_confidence);
-            if let (true, Some(a), Some(b)) = (left, row_of(found, above), row_of(found, below)) {
+            let below = row_of(found, below).or_else(|| {
+                (hollow == Midline::Subnasale)
+                    .then(|| found.get(&mid(Midline::Stomion)).map(|(r, _)| *r as usize))
+                    .flatten()
+            });
+            if let (true, Some(a), Some(b)) = (left, row_of(found, above), below) {
                 if let Some((row, depth)) = deepest_between(o, a, b) {
                     found.insert(mid(hollow), (row as f64, self.depth_conf(depth)));
                 }

@@ -835,6 +835,18 @@ fn a_real_profile_without_a_hollow_above_its_nose_is_read_where_its_box_puts_the
 }
 
 #[test]
+fn a_subnasale_the_chain_left_to_the_prior_goes_to_the_hollow_under_the_nose() {
+    // The upper lip shows no bump of its own on this profile, so the subnasale is left to
+    // the prior, whose row lay on the columella's underside 19 px from the reference.
+    let (d, at) = real_side_read("S001-08-t10_03-side.jpg", 2, &[]);
+    let (sn, truth) = (midline_of(&d, Midline::Subnasale), at("subnasale"));
+    assert!(
+        (sn.x - truth.x).hypot(sn.y - truth.y) < 12.0,
+        "{sn:?} vs {truth:?}"
+    );
+}
+
+#[test]
 fn a_real_profile_with_glasses_is_read_facing_the_way_its_nose_points() {
     // The lens stands ahead of the nose just above it, so the outline offers no hollow
     // between nose and brow on the face's side. The lens's front still takes the nose
@@ -894,10 +906,12 @@ fn tight_real_profile() -> (RgbImage, PixelPoint) {
 }
 
 fn nose_of(d: &ViewDetection) -> PixelPoint {
-    let Some(Finding::Seen { position, .. }) =
-        d.points.get(&LandmarkId::Midline(Midline::Pronasale))
-    else {
-        panic!("no pronasale");
+    midline_of(d, Midline::Pronasale)
+}
+
+fn midline_of(d: &ViewDetection, m: Midline) -> PixelPoint {
+    let Some(Finding::Seen { position, .. }) = d.points.get(&LandmarkId::Midline(m)) else {
+        panic!("no {m:?}");
     };
     *position
 }
