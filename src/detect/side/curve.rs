@@ -127,10 +127,27 @@ pub(super) type RowDepth = (usize, f64);
 /// below the lower of the two (pixels); `None` when no row between is below both or the
 /// curve has a gap there.
 pub(super) fn deepest_between(o: &[Option<f64>], a: usize, b: usize) -> Option<RowDepth> {
-    let (va, vb) = (o.get(a).copied()??, o.get(b).copied()??);
+    extreme_between(o, a, b, Extremum::Hollow)
+}
+
+/// The most anterior row strictly between rows `a` and `b` of the curve and its height
+/// above the higher of the two (pixels); `None` when no row between is above both or the
+/// curve has a gap there.
+pub(super) fn foremost_between(o: &[Option<f64>], a: usize, b: usize) -> Option<RowDepth> {
+    extreme_between(o, a, b, Extremum::Bump)
+}
+
+/// [`deepest_between`] for a hollow, [`foremost_between`] for a bump.
+fn extreme_between(o: &[Option<f64>], a: usize, b: usize, kind: Extremum) -> Option<RowDepth> {
+    let sign = match kind {
+        Extremum::Bump => -1.0,
+        Extremum::Hollow => 1.0,
+    };
+    let at = |y: usize| o.get(y).copied().flatten().map(|v| sign * v);
+    let (va, vb) = (at(a)?, at(b)?);
     let mut best: Option<(usize, f64)> = None;
     for y in a + 1..b {
-        let v = o.get(y).copied()??;
+        let v = at(y)?;
         if best.is_none_or(|(_, bv)| v < bv) {
             best = Some((y, v));
         }

@@ -7,7 +7,9 @@
 use super::backdrop::BackdropBorder;
 use super::chain::{chin_front, lower_chain, nasion_options, nose_of_box, LowerScale};
 use super::config::ProfileConfig;
-use super::curve::{deepest_between, detrended, nose_tips, outwardness, smooth, RowDepth};
+use super::curve::{
+    deepest_between, detrended, foremost_between, nose_tips, outwardness, smooth, RowDepth,
+};
 use super::facing::{skin_smoothness, skin_weight, Evidence, ProfileBoxes};
 use super::menton::{menton_by_slope, menton_corner};
 use super::silhouette::{silhouette, Foreground, Outline};
@@ -249,6 +251,28 @@ impl Reader<'_> {
                 }
             }
         }
+        self.keep_upper_lip_below_subnasale(o, found);
+    }
+
+    /// An upper lip left to the prior that a filled subnasale now lies below goes to the
+    /// most anterior point between the subnasale and the stomion (the lip is the bump
+    /// between them), so the chain keeps its order.
+    fn keep_upper_lip_below_subnasale(&self, o: &[Option<f64>], found: &mut Rows) {
+        let row = |m| found.get(&mid(m)).map(|(r, c)| (*r as usize, *c));
+        let (Some((sn, _)), Some((ls, lc)), Some((st, _))) = (
+            row(Midline::Subnasale),
+            row(Midline::LabraleSuperius),
+            row(Midline::Stomion),
+        ) else {
+            return;
+        };
+        if lc > self.cfg.prior_confidence || ls > sn || st <= sn + 1 {
+            return;
+        }
+        let (r, c) = foremost_between(o, sn, st)
+            .map(|(r, d)| (r, self.depth_conf(d)))
+            .unwrap_or(((sn + st) / 2, self.cfg.prior_confidence));
+        found.insert(mid(Midline::LabraleSuperius), (r as f64, c));
     }
 
     /// Each found row's point on the raw (unsmoothed) outline of `facing`, at the row's

@@ -6,7 +6,7 @@ use super::backdrop::{backdrop_spread, head_on_border, BackdropBorder, Backgroun
 use super::chain::{
     brow_tested, chin_front, hollows_above_tip, lower_chain, nasion_options, LowerScale,
 };
-use super::curve::{deepest_between, walk, Extremum};
+use super::curve::{deepest_between, foremost_between, walk, Extremum};
 use super::facing::{skin_smoothness, ProfileBoxes};
 use super::menton::menton_corner;
 use super::silhouette::{edge_at, silhouette, Foreground};
@@ -548,6 +548,9 @@ fn the_deepest_point_between_two_bumps_is_the_hollow_whatever_its_row() {
     // No row between lies below both ends: no hollow.
     let rising: Vec<Option<f64>> = (0..50).map(|y| Some(f64::from(y))).collect();
     assert_eq!(deepest_between(&rising, 10, 40), None);
+    // The same curve turned inside out: its hollow is a bump.
+    let flipped: Vec<Option<f64>> = o.iter().map(|v| v.map(|v| -v)).collect();
+    assert_eq!(foremost_between(&flipped, 10, 40), Some((24, 10.0)));
 }
 
 #[test]
@@ -844,6 +847,25 @@ fn a_subnasale_the_chain_left_to_the_prior_goes_to_the_hollow_under_the_nose() {
         (sn.x - truth.x).hypot(sn.y - truth.y) < 12.0,
         "{sn:?} vs {truth:?}"
     );
+}
+
+#[test]
+fn the_real_profiles_midline_keeps_its_order_from_the_nose_down() {
+    // The subnasale, filled into the hollow under the nose, lay below the upper lip the
+    // prior had placed.
+    let (d, _) = real_side_read("S001-08-t10_02-side.jpg", 0, &[]);
+    let rows: Vec<f64> = [
+        Midline::Pronasale,
+        Midline::Subnasale,
+        Midline::LabraleSuperius,
+        Midline::Stomion,
+        Midline::LabraleInferius,
+        Midline::Pogonion,
+    ]
+    .iter()
+    .map(|m| midline_of(&d, *m).y)
+    .collect();
+    assert!(rows.windows(2).all(|w| w[0] < w[1]), "{rows:?}");
 }
 
 #[test]
