@@ -113,6 +113,11 @@ pub struct ProfileConfig {
     /// multiplied by exp(-1/2): a chain turned on its side (a nose read on the forehead
     /// under a manual eye corner) must lose to an upright one.
     pub roll_tolerance_deg: f64,
+    /// How far an operator's correction of a lateral point carries to the other lateral
+    /// points (the Gaussian's sigma, generic-face millimetres; see `carry`): 20, so an eye's
+    /// parts (5 mm from its corner) move with it, a mouth corner 25 mm below an ala by
+    /// half as much, and the eye not with the ala (47 mm).
+    pub carry_mm: f64,
     /// Pupil search radius around its prior, in nasion-to-nose-tip heights.
     pub eye_reach: f64,
     /// Pupil blob scale, in nasion-to-nose-tip heights (an iris radius ~6 mm of ~50 mm).
@@ -208,6 +213,7 @@ impl Default for ProfileConfig {
             shape_tolerance_mm: 6.0,
             free_roll_deg: 20.0,
             roll_tolerance_deg: 10.0,
+            carry_mm: 20.0,
             eye_reach: 0.25,
             iris_sigma: 0.03,
             blob_half: 8.0,

@@ -25,6 +25,7 @@
 //! tunables are in `config`.
 
 mod backdrop;
+mod carry;
 mod chain;
 mod config;
 mod curve;
@@ -48,6 +49,7 @@ use crate::geometry::{Facing, PixelPoint, Side};
 use crate::landmarks::scheme::{LandmarkId, Lateral};
 use crate::model::FaceModel;
 use backdrop::head_on_border;
+use carry::Carry;
 use curve::outwardness;
 use facing::{facing_share, Evidence};
 use hypothesis::{readings, Hypothesis};
@@ -333,6 +335,7 @@ fn findings(
     cfg: &ProfileConfig,
 ) -> BTreeMap<LandmarkId, Finding> {
     let (prior, sim) = (&best.prior, &best.sim);
+    let carry = Carry::of(prior, sim, manual, cfg);
     let eye_parts = [
         Lateral::Exocanthion,
         Lateral::PalpebraleSuperius,
@@ -366,6 +369,13 @@ fn findings(
             }
         } else {
             (sim.apply(prior.get(id)), cfg.prior_confidence)
+        };
+        let position = match id {
+            LandmarkId::Lateral(..) if !manual.contains_key(&id) => {
+                let (dx, dy) = carry.at(prior.get(id));
+                PixelPoint::new(position.x + dx, position.y + dy)
+            }
+            _ => position,
         };
         out.insert(
             id,
