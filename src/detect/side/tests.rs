@@ -801,13 +801,13 @@ fn real_side_read(
 
 #[test]
 fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
-    let (d, at) = real_side_read("S001-08-t10_02-side.jpg", 0, &[]);
-    assert_eq!(d.facing, Some(Facing::Left));
-    let (nose, tip) = (nose_of(&d), at("pronasale"));
     // Within 10 px of the hand-placed tip (the reference points' box is ~160 px).
-    assert!(
-        (nose.x - tip.x).hypot(nose.y - tip.y) < 10.0,
-        "{nose:?} vs {tip:?}"
+    real_read_near(
+        "S001-08-t10_02-side.jpg",
+        0,
+        Facing::Left,
+        "pronasale",
+        10.0,
     );
 }
 
@@ -815,12 +815,12 @@ fn the_real_ponytailed_profile_is_read_facing_left_with_its_nose_on_the_nose() {
 fn a_grout_line_of_the_cinder_block_wall_is_not_taken_for_the_nose() {
     // The wall's grout line meets the face under the brow and stood 18 px out of the
     // outline for five rows, the most prominent bump of the profile.
-    let (d, at) = real_side_read("S045-01-t10_02-oblique.jpg", 1, &[]);
-    assert_eq!(d.facing, Some(Facing::Left));
-    let (nose, tip) = (nose_of(&d), at("pronasale"));
-    assert!(
-        (nose.x - tip.x).hypot(nose.y - tip.y) < 10.0,
-        "{nose:?} vs {tip:?}"
+    real_read_near(
+        "S045-01-t10_02-oblique.jpg",
+        1,
+        Facing::Left,
+        "pronasale",
+        10.0,
     );
 }
 
@@ -828,12 +828,12 @@ fn a_grout_line_of_the_cinder_block_wall_is_not_taken_for_the_nose() {
 fn a_real_profile_without_a_hollow_above_its_nose_is_read_where_its_box_puts_the_nasion() {
     // The nose tip is 4 px from the photo's edge and the forehead slopes straight back
     // from the nose's root: the outline has no nasion hollow.
-    let (d, at) = real_side_read("S001-08-t10_03-side.jpg", 2, &[]);
-    assert_eq!(d.facing, Some(Facing::Right));
-    let (nose, tip) = (nose_of(&d), at("pronasale"));
-    assert!(
-        (nose.x - tip.x).hypot(nose.y - tip.y) < 12.0,
-        "{nose:?} vs {tip:?}"
+    real_read_near(
+        "S001-08-t10_03-side.jpg",
+        2,
+        Facing::Right,
+        "pronasale",
+        12.0,
     );
 }
 
@@ -841,11 +841,12 @@ fn a_real_profile_without_a_hollow_above_its_nose_is_read_where_its_box_puts_the
 fn a_subnasale_the_chain_left_to_the_prior_goes_to_the_hollow_under_the_nose() {
     // The upper lip shows no bump of its own on this profile, so the subnasale is left to
     // the prior, whose row lay on the columella's underside 19 px from the reference.
-    let (d, at) = real_side_read("S001-08-t10_03-side.jpg", 2, &[]);
-    let (sn, truth) = (midline_of(&d, Midline::Subnasale), at("subnasale"));
-    assert!(
-        (sn.x - truth.x).hypot(sn.y - truth.y) < 12.0,
-        "{sn:?} vs {truth:?}"
+    real_read_near(
+        "S001-08-t10_03-side.jpg",
+        2,
+        Facing::Right,
+        "subnasale",
+        12.0,
     );
 }
 
@@ -854,17 +855,11 @@ fn the_real_profiles_midline_keeps_its_order_from_the_nose_down() {
     // The subnasale, filled into the hollow under the nose, lay below the upper lip the
     // prior had placed.
     let (d, _) = real_side_read("S001-08-t10_02-side.jpg", 0, &[]);
-    let rows: Vec<f64> = [
-        Midline::Pronasale,
-        Midline::Subnasale,
-        Midline::LabraleSuperius,
-        Midline::Stomion,
-        Midline::LabraleInferius,
-        Midline::Pogonion,
-    ]
-    .iter()
-    .map(|m| midline_of(&d, *m).y)
-    .collect();
+    // Pronasale to pogonion.
+    let rows: Vec<f64> = Midline::ALL[2..8]
+        .iter()
+        .map(|m| midline_of(&d, *m).y)
+        .collect();
     assert!(rows.windows(2).all(|w| w[0] < w[1]), "{rows:?}");
 }
 
@@ -874,12 +869,12 @@ fn a_real_profile_with_glasses_is_read_facing_the_way_its_nose_points() {
     // between nose and brow on the face's side. The lens's front still takes the nose
     // tip's place, about 24 px above it (the box is ~260 px high): a guard against the
     // wrong facing, not yet a nose on the nose.
-    let (d, at) = real_side_read("S027-01-t10_03-side.jpg", 3, &[]);
-    assert_eq!(d.facing, Some(Facing::Right));
-    let (nose, tip) = (nose_of(&d), at("pronasale"));
-    assert!(
-        (nose.x - tip.x).hypot(nose.y - tip.y) < 30.0,
-        "{nose:?} vs {tip:?}"
+    real_read_near(
+        "S027-01-t10_03-side.jpg",
+        3,
+        Facing::Right,
+        "pronasale",
+        30.0,
     );
 }
 
@@ -925,6 +920,22 @@ fn tight_real_profile() -> (RgbImage, PixelPoint) {
         tip[1].as_f64().unwrap() - top.floor(),
     );
     (img, tip)
+}
+
+/// Reads the real profile `file` (entry `entry` of its reference) without manual points
+/// and asserts it faces `facing` with its point `id` within `px` of the reference.
+fn real_read_near(file: &str, entry: usize, facing: Facing, id: &str, px: f64) {
+    let (d, at) = real_side_read(file, entry, &[]);
+    assert_eq!(d.facing, Some(facing), "{file}");
+    let Some(Finding::Seen { position: p, .. }) = d.points.get(&LandmarkId::parse(id).unwrap())
+    else {
+        panic!("{file}: no {id}");
+    };
+    let truth = at(id);
+    assert!(
+        (p.x - truth.x).hypot(p.y - truth.y) < px,
+        "{file}: {id} at {p:?}, reference {truth:?}"
+    );
 }
 
 fn nose_of(d: &ViewDetection) -> PixelPoint {
