@@ -65,6 +65,28 @@ async function screenOf(page, view, x, y) {
   }, [view, x, y]);
 }
 
+// What lies on top at the screen point: a pin as `id/view`, else the element's tag.
+async function topAt(page, sx, sy) {
+  return page.evaluate(([x, y]) => {
+    const el = document.elementFromPoint(x, y);
+    const pin = el && el.closest('.pin');
+    return pin ? `${pin.dataset.id}/${pin.dataset.view}` : (el ? el.tagName + '.' + el.className : 'nothing');
+  }, [sx, sy]);
+}
+
+// The first seen point of `view` other than `skip` whose pin is on top at its own place
+// (neighbouring pins overlap where the detector put two points close together).
+async function firstUncovered(page, view, skip) {
+  const seen = await page.evaluate(([v, s]) => state.points
+    .filter((p) => p.view === v && !p.hidden && p.id !== s)
+    .map((p) => ({ id: p.id, x: p.x, y: p.y })), [view, skip]);
+  for (const p of seen) {
+    const a = await screenOf(page, view, p.x, p.y);
+    if (await topAt(page, a.x, a.y) === `${p.id}/${view}`) return p;
+  }
+  throw new Error(`every ${view} pin is covered by another`);
+}
+
 async function dragTo(page, id, view, x, y) {
   const from = await page.evaluate(([i, v]) => {
     const q = state.points.find((p) => p.id === i && p.view === v);
@@ -72,11 +94,7 @@ async function dragTo(page, id, view, x, y) {
   }, [id, view]);
   const a = await screenOf(page, view, from.x, from.y);
   const b = await screenOf(page, view, x, y);
-  const under = await page.evaluate(([sx, sy]) => {
-    const el = document.elementFromPoint(sx, sy);
-    const pin = el && el.closest('.pin');
-    return pin ? `${pin.dataset.id}/${pin.dataset.view}` : (el ? el.tagName + '.' + el.className : 'nothing');
-  }, [a.x, a.y]);
+  const under = await topAt(page, a.x, a.y);
   console.log(`drag: ${id} (${view}) from (${from.x.toFixed(1)}, ${from.y.toFixed(1)}) to (${x.toFixed(1)}, ${y.toFixed(1)})`);
   if (under !== `${id}/${view}`) {
     throw new Error(`the ${id} (${view}) pin at (${from.x.toFixed(1)}, ${from.y.toFixed(1)}) is covered by ${under}`);
@@ -222,7 +240,7 @@ try {
   await page.waitForSelector(`.pin[data-view="${drop.view}"]`);
   check(!(await page.isChecked('#auto-redetect')), 'the toggle is remembered across a reload');
   t = await page.getAttribute('body', 'data-etag');
-  const target = await page.evaluate((skip) => state.points.find((p) => p.view === 'front' && !p.hidden && p.id !== skip), added.id);
+  const target = await firstUncovered(page, 'front', added.id);
   await dragTo(page, target.id, 'front', target.x + 6, target.y + 4);
   await etagChange(page, t);
   const one = await page.getAttribute('body', 'data-etag');
