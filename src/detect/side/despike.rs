@@ -121,13 +121,11 @@ mod tests {
 
     #[test]
     fn the_back_edge_is_despiked_outwards_too() {
-        let mut edge = nose_edge();
-        let o = outline(edge.clone());
+        let o = outline(nose_edge());
         let mut right = o.right.clone();
         for x in &mut right[400..403] {
             *x = Some(280.0);
         }
-        edge.truncate(600);
         let out = despiked(
             &Outline {
                 right: right.clone(),
