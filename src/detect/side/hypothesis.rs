@@ -10,7 +10,7 @@ use super::config::ProfileConfig;
 use super::curve::{
     deepest_between, detrended, foremost_between, nose_tips, outwardness, smooth, RowDepth,
 };
-use super::facing::{skin_smoothness, skin_weight, Evidence, ProfileBoxes};
+use super::facing::{skin_smoothness, skin_weight, Evidence, ProfileBox, ProfileBoxes};
 use super::menton::{menton_by_slope, menton_corner};
 use super::silhouette::{silhouette, Foreground, Outline};
 use crate::detect::prior::{Rotation, ShapePrior, Similarity};
@@ -111,11 +111,7 @@ impl Reader<'_> {
             (prn_y as f64, self.depth_conf(nose_score)),
         );
         if let Some(nasion) = nasion {
-            let box_h = self
-                .on_outline(&found, facing)
-                .get(&mid(Midline::Pronasale))
-                .and_then(|(tip, _)| self.boxes.holding(facing, *tip, &self.cfg.facing))
-                .map(|b| b.h);
+            let box_h = self.box_framing(facing, prn_y).map(|b| b.h);
             let below = Below {
                 prn_y,
                 nasion,
@@ -144,22 +140,28 @@ impl Reader<'_> {
         })
     }
 
+    /// The profile box of `facing` framing the nose tip at `prn_y` (on the raw outline, at
+    /// the row's centre), if any ([`ProfileBoxes::holding`]).
+    fn box_framing(&self, facing: Facing, prn_y: usize) -> Option<&ProfileBox> {
+        let edge = match facing {
+            Facing::Left => &self.outline.left,
+            Facing::Right => &self.outline.right,
+        };
+        let x = edge.get(prn_y).copied().flatten()?;
+        let tip = PixelPoint::new(x, prn_y as f64 + 0.5);
+        self.boxes.holding(facing, tip, &self.cfg.facing)
+    }
+
     /// The nasion where the profile box framing the nose tip at `prn_y` puts it
     /// ([`nose_of_box`]), as a hollow of no depth, for a profile without a hollow above
     /// its nose (a forehead sloping straight back from the nose's root); `None` without
     /// such a box.
     fn nasion_of_box(
         &self,
-        o: &[Option<f64>],
         facing: Facing,
         prn_y: usize,
     ) -> Option<(usize, f64, Option<RowDepth>)> {
-        let x = match facing {
-            Facing::Left => -o.get(prn_y).copied().flatten()?,
-            Facing::Right => o.get(prn_y).copied().flatten()?,
-        };
-        let tip = PixelPoint::new(x, prn_y as f64 + 0.5);
-        let b = self.boxes.holding(facing, tip, &self.cfg.facing)?;
+        let b = self.box_framing(facing, prn_y)?;
         let prior = ShapePrior::new(self.generic, View::Side, facing);
         let nose = nose_of_box(b.h, &prior, self.cfg)?.round() as usize;
         (nose >= 1 && nose <= prn_y).then(|| (prn_y - nose, 0.0, None))
@@ -240,10 +242,9 @@ impl Reader<'_> {
             let left = found
                 .get(&mid(hollow))
                 .is_some_and(|(_, c)| *c <= cfg.prior_confidence);
-            let below = row_of(found, below).or_else(|| {
-                (hollow == Midline::Subnasale)
-                    .then(|| found.get(&mid(Midline::Stomion)).map(|(r, _)| *r as usize))
-                    .flatten()
+            let below = row_of(found, below).or_else(|| match hollow {
+                Midline::Subnasale => found.get(&mid(Midline::Stomion)).map(|(r, _)| *r as usize),
+                _ => None,
             });
             if let (true, Some(a), Some(b)) = (left, row_of(found, above), below) {
                 if let Some((row, depth)) = deepest_between(o, a, b) {
@@ -433,7 +434,7 @@ pub(super) fn readings(
                 .map(Some)
                 .collect();
             if nasia.is_empty() {
-                nasia.push(reader.nasion_of_box(o, *facing, *y));
+                nasia.push(reader.nasion_of_box(*facing, *y));
             }
             nasia
                 .into_iter()
