@@ -33,6 +33,16 @@ fn names(json: &Value, mesh: usize) -> Vec<String> {
         .collect()
 }
 
+/// The animation named `name` of the glTF document `json`.
+fn animation<'a>(json: &'a Value, name: &str) -> &'a Value {
+    json["animations"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["name"] == name)
+        .unwrap()
+}
+
 fn node(json: &Value, name: &str) -> usize {
     json["nodes"]
         .as_array()
@@ -108,12 +118,7 @@ fn a_baked_track_opens_the_mouth_in_the_file_as_the_posed_face_does() {
         ],
     };
     let (model, json, bin) = rigged_glb(Some(&track));
-    let anim = json["animations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|a| a["name"] == "speech")
-        .unwrap();
+    let anim = animation(&json, "speech");
     let sampler = &anim["samplers"][0];
     let times = read_floats(&json, &bin, sampler["input"].as_u64().unwrap() as usize);
     assert_eq!(times, vec![0.0, 0.04, 0.08, 0.12]);
@@ -153,12 +158,7 @@ fn a_model_without_a_speech_rig_bakes_a_muscle_track_into_the_face_alone() {
     };
     let input = ExportInput::new(&model, &tex, &set, [70, 110, 150]).with_track(&track);
     let (json, _) = split_glb(&glb_bytes(&input).unwrap());
-    let speech = json["animations"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|a| a["name"] == "speech")
-        .unwrap();
+    let speech = animation(&json, "speech");
     assert_eq!(
         speech["channels"].as_array().unwrap().len(),
         1,
